@@ -1,0 +1,108 @@
+"""The ``groundstation`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import signal
+import sys
+from collections.abc import Sequence
+
+from groundstation import __version__
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    from groundstation.sim.config import from_mapping
+    from groundstation.sim.udp_server import UdpSimServer
+
+    values: dict[str, object] = {"profile": args.profile, "seed": args.seed}
+    if args.config:
+        values["config"] = args.config
+    for item in args.set or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            print(f"groundstation sim: --set expects KEY=VALUE, got {item!r}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        values[key] = value
+    try:
+        config = from_mapping(values)
+    except ValueError as exc:
+        print(f"groundstation sim: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if config.lockstep:
+        print(
+            "groundstation sim: the UDP server runs in real time; speed=lockstep is only "
+            "for the in-process sim:// driver",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+    try:
+        server = UdpSimServer(config, args.host, args.port)
+    except OSError as exc:
+        print(
+            f"groundstation sim: cannot bind {args.host}:{args.port}: {exc.strerror}",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+    host, port = server.address
+    print(
+        f"simulated Crazyflie ({config.profile.name}, seed {config.seed}) on udp://{host}:{port}"
+        f" — wall at x = {config.scene.wall_x_m} m, {config.scene.friction.name}; Ctrl-C stops",
+        flush=True,
+    )
+
+    def _stop(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _stop)
+    with contextlib.suppress(KeyboardInterrupt):
+        server.serve_forever()
+    v = server.vehicle
+    print(
+        f"stopped after {v.now_s:.1f} s simulated; {server.datagrams_in} datagrams in, "
+        f"{server.datagrams_out} out, {v.counters.ignored} ignored",
+        flush=True,
+    )
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="groundstation",
+        description="Fly a Crazyflie 2.1 to a vertical wall and perch it.",
+    )
+    parser.add_argument("--version", action="version", version=f"groundstation {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sim = sub.add_parser(
+        "sim",
+        help="serve the simulated Crazyflie over UDP (udp://127.0.0.1:19850)",
+        description="Serve the fake Crazyflie over UDP for cflib, cfclient or any CRTP client.",
+    )
+    sim.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback)")
+    sim.add_argument("--port", type=int, default=19850, help="UDP port (default 19850)")
+    sim.add_argument("--profile", default="cf21", help="vehicle profile: cf21 | paper")
+    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sim.add_argument("--config", help="YAML/JSON file of sim settings (same keys as sim:// URIs)")
+    sim.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="one sim setting, e.g. --set wall_x=1.2 --set friction=plastic (repeatable)",
+    )
+    sim.set_defaults(func=_cmd_sim)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return EXIT_OK
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,159 @@
+"""Port 5: log TOC, block control and periodic data, as log.c does it."""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass, field
+
+from groundstation.sim.crtp.toc import LOG_TYPES, LogToc
+
+ENOENT, E2BIG, ENOEXEC, ENOMEM, EEXIST = 2, 7, 8, 12, 17
+MAX_BLOCKS = 16
+MAX_OPS = 128
+MAX_BLOCK_BYTES = 26
+
+CMD_CREATE_V1, CMD_APPEND_V1, CMD_DELETE, CMD_START, CMD_STOP, CMD_RESET = 0, 1, 2, 3, 4, 5
+CMD_CREATE_V2, CMD_APPEND_V2, CMD_START_V2 = 6, 7, 8
+
+
+@dataclass
+class LogBlock:
+    block_id: int
+    ops: list[tuple[int, int]] = field(default_factory=list)  # (var index, requested type)
+    period_ms: int = 0
+    next_due_ms: int = 0
+    running: bool = False
+
+    def size(self) -> int:
+        return sum(LOG_TYPES[t][1] for _, t in self.ops)
+
+
+class LogService:
+    def __init__(self, toc: LogToc) -> None:
+        self.toc = toc
+        self.blocks: dict[int, LogBlock] = {}
+        self.next_due_ms = math.inf
+
+    # -- channel 0: TOC --------------------------------------------------------------
+    def toc_request(self, data: bytes) -> bytes | None:
+        if not data:
+            return None
+        cmd = data[0]
+        if cmd == 3:  # GET_INFO_V2
+            return struct.pack("<BHIBB", 3, len(self.toc.vars), self.toc.crc, MAX_BLOCKS, MAX_OPS)
+        if cmd == 2 and len(data) >= 3:  # GET_ITEM_V2
+            index = data[1] | (data[2] << 8)
+            if index < len(self.toc.vars):
+                return self.toc.item(index)
+            return bytes([2])
+        return None  # V1 TOC commands: current firmware ignores them
+
+    # -- channel 1: control ----------------------------------------------------------
+    def _ops_in_use(self) -> int:
+        return sum(len(b.ops) for b in self.blocks.values())
+
+    def _append(self, block: LogBlock, data: bytes) -> int:
+        n = (len(data) - 2) // 3
+        new_ops = []
+        for i in range(n):
+            type_byte, var_id = struct.unpack_from("<BH", data, 2 + 3 * i)
+            req_type = type_byte & 0x0F
+            if var_id == 0xFFFF or var_id >= len(self.toc.vars) or req_type not in LOG_TYPES:
+                return ENOENT
+            new_ops.append((var_id, req_type))
+        size = block.size() + sum(LOG_TYPES[t][1] for _, t in new_ops)
+        if size > MAX_BLOCK_BYTES:
+            return E2BIG
+        if self._ops_in_use() + len(new_ops) > MAX_OPS:
+            return ENOMEM
+        block.ops.extend(new_ops)
+        return 0
+
+    def control(self, data: bytes, now_ms: int) -> bytes | None:
+        if len(data) < 1:
+            return None
+        cmd = data[0]
+        block_id = data[1] if len(data) > 1 else 0
+        if cmd == CMD_RESET:
+            self.blocks.clear()
+            self.next_due_ms = math.inf
+            return bytes([cmd, block_id, 0])
+        if len(data) < 2:
+            return None
+        result = 0
+        if cmd == CMD_CREATE_V2:
+            if block_id in self.blocks:
+                result = EEXIST
+            elif len(self.blocks) >= MAX_BLOCKS:
+                result = ENOMEM
+            else:
+                block = LogBlock(block_id)
+                result = self._append(block, data)
+                if result == 0:
+                    self.blocks[block_id] = block
+        elif cmd == CMD_APPEND_V2:
+            block = self.blocks.get(block_id)
+            result = ENOENT if block is None else self._append(block, data)
+        elif cmd == CMD_DELETE:
+            result = ENOENT if self.blocks.pop(block_id, None) is None else 0
+        elif cmd in (CMD_START, CMD_START_V2):
+            block = self.blocks.get(block_id)
+            if block is None:
+                result = ENOENT
+            elif (cmd == CMD_START and len(data) < 3) or (cmd == CMD_START_V2 and len(data) < 4):
+                return None
+            else:
+                period = data[2] * 10 if cmd == CMD_START else struct.unpack_from("<H", data, 2)[0]
+                block.period_ms = period
+                block.running = True
+                block.next_due_ms = now_ms + max(period, 1) if period else now_ms
+        elif cmd == CMD_STOP:
+            block = self.blocks.get(block_id)
+            if block is None:
+                result = ENOENT
+            else:
+                block.running = False
+        else:
+            result = ENOEXEC
+        self._recompute_due()
+        return bytes([cmd, block_id, result])
+
+    def _recompute_due(self) -> None:
+        due = [b.next_due_ms for b in self.blocks.values() if b.running]
+        self.next_due_ms = min(due) if due else math.inf
+
+    def reset(self) -> None:
+        self.blocks.clear()
+        self.next_due_ms = math.inf
+
+    # -- channel 2: data -------------------------------------------------------------
+    def due(self, now_ms: int) -> list[bytes]:
+        """Data packets for every block whose period has come round by ``now_ms``."""
+        if now_ms < self.next_due_ms:
+            return []
+        out = []
+        ts = (now_ms & 0xFFFFFF).to_bytes(3, "little")
+        read = self.toc.vars
+        for block in self.blocks.values():
+            if not block.running or block.next_due_ms > now_ms:
+                continue
+            payload = bytearray([block.block_id])
+            payload += ts
+            for var_id, req_type in block.ops:
+                value = read[var_id].read()
+                fmt, size = LOG_TYPES[req_type]
+                if req_type >= 7:
+                    payload += struct.pack(fmt, float(value))
+                else:
+                    iv = int(value) if math.isfinite(value) else 0
+                    payload += (iv & ((1 << (8 * size)) - 1)).to_bytes(size, "little")
+            out.append(bytes(payload))
+            if block.period_ms:
+                block.next_due_ms += block.period_ms
+                if block.next_due_ms <= now_ms:  # fell behind: do not burst
+                    block.next_due_ms = now_ms + block.period_ms
+            else:
+                block.running = False
+        self._recompute_due()
+        return out

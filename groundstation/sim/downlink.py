@@ -1,0 +1,77 @@
+"""The queue of packets from the vehicle to whoever holds the link (in-process driver or UDP).
+
+It also tells the lockstep caller when the host side has drained it: the consumer is back in
+``get`` with nothing left, so every callback for the packets so far has run. That barrier is
+what makes a lockstep flight through the real cflib stack deterministic.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+
+
+class Downlink:
+    def __init__(self, maxlen: int = 4096) -> None:
+        self._q: deque[tuple[int, bytes]] = deque()
+        self._maxlen = maxlen
+        self._cond = threading.Condition()
+        self._waiting = False
+        self.dropped_overflow = 0
+        self.closed = False
+
+    def put(self, header: int, data: bytes) -> None:
+        with self._cond:
+            if len(self._q) >= self._maxlen:
+                self._q.popleft()
+                self.dropped_overflow += 1
+            self._q.append((header, data))
+            self._cond.notify_all()
+
+    def get(self, timeout: float | None) -> tuple[int, bytes] | None:
+        """Next packet; ``timeout`` None blocks forever, 0 never blocks."""
+        with self._cond:
+            if self._q:
+                return self._q.popleft()
+            if timeout == 0:
+                return None
+            deadline = None if timeout is None else time.monotonic() + timeout
+            self._waiting = True
+            self._cond.notify_all()
+            try:
+                while not self._q and not self.closed:
+                    remaining = None if deadline is None else deadline - time.monotonic()
+                    if remaining is not None and remaining <= 0:
+                        return None
+                    self._cond.wait(remaining)
+                if self._q:
+                    return self._q.popleft()
+                return None
+            finally:
+                self._waiting = False
+
+    def wait_drained(self, timeout: float = 5.0) -> bool:
+        """Block until the queue is empty and its consumer waits in ``get`` again."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while self._q or not self._waiting:
+                if self.closed:
+                    return True
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return False
+                self._cond.wait(remaining)
+            return True
+
+    def clear(self) -> None:
+        with self._cond:
+            self._q.clear()
+
+    def close(self) -> None:
+        with self._cond:
+            self.closed = True
+            self._cond.notify_all()
+
+    def __len__(self) -> int:
+        return len(self._q)

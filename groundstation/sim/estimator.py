@@ -1,0 +1,450 @@
+"""Onboard-style state estimator for the simulated Crazyflie, fed only by simulated sensors.
+
+The fake must not hand ground truth to its own controllers: a real Crazyflie flies on
+its EKF, so drift, bias and the loss of flow at high tilt (the perch) have to show up in
+the simulated ``stateEstimate.*`` and in what the onboard PID reacts to. This module is
+a deliberately small stand-in for the firmware's Kalman filter, with the same
+measurement models (``mm_flow.c``, ``mm_tof.c``) but a cheaper structure:
+
+- Attitude: a quaternion integrated from the gyro, with a Mahony-style complementary
+  correction toward the accelerometer's gravity direction. The correction (and its
+  integral, which learns the roll/pitch gyro bias, as the firmware's boot-time gyro
+  calibration removes it) runs only when | |acc| - 1 g | < 0.1 g, because in
+  accelerated flight the accelerometer does not see gravity alone. Yaw has no absolute
+  reference: a yaw gyro bias integrates into yaw drift.
+- Position/velocity: three decoupled two-state (p, v) Kalman filters, one per world
+  axis, predicted with the rotated accelerometer minus gravity. Flow gives body-frame
+  horizontal velocity (inverse of the firmware flow model) and updates x/y; the down
+  ToF updates z through the firmware's cone model. x/y position is never measured, so
+  its variance grows slowly and is capped below 100 m^2 as the firmware caps its
+  covariance.
+
+Runs at 100 Hz (predict with the mean of ten 1 kHz IMU samples). Hot-path methods use
+plain floats and ``math`` and allocate only small tuples/lists.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from groundstation.sim.sensors import (
+    FLOW_MODEL_MIN_HEIGHT_M,
+    FLOW_NPIX,
+    FLOW_RES,
+    FLOW_STD_COUNTS,
+    FLOW_THETAPIX_RAD,
+    GRAVITY_MPS2,
+    Rotation,
+    range_noise_std_m,
+)
+
+__all__ = ["EstimatorOutput", "OnboardEstimator"]
+
+Vec3 = tuple[float, float, float]
+
+_DEG_TO_RAD = math.pi / 180.0
+_TOF_MAX_MM = 5000
+"""mm_tof / zranger2: readings at or above this are outliers and never reach the EKF."""
+_TOF_MIN_R22 = 0.1
+"""mm_tof skips the update unless R22 > 0.1 (tilt below about 84 deg)."""
+_TOF_CONE_HALF_RAD = math.radians(7.5)
+"""Half of the ranger's 15 deg cone: the closest point of the cone is what it reports."""
+_FLOW_OUTLIER_COUNTS = 100
+"""flowdeck_v1v2.c drops readings with |accpx| or |accpy| >= 100 counts."""
+_FLOW_MIN_R22 = 0.1
+"""Below this R22 the inverse flow model divides by ~0: skip, like the ToF update."""
+_ACC_GATE_LO_G2 = 0.9 * 0.9
+_ACC_GATE_HI_G2 = 1.1 * 1.1
+_MAX_COVARIANCE = 99.0
+"""Cap on every variance, just below the firmware's MAX_COVARIANCE of 100."""
+
+# Indices into the per-axis Kalman state lists [p, v, P_pp, P_pv, P_vv].
+_P, _V, _PP, _PV, _VV = 0, 1, 2, 3, 4
+
+
+@dataclass(slots=True)
+class EstimatorOutput:
+    """Snapshot of the estimate, as the firmware's ``stateEstimate`` log group sees it.
+
+    Position m and velocity m/s in the world frame, acceleration in g without gravity
+    (world frame), Euler angles in right-handed radians (ZYX: yaw, pitch, roll; positive
+    pitch is nose down), the body->world quaternion, and position variances in m^2.
+    """
+
+    x: float
+    y: float
+    z: float
+    vx: float
+    vy: float
+    vz: float
+    ax: float
+    ay: float
+    az: float
+    roll: float
+    pitch: float
+    yaw: float
+    qx: float
+    qy: float
+    qz: float
+    qw: float
+    var_px: float
+    var_py: float
+    var_pz: float
+
+
+def _kf_predict(
+    s: list[float], acc_mps2: float, dt_s: float, q_pp: float, q_pv: float, q_vv: float
+) -> None:
+    """Constant-acceleration prediction of one axis, covariance capped (firmware style)."""
+    p_pv = s[_PV]
+    p_vv = s[_VV]
+    s[_P] += (s[_V] + 0.5 * acc_mps2 * dt_s) * dt_s
+    s[_V] += acc_mps2 * dt_s
+    p_pp = s[_PP] + dt_s * (2.0 * p_pv + dt_s * p_vv) + q_pp
+    p_pv = p_pv + dt_s * p_vv + q_pv
+    p_vv = p_vv + q_vv
+    if p_pp > _MAX_COVARIANCE or p_vv > _MAX_COVARIANCE:
+        if p_pp > _MAX_COVARIANCE:
+            p_pp = _MAX_COVARIANCE
+        if p_vv > _MAX_COVARIANCE:
+            p_vv = _MAX_COVARIANCE
+        # Keep the 2x2 covariance positive semi-definite after clipping a diagonal.
+        lim = math.sqrt(p_pp * p_vv)
+        if p_pv > lim:
+            p_pv = lim
+        elif p_pv < -lim:
+            p_pv = -lim
+    s[_PP] = p_pp
+    s[_PV] = p_pv
+    s[_VV] = p_vv
+
+
+def _kf_velocity_update(s: list[float], h: float, innovation: float, inv_s: float) -> None:
+    """Apply one axis's share of a scalar measurement z = h * v + (other axes)."""
+    p_pv = s[_PV]
+    p_vv = s[_VV]
+    k_p = p_pv * h * inv_s
+    k_v = p_vv * h * inv_s
+    s[_P] += k_p * innovation
+    s[_V] += k_v * innovation
+    s[_PP] -= k_p * h * p_pv
+    s[_PV] = p_pv - k_p * h * p_vv
+    s[_VV] = p_vv - k_v * h * p_vv
+
+
+class OnboardEstimator:
+    """Firmware-EKF-like estimator: gyro/acc attitude, flow + ToF aided p/v filters.
+
+    The public methods mirror the firmware's estimator interface: ``predict`` at 100 Hz
+    with averaged IMU, ``update_flow`` with each valid flow frame, ``update_tof`` with
+    each zrange reading, and fast ``attitude_rad``/``rotation`` for the 500 Hz attitude
+    loop (cached at predict time, so they cost an attribute read).
+    """
+
+    __slots__ = (
+        "_acc_world_g",
+        "_bias_rad_s",
+        "_flow_tilt_gain",
+        "_kx",
+        "_ky",
+        "_kz",
+        "_q",
+        "_q_xy",
+        "_q_z",
+        "_rot",
+        "_rpy",
+        "_tilt_gain",
+        "_tilt_int_gain",
+    )
+
+    def __init__(
+        self,
+        tilt_gain_rad_s_per_rad: float = 0.5,
+        tilt_integral_gain_per_s2: float = 0.05,
+        proc_noise_acc_xy_mps2: float = 0.5,
+        proc_noise_acc_z_mps2: float = 1.0,
+        flow_tilt_gain_per_s: float = 0.5,
+    ) -> None:
+        """Gains: tilt correction Kp (rad/s per rad), its integral Ki (1/s^2), and the
+        white-acceleration process noise std per axis (m/s^2; firmware: 0.5 xy, 1.0 z).
+        """
+        self._tilt_gain = tilt_gain_rad_s_per_rad
+        self._tilt_int_gain = tilt_integral_gain_per_s2
+        self._flow_tilt_gain = flow_tilt_gain_per_s
+        self._q_xy = proc_noise_acc_xy_mps2 * proc_noise_acc_xy_mps2
+        self._q_z = proc_noise_acc_z_mps2 * proc_noise_acc_z_mps2
+        self._q: list[float] = [1.0, 0.0, 0.0, 0.0]
+        self._bias_rad_s: list[float] = [0.0, 0.0, 0.0]
+        self._kx: list[float] = []
+        self._ky: list[float] = []
+        self._kz: list[float] = []
+        self._rot: Rotation = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        self._rpy: Vec3 = (0.0, 0.0, 0.0)
+        self._acc_world_g: Vec3 = (0.0, 0.0, 0.0)
+        self.reset()
+
+    def reset(self, x: float = 0.0, y: float = 0.0, z: float = 0.0, yaw_rad: float = 0.0) -> None:
+        """Restart at a known position and yaw, level and at rest (``kalman.resetEstimation``).
+
+        Variances start like the firmware's: velocity 0.01^2, z 1 m^2; x/y start small
+        (0.01 m^2) because the caller supplies the start position, and then grow slowly
+        since nothing measures them. The learned gyro bias is kept: it belongs to the
+        airframe, not to the flight.
+        """
+        half = 0.5 * yaw_rad
+        self._q = [math.cos(half), 0.0, 0.0, math.sin(half)]
+        self._kx = [x, 0.0, 0.01, 0.0, 1e-4]
+        self._ky = [y, 0.0, 0.01, 0.0, 1e-4]
+        self._kz = [z, 0.0, 1.0, 0.0, 1e-4]
+        self._acc_world_g = (0.0, 0.0, 0.0)
+        self._refresh_attitude()
+
+    def _refresh_attitude(self) -> None:
+        """Normalise q and cache R and Euler angles for the fast accessors."""
+        qw, qx, qy, qz = self._q
+        inv_n = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        qw *= inv_n
+        qx *= inv_n
+        qy *= inv_n
+        qz *= inv_n
+        self._q = [qw, qx, qy, qz]
+        xx = qx * qx
+        yy = qy * qy
+        zz = qz * qz
+        xy = qx * qy
+        xz = qx * qz
+        yz = qy * qz
+        wx = qw * qx
+        wy = qw * qy
+        wz = qw * qz
+        r20 = 2.0 * (xz - wy)
+        self._rot = (
+            1.0 - 2.0 * (yy + zz),
+            2.0 * (xy - wz),
+            2.0 * (xz + wy),
+            2.0 * (xy + wz),
+            1.0 - 2.0 * (xx + zz),
+            2.0 * (yz - wx),
+            r20,
+            2.0 * (yz + wx),
+            1.0 - 2.0 * (xx + yy),
+        )
+        r = self._rot
+        self._rpy = (
+            math.atan2(r[7], r[8]),
+            math.asin(-r20 if -1.0 <= r20 <= 1.0 else math.copysign(1.0, -r20)),
+            math.atan2(r[3], r[0]),
+        )
+
+    def predict(self, gyro_dps: Vec3, acc_g: Vec3, dt_s: float) -> None:
+        """Propagate attitude with the gyro and p/v with the rotated accelerometer.
+
+        Inputs are the mean IMU over the last dt (deg/s and g, body frame).
+        """
+        bias = self._bias_rad_s
+        wx = gyro_dps[0] * _DEG_TO_RAD - bias[0]
+        wy = gyro_dps[1] * _DEG_TO_RAD - bias[1]
+        wz = gyro_dps[2] * _DEG_TO_RAD - bias[2]
+        ax, ay, az = acc_g
+        r = self._rot
+        n2 = ax * ax + ay * ay + az * az
+        if _ACC_GATE_LO_G2 < n2 < _ACC_GATE_HI_G2:
+            # Error between measured "up" (specific force at rest) and estimated world-up
+            # in body axes (third row of R); Mahony's e = a x v.
+            inv_n = 1.0 / math.sqrt(n2)
+            ux = ax * inv_n
+            uy = ay * inv_n
+            uz = az * inv_n
+            vx, vy, vz = r[6], r[7], r[8]
+            ex = uy * vz - uz * vy
+            ey = uz * vx - ux * vz
+            ez = ux * vy - uy * vx
+            ki_dt = self._tilt_int_gain * dt_s
+            bias[0] -= ki_dt * ex
+            bias[1] -= ki_dt * ey
+            bias[2] -= ki_dt * ez
+            kp = self._tilt_gain
+            wx += kp * ex
+            wy += kp * ey
+            wz += kp * ez
+        # Exact quaternion increment for a constant body rate over dt: q <- q * dq.
+        rate = math.sqrt(wx * wx + wy * wy + wz * wz)
+        half_angle = 0.5 * rate * dt_s
+        if half_angle > 1e-9:
+            sc = math.sin(half_angle) / rate
+            dw = math.cos(half_angle)
+        else:
+            sc = 0.5 * dt_s
+            dw = 1.0
+        dx = wx * sc
+        dy = wy * sc
+        dz = wz * sc
+        qw, qx, qy, qz = self._q
+        self._q = [
+            qw * dw - qx * dx - qy * dy - qz * dz,
+            qw * dx + qx * dw + qy * dz - qz * dy,
+            qw * dy - qx * dz + qy * dw + qz * dx,
+            qw * dz + qx * dy - qy * dx + qz * dw,
+        ]
+        self._refresh_attitude()
+        r = self._rot
+        # World-frame acceleration without gravity, in g and in m/s^2.
+        awx = r[0] * ax + r[1] * ay + r[2] * az
+        awy = r[3] * ax + r[4] * ay + r[5] * az
+        awz = r[6] * ax + r[7] * ay + r[8] * az - 1.0
+        self._acc_world_g = (awx, awy, awz)
+        dt2 = dt_s * dt_s
+        qxy = self._q_xy
+        qz_ = self._q_z
+        q_pp = 0.25 * dt2 * dt2
+        q_pv = 0.5 * dt2 * dt_s
+        _kf_predict(self._kx, awx * GRAVITY_MPS2, dt_s, qxy * q_pp, qxy * q_pv, qxy * dt2)
+        _kf_predict(self._ky, awy * GRAVITY_MPS2, dt_s, qxy * q_pp, qxy * q_pv, qxy * dt2)
+        _kf_predict(self._kz, awz * GRAVITY_MPS2, dt_s, qz_ * q_pp, qz_ * q_pv, qz_ * dt2)
+
+    def update_flow(self, delta_x: int, delta_y: int, dt_s: float, gyro_dps: Vec3) -> bool:
+        """Fuse one valid flow frame as body-frame horizontal velocity; True if used.
+
+        Inverse of the firmware model with accpx = -deltaY, accpy = -deltaX and the
+        estimator's own height h = max(z, 0.1):
+        v_bx = (accpx * RES * thetapix / (dt * Npix) + w_y) * h / R22, and likewise
+        v_by with -w_x. Each body component is a scalar measurement of the world
+        velocity through the estimated rotation (the yaw rotation when level), with std
+        derived from flowStdFixed = 2 counts. Frames failing the driver's 100-count
+        outlier gate, or at R22 <= 0.1, are dropped (returns False).
+        """
+        accpx = -delta_y
+        accpy = -delta_x
+        if (
+            accpx >= _FLOW_OUTLIER_COUNTS
+            or accpx <= -_FLOW_OUTLIER_COUNTS
+            or accpy >= _FLOW_OUTLIER_COUNTS
+            or accpy <= -_FLOW_OUTLIER_COUNTS
+        ):
+            return False
+        r00, r01, _r02, r10, r11, _r12, r20, r21, r22 = self._rot
+        if r22 <= _FLOW_MIN_R22:
+            return False
+        bias = self._bias_rad_s
+        wx = gyro_dps[0] * _DEG_TO_RAD - bias[0]
+        wy = gyro_dps[1] * _DEG_TO_RAD - bias[1]
+        kx = self._kx
+        ky = self._ky
+        z = self._kz[_P]
+        h = z if z > FLOW_MODEL_MIN_HEIGHT_M else FLOW_MODEL_MIN_HEIGHT_M
+        counts_to_rad = FLOW_RES * FLOW_THETAPIX_RAD / (dt_s * FLOW_NPIX)
+        scale = h / r22
+        std_mps = FLOW_STD_COUNTS * counts_to_rad * scale
+        var_meas = std_mps * std_mps
+        vz = self._kz[_V]
+        vx0 = kx[_V]
+        vy0 = ky[_V]
+        # Body x: v_bx = r00*vx + r10*vy + r20*vz (columns of R are the body axes).
+        meas = (accpx * counts_to_rad + wy) * scale
+        innovation = meas - (r00 * kx[_V] + r10 * ky[_V] + r20 * vz)
+        inv_s = 1.0 / (r00 * r00 * kx[_VV] + r10 * r10 * ky[_VV] + var_meas)
+        _kf_velocity_update(kx, r00, innovation, inv_s)
+        _kf_velocity_update(ky, r10, innovation, inv_s)
+        # Body y: v_by = r01*vx + r11*vy + r21*vz.
+        meas = (accpy * counts_to_rad - wx) * scale
+        innovation = meas - (r01 * kx[_V] + r11 * ky[_V] + r21 * vz)
+        inv_s = 1.0 / (r01 * r01 * kx[_VV] + r11 * r11 * ky[_VV] + var_meas)
+        _kf_velocity_update(kx, r01, innovation, inv_s)
+        _kf_velocity_update(ky, r11, innovation, inv_s)
+        k_c = self._flow_tilt_gain
+        if k_c > 0.0:
+            # Velocity-aided tilt correction (what the EKF's attitude/velocity coupling
+            # does): a tilt error phi (world, small angles) makes the rotated
+            # accelerometer predict an extra (g*phi_y, -g*phi_x) of horizontal
+            # acceleration, which flow keeps correcting away. Rotate the attitude
+            # against the corrections: this keeps the tilt right in accelerated flight,
+            # where the accelerometer correction is misled.
+            k = 0.5 * k_c / GRAVITY_MPS2
+            hx = -k * (ky[_V] - vy0)
+            hy = k * (kx[_V] - vx0)
+            qw, qx, qy, qz = self._q
+            # q <- dq * q with dq = (1, hx, hy, 0): a small rotation about world x, y.
+            self._q = [
+                qw - hx * qx - hy * qy,
+                qx + hx * qw + hy * qz,
+                qy + hy * qw - hx * qz,
+                qz + hx * qy - hy * qx,
+            ]
+            self._refresh_attitude()
+        return True
+
+    def update_tof(self, zrange_mm: int) -> bool:
+        """Fuse one down-ranger reading into z with the firmware's cone model; True if used.
+
+        predicted = z / cos(max(0, tilt - 7.5 deg)); readings >= 5000 mm and R22 <= 0.1
+        are skipped as in mm_tof.c. The measurement std is the VL53L1x noise curve at the
+        measured distance, as zranger2.c computes it.
+        """
+        if zrange_mm >= _TOF_MAX_MM:
+            return False
+        r22 = self._rot[8]
+        if r22 <= _TOF_MIN_R22:
+            return False
+        cone = math.acos(r22 if r22 < 1.0 else 1.0) - _TOF_CONE_HALF_RAD
+        h = 1.0 / math.cos(cone) if cone > 0.0 else 1.0
+        meas_m = zrange_mm * 0.001
+        std_m = range_noise_std_m(meas_m)
+        s = self._kz
+        p_pp = s[_PP]
+        p_pv = s[_PV]
+        inv_s = 1.0 / (h * h * p_pp + std_m * std_m)
+        innovation = meas_m - h * s[_P]
+        k_p = p_pp * h * inv_s
+        k_v = p_pv * h * inv_s
+        s[_P] += k_p * innovation
+        s[_V] += k_v * innovation
+        s[_PP] = p_pp - k_p * h * p_pp
+        s[_PV] = p_pv - k_p * h * p_pv
+        s[_VV] -= k_v * h * p_pv
+        return True
+
+    def attitude_rad(self) -> Vec3:
+        """(roll, pitch, yaw) in right-handed radians, cached at the last predict."""
+        return self._rpy
+
+    def rotation(self) -> Rotation:
+        """Estimated body->world rotation matrix, row-major, cached at the last predict."""
+        return self._rot
+
+    @property
+    def gyro_bias_dps(self) -> Vec3:
+        """Gyro bias learned by the tilt-correction integral (deg/s; yaw stays ~0)."""
+        b = self._bias_rad_s
+        k = 1.0 / _DEG_TO_RAD
+        return (b[0] * k, b[1] * k, b[2] * k)
+
+    def output(self) -> EstimatorOutput:
+        """Full snapshot for logging (allocates; called at 100 Hz)."""
+        kx = self._kx
+        ky = self._ky
+        kz = self._kz
+        roll, pitch, yaw = self._rpy
+        qw, qx, qy, qz = self._q
+        ax, ay, az = self._acc_world_g
+        return EstimatorOutput(
+            x=kx[_P],
+            y=ky[_P],
+            z=kz[_P],
+            vx=kx[_V],
+            vy=ky[_V],
+            vz=kz[_V],
+            ax=ax,
+            ay=ay,
+            az=az,
+            roll=roll,
+            pitch=pitch,
+            yaw=yaw,
+            qx=qx,
+            qy=qy,
+            qz=qz,
+            qw=qw,
+            var_px=kx[_PP],
+            var_py=ky[_PP],
+            var_pz=kz[_PP],
+        )

@@ -1,0 +1,153 @@
+"""The supervisor state machine (supervisor.c, supervisor_state_machine.c), reduced to the
+states a ground station can observe, with the firmware's bitfield (crtp-fake §5.2)."""
+
+from __future__ import annotations
+
+READY_TO_FLY = "ready_to_fly"
+FLYING = "flying"
+WARNING_LEVEL_OUT = "warning_level_out"
+LANDED = "landed"
+LOCKED = "locked"
+CRASHED = "crashed"
+
+BIT_CAN_BE_ARMED = 0x0001
+BIT_ARMED = 0x0002
+BIT_AUTO_ARM = 0x0004
+BIT_CAN_FLY = 0x0008
+BIT_FLYING = 0x0010
+BIT_TUMBLED = 0x0020
+BIT_LOCKED = 0x0040
+BIT_CRASHED = 0x0080
+BIT_HL_ACTIVE = 0x0100
+BIT_HL_FINISHED = 0x0200
+BIT_HL_DISABLED = 0x0400
+
+WDT_WARNING_MS = 500
+WDT_SHUTDOWN_MS = 2000
+IS_FLYING_HYSTERESIS_MS = 2000
+LANDED_TIMEOUT_MS = 3000
+TUMBLE_MS = 1000
+UPSIDE_DOWN_MS = 100
+ESTOP_WATCHDOG_MS = 1000
+FLYING_THRESHOLD_CMD = 1000.0
+
+
+class Supervisor:
+    """Tracks flying, the setpoint watchdog, tumble, e-stop; decides when motors must stop."""
+
+    def __init__(self) -> None:
+        self.state = READY_TO_FLY
+        self.last_flying_ms = -(10**9)
+        self.landed_since_ms = 0
+        self.tilted_since_ms: int | None = None
+        self.upside_since_ms: int | None = None
+        self.tumbled = False
+        self.estop_requested = False
+        self.estop_watchdog_deadline_ms: int | None = None
+        self.tumble_check_enabled = True
+        self.lock_reason = ""
+
+    # -- requests from the link ----------------------------------------------------------
+    def emergency_stop(self, reason: str = "emergency stop") -> None:
+        self.estop_requested = True
+        self._lock(reason)
+
+    def feed_estop_watchdog(self, now_ms: int) -> None:
+        self.estop_watchdog_deadline_ms = now_ms + ESTOP_WATCHDOG_MS
+
+    def crash_recovery(self) -> bool:
+        if self.state == CRASHED and not self.tumbled:
+            self.state = READY_TO_FLY
+            return True
+        return False
+
+    def _lock(self, reason: str) -> None:
+        if self.state != LOCKED:
+            self.state = LOCKED
+            self.lock_reason = reason
+
+    # -- periodic update -----------------------------------------------------------------
+    @property
+    def motors_allowed(self) -> bool:
+        return self.state not in (LOCKED, CRASHED)
+
+    @property
+    def level_out(self) -> bool:
+        return self.state == WARNING_LEVEL_OUT
+
+    def update(
+        self,
+        now_ms: int,
+        setpoint_age_ms: int,
+        max_motor_cmd: float,
+        acc_z_g: float,
+        acc_norm_g: float,
+    ) -> None:
+        if self.estop_watchdog_deadline_ms is not None and now_ms > self.estop_watchdog_deadline_ms:
+            self.estop_watchdog_deadline_ms = None
+            self.emergency_stop("emergency-stop watchdog expired")
+        if max_motor_cmd > FLYING_THRESHOLD_CMD:
+            self.last_flying_ms = now_ms
+        is_flying = now_ms - self.last_flying_ms < IS_FLYING_HYSTERESIS_MS
+        self._update_tumble(now_ms, acc_z_g, acc_norm_g)
+        if self.state == LOCKED:
+            return
+        if self.state == CRASHED:
+            return
+        if self.tumbled and self.tumble_check_enabled:
+            self.state = CRASHED
+            return
+        if self.state in (READY_TO_FLY, LANDED):
+            if is_flying:
+                self.state = FLYING
+            elif self.state == LANDED and now_ms - self.landed_since_ms > LANDED_TIMEOUT_MS:
+                self.state = READY_TO_FLY
+            return
+        # FLYING or WARNING_LEVEL_OUT
+        if not is_flying:
+            self.state = LANDED
+            self.landed_since_ms = now_ms
+            return
+        if setpoint_age_ms > WDT_SHUTDOWN_MS:
+            self._lock("setpoint watchdog: no setpoint for 2 s")
+        elif setpoint_age_ms > WDT_WARNING_MS:
+            self.state = WARNING_LEVEL_OUT
+        else:
+            self.state = FLYING
+
+    def _update_tumble(self, now_ms: int, acc_z_g: float, acc_norm_g: float) -> None:
+        free_fall = acc_norm_g < 0.1
+        if acc_z_g < 0.5 and not free_fall:
+            if self.tilted_since_ms is None:
+                self.tilted_since_ms = now_ms
+        else:
+            self.tilted_since_ms = None
+        if acc_z_g < -0.2 and not free_fall:
+            if self.upside_since_ms is None:
+                self.upside_since_ms = now_ms
+        else:
+            self.upside_since_ms = None
+        self.tumbled = (
+            self.tilted_since_ms is not None and now_ms - self.tilted_since_ms > TUMBLE_MS
+        ) or (self.upside_since_ms is not None and now_ms - self.upside_since_ms > UPSIDE_DOWN_MS)
+
+    def bitfield(self, hl_active: bool, hl_finished: bool, hl_disabled: bool) -> int:
+        bits = BIT_AUTO_ARM
+        s = self.state
+        if s in (READY_TO_FLY, FLYING, WARNING_LEVEL_OUT, LANDED):
+            bits |= BIT_ARMED | BIT_CAN_FLY
+        if s in (FLYING, WARNING_LEVEL_OUT):
+            bits |= BIT_FLYING
+        if self.tumbled:
+            bits |= BIT_TUMBLED
+        if s == LOCKED:
+            bits |= BIT_LOCKED
+        if s == CRASHED:
+            bits |= BIT_CRASHED
+        if hl_active:
+            bits |= BIT_HL_ACTIVE
+        if hl_finished:
+            bits |= BIT_HL_FINISHED
+        if hl_disabled:
+            bits |= BIT_HL_DISABLED
+        return bits

@@ -1,0 +1,858 @@
+"""One simulated Crazyflie 2.1: physics, sensors, onboard firmware and its CRTP services.
+
+Time is an integer millisecond tick (the firmware's 1 kHz stabilizer tick) so that log
+timestamps, rates and the watchdogs are exact and a seeded run repeats bit for bit. Stepping
+is done either by the caller (lockstep: ``advance``) or by a real-time runner thread.
+
+Request/reply traffic from the host is answered at once, inside ``host_packet``, so a
+lockstep client can connect without anyone advancing the clock; everything that depends on
+time (setpoints taking effect, log data, watchdogs) happens on ticks.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import random
+import struct
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import ClassVar
+
+from groundstation.sim.config import SimConfig
+from groundstation.sim.crtp.commander import FlightModes, RpytDecoder, decode_generic
+from groundstation.sim.crtp.log_service import LogService
+from groundstation.sim.crtp.param_service import ParamService
+from groundstation.sim.crtp.toc import LogToc, ParamToc
+from groundstation.sim.downlink import Downlink
+from groundstation.sim.estimator import EstimatorOutput, OnboardEstimator
+from groundstation.sim.firmware import planner as pl
+from groundstation.sim.firmware import supervisor as sv
+from groundstation.sim.firmware.controller import PidController, legacy_mixer
+from groundstation.sim.firmware.setpoint import (
+    ABS,
+    DISABLE,
+    PRIORITY_CRTP,
+    PRIORITY_DISABLE,
+    PRIORITY_HIGHLEVEL,
+    VELOCITY,
+    Setpoint,
+    null_setpoint,
+)
+from groundstation.sim.physics import RigidBodyPhysics, TruthState
+from groundstation.sim.scene import FrictionProfile, Wind
+from groundstation.sim.sensors import (
+    Battery,
+    FlowSensor,
+    Imu,
+    MultiRanger,
+    ZRanger,
+    down_ray_hits_m,
+)
+from groundstation.sim.toc_definitions import build_log_vars, build_params
+
+PROTOCOL_VERSION = 12
+FIRMWARE_TAG = b"2025.02"
+DEVICE_TYPE = b"Crazyflie 2.1"
+SOURCE_REPLY = b"Bitcraze Crazyflie".ljust(30, b"\0")
+DEG = 180.0 / math.pi
+
+PORT_CONSOLE, PORT_PARAM, PORT_COMMANDER, PORT_MEM, PORT_LOG = 0, 2, 3, 4, 5
+PORT_LOCALIZATION, PORT_GENERIC, PORT_HL, PORT_SUPERVISOR = 6, 7, 8, 9
+PORT_PLATFORM, PORT_LINK = 13, 15
+
+
+def header(port: int, channel: int) -> int:
+    return ((port & 0x0F) << 4) | (channel & 0x03)
+
+
+@dataclass
+class LinkCounters:
+    """What crossed the simulated link, for tests and link-health displays."""
+
+    up_packets: int = 0
+    up_lost: int = 0
+    down_packets: int = 0
+    down_lost: int = 0
+    ignored: int = 0
+    """Unknown, short or malformed packets: dropped without any effect."""
+    setpoints: int = 0
+
+
+class SimVehicle:
+    """A simulated Crazyflie; thread-safe, all state changes under one lock."""
+
+    TICK_S = 0.001
+
+    def __init__(self, config: SimConfig | None = None, vehicle_id: str = "0") -> None:
+        self.config = config or SimConfig()
+        self.vehicle_id = vehicle_id
+        self.faults = self.config.faults
+        self.profile = self.config.profile
+        self.scene = self.config.scene
+        self._lock = threading.RLock()
+        seed = self.config.seed
+        self._rng_sensors = random.Random(seed * 7919 + 1)
+        self._rng_up = random.Random(seed * 7919 + 2)
+        self._rng_down = random.Random(seed * 7919 + 3)
+        self._rng_side = random.Random(seed * 7919 + 4)
+        self.modes = FlightModes()
+        self.counters = LinkCounters()
+        self.downlink: Downlink | None = None
+        self._runner: threading.Thread | None = None
+        self._running = False
+        self.realtime_overruns = 0
+        self._build()
+        self.log = LogService(LogToc(build_log_vars(self)))
+        self.params = ParamService(ParamToc(build_params(self)))
+        self._param_index = self.params.toc.by_name
+        self.console_lines: list[str] = []
+
+    # -- construction and reboot ---------------------------------------------------------
+    def _build(self) -> None:
+        """Everything a power cycle resets."""
+        cfg = self.config
+        self.now_ms = 0
+        self._frac_ms = 0.0
+        self.physics = RigidBodyPhysics(self.profile, self.scene, self._rng_sensors)
+        self.physics.reset(cfg.start.x_m, cfg.start.y_m, cfg.start.yaw_rad)
+        self.imu = Imu(self._rng_sensors)
+        self.flow_sensor = FlowSensor()
+        self.zranger = ZRanger()
+        self.multiranger = MultiRanger()
+        self.battery = Battery(self._rng_sensors)
+        self.estimator = OnboardEstimator()
+        self.estimator.reset(cfg.start.x_m, cfg.start.y_m, 0.0, cfg.start.yaw_rad)
+        self.est: EstimatorOutput = self.estimator.output()
+        self.controller = PidController()
+        self.controller.reset(math.degrees(cfg.start.yaw_rad))
+        self.planner = pl.Planner()
+        self.supervisor = sv.Supervisor()
+        self.rpyt = RpytDecoder(self.modes)
+        self.priority = PRIORITY_DISABLE
+        self.active_setpoint: Setpoint = null_setpoint(0, PRIORITY_DISABLE)
+        self.motor_cmd = [0, 0, 0, 0]
+        self._force_req = (0.0, 0.0, 0.0, 0.0)
+        self.acc_g: tuple[float, float, float] = (0.0, 0.0, 1.0)
+        self.gyro_dps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._imu_sum = [0.0] * 6
+        self._imu_n = 0
+        self.ranges_mm = [32767] * 5
+        self.zrange_mm = 8190
+        self.flow = (0, 0, 0, 0)
+        self.flow_outliers = 0
+        self.flow_disabled = False
+        self.pm_state = 0
+        self._f_avail = self.profile.thrust_max_per_motor_n
+        self._up_delayed: list[tuple[int, int, int, int, bytes]] = []
+        self._down_delayed: list[tuple[int, int, int, bytes]] = []
+        self._down_last_release: dict[int, int] = {}
+        self._seq = 0
+        self._last_uplink_ms = -(10**9)
+        self._sup_state_seen = self.supervisor.state
+        self._stats_window = [0, 0, 0, 0]  # up, up_lost, down, down_lost in this window
+        self.pending_link_stats: dict[str, float] | None = None
+        self.rssi_dbm = 40
+        self.estop_at_ms: int | None = None
+
+    def reboot(self) -> None:
+        """Power cycle: flight state, battery and the drone's own params go back to boot."""
+        with self._lock:
+            self._build()
+            self.log.reset()
+            for i, p in enumerate(self.params.toc.params):
+                if p.group != "sim" and p.value != p.default and not p.readonly:
+                    p.value = p.default
+                    if p.on_set is not None:
+                        p.on_set(p.value)
+                    self._reply(PORT_PARAM, 3, self.params.value_updated(i))
+            self.modes.__init__()  # type: ignore[misc]
+            self._console("SYS: reboot (simulated power cycle)\n")
+
+    # -- public sim-only API -------------------------------------------------------------
+    @property
+    def now_s(self) -> float:
+        return self.now_ms / 1000.0
+
+    def truth(self) -> TruthState:
+        """Ground truth (never seen by the onboard estimator)."""
+        with self._lock:
+            return self.physics.truth()
+
+    def supervisor_bits(self) -> int:
+        p = self.planner
+        return self.supervisor.bitfield(
+            hl_active=p.state in (pl.FLYING, pl.LANDING),
+            hl_finished=p.finished,
+            hl_disabled=p.state == pl.DISABLED,
+        )
+
+    @property
+    def link_connected(self) -> bool:
+        return self.now_ms - self._last_uplink_ms < 1000
+
+    def set_param(self, name: str, value: float) -> None:
+        """Change a param from the simulator side; connected clients get VALUE_UPDATED."""
+        with self._lock:
+            index = self._param_index[name]
+            self.params._apply(index, value)
+            self._reply(PORT_PARAM, 3, self.params.value_updated(index))
+
+    def get_param(self, name: str) -> float:
+        return self.params.toc.params[self._param_index[name]].value
+
+    def set_scene_value(self, key: str, value: float) -> None:
+        s = self.scene
+        if key == "wall_x":
+            s = replace(s, wall_x_m=None if value < 0 else float(value))
+        elif key in ("mu_static", "mu_kinetic"):
+            fr = s.friction
+            mu_s = value if key == "mu_static" else fr.mu_static
+            mu_k = value if key == "mu_kinetic" else fr.mu_kinetic
+            s = replace(s, friction=FrictionProfile(f"mu={mu_s:g}", max(0.0, mu_s), max(0.0, mu_k)))
+        elif key in ("wind_x", "wind_y", "wind_z"):
+            mean = list(s.wind.mean_mps)
+            mean["xyz".index(key[-1])] = float(value)
+            s = replace(s, wind=replace(s.wind, mean_mps=(mean[0], mean[1], mean[2])))
+        elif key == "gust":
+            s = replace(s, wind=Wind(s.wind.mean_mps, max(0.0, float(value)), s.wind.gust_tau_s))
+        self.scene = s
+        self.physics.scene = s
+        self.physics.wind_mean = s.wind.mean_mps
+
+    def blackout(self, duration_s: float) -> None:
+        """Kill the link in both directions for ``duration_s`` of simulation time."""
+        self.faults.blackout_until_s = self.now_s + duration_s
+
+    # -- param hooks ---------------------------------------------------------------------
+    def on_reset_estimation(self, value: float) -> None:
+        if value:
+            gp = self.get_param
+            self.estimator.reset(
+                gp("kalman.initialX"),
+                gp("kalman.initialY"),
+                gp("kalman.initialZ"),
+                gp("kalman.initialYaw"),
+            )
+            self.est = self.estimator.output()
+
+    def on_stabilizer_stop(self, value: float) -> None:
+        if value:
+            self._emergency_stop("stabilizer.stop param")
+
+    def on_controller_select(self, value: float) -> None:
+        """Only the PID controller (1) is emulated; other choices fall back to it."""
+
+    def on_reboot(self, value: float) -> None:
+        if value:
+            self.params.toc.params[self._param_index["sim.reboot"]].value = 0
+            self.reboot()
+
+    # -- link: host -> vehicle -----------------------------------------------------------
+    def attach_link(self) -> Downlink:
+        """A new client takes the link; the previous one (if any) is cut off."""
+        with self._lock:
+            if self.downlink is not None:
+                self.downlink.close()
+            self.downlink = Downlink()
+            return self.downlink
+
+    def detach_link(self, downlink: Downlink) -> None:
+        with self._lock:
+            downlink.close()
+            if self.downlink is downlink:
+                self.downlink = None
+
+    def _blacked_out(self) -> bool:
+        return self.now_s < self.faults.blackout_until_s
+
+    def host_packet(self, hdr: int, data: bytes) -> None:
+        """One CRTP packet from the host (any thread)."""
+        with self._lock:
+            self.counters.up_packets += 1
+            self._stats_window[0] += 1
+            if self._blacked_out():
+                self.counters.up_lost += 1
+                self._stats_window[1] += 1
+                return
+            self._last_uplink_ms = self.now_ms
+            if (hdr & 0xF3) == 0xF3:
+                return  # null packet
+            port = (hdr >> 4) & 0x0F
+            channel = hdr & 0x03
+            data = bytes(data)
+            stream = port == PORT_COMMANDER or (port == PORT_GENERIC and channel == 0)
+            if stream:
+                f = self.faults
+                if f.uplink_loss and self._rng_up.random() < f.uplink_loss:
+                    self.counters.up_lost += 1
+                    self._stats_window[1] += 1
+                    return
+                delay = self._delay_ms(self._rng_up)
+                if delay:
+                    self._seq += 1
+                    heapq.heappush(
+                        self._up_delayed, (self.now_ms + delay, self._seq, port, channel, data)
+                    )
+                    return
+            self._dispatch(port, channel, data)
+
+    def _delay_ms(self, rng: random.Random) -> int:
+        f = self.faults
+        if not f.latency_ms and not f.jitter_ms:
+            return 0
+        d = f.latency_ms + (rng.random() * f.jitter_ms if f.jitter_ms else 0.0)
+        return round(d)
+
+    def _ignored(self) -> None:
+        self.counters.ignored += 1
+
+    def _dispatch(self, port: int, ch: int, data: bytes) -> None:
+        try:
+            handler = self._handlers.get(port)
+            if handler is None or not handler(self, ch, data):
+                self._ignored()
+        except (struct.error, IndexError, ValueError, OverflowError):
+            self._ignored()
+
+    # each handler returns True if it understood the packet
+    def _on_link(self, ch: int, data: bytes) -> bool:
+        if ch == 0:
+            self._stream(PORT_LINK, 0, data)
+            return True
+        if ch == 1:
+            self._reply(PORT_LINK, 1, SOURCE_REPLY)
+            return True
+        return ch == 2
+
+    def _on_platform(self, ch: int, data: bytes) -> bool:
+        if not data:
+            return False
+        if ch == 1:
+            if data[0] == 0:
+                self._reply(PORT_PLATFORM, 1, struct.pack("<Bi", 0, PROTOCOL_VERSION))
+            elif data[0] == 1:
+                self._reply(PORT_PLATFORM, 1, b"\x01" + FIRMWARE_TAG)
+            elif data[0] == 2:
+                self._reply(PORT_PLATFORM, 1, b"\x02" + DEVICE_TYPE)
+            else:
+                return False
+            return True
+        if ch == 0:
+            cmd = data[0]
+            if cmd == 0 and len(data) >= 2:
+                self._reply(PORT_PLATFORM, 0, data[:2])
+            elif cmd == 1 and len(data) >= 2:
+                self._reply(PORT_PLATFORM, 0, bytes([1, 1, 1]))
+            elif cmd == 2:
+                ok = self.supervisor.crash_recovery()
+                self._reply(PORT_PLATFORM, 0, bytes([2, int(ok), int(ok)]))
+            elif cmd == 3:
+                self._reply(PORT_PLATFORM, 0, b"")
+            else:
+                return False
+            return True
+        return False
+
+    def _on_mem(self, ch: int, data: bytes) -> bool:
+        if ch == 0 and data and data[0] == 1:
+            self._reply(PORT_MEM, 0, bytes([1, 0]))
+            return True
+        return False
+
+    def _on_log(self, ch: int, data: bytes) -> bool:
+        if ch == 0:
+            reply = self.log.toc_request(data)
+        elif ch == 1:
+            reply = self.log.control(data, self.now_ms)
+        else:
+            return False
+        if reply is None:
+            return False
+        self._reply(PORT_LOG, ch, reply)
+        return True
+
+    def _on_param(self, ch: int, data: bytes) -> bool:
+        if ch == 0:
+            reply = self.params.toc_request(data)
+        elif ch == 1:
+            reply = self.params.read(data)
+        elif ch == 2:
+            reply, _ = self.params.write(data)
+        else:
+            reply, _ = self.params.misc(data)
+        if reply is None:
+            return False
+        self._reply(PORT_PARAM, ch, reply)
+        return True
+
+    def _on_commander(self, ch: int, data: bytes) -> bool:
+        if ch != 0:
+            return False
+        sp = self.rpyt.decode(data, self.now_ms)
+        if sp is None:
+            return False
+        self._accept_crtp_setpoint(sp)
+        return True
+
+    def _on_generic(self, ch: int, data: bytes) -> bool:
+        if ch == 0:
+            sp = decode_generic(data, self.now_ms)
+            if sp is None:
+                return False
+            self._accept_crtp_setpoint(sp)
+            return True
+        if ch == 1 and data and data[0] == 0:  # notify setpoint stop
+            if self.priority == PRIORITY_CRTP:
+                self.priority = PRIORITY_HIGHLEVEL
+            return True
+        return False
+
+    def _accept_crtp_setpoint(self, sp: Setpoint) -> None:
+        self.counters.setpoints += 1
+        if self.supervisor.state == sv.LOCKED:
+            return
+        self.planner.stop()
+        self.priority = PRIORITY_CRTP
+        self.active_setpoint = sp
+
+    def _on_hl(self, ch: int, data: bytes) -> bool:
+        if ch != 0 or not data:
+            return False
+        cmd = data[0]
+        t = self.now_s
+        result = 0
+        est = self.est
+        if cmd in (7, 8):  # TAKEOFF_2 / LAND_2
+            _, _mask, height, yaw, use_current, duration = struct.unpack_from("<BBff?f", data)
+            if not all(math.isfinite(v) for v in (height, yaw, duration)) or duration <= 0:
+                return False
+            target_yaw = est.yaw if use_current else yaw
+            if cmd == 7:
+                result = self.planner.takeoff(
+                    (est.x, est.y, est.z), est.yaw, height, target_yaw, duration, t
+                )
+            else:
+                result = self.planner.land(height, target_yaw, duration, t)
+        elif cmd == 3:
+            self.planner.stop()
+        elif cmd in (12, 4):  # GO_TO_2 / GO_TO
+            if cmd == 12:
+                _, _mask, rel, linear, x, y, z, yaw, duration = struct.unpack_from(
+                    "<BBBBfffff", data
+                )
+            else:
+                _, _mask, rel, x, y, z, yaw, duration = struct.unpack_from("<BBBfffff", data)
+                linear = 0
+            if not all(math.isfinite(v) for v in (x, y, z, yaw, duration)) or duration <= 0:
+                return False
+            result = self.planner.go_to((x, y, z), yaw, duration, t, bool(rel), bool(linear))
+        elif cmd == 0:
+            pass  # SET_GROUP_MASK: deprecated, accepted
+        else:
+            result = 8  # ENOEXEC: trajectories and spirals are not emulated
+        self._reply(PORT_HL, 0, bytes([cmd, 0, 0, result]))
+        return True
+
+    def _on_supervisor(self, ch: int, data: bytes) -> bool:
+        if not data:
+            return False
+        cmd = data[0]
+        if ch == 0:
+            if cmd == 0x0C:
+                self._reply(PORT_SUPERVISOR, 0, struct.pack("<BH", 0x8C, self.supervisor_bits()))
+                return True
+            if 0x01 <= cmd <= 0x0B:
+                bit = (self.supervisor_bits() >> (cmd - 1)) & 1
+                self._reply(PORT_SUPERVISOR, 0, bytes([cmd | 0x80, bit]))
+                return True
+            return False
+        if ch == 1:
+            if cmd == 0x01 and len(data) >= 2:
+                ok = self.supervisor.state != sv.LOCKED
+                self._reply(PORT_SUPERVISOR, 1, bytes([0x81, int(ok), int(ok)]))
+            elif cmd == 0x02:
+                ok = self.supervisor.crash_recovery()
+                self._reply(PORT_SUPERVISOR, 1, bytes([0x82, int(ok), int(ok)]))
+            elif cmd == 0x03:
+                self._emergency_stop("emergency stop request")
+            elif cmd == 0x04:
+                self.supervisor.feed_estop_watchdog(self.now_ms)
+            else:
+                return False
+            return True
+        return False
+
+    def _on_localization(self, ch: int, data: bytes) -> bool:
+        if ch == 1 and data:
+            if data[0] == 0x03:
+                self._emergency_stop("emergency stop request (legacy)")
+                return True
+            if data[0] == 0x04:
+                self.supervisor.feed_estop_watchdog(self.now_ms)
+                return True
+        return ch == 0 or ch == 1  # external position etc.: accepted, not used
+
+    _handlers: ClassVar[dict[int, Callable[[SimVehicle, int, bytes], bool]]] = {
+        PORT_LINK: _on_link,
+        PORT_PLATFORM: _on_platform,
+        PORT_MEM: _on_mem,
+        PORT_LOG: _on_log,
+        PORT_PARAM: _on_param,
+        PORT_COMMANDER: _on_commander,
+        PORT_GENERIC: _on_generic,
+        PORT_HL: _on_hl,
+        PORT_SUPERVISOR: _on_supervisor,
+        PORT_LOCALIZATION: _on_localization,
+    }
+
+    def _emergency_stop(self, reason: str) -> None:
+        """Motors off from the next physics step and locked until reboot."""
+        self.supervisor.emergency_stop(reason)
+        self.motor_cmd = [0, 0, 0, 0]
+        self._force_req = (0.0, 0.0, 0.0, 0.0)
+        self.planner.stop()
+        if self.estop_at_ms is None:
+            self.estop_at_ms = self.now_ms
+
+    # -- link: vehicle -> host -----------------------------------------------------------
+    def _reply(self, port: int, ch: int, data: bytes) -> None:
+        """Request/reply traffic: reliable (link-layer retries), immediate."""
+        dl = self.downlink
+        if dl is None or self._blacked_out():
+            return
+        self.counters.down_packets += 1
+        dl.put(header(port, ch), data)
+
+    def _stream(self, port: int, ch: int, data: bytes) -> None:
+        """Stream traffic: subject to downlink loss and latency."""
+        dl = self.downlink
+        if dl is None:
+            return
+        self.counters.down_packets += 1
+        self._stats_window[2] += 1
+        if self._blacked_out() or (
+            self.faults.downlink_loss and self._rng_down.random() < self.faults.downlink_loss
+        ):
+            self.counters.down_lost += 1
+            self._stats_window[3] += 1
+            return
+        delay = self._delay_ms(self._rng_down)
+        if delay:
+            hdr = header(port, ch)
+            release = max(self.now_ms + delay, self._down_last_release.get(hdr, 0))
+            self._down_last_release[hdr] = release
+            self._seq += 1
+            heapq.heappush(self._down_delayed, (release, self._seq, hdr, data))
+            return
+        dl.put(header(port, ch), data)
+
+    def _console(self, text: str) -> None:
+        self.console_lines.append(text)
+        raw = text.encode()
+        for i in range(0, len(raw), 30):
+            self._stream(PORT_CONSOLE, 0, raw[i : i + 30])
+
+    # -- time ----------------------------------------------------------------------------
+    def advance(self, seconds: float, sync: bool = True) -> None:
+        """Lockstep: run the vehicle for ``seconds`` of simulated time.
+
+        With ``sync`` the call returns only once the host has consumed every packet the
+        vehicle sent (its callbacks have run), which makes closed loops deterministic.
+        """
+        self._frac_ms += seconds * 1000.0
+        n = int(self._frac_ms + 1e-9)
+        self._frac_ms -= n
+        with self._lock:
+            for _ in range(n):
+                self._tick()
+            dl = self.downlink
+        if sync and dl is not None:
+            dl.wait_drained()
+
+    def run_until(self, t_s: float, sync: bool = True) -> None:
+        self.advance(max(0.0, t_s - self.now_s), sync)
+
+    def start_realtime(self) -> None:
+        """Run ticks on a thread, paced to wall time × ``speed``."""
+        with self._lock:
+            if self._running or self.config.lockstep:
+                return
+            self._running = True
+            self._runner = threading.Thread(
+                target=self._realtime_loop, name=f"sim-{self.vehicle_id}", daemon=True
+            )
+            self._runner.start()
+
+    def stop_realtime(self) -> None:
+        with self._lock:
+            self._running = False
+            runner = self._runner
+            self._runner = None
+        if runner is not None and runner is not threading.current_thread():
+            runner.join(timeout=2.0)
+
+    @property
+    def realtime(self) -> bool:
+        return self._running
+
+    def _realtime_loop(self) -> None:
+        speed = self.config.speed
+        t0 = time.perf_counter()
+        sim0 = self.now_ms
+        while self._running:
+            target = sim0 + int((time.perf_counter() - t0) * 1000.0 * speed)
+            behind = target - self.now_ms
+            if behind > 100:  # could not keep up: re-anchor, count it, never burst
+                self.realtime_overruns += 1
+                t0 = time.perf_counter()
+                sim0 = self.now_ms
+                behind = 10
+            if behind > 0:
+                with self._lock:
+                    for _ in range(behind):
+                        self._tick()
+            time.sleep(0.001)
+
+    # -- the 1 kHz stabilizer tick -------------------------------------------------------
+    def _tick(self) -> None:
+        t = self.now_ms + 1
+        self.now_ms = t
+        if self._up_delayed and self._up_delayed[0][0] <= t:
+            while self._up_delayed and self._up_delayed[0][0] <= t:
+                _, _, port, ch, data = heapq.heappop(self._up_delayed)
+                self._dispatch(port, ch, data)
+        if t % 10 == 0:
+            self._loop_100hz(t)
+            if t % 25 == 0:
+                self._measure_zrange()
+            if t % 100 == 0:
+                self._loop_10hz()
+        elif t % 25 == 0:
+            self._measure_zrange()
+        if t % 2 == 0:
+            self._loop_500hz()
+        ph = self.physics
+        fr = self._force_req
+        if ph.wall_normal > 0.0:
+            ph.step(0.0005, fr[0], fr[1], fr[2], fr[3])
+            ph.step(0.0005, fr[0], fr[1], fr[2], fr[3])
+        else:
+            ph.step(0.001, fr[0], fr[1], fr[2], fr[3])
+        if t >= self.log.next_due_ms:
+            for payload in self.log.due(t):
+                self._stream(PORT_LOG, 2, payload)
+        if self._down_delayed and self._down_delayed[0][0] <= t and self.downlink is not None:
+            dl = self.downlink
+            while self._down_delayed and self._down_delayed[0][0] <= t:
+                _, _, hdr, data = heapq.heappop(self._down_delayed)
+                dl.put(hdr, data)
+
+    def _loop_500hz(self) -> None:
+        ph = self.physics
+        acc, gyro = self.imu.measure(ph.sf_body, (ph.wx, ph.wy, ph.wz), self._rng_sensors)
+        self.acc_g = acc
+        self.gyro_dps = gyro
+        s = self._imu_sum
+        s[0] += gyro[0]
+        s[1] += gyro[1]
+        s[2] += gyro[2]
+        s[3] += acc[0]
+        s[4] += acc[1]
+        s[5] += acc[2]
+        self._imu_n += 1
+        if not self.supervisor.motors_allowed:
+            if self._force_req[0] or self.motor_cmd[0] or self.motor_cmd[1]:
+                self.motor_cmd = [0, 0, 0, 0]
+                self._force_req = (0.0, 0.0, 0.0, 0.0)
+            return
+        roll, pitch, yaw = self.estimator.attitude_rad()
+        ctl = self.controller
+        ctl.attitude_update(self.active_setpoint, (roll * DEG, -pitch * DEG, yaw * DEG), gyro)
+        m = legacy_mixer(ctl.out_thrust, ctl.out_roll, ctl.out_pitch, ctl.out_yaw)
+        self.motor_cmd = [int(m[0]), int(m[1]), int(m[2]), int(m[3])]
+        prof = self.profile
+        k = prof.thrust_max_per_motor_n / 65535.0
+        fmin = prof.thrust_min_per_motor_n
+        favail = self._f_avail
+        sc = self._motor_scale
+        out = []
+        for i in range(4):
+            fi = m[i] * k
+            if fi < fmin:
+                fi = 0.0
+            elif fi > favail:
+                fi = favail
+            out.append(fi * sc[i])
+        self._force_req = (out[0], out[1], out[2], out[3])
+
+    _motor_scale: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+
+    def _loop_100hz(self, t: int) -> None:
+        ph = self.physics
+        n = self._imu_n or 1
+        s = self._imu_sum
+        gyro_mean = (s[0] / n, s[1] / n, s[2] / n)
+        acc_mean = (s[3] / n, s[4] / n, s[5] / n)
+        self._imu_sum = [0.0] * 6
+        self._imu_n = 0
+        est = self.estimator
+        est.predict(gyro_mean, acc_mean, 0.01)
+        # flow deck
+        R = ph.rotation()
+        height, wall_hit = down_ray_hits_m(ph.px, ph.py, ph.pz, R, self.scene.wall_x_m)
+        vx, vy, vz = ph.vx, ph.vy, ph.vz
+        v_body = (
+            R[0] * vx + R[3] * vy + R[6] * vz,
+            R[1] * vx + R[4] * vy + R[7] * vz,
+            R[2] * vx + R[5] * vy + R[8] * vz,
+        )
+        flow = self.flow_sensor.measure(
+            v_body,
+            (ph.wx, ph.wy, ph.wz),
+            height,
+            R,
+            0.01,
+            self._rng_sensors,
+            self.faults.flow_dropout or self.flow_disabled,
+            wall_hit,
+        )
+        self.flow = flow
+        if flow[3] == 0xB0:
+            if abs(flow[0]) >= 100 or abs(flow[1]) >= 100:
+                self.flow_outliers += 1
+            else:
+                est.update_flow(flow[0], flow[1], 0.01, gyro_mean)
+        self.est = est.output()
+        # battery and thrust limit
+        f = self.faults
+        bat = self.battery
+        bat.step(ph.f[0] + ph.f[1] + ph.f[2] + ph.f[3], 0.01, f.battery_sag_v)
+        v = bat.vbat_v
+        a0, a1, a2, a3 = self.profile.motor_cubic
+        self._f_avail = max(0.0, a0 + a1 * v + a2 * v * v + a3 * v * v * v) if v >= 2.0 else 0.0
+        self.pm_state = bat.pm_state(
+            self.get_param("pm.lowVoltage"), self.get_param("pm.criticalLowVoltage"), t / 1000.0
+        )
+        self._motor_scale = f.motor_scales()
+        ph.update_gusts(0.01)
+        # commander: the high-level planner feeds setpoints unless the host has priority
+        if self.priority <= PRIORITY_HIGHLEVEL:
+            goal = self.planner.evaluate(t / 1000.0)
+            if goal is None:
+                sp = null_setpoint(t, PRIORITY_HIGHLEVEL)
+            else:
+                pos, vel, acc = goal
+                sp = Setpoint(
+                    mode_x=ABS,
+                    mode_y=ABS,
+                    mode_z=ABS,
+                    mode_yaw=ABS,
+                    x=pos[0],
+                    y=pos[1],
+                    z=pos[2],
+                    vx=vel[0],
+                    vy=vel[1],
+                    vz=vel[2],
+                    ax=acc[0],
+                    ay=acc[1],
+                    az=acc[2],
+                    yaw_deg=pos[3] * DEG,
+                    timestamp_ms=t,
+                    priority=PRIORITY_HIGHLEVEL,
+                )
+            self.priority = PRIORITY_HIGHLEVEL
+            self.active_setpoint = sp
+        sp = self.active_setpoint
+        age = t - sp.timestamp_ms
+        acc = acc_mean
+        sup = self.supervisor
+        sup.update(
+            t,
+            age,
+            max(self.motor_cmd),
+            acc[2],
+            math.sqrt(acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]),
+        )
+        if sup.state != self._sup_state_seen:
+            self._on_supervisor_change(self._sup_state_seen, sup.state)
+            self._sup_state_seen = sup.state
+        if self.priority == PRIORITY_CRTP and age > sv.WDT_SHUTDOWN_MS:
+            self.priority = PRIORITY_DISABLE
+            self.rpyt.thrust_locked = True
+        if sup.level_out:
+            sp = replace(
+                sp,
+                mode_x=DISABLE,
+                mode_y=DISABLE,
+                mode_roll=ABS,
+                mode_pitch=ABS,
+                roll_deg=0.0,
+                pitch_deg=0.0,
+                mode_yaw=VELOCITY,
+                yaw_rate_dps=0.0,
+            )
+            self.active_setpoint = sp
+        if sup.motors_allowed:
+            e = self.est
+            self.controller.position_update(sp, (e.x, e.y, e.z), (e.vx, e.vy, e.vz), e.yaw * DEG)
+
+    def _on_supervisor_change(self, old: str, new: str) -> None:
+        if new == sv.LOCKED:
+            self.motor_cmd = [0, 0, 0, 0]
+            self._force_req = (0.0, 0.0, 0.0, 0.0)
+            self.planner.stop()
+            self.priority = PRIORITY_DISABLE
+            self.rpyt.thrust_locked = True
+            self._console(f"SUP: locked: {self.supervisor.lock_reason}\n")
+        elif new == sv.CRASHED:
+            self._console("SUP: crashed (tumbled), motors stopped\n")
+        elif new == sv.WARNING_LEVEL_OUT:
+            self._console("SUP: no setpoint for 0.5 s, levelling out\n")
+        elif new == sv.LANDED:
+            self._console("SUP: landed\n")
+
+    def _measure_zrange(self) -> None:
+        ph = self.physics
+        z = self.zranger.measure(
+            ph.px,
+            ph.py,
+            ph.pz,
+            ph.rotation(),
+            self.scene.wall_x_m,
+            self._rng_sensors,
+            self.faults.tof_dropout,
+        )
+        self.zrange_mm = z
+        if z < 5000:
+            self.estimator.update_tof(z)
+
+    def _loop_10hz(self) -> None:
+        ph = self.physics
+        self.ranges_mm = list(
+            self.multiranger.measure(
+                ph.px,
+                ph.py,
+                ph.pz,
+                ph.rotation(),
+                self.scene.wall_x_m,
+                self._rng_sensors,
+                self.faults.tof_dropout,
+            )
+        )
+        w = self._stats_window
+        up, up_lost, down, down_lost = w
+        total = up + down
+        quality = 100.0 if total == 0 else 100.0 * (1.0 - (up_lost + down_lost) / total)
+        if self._blacked_out():
+            quality = 0.0
+        self.rssi_dbm = 40 + int(self._rng_side.random() * 4)
+        self.pending_link_stats = {
+            "link_quality": quality,
+            "uplink_rssi": float(self.rssi_dbm),
+            "uplink_rate": (up - up_lost) * 10.0,
+            "downlink_rate": (down - down_lost) * 10.0,
+        }
+        self._stats_window = [0, 0, 0, 0]
