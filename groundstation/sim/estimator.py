@@ -56,6 +56,12 @@ _FLOW_MIN_R22 = 0.1
 """Below this R22 the inverse flow model divides by ~0: skip, like the ToF update."""
 _ACC_GATE_LO_G2 = 0.9 * 0.9
 _ACC_GATE_HI_G2 = 1.1 * 1.1
+_CALIB_SAMPLES = 100
+"""Boot gyro calibration window: 100 predicts = 1 s of 100 Hz mean samples."""
+_CALIB_MAX_VAR_DPS2 = 0.01
+"""Still if each axis of the 100 Hz mean gyro varies by less than 0.1 deg/s (std)."""
+_CALIB_MAX_BIAS_DPS = 2.0
+"""A BMI088 offset is well below this; a larger mean means a slow turn, not a bias."""
 _MAX_COVARIANCE = 99.0
 """Cap on every variance, just below the firmware's MAX_COVARIANCE of 100."""
 
@@ -145,7 +151,10 @@ class OnboardEstimator:
     __slots__ = (
         "_acc_world_g",
         "_bias_rad_s",
+        "_calib",
+        "_align_pending",
         "_flow_tilt_gain",
+        "_inv_acc_fade_g",
         "_kx",
         "_ky",
         "_kz",
@@ -165,6 +174,7 @@ class OnboardEstimator:
         proc_noise_acc_xy_mps2: float = 0.5,
         proc_noise_acc_z_mps2: float = 1.0,
         flow_tilt_gain_per_s: float = 0.5,
+        acc_fade_mps2: float = 0.3,
     ) -> None:
         """Gains: tilt correction Kp (rad/s per rad), its integral Ki (1/s^2), and the
         white-acceleration process noise std per axis (m/s^2; firmware: 0.5 xy, 1.0 z).
@@ -172,10 +182,14 @@ class OnboardEstimator:
         self._tilt_gain = tilt_gain_rad_s_per_rad
         self._tilt_int_gain = tilt_integral_gain_per_s2
         self._flow_tilt_gain = flow_tilt_gain_per_s
+        self._inv_acc_fade_g = GRAVITY_MPS2 / acc_fade_mps2
+        self._align_pending = True
         self._q_xy = proc_noise_acc_xy_mps2 * proc_noise_acc_xy_mps2
         self._q_z = proc_noise_acc_z_mps2 * proc_noise_acc_z_mps2
         self._q: list[float] = [1.0, 0.0, 0.0, 0.0]
         self._bias_rad_s: list[float] = [0.0, 0.0, 0.0]
+        # Running sums for the boot gyro calibration; None once the bias is found.
+        self._calib: list[float] | None = [0.0] * 7
         self._kx: list[float] = []
         self._ky: list[float] = []
         self._kz: list[float] = []
@@ -198,6 +212,27 @@ class OnboardEstimator:
         self._ky = [y, 0.0, 0.01, 0.0, 1e-4]
         self._kz = [z, 0.0, 1.0, 0.0, 1e-4]
         self._acc_world_g = (0.0, 0.0, 0.0)
+        self._align_pending = True
+        self._refresh_attitude()
+
+    def _align_to_gravity(self, ux: float, uy: float, uz: float) -> None:
+        """Set roll/pitch so the unit specific force (body) maps to world up; keep yaw."""
+        self._align_pending = False
+        yaw = self._rpy[2]
+        roll = math.atan2(uy, uz)
+        pitch = math.atan2(-ux, math.sqrt(uy * uy + uz * uz))
+        cr = math.cos(0.5 * roll)
+        sr = math.sin(0.5 * roll)
+        cp = math.cos(0.5 * pitch)
+        sp = math.sin(0.5 * pitch)
+        cy = math.cos(0.5 * yaw)
+        sy = math.sin(0.5 * yaw)
+        self._q = [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
         self._refresh_attitude()
 
     def _refresh_attitude(self) -> None:
@@ -237,37 +272,88 @@ class OnboardEstimator:
             math.atan2(r[3], r[0]),
         )
 
+    def _calibrate_gyro(self, gyro_dps: Vec3, acc_ok: bool) -> None:
+        """Boot-time gyro bias calibration, like the firmware's processGyroBias.
+
+        Accumulates 1 s of samples; if the drone was still (low variance, small mean,
+        |acc| near 1 g) the mean becomes the bias of all three axes, once. Otherwise the
+        window restarts. Until then the tilt-correction integral is the only bias
+        estimate.
+        """
+        c = self._calib
+        assert c is not None
+        if not acc_ok:
+            c[:] = [0.0] * 7
+            return
+        gx, gy, gz = gyro_dps
+        c[0] += 1.0
+        c[1] += gx
+        c[2] += gy
+        c[3] += gz
+        c[4] += gx * gx
+        c[5] += gy * gy
+        c[6] += gz * gz
+        if c[0] < _CALIB_SAMPLES:
+            return
+        n = c[0]
+        means = (c[1] / n, c[2] / n, c[3] / n)
+        still = all(
+            c[4 + i] / n - means[i] * means[i] < _CALIB_MAX_VAR_DPS2
+            and abs(means[i]) < _CALIB_MAX_BIAS_DPS
+            for i in range(3)
+        )
+        if still:
+            self._bias_rad_s = [m * _DEG_TO_RAD for m in means]
+            self._calib = None
+        else:
+            c[:] = [0.0] * 7
+
     def predict(self, gyro_dps: Vec3, acc_g: Vec3, dt_s: float) -> None:
         """Propagate attitude with the gyro and p/v with the rotated accelerometer.
 
         Inputs are the mean IMU over the last dt (deg/s and g, body frame).
         """
+        ax, ay, az = acc_g
+        n2 = ax * ax + ay * ay + az * az
+        if self._calib is not None:
+            self._calibrate_gyro(gyro_dps, _ACC_GATE_LO_G2 < n2 < _ACC_GATE_HI_G2)
         bias = self._bias_rad_s
         wx = gyro_dps[0] * _DEG_TO_RAD - bias[0]
         wy = gyro_dps[1] * _DEG_TO_RAD - bias[1]
         wz = gyro_dps[2] * _DEG_TO_RAD - bias[2]
-        ax, ay, az = acc_g
         r = self._rot
-        n2 = ax * ax + ay * ay + az * az
         if _ACC_GATE_LO_G2 < n2 < _ACC_GATE_HI_G2:
-            # Error between measured "up" (specific force at rest) and estimated world-up
-            # in body axes (third row of R); Mahony's e = a x v.
             inv_n = 1.0 / math.sqrt(n2)
             ux = ax * inv_n
             uy = ay * inv_n
             uz = az * inv_n
-            vx, vy, vz = r[6], r[7], r[8]
-            ex = uy * vz - uz * vy
-            ey = uz * vx - ux * vz
-            ez = ux * vy - uy * vx
-            ki_dt = self._tilt_int_gain * dt_s
-            bias[0] -= ki_dt * ex
-            bias[1] -= ki_dt * ey
-            bias[2] -= ki_dt * ez
-            kp = self._tilt_gain
-            wx += kp * ex
-            wy += kp * ey
-            wz += kp * ez
+            if self._align_pending:
+                # Coarse alignment: the first IMU sample after a reset (taken at rest,
+                # as cflib's reset_estimator is) sets roll and pitch from gravity.
+                self._align_to_gravity(ux, uy, uz)
+                r = self._rot
+            # The accelerometer only shows gravity when unaccelerated. The horizontal
+            # part of the rotated specific force is the estimated linear acceleration
+            # (or tilt error); fade the correction out as it grows so that a sustained
+            # manoeuvre does not drag the attitude toward "level".
+            hx_g = r[0] * ux + r[1] * uy + r[2] * uz
+            hy_g = r[3] * ux + r[4] * uy + r[5] * uz
+            weight = 1.0 - math.sqrt(hx_g * hx_g + hy_g * hy_g) * self._inv_acc_fade_g
+            if weight > 0.0:
+                # Error between measured "up" (specific force at rest) and estimated
+                # world-up in body axes (third row of R); Mahony's e = a x v.
+                vx, vy, vz = r[6], r[7], r[8]
+                ex = (uy * vz - uz * vy) * weight
+                ey = (uz * vx - ux * vz) * weight
+                ez = (ux * vy - uy * vx) * weight
+                ki_dt = self._tilt_int_gain * dt_s
+                bias[0] -= ki_dt * ex
+                bias[1] -= ki_dt * ey
+                bias[2] -= ki_dt * ez
+                kp = self._tilt_gain
+                wx += kp * ex
+                wy += kp * ey
+                wz += kp * ez
         # Exact quaternion increment for a constant body rate over dt: q <- q * dq.
         rate = math.sqrt(wx * wx + wy * wy + wz * wz)
         half_angle = 0.5 * rate * dt_s

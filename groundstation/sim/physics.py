@@ -27,6 +27,7 @@ from groundstation.sim.scene import Scene
 
 G_MPS2 = 9.81
 FLOOR_FRICTION = 0.8
+REST_THRUST_FRACTION = 0.3
 
 
 @dataclass
@@ -293,9 +294,11 @@ class RigidBodyPhysics:
         wy += dwy * dt
         wz += dwz * dt
 
-        resting = on_floor and thrust < m * G_MPS2 * 0.9
+        resting = on_floor and thrust < m * G_MPS2 * REST_THRUST_FRACTION
         if resting:
-            # standing on the gear: no tipping over, the attitude settles level
+            # standing on the gear with the motors near idle: the attitude settles level.
+            # With more thrust the body may pivot on its legs (and take off tilted), as a
+            # real Crazyflie does when its controller asks for a tilt on the ground.
             yaw = math.atan2(r10, r00)
             qw, qx, qy, qz = math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)
             wx = wy = 0.0

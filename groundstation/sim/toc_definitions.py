@@ -228,6 +228,8 @@ def build_params(v: SimVehicle) -> list[ParamVar]:
             0,
             on_set=lambda x: setattr(v.modes, "stab_mode_yaw", int(x)),
         ),
+        P("posCtlPid", "thrustBase", P_UINT16, 36000,
+          on_set=lambda x: setattr(v.controller, "thrust_base", float(x))),
         P("hlCommander", "vtoff", P_FLOAT, 0.5),
         P("hlCommander", "vland", P_FLOAT, 0.2),
         P("hlCommander", "groupmask", P_UINT8, 0),

@@ -54,6 +54,8 @@ from groundstation.sim.sensors import (
 from groundstation.sim.toc_definitions import build_log_vars, build_params
 
 PROTOCOL_VERSION = 12
+HL_SIZES = {0: 2, 3: 2, 4: 23, 5: 9, 6: 9, 7: 15, 8: 15, 11: 24, 12: 24, 13: 10}
+"""Exact payload size of each high-level commander command (cflib's struct formats)."""
 FIRMWARE_TAG = b"2025.02"
 DEVICE_TYPE = b"Crazyflie 2.1"
 SOURCE_REPLY = b"Bitcraze Crazyflie".ljust(30, b"\0")
@@ -404,7 +406,7 @@ class SimVehicle:
                 return False
             self._accept_crtp_setpoint(sp)
             return True
-        if ch == 1 and data and data[0] == 0:  # notify setpoint stop
+        if ch == 1 and len(data) == 5 and data[0] == 0:  # notify setpoint stop
             if self.priority == PRIORITY_CRTP:
                 self.priority = PRIORITY_HIGHLEVEL
             return True
@@ -425,6 +427,8 @@ class SimVehicle:
         t = self.now_s
         result = 0
         est = self.est
+        if len(data) != HL_SIZES.get(cmd, -1):
+            return False  # unknown command or wrong size: ignored
         if cmd in (7, 8):  # TAKEOFF_2 / LAND_2
             _, _mask, height, yaw, use_current, duration = struct.unpack_from("<BBff?f", data)
             if not all(math.isfinite(v) for v in (height, yaw, duration)) or duration <= 0:
@@ -452,7 +456,7 @@ class SimVehicle:
         elif cmd == 0:
             pass  # SET_GROUP_MASK: deprecated, accepted
         else:
-            result = 8  # ENOEXEC: trajectories and spirals are not emulated
+            result = 8  # ENOEXEC: trajectories and spirals are not emulated (yet)
         self._reply(PORT_HL, 0, bytes([cmd, 0, 0, result]))
         return True
 
@@ -461,7 +465,7 @@ class SimVehicle:
             return False
         cmd = data[0]
         if ch == 0:
-            if cmd == 0x0C:
+            if cmd == 0x0C and len(data) == 1:
                 self._reply(PORT_SUPERVISOR, 0, struct.pack("<BH", 0x8C, self.supervisor_bits()))
                 return True
             if 0x01 <= cmd <= 0x0B:
@@ -476,9 +480,9 @@ class SimVehicle:
             elif cmd == 0x02:
                 ok = self.supervisor.crash_recovery()
                 self._reply(PORT_SUPERVISOR, 1, bytes([0x82, int(ok), int(ok)]))
-            elif cmd == 0x03:
+            elif cmd == 0x03 and len(data) == 1:
                 self._emergency_stop("emergency stop request")
-            elif cmd == 0x04:
+            elif cmd == 0x04 and len(data) == 1:
                 self.supervisor.feed_estop_watchdog(self.now_ms)
             else:
                 return False
@@ -486,14 +490,14 @@ class SimVehicle:
         return False
 
     def _on_localization(self, ch: int, data: bytes) -> bool:
-        if ch == 1 and data:
+        if ch == 1 and len(data) == 1:
             if data[0] == 0x03:
                 self._emergency_stop("emergency stop request (legacy)")
                 return True
             if data[0] == 0x04:
                 self.supervisor.feed_estop_watchdog(self.now_ms)
                 return True
-        return ch == 0 or ch == 1  # external position etc.: accepted, not used
+        return False  # external position etc. is not used by this fake: ignored
 
     _handlers: ClassVar[dict[int, Callable[[SimVehicle, int, bytes], bool]]] = {
         PORT_LINK: _on_link,

@@ -14,6 +14,9 @@ from dataclasses import dataclass
 
 from groundstation.sim.firmware.setpoint import ABS, DISABLE, PRIORITY_CRTP, VELOCITY, Setpoint
 
+GENERIC_BODY_SIZES = {0: 0, 1: 16, 2: 16, 5: 16, 6: 28, 7: 16, 8: 16, 9: 16, 10: 16, 11: 15}
+"""Payload size after the type byte, per generic setpoint type (crtp_commander_generic.c)."""
+
 MIN_THRUST = 1000
 MAX_THRUST = 60000
 
@@ -39,7 +42,7 @@ class RpytDecoder:
         self.thrust_locked = True
 
     def decode(self, data: bytes, now_ms: int) -> Setpoint | None:
-        if len(data) < 14:
+        if len(data) != 14:
             return None
         roll, pitch, yaw, thrust = struct.unpack_from("<fffH", data)
         if not all(v == v and abs(v) != float("inf") for v in (roll, pitch, yaw)):
@@ -92,6 +95,8 @@ def decode_generic(data: bytes, now_ms: int) -> Setpoint | None:
         return None
     kind = data[0]
     body = data[1:]
+    if len(body) != GENERIC_BODY_SIZES.get(kind, -1):
+        return None  # the firmware asserts the exact size of every setpoint type
     sp = Setpoint(timestamp_ms=now_ms, priority=PRIORITY_CRTP)
     try:
         if kind == 0:  # STOP

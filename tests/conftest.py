@@ -1,0 +1,96 @@
+"""Shared fixtures: real cflib connected to the fake Crazyflie, in-process or over UDP."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import cflib.crtp
+import pytest
+from cflib.crazyflie import Crazyflie
+from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
+
+import groundstation.sim as gsim
+from groundstation.sim import registry
+
+_ids = itertools.count()
+
+if not any(cls.__name__ == "UdpDriver" for cls in cflib.crtp.CLASSES):
+    cflib.crtp.init_drivers()  # the stock drivers (udp:// among them); sim:// is already first
+
+
+def unique_uri(query: str = "") -> str:
+    """A sim:// URI naming a fresh vehicle, so tests never share state."""
+    uri = f"sim://t{os.getpid()}x{next(_ids)}"
+    return f"{uri}?{query}" if query else uri
+
+
+@contextmanager
+def connected(uri: str, cache_dir: str | None = None) -> Iterator[SyncCrazyflie]:
+    cf = Crazyflie(rw_cache=cache_dir) if cache_dir else Crazyflie()
+    scf = SyncCrazyflie(uri, cf=cf)
+    scf.open_link()
+    try:
+        yield scf
+    finally:
+        scf.close_link()
+
+
+@pytest.fixture
+def lockstep() -> Iterator[tuple[SyncCrazyflie, gsim.SimVehicle]]:
+    """cflib connected to a lockstep vehicle (profile cf21, seed 1)."""
+    uri = unique_uri("speed=lockstep&seed=1")
+    with connected(uri) as scf:
+        yield scf, gsim.get_vehicle(uri)
+    registry.remove(uri)
+
+
+def free_udp_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+@pytest.fixture(scope="module")
+def udp_sim() -> Iterator[str]:
+    """A `groundstation sim` process serving the fake over UDP; yields its URI."""
+    port = free_udp_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "groundstation", "sim", "--port", str(port), "--seed", "2"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    line = proc.stdout.readline() if proc.stdout else ""
+    assert "udp://127.0.0.1" in line, (line, proc.stderr.read() if proc.stderr else "")
+    time.sleep(0.1)
+    try:
+        yield f"udp://127.0.0.1:{port}"
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def fly_up_rpyt(scf: SyncCrazyflie, v: gsim.SimVehicle, height_m: float = 1.0) -> None:
+    """Unlock and climb with raw thrust, then settle at about ``height_m`` (lockstep)."""
+    cf = scf.cf
+    cf.commander.send_setpoint(0, 0, 0, 0)
+    v.advance(0.01)
+    hover = v.profile.hover_thrust_cmd
+    for _ in range(1000):
+        z = v.est.z
+        vz = v.est.vz
+        thrust = hover + 12000 * (height_m - z) - 8000 * vz
+        cf.commander.send_setpoint(0, 0, 0, int(min(60000, max(20000, thrust))))
+        v.advance(0.01)
+        truth = v.truth()
+        if abs(truth.z_m - height_m) < 0.02 and abs(truth.vz_mps) < 0.005 and v.now_s > 3.0:
+            return
