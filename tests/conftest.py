@@ -94,3 +94,20 @@ def fly_up_rpyt(scf: SyncCrazyflie, v: gsim.SimVehicle, height_m: float = 1.0) -
         truth = v.truth()
         if abs(truth.z_m - height_m) < 0.02 and abs(truth.vz_mps) < 0.005 and v.now_s > 3.0:
             return
+
+
+def set_param_sync(scf: SyncCrazyflie, name: str, value: float, timeout_s: float = 2.0) -> None:
+    """cflib's ``set_value`` is queued on its param thread; wait for the vehicle's echo."""
+    import threading
+
+    group, param = name.split(".")
+    done = threading.Event()
+
+    def cb(_name: str, text: str) -> None:
+        if float(text) == float(value):
+            done.set()
+
+    scf.cf.param.add_update_callback(group=group, name=param, cb=cb)
+    scf.cf.param.set_value(name, value)
+    assert done.wait(timeout_s), f"no echo for {name} = {value}"
+    scf.cf.param.remove_update_callback(group=group, name=param, cb=cb)

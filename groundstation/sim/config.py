@@ -102,6 +102,20 @@ def _int(key: str, value: Any) -> int:
         raise ValueError(f"sim config: {key} must be an integer, got {value!r}") from None
 
 
+def _probability(key: str, value: Any) -> float:
+    p = _float(key, value)
+    if not 0.0 <= p <= 1.0:
+        raise ValueError(f"sim config: {key} must be within 0..1, got {p:g}")
+    return p
+
+
+def _non_negative(key: str, value: Any) -> float:
+    x = _float(key, value)
+    if x < 0.0:
+        raise ValueError(f"sim config: {key} must be >= 0, got {x:g}")
+    return x
+
+
 def load_file(path: str | Path) -> dict[str, Any]:
     """Read a flat mapping of config keys from YAML or JSON."""
     p = Path(path)
@@ -165,25 +179,25 @@ def from_mapping(values: Mapping[str, Any], base: SimConfig | None = None) -> Si
             mean["xyz".index(key[-1])] = _float(key, value)
             wind = replace(wind, mean_mps=(mean[0], mean[1], mean[2]))
         elif key == "gust":
-            wind = replace(wind, gust_std_mps=_float(key, value))
+            wind = replace(wind, gust_std_mps=_non_negative(key, value))
         elif key == "gust_tau_s":
             wind = replace(wind, gust_tau_s=max(1e-3, _float(key, value)))
         elif key == "loss":
-            faults.uplink_loss = faults.downlink_loss = _float(key, value)
+            faults.uplink_loss = faults.downlink_loss = _probability(key, value)
         elif key == "loss_up":
-            faults.uplink_loss = _float(key, value)
+            faults.uplink_loss = _probability(key, value)
         elif key == "loss_down":
-            faults.downlink_loss = _float(key, value)
+            faults.downlink_loss = _probability(key, value)
         elif key == "latency_ms":
-            faults.latency_ms = _float(key, value)
+            faults.latency_ms = _non_negative(key, value)
         elif key == "jitter_ms":
-            faults.jitter_ms = _float(key, value)
+            faults.jitter_ms = _non_negative(key, value)
         elif key == "tof_dropout":
             faults.tof_dropout = _bool(key, value)
         elif key == "flow_dropout":
             faults.flow_dropout = _bool(key, value)
         elif key == "battery_sag_v":
-            faults.battery_sag_v = _float(key, value)
+            faults.battery_sag_v = _non_negative(key, value)
         elif key == "motor":
             text = str(value)
             index, _, fraction = text.partition(":")
@@ -195,7 +209,10 @@ def from_mapping(values: Mapping[str, Any], base: SimConfig | None = None) -> Si
             start = replace(start, y_m=_float(key, value))
         elif key == "yaw":
             start = replace(start, yaw_rad=math.radians(_float(key, value)))
-    faults.validate()
+    try:
+        faults.validate()
+    except ValueError as exc:
+        raise ValueError(f"sim config: {exc}") from None
     scene = replace(scene, wind=wind)
     return SimConfig(
         profile=profile, scene=scene, faults=faults, start=start, seed=seed, speed=speed

@@ -6,12 +6,21 @@ the simulated ``stateEstimate.*`` and in what the onboard PID reacts to. This mo
 a deliberately small stand-in for the firmware's Kalman filter, with the same
 measurement models (``mm_flow.c``, ``mm_tof.c``) but a cheaper structure:
 
+- Gyro bias: calibrated once while the drone sits still after boot (1 s of samples),
+  like the firmware's processGyroBias; a slow Mahony integral tracks roll/pitch bias
+  afterwards. Without this, a 0.05 deg/s bias tilts the estimate by ~0.1 deg, which is
+  ~2 cm/s^2 of phantom acceleration and centimetres of drift per second at rest.
 - Attitude: a quaternion integrated from the gyro, with a Mahony-style complementary
-  correction toward the accelerometer's gravity direction. The correction (and its
-  integral, which learns the roll/pitch gyro bias, as the firmware's boot-time gyro
-  calibration removes it) runs only when | |acc| - 1 g | < 0.1 g, because in
-  accelerated flight the accelerometer does not see gravity alone. Yaw has no absolute
-  reference: a yaw gyro bias integrates into yaw drift.
+  correction toward the accelerometer's gravity direction. It runs only when
+  | |acc| - 1 g | < 0.1 g, because in accelerated flight the accelerometer does not see
+  gravity alone, and it also fades out with the estimated horizontal acceleration,
+  because |acc| ~ 1 g does not exclude a gentle sustained acceleration (which would
+  otherwise drag the attitude toward "level" and wreck the velocity estimate). The
+  first sample after a reset aligns roll/pitch to gravity outright. A velocity-aided
+  correction, the part of the EKF's attitude/velocity coupling that matters here,
+  tilts the attitude against persistent flow corrections, so a tilt error is also
+  removed in flight. Yaw has no absolute reference: it integrates the gyro, so any
+  residual yaw bias drifts.
 - Position/velocity: three decoupled two-state (p, v) Kalman filters, one per world
   axis, predicted with the rotated accelerometer minus gravity. Flow gives body-frame
   horizontal velocity (inverse of the firmware flow model) and updates x/y; the down
@@ -62,6 +71,8 @@ _CALIB_MAX_VAR_DPS2 = 0.01
 """Still if each axis of the 100 Hz mean gyro varies by less than 0.1 deg/s (std)."""
 _CALIB_MAX_BIAS_DPS = 2.0
 """A BMI088 offset is well below this; a larger mean means a slow turn, not a bias."""
+_ACC_LIN_TAU_S = 0.2
+"""Low-pass time constant of the achieved-acceleration estimate that gates tilt fusion."""
 _MAX_COVARIANCE = 99.0
 """Cap on every variance, just below the firmware's MAX_COVARIANCE of 100."""
 
@@ -149,12 +160,13 @@ class OnboardEstimator:
     """
 
     __slots__ = (
+        "_acc_lin_mps2",
         "_acc_world_g",
+        "_align_pending",
         "_bias_rad_s",
         "_calib",
-        "_align_pending",
         "_flow_tilt_gain",
-        "_inv_acc_fade_g",
+        "_inv_acc_fade_mps2",
         "_kx",
         "_ky",
         "_kz",
@@ -165,6 +177,7 @@ class OnboardEstimator:
         "_rpy",
         "_tilt_gain",
         "_tilt_int_gain",
+        "_v_prev_xy",
     )
 
     def __init__(
@@ -173,16 +186,22 @@ class OnboardEstimator:
         tilt_integral_gain_per_s2: float = 0.05,
         proc_noise_acc_xy_mps2: float = 0.5,
         proc_noise_acc_z_mps2: float = 1.0,
-        flow_tilt_gain_per_s: float = 0.5,
-        acc_fade_mps2: float = 0.3,
+        flow_tilt_gain_per_s: float = 0.3,
+        acc_fade_mps2: float = 0.5,
     ) -> None:
-        """Gains: tilt correction Kp (rad/s per rad), its integral Ki (1/s^2), and the
-        white-acceleration process noise std per axis (m/s^2; firmware: 0.5 xy, 1.0 z).
+        """Tuning, defaults chosen in the project's sensor-noise simulations.
+
+        tilt_gain_rad_s_per_rad / tilt_integral_gain_per_s2: Mahony Kp and Ki of the
+        accelerometer tilt correction. proc_noise_acc_*_mps2: white-acceleration process
+        noise std of the p/v filters (the firmware's procNoiseAcc_xy = 0.5, _z = 1.0).
+        flow_tilt_gain_per_s: rate of the velocity-aided tilt correction.
+        acc_fade_mps2: estimated horizontal acceleration at which the accelerometer tilt
+        correction has faded to zero.
         """
         self._tilt_gain = tilt_gain_rad_s_per_rad
         self._tilt_int_gain = tilt_integral_gain_per_s2
         self._flow_tilt_gain = flow_tilt_gain_per_s
-        self._inv_acc_fade_g = GRAVITY_MPS2 / acc_fade_mps2
+        self._inv_acc_fade_mps2 = 1.0 / acc_fade_mps2
         self._align_pending = True
         self._q_xy = proc_noise_acc_xy_mps2 * proc_noise_acc_xy_mps2
         self._q_z = proc_noise_acc_z_mps2 * proc_noise_acc_z_mps2
@@ -196,6 +215,8 @@ class OnboardEstimator:
         self._rot: Rotation = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
         self._rpy: Vec3 = (0.0, 0.0, 0.0)
         self._acc_world_g: Vec3 = (0.0, 0.0, 0.0)
+        self._acc_lin_mps2: tuple[float, float] = (0.0, 0.0)
+        self._v_prev_xy: tuple[float, float] = (0.0, 0.0)
         self.reset()
 
     def reset(self, x: float = 0.0, y: float = 0.0, z: float = 0.0, yaw_rad: float = 0.0) -> None:
@@ -212,6 +233,8 @@ class OnboardEstimator:
         self._ky = [y, 0.0, 0.01, 0.0, 1e-4]
         self._kz = [z, 0.0, 1.0, 0.0, 1e-4]
         self._acc_world_g = (0.0, 0.0, 0.0)
+        self._acc_lin_mps2 = (0.0, 0.0)
+        self._v_prev_xy = (0.0, 0.0)
         self._align_pending = True
         self._refresh_attitude()
 
@@ -315,6 +338,16 @@ class OnboardEstimator:
         """
         ax, ay, az = acc_g
         n2 = ax * ax + ay * ay + az * az
+        kx = self._kx
+        ky = self._ky
+        # Horizontal acceleration actually achieved (prediction plus flow corrections
+        # since the last predict), low-passed; it gates the tilt correction below.
+        inv_dt = 1.0 / dt_s
+        alpha = dt_s / (dt_s + _ACC_LIN_TAU_S)
+        alx, aly = self._acc_lin_mps2
+        alx += alpha * ((kx[_V] - self._v_prev_xy[0]) * inv_dt - alx)
+        aly += alpha * ((ky[_V] - self._v_prev_xy[1]) * inv_dt - aly)
+        self._acc_lin_mps2 = (alx, aly)
         if self._calib is not None:
             self._calibrate_gyro(gyro_dps, _ACC_GATE_LO_G2 < n2 < _ACC_GATE_HI_G2)
         bias = self._bias_rad_s
@@ -332,13 +365,15 @@ class OnboardEstimator:
                 # as cflib's reset_estimator is) sets roll and pitch from gravity.
                 self._align_to_gravity(ux, uy, uz)
                 r = self._rot
-            # The accelerometer only shows gravity when unaccelerated. The horizontal
-            # part of the rotated specific force is the estimated linear acceleration
-            # (or tilt error); fade the correction out as it grows so that a sustained
-            # manoeuvre does not drag the attitude toward "level".
-            hx_g = r[0] * ux + r[1] * uy + r[2] * uz
-            hy_g = r[3] * ux + r[4] * uy + r[5] * uz
-            weight = 1.0 - math.sqrt(hx_g * hx_g + hy_g * hy_g) * self._inv_acc_fade_g
+            # The accelerometer only shows gravity when unaccelerated, and |acc| ~ 1 g
+            # does not prove that (a tilted hover-thrust drone accelerates at
+            # g*tan(tilt) with |acc| = 1/cos(tilt)). Fade the correction out as the
+            # estimated horizontal acceleration grows, so a sustained manoeuvre does not
+            # drag the attitude toward "level". That acceleration is the low-passed rate
+            # of change of the flow-corrected velocity, not the rotated accelerometer,
+            # so a tilt error at rest (which the flow keeps cancelling) is still fixed.
+            alx, aly = self._acc_lin_mps2
+            weight = 1.0 - math.sqrt(alx * alx + aly * aly) * self._inv_acc_fade_mps2
             if weight > 0.0:
                 # Error between measured "up" (specific force at rest) and estimated
                 # world-up in body axes (third row of R); Mahony's e = a x v.
@@ -385,8 +420,9 @@ class OnboardEstimator:
         qz_ = self._q_z
         q_pp = 0.25 * dt2 * dt2
         q_pv = 0.5 * dt2 * dt_s
-        _kf_predict(self._kx, awx * GRAVITY_MPS2, dt_s, qxy * q_pp, qxy * q_pv, qxy * dt2)
-        _kf_predict(self._ky, awy * GRAVITY_MPS2, dt_s, qxy * q_pp, qxy * q_pv, qxy * dt2)
+        _kf_predict(kx, awx * GRAVITY_MPS2, dt_s, qxy * q_pp, qxy * q_pv, qxy * dt2)
+        _kf_predict(ky, awy * GRAVITY_MPS2, dt_s, qxy * q_pp, qxy * q_pv, qxy * dt2)
+        self._v_prev_xy = (kx[_V] - awx * GRAVITY_MPS2 * dt_s, ky[_V] - awy * GRAVITY_MPS2 * dt_s)
         _kf_predict(self._kz, awz * GRAVITY_MPS2, dt_s, qz_ * q_pp, qz_ * q_pv, qz_ * dt2)
 
     def update_flow(self, delta_x: int, delta_y: int, dt_s: float, gyro_dps: Vec3) -> bool:
@@ -489,6 +525,22 @@ class OnboardEstimator:
         s[_PV] = p_pv - k_p * h * p_pv
         s[_VV] -= k_v * h * p_pv
         return True
+
+    def set_attitude(self, roll_rad: float, pitch_rad: float, yaw_rad: float) -> None:
+        """Force the attitude estimate (test placement in the simulator: truth = estimate)."""
+        cr, sr = math.cos(roll_rad / 2), math.sin(roll_rad / 2)
+        cp, sp = math.cos(pitch_rad / 2), math.sin(pitch_rad / 2)
+        cy, sy = math.cos(yaw_rad / 2), math.sin(yaw_rad / 2)
+        self._q = [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+        # The attitude is now known: no coarse alignment to the next accelerometer
+        # sample (which, mid-air with thrust on, would not show gravity).
+        self._align_pending = False
+        self._refresh_attitude()
 
     def attitude_rad(self) -> Vec3:
         """(roll, pitch, yaw) in right-handed radians, cached at the last predict."""

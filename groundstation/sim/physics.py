@@ -119,6 +119,7 @@ class RigidBodyPhysics:
         n = len(self.contacts)
         self.anchor = [None] * n  # per contact: (y, z) anchor while stuck, None when free
         self.sliding = [False] * n
+        self.in_contact = False
 
     # -- helpers -------------------------------------------------------------------------
     def rotation(self) -> tuple[float, ...]:
@@ -242,8 +243,10 @@ class RigidBodyPhysics:
             tx += r00 * ctx + r10 * cty + r20 * ctz
             ty += r01 * ctx + r11 * cty + r21 * ctz
             tz += r02 * ctx + r12 * cty + r22 * ctz
-        elif self.anchor and any(a is not None for a in self.anchor):
+        elif self.in_contact:
             self.anchor = [None] * len(self.contacts)
+            self.sliding = [False] * len(self.contacts)
+            self.in_contact = False
 
         m = self.mass
         ax = fx / m
@@ -403,5 +406,6 @@ class RigidBodyPhysics:
             friction_total += math.hypot(ffy, ffz)
         self.wall_normal = normal_total
         self.wall_friction = friction_total
+        self.in_contact = normal_total > 0.0 or any(a is not None for a in self.anchor)
         self.wall_sliding = any_slide
         return fx, fy, fz, tx, ty, tz

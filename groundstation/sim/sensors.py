@@ -308,12 +308,8 @@ class FlowSensor:
             return delta_x, delta_y, min(max(squal, 0), 255), FLOW_MOTION_VALID
         h = height_m if height_m > FLOW_MODEL_MIN_HEIGHT_M else FLOW_MODEL_MIN_HEIGHT_M
         gain = dt_s * FLOW_NPIX / (FLOW_THETAPIX_RAD * FLOW_RES)
-        accpx = round(
-            gain * (v_body[0] / h - omega_body_rad_s[1]) + gauss(0.0, FLOW_STD_COUNTS)
-        )
-        accpy = round(
-            gain * (v_body[1] / h + omega_body_rad_s[0]) + gauss(0.0, FLOW_STD_COUNTS)
-        )
+        accpx = round(gain * (v_body[0] / h - omega_body_rad_s[1]) + gauss(0.0, FLOW_STD_COUNTS))
+        accpy = round(gain * (v_body[1] / h + omega_body_rad_s[0]) + gauss(0.0, FLOW_STD_COUNTS))
         delta_x = min(max(-accpy, _INT16_MIN), _INT16_MAX)
         delta_y = min(max(-accpx, _INT16_MIN), _INT16_MAX)
         squal = round(_FLOW_SQUAL_GOOD + gauss(0.0, _FLOW_SQUAL_STD))

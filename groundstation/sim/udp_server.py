@@ -28,12 +28,12 @@ class UdpSimServer:
         self._client: tuple[str, int] | None = None
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
+        self._downlink = self.vehicle.attach_link()
         self.datagrams_in = 0
         self.datagrams_out = 0
 
     def start(self) -> None:
         self.vehicle.start_realtime()
-        self._downlink = self.vehicle.attach_link()
         for target, name in ((self._rx_loop, "udp-rx"), (self._tx_loop, "udp-tx")):
             t = threading.Thread(target=target, name=name, daemon=True)
             t.start()

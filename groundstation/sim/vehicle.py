@@ -41,7 +41,7 @@ from groundstation.sim.firmware.setpoint import (
     Setpoint,
     null_setpoint,
 )
-from groundstation.sim.physics import RigidBodyPhysics, TruthState
+from groundstation.sim.physics import RigidBodyPhysics, TruthState, quaternion_from_euler
 from groundstation.sim.scene import FrictionProfile, Wind
 from groundstation.sim.sensors import (
     Battery,
@@ -60,6 +60,7 @@ FIRMWARE_TAG = b"2025.02"
 DEVICE_TYPE = b"Crazyflie 2.1"
 SOURCE_REPLY = b"Bitcraze Crazyflie".ljust(30, b"\0")
 DEG = 180.0 / math.pi
+LOCKSTEP_DRAIN_TIMEOUT_S = 10.0
 
 PORT_CONSOLE, PORT_PARAM, PORT_COMMANDER, PORT_MEM, PORT_LOG = 0, 2, 3, 4, 5
 PORT_LOCALIZATION, PORT_GENERIC, PORT_HL, PORT_SUPERVISOR = 6, 7, 8, 9
@@ -223,6 +224,24 @@ class SimVehicle:
         self.scene = s
         self.physics.scene = s
         self.physics.wind_mean = s.wind.mean_mps
+
+    def place(
+        self, x_m: float, y_m: float, z_m: float, roll_rad: float = 0.0,
+        pitch_rad: float = 0.0, yaw_rad: float = 0.0, motor_thrust_n: float = 0.0,
+    ) -> None:
+        """Test API: put the vehicle at a pose, at rest, motors spinning at a thrust each,
+        with the onboard estimator told the same pose (as after a Kalman reset there)."""
+        with self._lock:
+            ph = self.physics
+            ph.px, ph.py, ph.pz = x_m, y_m, max(z_m, self.profile.landing_gear_height_m)
+            ph.vx = ph.vy = ph.vz = 0.0
+            ph.qw, ph.qx, ph.qy, ph.qz = quaternion_from_euler(roll_rad, pitch_rad, yaw_rad)
+            ph.wx = ph.wy = ph.wz = 0.0
+            ph.f = [motor_thrust_n] * 4
+            ph.anchor = [None] * len(ph.contacts)
+            self.estimator.reset(x_m, y_m, z_m, yaw_rad)
+            self.estimator.set_attitude(roll_rad, pitch_rad, yaw_rad)
+            self.est = self.estimator.output()
 
     def blackout(self, duration_s: float) -> None:
         """Kill the link in both directions for ``duration_s`` of simulation time."""
@@ -566,15 +585,20 @@ class SimVehicle:
         With ``sync`` the call returns only once the host has consumed every packet the
         vehicle sent (its callbacks have run), which makes closed loops deterministic.
         """
-        self._frac_ms += seconds * 1000.0
-        n = int(self._frac_ms + 1e-9)
-        self._frac_ms -= n
+        if self._running:
+            raise RuntimeError("advance() is for lockstep vehicles; this one runs in real time")
         with self._lock:
+            self._frac_ms += seconds * 1000.0
+            n = int(self._frac_ms + 1e-9)
+            self._frac_ms -= n
             for _ in range(n):
                 self._tick()
             dl = self.downlink
-        if sync and dl is not None:
-            dl.wait_drained()
+        if sync and dl is not None and not dl.wait_drained(LOCKSTEP_DRAIN_TIMEOUT_S):
+            raise TimeoutError(
+                f"lockstep: the host did not drain the downlink within {LOCKSTEP_DRAIN_TIMEOUT_S} s"
+                " (a callback blocked?); the run would no longer be deterministic"
+            )
 
     def run_until(self, t_s: float, sync: bool = True) -> None:
         self.advance(max(0.0, t_s - self.now_s), sync)

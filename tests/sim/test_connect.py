@@ -15,11 +15,15 @@ from groundstation.sim import registry
 from tests.conftest import connected, unique_uri
 
 REQUIRED_LOG = [
-    *(f"stateEstimate.{n}" for n in "x y z vx vy vz ax ay az roll pitch yaw qx qy qz qw".split()),
+    *(
+        f"stateEstimate.{n}"
+        for n in ["x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "roll", "pitch", "yaw"]
+    ),
+    *(f"stateEstimate.{n}" for n in ["qx", "qy", "qz", "qw"]),
     "stateEstimateZ.x", "stateEstimateZ.quat", "stabilizer.roll", "stabilizer.pitch",
     "stabilizer.yaw", "stabilizer.thrust",
-    *(f"range.{n}" for n in "front back up left right zrange".split()),
-    *(f"motion.{n}" for n in "deltaX deltaY squal motion shutter".split()),
+    *(f"range.{n}" for n in ["front", "back", "up", "left", "right", "zrange"]),
+    *(f"motion.{n}" for n in ["deltaX", "deltaY", "squal", "motion", "shutter"]),
     "acc.x", "acc.y", "acc.z", "gyro.x", "gyro.y", "gyro.z",
     "pm.vbat", "pm.vbatMV", "pm.state", "pm.batteryLevel", "supervisor.info", "radio.rssi",
     "kalman.varPX", "kalman.varPY", "kalman.varPZ", "ctrltarget.x", "ctrltarget.thrust",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import struct
 import threading
 import time
@@ -30,7 +31,7 @@ def _check_rate_and_timestamps(got: list, seconds: float) -> None:
     rate = len(got) / seconds
     assert 97 <= rate <= 103, f"{rate:.1f} packets/s"
     stamps = [ts for ts, _ in got]
-    steps = {b - a for a, b in zip(stamps, stamps[1:], strict=False)}
+    steps = {b - a for a, b in itertools.pairwise(stamps)}
     assert steps == {10}, f"timestamp steps {sorted(steps)[:5]}"
 
 
@@ -135,7 +136,7 @@ def test_seventeenth_block_fails_with_enomem_and_duplicate_id_with_eexist(lockst
 
 
 def test_too_many_ops_in_total_fail_with_enomem(lockstep):
-    scf, v = lockstep
+    scf, _v = lockstep
     for i in range(9):  # 9 blocks × 13 uint16 = 117 ops (create 9 + append 4 each)
         assert _raw_log_control(scf, _create(60 + i, [0] * 9, type_code=2))[2] == 0
         append = bytes([7, 60 + i]) + struct.pack("<BH", 2, 0) * 4

@@ -1,0 +1,88 @@
+"""The wall: Multi-ranger readings, stick–slip friction at the 1 rad perch, tumble on the wall."""
+
+from __future__ import annotations
+
+import pytest
+from cflib.utils.multiranger import Multiranger
+
+import groundstation.sim as gsim
+from groundstation.sim import registry
+from groundstation.sim.firmware import supervisor as sv
+from tests.conftest import connected, unique_uri
+
+PERCH_PITCH_RAD = 1.0
+TIP_OFFSET_AT_1RAD_M = 0.047
+"""World x of the front rotor tips ahead of the centre of mass at 1 rad (physics doc §4.3)."""
+
+
+def test_multiranger_reads_the_wall_half_a_metre_ahead():
+    uri = unique_uri("speed=lockstep&seed=5&wall_x=0.5")
+    with connected(uri) as scf:
+        v = gsim.get_vehicle(uri)
+        scf.cf.high_level_commander.takeoff(1.5, 3.0)
+        v.advance(5.0)
+        with Multiranger(scf) as mr:
+            for _ in range(50):  # the log block starts asynchronously on cflib's threads
+                v.advance(0.1)
+                if mr.front is not None:
+                    break
+            v.advance(0.2)
+            truth = v.truth()
+            assert truth.z_m == pytest.approx(1.5, abs=0.15)
+            expected = 0.5 - truth.x_m
+            assert mr.front == pytest.approx(expected, abs=0.02)
+            assert expected == pytest.approx(0.5, abs=0.1)
+            assert mr.back is None and mr.left is None and mr.right is None
+            assert mr.up is None
+            assert mr.down == pytest.approx(truth.z_m, abs=0.02)
+    registry.remove(uri)
+
+
+def _perch(friction: str, pitch_rad: float = PERCH_PITCH_RAD, seconds: float = 3.5):
+    """Paper mass, placed just off the wall at the perch pitch, then pressed with full
+    RPYT thrust; returns the vehicle and the truth once contact settled and at the end."""
+    wall_x = 1.05
+    uri = unique_uri(f"speed=lockstep&seed=3&profile=paper&wall_x={wall_x}&friction={friction}")
+    with connected(uri) as scf:
+        v = gsim.get_vehicle(uri)
+        cf = scf.cf
+        cf.commander.send_setpoint(0, 0, 0, 0)
+        x = wall_x - TIP_OFFSET_AT_1RAD_M - 0.01
+        v.place(x, 0.5, 1.5, pitch_rad=pitch_rad, motor_thrust_n=0.1)
+        states = []
+        for _i in range(int(seconds * 100)):
+            cf.commander.send_setpoint(0, pitch_rad * 57.29578, 0, 60000)
+            v.advance(0.01)
+            states.append(v.truth())
+        bits = v.supervisor_bits()
+    registry.remove(uri)
+    return v, states, bits
+
+
+def test_rubber_at_1rad_with_paper_mass_sticks():
+    v, states, _ = _perch("rubber")
+    settled, end = states[50], states[-1]
+    assert settled.wall_contact and end.wall_contact
+    assert not end.wall_sliding
+    assert abs(end.z_m - settled.z_m) < 0.01  # < 1 cm slide over 3 s
+    assert end.pitch_rad == pytest.approx(PERCH_PITCH_RAD, abs=0.1)
+    assert end.wall_normal_n > 0.05
+    assert v.supervisor.state == sv.FLYING  # acc.z = cos(1) = 0.54 > 0.5: no tumble
+
+
+def test_wet_wall_mu_0_3_slides_down():
+    _, states, _ = _perch("wet", seconds=2.0)
+    settled, end = states[30], states[-1]
+    assert end.z_m < settled.z_m - 0.1
+    assert any(s.wall_sliding for s in states[30:])
+
+
+def test_accelerometer_reads_cos_tilt_when_perched():
+    v, _states, _ = _perch("rubber", seconds=2.0)
+    assert v.acc_g[2] == pytest.approx(0.54, abs=0.05)
+
+
+def test_perch_beyond_60_degrees_trips_the_tumble_check():
+    v, _states, bits = _perch("rubber", pitch_rad=1.15, seconds=2.5)
+    assert v.supervisor.state == sv.CRASHED
+    assert bits & sv.BIT_CRASHED
