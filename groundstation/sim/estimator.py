@@ -73,6 +73,18 @@ _CALIB_MAX_BIAS_DPS = 2.0
 """A BMI088 offset is well below this; a larger mean means a slow turn, not a bias."""
 _ACC_LIN_TAU_S = 0.2
 """Low-pass time constant of the achieved-acceleration estimate that gates tilt fusion."""
+_STILL_MAX_RATE2_RAD_S = math.radians(5.0) ** 2
+"""Still: bias-corrected rotation rate below 5 deg/s..."""
+_STILL_LO_G2 = 0.95 * 0.95
+_STILL_HI_G2 = 1.05 * 1.05
+_STILL_TIME_S = 1.0
+"""...and |acc| within 5 % of 1 g, both for this long."""
+_REALIGN_COS = math.cos(math.radians(20.0))
+"""A still drone whose estimated "up" is off gravity by more than this is re-aligned."""
+_FLOW_RECENT_S = 0.5
+"""Flow older than this no longer vouches for the velocity (and its derivative)."""
+_FLOW_TILT_MAX_ACC_MPS2 = 2.0
+"""Largest velocity correction rate the velocity-aided tilt correction will act on."""
 _MAX_COVARIANCE = 99.0
 """Cap on every variance, just below the firmware's MAX_COVARIANCE of 100."""
 
@@ -175,6 +187,8 @@ class OnboardEstimator:
         "_q_z",
         "_rot",
         "_rpy",
+        "_since_flow_s",
+        "_still_s",
         "_tilt_gain",
         "_tilt_int_gain",
         "_v_prev_xy",
@@ -217,6 +231,8 @@ class OnboardEstimator:
         self._acc_world_g: Vec3 = (0.0, 0.0, 0.0)
         self._acc_lin_mps2: tuple[float, float] = (0.0, 0.0)
         self._v_prev_xy: tuple[float, float] = (0.0, 0.0)
+        self._still_s = 0.0
+        self._since_flow_s = math.inf
         self.reset()
 
     def reset(self, x: float = 0.0, y: float = 0.0, z: float = 0.0, yaw_rad: float = 0.0) -> None:
@@ -235,6 +251,8 @@ class OnboardEstimator:
         self._acc_world_g = (0.0, 0.0, 0.0)
         self._acc_lin_mps2 = (0.0, 0.0)
         self._v_prev_xy = (0.0, 0.0)
+        self._still_s = 0.0
+        self._since_flow_s = math.inf
         self._align_pending = True
         self._refresh_attitude()
 
@@ -355,15 +373,31 @@ class OnboardEstimator:
         wy = gyro_dps[1] * _DEG_TO_RAD - bias[1]
         wz = gyro_dps[2] * _DEG_TO_RAD - bias[2]
         r = self._rot
+        # Stillness: no rotation and |acc| within 5 % of 1 g, continuously.
+        if (
+            wx * wx + wy * wy + wz * wz < _STILL_MAX_RATE2_RAD_S
+            and _STILL_LO_G2 < n2 < _STILL_HI_G2
+        ):
+            self._still_s += dt_s
+        else:
+            self._still_s = 0.0
+        self._since_flow_s += dt_s
         if _ACC_GATE_LO_G2 < n2 < _ACC_GATE_HI_G2:
             inv_n = 1.0 / math.sqrt(n2)
             ux = ax * inv_n
             uy = ay * inv_n
             uz = az * inv_n
-            if self._align_pending:
+            still = self._still_s >= _STILL_TIME_S
+            if self._align_pending or (
+                still and ux * r[6] + uy * r[7] + uz * r[8] < _REALIGN_COS
+            ):
                 # Coarse alignment: the first IMU sample after a reset (taken at rest,
-                # as cflib's reset_estimator is) sets roll and pitch from gravity.
+                # as cflib's reset_estimator is) sets roll and pitch from gravity. So
+                # does a still drone whose estimate disagrees with gravity by > 20 deg
+                # (after a crash or a teleport by the simulator): no acceleration can
+                # fake that while |acc| stays within 5 % of 1 g without rotating.
                 self._align_to_gravity(ux, uy, uz)
+                self._acc_lin_mps2 = (0.0, 0.0)
                 r = self._rot
             # The accelerometer only shows gravity when unaccelerated, and |acc| ~ 1 g
             # does not prove that (a tilted hover-thrust drone accelerates at
@@ -372,8 +406,14 @@ class OnboardEstimator:
             # drag the attitude toward "level". That acceleration is the low-passed rate
             # of change of the flow-corrected velocity, not the rotated accelerometer,
             # so a tilt error at rest (which the flow keeps cancelling) is still fixed.
-            alx, aly = self._acc_lin_mps2
-            weight = 1.0 - math.sqrt(alx * alx + aly * aly) * self._inv_acc_fade_mps2
+            # Without recent flow the velocity (hence that acceleration) is pure
+            # dead reckoning and cannot vouch for anything: a still drone then gets
+            # the full correction.
+            if still and self._since_flow_s > _FLOW_RECENT_S:
+                weight = 1.0
+            else:
+                alx, aly = self._acc_lin_mps2
+                weight = 1.0 - math.sqrt(alx * alx + aly * aly) * self._inv_acc_fade_mps2
             if weight > 0.0:
                 # Error between measured "up" (specific force at rest) and estimated
                 # world-up in body axes (third row of R); Mahony's e = a x v.
@@ -474,6 +514,7 @@ class OnboardEstimator:
         inv_s = 1.0 / (r01 * r01 * kx[_VV] + r11 * r11 * ky[_VV] + var_meas)
         _kf_velocity_update(kx, r01, innovation, inv_s)
         _kf_velocity_update(ky, r11, innovation, inv_s)
+        self._since_flow_s = 0.0
         k_c = self._flow_tilt_gain
         if k_c > 0.0:
             # Velocity-aided tilt correction (what the EKF's attitude/velocity coupling
@@ -481,10 +522,17 @@ class OnboardEstimator:
             # accelerometer predict an extra (g*phi_y, -g*phi_x) of horizontal
             # acceleration, which flow keeps correcting away. Rotate the attitude
             # against the corrections: this keeps the tilt right in accelerated flight,
-            # where the accelerometer correction is misled.
+            # where the accelerometer correction is misled. Each correction is clipped
+            # (to 2 m/s^2 worth) so that a big velocity reset, e.g. when flow returns
+            # after a crash, is not read as a big tilt error.
             k = 0.5 * k_c / GRAVITY_MPS2
-            hx = -k * (ky[_V] - vy0)
-            hy = k * (kx[_V] - vx0)
+            lim = _FLOW_TILT_MAX_ACC_MPS2 * dt_s
+            dvx = kx[_V] - vx0
+            dvy = ky[_V] - vy0
+            dvx = -lim if dvx < -lim else (lim if dvx > lim else dvx)
+            dvy = -lim if dvy < -lim else (lim if dvy > lim else dvy)
+            hx = -k * dvy
+            hy = k * dvx
             qw, qx, qy, qz = self._q
             # q <- dq * q with dq = (1, hx, hy, 0): a small rotation about world x, y.
             self._q = [

@@ -161,10 +161,14 @@ class SimVehicle:
         self.estop_at_ms: int | None = None
 
     def reboot(self) -> None:
-        """Power cycle: flight state, battery and the drone's own params go back to boot."""
+        """Power cycle: flight state, battery and the drone's own params go back to boot.
+
+        The link and its log blocks survive, unlike a real power cycle, so that a connected
+        client (a test, the operator) can go on after a lock without reconnecting.
+        """
         with self._lock:
             self._build()
-            self.log.reset()
+            self.log.reschedule(self.now_ms)
             for i, p in enumerate(self.params.toc.params):
                 if p.group != "sim" and p.value != p.default and not p.readonly:
                     p.value = p.default
@@ -631,6 +635,8 @@ class SimVehicle:
         t0 = time.perf_counter()
         sim0 = self.now_ms
         while self._running:
+            if self.now_ms < sim0:  # rebooted: the clock started again from zero
+                t0, sim0 = time.perf_counter(), self.now_ms
             target = sim0 + int((time.perf_counter() - t0) * 1000.0 * speed)
             behind = target - self.now_ms
             if behind > 100:  # could not keep up: re-anchor, count it, never burst

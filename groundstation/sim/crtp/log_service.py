@@ -123,6 +123,13 @@ class LogService:
         due = [b.next_due_ms for b in self.blocks.values() if b.running]
         self.next_due_ms = min(due) if due else math.inf
 
+    def reschedule(self, now_ms: int) -> None:
+        """The clock restarted (a simulated reboot): running blocks continue from now."""
+        for block in self.blocks.values():
+            if block.running:
+                block.next_due_ms = now_ms + max(block.period_ms, 1)
+        self._recompute_due()
+
     def reset(self) -> None:
         self.blocks.clear()
         self.next_due_ms = math.inf
