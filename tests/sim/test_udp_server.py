@@ -6,7 +6,6 @@ import signal
 import socket
 import subprocess
 import sys
-import threading
 import time
 
 import pytest
@@ -113,7 +112,7 @@ def test_busy_port_exits_2_with_a_clear_message():
     assert f"cannot bind 127.0.0.1:{port}" in proc.stderr
 
 
-def test_in_process_server_serves_cflib(tmp_path):
+def test_in_process_server_serves_cflib():
     from groundstation.sim.config import parse_sim_uri
     from groundstation.sim.udp_server import UdpSimServer
 
@@ -121,9 +120,8 @@ def test_in_process_server_serves_cflib(tmp_path):
     server.start()
     try:
         uri = f"udp://127.0.0.1:{server.address[1]}"
-        done = threading.Event()
         with connected(uri) as scf:
-            scf.cf.param.add_update_callback(group="deck", name="bcFlow2", cb=lambda n, v: done.set())
             assert scf.cf.param.get_value("deck.bcFlow2") == "1"
+            assert server.vehicle.counters.up_packets > 0
     finally:
         server.stop()
