@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import cflib.crtp
 
+from groundstation.sim import inner_loop
 from groundstation.sim.config import SimConfig, from_mapping, parse_sim_uri
 from groundstation.sim.driver import SimDriver
 from groundstation.sim.registry import get_vehicle, vehicle_for_uri
@@ -21,6 +22,7 @@ def register() -> None:
 
 
 register()
+inner_loop.warm_up()
 
 __all__ = [
     "SimConfig",

@@ -236,12 +236,13 @@ class OnboardEstimator:
         self.reset()
 
     def reset(self, x: float = 0.0, y: float = 0.0, z: float = 0.0, yaw_rad: float = 0.0) -> None:
-        """Restart at a known position and yaw, level and at rest (``kalman.resetEstimation``).
+        """Restart at a known position and yaw, at rest (``kalman.resetEstimation``).
 
-        Variances start like the firmware's: velocity 0.01^2, z 1 m^2; x/y start small
-        (0.01 m^2) because the caller supplies the start position, and then grow slowly
-        since nothing measures them. The learned gyro bias is kept: it belongs to the
-        airframe, not to the flight.
+        Roll and pitch start level and are set from the first accelerometer sample
+        (``set_attitude`` instead, if the caller knows them). Variances start like the
+        firmware's: velocity 0.01^2, z 1 m^2; x/y start small (0.01 m^2) because the
+        caller supplies the start position, and then grow slowly since nothing measures
+        them. The gyro bias is kept: it belongs to the airframe, not to the flight.
         """
         half = 0.5 * yaw_rad
         self._q = [math.cos(half), 0.0, 0.0, math.sin(half)]
@@ -388,9 +389,7 @@ class OnboardEstimator:
             uy = ay * inv_n
             uz = az * inv_n
             still = self._still_s >= _STILL_TIME_S
-            if self._align_pending or (
-                still and ux * r[6] + uy * r[7] + uz * r[8] < _REALIGN_COS
-            ):
+            if self._align_pending or (still and ux * r[6] + uy * r[7] + uz * r[8] < _REALIGN_COS):
                 # Coarse alignment: the first IMU sample after a reset (taken at rest,
                 # as cflib's reset_estimator is) sets roll and pitch from gravity. So
                 # does a still drone whose estimate disagrees with gravity by > 20 deg
@@ -474,7 +473,9 @@ class OnboardEstimator:
         v_by with -w_x. Each body component is a scalar measurement of the world
         velocity through the estimated rotation (the yaw rotation when level), with std
         derived from flowStdFixed = 2 counts. Frames failing the driver's 100-count
-        outlier gate, or at R22 <= 0.1, are dropped (returns False).
+        outlier gate, or at R22 <= 0.1, are dropped (returns False). An accepted frame
+        also nudges the tilt against the velocity correction it caused (see the module
+        docstring) and marks the flow as recent for the accelerometer-correction gate.
         """
         accpx = -delta_y
         accpy = -delta_x

@@ -12,8 +12,8 @@ Frames and signs, fixed here for the whole simulator:
 * right-handed Euler angles: roll > 0 is right side down, pitch > 0 is nose down (thrust
   toward +x, the paper's θ > 0), yaw > 0 is counter-clockwise seen from above.
 
-Everything in ``step`` is plain float arithmetic on locals: this runs at 1–2 kHz and must be
-hundreds of times faster than real time in CPython.
+The integration itself is ``physics_kernel.step``, compiled with numba: it runs at 1–2 kHz
+and the simulator must be hundreds of times faster than real time.
 """
 
 from __future__ import annotations
@@ -22,12 +22,13 @@ import math
 import random
 from dataclasses import dataclass
 
+import numpy as np
+
+from groundstation.sim import physics_kernel as pk
 from groundstation.sim.profiles import VehicleProfile
 from groundstation.sim.scene import Scene
 
-G_MPS2 = 9.81
-FLOOR_FRICTION = 0.8
-REST_THRUST_FRACTION = 0.3
+G_MPS2 = pk.G_MPS2
 
 
 @dataclass
@@ -83,65 +84,141 @@ def quaternion_from_euler(
     )
 
 
+def _state_property(index: int, doc: str) -> property:
+    def get(self: RigidBodyPhysics) -> float:
+        return float(self.s[index])
+
+    def set_(self: RigidBodyPhysics, value: float) -> None:
+        self.s[index] = value
+
+    return property(get, set_, doc=doc)
+
+
 class RigidBodyPhysics:
     """State and integrator of one airframe in one scene."""
 
+    px = _state_property(0, "x (m, world)")
+    py = _state_property(1, "y (m, world)")
+    pz = _state_property(2, "z (m, world)")
+    vx = _state_property(3, "vx (m/s, world)")
+    vy = _state_property(4, "vy (m/s, world)")
+    vz = _state_property(5, "vz (m/s, world)")
+    qw = _state_property(6, "quaternion w")
+    qx = _state_property(7, "quaternion x")
+    qy = _state_property(8, "quaternion y")
+    qz = _state_property(9, "quaternion z")
+    wx = _state_property(10, "roll rate (rad/s, body)")
+    wy = _state_property(11, "pitch rate (rad/s, body)")
+    wz = _state_property(12, "yaw rate (rad/s, body)")
+    wall_normal = _state_property(20, "total wall normal force (N)")
+    wall_friction = _state_property(21, "total wall friction force (N)")
+    t_s = _state_property(24, "simulated time (s)")
+
     def __init__(self, profile: VehicleProfile, scene: Scene, rng: random.Random) -> None:
         self.profile = profile
-        self.scene = scene
         self.rng = rng
-        self.mass = profile.mass_kg
-        self.jx, self.jy, self.jz = profile.inertia_kgm2
-        self.arm = profile.arm_axis_m
-        self.k_yaw = profile.thrust_to_torque_m
-        self.gear_h = profile.landing_gear_height_m
-        self.contacts = [(p.x_m, p.y_m, p.z_m) for p in profile.contact_points]
-        self.reach = max(
-            (math.sqrt(x * x + y * y + z * z) for x, y, z in self.contacts), default=0.1
+        self.contacts = np.array(
+            [(c.x_m, c.y_m, c.z_m) for c in profile.contact_points] or [(0.06, 0.0, 0.0)],
+            dtype=np.float64,
         )
-        self.t_s = 0.0
-        self.reset(0.0, 0.0, 0.0)
-        self.wind_mean = scene.wind.mean_mps
+        self.p = np.zeros(pk.N_PARAM)
         self.gust = [0.0, 0.0, 0.0]
+        self.scene = scene
+        self.reset(0.0, 0.0, 0.0)
+
+    @property
+    def scene(self) -> Scene:
+        return self._scene
+
+    @scene.setter
+    def scene(self, scene: Scene) -> None:
+        """Parameters of the kernel follow the profile and the scene (changeable in flight)."""
+        self._scene = scene
+        prof, p = self.profile, self.p
+        p[pk.PARAM_MASS] = prof.mass_kg
+        p[pk.PARAM_JX], p[pk.PARAM_JY], p[pk.PARAM_JZ] = prof.inertia_kgm2
+        p[pk.PARAM_ARM] = prof.arm_axis_m
+        p[pk.PARAM_KYAW] = prof.thrust_to_torque_m
+        p[pk.PARAM_GEAR_H] = prof.landing_gear_height_m
+        p[pk.PARAM_TAU_UP] = prof.motor_tau_up_s
+        p[pk.PARAM_TAU_DOWN] = prof.motor_tau_down_s
+        p[pk.PARAM_KXY] = prof.drag_xy_nspm
+        p[pk.PARAM_KZ] = prof.drag_z_nspm
+        p[pk.PARAM_KROT] = prof.rot_drag_nmsprad
+        p[pk.PARAM_KN] = scene.contact_stiffness_npm
+        p[pk.PARAM_CN] = scene.contact_damping_nspm
+        p[pk.PARAM_KT] = scene.tangential_stiffness_npm
+        p[pk.PARAM_CT] = scene.tangential_damping_nspm
+        p[pk.PARAM_MU_S] = scene.friction.mu_static
+        p[pk.PARAM_MU_K] = scene.friction.mu_kinetic
+        p[pk.PARAM_REACH] = float(np.max(np.linalg.norm(self.contacts, axis=1)))
+        p[pk.PARAM_HAS_WALL] = 0.0 if scene.wall_x_m is None else 1.0
+        p[pk.PARAM_WALL_X] = scene.wall_x_m if scene.wall_x_m is not None else 0.0
+        p[pk.PARAM_WIND_X], p[pk.PARAM_WIND_Y], p[pk.PARAM_WIND_Z] = scene.wind.mean_mps
 
     def reset(self, x: float, y: float, yaw: float) -> None:
         """Put the vehicle at rest on the floor (as after a power cycle)."""
-        self.px, self.py, self.pz = x, y, self.gear_h
-        self.vx = self.vy = self.vz = 0.0
-        self.qw, self.qx, self.qy, self.qz = quaternion_from_euler(0.0, 0.0, yaw)
-        self.wx = self.wy = self.wz = 0.0
-        self.f = [0.0, 0.0, 0.0, 0.0]
-        self.sf_body = (0.0, 0.0, G_MPS2)
-        self.on_floor = True
-        self.wall_normal = 0.0
-        self.wall_friction = 0.0
-        self.wall_sliding = False
-        n = len(self.contacts)
-        self.anchor = [None] * n  # per contact: (y, z) anchor while stuck, None when free
-        self.sliding = [False] * n
-        self.in_contact = False
+        t = float(self.s[24]) if hasattr(self, "s") else 0.0
+        self.s = pk.new_state()
+        self.s[24] = t
+        self.place(x, y, self.profile.landing_gear_height_m, 0.0, 0.0, yaw)
+        self.s[19] = G_MPS2
+        self.s[23] = 1.0
 
-    # -- helpers -------------------------------------------------------------------------
+    def place(
+        self, x: float, y: float, z: float, roll: float, pitch: float, yaw: float,
+        motor_thrust_n: float = 0.0,
+    ) -> None:
+        """At rest at a pose (tests and reboots); forgets any wall contact."""
+        s = self.s
+        s[0:3] = (x, y, max(z, self.profile.landing_gear_height_m))
+        s[3:6] = 0.0
+        s[6:10] = quaternion_from_euler(roll, pitch, yaw)
+        s[10:13] = 0.0
+        s[13:17] = motor_thrust_n
+        s[20:23] = 0.0
+        self.anchors = np.zeros((len(self.contacts), 4))
+
+    # -- readings ------------------------------------------------------------------------
+    @property
+    def f(self) -> list[float]:
+        """Motor thrusts after the lag (N), M1..M4."""
+        return self.s[13:17].tolist()
+
+    @property
+    def sf_body(self) -> tuple[float, float, float]:
+        """Specific force in the body frame (m/s²): what the accelerometer measures."""
+        a = self.s[17:20].tolist()
+        return (a[0], a[1], a[2])
+
+    def imu_inputs(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """(specific force in m/s², angular rate in rad/s), both body frame, in one read."""
+        v = self.s[10:20].tolist()
+        return (v[7], v[8], v[9]), (v[0], v[1], v[2])
+
+    @property
+    def on_floor(self) -> bool:
+        return bool(self.s[23])
+
+    @property
+    def wall_sliding(self) -> bool:
+        return bool(self.s[22])
+
     def rotation(self) -> tuple[float, ...]:
-        w, x, y, z = self.qw, self.qx, self.qy, self.qz
+        w, x, y, z = self.s[6:10].tolist()
         return (
-            1 - 2 * (y * y + z * z),
-            2 * (x * y - w * z),
-            2 * (x * z + w * y),
-            2 * (x * y + w * z),
-            1 - 2 * (x * x + z * z),
-            2 * (y * z - w * x),
-            2 * (x * z - w * y),
-            2 * (y * z + w * x),
-            1 - 2 * (x * x + y * y),
+            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
         )
 
     def euler(self) -> tuple[float, float, float]:
-        return euler_from_quaternion(self.qw, self.qx, self.qy, self.qz)
+        w, x, y, z = self.s[6:10].tolist()
+        return euler_from_quaternion(w, x, y, z)
 
     def update_gusts(self, dt: float) -> None:
         """Advance the Gauss–Markov gust process; called at a slow rate (100 Hz)."""
-        wind = self.scene.wind
+        wind = self._scene.wind
         if wind.gust_std_mps <= 0:
             return
         a = math.exp(-dt / wind.gust_tau_s)
@@ -151,261 +228,22 @@ class RigidBodyPhysics:
             g[i] = a * g[i] + b * self.rng.gauss(0.0, 1.0)
 
     def truth(self) -> TruthState:
-        roll, pitch, yaw = self.euler()
+        v = self.s.tolist()
+        roll, pitch, yaw = euler_from_quaternion(v[6], v[7], v[8], v[9])
         return TruthState(
-            t_s=self.t_s,
-            x_m=self.px,
-            y_m=self.py,
-            z_m=self.pz,
-            vx_mps=self.vx,
-            vy_mps=self.vy,
-            vz_mps=self.vz,
-            roll_rad=roll,
-            pitch_rad=pitch,
-            yaw_rad=yaw,
-            qw=self.qw,
-            qx=self.qx,
-            qy=self.qy,
-            qz=self.qz,
-            wx_radps=self.wx,
-            wy_radps=self.wy,
-            wz_radps=self.wz,
-            motor_thrust_n=(self.f[0], self.f[1], self.f[2], self.f[3]),
-            wall_normal_n=self.wall_normal,
-            wall_friction_n=self.wall_friction,
-            wall_contact=self.wall_normal > 0.0,
-            wall_sliding=self.wall_sliding,
-            on_floor=self.on_floor,
+            t_s=v[24], x_m=v[0], y_m=v[1], z_m=v[2],
+            vx_mps=v[3], vy_mps=v[4], vz_mps=v[5],
+            roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
+            qw=v[6], qx=v[7], qy=v[8], qz=v[9],
+            wx_radps=v[10], wy_radps=v[11], wz_radps=v[12],
+            motor_thrust_n=(v[13], v[14], v[15], v[16]),
+            wall_normal_n=v[20], wall_friction_n=v[21],
+            wall_contact=v[20] > 0.0, wall_sliding=v[22] != 0.0,
+            on_floor=v[23] != 0.0,
         )
 
-    # -- integration ---------------------------------------------------------------------
     def step(self, dt: float, fr1: float, fr2: float, fr3: float, fr4: float) -> None:
         """Advance by ``dt`` seconds with the requested per-motor thrusts (N)."""
-        prof = self.profile
-        f = self.f
-        a_up = dt / (prof.motor_tau_up_s + dt)
-        a_dn = dt / (prof.motor_tau_down_s + dt)
-        f0, f1, f2, f3 = f
-        f0 += (fr1 - f0) * (a_up if fr1 > f0 else a_dn)
-        f1 += (fr2 - f1) * (a_up if fr2 > f1 else a_dn)
-        f2 += (fr3 - f2) * (a_up if fr3 > f2 else a_dn)
-        f3 += (fr4 - f3) * (a_up if fr4 > f3 else a_dn)
-        f[0], f[1], f[2], f[3] = f0, f1, f2, f3
-        thrust = f0 + f1 + f2 + f3
-        arm = self.arm
-        tx = arm * (-f0 - f1 + f2 + f3)
-        ty = arm * (-f0 + f1 + f2 - f3)
-        tz = self.k_yaw * (-f0 + f1 - f2 + f3)
-
-        qw, qx, qy, qz = self.qw, self.qx, self.qy, self.qz
-        r00 = 1 - 2 * (qy * qy + qz * qz)
-        r01 = 2 * (qx * qy - qw * qz)
-        r02 = 2 * (qx * qz + qw * qy)
-        r10 = 2 * (qx * qy + qw * qz)
-        r11 = 1 - 2 * (qx * qx + qz * qz)
-        r12 = 2 * (qy * qz - qw * qx)
-        r20 = 2 * (qx * qz - qw * qy)
-        r21 = 2 * (qy * qz + qw * qx)
-        r22 = 1 - 2 * (qx * qx + qy * qy)
-
-        vx, vy, vz = self.vx, self.vy, self.vz
-        wm = self.wind_mean
         g = self.gust
-        ux, uy, uz = vx - wm[0] - g[0], vy - wm[1] - g[1], vz - wm[2] - g[2]
-        # air-relative velocity in the body frame, linear drag per body axis
-        bx = r00 * ux + r10 * uy + r20 * uz
-        by = r01 * ux + r11 * uy + r21 * uz
-        bz = r02 * ux + r12 * uy + r22 * uz
-        kxy, kz = prof.drag_xy_nspm, prof.drag_z_nspm
-        fbx, fby, fbz = -kxy * bx, -kxy * by, thrust - kz * bz
-        # body forces to world (non-gravitational)
-        fx = r00 * fbx + r01 * fby + r02 * fbz
-        fy = r10 * fbx + r11 * fby + r12 * fbz
-        fz = r20 * fbx + r21 * fby + r22 * fbz
-
-        wx, wy, wz = self.wx, self.wy, self.wz
-        kr = prof.rot_drag_nmsprad
-        tx -= kr * wx
-        ty -= kr * wy
-        tz -= kr * wz
-
-        wall_x = self.scene.wall_x_m
-        self.wall_normal = 0.0
-        self.wall_friction = 0.0
-        if wall_x is not None and self.px + self.reach > wall_x:
-            cfx, cfy, cfz, ctx, cty, ctz = self._wall_contact(
-                dt, wall_x, r00, r01, r02, r10, r11, r12, r20, r21, r22
-            )
-            fx += cfx
-            fy += cfy
-            fz += cfz
-            # world torque to body
-            tx += r00 * ctx + r10 * cty + r20 * ctz
-            ty += r01 * ctx + r11 * cty + r21 * ctz
-            tz += r02 * ctx + r12 * cty + r22 * ctz
-        elif self.in_contact:
-            self.anchor = [None] * len(self.contacts)
-            self.sliding = [False] * len(self.contacts)
-            self.in_contact = False
-
-        m = self.mass
-        ax = fx / m
-        ay = fy / m
-        az = fz / m - G_MPS2
-
-        # floor: the drone stands on its landing gear and never sinks through the floor
-        pz_next = self.pz + (vz + az * dt) * dt
-        floor_n = 0.0
-        on_floor = pz_next <= self.gear_h
-        if on_floor:
-            if az < 0.0:
-                floor_n = -az * m
-                az = 0.0
-            # Coulomb friction of the gear on the floor
-            sp = math.hypot(vx, vy)
-            if sp > 0.0:
-                dv = min(sp, FLOOR_FRICTION * floor_n / m * dt)
-                ax -= dv / dt * vx / sp
-                ay -= dv / dt * vy / sp
-        # specific force (what the accelerometer measures), body frame
-        sfx, sfy, sfz = fx, fy, fz + floor_n
-        self.sf_body = (
-            (r00 * sfx + r10 * sfy + r20 * sfz) / m,
-            (r01 * sfx + r11 * sfy + r21 * sfz) / m,
-            (r02 * sfx + r12 * sfy + r22 * sfz) / m,
-        )
-
-        vx += ax * dt
-        vy += ay * dt
-        vz += az * dt
-        self.px += vx * dt
-        self.py += vy * dt
-        pz = self.pz + vz * dt
-        if pz <= self.gear_h:
-            pz = self.gear_h
-            if vz < 0.0:
-                vz = 0.0
-        self.pz = pz
-        self.vx, self.vy, self.vz = vx, vy, vz
-
-        # Euler's equations in the body frame
-        jx, jy, jz = self.jx, self.jy, self.jz
-        dwx = (tx - (jz - jy) * wy * wz) / jx
-        dwy = (ty - (jx - jz) * wz * wx) / jy
-        dwz = (tz - (jy - jx) * wx * wy) / jz
-        wx += dwx * dt
-        wy += dwy * dt
-        wz += dwz * dt
-
-        resting = on_floor and thrust < m * G_MPS2 * REST_THRUST_FRACTION
-        if resting:
-            # standing on the gear with the motors near idle: the attitude settles level.
-            # With more thrust the body may pivot on its legs (and take off tilted), as a
-            # real Crazyflie does when its controller asks for a tilt on the ground.
-            yaw = math.atan2(r10, r00)
-            qw, qx, qy, qz = math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)
-            wx = wy = 0.0
-            wz *= 0.5
-        # quaternion kinematics q̇ = ½ q ⊗ (0, ω)
-        h = 0.5 * dt
-        nqw = qw + h * (-qx * wx - qy * wy - qz * wz)
-        nqx = qx + h * (qw * wx + qy * wz - qz * wy)
-        nqy = qy + h * (qw * wy - qx * wz + qz * wx)
-        nqz = qz + h * (qw * wz + qx * wy - qy * wx)
-        n = 1.0 / math.sqrt(nqw * nqw + nqx * nqx + nqy * nqy + nqz * nqz)
-        self.qw, self.qx, self.qy, self.qz = nqw * n, nqx * n, nqy * n, nqz * n
-        self.wx, self.wy, self.wz = wx, wy, wz
-        self.on_floor = on_floor
-        self.t_s += dt
-
-    def _wall_contact(
-        self,
-        dt: float,
-        wall_x: float,
-        r00: float,
-        r01: float,
-        r02: float,
-        r10: float,
-        r11: float,
-        r12: float,
-        r20: float,
-        r21: float,
-        r22: float,
-    ) -> tuple[float, float, float, float, float, float]:
-        """Penalty normal force and stick–slip friction at each body contact point.
-
-        Returns the world force and the world torque about the centre of mass. A stuck point
-        hangs on an anchor spring (so that a perched drone does not creep as a regularised
-        Coulomb law would); when the spring would need more than μ_s·N the point slips with
-        kinetic friction μ_k·N against its sliding velocity (physics doc §4.3).
-        """
-        scene = self.scene
-        kn, cn = scene.contact_stiffness_npm, scene.contact_damping_nspm
-        kt, ct = scene.tangential_stiffness_npm, scene.tangential_damping_nspm
-        mu_s, mu_k = scene.friction.mu_static, scene.friction.mu_kinetic
-        wx, wy, wz = self.wx, self.wy, self.wz
-        # ω in the world frame, for point velocities v + ω × r
-        owx = r00 * wx + r01 * wy + r02 * wz
-        owy = r10 * wx + r11 * wy + r12 * wz
-        owz = r20 * wx + r21 * wy + r22 * wz
-        fx = fy = fz = tx = ty = tz = 0.0
-        normal_total = friction_total = 0.0
-        any_slide = False
-        for k, (bx, by, bz) in enumerate(self.contacts):
-            rx = r00 * bx + r01 * by + r02 * bz
-            ry = r10 * bx + r11 * by + r12 * bz
-            rz = r20 * bx + r21 * by + r22 * bz
-            depth = self.px + rx - wall_x
-            if depth <= 0.0:
-                self.anchor[k] = None
-                self.sliding[k] = False
-                continue
-            pvx = self.vx + owy * rz - owz * ry
-            pvy = self.vy + owz * rx - owx * rz
-            pvz = self.vz + owx * ry - owy * rx
-            n = kn * depth + cn * pvx
-            if n <= 0.0:
-                continue
-            py, pz = self.py + ry, self.pz + rz
-            anchor = self.anchor[k]
-            if anchor is None:
-                anchor = (py, pz)
-            # stick: anchor spring + damper
-            ty_req = -kt * (py - anchor[0]) - ct * pvy
-            tz_req = -kt * (pz - anchor[1]) - ct * pvz
-            mag = math.hypot(ty_req, tz_req)
-            sliding = self.sliding[k]
-            speed = math.hypot(pvy, pvz)
-            if sliding and speed < 1e-3 and mag <= mu_s * n:
-                sliding = False
-                anchor = (py, pz)
-                ty_req = -ct * pvy
-                tz_req = -ct * pvz
-                mag = math.hypot(ty_req, tz_req)
-            if not sliding and mag > mu_s * n:
-                sliding = True
-            if sliding:
-                if speed > 1e-6:
-                    ffy, ffz = -mu_k * n * pvy / speed, -mu_k * n * pvz / speed
-                else:
-                    ffy, ffz = mu_k * n * ty_req / mag, mu_k * n * tz_req / mag
-                anchor = (py, pz)
-                any_slide = True
-            else:
-                ffy, ffz = ty_req, tz_req
-            self.anchor[k] = anchor
-            self.sliding[k] = sliding
-            cfx = -n
-            fx += cfx
-            fy += ffy
-            fz += ffz
-            tx += ry * ffz - rz * ffy
-            ty += rz * cfx - rx * ffz
-            tz += rx * ffy - ry * cfx
-            normal_total += n
-            friction_total += math.hypot(ffy, ffz)
-        self.wall_normal = normal_total
-        self.wall_friction = friction_total
-        self.in_contact = normal_total > 0.0 or any(a is not None for a in self.anchor)
-        self.wall_sliding = any_slide
-        return fx, fy, fz, tx, ty, tz
+        pk.step(self.s, self.p, self.contacts, self.anchors, dt, fr1, fr2, fr3, fr4,
+                g[0], g[1], g[2])

@@ -359,6 +359,16 @@ class Imu:
         """The constant gyro bias of this instance (for tests and diagnostics)."""
         return self._gyro_bias_dps
 
+    @property
+    def acc_noise_g(self) -> float:
+        """White-noise standard deviation of each accelerometer axis (g)."""
+        return self._acc_noise_g
+
+    @property
+    def gyro_noise_dps(self) -> float:
+        """White-noise standard deviation of each gyro axis (deg/s)."""
+        return self._gyro_noise_dps
+
     def measure(
         self,
         specific_force_body_mps2: Vec3,

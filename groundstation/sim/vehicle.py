@@ -21,6 +21,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import ClassVar
 
+import numpy as np
+
+from groundstation.sim import inner_loop as il
 from groundstation.sim.config import SimConfig
 from groundstation.sim.crtp.commander import FlightModes, RpytDecoder, decode_generic
 from groundstation.sim.crtp.log_service import LogService
@@ -30,7 +33,7 @@ from groundstation.sim.downlink import Downlink
 from groundstation.sim.estimator import EstimatorOutput, OnboardEstimator
 from groundstation.sim.firmware import planner as pl
 from groundstation.sim.firmware import supervisor as sv
-from groundstation.sim.firmware.controller import PidController, legacy_mixer
+from groundstation.sim.firmware.controller import PidController
 from groundstation.sim.firmware.setpoint import (
     ABS,
     DISABLE,
@@ -41,7 +44,7 @@ from groundstation.sim.firmware.setpoint import (
     Setpoint,
     null_setpoint,
 )
-from groundstation.sim.physics import RigidBodyPhysics, TruthState, quaternion_from_euler
+from groundstation.sim.physics import RigidBodyPhysics, TruthState
 from groundstation.sim.scene import FrictionProfile, Wind
 from groundstation.sim.sensors import (
     Battery,
@@ -61,6 +64,8 @@ DEVICE_TYPE = b"Crazyflie 2.1"
 SOURCE_REPLY = b"Bitcraze Crazyflie".ljust(30, b"\0")
 DEG = 180.0 / math.pi
 LOCKSTEP_DRAIN_TIMEOUT_S = 10.0
+NOISE_BLOCK = 1 << 15
+"""Standard normal samples drawn at a time for the IMU (numpy is fast in bulk)."""
 
 PORT_CONSOLE, PORT_PARAM, PORT_COMMANDER, PORT_MEM, PORT_LOG = 0, 2, 3, 4, 5
 PORT_LOCALIZATION, PORT_GENERIC, PORT_HL, PORT_SUPERVISOR = 6, 7, 8, 9
@@ -111,6 +116,8 @@ class SimVehicle:
         self.log = LogService(LogToc(build_log_vars(self)))
         self.params = ParamService(ParamToc(build_params(self)))
         self._param_index = self.params.toc.by_name
+        self._p_low = self.params.toc.params[self._param_index["pm.lowVoltage"]]
+        self._p_critical = self.params.toc.params[self._param_index["pm.criticalLowVoltage"]]
         self.console_lines: list[str] = []
 
     # -- construction and reboot ---------------------------------------------------------
@@ -135,20 +142,36 @@ class SimVehicle:
         self.supervisor = sv.Supervisor()
         self.rpyt = RpytDecoder(self.modes)
         self.priority = PRIORITY_DISABLE
-        self.active_setpoint: Setpoint = null_setpoint(0, PRIORITY_DISABLE)
-        self.motor_cmd = [0, 0, 0, 0]
-        self._force_req = (0.0, 0.0, 0.0, 0.0)
-        self.acc_g: tuple[float, float, float] = (0.0, 0.0, 1.0)
-        self.gyro_dps: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        self._imu_sum = [0.0] * 6
-        self._imu_n = 0
+        self._sp = np.zeros(il.N_SP)
+        # the high-level commander's two setpoints, updated in place at 100 Hz
+        self._hl_null = null_setpoint(0, PRIORITY_HIGHLEVEL)
+        self._hl_goal = Setpoint(
+            mode_x=ABS, mode_y=ABS, mode_z=ABS, mode_yaw=ABS, priority=PRIORITY_HIGHLEVEL
+        )
+        self.active_setpoint = null_setpoint(0, PRIORITY_DISABLE)
+        self._att = np.zeros(3)
+        self._imu = np.zeros(il.N_IMU)
+        self._imu[il.IMU_ACC_BIAS : il.IMU_ACC_BIAS + 3] = self.imu.acc_bias_g
+        self._imu[il.IMU_GYRO_BIAS : il.IMU_GYRO_BIAS + 3] = self.imu.gyro_bias_dps
+        self._imu[il.IMU_ACC_STD] = self.imu.acc_noise_g
+        self._imu[il.IMU_GYRO_STD] = self.imu.gyro_noise_dps
+        self._imu[il.IMU_ACC + 2] = 1.0
+        self._noise_rng = np.random.Generator(np.random.PCG64(self.config.seed * 7919 + 5))
+        self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
+        self._noise_at = np.zeros(1, dtype=np.int64)
+        self._mot = np.zeros(il.N_MOT)
+        self._mot[il.MOT_N_PER_CMD] = self.profile.thrust_max_per_motor_n / 65535.0
+        self._mot[il.MOT_F_MIN] = self.profile.thrust_min_per_motor_n
+        self._mot[il.MOT_F_AVAIL] = self.profile.thrust_max_per_motor_n
+        self._mot[il.MOT_SCALE : il.MOT_SCALE + 4] = 1.0
+        self._mot[il.MOT_ALLOWED] = 1.0
+        self._scales_set = (1.0, 1.0, 1.0, 1.0)
         self.ranges_mm = [32767] * 5
         self.zrange_mm = 8190
         self.flow = (0, 0, 0, 0)
         self.flow_outliers = 0
         self.flow_disabled = False
         self.pm_state = 0
-        self._f_avail = self.profile.thrust_max_per_motor_n
         self._up_delayed: list[tuple[int, int, int, int, bytes]] = []
         self._down_delayed: list[tuple[int, int, int, bytes]] = []
         self._down_last_release: dict[int, int] = {}
@@ -227,7 +250,6 @@ class SimVehicle:
             s = replace(s, wind=Wind(s.wind.mean_mps, max(0.0, float(value)), s.wind.gust_tau_s))
         self.scene = s
         self.physics.scene = s
-        self.physics.wind_mean = s.wind.mean_mps
 
     def place(
         self, x_m: float, y_m: float, z_m: float, roll_rad: float = 0.0,
@@ -236,16 +258,53 @@ class SimVehicle:
         """Test API: put the vehicle at a pose, at rest, motors spinning at a thrust each,
         with the onboard estimator told the same pose (as after a Kalman reset there)."""
         with self._lock:
-            ph = self.physics
-            ph.px, ph.py, ph.pz = x_m, y_m, max(z_m, self.profile.landing_gear_height_m)
-            ph.vx = ph.vy = ph.vz = 0.0
-            ph.qw, ph.qx, ph.qy, ph.qz = quaternion_from_euler(roll_rad, pitch_rad, yaw_rad)
-            ph.wx = ph.wy = ph.wz = 0.0
-            ph.f = [motor_thrust_n] * 4
-            ph.anchor = [None] * len(ph.contacts)
+            self.physics.place(x_m, y_m, z_m, roll_rad, pitch_rad, yaw_rad, motor_thrust_n)
             self.estimator.reset(x_m, y_m, z_m, yaw_rad)
             self.estimator.set_attitude(roll_rad, pitch_rad, yaw_rad)
             self.est = self.estimator.output()
+            self._attitude_estimate_to_inner_loop()
+
+    @property
+    def active_setpoint(self) -> Setpoint:
+        return self._active_setpoint
+
+    @active_setpoint.setter
+    def active_setpoint(self, sp: Setpoint) -> None:
+        """The commander's current setpoint; its attitude part goes to the inner loop."""
+        self._active_setpoint = sp
+        self._sp[:] = (  # in the order of inner_loop.SP_*
+            sp.mode_x, sp.mode_y, sp.mode_z, sp.mode_roll, sp.mode_pitch, sp.mode_yaw,
+            sp.roll_deg, sp.pitch_deg, sp.yaw_deg, sp.roll_rate_dps, sp.pitch_rate_dps,
+            sp.yaw_rate_dps, sp.thrust,
+        )
+
+    @property
+    def motor_cmd(self) -> list[int]:
+        """The four 16-bit motor commands after the mixer (``motor.m1`` … ``m4``)."""
+        return [int(x) for x in self._mot[il.MOT_CMD : il.MOT_CMD + 4].tolist()]
+
+    @property
+    def _force_req(self) -> tuple[float, float, float, float]:
+        f = self._mot[il.MOT_FORCE : il.MOT_FORCE + 4].tolist()
+        return (f[0], f[1], f[2], f[3])
+
+    @property
+    def acc_g(self) -> tuple[float, float, float]:
+        """Latest accelerometer sample (g, body)."""
+        a = self._imu[il.IMU_ACC : il.IMU_ACC + 3].tolist()
+        return (a[0], a[1], a[2])
+
+    @property
+    def gyro_dps(self) -> tuple[float, float, float]:
+        """Latest gyro sample (deg/s, body)."""
+        g = self._imu[il.IMU_GYRO : il.IMU_GYRO + 3].tolist()
+        return (g[0], g[1], g[2])
+
+    def _attitude_estimate_to_inner_loop(self) -> None:
+        roll, pitch, yaw = self.estimator.attitude_rad()
+        self._att[0] = roll * DEG
+        self._att[1] = -pitch * DEG  # the firmware's legacy pitch sign
+        self._att[2] = yaw * DEG
 
     def blackout(self, duration_s: float) -> None:
         """Kill the link in both directions for ``duration_s`` of simulation time."""
@@ -538,8 +597,7 @@ class SimVehicle:
     def _emergency_stop(self, reason: str) -> None:
         """Motors off from the next physics step and locked until reboot."""
         self.supervisor.emergency_stop(reason)
-        self.motor_cmd = [0, 0, 0, 0]
-        self._force_req = (0.0, 0.0, 0.0, 0.0)
+        self._motors_off()
         self.planner.stop()
         if self.estop_at_ms is None:
             self.estop_at_ms = self.now_ms
@@ -595,8 +653,7 @@ class SimVehicle:
             self._frac_ms += seconds * 1000.0
             n = int(self._frac_ms + 1e-9)
             self._frac_ms -= n
-            for _ in range(n):
-                self._tick()
+            self._run_ticks(n)
             dl = self.downlink
         if sync and dl is not None and not dl.wait_drained(LOCKSTEP_DRAIN_TIMEOUT_S):
             raise TimeoutError(
@@ -646,98 +703,87 @@ class SimVehicle:
                 behind = 10
             if behind > 0:
                 with self._lock:
-                    for _ in range(behind):
-                        self._tick()
+                    self._run_ticks(behind)
             time.sleep(0.001)
 
     # -- the 1 kHz stabilizer tick -------------------------------------------------------
+    def _motors_off(self) -> None:
+        """Motors stop from the next physics step on (e-stop, lock, crash)."""
+        m = self._mot
+        m[il.MOT_ALLOWED] = 0.0
+        m[il.MOT_CMD : il.MOT_CMD + 4] = 0.0
+        m[il.MOT_FORCE : il.MOT_FORCE + 4] = 0.0
+
     def _tick(self) -> None:
-        t = self.now_ms + 1
+        self._run_ticks(1)
+
+    def _run_ticks(self, n: int) -> None:
+        """Run ``n`` 1 kHz ticks. Runs of ticks with nothing for Python to do go to the
+        compiled inner loop in one call; events (100 Hz firmware loop, rangers, log data,
+        delayed link packets) run here at their exact tick."""
+        end = self.now_ms + n
+        ph = self.physics
+        while self.now_ms < end:
+            t = self.now_ms + 1
+            up = self._up_delayed
+            if t % 10 == 0 or t % 25 == 0 or (up and up[0][0] <= t):
+                self._events_before_physics(t)
+            # the last tick u of this run: no event before physics in (t, u], none after in [t, u)
+            u = min(end, t + 9 - t % 10, t + 24 - t % 25)
+            if up:
+                u = min(u, max(up[0][0] - 1, t))
+            u = min(u, max(int(min(self.log.next_due_ms, 1e15)), t))
+            down = self._down_delayed
+            if down:
+                u = min(u, max(down[0][0], t))
+            count = u - t + 1
+            if self._noise_at[0] + il.NOISE_PER_TICK * count > len(self._noise):
+                self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
+                self._noise_at[0] = 0
+            g = ph.gust
+            il.run_ticks(
+                count, t, ph.s, ph.p, ph.contacts, ph.anchors, g[0], g[1], g[2],
+                self.controller.ctl, self.controller.gains, self._sp, self._att, self._imu,
+                self._noise, self._noise_at, self._mot,
+            )
+            self.now_ms = u
+            if u >= self.log.next_due_ms:
+                for payload in self.log.due(u):
+                    self._stream(PORT_LOG, 2, payload)
+            if down and down[0][0] <= u and self.downlink is not None:
+                dl = self.downlink
+                while down and down[0][0] <= u:
+                    _, _, hdr, data = heapq.heappop(down)
+                    dl.put(hdr, data)
+
+    def _events_before_physics(self, t: int) -> None:
         self.now_ms = t
-        if self._up_delayed and self._up_delayed[0][0] <= t:
-            while self._up_delayed and self._up_delayed[0][0] <= t:
-                _, _, port, ch, data = heapq.heappop(self._up_delayed)
-                self._dispatch(port, ch, data)
+        up = self._up_delayed
+        while up and up[0][0] <= t:
+            _, _, port, ch, data = heapq.heappop(up)
+            self._dispatch(port, ch, data)
         if t % 10 == 0:
             self._loop_100hz(t)
-            if t % 25 == 0:
-                self._measure_zrange()
             if t % 100 == 0:
                 self._loop_10hz()
-        elif t % 25 == 0:
+        if t % 25 == 0:
             self._measure_zrange()
-        if t % 2 == 0:
-            self._loop_500hz()
-        ph = self.physics
-        fr = self._force_req
-        if ph.wall_normal > 0.0:
-            ph.step(0.0005, fr[0], fr[1], fr[2], fr[3])
-            ph.step(0.0005, fr[0], fr[1], fr[2], fr[3])
-        else:
-            ph.step(0.001, fr[0], fr[1], fr[2], fr[3])
-        if t >= self.log.next_due_ms:
-            for payload in self.log.due(t):
-                self._stream(PORT_LOG, 2, payload)
-        if self._down_delayed and self._down_delayed[0][0] <= t and self.downlink is not None:
-            dl = self.downlink
-            while self._down_delayed and self._down_delayed[0][0] <= t:
-                _, _, hdr, data = heapq.heappop(self._down_delayed)
-                dl.put(hdr, data)
-
-    def _loop_500hz(self) -> None:
-        ph = self.physics
-        acc, gyro = self.imu.measure(ph.sf_body, (ph.wx, ph.wy, ph.wz), self._rng_sensors)
-        self.acc_g = acc
-        self.gyro_dps = gyro
-        s = self._imu_sum
-        s[0] += gyro[0]
-        s[1] += gyro[1]
-        s[2] += gyro[2]
-        s[3] += acc[0]
-        s[4] += acc[1]
-        s[5] += acc[2]
-        self._imu_n += 1
-        if not self.supervisor.motors_allowed:
-            if self._force_req[0] or self.motor_cmd[0] or self.motor_cmd[1]:
-                self.motor_cmd = [0, 0, 0, 0]
-                self._force_req = (0.0, 0.0, 0.0, 0.0)
-            return
-        roll, pitch, yaw = self.estimator.attitude_rad()
-        ctl = self.controller
-        ctl.attitude_update(self.active_setpoint, (roll * DEG, -pitch * DEG, yaw * DEG), gyro)
-        m = legacy_mixer(ctl.out_thrust, ctl.out_roll, ctl.out_pitch, ctl.out_yaw)
-        self.motor_cmd = [int(m[0]), int(m[1]), int(m[2]), int(m[3])]
-        prof = self.profile
-        k = prof.thrust_max_per_motor_n / 65535.0
-        fmin = prof.thrust_min_per_motor_n
-        favail = self._f_avail
-        sc = self._motor_scale
-        out = []
-        for i in range(4):
-            fi = m[i] * k
-            if fi < fmin:
-                fi = 0.0
-            elif fi > favail:
-                fi = favail
-            out.append(fi * sc[i])
-        self._force_req = (out[0], out[1], out[2], out[3])
-
-    _motor_scale: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
 
     def _loop_100hz(self, t: int) -> None:
         ph = self.physics
-        n = self._imu_n or 1
-        s = self._imu_sum
-        gyro_mean = (s[0] / n, s[1] / n, s[2] / n)
-        acc_mean = (s[3] / n, s[4] / n, s[5] / n)
-        self._imu_sum = [0.0] * 6
-        self._imu_n = 0
+        imu = self._imu
+        sums = imu[il.IMU_GYRO_SUM : il.IMU_N + 1].tolist()
+        k = 1.0 / (sums[6] or 1.0)
+        gyro_mean = (sums[0] * k, sums[1] * k, sums[2] * k)
+        acc_mean = (sums[3] * k, sums[4] * k, sums[5] * k)
+        imu[il.IMU_GYRO_SUM : il.IMU_N + 1] = 0.0
         est = self.estimator
         est.predict(gyro_mean, acc_mean, 0.01)
         # flow deck
+        st = ph.s[0:17].tolist()
         R = ph.rotation()
-        height, wall_hit = down_ray_hits_m(ph.px, ph.py, ph.pz, R, self.scene.wall_x_m)
-        vx, vy, vz = ph.vx, ph.vy, ph.vz
+        height, wall_hit = down_ray_hits_m(st[0], st[1], st[2], R, self.scene.wall_x_m)
+        vx, vy, vz = st[3], st[4], st[5]
         v_body = (
             R[0] * vx + R[3] * vy + R[6] * vz,
             R[1] * vx + R[4] * vy + R[7] * vz,
@@ -745,7 +791,7 @@ class SimVehicle:
         )
         flow = self.flow_sensor.measure(
             v_body,
-            (ph.wx, ph.wy, ph.wz),
+            (st[10], st[11], st[12]),
             height,
             R,
             0.01,
@@ -760,45 +806,37 @@ class SimVehicle:
             else:
                 est.update_flow(flow[0], flow[1], 0.01, gyro_mean)
         self.est = est.output()
+        self._attitude_estimate_to_inner_loop()
         # battery and thrust limit
         f = self.faults
         bat = self.battery
-        bat.step(ph.f[0] + ph.f[1] + ph.f[2] + ph.f[3], 0.01, f.battery_sag_v)
+        bat.step(st[13] + st[14] + st[15] + st[16], 0.01, f.battery_sag_v)
         v = bat.vbat_v
         a0, a1, a2, a3 = self.profile.motor_cubic
-        self._f_avail = max(0.0, a0 + a1 * v + a2 * v * v + a3 * v * v * v) if v >= 2.0 else 0.0
-        self.pm_state = bat.pm_state(
-            self.get_param("pm.lowVoltage"), self.get_param("pm.criticalLowVoltage"), t / 1000.0
-        )
-        self._motor_scale = f.motor_scales()
+        f_avail = max(0.0, a0 + a1 * v + a2 * v * v + a3 * v * v * v) if v >= 2.0 else 0.0
+        self._mot[il.MOT_F_AVAIL] = f_avail
+        self.pm_state = bat.pm_state(self._p_low.value, self._p_critical.value, t / 1000.0)
+        scales = f.motor_scales()
+        if scales != self._scales_set:
+            self._mot[il.MOT_SCALE : il.MOT_SCALE + 4] = scales
+            self._scales_set = scales
         ph.update_gusts(0.01)
         # commander: the high-level planner feeds setpoints unless the host has priority
         if self.priority <= PRIORITY_HIGHLEVEL:
             goal = self.planner.evaluate(t / 1000.0)
             if goal is None:
-                sp = null_setpoint(t, PRIORITY_HIGHLEVEL)
+                sp = self._hl_null
+                sp.timestamp_ms = t
             else:
                 pos, vel, acc = goal
-                sp = Setpoint(
-                    mode_x=ABS,
-                    mode_y=ABS,
-                    mode_z=ABS,
-                    mode_yaw=ABS,
-                    x=pos[0],
-                    y=pos[1],
-                    z=pos[2],
-                    vx=vel[0],
-                    vy=vel[1],
-                    vz=vel[2],
-                    ax=acc[0],
-                    ay=acc[1],
-                    az=acc[2],
-                    yaw_deg=pos[3] * DEG,
-                    timestamp_ms=t,
-                    priority=PRIORITY_HIGHLEVEL,
-                )
+                sp = self._hl_goal
+                sp.x, sp.y, sp.z, sp.yaw_deg = pos[0], pos[1], pos[2], pos[3] * DEG
+                sp.vx, sp.vy, sp.vz = vel[0], vel[1], vel[2]
+                sp.ax, sp.ay, sp.az = acc[0], acc[1], acc[2]
+                sp.timestamp_ms = t
             self.priority = PRIORITY_HIGHLEVEL
-            self.active_setpoint = sp
+            if goal is not None or sp is not self._active_setpoint:
+                self.active_setpoint = sp  # the goal's yaw moves: refresh the inner loop's copy
         sp = self.active_setpoint
         age = t - sp.timestamp_ms
         acc = acc_mean
@@ -806,7 +844,7 @@ class SimVehicle:
         sup.update(
             t,
             age,
-            max(self.motor_cmd),
+            max(self._mot[il.MOT_CMD : il.MOT_CMD + 4].tolist()),
             acc[2],
             math.sqrt(acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]),
         )
@@ -829,14 +867,14 @@ class SimVehicle:
                 yaw_rate_dps=0.0,
             )
             self.active_setpoint = sp
+        self._mot[il.MOT_ALLOWED] = 1.0 if sup.motors_allowed else 0.0
         if sup.motors_allowed:
             e = self.est
             self.controller.position_update(sp, (e.x, e.y, e.z), (e.vx, e.vy, e.vz), e.yaw * DEG)
 
     def _on_supervisor_change(self, old: str, new: str) -> None:
         if new == sv.LOCKED:
-            self.motor_cmd = [0, 0, 0, 0]
-            self._force_req = (0.0, 0.0, 0.0, 0.0)
+            self._motors_off()
             self.planner.stop()
             self.priority = PRIORITY_DISABLE
             self.rpyt.thrust_locked = True

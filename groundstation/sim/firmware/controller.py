@@ -1,20 +1,23 @@
-"""The firmware's default PID controller (controller_pid.c with attitude_pid_controller.c and
-position_controller_pid.c), gains from platform_defaults_cf2.h, and the legacy mixer.
+"""The firmware's default PID controller (controller_pid.c with position_controller_pid.c),
+gains from platform_defaults_cf2.h.
 
+The 100 Hz position/velocity cascade lives here; the 500 Hz attitude and rate loops and the
+mixer run compiled in ``groundstation.sim.inner_loop`` on this object's ``ctl`` array.
 Units are the firmware's: degrees, degrees per second, 16-bit motor commands. Pitch is in the
-legacy sign (> 0 nose up) everywhere in this module, as in the firmware.
+legacy sign (> 0 nose up) everywhere, as in the firmware.
 """
 
 from __future__ import annotations
 
 import math
 
-from groundstation.sim.firmware.pid import Pid
-from groundstation.sim.firmware.setpoint import ABS, DISABLE, VELOCITY, Setpoint
+import numpy as np
 
-ATTITUDE_DT_S = 1.0 / 500.0
+from groundstation.sim import inner_loop as il
+from groundstation.sim.firmware.pid import Pid
+from groundstation.sim.firmware.setpoint import ABS, DISABLE, Setpoint
+
 POSITION_DT_S = 1.0 / 100.0
-INT16_MAX = 32767.0
 
 THRUST_BASE = 36000.0
 THRUST_SCALE = 1000.0
@@ -30,24 +33,31 @@ def _clamp(v: float, lo: float, hi: float) -> float:
     return lo if v < lo else (hi if v > hi else v)
 
 
-def _cap_angle_deg(a: float) -> float:
-    while a > 180.0:
-        a -= 360.0
-    while a < -180.0:
-        a += 360.0
-    return a
+def _ctl_property(index: int, doc: str) -> property:
+    def get(self: PidController) -> float:
+        return float(self.ctl[index])
+
+    def set_(self: PidController, value: float) -> None:
+        self.ctl[index] = value
+
+    return property(get, set_, doc=doc)
 
 
 class PidController:
-    """Attitude/rate loops at 500 Hz, position/velocity loops at 100 Hz."""
+    """Position/velocity loops at 100 Hz; the attitude state shared with the inner loop."""
+
+    roll_des = _ctl_property(il.CTL_ROLL_DES, "desired roll (deg)")
+    pitch_des = _ctl_property(il.CTL_PITCH_DES, "desired pitch (deg, legacy sign)")
+    yaw_des = _ctl_property(il.CTL_YAW_DES, "desired yaw (deg)")
+    actuator_thrust = _ctl_property(il.CTL_ACTUATOR_THRUST, "thrust from the position loop")
+    out_roll = _ctl_property(il.CTL_OUT_ROLL, "roll output to the mixer")
+    out_pitch = _ctl_property(il.CTL_OUT_PITCH, "pitch output to the mixer")
+    out_yaw = _ctl_property(il.CTL_OUT_YAW, "yaw output to the mixer")
+    out_thrust = _ctl_property(il.CTL_OUT_THRUST, "thrust output to the mixer")
 
     def __init__(self) -> None:
-        self.roll_rate = Pid(250.0, 500.0, 2.5, 33.3)
-        self.pitch_rate = Pid(250.0, 500.0, 2.5, 33.3)
-        self.yaw_rate = Pid(120.0, 16.7, 0.0, 166.7)
-        self.roll = Pid(6.0, 3.0, 0.0, 20.0)
-        self.pitch = Pid(6.0, 3.0, 0.0, 20.0)
-        self.yaw = Pid(6.0, 1.0, 0.35, 360.0)
+        self.ctl = np.zeros(il.N_CTL)
+        self.gains = il.new_gains()
         self.pid_x = Pid(2.0, 0.0, 0.0, 5000.0, XY_VEL_MAX * VEL_MAX_OVERHEAD)
         self.pid_y = Pid(2.0, 0.0, 0.0, 5000.0, XY_VEL_MAX * VEL_MAX_OVERHEAD)
         self.pid_z = Pid(2.0, 0.5, 0.0, 5000.0, max(Z_VEL_MAX * VEL_MAX_OVERHEAD, 0.5))
@@ -55,34 +65,15 @@ class PidController:
         self.pid_vy = Pid(25.0, 1.0, 0.0, 5000.0, RP_LIMIT_DEG * RP_LIMIT_OVERHEAD)
         self.pid_vz = Pid(25.0, 15.0, 0.0, 5000.0)
         self.thrust_base = THRUST_BASE
-        self.roll_des = 0.0
-        self.pitch_des = 0.0
-        self.yaw_des = 0.0
-        self.actuator_thrust = 0.0
-        self.out_roll = 0.0
-        self.out_pitch = 0.0
-        self.out_yaw = 0.0
-        self.out_thrust = 0.0
-        self.rate_des = (0.0, 0.0, 0.0)
+
+    def _position_pids(self) -> tuple[Pid, ...]:
+        return (self.pid_x, self.pid_y, self.pid_z, self.pid_vx, self.pid_vy, self.pid_vz)
 
     def reset(self, yaw_deg: float = 0.0) -> None:
-        for pid in (
-            self.roll_rate,
-            self.pitch_rate,
-            self.yaw_rate,
-            self.roll,
-            self.pitch,
-            self.yaw,
-            self.pid_x,
-            self.pid_y,
-            self.pid_z,
-            self.pid_vx,
-            self.pid_vy,
-            self.pid_vz,
-        ):
+        self.ctl[:] = 0.0
+        self.ctl[il.CTL_YAW_DES] = yaw_deg
+        for pid in self._position_pids():
             pid.reset()
-        self.yaw_des = yaw_deg
-        self.out_roll = self.out_pitch = self.out_yaw = self.out_thrust = 0.0
 
     def position_update(
         self,
@@ -92,6 +83,11 @@ class PidController:
         yaw_deg: float,
     ) -> None:
         """position_controller_pid.c, run at 100 Hz in the yaw-aligned body frame."""
+        if self.ctl[il.CTL_THRUST_ZERO]:
+            # the firmware resets every PID while the output thrust is 0
+            self.ctl[il.CTL_THRUST_ZERO] = 0.0
+            for pid in self._position_pids():
+                pid.reset()
         if sp.mode_x == DISABLE and sp.mode_y == DISABLE and sp.mode_z == DISABLE:
             return
         dt = POSITION_DT_S
@@ -114,75 +110,9 @@ class PidController:
             vb_y = -vel[0] * s + vel[1] * c
             pitch_raw = self.pid_vx.update(vsb_x, vb_x, dt)
             roll_raw = self.pid_vy.update(vsb_y, vb_y, dt)
-            self.pitch_des = -_clamp(pitch_raw, -RP_LIMIT_DEG, RP_LIMIT_DEG)
-            self.roll_des = -_clamp(roll_raw, -RP_LIMIT_DEG, RP_LIMIT_DEG)
+            self.ctl[il.CTL_PITCH_DES] = -_clamp(pitch_raw, -RP_LIMIT_DEG, RP_LIMIT_DEG)
+            self.ctl[il.CTL_ROLL_DES] = -_clamp(roll_raw, -RP_LIMIT_DEG, RP_LIMIT_DEG)
         if sp.mode_z != DISABLE:
             vz_sp = self.pid_z.update(sp.z, pos[2], dt) if sp.mode_z == ABS else sp.vz
             thrust = self.pid_vz.update(vz_sp, vel[2], dt) * THRUST_SCALE + self.thrust_base
-            self.actuator_thrust = _clamp(max(thrust, THRUST_MIN), 0.0, 65535.0)
-
-    def attitude_update(
-        self,
-        sp: Setpoint,
-        attitude_deg: tuple[float, float, float],
-        gyro_dps: tuple[float, float, float],
-    ) -> None:
-        """controller_pid.c at 500 Hz. ``attitude_deg`` is (roll, legacy pitch, yaw)."""
-        dt = ATTITUDE_DT_S
-        if sp.mode_yaw == VELOCITY:
-            self.yaw_des = _cap_angle_deg(self.yaw_des + sp.yaw_rate_dps * dt)
-        elif sp.mode_yaw == ABS:
-            self.yaw_des = sp.yaw_deg
-        if sp.mode_z == DISABLE:
-            self.actuator_thrust = sp.thrust
-        if sp.mode_x == DISABLE or sp.mode_y == DISABLE:
-            self.roll_des = sp.roll_deg
-            self.pitch_des = sp.pitch_deg
-        roll_rate_des = self.roll.update(self.roll_des, attitude_deg[0], dt)
-        pitch_rate_des = self.pitch.update(self.pitch_des, attitude_deg[1], dt)
-        yaw_rate_des = self.yaw.update(self.yaw_des, attitude_deg[2], dt, wrap_deg=True)
-        if sp.mode_roll == VELOCITY:
-            roll_rate_des = sp.roll_rate_dps
-            self.roll.reset()
-        if sp.mode_pitch == VELOCITY:
-            pitch_rate_des = sp.pitch_rate_dps
-            self.pitch.reset()
-        self.rate_des = (roll_rate_des, pitch_rate_des, yaw_rate_des)
-        out_r = self.roll_rate.update(roll_rate_des, gyro_dps[0], dt)
-        out_p = self.pitch_rate.update(pitch_rate_des, -gyro_dps[1], dt)
-        out_y = self.yaw_rate.update(yaw_rate_des, gyro_dps[2], dt)
-        self.out_roll = _clamp(out_r, -INT16_MAX, INT16_MAX)
-        self.out_pitch = _clamp(out_p, -INT16_MAX, INT16_MAX)
-        self.out_yaw = -_clamp(out_y, -INT16_MAX, INT16_MAX)
-        self.out_thrust = self.actuator_thrust
-        if self.out_thrust == 0.0:
-            self.out_roll = self.out_pitch = self.out_yaw = 0.0
-            self.reset(attitude_deg[2])
-
-
-def legacy_mixer(
-    thrust: float, roll: float, pitch: float, yaw: float
-) -> tuple[float, float, float, float]:
-    """power_distribution_quadrotor.c (legacy): r = roll/2, p = pitch/2, then the X mix;
-    if any motor exceeds 65535 all four come down by the same amount (torque is kept)."""
-    if thrust <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0
-    r = roll / 2.0
-    p = pitch / 2.0
-    m1 = thrust - r + p + yaw
-    m2 = thrust - r - p - yaw
-    m3 = thrust + r - p + yaw
-    m4 = thrust + r + p - yaw
-    top = max(m1, m2, m3, m4)
-    if top > 65535.0:
-        d = top - 65535.0
-        m1 -= d
-        m2 -= d
-        m3 -= d
-        m4 -= d
-    return (
-        m1 if m1 > 0.0 else 0.0,
-        m2 if m2 > 0.0 else 0.0,
-        m3 if m3 > 0.0 else 0.0,
-        m4 if m4 > 0.0 else 0.0,
-    )
+            self.ctl[il.CTL_ACTUATOR_THRUST] = _clamp(max(thrust, THRUST_MIN), 0.0, 65535.0)

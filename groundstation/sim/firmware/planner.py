@@ -44,9 +44,13 @@ class Segment:
             p, v, a = s, (0.0 if done else 1.0), 0.0
         else:
             p, v, a = _septic(s)
-        pos = tuple(a0 + (b0 - a0) * p for a0, b0 in zip(self.start, self.end, strict=True))
-        vel = tuple((b0 - a0) * v / T for a0, b0 in zip(self.start, self.end, strict=True))
-        acc = tuple((b0 - a0) * a / (T * T) for a0, b0 in zip(self.start, self.end, strict=True))
+        s0, s1 = self.start, self.end
+        d0, d1, d2, d3 = s1[0] - s0[0], s1[1] - s0[1], s1[2] - s0[2], s1[3] - s0[3]
+        kv = v / T
+        ka = a / (T * T)
+        pos = (s0[0] + d0 * p, s0[1] + d1 * p, s0[2] + d2 * p, s0[3] + d3 * p)
+        vel = (d0 * kv, d1 * kv, d2 * kv, d3 * kv)
+        acc = (d0 * ka, d1 * ka, d2 * ka, d3 * ka)
         return pos, vel, acc, done
 
 
