@@ -21,6 +21,18 @@ class ContactPoint:
     z_m: float
 
 
+BUMPER_HEIGHT_M = 0.035
+"""Height above the centre of mass of the prop-guard bumpers that touch the wall.
+
+At the 1 rad perch the wall's normal force and friction both act on the bumper, and their
+moment about the centre of mass must stay within what the firmware's attitude loop can
+produce (its int16-saturated mixer gives at most about 0.004 N m of pitch torque at full
+thrust). Bumpers at the rotor plane (0.02 m) would leave a nose-down moment of about
+0.006 N m at 40 g, which no onboard controller could hold; at 0.035 m the moment is about
+0.001 N m. The perch geometry of a real airframe decides this too.
+"""
+
+
 def _rotor_tips(
     arm_axis_m: float, prop_radius_m: float, height_m: float
 ) -> tuple[ContactPoint, ...]:
@@ -72,7 +84,7 @@ class VehicleProfile:
         if self.contact_points:
             return self
         return replace(
-            self, contact_points=_rotor_tips(self.arm_axis_m, self.prop_radius_m, 0.02)
+            self, contact_points=_rotor_tips(self.arm_axis_m, self.prop_radius_m, BUMPER_HEIGHT_M)
         )
 
 

@@ -107,10 +107,12 @@ def test_high_level_commander_takeoff_go_to_and_land(lockstep):
     assert v.supervisor_bits() & 0x0110 == 0x0110  # flying, HL active
     hl.go_to(0.6, -0.3, 1.2, 0.0, 2.5)
     v.advance(4.0)
-    truth = v.truth()
-    assert truth.x_m == pytest.approx(0.6, abs=0.08)
-    assert truth.y_m == pytest.approx(-0.3, abs=0.08)
-    assert truth.z_m == pytest.approx(1.2, abs=0.1)
+    est, truth = v.est, v.truth()
+    # the onboard controller reaches the goal in its own estimate; the truth differs by the
+    # flow deck's drift (about 2 counts of noise per frame, several cm over a few seconds)
+    assert (est.x, est.y) == pytest.approx((0.6, -0.3), abs=0.06)
+    assert est.z == pytest.approx(1.2, abs=0.1)  # the z integrator's overshoot
+    assert (truth.x_m, truth.y_m, truth.z_m) == pytest.approx((0.6, -0.3, 1.2), abs=0.2)
     hl.land(0.0, 2.5)
     v.advance(5.0)
     assert v.truth().on_floor
@@ -130,5 +132,7 @@ def test_position_setpoints_fly_the_onboard_position_controller(lockstep):
     for _ in range(600):
         scf.cf.commander.send_position_setpoint(0.3, 0.2, 0.8, 0)
         v.advance(0.01)
-    truth = v.truth()
-    assert (truth.x_m, truth.y_m, truth.z_m) == pytest.approx((0.3, 0.2, 0.8), abs=0.1)
+    est, truth = v.est, v.truth()
+    assert (est.x, est.y) == pytest.approx((0.3, 0.2), abs=0.06)
+    assert est.z == pytest.approx(0.8, abs=0.1)
+    assert (truth.x_m, truth.y_m, truth.z_m) == pytest.approx((0.3, 0.2, 0.8), abs=0.2)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from cflib.utils.multiranger import Multiranger
 
@@ -11,8 +13,12 @@ from groundstation.sim.firmware import supervisor as sv
 from tests.conftest import connected, unique_uri
 
 PERCH_PITCH_RAD = 1.0
-TIP_OFFSET_AT_1RAD_M = 0.047
-"""World x of the front rotor tips ahead of the centre of mass at 1 rad (physics doc §4.3)."""
+
+
+def _bumper_reach_m(profile, pitch_rad: float) -> float:
+    """How far ahead of the centre of mass the bumpers reach (world x) at a pitch."""
+    c, s = math.cos(pitch_rad), math.sin(pitch_rad)
+    return max(c * p.x_m + s * p.z_m for p in profile.contact_points)
 
 
 def test_multiranger_reads_the_wall_half_a_metre_ahead():
@@ -47,7 +53,7 @@ def _perch(friction: str, pitch_rad: float = PERCH_PITCH_RAD, seconds: float = 3
         v = gsim.get_vehicle(uri)
         cf = scf.cf
         cf.commander.send_setpoint(0, 0, 0, 0)
-        x = wall_x - TIP_OFFSET_AT_1RAD_M - 0.01
+        x = wall_x - _bumper_reach_m(v.profile, pitch_rad) - 0.005  # 5 mm off the wall
         v.place(x, 0.5, 1.5, pitch_rad=pitch_rad, motor_thrust_n=0.1)
         states = []
         for _i in range(int(seconds * 100)):
