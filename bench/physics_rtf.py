@@ -5,7 +5,8 @@ One ``SimVehicle`` in lockstep takes off with the high-level commander (TAKEOFF_
 the onboard estimator, the PID cascade and the mixer. Printed:
 
 * simulated seconds per wall second (median of 3 runs) and µs per 1 ms tick;
-* as a same-process baseline, the cost of just the rigid-body integrator
+* as a same-process baseline, the cost of just the rigid-body integrator (the compiled
+  ``physics_kernel.step`` called through ``RigidBodyPhysics.step``)
   (``physics.step(0.001, f, f, f, f)`` at hover force f = m·g/4), and the share of the tick it is;
 * with ``--profile``, a cProfile top-10 (by own time) of one run.
 
@@ -66,8 +67,7 @@ def run_physics_only(sim_s: float) -> tuple[float, float]:
 
 
 TICK_PARTS = (
-    ("physics.py", "step", "rigid-body integrator"),
-    ("vehicle.py", "_loop_500hz", "500 Hz: IMU + attitude PID + mixer"),
+    ("inner_loop.py", "run_ticks", "compiled: IMU, attitude PID, mixer, physics"),
     ("vehicle.py", "_loop_100hz", "100 Hz: estimator, flow, battery, position PID"),
     ("vehicle.py", "_measure_zrange", "40 Hz: z-ranger + ToF update"),
     ("vehicle.py", "_loop_10hz", "10 Hz: multi-ranger + link stats"),

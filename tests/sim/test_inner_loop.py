@@ -1,0 +1,67 @@
+"""The compiled inner loop: the IMU it samples, the motors it drives, the rate it runs at."""
+
+from __future__ import annotations
+
+import statistics
+
+import pytest
+
+from groundstation.sim import inner_loop as il
+from groundstation.sim.config import parse_sim_uri
+from groundstation.sim.vehicle import SimVehicle
+
+
+def _vehicle(query: str = "") -> SimVehicle:
+    return SimVehicle(parse_sim_uri(f"sim://il?speed=lockstep&seed=6{query}")[1])
+
+
+def test_imu_at_rest_reads_one_g_plus_its_bias_with_the_configured_noise():
+    v = _vehicle()
+    acc_z, gyro_x = [], []
+    for _ in range(2000):
+        v.advance(0.002, sync=False)
+        acc_z.append(v.acc_g[2])
+        gyro_x.append(v.gyro_dps[0])
+    assert statistics.fmean(acc_z) == pytest.approx(1.0 + v.imu.acc_bias_g[2], abs=0.001)
+    assert statistics.stdev(acc_z) == pytest.approx(v.imu.acc_noise_g, rel=0.1)
+    assert statistics.fmean(gyro_x) == pytest.approx(v.imu.gyro_bias_dps[0], abs=0.01)
+    assert statistics.stdev(gyro_x) == pytest.approx(v.imu.gyro_noise_dps, rel=0.1)
+
+
+def test_imu_is_sampled_at_500_hz_and_averaged_for_the_estimator():
+    v = _vehicle()
+    v.advance(0.009, sync=False)
+    assert v._imu[il.IMU_N] == 4  # ticks 2, 4, 6, 8
+    v.advance(0.001, sync=False)  # tick 10: the 100 Hz loop consumed the sums first
+    assert v._imu[il.IMU_N] == 1
+
+
+def test_mixer_caps_the_highest_motor_and_keeps_the_torque():
+    v = _vehicle()
+    ctl, mot = v.controller.ctl, v._mot
+    ctl[il.CTL_OUT_THRUST] = 60000.0
+    ctl[il.CTL_OUT_PITCH] = 20000.0  # legacy pitch: front motors up
+    il._motors(ctl, mot)
+    cmd = mot[il.MOT_CMD : il.MOT_CMD + 4].tolist()
+    assert max(cmd) == 65535.0
+    assert cmd[0] - cmd[1] == pytest.approx(20000.0)  # M1 front vs M2 back: torque kept
+    assert cmd[0] == cmd[3] and cmd[1] == cmd[2]
+
+
+def test_thrust_map_is_the_compensated_linear_one_with_the_minimum_cut():
+    v = _vehicle()
+    ctl, mot = v.controller.ctl, v._mot
+    ctl[il.CTL_OUT_THRUST] = 32767.5
+    il._motors(ctl, mot)
+    assert mot[il.MOT_FORCE] == pytest.approx(0.06, rel=1e-6)  # half of 0.12 N
+    ctl[il.CTL_OUT_THRUST] = 5000.0  # 0.0092 N < THRUST_MIN 0.0128 N
+    il._motors(ctl, mot)
+    assert mot[il.MOT_FORCE] == 0.0
+
+
+def test_locked_motors_stay_off_whatever_the_controller_asks():
+    v = _vehicle()
+    v.host_packet(0x9D, b"\x03")  # emergency stop
+    v.controller.ctl[il.CTL_OUT_THRUST] = 50000.0
+    v.advance(0.05, sync=False)
+    assert v.motor_cmd == [0, 0, 0, 0] and v._force_req == (0.0, 0.0, 0.0, 0.0)
