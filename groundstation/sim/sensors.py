@@ -317,12 +317,13 @@ class FlowSensor:
 
 
 class Imu:
-    """BMI088 accelerometer (g) and gyro (deg/s) with white noise and a constant bias.
+    """BMI088 accelerometer (g) and gyro (deg/s): white noise and a constant bias.
 
     The bias is drawn once per instance (a given airframe keeps its offsets for a flight)
-    from the rng passed to the constructor; noise comes from the rng passed to
-    ``measure``. The accelerometer measures specific force (non-gravity force / mass, in
-    body frame): resting on the floor it reads +1 g on z, in free fall 0. Called at 1 kHz.
+    from the rng passed to the constructor. The samples themselves are taken at 500 Hz in
+    the compiled inner loop (``groundstation.sim.inner_loop.run_ticks``), which reads these
+    parameters: acc = specific force / g + bias + noise (resting on the floor +1 g on z, in
+    free fall 0), gyro = body rate in deg/s + bias + noise.
     """
 
     __slots__ = ("_acc_bias_g", "_acc_noise_g", "_gyro_bias_dps", "_gyro_noise_dps")
@@ -368,33 +369,6 @@ class Imu:
     def gyro_noise_dps(self) -> float:
         """White-noise standard deviation of each gyro axis (deg/s)."""
         return self._gyro_noise_dps
-
-    def measure(
-        self,
-        specific_force_body_mps2: Vec3,
-        omega_body_rad_s: Vec3,
-        rng: random.Random,
-    ) -> tuple[Vec3, Vec3]:
-        """((acc_x, acc_y, acc_z) in g, (gyro_x, gyro_y, gyro_z) in deg/s)."""
-        g = rng.gauss
-        an = self._acc_noise_g
-        gn = self._gyro_noise_dps
-        ab = self._acc_bias_g
-        gb = self._gyro_bias_dps
-        inv_g = 1.0 / GRAVITY_MPS2
-        deg = 57.29577951308232
-        return (
-            (
-                specific_force_body_mps2[0] * inv_g + ab[0] + g(0.0, an),
-                specific_force_body_mps2[1] * inv_g + ab[1] + g(0.0, an),
-                specific_force_body_mps2[2] * inv_g + ab[2] + g(0.0, an),
-            ),
-            (
-                omega_body_rad_s[0] * deg + gb[0] + g(0.0, gn),
-                omega_body_rad_s[1] * deg + gb[1] + g(0.0, gn),
-                omega_body_rad_s[2] * deg + gb[2] + g(0.0, gn),
-            ),
-        )
 
 
 class Battery:

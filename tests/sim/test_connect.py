@@ -186,3 +186,22 @@ def test_scan_lists_the_sim_driver():
 
     assert ["sim://0", "simulated Crazyflie 2.1"] in cflib.crtp.scan_interfaces()
     assert gsim.SimDriver in cflib.crtp.CLASSES
+
+
+def test_console_text_reaches_cflib_when_the_supervisor_locks(lockstep):
+    scf, v = lockstep
+    text: list[str] = []
+    scf.cf.console.receivedChar.add_callback(text.append)
+    scf.cf.supervisor.send_emergency_stop()
+    v.advance(0.02)
+    assert "SUP: locked: emergency stop request" in "".join(text)
+
+
+def test_set_by_name_writes_a_param_without_the_toc_id(lockstep):
+    scf, v = lockstep
+    scf.cf.param.set_value_raw("pm.lowVoltage", 0x06, 3.1)  # float type code
+    v.advance(0.01)
+    deadline = time.time() + 2.0
+    while time.time() < deadline and abs(v.get_param("pm.lowVoltage") - 3.1) > 1e-6:
+        time.sleep(0.01)
+    assert v.get_param("pm.lowVoltage") == pytest.approx(3.1, abs=1e-6)

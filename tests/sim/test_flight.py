@@ -136,3 +136,29 @@ def test_position_setpoints_fly_the_onboard_position_controller(lockstep):
     assert (est.x, est.y) == pytest.approx((0.3, 0.2), abs=0.06)
     assert est.z == pytest.approx(0.8, abs=0.1)
     assert (truth.x_m, truth.y_m, truth.z_m) == pytest.approx((0.3, 0.2, 0.8), abs=0.2)
+
+
+def test_rate_mode_turns_the_roll_command_into_a_roll_rate(lockstep):
+    from tests.conftest import set_param_sync
+
+    scf, v = lockstep
+    fly_up_rpyt(scf, v, 1.0)
+    set_param_sync(scf, "flightmode.stabModeRoll", 0)
+    for _ in range(20):  # 20 deg/s for 0.2 s
+        scf.cf.commander.send_setpoint(20, 0, 0, v.profile.hover_thrust_cmd)
+        v.advance(0.01)
+    assert v.truth().wx_radps == pytest.approx(0.349, abs=0.08)
+
+
+def test_hover_setpoints_hold_height_and_move_in_the_body_frame(lockstep):
+    scf, v = lockstep
+    for _ in range(300):
+        scf.cf.commander.send_hover_setpoint(0.0, 0.0, 0.0, 0.6)
+        v.advance(0.01)
+    x0 = v.est.x
+    for _ in range(150):
+        scf.cf.commander.send_hover_setpoint(0.3, 0.0, 0.0, 0.6)
+        v.advance(0.01)
+    assert v.est.vx == pytest.approx(0.3, abs=0.1)
+    assert v.est.x > x0 + 0.25
+    assert v.est.z == pytest.approx(0.6, abs=0.1)

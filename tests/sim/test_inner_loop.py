@@ -28,6 +28,41 @@ def test_imu_at_rest_reads_one_g_plus_its_bias_with_the_configured_noise():
     assert statistics.stdev(gyro_x) == pytest.approx(v.imu.gyro_noise_dps, rel=0.1)
 
 
+def _imu_sample(s_setup) -> tuple[list[float], list[float]]:
+    """One compiled IMU sample for a crafted physics state, with zero noise."""
+    v = _vehicle()
+    s = v.physics.s.copy()
+    s_setup(s)
+    imu = v._imu.copy()
+    imu[il.IMU_ACC_STD] = imu[il.IMU_GYRO_STD] = 0.0
+    imu[il.IMU_ACC_BIAS : il.IMU_ACC_BIAS + 6] = 0.0
+    mot = v._mot.copy()
+    mot[il.MOT_ALLOWED] = 0.0
+    ctl = v.controller.ctl.copy()
+    il.run_ticks(
+        1, 2, s, v.physics.p, v.physics.contacts, v.physics.anchors.copy(), 0.0, 0.0, 0.0,
+        ctl, v.controller.gains, v._sp, v._att, imu, v._noise, v._noise_at.copy(), mot,
+    )
+    return imu[il.IMU_ACC : il.IMU_ACC + 3].tolist(), imu[il.IMU_GYRO : il.IMU_GYRO + 3].tolist()
+
+
+def test_imu_in_free_fall_reads_zero():
+    def airborne_still(s):
+        s[2] = 2.0
+        s[17:20] = 0.0
+
+    acc, _ = _imu_sample(airborne_still)
+    assert acc == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
+
+
+def test_imu_gyro_reports_deg_per_s():
+    def spinning(s):
+        s[10], s[11], s[12] = 1.0, 0.0, -0.5
+
+    _, gyro = _imu_sample(spinning)
+    assert gyro == pytest.approx([57.2958, 0.0, -28.6479], abs=1e-3)
+
+
 def test_imu_is_sampled_at_500_hz_and_averaged_for_the_estimator():
     v = _vehicle()
     v.advance(0.009, sync=False)
