@@ -886,34 +886,23 @@ class SimVehicle:
         elif new == sv.LANDED:
             self._console("SUP: landed\n")
 
-    def _measure_zrange(self) -> None:
+    def _ranger_inputs(self) -> tuple:
+        """What every VL53L1x ray-cast needs: position, attitude, wall, noise, dropout."""
         ph = self.physics
-        z = self.zranger.measure(
-            ph.px,
-            ph.py,
-            ph.pz,
-            ph.rotation(),
-            self.scene.wall_x_m,
-            self._rng_sensors,
+        x, y, z = ph.s[0:3].tolist()
+        return (
+            x, y, z, ph.rotation(), self.scene.wall_x_m, self._rng_sensors,
             self.faults.tof_dropout,
         )
+
+    def _measure_zrange(self) -> None:
+        z = self.zranger.measure(*self._ranger_inputs())
         self.zrange_mm = z
         if z < 5000:
             self.estimator.update_tof(z)
 
     def _loop_10hz(self) -> None:
-        ph = self.physics
-        self.ranges_mm = list(
-            self.multiranger.measure(
-                ph.px,
-                ph.py,
-                ph.pz,
-                ph.rotation(),
-                self.scene.wall_x_m,
-                self._rng_sensors,
-                self.faults.tof_dropout,
-            )
-        )
+        self.ranges_mm = list(self.multiranger.measure(*self._ranger_inputs()))
         w = self._stats_window
         up, up_lost, down, down_lost = w
         total = up + down

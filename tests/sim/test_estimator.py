@@ -72,6 +72,20 @@ class Run:
     est: OnboardEstimator
 
 
+def imu_sample(imu: Imu, sf_body: tuple, omega_body: tuple, rng: random.Random) -> tuple:
+    """The IMU model of the compiled inner loop (inner_loop.run_ticks), for this kinematic
+    harness: specific force / g and body rate in deg/s, plus the instance's bias and noise."""
+    acc = tuple(
+        f / G + b + rng.gauss(0.0, imu.acc_noise_g)
+        for f, b in zip(sf_body, imu.acc_bias_g, strict=True)
+    )
+    gyro = tuple(
+        math.degrees(w) + b + rng.gauss(0.0, imu.gyro_noise_dps)
+        for w, b in zip(omega_body, imu.gyro_bias_dps, strict=True)
+    )
+    return acc, gyro
+
+
 def simulate(
     seed: int, duration_s: float, truth: TruthFn, x0_m: float = 0.0, z0_m: float = 0.01
 ) -> Run:
@@ -96,8 +110,9 @@ def simulate(
             R = rot_pitch(tr.pitch_rad)
             pitch_rate = (truth(t + eps).pitch_rad - truth(t - eps).pitch_rad) / (2 * eps)
             fx, fz = tr.ax_mps2, G + tr.az_mps2  # specific force in the world frame
-            acc, gyro = imu.measure(
-                (R[0] * fx + R[6] * fz, 0.0, R[2] * fx + R[8] * fz), (0.0, pitch_rate, 0.0), rng
+            acc, gyro = imu_sample(
+                imu, (R[0] * fx + R[6] * fz, 0.0, R[2] * fx + R[8] * fz), (0.0, pitch_rate, 0.0),
+                rng,
             )
             for i in range(3):
                 acc_sum[i] += acc[i]
@@ -406,7 +421,7 @@ def test_gyro_bias_is_calibrated_while_still_after_boot():
     est = OnboardEstimator()
     est.reset()
     for _ in range(150):
-        samples = [imu.measure((0.0, 0.0, G), (0.0, 0.0, 0.0), rng) for _ in range(10)]
+        samples = [imu_sample(imu, (0.0, 0.0, G), (0.0, 0.0, 0.0), rng) for _ in range(10)]
         gyro = tuple(statistics.fmean(s[1][i] for s in samples) for i in range(3))
         acc = tuple(statistics.fmean(s[0][i] for s in samples) for i in range(3))
         est.predict(gyro, acc, 0.01)

@@ -118,6 +118,12 @@ def _check_name(group: str, name: str) -> None:
         raise ValueError(f"TOC entry {group}.{name} does not fit in one packet")
 
 
+def toc_item(index: int, type_byte: int, group: str, name: str) -> bytes:
+    """GET_ITEM_V2 reply: ``[2, id, type] + group\\0 + name\\0``, exactly one trailing NUL,
+    because cflib strips exactly one byte after the name (crtp-fake §2.1)."""
+    return struct.pack("<BHB", 2, index, type_byte) + f"{group}\0{name}\0".encode()
+
+
 class LogToc:
     def __init__(self, variables: list[LogVar]) -> None:
         for v in variables:
@@ -133,13 +139,7 @@ class LogToc:
 
     def item(self, index: int) -> bytes:
         v = self.vars[index]
-        return (
-            struct.pack("<BHB", 2, index, v.type_code)
-            + v.group.encode()
-            + b"\0"
-            + v.name.encode()
-            + b"\0"
-        )
+        return toc_item(index, v.type_code, v.group, v.name)
 
 
 class ParamToc:
@@ -159,10 +159,4 @@ class ParamToc:
 
     def item(self, index: int) -> bytes:
         p = self.params[index]
-        return (
-            struct.pack("<BHB", 2, index, p.type_byte)
-            + p.group.encode()
-            + b"\0"
-            + p.name.encode()
-            + b"\0"
-        )
+        return toc_item(index, p.type_byte, p.group, p.name)
