@@ -12,6 +12,7 @@ time (setpoints taking effect, log data, watchdogs) happens on ticks.
 from __future__ import annotations
 
 import heapq
+import logging
 import math
 import random
 import struct
@@ -55,6 +56,8 @@ from groundstation.sim.sensors import (
     down_ray_hits_m,
 )
 from groundstation.sim.toc_definitions import build_log_vars, build_params
+
+_log = logging.getLogger(__name__)
 
 PROTOCOL_VERSION = 12
 HL_SIZES = {0: 2, 3: 2, 4: 23, 5: 9, 6: 9, 7: 15, 8: 15, 11: 24, 12: 24, 13: 10}
@@ -399,7 +402,10 @@ class SimVehicle:
             if handler is None or not handler(self, ch, data):
                 self._ignored()
         except (struct.error, IndexError, ValueError, OverflowError):
+            self._ignored()  # malformed: ignored and counted, as the firmware does
+        except Exception:  # a bug here must never take the link down with it
             self._ignored()
+            _log.exception("sim: packet on port %d channel %d raised; ignored", port, ch)
 
     # each handler returns True if it understood the packet
     def _on_link(self, ch: int, data: bytes) -> bool:
