@@ -92,3 +92,46 @@ def test_perch_beyond_60_degrees_trips_the_tumble_check():
     v, _states, bits = _perch("rubber", pitch_rad=1.15, seconds=2.5)
     assert v.supervisor.state == sv.CRASHED
     assert bits & sv.BIT_CRASHED
+
+
+def _fly_in_and_perch(friction: str) -> list:
+    """Paper drone: HL hover 20 cm off the wall, hand over to RPYT (a zero-thrust packet
+    unlocks it, as on the real firmware), ramp the pitch to 1 rad in 0.4 s while raising
+    the thrust to hold height, and keep pressing."""
+    uri = unique_uri(
+        f"speed=lockstep&seed=3&profile=paper&wall_x=1.05&friction={friction}&x=0.85"
+    )
+    with connected(uri) as scf:
+        v = gsim.get_vehicle(uri)
+        cf = scf.cf
+        cf.high_level_commander.takeoff(1.5, 3.0)
+        v.advance(4.5)
+        cf.commander.send_setpoint(0, 0, 0, 0)
+        v.advance(0.01)
+        hover = v.profile.hover_thrust_cmd
+        states = []
+        for i in range(400):
+            k = min(1.0, (i + 1) / 40)
+            thrust = min(60000, int(hover / max(0.3, math.cos(k * PERCH_PITCH_RAD))))
+            cf.commander.send_setpoint(0, math.degrees(k * PERCH_PITCH_RAD), 0, thrust)
+            v.advance(0.01)
+            states.append(v.truth())
+    registry.remove(uri)
+    return states
+
+
+def test_flown_into_the_wall_and_pitched_up_the_paper_drone_perches_on_rubber():
+    states = _fly_in_and_perch("rubber")
+    first_contact = next(i for i, s in enumerate(states) if s.wall_contact)
+    held = states[first_contact + 50 :]
+    assert all(s.wall_contact for s in held)
+    assert max(s.z_m for s in held) - min(s.z_m for s in held) < 0.02
+    assert held[-1].pitch_rad == pytest.approx(PERCH_PITCH_RAD, abs=0.05)
+    assert abs(held[-1].vx_mps) < 0.05 and abs(held[-1].vz_mps) < 0.05
+
+
+def test_flown_into_a_plastic_wall_the_paper_drone_slides_down():
+    """μs 0.35 is below the 0.42 that 40 g needs at the RPYT thrust cap (physics doc §4.2)."""
+    states = _fly_in_and_perch("plastic")
+    first_contact = next(i for i, s in enumerate(states) if s.wall_contact)
+    assert states[-1].z_m < states[first_contact].z_m - 0.3
