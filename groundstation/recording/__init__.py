@@ -1,0 +1,19 @@
+"""Flight recording: every sample, command, controller internal, event and operator key of a
+flight in one crash-safe MCAP file that Foxglove and PlotJuggler open
+(shared/docs/mcap-recording.md)."""
+
+from groundstation.recording.reader import FlightLog, PartialRecordingError
+from groundstation.recording.recorder import Recorder, RecorderStats
+from groundstation.recording.salvage import RecoveryResult, find_leftovers, recover
+from groundstation.recording.timebase import TimeBase
+
+__all__ = [
+    "FlightLog",
+    "PartialRecordingError",
+    "Recorder",
+    "RecorderStats",
+    "RecoveryResult",
+    "TimeBase",
+    "find_leftovers",
+    "recover",
+]

@@ -1,0 +1,424 @@
+"""The flight recorder: one thread owns the MCAP ``Writer``; producers never wait.
+
+Producers (the control loop, cflib's telemetry callback, the UI, logging) call ``record()``,
+which stamps the host time and puts the item on a bounded queue, or counts a drop when the
+queue is full. The writer thread serialises, writes, flushes every second and after every
+critical event, fsyncs every two seconds, and at the end finishes the file and renames it from
+``.mcap.part`` to ``.mcap`` (mcap-recording.md §4, §5). If the disk fails (full, removed), the
+recorder says so in ``stats.error``, counts every later message as dropped and keeps draining
+the queue, so the flight itself never notices.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import platform
+import queue
+import socket
+import sys
+import threading
+import time
+import uuid
+from dataclasses import dataclass, field
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+from typing import Any
+
+import orjson
+from mcap.writer import CompressionType, IndexType, Writer
+
+from groundstation import __version__
+from groundstation.recording import naming
+from groundstation.recording.schemas import (
+    SCHEMAS,
+    TOPICS,
+    Schema,
+    log_block_schema,
+    nest_log_values,
+)
+from groundstation.recording.timebase import TimeBase, stamp
+
+CHUNK_SIZE = 1024 * 1024
+FLUSH_PERIOD_S = 1.0
+FSYNC_PERIOD_S = 2.0
+STATS_PERIOD_S = 1.0
+LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
+
+
+def _version(dist: str) -> str:
+    try:
+        return importlib_metadata.version(dist)
+    except importlib_metadata.PackageNotFoundError:
+        return "not installed"
+
+
+@dataclass
+class RecorderStats:
+    """Counters the writer thread keeps; read them from any thread."""
+
+    queued: int = 0
+    written: int = 0
+    dropped: int = 0
+    """Queue full, or not writable after a disk error."""
+    bytes_written: int = 0
+    flushes: int = 0
+    fsyncs: int = 0
+    last_flush_ms: float = 0.0
+    last_fsync_ms: float = 0.0
+    flush_ms: list[float] = field(default_factory=list)
+    fsync_ms: list[float] = field(default_factory=list)
+    error: str = ""
+    unencodable: int = 0
+    per_topic: dict[str, int] = field(default_factory=dict)
+
+
+_STOP = object()
+
+
+class Recorder:
+    """Records one flight into ``<log_dir>/<UTC>_<mission>.mcap``."""
+
+    def __init__(
+        self,
+        log_dir: str | Path,
+        mission_name: str,
+        *,
+        flight_info: dict[str, str] | None = None,
+        mission_text: str | None = None,
+        queue_size: int = 100_000,
+        timebase: TimeBase | None = None,
+        flush_period_s: float = FLUSH_PERIOD_S,
+        fsync_period_s: float = FSYNC_PERIOD_S,
+    ) -> None:
+        self.log_dir = Path(log_dir)
+        self.mission_name = mission_name
+        self.timebase = timebase or TimeBase()
+        self.flight_id = uuid.uuid4().hex[:12]
+        self._flight_info = dict(flight_info or {})
+        self._mission_text = mission_text
+        self._queue: queue.Queue[Any] = queue.Queue(maxsize=queue_size)
+        self._flush_period_s = flush_period_s
+        self._fsync_period_s = fsync_period_s
+        self.stats = RecorderStats()
+        self._topics: dict[str, str] = dict(TOPICS)  # topic -> schema name
+        self._schemas: dict[str, Schema] = dict(SCHEMAS)
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self.part_path: Path | None = None
+        self.final_path: Path | None = None
+        self._closed = False
+        self._end_reason = ""
+
+    # -- producer side (any thread) -------------------------------------------------------
+    def start(self) -> Path:
+        """Open the .part file, write the setup records, start the writer thread."""
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        stem = naming.flight_stem(self.mission_name, self.timebase.wall0_ns)
+        self.part_path = naming.unique_part_path(self.log_dir, stem)
+        self._file = open(self.part_path, "wb")  # noqa: SIM115 - owned by the writer thread
+        self._writer = Writer(
+            self._file,
+            chunk_size=CHUNK_SIZE,
+            compression=CompressionType.ZSTD,
+            index_types=IndexType.ALL,
+            use_statistics=True,
+            repeat_schemas=True,
+            repeat_channels=True,
+            enable_crcs=True,
+        )
+        self._writer.start(profile="", library=f"groundstation/{__version__} mcap-python")
+        self._schema_ids: dict[str, int] = {}
+        self._channel_ids: dict[str, int] = {}
+        self._sequence: dict[str, int] = {}
+        for topic, schema_name in self._topics.items():
+            self._register(topic, schema_name)
+        self._writer.add_metadata("flight", self._flight_metadata())
+        if self._mission_text is not None:
+            now = self.timebase.now_ns()
+            self._writer.add_attachment(
+                now, now, "mission.yaml", "application/yaml", self._mission_text.encode()
+            )
+        self._writer.flush()  # schemas, channels and metadata on disk at once
+        self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
+        self._thread.start()
+        return self.part_path
+
+    def add_log_block(self, block: str, variables: list[tuple[str, str]]) -> str:
+        """Declare a telemetry log block; returns its topic ``/cf/log/<block>``."""
+        topic = f"/cf/log/{block}"
+        schema = log_block_schema(block, variables)
+        with self._lock:
+            self._schemas[schema["title"]] = schema
+            self._topics[topic] = schema["title"]
+        self._put(("register", topic, schema["title"]))
+        return topic
+
+    def record(self, topic: str, payload: dict[str, Any], log_time_ns: int | None = None) -> bool:
+        """Queue one message; never blocks. False when it had to be dropped."""
+        if topic not in self._topics:
+            raise ValueError(f"recorder: unknown topic {topic!r}; declare it first")
+        t = self.timebase.now_ns() if log_time_ns is None else log_time_ns
+        return self._put(("msg", topic, t, payload))
+
+    def record_log_block(
+        self, block: str, t_cf_ms: int, values: dict[str, float], log_time_ns: int | None = None
+    ) -> bool:
+        """A log-block sample as cflib delivers it (``{"stateEstimate.x": …}``)."""
+        payload: dict[str, Any] = {"t_cf_ms": int(t_cf_ms)}
+        payload.update(nest_log_values(values))
+        return self.record(f"/cf/log/{block}", payload, log_time_ns)
+
+    def log(self, topic: str, level: str, message: str, name: str = "groundstation",
+            log_time_ns: int | None = None) -> bool:
+        """A ``foxglove.Log`` line on ``/log`` or ``/cf/console``."""
+        t = self.timebase.now_ns() if log_time_ns is None else log_time_ns
+        return self.record(
+            topic,
+            {"timestamp": stamp(t), "level": LOG_LEVELS.get(level, 0), "message": message,
+             "name": name, "file": "", "line": 0},
+            t,
+        )
+
+    def emergency_stop(self, reason: str, source: str, latency_ms: float | None = None) -> None:
+        """An e-stop: its own record, a FATAL log line, and an immediate flush and fsync."""
+        t = self.timebase.now_ns()
+        payload: dict[str, Any] = {"reason": reason, "source": source}
+        if latency_ms is not None:
+            payload["latency_ms"] = float(latency_ms)
+        self.record("/safety/estop", payload, t)
+        self.log("/log", "fatal", f"EMERGENCY STOP ({source}): {reason}", log_time_ns=t)
+        self.critical()
+
+    def add_metadata(self, name: str, data: dict[str, Any]) -> None:
+        self._put(("meta", name, {str(k): str(v) for k, v in data.items()}))
+
+    def add_attachment(self, name: str, media_type: str, data: bytes) -> None:
+        self._put(("attach", name, media_type, bytes(data), self.timebase.now_ns()))
+
+    def critical(self) -> None:
+        """After an e-stop, failsafe or abort: flush and fsync now, not within a second."""
+        self._put(("critical",))
+
+    def close(self, reason: str = "completed", timeout_s: float = 10.0) -> Path | None:
+        """Drain, write ``flight_end``, finish, rename to .mcap. Returns the final path, or
+        None if the file could not be finished (the .part stays for ``recover``)."""
+        if self._closed or self._thread is None:
+            return self.final_path
+        self._closed = True
+        self._end_reason = reason
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                self._queue.put(_STOP, timeout=0.1)
+                break
+            except queue.Full:
+                if time.monotonic() > deadline:
+                    break
+        self._thread.join(timeout=max(0.1, deadline - time.monotonic()))
+        return self.final_path
+
+    def __enter__(self) -> Recorder:
+        self.start()
+        return self
+
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        self.close("completed" if exc_type is None else f"exception: {exc!r}")
+
+    def _put(self, item: Any) -> bool:
+        if self._closed:
+            self.stats.dropped += 1
+            return False
+        try:
+            self._queue.put_nowait(item)
+            self.stats.queued += 1
+            return True
+        except queue.Full:
+            self.stats.dropped += 1
+            return False
+
+    # -- writer thread ----------------------------------------------------------------------
+    def _flight_metadata(self) -> dict[str, str]:
+        tb = self.timebase
+        info = {
+            "flight_id": self.flight_id,
+            "mission": self.mission_name,
+            "start_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(tb.wall0_ns // 10**9)),
+            "host": socket.gethostname(),
+            "groundstation": __version__,
+            "cflib": _version("cflib"),
+            "mcap": _version("mcap"),
+            "python": sys.version.split()[0],
+            "platform": platform.platform(),
+            "clock_wall0_ns": str(tb.wall0_ns),
+            "clock_mono0_ns": str(tb.mono0_ns),
+        }
+        if self._mission_text is not None:
+            info["mission_sha256"] = hashlib.sha256(self._mission_text.encode()).hexdigest()
+        info.update({str(k): str(v) for k, v in self._flight_info.items()})
+        return info
+
+    def _register(self, topic: str, schema_name: str) -> None:
+        if topic in self._channel_ids:
+            return
+        sid = self._schema_ids.get(schema_name)
+        if sid is None:
+            schema = self._schemas[schema_name]
+            sid = self._writer.register_schema(schema_name, "jsonschema", orjson.dumps(schema))
+            self._schema_ids[schema_name] = sid
+        self._channel_ids[topic] = self._writer.register_channel(topic, "json", sid)
+        self._sequence[topic] = 0
+
+    def _run(self) -> None:
+        next_flush = time.monotonic() + self._flush_period_s
+        next_fsync = time.monotonic() + self._fsync_period_s
+        next_stats = time.monotonic() + STATS_PERIOD_S
+        get = self._queue.get
+        while True:
+            try:
+                item = get(timeout=0.05)
+            except queue.Empty:
+                item = None
+            if item is _STOP:
+                self._finish()
+                return
+            if item is not None:
+                self._handle(item)
+            now = time.monotonic()
+            if now >= next_stats:
+                next_stats = now + STATS_PERIOD_S
+                self._write_stats()
+            if now >= next_flush:
+                next_flush = now + self._flush_period_s
+                self._flush()
+            if now >= next_fsync:
+                next_fsync = now + self._fsync_period_s
+                self._fsync()
+
+    def _handle(self, item: tuple) -> None:
+        kind = item[0]
+        if self.stats.error:
+            if kind == "msg":
+                self.stats.dropped += 1
+            return
+        try:
+            if kind == "msg":
+                _, topic, t, payload = item
+                data = orjson.dumps(payload)
+                seq = self._sequence[topic] + 1
+                self._sequence[topic] = seq
+                self._writer.add_message(self._channel_ids[topic], t, data, t, seq)
+                self.stats.written += 1
+                self.stats.bytes_written += len(data)
+                self.stats.per_topic[topic] = self.stats.per_topic.get(topic, 0) + 1
+            elif kind == "register":
+                self._register(item[1], item[2])
+            elif kind == "meta":
+                self._writer.add_metadata(item[1], item[2])
+            elif kind == "attach":
+                _, name, media_type, data, t = item
+                self._writer.add_attachment(t, t, name, media_type, data)
+            elif kind == "critical":
+                self._flush()
+                self._fsync()
+        except (OSError, ValueError) as exc:
+            self._fail(exc)
+        except TypeError:  # a payload orjson cannot encode: that message only is lost
+            self.stats.dropped += 1
+            self.stats.unencodable += 1
+
+    def _fail(self, exc: BaseException) -> None:
+        self.stats.error = f"{type(exc).__name__}: {exc}"
+        self.stats.dropped += 1
+
+    def _write_stats(self) -> None:
+        if self.stats.error:
+            return
+        s = self.stats
+        self._handle((
+            "msg", "/gs/recorder", self.timebase.now_ns(),
+            {"queue_depth": self._queue.qsize(), "written": s.written, "dropped": s.dropped,
+             "bytes": s.bytes_written, "last_flush_ms": s.last_flush_ms,
+             "last_fsync_ms": s.last_fsync_ms, "error": s.error},
+        ))
+
+    def _flush(self) -> None:
+        if self.stats.error:
+            return
+        t0 = time.perf_counter()
+        try:
+            self._writer.flush()
+        except (OSError, ValueError) as exc:
+            self._fail(exc)
+            return
+        ms = (time.perf_counter() - t0) * 1000.0
+        self.stats.last_flush_ms = ms
+        self.stats.flushes += 1
+        if len(self.stats.flush_ms) < 100_000:
+            self.stats.flush_ms.append(ms)
+
+    def _fsync(self) -> None:
+        if self.stats.error:
+            return
+        t0 = time.perf_counter()
+        try:
+            self._file.flush()
+            os.fsync(self._file.fileno())
+        except (OSError, ValueError) as exc:
+            self._fail(exc)
+            return
+        ms = (time.perf_counter() - t0) * 1000.0
+        self.stats.last_fsync_ms = ms
+        self.stats.fsyncs += 1
+        if len(self.stats.fsync_ms) < 100_000:
+            self.stats.fsync_ms.append(ms)
+
+    def _finish(self) -> None:
+        # everything still queued behind the stop marker was put before close(): drain it
+        while True:
+            try:
+                item = self._queue.get_nowait()
+            except queue.Empty:
+                break
+            if item is not _STOP:
+                self._handle(item)
+        if self.stats.error:
+            with contextlib.suppress(OSError, ValueError):
+                self._file.close()
+            return  # leave the .part: recover() salvages it up to the last good flush
+        s = self.stats
+        try:
+            self._writer.add_metadata(
+                "flight_end",
+                {"reason": self._end_reason,
+                 "duration_s": f"{(self.timebase.now_ns() - self.timebase.wall0_ns) / 1e9:.3f}",
+                 "messages_written": str(s.written), "messages_dropped": str(s.dropped)},
+            )
+            self._writer.finish()
+            self._file.flush()
+            os.fsync(self._file.fileno())
+            self._file.close()
+            assert self.part_path is not None
+            final = naming.final_path_for(self.part_path)
+            os.replace(self.part_path, final)
+            _fsync_dir(final.parent)
+            self.final_path = final
+        except (OSError, ValueError) as exc:
+            self._fail(exc)
+            with contextlib.suppress(OSError, ValueError):
+                self._file.close()
+
+
+def _fsync_dir(directory: Path) -> None:
+    """Make the rename itself durable (a crash right after it must not undo it)."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
