@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import signal
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from groundstation import __version__
 
@@ -68,6 +70,63 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+DEFAULT_LOG_DIR = "logs"
+
+
+def _default_log_dir() -> Path:
+    return Path(os.environ.get("GROUNDSTATION_LOG_DIR", DEFAULT_LOG_DIR))
+
+
+def _cmd_recover(args: argparse.Namespace) -> int:
+    from groundstation.recording import recover
+
+    status = EXIT_OK
+    for name in args.files:
+        try:
+            result = recover(name, move_source=not args.keep)
+        except ValueError as exc:
+            print(f"groundstation recover: {exc}", file=sys.stderr)
+            status = EXIT_BAD_INPUT
+            continue
+        kept = "source kept" if args.keep else "source moved to corrupt/"
+        complete = result.stopped_because == "end of file"
+        scan = "complete" if complete else f"scan stopped at {result.stopped_because}"
+        print(
+            f"{result.source} -> {result.output}: {result.messages} messages on "
+            f"{result.channels} channels ({scan}); {kept}"
+        )
+    return status
+
+
+def offer_recovery(log_dir: Path, interactive: bool | None = None) -> None:
+    """At start-up: unfinished recordings left by a crash are salvaged, or pointed out."""
+    from groundstation.recording import find_leftovers, recover
+
+    leftovers = find_leftovers(log_dir)
+    if not leftovers:
+        return
+    interactive = sys.stdin.isatty() if interactive is None else interactive
+    names = ", ".join(p.name for p in leftovers[:3]) + (" …" if len(leftovers) > 3 else "")
+    if not interactive:
+        print(
+            f"note: {len(leftovers)} unfinished recording(s) in {log_dir}/ ({names}); "
+            f"salvage with `groundstation recover {log_dir}/*.mcap.part`",
+            file=sys.stderr,
+        )
+        return
+    answer = input(
+        f"{len(leftovers)} unfinished recording(s) in {log_dir}/ ({names}). Recover now? [Y/n] "
+    )
+    if answer.strip().lower() not in ("", "y", "yes"):
+        return
+    for part in leftovers:
+        try:
+            result = recover(part)
+            print(f"recovered {result.messages} messages into {result.output}")
+        except ValueError as exc:
+            print(f"could not recover {part}: {exc}", file=sys.stderr)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="groundstation",
@@ -92,6 +151,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="one sim setting, e.g. --set wall_x=1.2 --set friction=plastic (repeatable)",
     )
     sim.set_defaults(func=_cmd_sim)
+    rec = sub.add_parser(
+        "recover",
+        help="salvage unfinished recordings (.mcap.part) into normal .mcap files",
+        description="Rewrite recordings that a crash left unfinished into indexed .mcap files "
+        "(everything up to the last flush is kept; a 'recovery' metadata record says what).",
+    )
+    rec.add_argument("files", nargs="+", metavar="LOG.mcap.part")
+    rec.add_argument("--keep", action="store_true", help="leave the .part where it is")
+    rec.set_defaults(func=_cmd_recover)
     return parser
 
 
@@ -99,6 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
+        offer_recovery(_default_log_dir())
         parser.print_help()
         return EXIT_OK
     return int(args.func(args))
