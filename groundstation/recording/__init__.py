@@ -3,7 +3,7 @@ flight in one crash-safe MCAP file that Foxglove and PlotJuggler open
 (shared/docs/mcap-recording.md)."""
 
 from groundstation.recording.reader import FlightLog, PartialRecordingError
-from groundstation.recording.recorder import Recorder, RecorderStats
+from groundstation.recording.recorder import Recorder, RecorderLogHandler, RecorderStats
 from groundstation.recording.salvage import RecoveryResult, find_leftovers, recover
 from groundstation.recording.timebase import TimeBase
 
@@ -11,6 +11,7 @@ __all__ = [
     "FlightLog",
     "PartialRecordingError",
     "Recorder",
+    "RecorderLogHandler",
     "RecorderStats",
     "RecoveryResult",
     "TimeBase",

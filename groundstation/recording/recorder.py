@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import logging
 import os
 import platform
 import queue
@@ -24,7 +25,7 @@ import uuid
 from dataclasses import dataclass, field
 from importlib import metadata as importlib_metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import orjson
 from mcap.writer import CompressionType, IndexType, Writer
@@ -110,6 +111,7 @@ class Recorder:
         self.final_path: Path | None = None
         self._closed = False
         self._end_reason = ""
+        self._console_buffer = ""
 
     # -- producer side (any thread) -------------------------------------------------------
     def start(self) -> Path:
@@ -190,6 +192,18 @@ class Recorder:
         self.record("/safety/estop", payload, t)
         self.log("/log", "fatal", f"EMERGENCY STOP ({source}): {reason}", log_time_ns=t)
         self.critical()
+
+    def param_snapshot(self, values: dict[str, Any]) -> None:
+        """The Crazyflie's parameter values at connection (metadata ``cf_params``)."""
+        self.add_metadata("cf_params", values)
+
+    def console_text(self, text: str, log_time_ns: int | None = None) -> None:
+        """Crazyflie console output as it arrives in pieces; one ``/cf/console`` line per
+        newline (cflib delivers the firmware's 30-byte packets, not lines)."""
+        self._console_buffer += text
+        while "\n" in self._console_buffer:
+            line, self._console_buffer = self._console_buffer.split("\n", 1)
+            self.log("/cf/console", "info", line, name="crazyflie", log_time_ns=log_time_ns)
 
     def add_metadata(self, name: str, data: dict[str, Any]) -> None:
         self._put(("meta", name, {str(k): str(v) for k, v in data.items()}))
@@ -408,6 +422,31 @@ class Recorder:
             self._fail(exc)
             with contextlib.suppress(OSError, ValueError):
                 self._file.close()
+
+
+class RecorderLogHandler(logging.Handler):
+    """Ground-station Python logging to ``/log`` (DEBUG→1 … CRITICAL→5)."""
+
+    LEVELS: ClassVar[dict[int, str]] = {
+        logging.DEBUG: "debug", logging.INFO: "info", logging.WARNING: "warning",
+        logging.ERROR: "error", logging.CRITICAL: "fatal",
+    }
+
+    def __init__(self, recorder: Recorder, level: int = logging.INFO) -> None:
+        super().__init__(level)
+        self.recorder = recorder
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            t = self.recorder.timebase.now_ns()  # handlers run synchronously: now is when
+            level = LOG_LEVELS[self.LEVELS.get(record.levelno, "info")]
+            self.recorder.record("/log", {
+                "timestamp": stamp(t), "level": level, "message": record.getMessage(),
+                "name": record.name, "file": record.pathname, "line": max(0, record.lineno or 0),
+            }, t)
+        except Exception:  # logging must never raise into the caller
+            self.handleError(record)
+
 
 
 def _fsync_dir(directory: Path) -> None:
