@@ -19,7 +19,9 @@ from pathlib import Path
 
 BENCH_DIR = Path(__file__).resolve().parent
 ROOT = BENCH_DIR.parent
-BENCHMARKS = ("physics_rtf.py", "link_echo.py", "lockstep_flight.py")
+BENCHMARKS = (
+    "physics_rtf.py", "link_echo.py", "lockstep_flight.py", "recorder.py", "controllers_tick.py"
+)
 TIME_LIMIT_S = 180.0
 
 

@@ -1,1 +1,23 @@
+"""Pure-numpy controllers: ChNN adaptive feedback linearisation, plain FL, and a firmware-style
+PID baseline, all behind one interface (:class:`controllers.base.Controller`).
 
+Imports nothing but numpy and the standard library (``tests/test_layering.py`` checks).
+"""
+
+from controllers.base import Controller, OutputStage
+from controllers.config import ControllerConfig, load_config
+from controllers.factory import PhasedController, make_controller
+from controllers.types import Command, Reference, VehicleModel, VehicleState
+
+__all__ = [
+    "Command",
+    "Controller",
+    "ControllerConfig",
+    "OutputStage",
+    "PhasedController",
+    "Reference",
+    "VehicleModel",
+    "VehicleState",
+    "load_config",
+    "make_controller",
+]

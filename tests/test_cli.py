@@ -42,7 +42,7 @@ def test_recover_turns_a_part_file_into_a_readable_recording(tmp_path):
     part = _unfinished_recording(tmp_path)
     proc = _run("recover", part)
     assert proc.returncode == 0, proc.stderr
-    assert "100 messages" in proc.stdout or "messages on" in proc.stdout
+    assert "101 messages on" in proc.stdout  # 100 setpoints + the recorder's start report
     final = part[: -len(".part")]
     with FlightLog(final) as log:
         assert log.message_counts()["/cf/setpoint"] == 100
@@ -68,7 +68,7 @@ def test_start_up_recovers_when_the_operator_says_yes(tmp_path, monkeypatch, cap
     part = _unfinished_recording(tmp_path)
     monkeypatch.setattr("builtins.input", lambda prompt: "y")
     offer_recovery(tmp_path, interactive=True)
-    assert "recovered 100 messages" in capsys.readouterr().out
+    assert "recovered 101 messages" in capsys.readouterr().out  # 100 + the start report
     assert not os.path.exists(part)
 
 

@@ -16,12 +16,12 @@ import hashlib
 import logging
 import os
 import platform
-import queue
 import socket
 import sys
 import threading
 import time
 import uuid
+from collections import deque
 from dataclasses import dataclass, field
 from importlib import metadata as importlib_metadata
 from pathlib import Path
@@ -45,6 +45,7 @@ CHUNK_SIZE = 1024 * 1024
 FLUSH_PERIOD_S = 1.0
 FSYNC_PERIOD_S = 2.0
 STATS_PERIOD_S = 1.0
+WRITER_WAKE_S = 0.01
 LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
 
 
@@ -59,8 +60,8 @@ def _version(dist: str) -> str:
 class RecorderStats:
     """Counters the writer thread keeps; read them from any thread."""
 
-    queued: int = 0
     written: int = 0
+    """Handed to the MCAP writer (a failed flush can still lose the last chunk of them)."""
     dropped: int = 0
     """Queue full, or not writable after a disk error."""
     bytes_written: int = 0
@@ -99,13 +100,16 @@ class Recorder:
         self.flight_id = uuid.uuid4().hex[:12]
         self._flight_info = dict(flight_info or {})
         self._mission_text = mission_text
-        self._queue: queue.Queue[Any] = queue.Queue(maxsize=queue_size)
+        # a deque: append and popleft are atomic, and cost a twentieth of queue.Queue's
+        self._queue: deque[Any] = deque()
+        self._queue_size = queue_size
         self._flush_period_s = flush_period_s
         self._fsync_period_s = fsync_period_s
         self.stats = RecorderStats()
         self._topics: dict[str, str] = dict(TOPICS)  # topic -> schema name
         self._schemas: dict[str, Schema] = dict(SCHEMAS)
         self._lock = threading.Lock()
+        self._count_lock = threading.Lock()
         self._thread: threading.Thread | None = None
         self.part_path: Path | None = None
         self.final_path: Path | None = None
@@ -142,7 +146,10 @@ class Recorder:
             self._writer.add_attachment(
                 now, now, "mission.yaml", "application/yaml", self._mission_text.encode()
             )
-        self._writer.flush()  # schemas, channels and metadata on disk at once
+        # schemas and channels live in the chunk, which only reaches the disk once it holds a
+        # message: write a first self-report so that they and the metadata are on disk at once
+        self._write_stats()
+        self._writer.flush()
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
         self._thread.start()
         return self.part_path
@@ -222,15 +229,8 @@ class Recorder:
             return self.final_path
         self._closed = True
         self._end_reason = reason
-        deadline = time.monotonic() + timeout_s
-        while True:
-            try:
-                self._queue.put(_STOP, timeout=0.1)
-                break
-            except queue.Full:
-                if time.monotonic() > deadline:
-                    break
-        self._thread.join(timeout=max(0.1, deadline - time.monotonic()))
+        self._queue.append(_STOP)  # after everything already queued
+        self._thread.join(timeout=timeout_s)
         return self.final_path
 
     def __enter__(self) -> Recorder:
@@ -241,16 +241,12 @@ class Recorder:
         self.close("completed" if exc_type is None else f"exception: {exc!r}")
 
     def _put(self, item: Any) -> bool:
-        if self._closed:
-            self.stats.dropped += 1
+        q = self._queue
+        if self._closed or len(q) >= self._queue_size:
+            self._count_drop()
             return False
-        try:
-            self._queue.put_nowait(item)
-            self.stats.queued += 1
-            return True
-        except queue.Full:
-            self.stats.dropped += 1
-            return False
+        q.append(item)
+        return True
 
     # -- writer thread ----------------------------------------------------------------------
     def _flight_metadata(self) -> dict[str, str]:
@@ -288,17 +284,19 @@ class Recorder:
         next_flush = time.monotonic() + self._flush_period_s
         next_fsync = time.monotonic() + self._fsync_period_s
         next_stats = time.monotonic() + STATS_PERIOD_S
-        get = self._queue.get
+        q = self._queue
         while True:
-            try:
-                item = get(timeout=0.05)
-            except queue.Empty:
-                item = None
-            if item is _STOP:
-                self._finish()
-                return
-            if item is not None:
+            # wake every 10 ms and take everything queued: waking once per message would cost
+            # more CPU than writing it
+            time.sleep(WRITER_WAKE_S)
+            while q:
+                item = q.popleft()
+                if item is _STOP:
+                    self._finish()
+                    return
                 self._handle(item)
+                if item[0] == "critical":
+                    break  # an e-stop reaches the disk before anything queued after it
             now = time.monotonic()
             if now >= next_stats:
                 next_stats = now + STATS_PERIOD_S
@@ -314,12 +312,14 @@ class Recorder:
         kind = item[0]
         if self.stats.error:
             if kind == "msg":
-                self.stats.dropped += 1
+                self._count_drop()
             return
         try:
             if kind == "msg":
                 _, topic, t, payload = item
                 data = orjson.dumps(payload)
+                if topic not in self._channel_ids:  # its "register" item met a full queue
+                    self._register(topic, self._topics[topic])
                 seq = self._sequence[topic] + 1
                 self._sequence[topic] = seq
                 self._writer.add_message(self._channel_ids[topic], t, data, t, seq)
@@ -336,15 +336,20 @@ class Recorder:
             elif kind == "critical":
                 self._flush()
                 self._fsync()
-        except (OSError, ValueError) as exc:
-            self._fail(exc)
         except TypeError:  # a payload orjson cannot encode: that message only is lost
-            self.stats.dropped += 1
+            self._count_drop()
             self.stats.unencodable += 1
+        except Exception as exc:  # disk full, removed, or a bug: stop writing, keep draining
+            self._fail(exc)
+
+    def _count_drop(self) -> None:
+        with self._count_lock:  # producers on several threads: no lost counts
+            self.stats.dropped += 1
 
     def _fail(self, exc: BaseException) -> None:
-        self.stats.error = f"{type(exc).__name__}: {exc}"
-        self.stats.dropped += 1
+        if not self.stats.error:
+            self.stats.error = f"{type(exc).__name__}: {exc}"
+        self._count_drop()
 
     def _write_stats(self) -> None:
         if self.stats.error:
@@ -352,7 +357,7 @@ class Recorder:
         s = self.stats
         self._handle((
             "msg", "/gs/recorder", self.timebase.now_ns(),
-            {"queue_depth": self._queue.qsize(), "written": s.written, "dropped": s.dropped,
+            {"queue_depth": len(self._queue), "written": s.written, "dropped": s.dropped,
              "bytes": s.bytes_written, "last_flush_ms": s.last_flush_ms,
              "last_fsync_ms": s.last_fsync_ms, "error": s.error},
         ))
@@ -390,11 +395,9 @@ class Recorder:
 
     def _finish(self) -> None:
         # everything still queued behind the stop marker was put before close(): drain it
-        while True:
-            try:
-                item = self._queue.get_nowait()
-            except queue.Empty:
-                break
+        q = self._queue
+        while q:
+            item = q.popleft()
             if item is not _STOP:
                 self._handle(item)
         if self.stats.error:

@@ -1,0 +1,283 @@
+"""Perch phase: pitch up to θ_d, touch the wall, and hold there on thrust and friction.
+
+Channels follow eqs (30)–(32): θ_p, z_p, x_p, each with the FL law and its optional ChNN.
+What the RPYT link can actuate decides how each is used:
+
+- **θ_p**: the host sends a pitch *angle*; the onboard attitude loop makes the torque. The
+  commanded pitch is a smooth ramp θ_pd(t) (minimum-jerk or cosine, configurable time; physics
+  doc §4.4: 0.3–0.5 s) from the pitch at entry to θ_d. The eq. (30) law is still evaluated on
+  the measured pitch and rate (its torque J_y·v_θ is what :mod:`controllers.attitude` applies
+  in an onboard-style controller) and recorded.
+- **z_p**: sets the collective thrust, U1 = m(u_z + g)/(cos φ cos θ) (eq. 31 with the roll
+  factor of §5.5), clipped in contact to the friction window of §4.2,
+  T_min = mg/(cos θ + μ sin θ), T_max = min(cap, mg/(cos θ − μ sin θ)) (no upper bound when
+  μ ≥ cot θ), with μ an *assumed* friction. Adaptation is frozen while the thrust is clipped
+  (§5.4: "keep adaptation on z only inside the friction window").
+- **x_p**: eq. (32) needs its own thrust u_xp = m·v_x/sin θ, but there is one collective thrust
+  and z has it; in contact the wall governs x. The law is evaluated (x target at the contact
+  stand-off, x_wall − 0.047 m, from the front ranger when valid) and recorded; its adaptation
+  is frozen in contact, and out of contact unless ``perch.adapt_unactuated`` (a weight law fed
+  by an error nothing acts on only winds up).
+
+Roll is commanded level and yaw held by the shared yaw law. All commands go through the same
+output stage as free flight (rate limit, thrust cap), with the perch tilt limit (58°, below the
+firmware's 60° tumble rule).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from controllers.base import (
+    FLAG_CONTACT_FREEZE,
+    FLAG_COS_FLOOR,
+    FLAG_PERCH_INFEASIBLE,
+    FLAG_PERCH_WINDOW,
+    OutputStage,
+    inputs_finite,
+    internals_record,
+)
+from controllers.config import ControllerConfig, as_config
+from controllers.feedback_linearization import ChannelLaw
+from controllers.types import Command, Reference, VehicleModel, VehicleState
+
+_cos = math.cos
+_sin = math.sin
+_isfinite = math.isfinite
+
+
+def friction_window(
+    mass_kg: float, g_mps2: float, theta_rad: float, mu: float
+) -> tuple[float, float]:
+    """Thrust range [T_min, T_max] (N) that keeps a thrust-pressed perch stuck (doc §4.2).
+
+    With the wall normal along x and the thrust tilted θ toward it, N = T sin θ and the needed
+    friction is mg − T cos θ; stick requires |mg − T cos θ| ≤ μ·T sin θ. T_max is inf when
+    μ sin θ ≥ cos θ (pressing harder can never make it slide up).
+    """
+    c = _cos(theta_rad)
+    s = _sin(abs(theta_rad))
+    w = mass_kg * g_mps2
+    lo_den = c + mu * s
+    t_min = w / lo_den if lo_den > 0.0 else math.inf
+    hi_den = c - mu * s
+    t_max = w / hi_den if hi_den > 0.0 else math.inf
+    return t_min, t_max
+
+
+class PitchRamp:
+    """θ_d(t) from θ0 to θ1 in T seconds, with its first two derivatives (feed-forward).
+
+    Minimum-jerk 10τ³ − 15τ⁴ + 6τ⁵ has zero velocity and acceleration at both ends, so the
+    attitude loop is not kicked; the cosine ½(1 − cos πτ) is zero-velocity only.
+    """
+
+    __slots__ = ("active", "duration_s", "shape_minjerk", "t0_s", "theta0", "theta1")
+
+    def __init__(self, duration_s: float = 0.4, shape: str = "minjerk") -> None:
+        if shape not in ("minjerk", "cosine"):
+            raise ValueError("shape must be minjerk or cosine")
+        if not duration_s > 0.0:
+            raise ValueError("duration_s must be > 0")
+        self.duration_s = duration_s
+        self.shape_minjerk = shape == "minjerk"
+        self.active = False
+        self.t0_s = 0.0
+        self.theta0 = 0.0
+        self.theta1 = 0.0
+
+    def start(self, t_s: float, theta0_rad: float, theta1_rad: float) -> None:
+        self.active = True
+        self.t0_s = t_s
+        self.theta0 = theta0_rad
+        self.theta1 = theta1_rad
+
+    def track(
+        self, t_s: float, target_rad: float, start_rad: float, limit_rad: float
+    ) -> tuple[float, float, float]:
+        """Sample the ramp toward ``target_rad`` (clipped to ±limit), starting a new ramp from
+        ``start_rad`` if idle, or from where it is if the target moved (pose change, case 2)."""
+        target = limit_rad if target_rad > limit_rad else max(-limit_rad, target_rad)
+        if not self.active:
+            self.start(t_s, start_rad, target)
+        elif target != self.theta1:
+            self.start(t_s, self.sample(t_s)[0], target)
+        th, th_dot, th_ddot = self.sample(t_s)
+        if th > limit_rad or th < -limit_rad:  # a ramp started beyond the limit (tilted entry)
+            return (limit_rad if th > 0.0 else -limit_rad), 0.0, 0.0
+        return th, th_dot, th_ddot
+
+    def sample(self, t_s: float) -> tuple[float, float, float]:
+        """(θ_d, θ̇_d, θ̈_d) at t (rad, rad/s, rad/s²)."""
+        T = self.duration_s
+        tau = (t_s - self.t0_s) / T
+        d = self.theta1 - self.theta0
+        if tau >= 1.0:
+            return self.theta1, 0.0, 0.0
+        if tau <= 0.0:
+            return self.theta0, 0.0, 0.0
+        if self.shape_minjerk:
+            t2 = tau * tau
+            t3 = t2 * tau
+            pos = 10.0 * t3 - 15.0 * t3 * tau + 6.0 * t3 * t2
+            vel = (30.0 * t2 - 60.0 * t3 + 30.0 * t3 * tau) / T
+            acc = (60.0 * tau - 180.0 * t2 + 120.0 * t3) / (T * T)
+        else:
+            a = math.pi * tau
+            pos = 0.5 * (1.0 - _cos(a))
+            vel = 0.5 * math.pi * _sin(a) / T
+            acc = 0.5 * math.pi * math.pi * _cos(a) / (T * T)
+        return self.theta0 + d * pos, d * vel, d * acc
+
+
+class PerchController:
+    """Perch-phase controller, eqs (30)–(32); see the module docstring for what is actuated."""
+
+    def __init__(
+        self,
+        config: ControllerConfig | Mapping[str, Any] | None = None,
+        model: VehicleModel | None = None,
+        adaptive: bool = True,
+        stage: OutputStage | None = None,
+    ) -> None:
+        cfg = as_config(config)
+        self.config = cfg
+        pc = cfg.perch
+        self.perch = pc
+        self.model = model or VehicleModel()
+        self.adaptive = adaptive
+        self.name = "chnn" if adaptive else "fl"
+        self.stage = stage or OutputStage(self.model, cfg.limits, cfg.yaw)
+        self.theta = ChannelLaw("theta", pc.channels["theta"], adaptive)
+        self.z = ChannelLaw("z", pc.channels["z"], adaptive)
+        self.x = ChannelLaw("x", pc.channels["x"], adaptive)
+        self.ramp = PitchRamp(pc.ramp_s, pc.ramp_shape)
+        m = self.model.mass_kg
+        jx, jy, jz = self.model.inertia_kgm2
+        self._m = m
+        self._g = self.model.g_mps2
+        self._kx_m = self.model.drag_nspm[0] / m
+        self._kz_m = self.model.drag_nspm[2] / m
+        self._gyro_y = (jz - jx) / jy
+        self._max_tilt = math.radians(pc.max_tilt_deg)
+        self.reset_channels()
+
+    def reset_channels(self) -> None:
+        self.theta.reset()
+        self.z.reset()
+        self.x.reset()
+        self.ramp.active = False
+        self.u1_n = self.model.hover_thrust_n
+        self.phi_d_rad = 0.0
+        self.theta_d_rad = 0.0
+        self.torque_y_nm = 0.0
+        self.u_xp_n = 0.0
+        self.window_n = (0.0, math.inf)
+
+    def reset(self) -> None:
+        self.reset_channels()
+        self.stage.reset()
+
+    def enter(self) -> None:
+        """Forget the ramp: the next tick starts a new pitch-up from where the vehicle is."""
+        self.ramp.active = False
+
+    def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
+        stage = self.stage
+        pc = self.perch
+        if not inputs_finite(state, reference, dt_s):
+            return self._safe(dt_s)
+        p = state.pos_m.tolist()
+        v = state.vel_mps.tolist()
+        rp = reference.pos_m.tolist()
+        rv = reference.vel_mps.tolist()
+        ra = reference.acc_mps2.tolist()
+        roll, pitch, yaw = state.rpy_rad.tolist()
+        rate_p, rate_q, rate_r = state.rates_radps.tolist()
+        t = state.t_s
+        if stage.last_phi is None:
+            stage.prime(roll, pitch)
+
+        # θ_p: ramp to the target; restart whenever the target moves (pose change, case 2)
+        start = stage.last_theta if stage.last_theta is not None else pitch
+        th_d, th_d_dot, th_d_ddot = self.ramp.track(t, reference.theta_d_rad, start,
+                                                    self._max_tilt)
+        cphi = _cos(roll)
+        sphi = _sin(roll)
+        pitch_rate = rate_q * cphi - rate_r * sphi
+        gyro = self._gyro_y * rate_p * rate_r
+        v_theta = self.theta.control(th_d - pitch, th_d_dot - pitch_rate, th_d_ddot, gyro)
+        self.torque_y_nm = self.model.inertia_kgm2[1] * v_theta
+
+        # z_p: collective thrust, in the friction window while in contact
+        flags: list[str] = []
+        uz = self.z.control(rp[2] - p[2], rv[2] - v[2], ra[2], -self._kz_m * v[2])
+        ctheta = _cos(pitch)
+        cc = cphi * ctheta
+        if cc < pc.min_cos_tilt:
+            cc = pc.min_cos_tilt
+            flags.append(FLAG_COS_FLOOR)
+        u1 = self._m * (uz + self._g) / cc
+        lo, hi = stage.u1_min, stage.u1_max
+        contact = bool(state.contact)
+        use_window = pc.friction_window == "always" or (
+            pc.friction_window == "contact" and contact
+        )
+        if use_window:
+            t_min, t_max = friction_window(self._m, self._g, max(0.0, pitch), pc.mu)
+            lo = max(lo, t_min * (1.0 + pc.window_margin))
+            hi = min(hi, t_max * (1.0 - pc.window_margin))
+            flags.append(FLAG_PERCH_WINDOW)
+            if lo > hi:
+                lo = hi  # not enough friction assumed: press as hard as allowed
+                flags.append(FLAG_PERCH_INFEASIBLE)
+            self.window_n = (t_min, t_max)
+        else:
+            self.window_n = (0.0, math.inf)
+
+        # x_p: recorded; the wall governs x
+        x_target = rp[0]
+        r = state.front_range_m
+        if pc.use_front_range and r is not None and _isfinite(r) and r > 0.0:
+            x_wall = p[0] + r * ctheta * _cos(yaw)
+            x_target = min(x_target, x_wall - pc.contact_standoff_m)
+        ux = self.x.control(x_target - p[0], rv[0] - v[0], ra[0], -self._kx_m * v[0])
+        st = _sin(pitch)
+        self.u_xp_n = self._m * ux / st if abs(st) > 0.05 else 0.0
+
+        yaw_rate = stage.yaw_rate(yaw, reference, flags)
+        if contact:
+            flags.append(FLAG_CONTACT_FREEZE)
+        cmd = stage.emit(0.0, th_d, yaw_rate, u1, dt_s, flags, lo, hi, hold=True)
+
+        unactuated_frozen = not pc.adapt_unactuated
+        self.theta.adapt(dt_s, freeze=unactuated_frozen, saturated=stage.rate_limited)
+        self.z.adapt(dt_s, saturated=stage.thrust_saturated)
+        self.x.adapt(dt_s, freeze=contact or unactuated_frozen)
+        self.u1_n = stage.last_u1
+        self.phi_d_rad = stage.last_phi
+        self.theta_d_rad = stage.last_theta
+        return cmd
+
+    def _safe(self, dt_s: float) -> Command:
+        cmd = self.stage.safe(hold=True)
+        for ch in (self.theta, self.z, self.x):
+            ch.valid = False
+            ch.adapt(dt_s, freeze=True)
+        self.u1_n = self.stage.last_u1
+        return cmd
+
+    def internals(self) -> dict[str, Any]:
+        return internals_record(
+            self.name,
+            {
+                "theta": self.theta.internals(),
+                "z": self.z.internals(),
+                "x": self.x.internals(),
+            },
+            self.u1_n,
+            self.phi_d_rad,
+            self.theta_d_rad,
+        )

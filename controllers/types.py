@@ -1,0 +1,180 @@
+"""Records that cross the controller boundary: what the vehicle is doing, what it should do,
+what to send, and the nominal model the controllers invert.
+
+Conventions (design.md §4): world x toward the wall, y left, z up; right-handed angles, so
+roll > 0 is right side down (thrust toward −y), pitch > 0 is nose down (thrust toward +x, the
+paper's θ > 0), yaw > 0 is counter-clockwise seen from above. SI units inside; degrees and
+the 16-bit thrust only in :class:`Command`, which is in cflib ``send_setpoint`` units.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+PHASES = ("free", "perch")
+"""Reference phases: ``free`` flight (approach, hover) and ``perch`` (pitch-up, contact, hold)."""
+
+_EMPTY_FLAGS: frozenset[str] = frozenset()
+
+
+def _vec3(name: str, value: object) -> np.ndarray:
+    """A float 3-vector; NaN and inf are kept on purpose (the controllers must survive them)."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got {arr.shape}")
+    return arr
+
+
+def _zeros3() -> np.ndarray:
+    return np.zeros(3)
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """One estimate of the vehicle's state, as the control loop sees it.
+
+    ``rates_radps`` are body rates (p, q, r); pass zeros when they are not logged, the
+    translational controllers do not use them. ``contact`` is the wall-contact detector's
+    verdict and ``front_range_m`` the Multi-ranger front reading (None when invalid); the perch
+    controller uses them to freeze the constrained channel and to place its x target.
+    """
+
+    t_s: float
+    pos_m: np.ndarray
+    vel_mps: np.ndarray
+    rpy_rad: np.ndarray
+    rates_radps: np.ndarray = field(default_factory=_zeros3)
+    contact: bool = False
+    front_range_m: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pos_m", _vec3("pos_m", self.pos_m))
+        object.__setattr__(self, "vel_mps", _vec3("vel_mps", self.vel_mps))
+        object.__setattr__(self, "rpy_rad", _vec3("rpy_rad", self.rpy_rad))
+        object.__setattr__(self, "rates_radps", _vec3("rates_radps", self.rates_radps))
+
+
+@dataclass(frozen=True, slots=True)
+class Reference:
+    """What the mission executor wants now: position, its first two derivatives, and yaw.
+
+    The derivatives are feed-forward terms of the feedback-linearising laws (ẍ_d in eq. 10),
+    so a smooth reference is tracked without lag. ``phase`` selects the free-flight or the
+    perch law; ``theta_d_rad`` is the perch pitch the paper prescribes (1 rad in its tests).
+    """
+
+    pos_m: np.ndarray
+    vel_mps: np.ndarray = field(default_factory=_zeros3)
+    acc_mps2: np.ndarray = field(default_factory=_zeros3)
+    yaw_rad: float = 0.0
+    yaw_rate_radps: float = 0.0
+    phase: str = "free"
+    theta_d_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pos_m", _vec3("pos_m", self.pos_m))
+        object.__setattr__(self, "vel_mps", _vec3("vel_mps", self.vel_mps))
+        object.__setattr__(self, "acc_mps2", _vec3("acc_mps2", self.acc_mps2))
+        if self.phase not in PHASES:
+            raise ValueError(f"phase must be one of {PHASES}, got {self.phase!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """One RPYT setpoint in cflib ``Commander.send_setpoint`` units.
+
+    ``pitch_deg`` > 0 is nose down (cflib negates it on the wire, so this is the paper's θ),
+    ``roll_deg`` > 0 right side down, ``yawrate_dps`` > 0 CLOCKWISE seen from above (the
+    firmware inverts the RPYT yaw rate), ``thrust`` the 16-bit collective command. ``flags``
+    say what shaped the command (saturations, freezes, safe output) so that the safety envelope
+    and the recording can tell a clean command from a limited one.
+    """
+
+    roll_deg: float
+    pitch_deg: float
+    yawrate_dps: float
+    thrust: int
+    flags: frozenset[str] = _EMPTY_FLAGS
+
+    def as_setpoint(self) -> tuple[float, float, float, int]:
+        """The argument tuple of ``send_setpoint(roll, pitch, yawrate, thrust)``."""
+        return (self.roll_deg, self.pitch_deg, self.yawrate_dps, self.thrust)
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleModel:
+    """The controller's nominal model: what f_nom and g⁻¹ are computed from.
+
+    Defaults: 32 g (CF2.1 with flow and multi-ranger decks), the paper's inertia, the firmware's
+    0.046 m arm (the paper's 0.010 m is wrong, physics doc §1.1), 0.12 N per motor through the
+    battery-compensated linear map, the RPYT cap of 60000 and the drag of physics doc §1.6.
+    The plant may differ from this; the network learns the difference.
+    """
+
+    mass_kg: float = 0.032
+    inertia_kgm2: tuple[float, float, float] = (1.112951e-5, 1.114361e-5, 2.162056e-5)
+    arm_m: float = 0.046
+    thrust_max_per_motor_n: float = 0.12
+    thrust_cap_cmd: int = 60000
+    drag_nspm: tuple[float, float, float] = (0.01, 0.01, 0.012)
+    g_mps2: float = 9.81
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "inertia_kgm2", tuple(float(j) for j in self.inertia_kgm2))
+        object.__setattr__(self, "drag_nspm", tuple(float(k) for k in self.drag_nspm))
+        checks = {
+            "mass_kg": self.mass_kg,
+            "arm_m": self.arm_m,
+            "thrust_max_per_motor_n": self.thrust_max_per_motor_n,
+            "g_mps2": self.g_mps2,
+        }
+        for name, value in checks.items():
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"vehicle model: {name} must be > 0, got {value!r}")
+        if len(self.inertia_kgm2) != 3 or not all(
+            math.isfinite(j) and j > 0.0 for j in self.inertia_kgm2
+        ):
+            raise ValueError("vehicle model: inertia_kgm2 must be three values > 0")
+        if len(self.drag_nspm) != 3 or not all(
+            math.isfinite(k) and k >= 0.0 for k in self.drag_nspm
+        ):
+            raise ValueError("vehicle model: drag_nspm must be three values >= 0")
+        if not 1000 <= int(self.thrust_cap_cmd) <= 65535:
+            raise ValueError("vehicle model: thrust_cap_cmd must be within 1000..65535")
+
+    @property
+    def g(self) -> float:
+        """Alias of ``g_mps2``."""
+        return self.g_mps2
+
+    @property
+    def lever_arm_m(self) -> float:
+        """Per-axis lever arm of the X frame, arm/√2 (0.0325 m): what a roll/pitch torque sees."""
+        return self.arm_m / math.sqrt(2.0)
+
+    @property
+    def newtons_per_cmd(self) -> float:
+        """Collective thrust per unit of the 16-bit command: 4·F_max/65535."""
+        return 4.0 * self.thrust_max_per_motor_n / 65535.0
+
+    @property
+    def u1_cap_n(self) -> float:
+        """The largest collective thrust the RPYT cap lets through (0.4395 N by default)."""
+        return self.thrust_cap_cmd * self.newtons_per_cmd
+
+    @property
+    def hover_thrust_n(self) -> float:
+        return self.mass_kg * self.g_mps2
+
+    def thrust_cmd(self, u1_n: float) -> int:
+        """The battery-compensated map: round(65535·U1/(4·F_max)), within 0..cap."""
+        if not math.isfinite(u1_n) or u1_n <= 0.0:
+            return 0
+        return min(self.thrust_cap_cmd, round(u1_n / self.newtons_per_cmd))
+
+    def u1_from_cmd(self, cmd: float) -> float:
+        """Inverse of :meth:`thrust_cmd` (without the cap)."""
+        return float(cmd) * self.newtons_per_cmd

@@ -1,0 +1,146 @@
+"""Perch phase: pitch-up ramp, friction thrust window, contact freezes, x target at stand-off."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from controllers import Reference, VehicleModel, VehicleState, make_controller
+from controllers.perch import PerchController, PitchRamp, friction_window
+
+MG_32G = 0.032 * 9.81
+CAP_N = 60000 * 0.48 / 65535
+
+
+def _perched(pitch: float = 1.0, z: float = 1.5, contact: bool = True, t_s: float = 0.0,
+             x: float = 1.0, front_range_m: float | None = None) -> VehicleState:
+    return VehicleState(t_s, np.array([x, 0.5, z]), np.zeros(3), np.array([0.0, pitch, 0.0]),
+                        contact=contact, front_range_m=front_range_m)
+
+
+PERCH_REF = Reference(np.array([1.0, 0.5, 1.5]), phase="perch", theta_d_rad=1.0)
+
+
+@pytest.mark.parametrize(
+    ("mu", "t_min_over_mg", "t_max_over_mg"),
+    [(0.2, 1.41, 2.69), (0.3, 1.26, 3.47), (0.5, 1.04, 8.36), (0.8, 0.82, math.inf)],
+)
+def test_friction_window_at_1_rad_matches_the_statics_table(
+    mu: float, t_min_over_mg: float, t_max_over_mg: float
+) -> None:
+    t_min, t_max = friction_window(0.032, 9.81, 1.0, mu)
+    assert t_min / MG_32G == pytest.approx(t_min_over_mg, abs=0.005)
+    if math.isinf(t_max_over_mg):
+        assert math.isinf(t_max)
+    else:
+        assert t_max / MG_32G == pytest.approx(t_max_over_mg, rel=0.005)
+
+
+def test_at_40_g_the_capped_thrust_needs_mu_0_42() -> None:
+    t_min_041, _ = friction_window(0.040, 9.81, 1.0, 0.41)
+    t_min_043, _ = friction_window(0.040, 9.81, 1.0, 0.43)
+    assert t_min_041 > CAP_N > t_min_043
+
+
+@pytest.mark.parametrize("shape", ["minjerk", "cosine"])
+def test_ramp_goes_from_start_to_target_in_the_set_time_and_rests_at_both_ends(shape: str) -> None:
+    ramp = PitchRamp(0.4, shape)
+    ramp.start(10.0, 0.0, 1.0)
+    assert ramp.sample(10.0) == (0.0, 0.0, 0.0)
+    assert ramp.sample(10.4) == (1.0, 0.0, 0.0)
+    mid, mid_rate, _ = ramp.sample(10.2)
+    assert mid == pytest.approx(0.5)
+    peak = 1.875 if shape == "minjerk" else math.pi / 2  # peak rate × T/Δθ
+    assert mid_rate == pytest.approx(peak / 0.4)
+    ts = np.linspace(10.0, 10.4, 81)
+    values = [ramp.sample(t)[0] for t in ts]
+    assert all(b >= a for a, b in itertools.pairwise(values))
+    # the derivatives are the derivatives
+    h = 1e-6
+    for t in (10.05, 10.13, 10.31):
+        _, th_dot, th_ddot = ramp.sample(t)
+        assert th_dot == pytest.approx((ramp.sample(t + h)[0] - ramp.sample(t - h)[0]) / (2 * h),
+                                       rel=1e-5)
+        assert th_ddot == pytest.approx(
+            (ramp.sample(t + h)[1] - ramp.sample(t - h)[1]) / (2 * h), rel=1e-4, abs=1e-6)
+
+
+def test_pitch_command_follows_the_ramp_from_level_to_1_rad_in_0_4_s() -> None:
+    ctrl = PerchController({}, VehicleModel(), adaptive=True)
+    pitches = []
+    for k in range(51):
+        cmd = ctrl.update(_perched(pitch=0.0, contact=False, t_s=0.01 * k), PERCH_REF, 0.01)
+        pitches.append(cmd.pitch_deg)
+    assert pitches[0] == 0.0
+    assert pitches[20] == pytest.approx(math.degrees(0.5), abs=1e-9)  # half-way at T/2
+    assert pitches[40] == pytest.approx(math.degrees(1.0), abs=1e-9)
+    assert pitches[50] == pytest.approx(math.degrees(1.0), abs=1e-9)
+    assert max(np.diff(pitches)) <= 4.0 + 1e-9  # never beyond the 400°/s rate limit
+
+
+def test_perch_pitch_target_is_clipped_below_the_tumble_angle() -> None:
+    ctrl = PerchController({}, VehicleModel())
+    ref = Reference(np.array([1.0, 0.5, 1.5]), phase="perch", theta_d_rad=1.3)  # 74.5°
+    pitches = [ctrl.update(_perched(pitch=0.0, t_s=0.01 * k), ref, 0.01).pitch_deg
+               for k in range(100)]
+    assert max(pitches) == pytest.approx(58.0)
+    assert pitches[-1] == pytest.approx(58.0)
+
+
+def test_in_contact_the_thrust_stays_inside_the_friction_window() -> None:
+    model = VehicleModel()
+    ctrl = PerchController({"perch": {"mu": 0.5}}, model)
+    # z holds exactly: the law asks m·g/cos(1) = 0.581 N > cap → the cap, flagged, z frozen
+    cmd = ctrl.update(_perched(), PERCH_REF, 0.01)
+    assert cmd.thrust == 60000
+    assert {"thrust_max", "perch_window", "contact_freeze"} <= cmd.flags
+    assert ctrl.internals()["channels"]["z"]["frozen"]
+    # 0.8 m above the target the law asks for 0.11 N: floored at 1.05·T_min = 0.343 N
+    ctrl.reset()
+    cmd = ctrl.update(_perched(z=2.3), PERCH_REF, 0.01)
+    t_min, _ = friction_window(0.032, 9.81, 1.0, 0.5)
+    assert model.u1_from_cmd(cmd.thrust) == pytest.approx(1.05 * t_min, abs=1e-5)
+    assert "thrust_min" in cmd.flags
+
+
+def test_without_enough_friction_it_presses_at_the_cap_and_says_so() -> None:
+    model = VehicleModel(mass_kg=0.040)
+    ctrl = PerchController({"perch": {"mu": 0.1}}, model)
+    cmd = ctrl.update(_perched(z=2.3), PERCH_REF, 0.01)
+    assert "perch_infeasible" in cmd.flags
+    assert cmd.thrust == 60000
+
+
+def test_x_adaptation_is_frozen_in_contact_even_when_unactuated_adaptation_is_on() -> None:
+    ctrl = PerchController({"perch": {"adapt_unactuated": True}}, VehicleModel())
+    ref = Reference(np.array([1.3, 0.5, 1.5]), phase="perch", theta_d_rad=1.0)  # inside wall
+    for k in range(50):
+        ctrl.update(_perched(t_s=0.01 * k), ref, 0.01)
+    x = ctrl.internals()["channels"]["x"]
+    assert x["frozen"] and x["w_norm"] == 0.0 and x["e"] == pytest.approx(0.3)
+    for k in range(50, 100):
+        ctrl.update(_perched(contact=False, t_s=0.01 * k), ref, 0.01)
+    assert ctrl.internals()["channels"]["x"]["w_norm"] > 0.0
+
+
+def test_x_target_sits_at_the_contact_standoff_from_the_front_ranger() -> None:
+    ctrl = PerchController({}, VehicleModel())
+    ref = Reference(np.array([1.2, 0.5, 1.5]), phase="perch", theta_d_rad=1.0)
+    ctrl.update(_perched(x=0.9, contact=False, front_range_m=0.2), ref, 0.01)
+    x_wall = 0.9 + 0.2 * math.cos(1.0)  # the front ray points (cos θ, 0, −sin θ)
+    assert ctrl.internals()["channels"]["x"]["e"] == pytest.approx(x_wall - 0.047 - 0.9)
+
+
+def test_switching_to_perch_continues_from_the_commanded_pitch_without_a_jump() -> None:
+    ctrl = make_controller("chnn", {})
+    free_ref = Reference(np.array([0.9, 0.5, 1.5]), acc_mps2=np.array([1.0, 0.0, 0.0]))
+    state = _perched(pitch=0.0, x=0.9, contact=False)
+    for _ in range(20):
+        last = ctrl.update(state, free_ref, 0.01)
+    assert last.pitch_deg == pytest.approx(math.degrees(math.atan2(1.0, 9.81)), abs=0.01)
+    first = ctrl.update(state, PERCH_REF, 0.01)
+    assert abs(first.pitch_deg - last.pitch_deg) < 0.01
+    assert set(ctrl.internals()["channels"]) == {"theta", "z", "x"}
