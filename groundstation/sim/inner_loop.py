@@ -53,7 +53,10 @@ N_IMU = 21
 
 MOT_CMD, MOT_FORCE, MOT_F_AVAIL, MOT_N_PER_CMD, MOT_F_MIN, MOT_SCALE, MOT_ALLOWED = (
     0, 4, 8, 9, 10, 11, 15)
-N_MOT = 16
+MOT_DIRECT = 16
+"""Set while an onboard controller outside this loop (the paper's attitude laws) sets the
+motor forces itself: the PID and the mixer here stand aside."""
+N_MOT = 17
 
 NOISE_PER_TICK = 3
 """Upper bound of normal samples one tick consumes (6 per 500 Hz IMU sample)."""
@@ -194,10 +197,15 @@ def run_ticks(
                 imu[IMU_ACC_SUM + axis] += acc
                 imu[IMU_GYRO_SUM + axis] += gyr
             imu[IMU_N] += 1.0
-            if mot[MOT_ALLOWED] != 0.0:
-                _attitude(ctl, gains, sp, att, imu[IMU_GYRO], imu[IMU_GYRO + 1],
-                          imu[IMU_GYRO + 2])
-            _motors(ctl, mot)
+            if mot[MOT_DIRECT] == 0.0:
+                if mot[MOT_ALLOWED] != 0.0:
+                    _attitude(ctl, gains, sp, att, imu[IMU_GYRO], imu[IMU_GYRO + 1],
+                              imu[IMU_GYRO + 2])
+                _motors(ctl, mot)
+            elif mot[MOT_ALLOWED] == 0.0:
+                for i in range(4):
+                    mot[MOT_CMD + i] = 0.0
+                    mot[MOT_FORCE + i] = 0.0
         f1, f2 = mot[MOT_FORCE], mot[MOT_FORCE + 1]
         f3, f4 = mot[MOT_FORCE + 2], mot[MOT_FORCE + 3]
         if s[20] > 0.0:  # in wall contact: 2 kHz for the stiff contact springs

@@ -35,6 +35,7 @@ from groundstation.sim.estimator import EstimatorOutput, OnboardEstimator
 from groundstation.sim.firmware import planner as pl
 from groundstation.sim.firmware import supervisor as sv
 from groundstation.sim.firmware.controller import PidController
+from groundstation.sim.firmware.paper_attitude import CONTROLLER_PAPER, PaperAttitude
 from groundstation.sim.firmware.setpoint import (
     ABS,
     DISABLE,
@@ -169,6 +170,8 @@ class SimVehicle:
         self._mot[il.MOT_SCALE : il.MOT_SCALE + 4] = 1.0
         self._mot[il.MOT_ALLOWED] = 1.0
         self._scales_set = (1.0, 1.0, 1.0, 1.0)
+        self.onboard: PaperAttitude | None = None
+        """The paper's attitude laws when ``stabilizer.controller`` = 7, else None (PID)."""
         self.ranges_mm = [32767] * 5
         self.zrange_mm = 8190
         self.flow = (0, 0, 0, 0)
@@ -330,7 +333,15 @@ class SimVehicle:
             self._emergency_stop("stabilizer.stop param")
 
     def on_controller_select(self, value: float) -> None:
-        """Only the PID controller (1) is emulated; other choices fall back to it."""
+        """1 (and any firmware value) selects the firmware PID; 7 the paper's attitude laws."""
+        if int(value) == CONTROLLER_PAPER:
+            if self.onboard is None:
+                self.onboard = PaperAttitude(self.profile)
+                self.onboard.reset(self.estimator.attitude_rad()[2])
+            self._mot[il.MOT_DIRECT] = 1.0
+        else:
+            self.onboard = None
+            self._mot[il.MOT_DIRECT] = 0.0
 
     def on_reboot(self, value: float) -> None:
         if value:
@@ -742,6 +753,13 @@ class SimVehicle:
             down = self._down_delayed
             if down:
                 u = min(u, max(down[0][0], t))
+            if self.onboard is not None:
+                # the paper's laws run here in Python at every even tick, before its physics
+                if t % 2 == 0:
+                    self._onboard_attitude()
+                    u = min(u, t + 1)
+                else:
+                    u = t
             count = u - t + 1
             if self._noise_at[0] + il.NOISE_PER_TICK * count > len(self._noise):
                 self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
@@ -761,6 +779,21 @@ class SimVehicle:
                 while down and down[0][0] <= u:
                     _, _, hdr, data = heapq.heappop(down)
                     dl.put(hdr, data)
+
+    def _onboard_attitude(self) -> None:
+        if not self.supervisor.motors_allowed or self.onboard is None:
+            return
+        ctl = self.controller
+        sp = self._active_setpoint
+        cmds, forces = self.onboard.motor_forces(
+            sp, (ctl.roll_des, ctl.pitch_des), ctl.actuator_thrust,
+            self.estimator.attitude_rad(), self.gyro_dps, float(self._mot[il.MOT_F_AVAIL]),
+            self._scales_set,
+        )
+        m = self._mot
+        m[il.MOT_CMD : il.MOT_CMD + 4] = cmds
+        m[il.MOT_FORCE : il.MOT_FORCE + 4] = forces
+        ctl.ctl[il.CTL_OUT_THRUST] = sp.thrust if sp.mode_z == DISABLE else ctl.actuator_thrust
 
     def _events_before_physics(self, t: int) -> None:
         self.now_ms = t
