@@ -98,12 +98,19 @@ class PitchRamp:
         self, t_s: float, target_rad: float, start_rad: float, limit_rad: float
     ) -> tuple[float, float, float]:
         """Sample the ramp toward ``target_rad`` (clipped to ±limit), starting a new ramp from
-        ``start_rad`` if idle, or from where it is if the target moved (pose change, case 2)."""
+        ``start_rad`` if idle, or from where it is if the target jumped (pose change, case 2).
+
+        A target that moves smoothly (a mission reference that ramps θ_d itself, less than
+        ``SMOOTH_STEP_RAD`` per update) is followed: the ramp's end moves with it, so once the
+        ramp has run its course the output is the target itself, never a restart that stalls.
+        """
         target = limit_rad if target_rad > limit_rad else max(-limit_rad, target_rad)
         if not self.active:
             self.start(t_s, start_rad, target)
-        elif target != self.theta1:
+        elif abs(target - self.theta1) > SMOOTH_STEP_RAD:
             self.start(t_s, self.sample(t_s)[0], target)
+        else:
+            self.theta1 = target
         th, th_dot, th_ddot = self.sample(t_s)
         if th > limit_rad or th < -limit_rad:  # a ramp started beyond the limit (tilted entry)
             return (limit_rad if th > 0.0 else -limit_rad), 0.0, 0.0
@@ -130,6 +137,11 @@ class PitchRamp:
             vel = 0.5 * math.pi * _sin(a) / T
             acc = 0.5 * math.pi * math.pi * _cos(a) / (T * T)
         return self.theta0 + d * pos, d * vel, d * acc
+
+
+SMOOTH_STEP_RAD = 0.08
+"""Largest change of the θ target per update that counts as a smooth reference, not a jump:
+a 1 rad minimum-jerk ramp over 0.4 s moves at most 0.047 rad per 10 ms tick."""
 
 
 class PerchController:

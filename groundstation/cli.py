@@ -98,6 +98,22 @@ def _cmd_recover(args: argparse.Namespace) -> int:
     return status
 
 
+def _cmd_check(args: argparse.Namespace) -> int:
+    from groundstation.mission.loader import check, summary
+
+    status = EXIT_OK
+    for name in args.missions:
+        mission, problems = check(name)
+        if problems:
+            status = EXIT_BAD_INPUT
+            for problem in problems:
+                print(problem)
+            print(f"{name}: {len(problems)} problem(s)", file=sys.stderr)
+        elif mission is not None:
+            print(summary(mission))
+    return status
+
+
 def offer_recovery(log_dir: Path, interactive: bool | None = None) -> None:
     """At start-up: unfinished recordings left by a crash are salvaged, or pointed out."""
     from groundstation.recording import find_leftovers, recover
@@ -151,6 +167,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="one sim setting, e.g. --set wall_x=1.2 --set friction=plastic (repeatable)",
     )
     sim.set_defaults(func=_cmd_sim)
+    chk = sub.add_parser(
+        "check",
+        help="validate missions: problems as file:line:col, or a summary of the plan",
+        description="Validate mission files. Every problem is printed as file:line:col: message; "
+        "a valid mission prints a one-screen summary. Exit 0 when all are valid, 2 when not.",
+    )
+    chk.add_argument("missions", nargs="+", metavar="MISSION.yaml")
+    chk.set_defaults(func=_cmd_check)
     rec = sub.add_parser(
         "recover",
         help="salvage unfinished recordings (.mcap.part) into normal .mcap files",

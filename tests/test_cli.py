@@ -78,3 +78,18 @@ def test_bare_command_prints_help_and_the_leftover_note(tmp_path):
     assert proc.returncode == 0
     assert "sim" in proc.stdout and "recover" in proc.stdout
     assert "unfinished recording" in proc.stderr
+
+
+def test_check_prints_the_plan_of_valid_missions_and_exits_0():
+    proc = _run("check", "missions/hover.yaml", "missions/perch_fixed.yaml")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "mission perch_fixed" in proc.stdout and "expected flight time" in proc.stdout
+
+
+def test_check_prints_every_problem_with_its_position_and_exits_2():
+    proc = _run("check", "tests/mission/corpus/several_problems.yaml")
+    assert proc.returncode == 2
+    lines = proc.stdout.strip().splitlines()
+    assert len(lines) == 6
+    expected = "tests/mission/corpus/several_problems.yaml:12:1: unknown key 'safty'"
+    assert lines[2].startswith(expected)

@@ -1,0 +1,172 @@
+"""Wall contact and "perched" from telemetry alone: the Crazyflie has no force sensor.
+
+Evidence of contact (physics doc §3.3, §4.3):
+
+- the **front ranger**: its ray (cos θ, 0, −sin θ) meets the wall at range·cos θ ahead of the
+  vehicle. Perched at θ = 1 rad with the CoM 0.047 m from the wall it reads ≈ 0.09 m, i.e.
+  ≈ 0.05 m horizontally, while at a 0.2 m stand-off it reads 0.2 m; so the *horizontal*
+  projection is compared with ``contact_distance_m`` (0.08 m ≈ the prop-guard reach), which
+  does not depend on the pitch at which the wall is met.
+- an **x-deceleration spike**: the wall's normal force enters the specific force, so an impact
+  while pitched toward the wall shows as a negative world-x acceleration.
+
+The ranger updates at 10 Hz and drops readings, so contact is only declared lost after
+``contact_lost_after_s`` (50 ms, doc §4.4) without any evidence.
+
+"Perched" (doc §4.4 adapted to what is measured): contact held, |θ − θ_d| < 0.1 rad,
+|φ| < 0.1 rad, |v| < 0.05 m/s and tilt < 60° (the firmware's tumble rule, doc §2.6), all held
+together for ``perched_after_s`` (2 s).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+DETECTION_EVENTS = ("contact", "contact_lost", "perched")
+
+
+@dataclass(frozen=True, slots=True)
+class Telemetry:
+    """What the executor sees of the vehicle at one tick (SI units; None = not available).
+
+    ``acc_g`` is the body-frame accelerometer (specific force) in g, as the firmware logs it;
+    ``front_range_m`` is None when the Multi-ranger reading is invalid or out of range.
+    """
+
+    t_s: float
+    pos_m: Sequence[float]
+    vel_mps: Sequence[float]
+    rpy_rad: Sequence[float]
+    front_range_m: float | None = None
+    acc_g: Sequence[float] | None = None
+    battery_v: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class DetectionConfig:
+    contact_distance_m: float = 0.08
+    """Horizontal distance to the wall along the front ray (range·cos θ) that counts as touching."""
+    contact_lost_after_s: float = 0.05
+    """Contact ends only after this long without evidence (hysteresis over ranger drop-outs)."""
+    spike_decel_g: float = 0.5
+    """World-x deceleration (in g) that counts as an impact ..."""
+    spike_min_pitch_rad: float = 0.2
+    """... but only while pitched toward the wall at least this much."""
+    perched_theta_tol_rad: float = 0.1
+    perched_roll_tol_rad: float = 0.1
+    perched_speed_mps: float = 0.05
+    max_tilt_rad: float = math.radians(60.0)
+    perched_after_s: float = 2.0
+    """All perched conditions must hold together this long."""
+
+
+@dataclass(frozen=True, slots=True)
+class DetectionEvent:
+    t_s: float
+    event: str
+    """One of :data:`DETECTION_EVENTS`."""
+    detail: str = ""
+
+
+def world_x_accel_g(rpy_rad: Sequence[float], acc_g: Sequence[float]) -> float:
+    """World-x acceleration in g from the body specific force (gravity has no x component).
+
+    R = Rz(ψ)·Ry(θ)·Rx(φ) with the project's signs (θ > 0 nose down, φ > 0 right side down).
+    """
+    phi, theta, psi = (float(a) for a in rpy_rad)
+    fx, fy, fz = (float(a) for a in acc_g)
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    return (cp * ct) * fx + (cp * st * sf - sp * cf) * fy + (cp * st * cf + sp * sf) * fz
+
+
+def tilt_rad(roll_rad: float, pitch_rad: float) -> float:
+    """Angle between body z and world z."""
+    c = math.cos(roll_rad) * math.cos(pitch_rad)
+    return math.acos(max(-1.0, min(1.0, c)))
+
+
+class ContactDetector:
+    """Contact (with hysteresis) and perched, updated once per tick from :class:`Telemetry`."""
+
+    def __init__(self, config: DetectionConfig | None = None) -> None:
+        self.config = config or DetectionConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        self.contact = False
+        self.perched = False
+        self.evidence: str | None = None
+        """What supported contact at the last tick: "range", "spike", or None."""
+        self.last_evidence_s: float | None = None
+        self.conditions_since_s: float | None = None
+        """When all perched conditions started to hold together (None = not holding)."""
+        self.perched_since_s: float | None = None
+
+    def _evidence(self, tel: Telemetry) -> str | None:
+        cfg = self.config
+        pitch = float(tel.rpy_rad[1])
+        r = tel.front_range_m
+        if r is not None and math.isfinite(r) and r > 0.0:
+            horizontal = r * math.cos(pitch)
+            if 0.0 < horizontal < cfg.contact_distance_m:
+                return "range"
+        if tel.acc_g is not None and pitch > cfg.spike_min_pitch_rad:
+            ax = world_x_accel_g(tel.rpy_rad, tel.acc_g)
+            if math.isfinite(ax) and ax < -cfg.spike_decel_g:
+                return "spike"
+        return None
+
+    def perched_conditions(self, tel: Telemetry, theta_d_rad: float) -> list[str]:
+        """The perched conditions that fail now (empty = all hold); for messages and tests."""
+        cfg = self.config
+        roll, pitch = float(tel.rpy_rad[0]), float(tel.rpy_rad[1])
+        speed = math.sqrt(sum(float(v) ** 2 for v in tel.vel_mps))
+        failing = []
+        if not self.contact:
+            failing.append("no contact")
+        if not abs(pitch - theta_d_rad) < cfg.perched_theta_tol_rad:
+            failing.append("|θ-θd|")
+        if not abs(roll) < cfg.perched_roll_tol_rad:
+            failing.append("|φ|")
+        if not speed < cfg.perched_speed_mps:
+            failing.append("|v|")
+        if not tilt_rad(roll, pitch) < cfg.max_tilt_rad:
+            failing.append("tilt")
+        return failing
+
+    def update(self, tel: Telemetry, theta_d_rad: float) -> list[DetectionEvent]:
+        """Feed one sample; ``theta_d_rad`` is the pitch the vehicle should settle at (the goal
+        of the current perch pose, not the ramp's instantaneous value)."""
+        cfg = self.config
+        t = float(tel.t_s)
+        events: list[DetectionEvent] = []
+        self.evidence = self._evidence(tel)
+        if self.evidence is not None:
+            self.last_evidence_s = t
+            if not self.contact:
+                self.contact = True
+                events.append(DetectionEvent(t, "contact", f"evidence: {self.evidence}"))
+        elif self.contact and (
+            self.last_evidence_s is None or t - self.last_evidence_s > cfg.contact_lost_after_s
+        ):
+            self.contact = False
+            gap = 0.0 if self.last_evidence_s is None else t - self.last_evidence_s
+            events.append(DetectionEvent(t, "contact_lost", f"no evidence for {gap:.3f} s"))
+
+        if self.perched_conditions(tel, theta_d_rad):
+            self.conditions_since_s = None
+            self.perched = False
+            self.perched_since_s = None
+        else:
+            if self.conditions_since_s is None:
+                self.conditions_since_s = t
+            if not self.perched and t - self.conditions_since_s >= cfg.perched_after_s - 1e-9:
+                self.perched = True
+                self.perched_since_s = t
+                events.append(DetectionEvent(
+                    t, "perched", f"conditions held {t - self.conditions_since_s:.2f} s"))
+        return events

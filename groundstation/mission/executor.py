@@ -1,0 +1,554 @@
+"""The mission executor: a state machine over the steps that turns them into references.
+
+Each control tick (design.md §1: snapshot → VehicleState → MissionExecutor → controller) calls
+:meth:`MissionExecutor.update` with the loop time and the latest telemetry; it returns the
+reference (r, ṙ, r̈, yaw, phase, θ_d), the mission phase, what happened (events) and, when a
+step fails, the failure policy the flight session must apply now.
+
+Design choices, and why:
+
+- **Continuity.** Every new segment starts from the current *reference* sample (p, v, a, θ,
+  θ̇, θ̈), never from the measured state, so r, ṙ and θ are continuous across steps, stages,
+  guards, timeouts and failure policies; the controllers see tracking error, not jumps.
+- **Time-driven, telemetry-guarded.** Steps advance on the loop clock; telemetry only decides
+  guards (``until:``), the approach's stand-off and the perch (contact/perched detection).
+  Missing telemetry never makes a guard true.
+- **Stages.** A step is one or more stages (activity, reference phase, segment); e.g. release
+  = pitch back to 0 in the perch phase, then back off in free flight. The ``phase`` event marks
+  each change of reference phase.
+- **The perch's x.** x is unactuated on the wall (controllers/perch.py), but the reference
+  drifts toward the contact point estimated from the front ranger at the start of the perch, at
+  most ``contact_speed_mps`` (doc §4.4: ≲ 0.3 m/s); the reference then sits where the vehicle
+  is when perched, so the release and the landing start from a sensible, continuous point.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers import Reference
+from groundstation.mission.detection import ContactDetector, DetectionConfig, Telemetry
+from groundstation.mission.model import GUARD_KEYS, Guard, Mission, PoseTarget, Step
+from groundstation.mission.references import (
+    RefSample,
+    Segment,
+    blend_duration_s,
+    min_jerk_duration_s,
+)
+
+MISSION_PHASES = ("ground", "free", "perch")
+EVENT_KINDS = (
+    "start", "complete", "timeout", "guard", "abort", "contact", "contact_lost", "perched",
+    "done", "phase",
+)
+"""``guard``: an ``until:`` guard was met and ended the step (success). ``timeout``: the step
+failed (its ``timeout_s`` expired, or an approach reached the geofence without seeing the wall);
+its ``on_failure`` policy follows. ``phase``: the reference phase changed (detail "a -> b")."""
+ACTIONS = ("hold", "land", "cut", "abort")
+
+
+@dataclass(frozen=True, slots=True)
+class ExecutorConfig:
+    """How the executor shapes what the mission file leaves open. Defaults for step fields
+    the loader normally fills are used only when a field is None."""
+
+    accel_mps2: float = 1.0
+    """Peak acceleration of speed changes (approach cruise start/stop, hold-from-motion)."""
+    min_segment_s: float = 0.3
+    """Shortest move or stop, so a tiny distance never becomes a violent one."""
+    contact_speed_mps: float = 0.3
+    """Peak speed of the perch's reference drift toward the wall (doc §4.4 item 3)."""
+    contact_standoff_m: float = 0.047
+    """CoM-to-wall distance when perched (doc §4.3: the prop-guard reach at θ = 1 rad)."""
+    release_backoff_m: float = 0.3
+    """How far the release (and a landing from the wall) backs away along −x."""
+    leave_wall_pitch_s: float = 0.5
+    """Pitch-back-to-level time when leaving the wall."""
+    land_z_m: float = 0.0
+    land_speed_mps: float = 0.3
+    geofence_margin_m: float = 0.1
+    ramp_theta: bool = True
+    """True: θ_d in the reference ramps (min-jerk) with the step's times, and the perch
+    controller's PitchRamp follows it. False: θ_d steps to each stage's goal and the
+    controller's own ramp shapes it."""
+    detection: DetectionConfig = field(default_factory=DetectionConfig)
+    takeoff_s: float = 2.0
+    hover_s: float = 2.0
+    approach_speed_mps: float = 0.3
+    perch_theta_rad: float = 1.0
+    perch_ramp_s: float = 0.4
+    perch_hold_s: float = 2.0
+    release_s: float = 2.0
+    land_s: float = 2.0
+
+
+@dataclass(frozen=True, slots=True)
+class MissionEvent:
+    t_s: float
+    step_index: int
+    step_name: str
+    event: str
+    """One of :data:`EVENT_KINDS`."""
+    detail: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class ExecutorOutput:
+    reference: Reference
+    phase: str
+    """Mission phase: ``ground`` (not flying: before the first flying step, after landing or
+    a cut), else the reference phase; the safety envelope keys link-loss policy on it."""
+    step_index: int
+    step_name: str
+    events: list[MissionEvent]
+    action: str | None
+    """The failure policy to apply now (only on the tick it is decided), else None."""
+    done: bool
+    failed: bool
+    """Set with ``done`` when the mission ends on a failure (cut, or abort once landed)."""
+    activity: str = ""
+    """What the reference is doing within the step (e.g. ``cruise``, ``pitch-up``, ``held``)."""
+    sample: RefSample | None = None
+    """The full reference sample, with θ̇ and θ̈ (for the recording)."""
+
+
+@dataclass(slots=True)
+class _Stage:
+    activity: str
+    phase: str
+    build: Callable[[RefSample, float], Segment]
+
+
+# modes of the executor as a whole
+_STEPS, _LANDING, _HELD, _FINISHED = "steps", "landing", "held", "finished"
+_FLYING_KINDS = frozenset({"takeoff", "hover", "approach", "perch", "pose_change", "release"})
+
+
+class MissionExecutor:
+    """Walks ``mission.steps`` in order; see the module docstring for the rules."""
+
+    def __init__(
+        self,
+        mission: Mission,
+        start_pos_m: tuple[float, float, float] | np.ndarray,
+        start_yaw_rad: float = 0.0,
+        config: ExecutorConfig | None = None,
+    ) -> None:
+        self.mission = mission
+        self.config = config or ExecutorConfig()
+        self.yaw_rad = float(start_yaw_rad)
+        self.detector = ContactDetector(self.config.detection)
+        self._start = RefSample.at_rest(start_pos_m)
+        self._segment: Segment | None = None
+        self._ref_phase = "free"
+        self._airborne = False
+        self._stages: deque[_Stage] = deque()
+        self._activity = "idle"
+        self._mode = _STEPS
+        self._step_i = -1
+        self._step_t0_s = 0.0
+        self._fail_after_landing = False
+        self._perched_at_s: float | None = None
+        self._approach_state = ""
+        self.done = False
+        self.failed = False
+        self._last_t_s: float | None = None
+        self._last_tel: Telemetry | None = None
+        """The latest telemetry seen (the perch plans its drift toward the wall from it)."""
+
+    # -- public ---------------------------------------------------------------------------
+
+    @property
+    def step(self) -> Step | None:
+        steps = self.mission.steps
+        return steps[self._step_i] if 0 <= self._step_i < len(steps) else None
+
+    @property
+    def phase(self) -> str:
+        return self._ref_phase if self._airborne else "ground"
+
+    def update(self, t_s: float, telemetry: Telemetry | None) -> ExecutorOutput:
+        """Advance to ``t_s`` (loop time, s) with the latest telemetry (None if none yet)."""
+        t = float(t_s)
+        if self._last_t_s is not None and t < self._last_t_s:
+            t = self._last_t_s  # never run the reference backwards
+        self._last_t_s = t
+        events: list[MissionEvent] = []
+        action: str | None = None
+        if self._segment is None:
+            self._segment = Segment.hold(self._start, t)
+
+        if telemetry is not None:
+            self._last_tel = telemetry
+            for ev in self.detector.update(telemetry, self._segment.theta_goal_rad):
+                self._emit(events, t, ev.event, ev.detail)
+
+        if self._step_i < 0 and self._mode == _STEPS:
+            self._start_step(0, t, events)
+
+        for _ in range(4 * max(1, len(self.mission.steps)) + 8):  # bounded: no livelock
+            if self._mode in (_FINISHED, _HELD):
+                break
+            self._advance_stages(t, events)
+            if self._mode == _LANDING:
+                if self._stages_done(t):
+                    self._airborne = False
+                    self._finish(t, self._fail_after_landing, events)
+                break
+            outcome = self._tick_step(t, telemetry, events)
+            if outcome is None:
+                break
+            if outcome == "ok":
+                self._complete_step(t, events)
+                continue
+            action = self._fail(t, outcome, events)
+            if action == "cut":
+                break
+
+        self._advance_stages(t, events)
+        s = self._segment.sample(t)
+        return self._output(t, s, events, action)
+
+    # -- helpers --------------------------------------------------------------------------
+
+    def _emit(self, events: list[MissionEvent], t: float, event: str, detail: str = "") -> None:
+        step = self.step
+        name = step.name if step is not None else ""
+        events.append(MissionEvent(t, max(self._step_i, 0), name, event, detail))
+
+    def _output(
+        self, t: float, s: RefSample, events: list[MissionEvent], action: str | None
+    ) -> ExecutorOutput:
+        theta = s.theta_rad
+        if not self.config.ramp_theta and self._ref_phase == "perch" and self._segment is not None:
+            theta = self._segment.theta_goal_rad
+        ref = Reference(
+            pos_m=s.pos_m, vel_mps=s.vel_mps, acc_mps2=s.acc_mps2, yaw_rad=self.yaw_rad,
+            yaw_rate_radps=0.0, phase=self._ref_phase, theta_d_rad=theta,
+        )
+        step = self.step
+        return ExecutorOutput(
+            reference=ref, phase=self.phase, step_index=max(self._step_i, 0),
+            step_name=step.name if step is not None else "", events=events, action=action,
+            done=self.done, failed=self.failed, activity=self._activity, sample=s,
+        )
+
+    def _current(self, t: float) -> RefSample:
+        assert self._segment is not None
+        return self._segment.sample(t)
+
+    def _stop_s(self, s: RefSample) -> float:
+        return max(self.config.min_segment_s, blend_duration_s(s.speed_mps, self.config.accel_mps2))
+
+    def _move_s(self, distance_m: float, speed_mps: float) -> float:
+        return max(self.config.min_segment_s, min_jerk_duration_s(distance_m, speed_mps))
+
+    def _set_stages(self, stages: list[_Stage], t: float, events: list[MissionEvent]) -> None:
+        self._stages = deque(stages)
+        self._next_stage(t, events)
+
+    def _next_stage(self, t: float, events: list[MissionEvent]) -> None:
+        stage = self._stages.popleft()
+        s = self._current(t)
+        self._segment = stage.build(s, t)
+        self._activity = stage.activity
+        if stage.phase != self._ref_phase:
+            self._emit(events, t, "phase", f"{self._ref_phase} -> {stage.phase}")
+            self._ref_phase = stage.phase
+
+    def _advance_stages(self, t: float, events: list[MissionEvent]) -> None:
+        while self._stages and self._segment is not None and self._segment.finished(t):
+            self._next_stage(t, events)
+
+    def _stages_done(self, t: float) -> bool:
+        return not self._stages and self._segment is not None and self._segment.finished(t)
+
+    def _hold_stage(self, activity: str, phase: str | None = None) -> _Stage:
+        return _Stage(activity, phase or self._ref_phase,
+                      lambda s, t: Segment.stop(s, t, self._stop_s(s)))
+
+    # -- stages shared by release, land and the failure landing ----------------------------
+
+    def _leave_wall_stages(self) -> list[_Stage]:
+        """Pitch back to level while still in the perch phase (the free law would otherwise
+        start from a 1 rad attitude with a level-flight command)."""
+        if self._ref_phase != "perch":
+            return []
+        T = self.config.leave_wall_pitch_s
+
+        def build(s: RefSample, t: float) -> Segment:
+            return Segment.to_pose(s, t, s.pos_m + s.vel_mps * 0.5 * T, 0.0, T)
+
+        return [_Stage("pitch-down", "perch", build)]
+
+    def _landing_stages(self, duration_s: float | None) -> list[_Stage]:
+        """Level off the wall if perched (then back off while descending), and descend to
+        ``land_z_m`` over ``duration_s`` (a land step) or at ``land_speed_mps`` (a failure)."""
+        cfg = self.config
+        backoff = cfg.release_backoff_m if self._ref_phase == "perch" else 0.0
+        stages = self._leave_wall_stages()
+
+        def build(s: RefSample, t: float) -> Segment:
+            goal = np.array([s.pos_m[0] - backoff, s.pos_m[1], cfg.land_z_m])
+            if duration_s is not None:  # the mission's own landing time is obeyed
+                T = max(duration_s, cfg.min_segment_s)
+            else:  # a failure landing: as gentle as land_speed_mps allows
+                T = self._move_s(float(np.linalg.norm(goal - s.pos_m)), cfg.land_speed_mps)
+            return Segment.to_pose(s, t, goal, 0.0, T)
+
+        stages.append(_Stage("descend", "free", build))
+        return stages
+
+    # -- steps ----------------------------------------------------------------------------
+
+    def _start_step(self, i: int, t: float, events: list[MissionEvent]) -> None:
+        if i >= len(self.mission.steps):
+            self._step_i = len(self.mission.steps) - 1
+            self._finish(t, False, events)
+            return
+        self._step_i = i
+        self._step_t0_s = t
+        self._perched_at_s = None
+        step = self.mission.steps[i]
+        self._emit(events, t, "start", step.kind)
+        if step.kind in _FLYING_KINDS:
+            self._airborne = True
+        cfg = self.config
+        kind = step.kind
+        if kind == "takeoff":
+            height = step.height_m if step.height_m is not None else 1.0
+            dur = step.duration_s or cfg.takeoff_s
+
+            def build(s: RefSample, t0: float) -> Segment:
+                goal = (s.pos_m[0], s.pos_m[1], height)
+                return Segment.to_pose(s, t0, goal, 0.0, max(dur, cfg.min_segment_s))
+
+            self._set_stages([_Stage("climb", "free", build)], t, events)
+        elif kind in ("hover", "wait"):
+            self._set_stages([self._hold_stage(kind)], t, events)
+        elif kind == "approach":
+            self._start_approach(step, t, events)
+        elif kind == "perch":
+            self._start_perch(step, t, events)
+        elif kind == "pose_change":
+            stages = [self._pose_stage(k, p) for k, p in enumerate(step.targets)]
+            self._set_stages(stages or [self._hold_stage("pose")], t, events)
+        elif kind == "release":
+            self._start_release(step, t, events)
+        elif kind == "land":
+            self._set_stages(self._landing_stages(step.duration_s or cfg.land_s), t, events)
+        else:  # the loader rejects unknown kinds; hold rather than crash mid-flight
+            self._set_stages([self._hold_stage(f"unknown {kind}")], t, events)
+
+    def _start_approach(self, step: Step, t: float, events: list[MissionEvent]) -> None:
+        cfg = self.config
+        speed = min(step.speed_mps or cfg.approach_speed_mps,
+                    self.mission.safety.max_speed_mps)
+        if step.target_m is not None:
+            target = np.asarray(step.target_m, dtype=float)
+            self._approach_state = "target"
+
+            def build(s: RefSample, t0: float) -> Segment:
+                dist = float(np.linalg.norm(target - s.pos_m))
+                return Segment.to_pose(s, t0, target, s.theta_rad, self._move_s(dist, speed))
+
+            self._set_stages([_Stage("approach", "free", build)], t, events)
+            return
+        self._approach_state = "cruise"
+
+        def cruise(s: RefSample, t0: float) -> Segment:
+            dv = abs(speed - float(s.vel_mps[0]))
+            T = max(cfg.min_segment_s, blend_duration_s(dv, cfg.accel_mps2))
+            return Segment.velocity_blend(s, t0, (speed, 0.0, 0.0), T)
+
+        self._set_stages([_Stage("cruise", "free", cruise)], t, events)
+
+    def _tick_approach_standoff(self, step: Step, t: float, tel: Telemetry | None) -> str | None:
+        """Cruise along +x until the wall is ``standoff_m`` ahead, then stop smoothly there."""
+        cfg = self.config
+        s = self._current(t)
+        if self._approach_state == "cruise":
+            v = max(float(s.vel_mps[0]), 1e-3)
+            stop_T = max(cfg.min_segment_s, blend_duration_s(v, cfg.accel_mps2))
+            stop_dist = 0.5 * v * stop_T
+            standoff = step.standoff_m if step.standoff_m is not None else 0.2
+            r = tel.front_range_m if tel is not None else None
+            if r is not None and math.isfinite(r) and r > 0.0:
+                wall_ahead = r * math.cos(float(tel.rpy_rad[1]))  # type: ignore[union-attr]
+                goal_x = float(tel.pos_m[0]) + wall_ahead - standoff  # type: ignore[union-attr]
+                remaining = goal_x - float(s.pos_m[0])
+                if remaining <= stop_dist:
+                    T = max(cfg.min_segment_s, 2.0 * max(remaining, 0.0) / v)
+                    self._segment = Segment.stop(s, t, T)
+                    self._approach_state = "stop"
+                    self._activity = "stop"
+                    return None
+            limit = self.mission.safety.geofence.x_m[1] - cfg.geofence_margin_m
+            if float(s.pos_m[0]) + stop_dist >= limit:
+                self._segment = Segment.stop(s, t, stop_T)
+                self._approach_state = "blocked"
+                self._activity = "blocked"
+            return None
+        if self._approach_state in ("stop", "blocked") and self._segment is not None \
+                and self._segment.finished(t):
+            if self._approach_state == "stop":
+                return "ok"
+            return "no front range at the stand-off before the geofence"
+        return None
+
+    def _start_perch(self, step: Step, t: float, events: list[MissionEvent]) -> None:
+        cfg = self.config
+        theta_d = step.theta_d_rad if step.theta_d_rad is not None else cfg.perch_theta_rad
+        ramp = max(step.ramp_s or cfg.perch_ramp_s, 1e-3)
+        tel = self._last_tel
+
+        def build(s: RefSample, t0: float) -> Segment:
+            goal = s.pos_m.copy()
+            durations = [ramp, ramp, ramp, ramp]
+            r = tel.front_range_m if tel is not None else None
+            if r is not None and math.isfinite(r) and r > 0.0:
+                x_wall = float(tel.pos_m[0]) + r * math.cos(float(tel.rpy_rad[1]))  # type: ignore[union-attr]
+                x_contact = x_wall - cfg.contact_standoff_m
+                if x_contact > goal[0]:
+                    dx = x_contact - goal[0]
+                    goal[0] = x_contact
+                    durations[0] = max(ramp, min_jerk_duration_s(dx, cfg.contact_speed_mps))
+            # y, z hold where they are; stop any residual motion smoothly
+            goal[1] += s.vel_mps[1] * 0.5 * ramp
+            goal[2] += s.vel_mps[2] * 0.5 * ramp
+            return Segment.to_pose(s, t0, goal, theta_d, durations)
+
+        self._set_stages([_Stage("pitch-up", "perch", build)], t, events)
+
+    def _pose_stage(self, k: int, target: PoseTarget) -> _Stage:
+        def build(s: RefSample, t0: float) -> Segment:
+            goal = s.pos_m.copy()
+            if target.z_m is not None:
+                goal[2] = target.z_m
+            theta = target.theta_d_rad if target.theta_d_rad is not None else s.theta_rad
+            T = max(target.duration_s, self.config.min_segment_s)
+            return Segment.to_pose(s, t0, goal, theta, T)
+
+        phase = self._ref_phase if self._airborne else "free"
+        return _Stage(f"pose {k + 1}", phase, build)
+
+    def _start_release(self, step: Step, t: float, events: list[MissionEvent]) -> None:
+        cfg = self.config
+        total = step.duration_s or cfg.release_s
+        stages = self._leave_wall_stages()
+        back_T = max(total - (cfg.leave_wall_pitch_s if stages else 0.0),
+                     self._move_s(cfg.release_backoff_m, self.mission.safety.max_speed_mps))
+
+        def build(s: RefSample, t0: float) -> Segment:
+            goal = (s.pos_m[0] - cfg.release_backoff_m, s.pos_m[1], s.pos_m[2])
+            return Segment.to_pose(s, t0, goal, 0.0, back_T)
+
+        stages.append(_Stage("back-off", "free", build))
+        self._set_stages(stages, t, events)
+
+    def _tick_step(self, t: float, tel: Telemetry | None, events: list[MissionEvent]) -> str | None:
+        """None: keep going; "ok": the step is complete; other text: the step failed (why)."""
+        step = self.step
+        assert step is not None
+        elapsed = t - self._step_t0_s
+        kind = step.kind
+        outcome: str | None = None
+        if kind in ("hover", "wait"):
+            dur = step.duration_s if step.duration_s is not None else self.config.hover_s
+            if elapsed >= dur - 1e-9:
+                outcome = "ok"
+        elif kind == "approach" and self._approach_state != "target":
+            outcome = self._tick_approach_standoff(step, t, tel)
+        elif kind == "perch":
+            if self.detector.perched:
+                if self._perched_at_s is None:
+                    self._perched_at_s = t
+                hold = step.hold_s if step.hold_s is not None else self.config.perch_hold_s
+                if t - self._perched_at_s >= hold - 1e-9:
+                    outcome = "ok"
+                else:
+                    self._activity = "perched"
+            else:
+                self._perched_at_s = None
+        elif self._stages_done(t):
+            outcome = "ok"
+        if outcome is not None:
+            return outcome
+        if not step.until.is_empty() and self._guard_met(step.until, tel):
+            self._emit(events, t, "guard", _guard_text(step.until))
+            return "ok"
+        if step.timeout_s is not None and elapsed >= step.timeout_s - 1e-9:
+            return f"timeout after {step.timeout_s:g} s"
+        return None
+
+    def _guard_met(self, g: Guard, tel: Telemetry | None) -> bool:
+        """All set conditions must hold; a condition on missing telemetry does not hold."""
+        r = tel.front_range_m if tel is not None else None
+        checks: list[bool] = []
+        if g.front_range_below_m is not None:
+            checks.append(r is not None and r < g.front_range_below_m)
+        if g.front_range_above_m is not None:
+            checks.append(r is not None and r > g.front_range_above_m)
+        if g.z_above_m is not None:
+            checks.append(tel is not None and float(tel.pos_m[2]) > g.z_above_m)
+        if g.z_below_m is not None:
+            checks.append(tel is not None and float(tel.pos_m[2]) < g.z_below_m)
+        if g.speed_below_mps is not None:
+            checks.append(tel is not None and float(
+                np.linalg.norm(np.asarray(tel.vel_mps, dtype=float))) < g.speed_below_mps)
+        if g.contact is not None:
+            checks.append(tel is not None and self.detector.contact == g.contact)
+        if g.perched is not None:
+            checks.append(tel is not None and self.detector.perched == g.perched)
+        return bool(checks) and all(checks)
+
+    def _complete_step(self, t: float, events: list[MissionEvent]) -> None:
+        step = self.step
+        assert step is not None
+        self._emit(events, t, "complete", step.kind)
+        if step.kind == "land":
+            self._airborne = False
+        self._start_step(self._step_i + 1, t, events)
+
+    def _fail(self, t: float, why: str, events: list[MissionEvent]) -> str:
+        step = self.step
+        assert step is not None
+        policy = step.on_failure if step.on_failure in ACTIONS else "abort"
+        self._emit(events, t, "timeout", f"{why}; on_failure {policy}")
+        if policy == "hold":
+            self._mode = _HELD
+            self._set_stages([self._hold_stage("held")], t, events)
+        elif policy == "cut":
+            self._segment = Segment.hold(self._current(t), t)
+            self._stages.clear()
+            self._activity = "cut"
+            self._airborne = False
+            self._finish(t, True, events)
+        else:
+            if policy == "abort":
+                self._emit(events, t, "abort", "landing, then the mission fails")
+            self._mode = _LANDING
+            self._fail_after_landing = policy == "abort"
+            if self._airborne:
+                self._set_stages(self._landing_stages(None), t, events)
+            else:
+                self._segment = Segment.stop(self._current(t), t, self.config.min_segment_s)
+                self._stages.clear()
+        return policy
+
+    def _finish(self, t: float, failed: bool, events: list[MissionEvent]) -> None:
+        self._mode = _FINISHED
+        self.done = True
+        self.failed = failed
+        if self._activity not in ("cut",):
+            self._activity = "done"
+        self._emit(events, t, "done", "failed" if failed else "ok")
+
+
+def _guard_text(g: Guard) -> str:
+    return ", ".join(f"{k}={getattr(g, k)}" for k in GUARD_KEYS if getattr(g, k) is not None)

@@ -1,0 +1,63 @@
+# yaml-language-server: $schema=schema.json
+# The paper's case 2: perch at x = 1, y = 0.25, z = 1 m, then change pose while perched:
+# pitch 1.0 → 0.9 → 1.0 rad, then height 1.0 → 0.95 → 1.0 m, sliding along the wall.
+# Units are in the key names: _m metres, _s seconds, _rad radians, _hz hertz, _mps m/s.
+name: perch_pose_change
+description: Paper case 2 - perch, pitch 1.0 → 0.9 → 1.0 rad and z 1.0 → 0.95 → 1.0 m, release.
+
+vehicle:
+  mass_kg: 0.032
+
+controller:
+  type: chnn
+
+loop:
+  rate_hz: 100
+
+transmission:
+  mode: event
+  threshold: 0.5
+  max_interval_s: 0.1
+
+safety:
+  geofence:
+    x_m: [-1.0, 1.5]
+    y_m: [-1.5, 1.5]
+    z_m: [0.0, 2.0]
+  max_speed_mps: 1.0
+  max_tilt_deg: 30
+  min_battery_v: 3.2
+
+world:
+  profile: paper
+  seed: 0
+  wall_x_m: 1.06          # perched CoM at x ≈ 1.0 (bumper reach ~0.06 m at 1 rad)
+  friction: rubber
+
+steps:
+  - takeoff:
+      height_m: 1.0
+      duration_s: 2.5
+  - approach:
+      target_m: [0.86, 0.25, 1.0]
+      speed_mps: 0.3
+      until: {front_range_below_m: 0.25}
+      timeout_s: 15
+      on_failure: land
+  - perch:
+      theta_d_rad: 1.0
+      ramp_s: 0.4
+      hold_s: 3           # after the perched detection; then the pose changes start
+      timeout_s: 12       # not perched and held by then: land
+      on_failure: land
+  - pose_change:          # each target is reached in duration_s and held until the next
+      targets:
+        - {theta_d_rad: 0.9, duration_s: 3}
+        - {theta_d_rad: 1.0, duration_s: 3}
+        - {z_m: 0.95, duration_s: 3}
+        - {z_m: 1.0, duration_s: 3}
+      on_failure: hold    # stay on the wall at the last good pose
+  - release:
+      duration_s: 1.5
+  - land:
+      duration_s: 3

@@ -1,0 +1,329 @@
+"""The mission executor, flown against a kinematic vehicle that follows the reference exactly
+(one tick late) and a front ranger ray-cast against a wall, or scripted."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from controllers import Reference
+from groundstation.mission.detection import Telemetry
+from groundstation.mission.executor import (
+    EVENT_KINDS,
+    ExecutorConfig,
+    ExecutorOutput,
+    MissionExecutor,
+)
+from groundstation.mission.model import Guard, Mission, PoseTarget, SourcePos, Step
+
+DT_S = 0.01
+WALL_X_M = 1.05
+POS = SourcePos("test.yaml", 1, 1)
+
+
+def step(kind: str, name: str | None = None, **kw) -> Step:
+    return Step(kind=kind, name=name or kind, pos=POS, **kw)
+
+
+def mission(*steps: Step) -> Mission:
+    return Mission(name="t", source="test.yaml", text="", steps=tuple(steps))
+
+
+TAKEOFF = step("takeoff", height_m=1.5, duration_s=2.0)
+HOVER = step("hover", duration_s=1.0)
+APPROACH = step("approach", standoff_m=0.2, speed_mps=0.3, timeout_s=10.0)
+PERCH = step("perch", theta_d_rad=1.0, ramp_s=0.4, hold_s=1.0, timeout_s=8.0)
+POSES = step("pose_change", targets=(PoseTarget(0.8, None, 1.0), PoseTarget(1.0, 1.45, 1.0)))
+RELEASE = step("release", duration_s=2.0)
+LAND = step("land", duration_s=2.0)
+
+
+RangeFn = Callable[[float, np.ndarray, float], float | None]
+
+
+def ray_cast(t: float, pos: np.ndarray, theta: float) -> float | None:
+    """Front ray (cos θ, 0, −sin θ) against the wall plane x = WALL_X_M."""
+    c = math.cos(theta)
+    if c < 0.05:
+        return None
+    r = (WALL_X_M - pos[0]) / c
+    return r if 0.0 < r < 4.0 else None
+
+
+def no_wall(t: float, pos: np.ndarray, theta: float) -> float | None:
+    return None
+
+
+def fly(
+    m: Mission,
+    t_end_s: float = 40.0,
+    front_range: RangeFn = ray_cast,
+    config: ExecutorConfig | None = None,
+    stop_when_done: bool = True,
+) -> tuple[MissionExecutor, list[ExecutorOutput]]:
+    ex = MissionExecutor(m, (0.0, 0.5, 0.0), 0.0, config)
+    outs: list[ExecutorOutput] = []
+    ref: Reference | None = None
+    theta = 0.0
+    for k in range(round(t_end_s / DT_S) + 1):
+        t = k * DT_S
+        tel = None
+        if ref is not None:
+            tel = Telemetry(t_s=t, pos_m=tuple(ref.pos_m), vel_mps=tuple(ref.vel_mps),
+                            rpy_rad=(0.0, theta, 0.0),
+                            front_range_m=front_range(t, ref.pos_m, theta),
+                            acc_g=None, battery_v=4.0)
+        out = ex.update(t, tel)
+        outs.append(out)
+        ref = out.reference
+        theta = out.sample.theta_rad if out.sample is not None else ref.theta_d_rad
+        if stop_when_done and out.done:
+            break
+    return ex, outs
+
+
+def events(outs: list[ExecutorOutput], kinds: tuple[str, ...] | None = None) -> list[tuple]:
+    return [(e.step_name, e.event) for o in outs for e in o.events
+            if kinds is None or e.event in kinds]
+
+
+def assert_continuous(outs: list[ExecutorOutput]) -> None:
+    """Consecutive 100 Hz samples may differ by at most 1.5× the largest rate × dt."""
+    live = [o for o in outs if not (o.done and o.action is None and o.activity == "cut")]
+    pos = np.array([o.reference.pos_m for o in live])
+    vel = np.array([o.reference.vel_mps for o in live])
+    acc = np.array([o.reference.acc_mps2 for o in live])
+    th = np.array([o.sample.theta_rad for o in live])
+    thd = np.array([o.sample.theta_rate_radps for o in live])
+    v_max = np.linalg.norm(vel, axis=1).max()
+    a_max = np.linalg.norm(acc, axis=1).max()
+    dpos = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+    dvel = np.linalg.norm(np.diff(vel, axis=0), axis=1)
+    assert dpos.max() < v_max * DT_S * 1.5 + 1e-9, (dpos.argmax(), dpos.max())
+    assert dvel.max() < a_max * DT_S * 1.5 + 1e-9, (dvel.argmax(), dvel.max())
+    assert np.abs(np.diff(th)).max() < np.abs(thd).max() * DT_S * 1.5 + 1e-9
+
+
+FULL = mission(TAKEOFF, HOVER, APPROACH, PERCH, POSES, RELEASE, LAND)
+
+
+@pytest.fixture(scope="module")
+def full_flight():
+    return fly(FULL)
+
+
+def test_the_steps_run_in_order(full_flight):
+    _, outs = full_flight
+    lifecycle = events(outs, ("start", "complete", "done", "timeout", "guard"))
+    names = ["takeoff", "hover", "approach", "perch", "pose_change", "release", "land"]
+    expected = [(n, e) for n in names for e in ("start", "complete")] + [("land", "done")]
+    assert lifecycle == expected
+    assert outs[-1].done and not outs[-1].failed
+    assert all(e[1] in EVENT_KINDS for e in events(outs))
+
+
+def test_the_perch_is_detected_and_phases_change(full_flight):
+    _, outs = full_flight
+    evs = events(outs, ("contact", "contact_lost", "perched", "phase"))
+    assert evs[:3] == [("perch", "phase"), ("perch", "contact"), ("perch", "perched")]
+    assert ("release", "phase") in evs and ("release", "contact_lost") in evs
+    phases = [o.phase for o in outs]
+    assert phases[0] == "free" and phases[-1] == "ground"
+    perch_refs = [o for o in outs if o.step_name == "perch"]
+    assert all(o.reference.phase == "perch" for o in perch_refs)
+    # perched: held at θ_d = 1 near the wall, for hold_s after the detector said perched
+    perched_t = next(e.t_s for o in outs for e in o.events if e.event == "perched")
+    complete_t = next(e.t_s for o in outs for e in o.events
+                      if e.event == "complete" and e.step_name == "perch")
+    assert complete_t - perched_t == pytest.approx(1.0, abs=DT_S)
+    last = perch_refs[-1]
+    assert last.reference.theta_d_rad == pytest.approx(1.0)
+    assert last.reference.pos_m[0] == pytest.approx(WALL_X_M - 0.047, abs=1e-6)
+
+
+def test_the_approach_stops_at_the_standoff_at_the_speed_limit(full_flight):
+    _, outs = full_flight
+    app = [o for o in outs if o.step_name == "approach"]
+    speeds = [np.linalg.norm(o.reference.vel_mps) for o in app]
+    assert max(speeds) <= 0.3 + 1e-9
+    x_end = app[-1].reference.pos_m[0]
+    assert WALL_X_M - x_end == pytest.approx(0.2, abs=0.01)
+
+
+def test_pose_change_and_release_reach_their_targets(full_flight):
+    _, outs = full_flight
+    poses = [o for o in outs if o.step_name == "pose_change"]
+    # the tick that completes a step already belongs to the next one: compare with tolerance
+    assert poses[-1].reference.theta_d_rad == pytest.approx(1.0, abs=1e-4)
+    assert poses[-1].reference.pos_m[2] == pytest.approx(1.45, abs=1e-4)
+    assert min(o.reference.theta_d_rad for o in poses) == pytest.approx(0.8, abs=1e-3)
+    rel = [o for o in outs if o.step_name == "release"]
+    assert rel[-1].reference.phase == "free" and rel[-1].reference.theta_d_rad == pytest.approx(0)
+    assert rel[-1].reference.pos_m[0] == pytest.approx(WALL_X_M - 0.047 - 0.3, abs=1e-6)
+    assert outs[-1].reference.pos_m[2] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_references_are_continuous_across_every_change(full_flight):
+    _, outs = full_flight
+    assert_continuous(outs)
+
+
+def test_an_approach_guard_ends_it_early_and_smoothly():
+    app = step("approach", target_m=(1.2, 0.5, 1.5), speed_mps=0.4,
+               until=Guard(front_range_below_m=0.3))
+    _, outs = fly(mission(TAKEOFF, app, HOVER, LAND))
+    evs = events(outs, ("start", "complete", "guard", "done"))
+    assert evs[:5] == [("takeoff", "start"), ("takeoff", "complete"), ("approach", "start"),
+                       ("approach", "guard"), ("approach", "complete")]
+    guard_out = next(o for o in outs if any(e.event == "guard" for e in o.events))
+    assert WALL_X_M - guard_out.reference.pos_m[0] < 0.3 + 0.4 * 2 * DT_S
+    assert np.linalg.norm(guard_out.reference.vel_mps) > 0.05  # it was moving ...
+    hover = [o for o in outs if o.step_name == "hover"]
+    assert np.linalg.norm(hover[-1].reference.vel_mps) < 1e-9  # ... and stopped in the hover
+    assert hover[-1].reference.pos_m[0] < WALL_X_M - 0.15  # a 0.6 s stop from 0.4 m/s
+    assert_continuous(outs)
+
+
+def test_a_guard_on_missing_telemetry_never_holds():
+    hover = step("hover", duration_s=1.0, until=Guard(front_range_below_m=5.0))
+    _, outs = fly(mission(TAKEOFF, hover, LAND), front_range=no_wall)
+    assert ("hover", "guard") not in events(outs)
+
+
+def test_the_approach_toward_no_wall_stops_at_the_geofence_and_fails():
+    app = step("approach", standoff_m=0.2, speed_mps=0.5, on_failure="land")
+    _, outs = fly(mission(TAKEOFF, app, PERCH, LAND), front_range=no_wall)
+    evs = events(outs, ("timeout", "done"))
+    assert evs == [("approach", "timeout"), ("approach", "done")]
+    assert max(o.reference.pos_m[0] for o in outs) <= 1.5 - 0.1 + 1e-9  # geofence − margin
+    assert outs[-1].done and not outs[-1].failed
+
+
+def _timeout_flight(policy: str, t_end_s: float = 30.0):
+    perch = step("perch", theta_d_rad=1.0, ramp_s=0.4, hold_s=1.0, timeout_s=3.0,
+                 on_failure=policy)
+    app = step("approach", target_m=(0.85, 0.5, 1.5), speed_mps=0.3)
+    return fly(mission(TAKEOFF, app, perch, RELEASE, LAND), t_end_s, front_range=no_wall)
+
+
+def _timeout_tick(outs):
+    return next(i for i, o in enumerate(outs) if any(e.event == "timeout" for e in o.events))
+
+
+def test_a_perch_without_contact_times_out_and_holds():
+    _, outs = _timeout_flight("hold", t_end_s=20.0)
+    i = _timeout_tick(outs)
+    perch_start = next(e.t_s for o in outs for e in o.events
+                       if e.event == "start" and e.step_name == "perch")
+    assert outs[i].events[0].t_s - perch_start == pytest.approx(3.0, abs=DT_S)
+    assert outs[i].action == "hold"
+    assert [o.action for o in outs if o.action] == ["hold"]  # only on the tick it is decided
+    assert not outs[-1].done and not outs[-1].failed
+    assert outs[-1].step_name == "perch" and outs[-1].phase == "perch"
+    assert outs[-1].activity == "held"
+    np.testing.assert_allclose(outs[-1].reference.pos_m, outs[i].reference.pos_m, atol=0.1)
+    assert np.linalg.norm(outs[-1].reference.vel_mps) < 1e-9
+    assert "release" not in {o.step_name for o in outs}
+    assert_continuous(outs)
+
+
+def test_a_perch_timeout_with_land_lands_from_where_it_is():
+    _, outs = _timeout_flight("land")
+    i = _timeout_tick(outs)
+    assert outs[i].action == "land"
+    assert events(outs[i:], ("timeout", "abort", "phase", "done")) == [
+        ("perch", "timeout"), ("perch", "phase"), ("perch", "done")]
+    assert outs[-1].done and not outs[-1].failed
+    assert outs[-1].reference.pos_m[2] == pytest.approx(0.0, abs=1e-9)
+    assert outs[-1].reference.pos_m[0] == pytest.approx(outs[i].reference.pos_m[0] - 0.3,
+                                                        abs=0.05)
+    assert outs[-1].phase == "ground"
+    assert "release" not in {o.step_name for o in outs}
+    assert_continuous(outs)
+
+
+def test_a_perch_timeout_with_cut_cuts_at_once():
+    _, outs = _timeout_flight("cut")
+    i = _timeout_tick(outs)
+    assert i == len(outs) - 1
+    assert outs[i].action == "cut"
+    assert outs[i].done and outs[i].failed and outs[i].phase == "ground"
+    assert events(outs[i:]) == [("perch", "timeout"), ("perch", "done")]
+
+
+def test_a_perch_timeout_with_abort_lands_then_fails():
+    _, outs = _timeout_flight("abort")
+    i = _timeout_tick(outs)
+    assert outs[i].action == "abort"
+    assert [e.event for e in outs[i].events][:2] == ["timeout", "abort"]
+    assert not any(o.failed for o in outs[:-1])  # it keeps flying the landing ...
+    assert outs[-1].done and outs[-1].failed  # ... and fails once down
+    assert outs[-1].reference.pos_m[2] == pytest.approx(0.0, abs=1e-9)
+    assert_continuous(outs)
+
+
+def test_a_timeout_on_the_ground_lands_at_once():
+    wait = step("wait", duration_s=5.0, timeout_s=1.0, on_failure="abort")
+    _, outs = fly(mission(wait, TAKEOFF))
+    assert outs[0].phase == "ground"
+    assert events(outs, ("timeout", "abort", "done")) == [
+        ("wait", "timeout"), ("wait", "abort"), ("wait", "done")]
+    assert outs[-1].failed and max(o.reference.pos_m[2] for o in outs) == 0.0
+
+
+def test_an_empty_mission_is_done_at_once():
+    _, outs = fly(mission())
+    assert outs[0].done and not outs[0].failed and events(outs) == [("", "done")]
+
+
+def test_theta_can_be_left_to_the_controllers_ramp():
+    cfg = ExecutorConfig(ramp_theta=False)
+    _, outs = fly(mission(TAKEOFF, APPROACH, PERCH), t_end_s=10.0, config=cfg,
+                  stop_when_done=False)
+    perch = [o for o in outs if o.step_name == "perch"]
+    assert perch and all(o.reference.theta_d_rad == 1.0 for o in perch)
+
+
+def test_an_approach_to_a_target_is_speed_limited_and_arrives():
+    app = step("approach", target_m=(0.6, 0.2, 1.2), speed_mps=0.25)
+    _, outs = fly(mission(TAKEOFF, app, LAND))
+    seg = [o for o in outs if o.step_name == "approach"]
+    assert max(np.linalg.norm(o.reference.vel_mps) for o in seg) <= 0.25 + 1e-9
+    done = next(o for o in outs if any(e.event == "complete" and e.step_name == "approach"
+                                       for e in o.events))
+    np.testing.assert_allclose(done.reference.pos_m, (0.6, 0.2, 1.2), atol=1e-9)
+    assert_continuous(outs)
+
+
+def test_the_land_step_takes_its_duration_and_a_failure_landing_its_speed():
+    _, outs = fly(mission(TAKEOFF, LAND))
+    land = [e.t_s for o in outs for e in o.events if e.step_name == "land"
+            and e.event in ("start", "complete")]
+    assert land[1] - land[0] == pytest.approx(2.0, abs=DT_S)
+    _, outs = _timeout_flight("land")
+    i = _timeout_tick(outs)
+    assert max(abs(o.reference.vel_mps[2]) for o in outs[i:]) <= 0.3 + 1e-9
+
+
+def test_a_timeout_mid_move_holds_by_stopping_smoothly():
+    app = step("approach", target_m=(0.8, 0.5, 1.5), speed_mps=0.3, timeout_s=1.0,
+               on_failure="hold")
+    _, outs = fly(mission(TAKEOFF, app, LAND), t_end_s=8.0)
+    i = _timeout_tick(outs)
+    assert np.linalg.norm(outs[i].reference.vel_mps) > 0.1  # moving when it timed out
+    assert np.linalg.norm(outs[-1].reference.vel_mps) < 1e-9
+    assert outs[-1].reference.pos_m[0] < 0.8 and not outs[-1].done
+    assert_continuous(outs)
+
+
+def test_a_contact_guard_ends_the_perch_at_first_touch():
+    perch = step("perch", theta_d_rad=1.0, ramp_s=0.4, hold_s=1.0, until=Guard(contact=True))
+    _, outs = fly(mission(TAKEOFF, APPROACH, perch, RELEASE, LAND))
+    evs = events(outs, ("contact", "guard", "complete"))
+    assert evs[2:5] == [("perch", "contact"), ("perch", "guard"), ("perch", "complete")]
+    assert "perched" not in [e for _, e in events(outs)]
+    assert outs[-1].done and not outs[-1].failed
+    assert_continuous(outs)

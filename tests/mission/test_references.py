@@ -1,0 +1,109 @@
+"""Reference segments: boundary values, the min-jerk speed limit, blends and stops."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from groundstation.mission.references import (
+    Quintic,
+    RefSample,
+    Segment,
+    blend_duration_s,
+    min_jerk_duration_s,
+    min_jerk_peak_speed_mps,
+    quintic_coeffs,
+)
+
+
+def test_min_jerk_coefficients_are_the_textbook_ones():
+    c = quintic_coeffs(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0)
+    assert c == pytest.approx((0.0, 0.0, 0.0, 10.0, -15.0, 6.0))
+
+
+@pytest.mark.parametrize("start", [(0.0, 0.0, 0.0), (0.3, 0.4, -0.5), (-1.0, -0.2, 2.0)])
+@pytest.mark.parametrize("end", [(1.0, 0.0, 0.0), (0.2, 0.3, 0.0)])
+def test_quintic_meets_both_boundaries(start, end):
+    q = Quintic.between(2.0, 1.7, start, end)
+    assert q.sample(2.0) == pytest.approx(start, abs=1e-12)
+    assert q.sample(2.0 + 1.7) == pytest.approx(end, abs=1e-9)
+
+
+def test_after_the_end_a_quintic_moves_on_at_its_end_velocity():
+    q = Quintic.between(0.0, 1.0, (0.0, 0.0, 0.0), (0.5, 1.0, 0.0))
+    p, v, a = q.sample(3.0)
+    assert (p, v, a) == pytest.approx((2.5, 1.0, 0.0))
+
+
+def test_min_jerk_peak_speed_is_1_875_d_over_t():
+    d, T = 0.8, 2.0
+    q = Quintic.between(0.0, T, (0.0, 0.0, 0.0), (d, 0.0, 0.0))
+    speeds = [q.sample(t)[1] for t in np.linspace(0.0, T, 2001)]
+    assert max(speeds) == pytest.approx(min_jerk_peak_speed_mps(d, T), rel=1e-6)
+    assert max(speeds) == pytest.approx(1.875 * d / T, rel=1e-6)
+
+
+@pytest.mark.parametrize("d,v", [(0.85, 0.3), (0.1, 0.5), (2.0, 1.5)])
+def test_duration_from_the_speed_limit_keeps_the_peak_at_the_limit(d, v):
+    T = min_jerk_duration_s(d, v)
+    seg = Segment.to_pose(RefSample.at_rest((0.0, 0.0, 1.0)), 0.0, (d, 0.0, 1.0), 0.0, T)
+    speeds = [seg.sample(t).speed_mps for t in np.linspace(0.0, T, 4001)]
+    assert max(speeds) <= v * (1.0 + 1e-9)
+    assert max(speeds) == pytest.approx(v, rel=1e-4)
+
+
+def test_min_jerk_duration_rejects_a_zero_speed():
+    with pytest.raises(ValueError):
+        min_jerk_duration_s(1.0, 0.0)
+
+
+def test_to_pose_from_a_moving_start_is_continuous_and_ends_at_rest():
+    start = RefSample(np.array([0.1, 0.2, 1.0]), np.array([0.3, 0.0, -0.1]),
+                      np.array([0.2, 0.0, 0.0]), 0.4, 0.5, -1.0)
+    seg = Segment.to_pose(start, 1.0, (0.5, 0.2, 1.2), 1.0, (1.5, 0.5, 1.0, 0.4))
+    s0 = seg.sample(1.0)
+    np.testing.assert_allclose(s0.pos_m, start.pos_m)
+    np.testing.assert_allclose(s0.vel_mps, start.vel_mps)
+    np.testing.assert_allclose(s0.acc_mps2, start.acc_mps2)
+    theta = (s0.theta_rad, s0.theta_rate_radps, s0.theta_acc_radps2)
+    assert theta == pytest.approx((0.4, 0.5, -1.0))
+    assert seg.end_s == pytest.approx(2.5)
+    end = seg.sample(2.5)
+    np.testing.assert_allclose(end.pos_m, (0.5, 0.2, 1.2), atol=1e-12)
+    np.testing.assert_allclose(end.vel_mps, 0.0, atol=1e-12)
+    assert end.theta_rad == pytest.approx(1.0)
+    assert seg.theta_goal_rad == pytest.approx(1.0)
+    np.testing.assert_allclose(seg.pos_goal_m, (0.5, 0.2, 1.2))
+
+
+def test_velocity_blend_reaches_the_cruise_speed_smoothly_and_cruises():
+    start = RefSample.at_rest((0.0, 0.0, 1.0))
+    T = blend_duration_s(0.3, 1.0)
+    seg = Segment.velocity_blend(start, 0.0, (0.3, 0.0, 0.0), T)
+    ts = np.linspace(0.0, T, 1001)
+    vx = np.array([seg.sample(t).vel_mps[0] for t in ts])
+    ax = np.array([seg.sample(t).acc_mps2[0] for t in ts])
+    assert np.all(np.diff(vx) >= -1e-12)  # monotone: never above the cruise speed
+    assert vx[-1] == pytest.approx(0.3)
+    assert ax.max() == pytest.approx(1.0, rel=1e-3)  # the peak acceleration is the limit
+    later = seg.sample(T + 2.0)
+    assert later.vel_mps[0] == pytest.approx(0.3)
+    assert later.pos_m[0] == pytest.approx(seg.sample(T).pos_m[0] + 0.6)
+
+
+def test_stop_comes_to_rest_half_way_without_overshoot():
+    start = RefSample(np.array([0.5, 0.0, 1.0]), np.array([0.3, 0.0, 0.0]), np.zeros(3))
+    seg = Segment.stop(start, 0.0, 1.0)
+    xs = [seg.sample(t).pos_m[0] for t in np.linspace(0.0, 1.0, 501)]
+    assert np.all(np.diff(xs) >= -1e-12)
+    assert xs[-1] == pytest.approx(0.5 + 0.15)
+    np.testing.assert_allclose(seg.sample(5.0).vel_mps, 0.0, atol=1e-12)
+
+
+def test_hold_at_rest_is_constant():
+    s = RefSample.at_rest((1.0, 2.0, 3.0), 0.7)
+    seg = Segment.stop(s, 0.0, 1.0)
+    later = seg.sample(10.0)
+    np.testing.assert_allclose(later.pos_m, (1.0, 2.0, 3.0))
+    assert later.theta_rad == 0.7
+    assert seg.finished(0.0)
