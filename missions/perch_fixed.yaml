@@ -40,11 +40,15 @@ steps:
   - takeoff:
       height_m: 1.5
       duration_s: 3
-  - approach:             # to a point ~0.2 m off the wall, slowly
-      target_m: [0.86, 0.5, 1.5]
+  - approach:             # in front of the perch point, well off the wall
+      target_m: [0.6, 0.5, 1.5]
       speed_mps: 0.3
-      until: {front_range_below_m: 0.25}   # the front ToF says we are close
-      timeout_s: 15
+      timeout_s: 12
+      on_failure: land
+  - approach:             # then straight at the wall until the front ToF reads the stand-off:
+      standoff_m: 0.15    # the ranger, not the drifting flow estimate, decides how close
+      speed_mps: 0.15
+      timeout_s: 10
       on_failure: land
   - perch:
       theta_d_rad: 1.0    # 57°: below the firmware's 60° tumble limit

@@ -38,11 +38,15 @@ steps:
   - takeoff:
       height_m: 1.0
       duration_s: 2.5
-  - approach:
-      target_m: [0.86, 0.25, 1.0]
+  - approach:             # in front of the perch point, well off the wall
+      target_m: [0.6, 0.25, 1.0]
       speed_mps: 0.3
-      until: {front_range_below_m: 0.25}
-      timeout_s: 15
+      timeout_s: 12
+      on_failure: land
+  - approach:             # then straight at the wall until the front ToF reads the stand-off:
+      standoff_m: 0.15    # the ranger, not the drifting flow estimate, decides how close
+      speed_mps: 0.15
+      timeout_s: 10
       on_failure: land
   - perch:
       theta_d_rad: 1.0
