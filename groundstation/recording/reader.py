@@ -11,7 +11,6 @@ from typing import Any
 import numpy as np
 import orjson
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
 
 from groundstation.recording import naming
 
@@ -119,16 +118,3 @@ class FlightLog:
         for key in keys:
             out[key] = np.array([row.get(key, np.nan) for row in rows], dtype=np.float64)
         return out
-
-
-def scan_partial(path: str | Path) -> tuple[int, str]:
-    """(messages readable, why the scan stopped) of an unfinished file, without writing."""
-    n = 0
-    with open(path, "rb") as f:
-        try:
-            for record in StreamReader(f).records:
-                if type(record).__name__ == "Message":
-                    n += 1
-        except Exception as exc:
-            return n, type(exc).__name__
-    return n, "end of file"

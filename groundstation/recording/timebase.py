@@ -19,9 +19,6 @@ class TimeBase:
         """Host log time (ns since the Unix epoch) of this instant."""
         return self.wall0_ns + (time.monotonic_ns() - self.mono0_ns)
 
-    def from_monotonic_ns(self, mono_ns: int) -> int:
-        return self.wall0_ns + (mono_ns - self.mono0_ns)
-
 
 def stamp(log_time_ns: int) -> dict[str, int]:
     """Foxglove's time object: ``{sec, nsec}`` (never a bare ns integer: JSON loses it)."""

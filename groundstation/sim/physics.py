@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from groundstation.sim import physics_kernel as pk
+from groundstation.sim.array_fields import array_field
 from groundstation.sim.profiles import VehicleProfile
 from groundstation.sim.scene import Scene
 
@@ -84,35 +85,25 @@ def quaternion_from_euler(
     )
 
 
-def _state_property(index: int, doc: str) -> property:
-    def get(self: RigidBodyPhysics) -> float:
-        return float(self.s[index])
-
-    def set_(self: RigidBodyPhysics, value: float) -> None:
-        self.s[index] = value
-
-    return property(get, set_, doc=doc)
-
-
 class RigidBodyPhysics:
     """State and integrator of one airframe in one scene."""
 
-    px = _state_property(0, "x (m, world)")
-    py = _state_property(1, "y (m, world)")
-    pz = _state_property(2, "z (m, world)")
-    vx = _state_property(3, "vx (m/s, world)")
-    vy = _state_property(4, "vy (m/s, world)")
-    vz = _state_property(5, "vz (m/s, world)")
-    qw = _state_property(6, "quaternion w")
-    qx = _state_property(7, "quaternion x")
-    qy = _state_property(8, "quaternion y")
-    qz = _state_property(9, "quaternion z")
-    wx = _state_property(10, "roll rate (rad/s, body)")
-    wy = _state_property(11, "pitch rate (rad/s, body)")
-    wz = _state_property(12, "yaw rate (rad/s, body)")
-    wall_normal = _state_property(20, "total wall normal force (N)")
-    wall_friction = _state_property(21, "total wall friction force (N)")
-    t_s = _state_property(24, "simulated time (s)")
+    px = array_field("s", 0, "x (m, world)")
+    py = array_field("s", 1, "y (m, world)")
+    pz = array_field("s", 2, "z (m, world)")
+    vx = array_field("s", 3, "vx (m/s, world)")
+    vy = array_field("s", 4, "vy (m/s, world)")
+    vz = array_field("s", 5, "vz (m/s, world)")
+    qw = array_field("s", 6, "quaternion w")
+    qx = array_field("s", 7, "quaternion x")
+    qy = array_field("s", 8, "quaternion y")
+    qz = array_field("s", 9, "quaternion z")
+    wx = array_field("s", 10, "roll rate (rad/s, body)")
+    wy = array_field("s", 11, "pitch rate (rad/s, body)")
+    wz = array_field("s", 12, "yaw rate (rad/s, body)")
+    wall_normal = array_field("s", 20, "total wall normal force (N)")
+    wall_friction = array_field("s", 21, "total wall friction force (N)")
+    t_s = array_field("s", 24, "simulated time (s)")
 
     def __init__(self, profile: VehicleProfile, scene: Scene, rng: random.Random) -> None:
         self.profile = profile
@@ -186,17 +177,6 @@ class RigidBodyPhysics:
         return self.s[13:17].tolist()
 
     @property
-    def sf_body(self) -> tuple[float, float, float]:
-        """Specific force in the body frame (m/s²): what the accelerometer measures."""
-        a = self.s[17:20].tolist()
-        return (a[0], a[1], a[2])
-
-    def imu_inputs(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """(specific force in m/s², angular rate in rad/s), both body frame, in one read."""
-        v = self.s[10:20].tolist()
-        return (v[7], v[8], v[9]), (v[0], v[1], v[2])
-
-    @property
     def on_floor(self) -> bool:
         return bool(self.s[23])
 
@@ -211,10 +191,6 @@ class RigidBodyPhysics:
             2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
             2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
         )
-
-    def euler(self) -> tuple[float, float, float]:
-        w, x, y, z = self.s[6:10].tolist()
-        return euler_from_quaternion(w, x, y, z)
 
     def update_gusts(self, dt: float) -> None:
         """Advance the Gauss–Markov gust process; called at a slow rate (100 Hz)."""

@@ -122,7 +122,6 @@ class SimVehicle:
         self._param_index = self.params.toc.by_name
         self._p_low = self.params.toc.params[self._param_index["pm.lowVoltage"]]
         self._p_critical = self.params.toc.params[self._param_index["pm.criticalLowVoltage"]]
-        self.console_lines: list[str] = []
 
     # -- construction and reboot ---------------------------------------------------------
     def _build(self) -> None:
@@ -187,7 +186,6 @@ class SimVehicle:
         self._stats_window = [0, 0, 0, 0]  # up, up_lost, down, down_lost in this window
         self.pending_link_stats: dict[str, float] | None = None
         self.rssi_dbm = 40
-        self.estop_at_ms: int | None = None
 
     def reboot(self) -> None:
         """Power cycle: flight state, battery and the drone's own params go back to boot.
@@ -616,8 +614,6 @@ class SimVehicle:
         self.supervisor.emergency_stop(reason)
         self._motors_off()
         self.planner.stop()
-        if self.estop_at_ms is None:
-            self.estop_at_ms = self.now_ms
 
     # -- link: vehicle -> host -----------------------------------------------------------
     def _reply(self, port: int, ch: int, data: bytes) -> None:
@@ -652,7 +648,6 @@ class SimVehicle:
         dl.put(header(port, ch), data)
 
     def _console(self, text: str) -> None:
-        self.console_lines.append(text)
         raw = text.encode()
         for i in range(0, len(raw), 30):
             self._stream(PORT_CONSOLE, 0, raw[i : i + 30])
@@ -700,10 +695,6 @@ class SimVehicle:
         if runner is not None and runner is not threading.current_thread():
             runner.join(timeout=2.0)
 
-    @property
-    def realtime(self) -> bool:
-        return self._running
-
     def _realtime_loop(self) -> None:
         speed = self.config.speed
         t0 = time.perf_counter()
@@ -730,9 +721,6 @@ class SimVehicle:
         m[il.MOT_ALLOWED] = 0.0
         m[il.MOT_CMD : il.MOT_CMD + 4] = 0.0
         m[il.MOT_FORCE : il.MOT_FORCE + 4] = 0.0
-
-    def _tick(self) -> None:
-        self._run_ticks(1)
 
     def _run_ticks(self, n: int) -> None:
         """Run ``n`` 1 kHz ticks. Runs of ticks with nothing for Python to do go to the

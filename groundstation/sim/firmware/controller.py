@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from groundstation.sim import inner_loop as il
+from groundstation.sim.array_fields import array_field
 from groundstation.sim.firmware.pid import Pid
 from groundstation.sim.firmware.setpoint import ABS, DISABLE, Setpoint
 
@@ -33,27 +34,17 @@ def _clamp(v: float, lo: float, hi: float) -> float:
     return lo if v < lo else (hi if v > hi else v)
 
 
-def _ctl_property(index: int, doc: str) -> property:
-    def get(self: PidController) -> float:
-        return float(self.ctl[index])
-
-    def set_(self: PidController, value: float) -> None:
-        self.ctl[index] = value
-
-    return property(get, set_, doc=doc)
-
-
 class PidController:
     """Position/velocity loops at 100 Hz; the attitude state shared with the inner loop."""
 
-    roll_des = _ctl_property(il.CTL_ROLL_DES, "desired roll (deg)")
-    pitch_des = _ctl_property(il.CTL_PITCH_DES, "desired pitch (deg, legacy sign)")
-    yaw_des = _ctl_property(il.CTL_YAW_DES, "desired yaw (deg)")
-    actuator_thrust = _ctl_property(il.CTL_ACTUATOR_THRUST, "thrust from the position loop")
-    out_roll = _ctl_property(il.CTL_OUT_ROLL, "roll output to the mixer")
-    out_pitch = _ctl_property(il.CTL_OUT_PITCH, "pitch output to the mixer")
-    out_yaw = _ctl_property(il.CTL_OUT_YAW, "yaw output to the mixer")
-    out_thrust = _ctl_property(il.CTL_OUT_THRUST, "thrust output to the mixer")
+    roll_des = array_field("ctl", il.CTL_ROLL_DES, "desired roll (deg)")
+    pitch_des = array_field("ctl", il.CTL_PITCH_DES, "desired pitch (deg, legacy sign)")
+    yaw_des = array_field("ctl", il.CTL_YAW_DES, "desired yaw (deg)")
+    actuator_thrust = array_field("ctl", il.CTL_ACTUATOR_THRUST, "thrust from the position loop")
+    out_roll = array_field("ctl", il.CTL_OUT_ROLL, "roll output to the mixer")
+    out_pitch = array_field("ctl", il.CTL_OUT_PITCH, "pitch output to the mixer")
+    out_yaw = array_field("ctl", il.CTL_OUT_YAW, "yaw output to the mixer")
+    out_thrust = array_field("ctl", il.CTL_OUT_THRUST, "thrust output to the mixer")
 
     def __init__(self) -> None:
         self.ctl = np.zeros(il.N_CTL)

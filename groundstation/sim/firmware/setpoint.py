@@ -40,9 +40,6 @@ class Setpoint:
     timestamp_ms: int = 0
     priority: int = PRIORITY_DISABLE
 
-    def is_null(self) -> bool:
-        return self.mode_z == DISABLE and self.thrust == 0.0 and self.mode_x == DISABLE
-
 
 def null_setpoint(timestamp_ms: int, priority: int) -> Setpoint:
     """Motors off: every mode disabled, thrust 0 (the STOP setpoint and the idle planner)."""
