@@ -114,6 +114,37 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return status
 
 
+def _cmd_fly(args: argparse.Namespace) -> int:
+    import json
+
+    from groundstation.flight.headless import format_summary, run_headless
+    from groundstation.flight.uri import parse_speed
+    from groundstation.mission.loader import check
+
+    mission, problems = check(args.mission)
+    if mission is None:
+        for problem in problems:
+            print(problem, file=sys.stderr)
+        print(f"{args.mission}: {len(problems)} problem(s); not flown", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        parse_speed(args.speed)
+    except ValueError as exc:
+        print(f"groundstation fly: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    options = {
+        "uri": args.uri, "controller": args.controller, "shadow": args.shadow,
+        "speed": args.speed, "seed": args.seed, "log_dir": str(args.log_dir),
+        "record": not args.no_record,
+    }
+    result = run_headless(args.mission, options, live=None if not args.quiet else False)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2, default=str))
+    else:
+        print(format_summary(result))
+    return int(result.exit_code)
+
+
 def offer_recovery(log_dir: Path, interactive: bool | None = None) -> None:
     """At start-up: unfinished recordings left by a crash are salvaged, or pointed out."""
     from groundstation.recording import find_leftovers, recover
@@ -175,6 +206,32 @@ def build_parser() -> argparse.ArgumentParser:
     )
     chk.add_argument("missions", nargs="+", metavar="MISSION.yaml")
     chk.set_defaults(func=_cmd_check)
+    fly = sub.add_parser(
+        "fly",
+        help="fly a mission headless: live progress, Ctrl-C = emergency stop, a summary",
+        description="Fly MISSION on a Crazyflie (default: the built-in simulated one, sim://) "
+        "from its own process at the mission's loop rate, record it to --log-dir, print each "
+        "step's success criteria. Ctrl-C sends the emergency stop at once; a second Ctrl-C "
+        "exits. Exit 0 = completed and every criterion met, 1 = failed or aborted, 2 = bad "
+        "input.",
+    )
+    fly.add_argument("mission", metavar="MISSION.yaml")
+    fly.add_argument("--uri", help="cflib URI: sim://[?key=value...], udp://HOST:PORT, "
+                     "radio://0/80/2M/E7E7E7E7E7, usb://0 (default: $CFLIB_URI, else sim://)")
+    fly.add_argument("--controller", choices=("chnn", "fl", "pid"),
+                     help="override the mission's controller.type")
+    fly.add_argument("--shadow", choices=("chnn", "fl", "pid"),
+                     help="also run this controller every tick, recorded but never sent")
+    fly.add_argument("--speed", default="1", help="1 = real time (default); max = lockstep "
+                     "as fast as possible (sim:// only)")
+    fly.add_argument("--seed", type=int, help="simulator seed (default: the mission's world.seed)")
+    fly.add_argument("--log-dir", default=_default_log_dir(), type=Path,
+                     help="where the recording goes (default: $GROUNDSTATION_LOG_DIR or logs/)")
+    fly.add_argument("--no-record", action="store_true", help="do not write a recording")
+    fly.add_argument("--json", action="store_true", help="print the result as JSON")
+    fly.add_argument("--quiet", action="store_true",
+                     help="no live progress line: one line per step change")
+    fly.set_defaults(func=_cmd_fly)
     rec = sub.add_parser(
         "recover",
         help="salvage unfinished recordings (.mcap.part) into normal .mcap files",

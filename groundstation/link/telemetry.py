@@ -3,6 +3,10 @@
 Each block fits the firmware's 26-byte limit and the whole set stays within its 16 blocks and
 128 variables; the rate is what the source produces (the Multi-ranger updates at 10 Hz, the
 battery is slow). The recorder writes each block to ``/cf/log/<name>``.
+
+These are the hand-written, mostly-float blocks (6 blocks, 272 packets/s). A flight uses the
+automatic, compressed plan of :mod:`groundstation.link.log_plan` instead (``plan_for(cf)``:
+3 blocks, 210 packets/s), whose ``LogPlan.telemetry_blocks()`` gives the same records.
 """
 
 from __future__ import annotations

@@ -235,6 +235,8 @@ TOPICS: dict[str, str] = {
     "/gs/recorder": "gs.RecorderStats",
     "/sim/truth": "gs.GroundTruth",
     "/sim/truth_pose": "foxglove.PoseInFrame",
+    "/shadow/setpoint": "gs.Setpoint",
+    "/shadow/state": "gs.ControllerState",
 }
 """The standard channels of every recording; ``/cf/log/<block>`` come with the log blocks."""
 

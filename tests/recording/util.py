@@ -37,8 +37,9 @@ RATES: dict[str, int] = {
     "/cf/log/state": 100, "/cf/log/attitude": 100, "/cf/log/battery": 10,
     "/cf/pose": 100, "/tf": 100, "/cf/setpoint": 100, "/cf/setpoint_pose": 100,
     "/controller/state": 100, "/reference": 100, "/loop/timing": 100,
-    "/sim/truth": 50, "/sim/truth_pose": 19, "/link/quality": 10, "/log": 5, "/cf/console": 2,
+    "/sim/truth": 50, "/sim/truth_pose": 17, "/link/quality": 10, "/log": 5, "/cf/console": 2,
     "/mission/event": 1, "/operator/input": 1, "/safety/estop": 1, "/scene": 1,
+    "/shadow/setpoint": 1, "/shadow/state": 1,
 }
 assert sum(RATES.values()) == 1000
 assert set(RATES) | {RECORDER_TOPIC} == set(TOPICS) | set(BLOCK_TOPICS)
@@ -113,14 +114,14 @@ def emit(rec: Recorder, k: int, t_ns: int) -> bool:
         return rec.record(topic, fm.pose_in_frame(t_ns, x, y, z, _q_yaw(yaw)), t_ns)
     if topic == "/tf":
         return rec.record(topic, fm.frame_transform(t_ns, x, y, z, _q_yaw(yaw)), t_ns)
-    if topic == "/cf/setpoint":
+    if topic in ("/cf/setpoint", "/shadow/setpoint"):
         return rec.record(topic, {
             "kind": "position", "x_m": x + 0.01, "y_m": y, "z_m": 1.0, "yaw_deg": 0.0,
             "source": "mission", "seq_sent": k // 10,
         }, t_ns)
     if topic == "/cf/setpoint_pose":
         return rec.record(topic, fm.pose_in_frame(t_ns, x + 0.01, y, 1.0), t_ns)
-    if topic == "/controller/state":
+    if topic in ("/controller/state", "/shadow/state"):
         ch = {"e": 0.01 * math.sin(t), "e_dot": 0.01 * math.cos(t), "E": 0.002, "f_hat": 0.1,
               "w_norm": 0.8, "weights": [0.1, -0.2, 0.3, 0.05], "u": 0.4, "saturated": False,
               "frozen": False}

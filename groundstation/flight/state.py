@@ -1,0 +1,86 @@
+"""From a telemetry snapshot to what the executor and the controllers read (SI, project signs).
+
+The variable names are the firmware's (``stateEstimate.x`` …) whatever representation the log
+plan packed them in; the plan decodes to the firmware's units (m, m/s, deg with the legacy
+pitch sign, deg/s, g, mm, V), and the conversions to radians and right-handed angles happen
+here, through :mod:`groundstation.link.conventions`, once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers import VehicleState
+from groundstation.flight.telemetry_store import TelemetrySnapshot
+from groundstation.link.conventions import body_rates_from_firmware_dps, rpy_from_firmware_deg
+from groundstation.mission.detection import Telemetry
+
+POS = ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z")
+VEL = ("stateEstimate.vx", "stateEstimate.vy", "stateEstimate.vz")
+ATT = ("stateEstimate.roll", "stateEstimate.pitch", "stateEstimate.yaw")
+GYRO = ("gyro.x", "gyro.y", "gyro.z")
+ACC = ("acc.x", "acc.y", "acc.z")
+FRONT = "range.front"
+VBAT = "pm.vbat"
+SUPERVISOR = "supervisor.info"
+STATE_VARIABLES = POS + VEL + ATT
+"""What a tick cannot do without."""
+RANGER_INVALID_MM = 8000
+"""cflib's rule (utils/multiranger.py): readings at or above this are no reading."""
+
+
+def range_m(mm: float | None) -> float | None:
+    """A ranger reading in metres, None when invalid (≥ 8000 mm, 0, or not a number)."""
+    if mm is None or not math.isfinite(mm) or mm <= 0 or mm >= RANGER_INVALID_MM:
+        return None
+    return mm / 1000.0
+
+
+@dataclass(frozen=True, slots=True)
+class Measured:
+    """One tick's view of the vehicle, or why there is none."""
+
+    telemetry: Telemetry | None
+    pos_m: np.ndarray
+    vel_mps: np.ndarray
+    rpy_rad: np.ndarray
+    rates_radps: np.ndarray
+    finite: bool
+    """False if any state variable is NaN/inf (the NaN failsafe keys on it)."""
+    complete: bool
+    """False until every state variable has arrived at least once."""
+
+    def vehicle_state(self, t_s: float, contact: bool) -> VehicleState:
+        front = self.telemetry.front_range_m if self.telemetry is not None else None
+        return VehicleState(
+            t_s=t_s, pos_m=self.pos_m, vel_mps=self.vel_mps, rpy_rad=self.rpy_rad,
+            rates_radps=self.rates_radps, contact=contact, front_range_m=front,
+        )
+
+
+_NAN3 = np.full(3, math.nan)
+
+
+def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
+    v = snap.values
+    if not snap.has(*STATE_VARIABLES):
+        return Measured(None, _NAN3, _NAN3, _NAN3, np.zeros(3), False, False)
+    pos = np.array([v[n] for n in POS], dtype=float)
+    vel = np.array([v[n] for n in VEL], dtype=float)
+    rpy = np.array(rpy_from_firmware_deg(*(v[n] for n in ATT)), dtype=float)
+    rates = (np.array(body_rates_from_firmware_dps(*(v[n] for n in GYRO)), dtype=float)
+             if snap.has(*GYRO) else np.zeros(3))
+    acc = tuple(v[n] for n in ACC) if snap.has(*ACC) else None
+    finite = bool(np.isfinite(pos).all() and np.isfinite(vel).all() and np.isfinite(rpy).all())
+    if not np.isfinite(rates).all():
+        rates = np.zeros(3)
+    battery = v.get(VBAT)
+    tel = Telemetry(
+        t_s=t_s, pos_m=pos, vel_mps=vel, rpy_rad=rpy, front_range_m=range_m(v.get(FRONT)),
+        acc_g=acc if acc is not None and all(math.isfinite(a) for a in acc) else None,
+        battery_v=battery if battery is not None and math.isfinite(battery) else None,
+    )
+    return Measured(tel if finite else None, pos, vel, rpy, rates, finite, True)

@@ -1,0 +1,111 @@
+"""The flight's published state and its result: what a UI or a script reads.
+
+:class:`FlightStatus` is written by the control loop every tick; the flight process copies it
+into shared memory (:mod:`groundstation.flight.shared`) where a UI reads it at its own frame
+rate. :class:`FlightResult` is what a finished flight returns (and ``groundstation fly``
+prints).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+STATES = ("connecting", "preflight", "ready", "flying", "held", "landing", "done", "failed",
+          "estopped")
+
+
+@dataclass(slots=True)
+class FlightStatus:
+    state: str = "connecting"
+    t_s: float = 0.0
+    """Mission time (s since start)."""
+    phase: str = "ground"
+    step_index: int = 0
+    step_name: str = ""
+    activity: str = ""
+    pos_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    vel_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ref_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    theta_d_rad: float = 0.0
+    front_range_m: float = -1.0
+    """-1 when there is no valid reading."""
+    battery_v: float = 0.0
+    contact: bool = False
+    perched: bool = False
+    setpoint: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    """(roll deg, pitch deg, yaw rate dps, thrust) last sent."""
+    lateness_p99_ms: float = 0.0
+    lateness_max_ms: float = 0.0
+    overruns: int = 0
+    telemetry_age_ms: float = 0.0
+    link_quality_pct: float = 0.0
+    failsafe: str = ""
+    """The latest failsafe: "cause -> policy"."""
+    message: str = ""
+    """The latest line worth showing an operator."""
+    recorder_dropped: int = 0
+    log_path: str = ""
+
+
+@dataclass
+class StepReport:
+    index: int
+    name: str
+    kind: str
+    outcome: str
+    """complete, guard, timeout, skipped, not reached, interrupted."""
+    start_s: float | None = None
+    end_s: float | None = None
+    criteria: dict[str, Any] = field(default_factory=dict)
+    """Each success criterion: {"ok": bool, "value": ..., "limit": ...}."""
+
+    @property
+    def ok(self) -> bool:
+        return self.outcome in ("complete", "guard") and all(
+            c.get("ok", True) for c in self.criteria.values())
+
+
+@dataclass
+class FlightResult:
+    ok: bool
+    exit_code: int
+    """0 = completed with every criterion met, 1 = failed or aborted, 2 = bad input."""
+    reason: str
+    mission: str = ""
+    uri: str = ""
+    controller: str = ""
+    log_path: str | None = None
+    duration_s: float = 0.0
+    steps: list[StepReport] = field(default_factory=list)
+    perched: bool = False
+    perch_hold_s: float = 0.0
+    tracking_rmse_m: float | None = None
+    perch_theta_error_rad: float | None = None
+    perch_position_error_m: float | None = None
+    """Estimated perch position (y, z) against the mission's target, m."""
+    truth: dict[str, Any] = field(default_factory=dict)
+    """sim:// only: the physics doc §4.4 perch check on the simulator's ground truth."""
+    failsafes: list[dict[str, Any]] = field(default_factory=list)
+    estop: dict[str, Any] | None = None
+    loop: dict[str, Any] = field(default_factory=dict)
+    """lateness p50/p99/max (ms), overruns, ticks, sent, skipped setpoints."""
+    preflight: list[str] = field(default_factory=list)
+    link: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        for s, step in zip(d["steps"], self.steps, strict=True):
+            s["ok"] = step.ok
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> FlightResult:
+        d = dict(d)
+        steps = []
+        for s in d.pop("steps", []):
+            s = dict(s)
+            s.pop("ok", None)
+            steps.append(StepReport(**s))
+        return cls(steps=steps, **d)

@@ -1,0 +1,81 @@
+"""Whole missions flown by the FlightSession through real cflib on the fake, in lockstep."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from groundstation.recording.reader import FlightLog
+from tests.flight.conftest import fly_lockstep
+
+
+def test_case_1_perches_at_1_rad_within_3_cm_and_lands(perch_flight):
+    result, _ = perch_flight
+    assert result.ok, result.reason
+    assert result.exit_code == 0
+    assert result.perched and result.perch_hold_s >= 5.0 - 0.05
+    assert result.perch_theta_error_rad < 0.1
+    assert result.perch_position_error_m <= 0.03
+    truth = result.truth
+    assert truth["perched"], truth  # physics doc §4.4 on the simulator's ground truth
+    assert abs(truth["theta_rad"] - 1.0) < 0.1
+    assert abs(truth["z_error_m"]) < 0.05
+    assert truth["landed_on_floor"]
+
+
+def test_every_tick_is_recorded_with_its_timing_and_the_flight_ends_cleanly(perch_flight):
+    result, _ = perch_flight
+    log = FlightLog(result.log_path)
+    counts = log.message_counts()
+    ticks = result.loop["ticks"]
+    assert counts["/loop/timing"] == ticks
+    assert counts["/reference"] >= ticks - 1 and counts["/controller/state"] >= ticks - 1
+    assert counts["/sim/truth"] >= ticks - 1
+    assert counts["/cf/setpoint"] >= result.loop["setpoints_sent"]
+    assert counts["/mission/event"] >= len(result.steps) * 2
+    assert any(t.startswith("/cf/log/") for t in counts)
+    assert result.loop["overruns"] == 0
+
+
+def test_the_mission_never_sent_a_nan_or_out_of_range_setpoint(perch_flight):
+    result, _ = perch_flight
+    log = FlightLog(result.log_path)
+    for msg in log.messages("/cf/setpoint"):
+        d = msg.data
+        if d["kind"] != "rpyt":
+            continue
+        assert all(math.isfinite(d[k]) for k in ("roll_deg", "pitch_deg", "yawrate_dps"))
+        assert 0 <= d["thrust"] <= 60000
+        assert abs(d["pitch_deg"]) <= 58.0 and abs(d["roll_deg"]) <= 58.0
+
+
+@pytest.mark.parametrize("mission", ["hover.yaml", "perch_pose_change.yaml"])
+def test_the_other_shipped_missions_succeed(tmp_path, mission):
+    result, _ = fly_lockstep(tmp_path, mission, seed=0, record=False)
+    assert result.ok, (result.reason, [(s.name, s.outcome, s.criteria) for s in result.steps])
+
+
+def _no_stamp(d: dict) -> dict:
+    """Foxglove's ``timestamp`` is the (wall-anchored) log time, compared relatively above."""
+    return {k: v for k, v in d.items() if k != "timestamp"}
+
+
+def test_same_seed_same_recording_apart_from_wall_clock_fields(tmp_path):
+    a, _ = fly_lockstep(tmp_path / "a", "hover.yaml", seed=3)
+    b, _ = fly_lockstep(tmp_path / "b", "hover.yaml", seed=3)
+    la, lb = FlightLog(a.log_path), FlightLog(b.log_path)
+    wall_clock = {"/gs/recorder", "/log", "/link/quality"}
+    """Recorder self-reports, log lines and cflib's link statistics are wall-clock driven."""
+    topics = set(la.topics()) - wall_clock
+    assert topics == set(lb.topics()) - wall_clock
+    t0a = min(m.log_time_ns for m in la.messages("/loop/timing"))
+    t0b = min(m.log_time_ns for m in lb.messages("/loop/timing"))
+    for topic in sorted(topics):
+        if topic == "/loop/timing":  # its compute times are wall-clock; its ticks are not
+            ma = [(m.log_time_ns - t0a, m.data["tick"]) for m in la.messages(topic)]
+            mb = [(m.log_time_ns - t0b, m.data["tick"]) for m in lb.messages(topic)]
+        else:
+            ma = [(m.log_time_ns - t0a, _no_stamp(m.data)) for m in la.messages(topic)]
+            mb = [(m.log_time_ns - t0b, _no_stamp(m.data)) for m in lb.messages(topic)]
+        assert ma == mb, topic
