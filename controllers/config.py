@@ -15,7 +15,8 @@ Layout of the section (all keys optional)::
     limits: {max_tilt_deg, max_tilt_rate_dps, min_thrust_n, max_thrust_n}
     yaw: {kp, max_rate_dps}
     perch: {ramp_s, ramp_shape, mu, max_tilt_deg, contact_standoff_m, use_front_range,
-            friction_window, window_margin, min_cos_tilt, adapt_unactuated,
+            friction_window, window_margin, min_cos_tilt, share_from_rad, share_full_rad,
+            adapt_unactuated, pitch_up_full_thrust, pitch_up_lead_rad,
             channels: {theta: {...}, z: {...}, x: {...}}}
     pid: {pos_xy_kp, ..., anti_windup}
     attitude: {max_torque_rp_nm, max_torque_yaw_nm, yaw_torque_per_thrust_m,
@@ -147,7 +148,10 @@ class PerchConfig:
         58.0, "pitch limit in the perch, deg (firmware tumble check at 60°)", gt=0.0, lt=90.0
     )
     contact_standoff_m: float = _f(
-        0.047, "CoM-to-wall distance in contact at θ = 1 rad (doc §4.3), m", ge=0.0
+        0.06,
+        "CoM-to-wall distance in contact at θ = 1 rad: the front rotor-disc tips' reach "
+        "0.0559·cos θ + 0.035·sin θ, m",
+        ge=0.0,
     )
     use_front_range: bool = _f(True, "place the x target from the front ranger when valid")
     friction_window: str = _f(
@@ -161,9 +165,28 @@ class PerchConfig:
     min_cos_tilt: float = _f(
         0.3, "floor of cos φ·cos θ in U1 = m(u_z + g)/(cos φ cos θ)", gt=0.0, le=1.0
     )
+    share_from_rad: float = _f(
+        0.6,
+        "in contact, friction starts to share the weight above this pitch, rad (below it "
+        "the bumper's moment is nose-up and the thrust carries the weight alone)",
+        ge=0.0,
+    )
+    share_full_rad: float = _f(
+        0.9, "in contact, friction shares the weight fully (T_min law) above this pitch, rad",
+        gt=0.0,
+    )
     adapt_unactuated: bool = _f(
         False,
         "adapt the θ and x channels although RPYT cannot apply their output (winds up)",
+    )
+    pitch_up_full_thrust: bool = _f(
+        True,
+        "out of contact, while the pitch lags the target by more than pitch_up_lead_rad "
+        "(a free-air pitch-up toward the wall), command the thrust cap instead of the z law",
+    )
+    pitch_up_lead_rad: float = _f(
+        0.15, "lag of the pitch behind the perch target that counts as pitching up, rad",
+        gt=0.0,
     )
     channels: dict[str, ChannelConfig] = field(default_factory=dict)
 

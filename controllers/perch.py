@@ -106,7 +106,13 @@ class PitchRamp:
         """
         target = limit_rad if target_rad > limit_rad else max(-limit_rad, target_rad)
         if not self.active:
-            self.start(t_s, start_rad, target)
+            if abs(target - start_rad) <= SMOOTH_STEP_RAD:
+                # the target starts where the pitch is: a reference that ramps θ_d itself is
+                # followed from the first tick (a ramp of our own on top of it would add
+                # ``duration_s`` of lag, too slow for a free-air pitch-up next to the wall)
+                self.start(t_s - self.duration_s, target, target)
+            else:
+                self.start(t_s, start_rad, target)
         elif abs(target - self.theta1) > SMOOTH_STEP_RAD:
             self.start(t_s, self.sample(t_s)[0], target)
         else:
@@ -187,14 +193,31 @@ class PerchController:
         self.torque_y_nm = 0.0
         self.u_xp_n = 0.0
         self.window_n = (0.0, math.inf)
+        self._w_n = self.model.hover_thrust_n
 
     def reset(self) -> None:
         self.reset_channels()
         self.stage.reset()
 
     def enter(self) -> None:
-        """Forget the ramp: the next tick starts a new pitch-up from where the vehicle is."""
+        """Forget the ramp: the next tick starts a new pitch-up from where the vehicle is,
+        and take the weight the free-flight law was holding as this phase's weight."""
         self.ramp.active = False
+        self._w_n = self._carried_weight_n()
+
+    def _carried_weight_n(self) -> float:
+        """The weight the vehicle really has, as the free-flight thrust just before the
+        perch carried it: U1·cos φ·cos θ of the last command (the free law had adapted, or
+        its PD had settled, to the true mass, 40 g against the 32 g model on the fake).
+        Bounded to [m·g, 0.98·cap]; m·g if nothing was commanded yet. The perch's own z
+        channel starts with no weights, so without this it would begin 25 % light and
+        slide down the wall during the pitch-up."""
+        st = self.stage
+        w_nom = self._m * self._g
+        if st.last_phi is None or st.last_theta is None or not _isfinite(st.last_u1):
+            return w_nom
+        w = st.last_u1 * _cos(st.last_phi) * _cos(st.last_theta)
+        return min(max(w, w_nom), 0.98 * st.u1_max)
 
     def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
         stage = self.stage
@@ -231,23 +254,55 @@ class PerchController:
         if cc < pc.min_cos_tilt:
             cc = pc.min_cos_tilt
             flags.append(FLAG_COS_FLOOR)
-        u1 = self._m * (uz + self._g) / cc
         lo, hi = stage.u1_min, stage.u1_max
         contact = bool(state.contact)
         use_window = pc.friction_window == "always" or (
             pc.friction_window == "contact" and contact
         )
+        m_eff = self._w_n / self._g
         if use_window:
-            t_min, t_max = friction_window(self._m, self._g, max(0.0, pitch), pc.mu)
+            # In contact the z law's vertical force m(u_z + g) is shared by the thrust
+            # (T cos θ) and the wall's friction (up to μ·N = μ T sin θ): the least thrust
+            # that delivers it is m(u_z + g)/(cos φ (cos θ + μ sin θ)), the window's T_min
+            # at u_z = 0, so the perch holds z below the RPYT cap (m(u_z + g)/cos θ would ask
+            # 1.85 mg at 1 rad). Friction acts at the bumper, ahead of the CoM, as a nose-up
+            # moment; below ``share_from_rad`` (where the normal force's moment is nose-up
+            # too, the tip being above the CoM) the thrust carries the weight alone, as far
+            # as the cap allows, so the pitch-up is not fought by the wall, and the share
+            # blends in smoothly up to ``share_full_rad``.
+            th_w = max(0.0, pitch)
+            a, b = pc.share_from_rad, pc.share_full_rad
+            k = 0.0 if th_w <= a else (1.0 if th_w >= b else (th_w - a) / (b - a))
+            k = k * k * (3.0 - 2.0 * k)
+            den = cphi * (_cos(th_w) + k * pc.mu * _sin(th_w))
+            if den < pc.min_cos_tilt:
+                den = pc.min_cos_tilt
+                flags.append(FLAG_COS_FLOOR)
+            u1 = m_eff * (uz + self._g) / den
+            t_min, t_max = friction_window(m_eff, self._g, th_w, pc.mu)
             lo = max(lo, t_min * (1.0 + pc.window_margin))
-            hi = min(hi, t_max * (1.0 - pc.window_margin))
             flags.append(FLAG_PERCH_WINDOW)
             if lo > hi:
                 lo = hi  # not enough friction assumed: press as hard as allowed
                 flags.append(FLAG_PERCH_INFEASIBLE)
+            t_hi = t_max * (1.0 - pc.window_margin)
+            if t_hi > lo:
+                # the slide-up bound only where it is above the slide-down one: nearly level
+                # (touching, before the pitch-up) the two meet at the weight, and clamping
+                # there would leave no thrust to hold z
+                hi = min(hi, t_hi)
             self.window_n = (t_min, t_max)
         else:
+            u1 = m_eff * (uz + self._g) / cc
             self.window_n = (0.0, math.inf)
+            if pc.pitch_up_full_thrust and self.ramp.theta1 - pitch > pc.pitch_up_lead_rad \
+                    and self.ramp.theta1 > 2.0 * pc.pitch_up_lead_rad:
+                # free-air pitch-up toward the wall: past θ ≈ 0.47 rad the cap cannot hold z
+                # any more, and the wall's friction turns a falling touch into a nose-up kick
+                # (the bumper is ahead of the CoM); the cap climbs while θ is small and meets
+                # the wall with the bumper barely moving along it. The z estimate is also
+                # unreliable while pitching fast, so the z law is not trusted here.
+                u1 = hi
 
         # x_p: recorded; the wall governs x
         x_target = rp[0]

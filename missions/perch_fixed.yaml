@@ -46,7 +46,7 @@ steps:
       timeout_s: 12
       on_failure: land
   - approach:             # then straight at the wall until the front ToF reads the stand-off:
-      standoff_m: 0.15    # the ranger, not the drifting flow estimate, decides how close
+      standoff_m: 0.25    # the ranger, not the drifting flow estimate, decides how close
       speed_mps: 0.15
       timeout_s: 10
       on_failure: land

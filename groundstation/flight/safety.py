@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Any
 
 from groundstation.flight.state import Measured
 from groundstation.mission.model import Mission
@@ -143,7 +144,9 @@ class FailsafeConfig:
             "tumble": {"ground": "cut", "free": "cut", "perch": "cut"},
             "overruns": {"ground": "cut", "free": "land", "perch": "land"},
         }
-        return cls(policies=policies, **overrides)  # type: ignore[arg-type]
+        values: dict[str, Any] = {"link_timeout_s": mission.safety.link_timeout_s}
+        values.update(overrides)
+        return cls(policies=policies, **values)
 
     def policy(self, cause: str, phase: str) -> str:
         p = self.policies.get(cause, {}).get(phase)

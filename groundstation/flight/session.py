@@ -68,8 +68,9 @@ WATCHDOG_FEED_EVERY = 2
 STOP_TAIL_S = 0.3
 """After the end (landed, cut or e-stopped) stop setpoints keep going out this long."""
 LINK_STATS_PERIOD_S = 1.0
-TRIGGER_WINDOW_NS = 3_000_000
-"""Real time: the loop waits this long before a deadline for the state sample to arrive."""
+TRIGGER_WINDOW_NS = 8_000_000
+"""Real time: the loop waits up to this long before a deadline for the state sample; the phase
+lock keeps arrivals mid-window, so ±4 ms of radio and scheduling jitter still catch the tick."""
 PHASE_STEP_NS = 20_000
 """Largest shift of the loop's phase per tick when locking onto the telemetry."""
 
@@ -161,7 +162,7 @@ class FlightSession:
         elif self.speed is None:
             raise FlightError("--speed max (lockstep) needs the simulator (sim://)", EXIT_BAD_INPUT)
         self.controller_kind = opts.controller or str(mission.controller.get("type", "chnn"))
-        self.shadow_kind = opts.shadow or getattr(mission, "shadow_controller", None)
+        self.shadow_kind = opts.shadow or mission.shadow_controller
         model = VehicleModel(
             mass_kg=mission.vehicle.mass_kg, inertia_kgm2=mission.vehicle.inertia_kgm2,
             arm_m=mission.vehicle.arm_m,
@@ -235,7 +236,7 @@ class FlightSession:
         self._commands.put(("abort", ""))
 
     def heartbeat(self) -> None:
-        self._last_heartbeat_ns = time.monotonic_ns()
+        self._last_heartbeat_ns = self.clock.now_ns()
 
     def ui_lost(self) -> None:
         """The UI's pipe closed: the UI-loss failsafe applies at once."""
@@ -503,7 +504,7 @@ class FlightSession:
         store = self.store
         phase_locked = not isinstance(clock, VirtualClock)
         naive = self.options.pacing == "naive" and phase_locked
-        window = min(TRIGGER_WINDOW_NS, period // 2)
+        window = min(TRIGGER_WINDOW_NS, period * 4 // 5)
         t0 = clock.now_ns() + period
         k = 0
         max_s = self.options.max_duration_s
@@ -584,11 +585,12 @@ class FlightSession:
                 self._begin()
             elif cmd == "hold" and self._started and not self._held:
                 self._apply_hold(t_s, "operator")
-            elif cmd == "resume" and self._held:
-                self._held = False
-                evs = self.executor.resume(t_s) if self.executor else []
-                self._emit_events(evs)
-                self._set_state("flying", "resumed")
+            elif cmd == "resume" and self._held and self.executor is not None:
+                evs = self.executor.resume(t_s)
+                if evs:
+                    self._held = False
+                    self._emit_events(evs)
+                    self._set_state("flying", "resumed")
             elif cmd == "abort" and self._started:
                 self._command_abort(t_s)
 
@@ -628,8 +630,9 @@ class FlightSession:
         if self.options.ui_heartbeat:
             if self._ui_lost:
                 ui_age = math.inf
-            elif self._last_heartbeat_ns is not None:
-                ui_age = (time.monotonic_ns() - self._last_heartbeat_ns) / 1e9
+            else:  # never heard from: count from the start of the flight
+                since = self._last_heartbeat_ns or self._start_t_ns or self.clock.now_ns()
+                ui_age = (self.clock.now_ns() - since) / 1e9
         for fs in self.failsafes.check(t_s, phase, m, age_ms / 1e3, ui_age, self._armed):
             self._apply_failsafe(fs, t_s)
             if self.estopped:
@@ -652,11 +655,6 @@ class FlightSession:
             self._blind_since_s = None
         sp = self.envelope.apply(cmd.roll_deg, cmd.pitch_deg, cmd.yawrate_dps, cmd.thrust,
                                  out.reference.phase, dt_s)
-        if self.shadow is not None:
-            shadow_cmd = self._control(self.shadow, m, out, t_s, dt_s, contact)
-            self._record("/shadow/setpoint", _setpoint_payload(
-                Setpoint(*shadow_cmd.as_setpoint()), "shadow"))
-            self._record("/shadow/state", self.shadow.internals())
         force = blind or self._held
         sent = False
         sent_ns = 0
@@ -669,6 +667,11 @@ class FlightSession:
             self.transmitter.mark_skipped()
         if k % WATCHDOG_FEED_EVERY == 0:
             self.cf.supervisor.send_emergency_stop_watchdog()
+        if self.shadow is not None:  # after the send: it must not delay the real command
+            shadow_cmd = self._control(self.shadow, m, out, t_s, dt_s, contact)
+            self._record("/shadow/setpoint", _setpoint_payload(
+                Setpoint(*shadow_cmd.as_setpoint()), "shadow"))
+            self._record("/shadow/state", self.shadow.internals())
         self._record_tick(t_s, m, out, sp, sent, snap)
         self.trace.add(t_s, m, out, sp, self.executor.detector, self._truth())
         self._publish(t_s, m, out, sp, snap, age_ms)
@@ -716,6 +719,7 @@ class FlightSession:
             self._trigger_estop(f"failsafe {fs.cause}: {fs.detail}", "failsafe")
         elif fs.policy == "land":
             if not self.executor.done:
+                self._held = False
                 self._emit_events(self.executor.land(t_s, f"failsafe {fs.cause}", fail=True))
                 self._set_state("landing", f"failsafe {fs.cause}: landing")
         elif fs.policy == "hold" and not self._held:
@@ -952,14 +956,15 @@ class FlightSession:
             src = self.estop_info["source"] if self.estop_info else "?"
             why = self.estop_info["reason"] if self.estop_info else ""
             result.reason = f"emergency stop ({src}): {why}"
-        elif self._abort_requested and result.ok:
+        elif self._abort_requested:
             result.ok = False
             result.exit_code = EXIT_FAILED
             result.reason = "aborted by the operator"
-        elif self.failsafes.history and result.ok:
+        elif self.failsafes.history:
             result.ok = False
             result.exit_code = EXIT_FAILED
-            result.reason = "failsafe: " + ", ".join(f.cause for f in self.failsafes.history)
+            causes = ", ".join(f"{f.cause} -> {f.policy}" for f in self.failsafes.history)
+            result.reason = f"failsafe: {causes}"
         return result
 
     def _error_result(self, reason: str, code: int, lines: list[str] | None = None) -> FlightResult:

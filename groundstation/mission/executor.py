@@ -16,10 +16,20 @@ Design choices, and why:
 - **Stages.** A step is one or more stages (activity, reference phase, segment); e.g. release
   = pitch back to 0 in the perch phase, then back off in free flight. The ``phase`` event marks
   each change of reference phase.
-- **The perch's x.** x is unactuated on the wall (controllers/perch.py), but the reference
-  drifts toward the contact point estimated from the front ranger at the start of the perch, at
-  most ``contact_speed_mps`` (doc §4.4: ≲ 0.3 m/s); the reference then sits where the vehicle
-  is when perched, so the release and the landing start from a sensible, continuous point.
+- **The perch: touch, then pitch.** Stage 1 (free phase, "close-in"): level, at
+  ``close_in_speed_mps`` toward the wall until touch evidence (horizontal front range at the
+  level bumper reach + tolerance, an x-deceleration spike, or the reference arrived at the
+  touch point and held). The true closing speed is taken from the ranger (range slope) and
+  the reference is offset by the flow estimate's bias; it never brakes toward the wall
+  (braking is nose-up, and nose-up within a few cm of the wall turns the down ranger's ray
+  onto the wall, corrupting the z estimate). Stage 2 (perch phase, "pitch-up"): ramp θ to
+  θ_d over at least ``contact_ramp_s`` while in contact; x drifts to ``contact_standoff_m``
+  off the estimated wall (x is the wall's in the perch phase). Leaving the wall, x re-bases
+  to the measured x while pitching back, then backs off at ≤ ``release_accel_mps2``.
+  ``pitch_entry="free"`` (the default) starts stage 2 instead at ``pitch_range_m`` off the
+  wall, before any contact, with a fast ramp (``free_pitch_ramp_s``), so that the bumper
+  meets the wall already past θ ≈ 0.56 rad: in contact below that, the wall's moment takes
+  the whole saturated pitch torque of the firmware and the pitch stalls at ≈ 0.18 rad.
 """
 
 from __future__ import annotations
@@ -32,7 +42,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers import Reference
-from groundstation.mission.detection import ContactDetector, DetectionConfig, Telemetry
+from groundstation.mission.detection import (
+    ContactDetector,
+    DetectionConfig,
+    Telemetry,
+    world_x_accel_g,
+)
 from groundstation.mission.model import GUARD_KEYS, Guard, Mission, PoseTarget, Step
 from groundstation.mission.references import (
     RefSample,
@@ -44,11 +59,13 @@ from groundstation.mission.references import (
 MISSION_PHASES = ("ground", "free", "perch")
 EVENT_KINDS = (
     "start", "complete", "timeout", "guard", "abort", "contact", "contact_lost", "perched",
-    "done", "phase",
+    "done", "phase", "touch",
 )
 """``guard``: an ``until:`` guard was met and ended the step (success). ``timeout``: the step
 failed (its ``timeout_s`` expired, or an approach reached the geofence without seeing the wall);
-its ``on_failure`` policy follows. ``phase``: the reference phase changed (detail "a -> b")."""
+its ``on_failure`` policy follows. ``phase``: the reference phase changed (detail "a -> b").
+``touch``: the perch's close-in stage judged the bumper on the wall (detail: the evidence) and
+the pitch-up starts."""
 ACTIONS = ("hold", "land", "cut", "abort")
 
 
@@ -63,8 +80,46 @@ class ExecutorConfig:
     """Shortest move or stop, so a tiny distance never becomes a violent one."""
     contact_speed_mps: float = 0.3
     """Peak speed of the perch's reference drift toward the wall (doc §4.4 item 3)."""
-    contact_standoff_m: float = 0.047
-    """CoM-to-wall distance when perched (doc §4.3: the prop-guard reach at θ = 1 rad)."""
+    contact_standoff_m: float = 0.06
+    """CoM-to-wall distance when perched: the front rotor-disc tips' world-x reach at
+    θ = 1 rad, 0.0559·cos θ + 0.035·sin θ ≈ 0.060 m."""
+    close_in_speed_mps: float = 0.06
+    """Stage 1 of the perch: speed toward the wall, level, until the bumper touches (doc
+    §4.4 item 3 wants ≲ 0.3 m/s at contact; slower keeps the impact ≲ 1 N, no bounce)."""
+    contact_ramp_s: float = 1.0
+    """Shortest pitch-up ramp in contact: the wall resists the pitch-up (the bumper has to
+    slide back ~1 cm as its reach grows to 0.066 m at 0.56 rad) and a faster ramp bounces."""
+    pitch_entry: str = "free"
+    """Where the pitch-up starts. ``free``: in free air, ``pitch_range_m`` off the wall, so
+    that the bumper meets the wall already pitched past ≈ 0.56 rad (beyond there its reach
+    shrinks as θ grows, so the wall no longer resists the rest of the pitch-up). ``touch``:
+    touch the wall level, then pitch in contact; on the fake this stalls at θ ≈ 0.18 rad:
+    the wall's moment (normal force above the CoM, friction ahead of it, ≈ 0.06 m × N) eats
+    the whole int16-saturated pitch torque of the firmware's rate loop (≈ 0.004 N m)."""
+    pitch_range_m: float = 0.17
+    """``free`` entry: horizontal front range (≈ CoM-to-wall distance) at which the pitch-up
+    starts while closing in."""
+    free_pitch_ramp_s: float = 0.25
+    """``free`` entry: θ_d ramp time (the controller's ramp follows a reference moving at
+    most 0.08 rad per 10 ms tick: a 1 rad min-jerk ramp needs ≥ 0.24 s)."""
+    close_in_window_s: float = 0.5
+    """Front readings over this window give the true closing speed (range slope)."""
+    close_in_accel_mps2: float = 0.3
+    """Peak acceleration of the blend into the close-in speed."""
+    touch_reach_m: float = 0.056
+    """The bumper's world-x reach level (θ ≈ 0): the CoM's horizontal distance at touch."""
+    touch_tolerance_m: float = 0.008
+    """Horizontal front range ≤ reach + this counts as touching (ranger noise ≈ 2.5 mm)."""
+    touch_push_m: float = 0.005
+    """The close-in reference aims this far past the touch point (presses lightly)."""
+    touch_spike_g: float = 0.3
+    """World-x deceleration (g) that counts as the touch while closing in."""
+    touch_hold_s: float = 0.3
+    """Reference arrived at the touch point without evidence: wait this long, then pitch."""
+    release_accel_mps2: float = 0.2
+    """Peak acceleration backing off the wall: nose-up pitch near the wall turns the down
+    ranger's ray onto the wall (tan|θ| > distance/height) and corrupts the z estimate, so
+    the back-off asks for at most ≈ 0.02 rad."""
     release_backoff_m: float = 0.3
     """How far the release (and a landing from the wall) backs away along −x."""
     leave_wall_pitch_s: float = 0.5
@@ -155,6 +210,11 @@ class MissionExecutor:
         self._fail_after_landing = False
         self._perched_at_s: float | None = None
         self._approach_state = ""
+        self._perch_state = ""
+        self._touch_arrived_s: float | None = None
+        self._range_hist: deque[tuple[float, float, float, float]] = deque()
+        self._close_in_v = 0.0
+        self._x_wall_est: float | None = None
         self.done = False
         self.failed = False
         self._last_t_s: float | None = None
@@ -276,21 +336,39 @@ class MissionExecutor:
 
     def _leave_wall_stages(self) -> list[_Stage]:
         """Pitch back to level while still in the perch phase (the free law would otherwise
-        start from a 1 rad attitude with a level-flight command)."""
+        start from a 1 rad attitude with a level-flight command). x is the wall's in the
+        perch phase (the controller does not track it), so meanwhile the reference's x moves
+        to the measured x: the free phase then starts with no x error, which would otherwise
+        ask for a nose-up jerk next to the wall."""
         if self._ref_phase != "perch":
             return []
         T = self.config.leave_wall_pitch_s
 
         def build(s: RefSample, t: float) -> Segment:
-            return Segment.to_pose(s, t, s.pos_m + s.vel_mps * 0.5 * T, 0.0, T)
+            goal = s.pos_m + s.vel_mps * 0.5 * T
+            tel = self._last_tel
+            if tel is not None:
+                goal[0] = float(tel.pos_m[0])
+            return Segment.to_pose(s, t, goal, 0.0, T)
 
         return [_Stage("pitch-down", "perch", build)]
 
+    def _backoff_s(self, distance_m: float, speed_mps: float, at_least_s: float) -> float:
+        """Duration of a rest-to-rest back-off: the peak speed and the peak acceleration
+        (``release_accel_mps2``, min-jerk peak 5.77·d/T²) both bounded."""
+        accel_T = math.sqrt(5.7735 * abs(distance_m) / self.config.release_accel_mps2)
+        return max(at_least_s, accel_T, self._move_s(distance_m, speed_mps))
+
     def _landing_stages(self, duration_s: float | None) -> list[_Stage]:
         """Level off the wall if perched (then back off while descending), and descend to
-        ``land_z_m`` over ``duration_s`` (a land step) or at ``land_speed_mps`` (a failure)."""
+        ``land_z_m`` over ``duration_s`` (a land step) or at ``land_speed_mps`` (a failure).
+        From the wall, the back-off along x is no faster than ``release_accel_mps2``
+        allows (its own duration), the descent keeps the step's time."""
         cfg = self.config
-        backoff = cfg.release_backoff_m if self._ref_phase == "perch" else 0.0
+        step = self.step
+        closing_in = step is not None and step.kind == "perch" and self._perch_state == "close-in"
+        near_wall = self._ref_phase == "perch" or closing_in
+        backoff = cfg.release_backoff_m if near_wall else 0.0
         stages = self._leave_wall_stages()
 
         def build(s: RefSample, t: float) -> Segment:
@@ -299,7 +377,8 @@ class MissionExecutor:
                 T = max(duration_s, cfg.min_segment_s)
             else:  # a failure landing: as gentle as land_speed_mps allows
                 T = self._move_s(float(np.linalg.norm(goal - s.pos_m)), cfg.land_speed_mps)
-            return Segment.to_pose(s, t, goal, 0.0, T)
+            Tx = self._backoff_s(backoff, cfg.land_speed_mps, T) if backoff > 0.0 else T
+            return Segment.to_pose(s, t, goal, 0.0, [Tx, T, T, T])
 
         stages.append(_Stage("descend", "free", build))
         return stages
@@ -402,25 +481,155 @@ class MissionExecutor:
         return None
 
     def _start_perch(self, step: Step, t: float, events: list[MissionEvent]) -> None:
+        """Stage 1 of "touch, then pitch": close in at ``close_in_speed_mps``, level, in
+        free flight (see :meth:`_tick_close_in`); the pitch-up is built at the touch."""
         cfg = self.config
-        theta_d = step.theta_d_rad if step.theta_d_rad is not None else cfg.perch_theta_rad
-        ramp = max(step.ramp_s or cfg.perch_ramp_s, 1e-3)
-        tel = self._last_tel
+        v_c = cfg.close_in_speed_mps
+        self._perch_state = "close-in"
+        self._touch_arrived_s = None
+        self._range_hist.clear()
+        self._close_in_v = v_c
+        self._x_wall_est = self._wall_x_from(self._last_tel)
 
         def build(s: RefSample, t0: float) -> Segment:
-            goal = s.pos_m.copy()
+            dv = abs(v_c - float(s.vel_mps[0]))
+            T = max(cfg.min_segment_s, blend_duration_s(dv, cfg.close_in_accel_mps2))
+            return Segment.velocity_blend(s, t0, (v_c, 0.0, 0.0), T)
+
+        self._set_stages([_Stage("close-in", "free", build)], t, events)
+
+    @staticmethod
+    def _wall_x_from(tel: Telemetry | None) -> float | None:
+        """The wall's x in the *estimate's* frame from one front-ranger reading: x̂ + r·cos θ.
+        Re-estimated at every reading, so it drifts with the flow estimate and the distance
+        to it stays what the ranger measures."""
+        if tel is None:
+            return None
+        r = tel.front_range_m
+        if r is None or not math.isfinite(r) or r <= 0.0:
+            return None
+        return float(tel.pos_m[0]) + r * math.cos(float(tel.rpy_rad[1]))
+
+    def _touch_evidence(self, tel: Telemetry | None) -> str | None:
+        """Why the pitch-up starts now (None: not yet): the bumper judged on the wall, or
+        (``free`` entry) the wall at ``pitch_range_m``."""
+        cfg = self.config
+        if tel is None:
+            return None
+        r = tel.front_range_m
+        if r is not None and math.isfinite(r) and r > 0.0:
+            horizontal = r * math.cos(float(tel.rpy_rad[1]))
+            if horizontal <= cfg.touch_reach_m + cfg.touch_tolerance_m:
+                return f"range {horizontal:.3f} m"
+            if cfg.pitch_entry == "free" and horizontal <= cfg.pitch_range_m:
+                return f"range {horizontal:.3f} m, pitching in free air"
+        if tel.acc_g is not None and float(tel.vel_mps[0]) > -0.02:
+            ax = world_x_accel_g(tel.rpy_rad, tel.acc_g)
+            if math.isfinite(ax) and ax < -cfg.touch_spike_g:
+                return f"x-deceleration {ax:.2f} g"
+        return None
+
+    def _tick_close_in(
+        self, step: Step, t: float, tel: Telemetry | None, events: list[MissionEvent]
+    ) -> str | None:
+        """Stage 1: cruise at the close-in speed until touch evidence, then stage 2.
+
+        The reference never decelerates toward the wall before the touch (the wall does
+        that): braking needs nose-up pitch, and nose-up within a few cm of the wall turns the
+        down ranger's ray onto the wall, which corrupts the z estimate. Touch evidence: the
+        horizontal front range at the level reach (+ tolerance), an x-deceleration spike,
+        or the reference arrived at the estimated contact point (+ push) and held there
+        ``touch_hold_s`` (the ranger may have dropped out at the last moment).
+        """
+        cfg = self.config
+        if tel is not None and tel.front_range_m is not None:
+            x_wall = self._wall_x_from(tel)
+            if x_wall is not None:
+                self._x_wall_est = x_wall
+                self._note_range(t, tel)
+        why = self._touch_evidence(tel)
+        s = self._current(t)
+        if why is None and self._touch_arrived_s is None:
+            self._servo_close_in_speed(t, s)
+        if why is None and self._x_wall_est is not None:
+            x_touch = self._x_wall_est - cfg.touch_reach_m + cfg.touch_push_m
+            if self._touch_arrived_s is None and float(s.pos_m[0]) >= x_touch:
+                # arrived without evidence: hold the reference there (pressing lightly)
+                self._segment = Segment.stop(s, t, self._stop_s(s))
+                self._activity = "close-in hold"
+                self._touch_arrived_s = t
+            elif self._touch_arrived_s is not None \
+                    and t - self._touch_arrived_s >= cfg.touch_hold_s:
+                why = "reference arrived and held"
+        if why is not None:
+            self._perch_state = "pitch"
+            self._emit(events, t, "touch", why)
+            self._start_pitch_up(step, t, events)
+            return None
+        limit = self.mission.safety.geofence.x_m[1] - cfg.geofence_margin_m
+        if float(s.pos_m[0]) >= limit:
+            return "no wall touch before the geofence"
+        return None
+
+    def _note_range(self, t: float, tel: Telemetry) -> None:
+        """Keep the last ``close_in_window_s`` of distinct front readings (the ranger is
+        10 Hz; the telemetry repeats its last value between readings) with the estimate's x
+        at the same tick."""
+        r = float(tel.front_range_m)  # type: ignore[arg-type]
+        hist = self._range_hist
+        if hist and hist[-1][3] == r:
+            return
+        hist.append((t, r * math.cos(float(tel.rpy_rad[1])), float(tel.pos_m[0]), r))
+        while hist and t - hist[0][0] > self.config.close_in_window_s:
+            hist.popleft()
+
+    def _servo_close_in_speed(self, t: float, s: RefSample) -> None:
+        """Make the *true* closing speed the close-in speed: the flow estimate's velocity is
+        biased near the wall (its camera's view and the drift), so the closing speed seen by
+        the front ranger (slope of the horizontal range) is compared with the estimate's
+        (slope of x̂ over the same readings) and the reference cruise speed is offset by the
+        difference. Changes are smooth velocity blends, never faster than
+        ``close_in_accel_mps2`` (braking means nose-up pitch)."""
+        cfg = self.config
+        hist = self._range_hist
+        if len(hist) < 3 or hist[-1][0] - hist[0][0] < 0.15:
+            return
+        ts = np.array([h[0] for h in hist])
+        ts = ts - ts.mean()
+        den = float(ts @ ts)
+        if den <= 0.0:
+            return
+        v_true = -float(ts @ np.array([h[1] for h in hist])) / den
+        v_est = float(ts @ np.array([h[2] for h in hist])) / den
+        bias = v_true - v_est
+        v_c = cfg.close_in_speed_mps
+        want = min(max(v_c - bias, -0.5 * v_c), 2.0 * v_c)
+        if abs(want - self._close_in_v) < 0.01:
+            return
+        self._close_in_v = want
+        dv = abs(want - float(s.vel_mps[0]))
+        T = max(cfg.min_segment_s, blend_duration_s(dv, cfg.close_in_accel_mps2))
+        self._segment = Segment.velocity_blend(s, t, (want, 0.0, 0.0), T)
+
+    def _start_pitch_up(self, step: Step, t: float, events: list[MissionEvent]) -> None:
+        """Stage 2: in contact, ramp θ to θ_d in the perch phase (friction carries the
+        weight deficit during the ramp); x drifts to the perched stand-off in the estimate's
+        frame (x is the wall's, not the controller's, in the perch phase)."""
+        cfg = self.config
+        theta_d = step.theta_d_rad if step.theta_d_rad is not None else cfg.perch_theta_rad
+        if cfg.pitch_entry == "free":
+            ramp = max(cfg.free_pitch_ramp_s, 1e-3)
+        else:
+            ramp = max(step.ramp_s or cfg.perch_ramp_s, cfg.contact_ramp_s, 1e-3)
+        x_wall = self._x_wall_est
+
+        def build(s: RefSample, t0: float) -> Segment:
+            goal = s.pos_m + s.vel_mps * 0.5 * ramp
             durations = [ramp, ramp, ramp, ramp]
-            r = tel.front_range_m if tel is not None else None
-            if r is not None and math.isfinite(r) and r > 0.0:
-                x_wall = float(tel.pos_m[0]) + r * math.cos(float(tel.rpy_rad[1]))  # type: ignore[union-attr]
-                x_contact = x_wall - cfg.contact_standoff_m
-                if x_contact > goal[0]:
-                    dx = x_contact - goal[0]
-                    goal[0] = x_contact
-                    durations[0] = max(ramp, min_jerk_duration_s(dx, cfg.contact_speed_mps))
-            # y, z hold where they are; stop any residual motion smoothly
-            goal[1] += s.vel_mps[1] * 0.5 * ramp
-            goal[2] += s.vel_mps[2] * 0.5 * ramp
+            if x_wall is not None:
+                goal[0] = x_wall - cfg.contact_standoff_m
+                dx = abs(goal[0] - float(s.pos_m[0]))
+                durations[0] = max(ramp, min_jerk_duration_s(dx, cfg.contact_speed_mps))
             return Segment.to_pose(s, t0, goal, theta_d, durations)
 
         self._set_stages([_Stage("pitch-up", "perch", build)], t, events)
@@ -441,8 +650,9 @@ class MissionExecutor:
         cfg = self.config
         total = step.duration_s or cfg.release_s
         stages = self._leave_wall_stages()
-        back_T = max(total - (cfg.leave_wall_pitch_s if stages else 0.0),
-                     self._move_s(cfg.release_backoff_m, self.mission.safety.max_speed_mps))
+        back_T = self._backoff_s(
+            cfg.release_backoff_m, self.mission.safety.max_speed_mps,
+            max(total - (cfg.leave_wall_pitch_s if stages else 0.0), cfg.min_segment_s))
 
         def build(s: RefSample, t0: float) -> Segment:
             goal = (s.pos_m[0] - cfg.release_backoff_m, s.pos_m[1], s.pos_m[2])
@@ -464,6 +674,8 @@ class MissionExecutor:
                 outcome = "ok"
         elif kind == "approach" and self._approach_state != "target":
             outcome = self._tick_approach_standoff(step, t, tel)
+        elif kind == "perch" and self._perch_state == "close-in":
+            outcome = self._tick_close_in(step, t, tel, events)
         elif kind == "perch":
             if self.detector.perched:
                 if self._perched_at_s is None:

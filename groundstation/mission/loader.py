@@ -498,6 +498,7 @@ def _build(ck: _Checker, root: Node | None, file: str, text: str) -> Mission | N
         max_speed_mps=_get(safety_d, "max_speed_mps", base_s.max_speed_mps),
         max_tilt_deg=_get(safety_d, "max_tilt_deg", base_s.max_tilt_deg),
         min_battery_v=_get(safety_d, "min_battery_v", base_s.min_battery_v),
+        link_timeout_s=_get(safety_d, "link_timeout_s", base_s.link_timeout_s),
         link_loss=link_loss,
     )
     vehicle = VehicleSection(**{
@@ -531,6 +532,7 @@ def _build(ck: _Checker, root: Node | None, file: str, text: str) -> Mission | N
         description=top.get("description") or "",
         vehicle=vehicle,
         controller=controller or {},
+        shadow_controller=top.get("shadow_controller"),
         loop_rate_hz=loop_rate,
         transmission=transmission,
         safety=safety,

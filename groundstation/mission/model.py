@@ -132,6 +132,8 @@ class Safety:
     max_tilt_deg: float = 30.0
     """Outside the perch; the perch itself is bounded by the tumble rule (< 60°)."""
     min_battery_v: float = 3.2
+    link_timeout_s: float = 0.1
+    """No state telemetry for this long (10 samples at 100 Hz) means the link is lost."""
     link_loss: dict[str, str] = field(
         default_factory=lambda: {"ground": "cut", "free": "land", "perch": "hold"}
     )
@@ -161,6 +163,9 @@ class Mission:
     vehicle: VehicleSection = field(default_factory=VehicleSection)
     controller: dict[str, Any] = field(default_factory=dict)
     """The ``controller:`` section, validated by ``controllers.load_config``."""
+    shadow_controller: str | None = None
+    """Shadow mode: this controller also runs on the same state every tick and is recorded
+    (``/shadow/*``) but never sent, to judge a new law on real flights before trusting it."""
     loop_rate_hz: float = 100.0
     transmission: Transmission = field(default_factory=Transmission)
     safety: Safety = field(default_factory=Safety)

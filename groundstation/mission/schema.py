@@ -254,6 +254,10 @@ MISSION = Obj(
             nullable=True,
         ),
         "controller": Opaque("controller type and gains: see controllers/config.py"),
+        "shadow_controller": Choice(
+            "a second controller run on the same state every tick, recorded, never sent",
+            ("chnn", "fl", "pid"),
+        ),
         "loop": Obj(
             "The host control loop.",
             {"rate_hz": Num("loop rate, Hz", 100.0, ge=10.0, le=500.0)},
@@ -292,6 +296,10 @@ MISSION = Obj(
                 ),
                 "min_battery_v": Num(
                     "land below this battery voltage, V", _S.min_battery_v, ge=3.0, le=4.2
+                ),
+                "link_timeout_s": Num(
+                    "no state telemetry for this long = link lost, s", _S.link_timeout_s,
+                    ge=0.03, le=2.0,
                 ),
                 "link_loss": Obj(
                     "Policy per phase when the link is lost.",

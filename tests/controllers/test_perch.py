@@ -93,15 +93,17 @@ def test_perch_pitch_target_is_clipped_below_the_tumble_angle() -> None:
 def test_in_contact_the_thrust_stays_inside_the_friction_window() -> None:
     model = VehicleModel()
     ctrl = PerchController({"perch": {"mu": 0.5}}, model)
-    # z holds exactly: the law asks m·g/cos(1) = 0.581 N > cap → the cap, flagged, z frozen
+    # z holds exactly: friction shares the weight, so the law asks m·g/(cos 1 + μ sin 1) =
+    # T_min, below the RPYT cap (m·g/cos 1 = 0.581 N would be above it), floored at 1.05·T_min
     cmd = ctrl.update(_perched(), PERCH_REF, 0.01)
-    assert cmd.thrust == 60000
-    assert {"thrust_max", "perch_window", "contact_freeze"} <= cmd.flags
+    t_min, _ = friction_window(0.032, 9.81, 1.0, 0.5)
+    assert cmd.thrust < 60000
+    assert model.u1_from_cmd(cmd.thrust) == pytest.approx(1.05 * t_min, abs=1e-5)
+    assert {"perch_window", "contact_freeze"} <= cmd.flags
     assert ctrl.internals()["channels"]["z"]["frozen"]
     # 0.8 m above the target the law asks for 0.11 N: floored at 1.05·T_min = 0.343 N
     ctrl.reset()
     cmd = ctrl.update(_perched(z=2.3), PERCH_REF, 0.01)
-    t_min, _ = friction_window(0.032, 9.81, 1.0, 0.5)
     assert model.u1_from_cmd(cmd.thrust) == pytest.approx(1.05 * t_min, abs=1e-5)
     assert "thrust_min" in cmd.flags
 
@@ -131,7 +133,7 @@ def test_x_target_sits_at_the_contact_standoff_from_the_front_ranger() -> None:
     ref = Reference(np.array([1.2, 0.5, 1.5]), phase="perch", theta_d_rad=1.0)
     ctrl.update(_perched(x=0.9, contact=False, front_range_m=0.2), ref, 0.01)
     x_wall = 0.9 + 0.2 * math.cos(1.0)  # the front ray points (cos θ, 0, −sin θ)
-    assert ctrl.internals()["channels"]["x"]["e"] == pytest.approx(x_wall - 0.047 - 0.9)
+    assert ctrl.internals()["channels"]["x"]["e"] == pytest.approx(x_wall - 0.06 - 0.9)
 
 
 def test_switching_to_perch_continues_from_the_commanded_pitch_without_a_jump() -> None:

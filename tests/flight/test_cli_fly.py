@@ -44,3 +44,11 @@ def test_lockstep_needs_the_simulator(tmp_path):
     p = _fly(str(MISSIONS / "hover.yaml"), "--speed", "max", "--uri", "radio://0/80/2M")
     assert p.returncode == 2
     assert "sim://" in (p.stdout + p.stderr)
+
+
+def test_the_scripting_api_flies_in_a_process_of_its_own(tmp_path):
+    import groundstation
+
+    result = groundstation.fly(MISSIONS / "hover.yaml", speed="max", seed=2, log_dir=tmp_path)
+    assert isinstance(result, groundstation.FlightResult)
+    assert result.ok and result.log_path.endswith(".mcap")

@@ -115,6 +115,15 @@ def full_flight():
     return fly(FULL)
 
 
+TOUCH_ENTRY = ExecutorConfig(pitch_entry="touch")
+
+
+@pytest.fixture(scope="module")
+def touch_flight():
+    """The "touch, then pitch" entry (the default pitches in free air, see below)."""
+    return fly(FULL, config=TOUCH_ENTRY)
+
+
 def test_the_steps_run_in_order(full_flight):
     _, outs = full_flight
     lifecycle = events(outs, ("start", "complete", "done", "timeout", "guard"))
@@ -125,15 +134,21 @@ def test_the_steps_run_in_order(full_flight):
     assert all(e[1] in EVENT_KINDS for e in events(outs))
 
 
-def test_the_perch_is_detected_and_phases_change(full_flight):
-    _, outs = full_flight
-    evs = events(outs, ("contact", "contact_lost", "perched", "phase"))
-    assert evs[:3] == [("perch", "phase"), ("perch", "contact"), ("perch", "perched")]
+def test_the_perch_is_detected_and_phases_change(touch_flight):
+    _, outs = touch_flight
+    evs = events(outs, ("contact", "contact_lost", "perched", "phase", "touch"))
+    # touch, then pitch: the close-in (free phase) sees the contact, judges the touch, and
+    # only then does the perch phase (the pitch-up) begin
+    assert evs[:4] == [("perch", "contact"), ("perch", "touch"), ("perch", "phase"),
+                       ("perch", "perched")]
     assert ("release", "phase") in evs and ("release", "contact_lost") in evs
     phases = [o.phase for o in outs]
     assert phases[0] == "free" and phases[-1] == "ground"
     perch_refs = [o for o in outs if o.step_name == "perch"]
-    assert all(o.reference.phase == "perch" for o in perch_refs)
+    touch_i = next(i for i, o in enumerate(perch_refs) if any(e.event == "touch" for e in o.events))
+    assert all(o.reference.phase == "free" for o in perch_refs[:touch_i])
+    assert all(o.reference.theta_d_rad == 0.0 for o in perch_refs[:touch_i])
+    assert all(o.reference.phase == "perch" for o in perch_refs[touch_i:])
     # perched: held at θ_d = 1 near the wall, for hold_s after the detector said perched
     perched_t = next(e.t_s for o in outs for e in o.events if e.event == "perched")
     complete_t = next(e.t_s for o in outs for e in o.events
@@ -141,7 +156,7 @@ def test_the_perch_is_detected_and_phases_change(full_flight):
     assert complete_t - perched_t == pytest.approx(1.0, abs=DT_S)
     last = perch_refs[-1]
     assert last.reference.theta_d_rad == pytest.approx(1.0)
-    assert last.reference.pos_m[0] == pytest.approx(WALL_X_M - 0.047, abs=1e-6)
+    assert last.reference.pos_m[0] == pytest.approx(WALL_X_M - 0.06, abs=1e-6)
 
 
 def test_the_approach_stops_at_the_standoff_at_the_speed_limit(full_flight):
@@ -162,7 +177,7 @@ def test_pose_change_and_release_reach_their_targets(full_flight):
     assert min(o.reference.theta_d_rad for o in poses) == pytest.approx(0.8, abs=1e-3)
     rel = [o for o in outs if o.step_name == "release"]
     assert rel[-1].reference.phase == "free" and rel[-1].reference.theta_d_rad == pytest.approx(0)
-    assert rel[-1].reference.pos_m[0] == pytest.approx(WALL_X_M - 0.047 - 0.3, abs=1e-6)
+    assert rel[-1].reference.pos_m[0] == pytest.approx(WALL_X_M - 0.06 - 0.3, abs=1e-6)
     assert outs[-1].reference.pos_m[2] == pytest.approx(0.0, abs=1e-9)
 
 
@@ -222,7 +237,8 @@ def test_a_perch_without_contact_times_out_and_holds():
     assert outs[i].action == "hold"
     assert [o.action for o in outs if o.action] == ["hold"]  # only on the tick it is decided
     assert not outs[-1].done and not outs[-1].failed
-    assert outs[-1].step_name == "perch" and outs[-1].phase == "perch"
+    # it never touched, so it is still in free flight (the close-in stage) when it holds
+    assert outs[-1].step_name == "perch" and outs[-1].phase == "free"
     assert outs[-1].activity == "held"
     np.testing.assert_allclose(outs[-1].reference.pos_m, outs[i].reference.pos_m, atol=0.1)
     assert np.linalg.norm(outs[-1].reference.vel_mps) < 1e-9
@@ -234,8 +250,9 @@ def test_a_perch_timeout_with_land_lands_from_where_it_is():
     _, outs = _timeout_flight("land")
     i = _timeout_tick(outs)
     assert outs[i].action == "land"
+    # never touched: no perch phase to leave, so no phase change on the way down
     assert events(outs[i:], ("timeout", "abort", "phase", "done")) == [
-        ("perch", "timeout"), ("perch", "phase"), ("perch", "done")]
+        ("perch", "timeout"), ("perch", "done")]
     assert outs[-1].done and not outs[-1].failed
     assert outs[-1].reference.pos_m[2] == pytest.approx(0.0, abs=1e-9)
     assert outs[-1].reference.pos_m[0] == pytest.approx(outs[i].reference.pos_m[0] - 0.3,
@@ -283,7 +300,7 @@ def test_theta_can_be_left_to_the_controllers_ramp():
     cfg = ExecutorConfig(ramp_theta=False)
     _, outs = fly(mission(TAKEOFF, APPROACH, PERCH), t_end_s=10.0, config=cfg,
                   stop_when_done=False)
-    perch = [o for o in outs if o.step_name == "perch"]
+    perch = [o for o in outs if o.step_name == "perch" and o.reference.phase == "perch"]
     assert perch and all(o.reference.theta_d_rad == 1.0 for o in perch)
 
 
@@ -327,3 +344,58 @@ def test_a_contact_guard_ends_the_perch_at_first_touch():
     assert "perched" not in [e for _, e in events(outs)]
     assert outs[-1].done and not outs[-1].failed
     assert_continuous(outs)
+
+
+def test_the_perch_closes_in_level_and_slowly_and_pitches_only_after_the_touch(touch_flight):
+    _, outs = touch_flight
+    perch = [o for o in outs if o.step_name == "perch"]
+    touch_i = next(i for i, o in enumerate(perch) if any(e.event == "touch" for e in o.events))
+    close_in = perch[:touch_i]
+    assert close_in and all(o.reference.phase == "free" for o in close_in)
+    assert all(o.sample.theta_rad == 0.0 for o in close_in)  # level until the touch
+    cfg = TOUCH_ENTRY
+    # the closing speed is bounded (doc §4.4 item 3: ≲ 0.3 m/s at contact)
+    assert max(o.reference.vel_mps[0] for o in close_in) <= 2.0 * cfg.close_in_speed_mps + 1e-9
+    # the touch was judged on a front reading at the level bumper reach (+ tolerance)
+    touch = next(e for e in perch[touch_i].events if e.event == "touch")
+    assert touch.detail.startswith("range")
+    x = perch[touch_i].reference.pos_m[0]
+    assert WALL_X_M - x <= cfg.touch_reach_m + cfg.touch_tolerance_m + 1e-6
+    # the pitch-up starts at the touch and takes at least the in-contact ramp time
+    th = [o.sample.theta_rad for o in perch[touch_i:]]
+    t_up = next(i for i, v in enumerate(th) if v >= 1.0 - 1e-6) * DT_S
+    assert t_up >= cfg.contact_ramp_s - DT_S
+
+
+def test_the_free_entry_pitches_in_free_air_at_the_pitch_range(full_flight):
+    # default entry: the bumper must meet the wall already pitched past ≈ 0.56 rad (the
+    # in-contact pitch-up stalls at ≈ 0.18 rad on the fake), so the pitch-up starts at
+    # pitch_range_m off the wall, quickly, before any contact
+    _, outs = full_flight
+    cfg = ExecutorConfig()
+    assert cfg.pitch_entry == "free"
+    perch = [o for o in outs if o.step_name == "perch"]
+    touch_i = next(i for i, o in enumerate(perch) if any(e.event == "touch" for e in o.events))
+    touch = next(e for e in perch[touch_i].events if e.event == "touch")
+    assert "free air" in touch.detail
+    assert all(o.sample.theta_rad == 0.0 for o in perch[:touch_i])
+    x = perch[touch_i].reference.pos_m[0]
+    assert WALL_X_M - x <= cfg.pitch_range_m + 1e-6
+    assert WALL_X_M - x > cfg.touch_reach_m + cfg.touch_tolerance_m
+    th = [o.sample.theta_rad for o in perch[touch_i:]]
+    t_up = next(i for i, v in enumerate(th) if v >= 1.0 - 1e-6) * DT_S
+    assert t_up <= cfg.free_pitch_ramp_s + 2 * DT_S
+    # and a contact is seen only after the pitch-up started
+    contact_i = next(i for i, o in enumerate(perch) if any(e.event == "contact" for e in o.events))
+    assert contact_i >= touch_i
+
+
+def test_without_a_touch_the_close_in_holds_when_the_reference_arrives():
+    # a ranger that goes blind inside 0.1 m: the reference reaches the touch point and holds
+    def blind_near(t, pos, theta):
+        r = ray_cast(t, pos, theta)
+        return r if r is not None and r > 0.1 else None
+
+    _, outs = fly(FULL, front_range=blind_near, t_end_s=60.0, config=TOUCH_ENTRY)
+    touch = [e for o in outs for e in o.events if e.event == "touch"]
+    assert touch and touch[0].detail == "reference arrived and held"

@@ -1,0 +1,83 @@
+"""Commands from a UI, the published state, shadow mode and event-triggered sending."""
+
+from __future__ import annotations
+
+import time
+
+from groundstation.flight.process import FlightProcess
+from groundstation.recording.reader import FlightLog
+from tests.flight.conftest import MISSIONS, fly_lockstep
+
+
+def test_shadow_controller_is_recorded_every_tick_and_never_changes_what_is_sent(tmp_path):
+    plain, _ = fly_lockstep(tmp_path / "plain", "hover.yaml", seed=5)
+    shadowed, _ = fly_lockstep(tmp_path / "shadow", "hover.yaml", seed=5, shadow="pid")
+    a, b = FlightLog(plain.log_path), FlightLog(shadowed.log_path)
+    sent_a = [m.data for m in a.messages("/cf/setpoint")]
+    sent_b = [m.data for m in b.messages("/cf/setpoint")]
+    assert sent_a == sent_b
+    counts = b.message_counts()
+    assert counts["/shadow/setpoint"] >= shadowed.loop["ticks"] - 1
+    states = [m.data for m in b.messages("/shadow/state")]
+    assert states[-1]["controller"] == "pid"
+    assert "/shadow/setpoint" not in a.message_counts() or a.message_counts()[
+        "/shadow/setpoint"] == 0
+
+
+def test_hold_stops_the_mission_clock_and_resume_finishes_it(tmp_path):
+    held_refs = []
+
+    def hook(session, t_s):
+        if abs(t_s - 3.0) < 0.005:
+            session.hold()
+        if 3.5 < t_s < 6.5:
+            held_refs.append(session._last_out.reference.pos_m.copy())
+        if abs(t_s - 6.5) < 0.005:
+            session.resume()
+
+    result, _ = fly_lockstep(tmp_path, "hover.yaml", on_tick=hook, record=False)
+    assert result.ok, result.reason
+    assert max(abs(r[2] - held_refs[0][2]) for r in held_refs) < 1e-6  # the reference stood
+    assert result.duration_s > 10.0 + 3.0  # the held time came on top of the mission's
+
+
+def test_abort_lands_and_fails_the_mission(tmp_path):
+    def hook(session, t_s):
+        if abs(t_s - 3.0) < 0.005:
+            session.abort()
+
+    result, session = fly_lockstep(tmp_path, "hover.yaml", on_tick=hook, record=False)
+    assert not result.ok and result.exit_code == 1
+    assert result.reason == "aborted by the operator"
+    assert session.vehicle.truth().on_floor
+
+
+def test_a_silent_ui_triggers_the_ui_loss_failsafe(tmp_path):
+    result, _ = fly_lockstep(tmp_path, "hover.yaml", ui_heartbeat=True, record=False)
+    causes = [(f["cause"], f["policy"]) for f in result.failsafes]
+    assert ("ui_loss", "land") in causes
+
+
+def test_event_triggered_sending_skips_unchanged_setpoints(tmp_path):
+    result, _ = fly_lockstep(tmp_path, "perch_fixed.yaml", record=False)
+    lp = result.loop
+    assert 0 < lp["setpoints_sent"] < lp["ticks"] * 0.9
+    assert lp["setpoints_skipped"] > 0
+
+
+def test_a_ui_starts_a_flight_process_and_follows_its_published_state(tmp_path):
+    options = {"speed": "max", "auto_start": False, "log_dir": str(tmp_path), "record": False}
+    with FlightProcess(MISSIONS / "hover.yaml", options) as proc:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            _, st = proc.status()
+            if st is not None and st.state == "ready":
+                break
+            time.sleep(0.01)
+        assert st is not None and st.state == "ready"
+        seq0, _ = proc.status()
+        proc.command("start")
+        result = proc.wait(60)
+        seq1, st = proc.status()
+    assert result.ok, result.reason
+    assert seq1 > seq0 + 500 and st.state == "done"
