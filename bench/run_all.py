@@ -20,9 +20,10 @@ from pathlib import Path
 BENCH_DIR = Path(__file__).resolve().parent
 ROOT = BENCH_DIR.parent
 BENCHMARKS = (
-    "physics_rtf.py", "link_echo.py", "lockstep_flight.py", "recorder.py", "controllers_tick.py"
+    "physics_rtf.py", "link_echo.py", "lockstep_flight.py", "recorder.py", "controllers_tick.py",
+    "flight_loop.py",
 )
-TIME_LIMIT_S = 180.0
+TIME_LIMIT_S = 240.0
 
 
 def main(argv: list[str] | None = None) -> int:

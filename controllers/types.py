@@ -17,6 +17,12 @@ import numpy as np
 PHASES = ("free", "perch")
 """Reference phases: ``free`` flight (approach, hover) and ``perch`` (pitch-up, contact, hold)."""
 
+STAGES = ("", "contact-pitch", "contact-hold", "wall-leave")
+"""Perch sub-stages the executor names in :attr:`Reference.stage` (``""``: the phase's usual
+law). ``contact-pitch``: the bumper is on the wall, level; pitch up about it in the firmware's
+RATE mode. ``contact-hold``: perched (or changing θ) in rate mode. ``wall-leave``: back in
+angle mode, pitching back to level on the wall, with the height estimate not trusted."""
+
 _EMPTY_FLAGS: frozenset[str] = frozenset()
 
 
@@ -73,6 +79,8 @@ class Reference:
     yaw_rate_radps: float = 0.0
     phase: str = "free"
     theta_d_rad: float = 0.0
+    stage: str = ""
+    """The perch sub-stage (one of :data:`STAGES`); ``""`` outside the wall-contact stages."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_m", _vec3("pos_m", self.pos_m))
@@ -80,6 +88,8 @@ class Reference:
         object.__setattr__(self, "acc_mps2", _vec3("acc_mps2", self.acc_mps2))
         if self.phase not in PHASES:
             raise ValueError(f"phase must be one of {PHASES}, got {self.phase!r}")
+        if self.stage not in STAGES:
+            raise ValueError(f"stage must be one of {STAGES}, got {self.stage!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,6 +108,11 @@ class Command:
     yawrate_dps: float
     thrust: int
     flags: frozenset[str] = _EMPTY_FLAGS
+    rate_mode: bool = False
+    """True: ``roll_deg`` and ``pitch_deg`` are body RATES in deg/s (RH: pitch rate > 0 nose
+    down, the sign of ``gyro.y``), for the firmware's rate stabilisation mode
+    (``flightmode.stabModeRoll/Pitch`` = 0); the flight session switches the mode before the
+    first such command and back before the next angle command."""
 
     def as_setpoint(self) -> tuple[float, float, float, int]:
         """The argument tuple of ``send_setpoint(roll, pitch, yawrate, thrust)``."""

@@ -37,6 +37,8 @@ class Setpoint:
     yawrate_dps: float
     thrust: int
     flags: frozenset[str] = frozenset()
+    rate_mode: bool = False
+    """roll/pitch are body rates in deg/s (the firmware's rate stabilisation mode)."""
 
     def as_tuple(self) -> tuple[float, float, float, int]:
         return (self.roll_deg, self.pitch_deg, self.yawrate_dps, self.thrust)
@@ -53,6 +55,8 @@ class EnvelopeLimits:
     max_angle_rate_dps: float = 720.0
     """A safety net well above the controllers' own rate limits and the perch ramp."""
     max_yaw_rate_dps: float = 200.0
+    max_body_rate_dps: float = 300.0
+    """Rate mode (the perch's pitch in contact): the roll and pitch rate commands."""
     thrust_max: int = 60000
     """The RPYT thrust cap."""
 
@@ -75,13 +79,26 @@ class SafetyEnvelope:
                                   thrust_max=max(0, min(cap, 65535))))
 
     def apply(self, roll_deg: float, pitch_deg: float, yawrate_dps: float, thrust: float,
-              phase: str, dt_s: float) -> Setpoint:
+              phase: str, dt_s: float, rate_mode: bool = False) -> Setpoint:
         lim = self.limits
         flags: set[str] = set()
         if not _finite(roll_deg, pitch_deg, yawrate_dps, thrust):
             self.nan_guards += 1
-            sp = Setpoint(self.last.roll_deg, self.last.pitch_deg, 0.0, self.last.thrust,
-                          frozenset({"nan_guard"}))
+            if self.last.rate_mode:  # rates: hold still rather than repeat a rotation
+                sp = Setpoint(0.0, 0.0, 0.0, self.last.thrust, frozenset({"nan_guard"}), True)
+            else:
+                sp = Setpoint(self.last.roll_deg, self.last.pitch_deg, 0.0, self.last.thrust,
+                              frozenset({"nan_guard"}))
+            self.last = sp
+            return sp
+        if rate_mode:
+            b = lim.max_body_rate_dps
+            r, p = min(max(roll_deg, -b), b), min(max(pitch_deg, -b), b)
+            if (r, p) != (roll_deg, pitch_deg):
+                flags.add("rate_clamped")
+            y = min(max(yawrate_dps, -lim.max_yaw_rate_dps), lim.max_yaw_rate_dps)
+            t = round(min(max(thrust, 0.0), float(lim.thrust_max)))
+            sp = Setpoint(float(r), float(p), float(y), t, frozenset(flags), True)
             self.last = sp
             return sp
         tilt = lim.max_tilt_perch_deg if phase == "perch" else lim.max_tilt_free_deg
@@ -90,7 +107,7 @@ class SafetyEnvelope:
         if (r, p) != (roll_deg, pitch_deg):
             flags.add("tilt_clamped")
         step = lim.max_angle_rate_dps * max(dt_s, 0.0)
-        if step > 0.0:
+        if step > 0.0 and not self.last.rate_mode:  # after rates there is no last angle
             r2 = min(max(r, self.last.roll_deg - step), self.last.roll_deg + step)
             p2 = min(max(p, self.last.pitch_deg - step), self.last.pitch_deg + step)
             if (r2, p2) != (r, p):

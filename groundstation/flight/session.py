@@ -36,7 +36,7 @@ import numpy as np
 from cflib.crazyflie import Crazyflie
 
 import groundstation.sim  # noqa: F401  (registers sim:// with cflib)
-from controllers import Command, Controller, VehicleModel, make_controller
+from controllers import Command, Controller, VehicleModel, load_config, make_controller
 from groundstation.flight import uri as uri_rules
 from groundstation.flight.clock import Clock, ClockTimeBase, RealClock, VirtualClock
 from groundstation.flight.safety import (
@@ -71,6 +71,8 @@ LINK_STATS_PERIOD_S = 1.0
 TRIGGER_WINDOW_NS = 8_000_000
 """Real time: the loop waits up to this long before a deadline for the state sample; the phase
 lock keeps arrivals mid-window, so ±4 ms of radio and scheduling jitter still catch the tick."""
+MODE_SWITCH_TIMEOUT_S = 0.2
+"""Longest wait for the Crazyflie to confirm a stabilisation-mode switch."""
 PHASE_STEP_NS = 20_000
 """Largest shift of the loop's phase per tick when locking onto the telemetry."""
 
@@ -161,7 +163,7 @@ class FlightSession:
                                          speed=self.speed, vehicle_id=vid)
         elif self.speed is None:
             raise FlightError("--speed max (lockstep) needs the simulator (sim://)", EXIT_BAD_INPUT)
-        self.controller_kind = opts.controller or str(mission.controller.get("type", "chnn"))
+        self.controller_kind = opts.controller or load_config(mission.controller).type or "chnn"
         self.shadow_kind = opts.shadow or mission.shadow_controller
         model = VehicleModel(
             mass_kg=mission.vehicle.mass_kg, inertia_kgm2=mission.vehicle.inertia_kgm2,
@@ -183,6 +185,8 @@ class FlightSession:
         self.transmitter = Transmitter(mission.transmission)
         self.period_ns = round(1e9 / mission.loop_rate_hz)
         self.estop_event: EventLike = estop_event or threading.Event()
+        self._estop_reason: tuple[str, str] = ("operator", "event")
+        """(reason, source) of the e-stop; set before the event, read by the e-stop thread."""
         self._estop_time_ns = estop_time_ns
         self.status = FlightStatus()
         self._status_sink = status_sink
@@ -214,6 +218,8 @@ class FlightSession:
         self._ui_lost = False
         self._blind_since_s: float | None = None
         self._armed = False
+        self._rate_mode = False
+        """What the Crazyflie's roll/pitch stabilisation is in: False angle, True rate."""
         self._last_out: ExecutorOutput | None = None
         self._link_stats: dict[str, float] = {}
         self._last_link_record_s = -1e9
@@ -450,7 +456,7 @@ class FlightSession:
         ev = self.estop_event
         while not self._done.is_set():
             if ev.wait(0.05):
-                reason, source = getattr(self, "_estop_reason", ("operator", "event"))
+                reason, source = self._estop_reason
                 self._trigger_estop(reason, source)
                 return
 
@@ -653,8 +659,12 @@ class FlightSession:
             cmd = self._blind_command(out.phase, t_s)
         else:
             self._blind_since_s = None
+        if cmd.rate_mode != self._rate_mode and not self._switch_rate_mode(cmd.rate_mode, m):
+            last = self.envelope.last  # not confirmed: keep what the firmware understands
+            cmd = Command(last.roll_deg, last.pitch_deg, 0.0, last.thrust,
+                          frozenset({"mode_switch_failed"}), self._rate_mode)
         sp = self.envelope.apply(cmd.roll_deg, cmd.pitch_deg, cmd.yawrate_dps, cmd.thrust,
-                                 out.reference.phase, dt_s)
+                                 out.reference.phase, dt_s, cmd.rate_mode)
         force = blind or self._held
         sent = False
         sent_ns = 0
@@ -670,7 +680,8 @@ class FlightSession:
         if self.shadow is not None:  # after the send: it must not delay the real command
             shadow_cmd = self._control(self.shadow, m, out, t_s, dt_s, contact)
             self._record("/shadow/setpoint", _setpoint_payload(
-                Setpoint(*shadow_cmd.as_setpoint()), "shadow"))
+                Setpoint(*shadow_cmd.as_setpoint(), shadow_cmd.flags, shadow_cmd.rate_mode),
+                "shadow"))
             self._record("/shadow/state", self.shadow.internals())
         self._record_tick(t_s, m, out, sp, sent, snap)
         self.trace.add(t_s, m, out, sp, self.executor.detector, self._truth())
@@ -684,8 +695,30 @@ class FlightSession:
         except Exception as exc:  # never let a controller bug leave the loop without output
             log.error("controller %s failed: %s", getattr(ctl, "name", "?"), exc)
             last = self.envelope.last
+            if self._rate_mode:  # hold still
+                return Command(0.0, 0.0, 0.0, last.thrust, frozenset({"controller_error"}), True)
             return Command(last.roll_deg, last.pitch_deg, 0.0, last.thrust,
                            frozenset({"controller_error"}))
+
+    def _switch_rate_mode(self, on: bool, m: Measured | None = None) -> bool:
+        """Switch roll and pitch stabilisation to rate (on) or angle mode; True once the
+        Crazyflie has echoed both params. Blocks the tick for the round trip (a few ms on the
+        radio; recorded in its timing), so that no angle is ever read as a rate or back."""
+        assert self.cf is not None
+        value = "0" if on else "1"
+        names = ("flightmode.stabModeRoll", "flightmode.stabModePitch")
+        ok = _set_params_sync(self.cf, {n: value for n in names}, MODE_SWITCH_TIMEOUT_S)
+        if not ok:
+            self._log("error", f"the Crazyflie did not confirm {'rate' if on else 'angle'} mode")
+            return False
+        self._rate_mode = on
+        if not on and m is not None and m.finite:  # the rate limit starts from the attitude
+            roll, pitch = (math.degrees(a) for a in m.rpy_rad[:2])
+            self.envelope.reset_to(Setpoint(roll, pitch, 0.0, self.envelope.last.thrust))
+        self._record("/mission/event", {"event": "stabilisation",
+                                        "detail": "rate mode" if on else "angle mode",
+                                        "phase": self.executor.phase if self.executor else ""})
+        return True
 
     def _blind_command(self, phase: str, t_s: float) -> Command:
         """What goes out while the state is unknown: the last setpoint (hold; pressed on the
@@ -693,6 +726,8 @@ class FlightSession:
         if self._blind_since_s is None:
             self._blind_since_s = t_s
         last = self.envelope.last
+        if self._rate_mode:  # rates: hold the attitude still, keep pressing
+            return Command(0.0, 0.0, 0.0, last.thrust, rate_mode=True)
         policy = next((fs.policy for fs in self.failsafes.active.values()
                        if fs.cause in ("link_loss", "nan")), "hold")
         if policy == "hold" or phase == "perch":
@@ -732,10 +767,13 @@ class FlightSession:
         self._done.set()
 
     def _stop_tail(self) -> None:
-        """Motors off at the end: stop setpoints for a moment (the drone is on the floor)."""
+        """Motors off at the end: stop setpoints for a moment (the drone is on the floor);
+        the stabilisation mode back to the firmware's default (angle)."""
         cf = self.cf
         if cf is None:
             return
+        if self._rate_mode and not self.estopped:
+            self._switch_rate_mode(False)
         n = max(1, int(STOP_TAIL_S * 1e9 / self.period_ns))
         t = self.clock.now_ns()
         for i in range(n):
@@ -1005,9 +1043,10 @@ def _quat(rpy: Any) -> tuple[float, float, float, float]:
 
 
 def _setpoint_payload(sp: Setpoint, source: str, kind: str = "rpyt") -> dict[str, Any]:
+    """In rate mode ``roll_deg``/``pitch_deg`` carry deg/s (``rate_mode`` says so)."""
     return {"kind": kind, "roll_deg": sp.roll_deg, "pitch_deg": sp.pitch_deg,
             "yawrate_dps": sp.yawrate_dps, "thrust": int(sp.thrust), "source": source,
-            "flags": sorted(sp.flags)}
+            "flags": sorted(sp.flags), "rate_mode": bool(sp.rate_mode)}
 
 
 def _truth_payload(tr: Any) -> dict[str, Any]:
@@ -1018,6 +1057,33 @@ def _truth_payload(tr: Any) -> dict[str, Any]:
             "wall_contact": bool(tr.wall_contact), "wall_sliding": bool(tr.wall_sliding),
             "on_floor": bool(tr.on_floor), "motor_thrust_n": [float(f) for f in
                                                               tr.motor_thrust_n]}
+
+
+def _set_params_sync(cf: Crazyflie, values: dict[str, str], timeout_s: float) -> bool:
+    """Write params and wait (real time, never a lockstep clock: the fake answers at once)
+    until the Crazyflie echoed every one."""
+    pending = dict(values)
+    done = threading.Event()
+    callbacks = []
+    for full, value in values.items():
+        group, name = full.split(".")
+
+        def cb(_name: str, text: str, full: str = full, value: str = value) -> None:
+            with _suppress():
+                if float(text) == float(value):
+                    pending.pop(full, None)
+                    if not pending:
+                        done.set()
+
+        cf.param.add_update_callback(group=group, name=name, cb=cb)
+        callbacks.append((group, name, cb))
+    for full, value in values.items():
+        cf.param.set_value(full, value)
+    ok = done.wait(timeout_s)
+    for group, name, cb in callbacks:
+        with _suppress():
+            cf.param.remove_update_callback(group=group, name=name, cb=cb)
+    return ok
 
 
 def _param_values(cf: Crazyflie) -> dict[str, Any]:

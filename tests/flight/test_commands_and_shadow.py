@@ -81,3 +81,74 @@ def test_a_ui_starts_a_flight_process_and_follows_its_published_state(tmp_path):
         seq1, st = proc.status()
     assert result.ok, result.reason
     assert seq1 > seq0 + 500 and st.state == "done"
+
+
+def test_no_crazyflie_at_the_uri_fails_cleanly_after_the_retries(tmp_path):
+    from groundstation.flight.session import FlightOptions, FlightSession
+    from groundstation.mission import loader
+    from tests.conftest import free_udp_port
+
+    opts = FlightOptions(uri=f"udp://127.0.0.1:{free_udp_port()}", connect_timeout_s=0.5,
+                         connect_attempts=2, log_dir=str(tmp_path))
+    t0 = time.monotonic()
+    result = FlightSession(loader.load(MISSIONS / "hover.yaml"), opts).run()
+    assert time.monotonic() - t0 < 10
+    assert result.exit_code == 1
+    assert result.reason.startswith("cannot connect to udp://127.0.0.1:")
+    assert "2 attempts" in result.reason
+    assert not list(tmp_path.iterdir())  # no flight, no recording
+
+
+def test_a_failed_preflight_does_not_take_off_and_says_why_in_one_line(tmp_path):
+    result, session = fly_lockstep(tmp_path, "hover.yaml", uri="sim://?battery_sag_v=1.2")
+    assert result.exit_code == 1 and result.reason.startswith("preflight failed: ")
+    fails = [line for line in result.preflight if line.startswith("FAIL")]
+    assert len(fails) == 1 and "battery" in fails[0]
+    assert session.vehicle is None or session.vehicle.truth().on_floor
+
+
+class _RateModeFor:
+    """A real controller whose commands become zero-rate rate-mode commands for a while."""
+
+    def __init__(self, inner, t0_s: float, t1_s: float):
+        self.inner, self.t0_s, self.t1_s, self.name = inner, t0_s, t1_s, inner.name
+
+    def reset(self):
+        self.inner.reset()
+
+    def internals(self):
+        return self.inner.internals()
+
+    def update(self, state, reference, dt_s):
+        from controllers import Command
+
+        cmd = self.inner.update(state, reference, dt_s)
+        if self.t0_s <= state.t_s < self.t1_s:
+            return Command(0.0, 0.0, 0.0, cmd.thrust, rate_mode=True)
+        return cmd
+
+
+def test_rate_mode_commands_switch_the_firmware_mode_and_back(tmp_path):
+    from controllers import make_controller
+
+    modes = []
+
+    def factory(kind, cfg, model):
+        return _RateModeFor(make_controller(kind, cfg, model), 3.0, 4.0)
+
+    def hook(session, t_s):
+        modes.append((round(t_s, 2), session.vehicle.modes.stab_mode_pitch,
+                      session.vehicle.modes.stab_mode_roll))
+
+    result, session = fly_lockstep(tmp_path, "hover.yaml", controller_factory=factory,
+                                   on_tick=hook)
+    assert result.ok, result.reason
+    during = {m[1:] for m in modes if 3.05 <= m[0] < 3.95}
+    after = {m[1:] for m in modes if m[0] >= 4.05}
+    assert during == {(0, 0)} and after == {(1, 1)}
+    log = FlightLog(result.log_path)
+    switches = [m.data["detail"] for m in log.messages("/mission/event")
+                if m.data["event"] == "stabilisation"]
+    assert switches == ["rate mode", "angle mode"]
+    rates = [m.data for m in log.messages("/cf/setpoint") if m.data.get("rate_mode")]
+    assert rates and all(d["pitch_deg"] == 0.0 for d in rates)

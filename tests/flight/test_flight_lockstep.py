@@ -62,8 +62,8 @@ def _no_stamp(d: dict) -> dict:
 
 
 def test_same_seed_same_recording_apart_from_wall_clock_fields(tmp_path):
-    a, _ = fly_lockstep(tmp_path / "a", "hover.yaml", seed=3)
-    b, _ = fly_lockstep(tmp_path / "b", "hover.yaml", seed=3)
+    a, _ = fly_lockstep(tmp_path / "a", "perch_fixed.yaml", seed=3)
+    b, _ = fly_lockstep(tmp_path / "b", "perch_fixed.yaml", seed=3)
     la, lb = FlightLog(a.log_path), FlightLog(b.log_path)
     wall_clock = {"/gs/recorder", "/log", "/link/quality"}
     """Recorder self-reports, log lines and cflib's link statistics are wall-clock driven."""

@@ -14,17 +14,19 @@ LIMITS = EnvelopeLimits(max_tilt_free_deg=30.0, max_tilt_perch_deg=58.0)
 
 
 @settings(max_examples=400, deadline=None)
-@given(st.lists(st.tuples(ANY, ANY, ANY, ANY, st.sampled_from(["free", "perch", "ground"])),
-                min_size=1, max_size=30))
+@given(st.lists(st.tuples(ANY, ANY, ANY, ANY, st.sampled_from(["free", "perch", "ground"]),
+                          st.booleans()), min_size=1, max_size=30))
 def test_no_nan_or_out_of_range_setpoint_ever_leaves(commands):
     env = SafetyEnvelope(LIMITS)
-    for roll, pitch, yaw, thrust, phase in commands:
-        sp = env.apply(roll, pitch, yaw, thrust, phase, 0.01)
+    for roll, pitch, yaw, thrust, phase, rate_mode in commands:
+        sp = env.apply(roll, pitch, yaw, thrust, phase, 0.01, rate_mode)
         values = sp.as_tuple()
         assert all(math.isfinite(v) for v in values)
-        tilt = LIMITS.max_tilt_perch_deg if phase == "perch" else LIMITS.max_tilt_free_deg
-        assert abs(sp.roll_deg) <= max(tilt, LIMITS.max_tilt_perch_deg) + 1e-9
-        assert abs(sp.pitch_deg) <= max(tilt, LIMITS.max_tilt_perch_deg) + 1e-9
+        # angles never beyond the perch limit (the free limit is reached at the rate limit
+        # after a perch); body rates never beyond the rate limit
+        bound = LIMITS.max_body_rate_dps if sp.rate_mode else LIMITS.max_tilt_perch_deg
+        assert abs(sp.roll_deg) <= bound + 1e-9
+        assert abs(sp.pitch_deg) <= bound + 1e-9
         assert abs(sp.yawrate_dps) <= LIMITS.max_yaw_rate_dps
         assert isinstance(sp.thrust, int) and 0 <= sp.thrust <= LIMITS.thrust_max
 
