@@ -140,7 +140,7 @@ def test_rate_mode_commands_switch_the_firmware_mode_and_back(tmp_path):
         modes.append((round(t_s, 2), session.vehicle.modes.stab_mode_pitch,
                       session.vehicle.modes.stab_mode_roll))
 
-    result, session = fly_lockstep(tmp_path, "hover.yaml", controller_factory=factory,
+    result, _ = fly_lockstep(tmp_path, "hover.yaml", controller_factory=factory,
                                    on_tick=hook)
     assert result.ok, result.reason
     during = {m[1:] for m in modes if 3.05 <= m[0] < 3.95}
