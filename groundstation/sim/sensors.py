@@ -225,11 +225,32 @@ def _ranger_mm(distance_m: float, rng: random.Random) -> int:
     return round(reading_m * 1000.0)
 
 
-class ZRanger:
-    """Down-looking VL53L1x on the Flow deck v2 (doc 3.2), ray along -z_b.
+ZRANGER_CONE_HALF_RAD = math.radians(7.5)
+"""The part of the VL53L1x's 27° field of view whose nearest return wins (mm_tof.c's 7.5°)."""
 
-    Ray-cast rather than the EKF's cone model, so that a perched drone sees the floor
-    far behind it or the wall close by, as the real sensor does. Called at 40 Hz.
+
+def zranger_distance_m(x: float, z: float, R: Rotation, wall_x: float | None) -> float:
+    """True distance the down ranger reports: the floor by the cone model, the wall along
+    the axis ray, whichever is nearer (``math.inf``: nothing within reach)."""
+    if z < 0.0:
+        return 0.0
+    r22 = R[8]
+    floor = math.inf
+    if r22 > 0.0:
+        cone = math.acos(r22 if r22 < 1.0 else 1.0) - ZRANGER_CONE_HALF_RAD
+        floor = z / math.cos(cone) if cone > 0.0 else z
+    wall = raycast_m(x, 0.0, z, -R[2], -R[5], 1.0, wall_x)  # dz > 0: the wall only
+    return wall if wall < floor else floor
+
+
+class ZRanger:
+    """Down-looking VL53L1x on the Flow deck v2 (doc 3.2).
+
+    The floor reads as the firmware's cone model has it, z / cos(max(0, tilt − 7.5°)): the
+    sensor reports the nearest surface in its field of view, not the point on its axis, and
+    the EKF inverts exactly this, so a tilted vehicle (the perch: θ = 1 rad) keeps an
+    unbiased height. The wall is ray-cast along −z_b (nose-up near it, the ray meets the
+    wall first), and the nearer return wins. Called at 40 Hz.
     """
 
     __slots__ = ()
@@ -250,7 +271,7 @@ class ZRanger:
         """
         if dropout:
             return ZRANGER_NO_TARGET_MM
-        d = raycast_m(x, y, z, -R[2], -R[5], -R[8], wall_x)
+        d = zranger_distance_m(x, z, R, wall_x)
         if d > RANGE_MAX_M:
             return ZRANGER_NO_TARGET_MM
         reading_m = d + rng.gauss(0.0, range_noise_std_m(d))

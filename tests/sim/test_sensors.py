@@ -192,10 +192,13 @@ def test_zranger_reads_height_when_level():
     assert all(990 <= z <= 1010 for z in zs)
 
 
-def test_zranger_reads_the_slant_distance_when_tilted():
+def test_zranger_reads_the_nearest_floor_in_its_cone_when_tilted():
+    """The firmware's cone model (mm_tof.c), which the EKF inverts without bias."""
     rng = random.Random(8)
     z = ZRanger().measure(0.0, 0.0, 1.0, rot_roll(math.radians(30.0)), None, rng, False)
-    assert z == pytest.approx(1000.0 / math.cos(math.radians(30.0)), abs=10)
+    assert z == pytest.approx(1000.0 / math.cos(math.radians(30.0 - 7.5)), abs=10)
+    perched = ZRanger().measure(0.0, 0.0, 1.5, rot_pitch(1.0), 1.06, rng, False)
+    assert perched == pytest.approx(1500.0 / math.cos(1.0 - math.radians(7.5)), abs=15)
 
 
 def test_zranger_sees_the_wall_when_it_is_nearer_than_the_floor():

@@ -10,7 +10,7 @@ from cflib.utils.multiranger import Multiranger
 import groundstation.sim as gsim
 from groundstation.sim import registry
 from groundstation.sim.firmware import supervisor as sv
-from tests.conftest import connected, unique_uri
+from tests.conftest import connected, set_param_sync, unique_uri
 
 PERCH_PITCH_RAD = 1.0
 
@@ -97,7 +97,9 @@ def test_perch_beyond_60_degrees_trips_the_tumble_check():
 def _fly_in_and_perch(friction: str) -> list:
     """Paper drone: HL hover 20 cm off the wall, hand over to RPYT (a zero-thrust packet
     unlocks it, as on the real firmware), ramp the pitch to 1 rad in 0.4 s while raising
-    the thrust to hold height, and keep pressing."""
+    the thrust to hold height; on contact switch roll and pitch to rate mode and press with
+    a bounded pitch-rate correction (an angle command against a stuck airframe winds up the
+    firmware's attitude integrators until the motors saturate and the stick breaks)."""
     uri = unique_uri(
         f"speed=lockstep&seed=3&profile=paper&wall_x=1.05&friction={friction}&x=0.85"
     )
@@ -110,10 +112,19 @@ def _fly_in_and_perch(friction: str) -> list:
         v.advance(0.01)
         hover = v.profile.hover_thrust_cmd
         states = []
+        rate_mode = False
         for i in range(400):
-            k = min(1.0, (i + 1) / 40)
-            thrust = min(60000, int(hover / max(0.3, math.cos(k * PERCH_PITCH_RAD))))
-            cf.commander.send_setpoint(0, math.degrees(k * PERCH_PITCH_RAD), 0, thrust)
+            if not rate_mode and states and states[-1].wall_contact:
+                set_param_sync(scf, "flightmode.stabModeRoll", 0)
+                set_param_sync(scf, "flightmode.stabModePitch", 0)
+                rate_mode = True
+            if rate_mode:
+                q = max(-60.0, min(60.0, math.degrees(6.0 * (PERCH_PITCH_RAD - v.est.pitch))))
+                cf.commander.send_setpoint(0, q, 0, 60000)
+            else:
+                k = min(1.0, (i + 1) / 40)
+                thrust = min(60000, int(hover / max(0.3, math.cos(k * PERCH_PITCH_RAD))))
+                cf.commander.send_setpoint(0, math.degrees(k * PERCH_PITCH_RAD), 0, thrust)
             v.advance(0.01)
             states.append(v.truth())
     registry.remove(uri)
