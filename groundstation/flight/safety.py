@@ -225,6 +225,10 @@ class FailsafeMonitor:
             fence = self.mission.safety.geofence
             # the estimate reads a few cm below a floor-level bound while landed
             lifted = (p[0], p[1], p[2] + FLOOR_MARGIN_M if p[2] < fence.z_m[0] else p[2])
+            if phase == "perch":
+                # on the wall the flow is blind (tilt > 45°) and x, y drift in the estimate
+                # while the wall holds them: only the height is checked
+                lifted = (fence.x_m[0], fence.y_m[0], lifted[2])
             if not fence.contains(lifted):
                 found["geofence"] = "outside the geofence at ({:.2f}, {:.2f}, {:.2f}) m".format(*p)
             roll, pitch = float(tel.rpy_rad[0]), float(tel.rpy_rad[1])

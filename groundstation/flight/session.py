@@ -71,6 +71,9 @@ LINK_STATS_PERIOD_S = 1.0
 TRIGGER_WINDOW_NS = 8_000_000
 """Real time: the loop waits up to this long before a deadline for the state sample; the phase
 lock keeps arrivals mid-window, so ±4 ms of radio and scheduling jitter still catch the tick."""
+REANCHOR_SETTLE_S = 0.5
+"""After the wall the position stays pinned this long while the flow deck's velocity
+settles (the onboard estimate's drifted velocity is corrected in a few frames)."""
 MODE_SWITCH_TIMEOUT_S = 0.2
 """Longest wait for the Crazyflie to confirm a stabilisation-mode switch."""
 PHASE_STEP_NS = 20_000
@@ -218,6 +221,10 @@ class FlightSession:
         self._ui_lost = False
         self._blind_since_s: float | None = None
         self._armed = False
+        self._pos_corr = np.zeros(3)
+        """Added to the estimated position after the wall (see :meth:`_reanchor`)."""
+        self._on_wall = False
+        self._wall_left_s: float | None = None
         self._rate_mode = False
         """What the Crazyflie's roll/pitch stabilisation is in: False angle, True rate."""
         self._last_out: ExecutorOutput | None = None
@@ -630,7 +637,7 @@ class FlightSession:
         assert self.store is not None and self.executor is not None and self.cf is not None
         snap = self.store.snapshot()
         age_ms = snap.age_of_ms("stateEstimate.x")
-        m = measure(snap, t_s)
+        m = self._reanchor(measure(snap, t_s))
         phase = self.executor.phase
         ui_age = None
         if self.options.ui_heartbeat:
@@ -668,6 +675,8 @@ class FlightSession:
         force = blind or self._held
         sent = False
         sent_ns = 0
+        if self.estopped:  # the e-stop thread fired during this tick: nothing more leaves
+            return None, age_ms, 0
         if self.transmitter.should_send(sp, t_s, force):
             self.cf.commander.send_setpoint(*sp.as_tuple())
             sent_ns = self.clock.now_ns()
@@ -687,6 +696,40 @@ class FlightSession:
         self.trace.add(t_s, m, out, sp, self.executor.detector, self._truth())
         self._publish(t_s, m, out, sp, snap, age_ms)
         return (sp if sent else None), age_ms, sent_ns
+
+    def _reanchor(self, m: Measured) -> Measured:
+        """On the wall the flow deck is blind (tilt > 45°) and the onboard x, y estimate
+        drifts by decimetres while the wall holds the vehicle where it touched. From the
+        touch until it has left the wall (and ``REANCHOR_SETTLE_S`` more) the position is
+        pinned there (the correction follows the drift); afterwards the last correction
+        stays applied, so the release, the
+        landing and the geofence work from where the vehicle really is. z (the down ranger)
+        needs none."""
+        ex = self.executor
+        out = self._last_out
+        stage = out.reference.stage if out is not None else ""
+        if stage in ("contact-pitch", "contact-hold", "wall-leave"):
+            self._wall_left_s = None
+        elif self._on_wall and self._wall_left_s is None:
+            self._wall_left_s = m.telemetry.t_s if m.telemetry is not None else 0.0
+        settling = (self._wall_left_s is not None and m.telemetry is not None
+                    and m.telemetry.t_s - self._wall_left_s < REANCHOR_SETTLE_S)
+        on_wall = ((stage in ("contact-pitch", "contact-hold", "wall-leave") or settling)
+                   and ex is not None and getattr(ex, "touch_x_m", None) is not None)
+        if on_wall and m.finite and m.complete:
+            assert ex is not None
+            corr = np.array([ex.touch_x_m - m.pos_m[0], ex.touch_y_m - m.pos_m[1], 0.0])
+            if not self._on_wall:
+                self._on_wall = True
+            self._pos_corr = corr
+        elif self._on_wall:
+            self._on_wall = False
+            self._wall_left_s = None
+            c = self._pos_corr
+            self._record("/mission/event", {
+                "event": "reanchor", "phase": out.reference.phase if out else "",
+                "detail": f"off the wall: estimate corrected by ({c[0]:+.3f}, {c[1]:+.3f}) m"})
+        return m.shifted(self._pos_corr, still_xy=self._on_wall)
 
     def _control(self, ctl: Controller, m: Measured, out: ExecutorOutput, t_s: float,
                  dt_s: float, contact: bool) -> Command:

@@ -9,7 +9,7 @@ here, through :mod:`groundstation.link.conventions`, once.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -52,6 +52,20 @@ class Measured:
     """False if any state variable is NaN/inf (the NaN failsafe keys on it)."""
     complete: bool
     """False until every state variable has arrived at least once."""
+
+    def shifted(self, correction_m: np.ndarray, still_xy: bool = False) -> Measured:
+        """The same view with ``correction_m`` added to the position (and, ``still_xy``,
+        no horizontal velocity): the flight's re-anchoring after the wall."""
+        if not correction_m.any() and not still_xy:
+            return self
+        pos = self.pos_m + correction_m
+        vel = self.vel_mps.copy()
+        if still_xy:
+            vel[0:2] = 0.0
+        tel = self.telemetry
+        if tel is not None:
+            tel = replace(tel, pos_m=pos, vel_mps=vel)
+        return replace(self, telemetry=tel, pos_m=pos, vel_mps=vel)
 
     def vehicle_state(self, t_s: float, contact: bool) -> VehicleState:
         front = self.telemetry.front_range_m if self.telemetry is not None else None

@@ -86,7 +86,8 @@ def _rows(trace: FlightTrace, index: int) -> np.ndarray:
 
 
 def _step_criteria(mission: Mission, trace: FlightTrace, i: int,
-                   perch_hold: dict[int, float]) -> dict[str, Any]:
+                   perch_hold: dict[int, float], touch_y_m: float | None = None
+                   ) -> dict[str, Any]:
     step = mission.steps[i]
     rows = _rows(trace, i)
     if rows.size == 0:
@@ -112,8 +113,12 @@ def _step_criteria(mission: Mission, trace: FlightTrace, i: int,
             crit["theta"] = _crit(th_err < PERCH_THETA_TOL_RAD, th_err, PERCH_THETA_TOL_RAD, "rad")
             target = _perch_target(mission, i)
             if target is not None:
-                yz = np.asarray(trace.pos)[sel][:, 1:3]
-                err = float(np.max(np.hypot(yz[:, 0] - target[0], yz[:, 1] - target[1])))
+                # z: the height estimate while perched (the down ranger, unbiased at tilt);
+                # y: where it touched: the wall holds y from then on, while the estimate's
+                # y drifts (the flow deck is blind beyond 45° of tilt)
+                z = np.asarray(trace.pos)[sel][:, 2]
+                y = touch_y_m if touch_y_m is not None else float(np.asarray(trace.pos)[sel][0, 1])
+                err = float(np.max(np.hypot(y - target[0], z - target[1])))
                 crit["position_yz"] = _crit(err <= PERCH_TARGET_TOL_M, err, PERCH_TARGET_TOL_M,
                                             "m")
     elif step.kind == "land":
@@ -254,7 +259,8 @@ def summarise(mission: Mission, trace: FlightTrace, events: list[dict[str, Any]]
             steps.append(StepReport(i, step.name, step.kind, "not reached"))
             continue
         steps.append(StepReport(i, step.name, step.kind, o["outcome"], o["start_s"], o["end_s"],
-                                _step_criteria(mission, trace, i, holds)))
+                                _step_criteria(mission, trace, i, holds,
+                                               getattr(executor, "touch_y_m", None))))
     pos = np.asarray(trace.pos) if trace.pos else np.zeros((0, 3))
     ref = np.asarray(trace.ref) if trace.ref else np.zeros((0, 3))
     free = np.asarray([ph == "free" for ph in trace.phase], dtype=bool)
