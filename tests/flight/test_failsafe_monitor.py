@@ -1,0 +1,68 @@
+"""The failsafe monitor's rules on their own (pure: a mission, a measurement, a time)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from groundstation.flight.safety import FailsafeMonitor
+from groundstation.flight.state import Measured
+from groundstation.mission import loader
+from groundstation.mission.detection import Telemetry
+from tests.flight.conftest import MISSIONS
+
+MISSION = loader.load(MISSIONS / "perch_fixed.yaml")
+
+
+def _measured(pos, rpy=(0.0, 0.0, 0.0), battery=4.0, finite=True):
+    pos = np.asarray(pos, dtype=float)
+    tel = Telemetry(0.0, pos, np.zeros(3), np.asarray(rpy), None, None, battery)
+    return Measured(tel if finite else None, pos, np.zeros(3), np.asarray(rpy), np.zeros(3),
+                    finite, True)
+
+
+def test_outside_the_geofence_in_free_flight_lands():
+    mon = FailsafeMonitor(MISSION)
+    [fs] = mon.check(1.0, "free", _measured((2.0, 0.0, 1.0)), 0.0, None, True)
+    assert (fs.cause, fs.policy) == ("geofence", "land")
+
+
+def test_on_the_wall_only_the_height_is_fenced():
+    """The flow deck is blind at the perch's tilt: x and y drift in the estimate there."""
+    mon = FailsafeMonitor(MISSION)
+    assert mon.check(1.0, "perch", _measured((2.0, 3.0, 1.5)), 0.0, None, True) == []
+    [fs] = mon.check(1.1, "perch", _measured((1.0, 0.5, 3.0)), 0.0, None, True)
+    assert fs.cause == "geofence"
+
+
+def test_a_cause_fires_once_until_it_clears():
+    mon = FailsafeMonitor(MISSION)
+    assert len(mon.check(1.0, "free", _measured((0, 0, 1)), 0.5, None, True)) == 1
+    assert mon.check(1.01, "free", _measured((0, 0, 1)), 0.5, None, True) == []
+    assert mon.check(1.02, "free", _measured((0, 0, 1)), 0.0, None, True) == []  # cleared
+    assert len(mon.check(1.03, "free", _measured((0, 0, 1)), 0.5, None, True)) == 1
+
+
+def test_the_link_loss_policy_follows_the_phase():
+    policies = {}
+    for phase in ("ground", "free", "perch"):
+        [fs] = FailsafeMonitor(MISSION).check(1.0, phase, _measured((0, 0, 1)), 0.2, None,
+                                              True)
+        policies[phase] = fs.policy
+    assert policies == {"ground": "cut", "free": "land", "perch": "hold"}
+
+
+def test_a_tumble_cuts_after_300_ms():
+    mon = FailsafeMonitor(MISSION)
+    tilted = _measured((0, 0, 1), rpy=(0.0, 1.4, 0.0))
+    assert mon.check(1.0, "perch", tilted, 0.0, None, True) == []
+    assert mon.check(1.2, "perch", tilted, 0.0, None, True) == []
+    [fs] = mon.check(1.31, "perch", tilted, 0.0, None, True)
+    assert (fs.cause, fs.policy) == ("tumble", "cut")
+
+
+def test_repeated_overruns_land():
+    mon = FailsafeMonitor(MISSION)
+    for k in range(10):
+        mon.note_overrun(1.0 + 0.05 * k)
+    [fs] = mon.check(1.5, "free", _measured((0, 0, 1)), 0.0, None, True)
+    assert (fs.cause, fs.policy) == ("overruns", "land")
