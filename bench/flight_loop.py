@@ -51,6 +51,9 @@ def run(seconds: float, pacing: str, log_dir: str) -> dict[str, float]:
         "host_p50": float(np.percentile(host, 50)), "host_p99": float(np.percentile(host, 99)),
         "pps": float(result.link.get("downlink_packets_per_s", 0.0)),
         "dropped": float(result.loop.get("nan_guards", 0)),
+        "spikes": [(round((x.scheduled_ns - t[0].scheduled_ns) / 1e9, 2),
+                    round((x.start_ns - x.scheduled_ns) / 1e6, 1))
+                   for x in t if x.start_ns - x.scheduled_ns > 5_000_000],
     }
 
 
@@ -71,6 +74,7 @@ def main() -> int:
     print(f"ratio naive/ours: lateness p99 {naive['late_p99'] / max(ours['late_p99'], 1e-6):.0f}×,"
           f" host latency p99 {naive['host_p99'] / max(ours['host_p99'], 1e-6):.1f}×")
     print(f"downlink packets/s of the packed log blocks: {ours['pps']:.0f} (target ≤ 400)")
+    print(f"ticks more than 5 ms late (flight time s, ms): {ours['spikes'] or 'none'}")
     print(f"missions completed: ours {bool(ours['ok'])}, naive {bool(naive['ok'])}")
     return 0
 

@@ -46,6 +46,7 @@ FLAG_PERCH_WINDOW = "perch_window"
 FLAG_PERCH_INFEASIBLE = "perch_infeasible"
 FLAG_CONTACT_FREEZE = "contact_freeze"
 FLAG_COS_FLOOR = "cos_tilt_floor"
+FLAG_NO_NOSE_UP = "no_nose_up"
 
 
 @runtime_checkable

@@ -16,7 +16,11 @@ Layout of the section (all keys optional)::
     yaw: {kp, max_rate_dps}
     perch: {ramp_s, ramp_shape, mu, max_tilt_deg, contact_standoff_m, use_front_range,
             friction_window, window_margin, min_cos_tilt, share_from_rad, share_full_rad,
-            adapt_unactuated, pitch_up_full_thrust, pitch_up_lead_rad,
+            adapt_unactuated, pitch_up_full_thrust, pitch_up_lead_rad, rate_k_early,
+            rate_theta_early_rad, rate_k, rate_torque_max, rate_torque_margin,
+            fw_pitch_rate_kp, fw_pitch_rate_ki, fw_pitch_rate_ilimit, rate_error_max_dps,
+            hold_law, hold_torque_kp, hold_torque_kd, hold_k, hold_rate_max_dps,
+            hold_thrust, leave_thrust_k,
             channels: {theta: {...}, z: {...}, x: {...}}}
     pid: {pos_xy_kp, ..., anti_windup}
     attitude: {max_torque_rp_nm, max_torque_yaw_nm, yaw_torque_per_thrust_m,
@@ -187,6 +191,73 @@ class PerchConfig:
     pitch_up_lead_rad: float = _f(
         0.15, "lag of the pitch behind the perch target that counts as pitching up, rad",
         gt=0.0,
+    )
+    # -- the in-contact pitch-up and hold in the firmware's rate mode (Reference.stage
+    #    contact-pitch / contact-hold): touch level, pivot about the bumper tip, hold
+    rate_k_early: float = _f(
+        0.95,
+        "contact-pitch: thrust = k·W/cos θ with this k while θ < rate_theta_early_rad (W the "
+        "weight the free flight carried): below the weight the tip slips down 1-4 cm, and "
+        "the kinetic friction's nose-up moment lets the pivot start (0.97 stalls)",
+        gt=0.0, le=1.5,
+    )
+    rate_theta_early_rad: float = _f(
+        0.1, "contact-pitch: pitch below which rate_k_early applies, rad", ge=0.0
+    )
+    rate_k: float = _f(
+        1.2, "contact-pitch: thrust factor k above rate_theta_early_rad (in effect the cap)",
+        gt=0.0, le=3.0,
+    )
+    rate_torque_max: float = _f(
+        20000.0,
+        "contact-pitch: target output of the firmware's pitch-rate PID (its int16 torque "
+        "units), also kept ≤ 2·(65535 − thrust) − rate_torque_margin so that the mixer "
+        "never lowers the collective", gt=0.0, le=32767.0,
+    )
+    rate_torque_margin: float = _f(
+        1000.0, "contact-pitch: margin below the mixer's headroom, torque units", ge=0.0
+    )
+    fw_pitch_rate_kp: float = _f(
+        250.0, "the firmware's pitch rate PID kp (pid_attitude.c default PID_PITCH_RATE_KP)",
+        gt=0.0,
+    )
+    fw_pitch_rate_ki: float = _f(
+        500.0, "the firmware's pitch rate PID ki (default PID_PITCH_RATE_KI)", ge=0.0
+    )
+    fw_pitch_rate_ilimit: float = _f(
+        33.3, "the firmware's pitch rate integral limit (default PID_PITCH_RATE_INTEGRATION_LIMIT)",
+        ge=0.0,
+    )
+    rate_error_max_dps: float = _f(
+        200.0, "contact-pitch: largest commanded rate error (rate − gyro), deg/s", gt=0.0
+    )
+    hold_law: str = _f(
+        "rate",
+        "contact-hold law: rate (pitch rate = hold_k·error, the proven one) | torque (PD torque "
+        "target; experimental: overshot to 1.27 rad and broke loose on seed 0)",
+        choices=("torque", "rate"),
+    )
+    hold_torque_kp: float = _f(
+        2000.0, "contact-hold torque law: firmware torque units per degree of pitch error",
+        ge=0.0,
+    )
+    hold_torque_kd: float = _f(
+        250.0, "contact-hold torque law: torque units per deg/s of pitch rate", ge=0.0
+    )
+    hold_k: float = _f(
+        6.0, "contact-hold: pitch rate = hold_k·(θ_d − θ), 1/s", gt=0.0
+    )
+    hold_rate_max_dps: float = _f(60.0, "contact-hold: pitch-rate limit, deg/s", gt=0.0)
+    hold_thrust: int = _f(
+        59000,
+        "contact-hold: collective command (16-bit); friction carries the rest of the weight "
+        "and rate mode has nothing to wind up against the stuck airframe (below the 60000 "
+        "cap: physics doc §4.4 wants the perch below it)", ge=1000, le=60000,
+    )
+    leave_thrust_k: float = _f(
+        1.0,
+        "wall-leave (angle mode, pitching back on the wall): thrust = k·W/cos θ, open loop "
+        "in z (the height estimate is off by decimetres in wall contact)", gt=0.0, le=1.5,
     )
     channels: dict[str, ChannelConfig] = field(default_factory=dict)
 

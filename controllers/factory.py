@@ -8,6 +8,7 @@ so their limits are identical and a phase switch does not make the angles jump.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -39,20 +40,44 @@ class PhasedController:
         self.perch = perch
         self.stage = stage
         self._active: TranslationalController | PerchController = free
+        self.weight_n: float | None = None
+        """The weight the free-flight thrust carried, U1·cos φ·cos θ low-passed over
+        ``WEIGHT_TAU_S`` (None before the first free command): the perch's weight. One
+        command's value would carry the transient of the touch, and the in-contact pitch-up
+        is sensitive to a 2 % thrust error."""
+
+    WEIGHT_TAU_S = 1.0
 
     def reset(self) -> None:
         self.free.reset_channels()
         self.perch.reset_channels()
         self.stage.reset()
         self._active = self.free
+        self.weight_n = None
 
     def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
         ctrl = self.perch if reference.phase == "perch" else self.free
         if ctrl is not self._active:
             if ctrl is self.perch:
-                self.perch.enter()
+                self.perch.enter(self.weight_n)
             self._active = ctrl
-        return ctrl.update(state, reference, dt_s)
+        cmd = ctrl.update(state, reference, dt_s)
+        if ctrl is self.free:
+            self._note_weight(dt_s)
+        return cmd
+
+    def _note_weight(self, dt_s: float) -> None:
+        st = self.stage
+        if st.last_phi is None or st.last_theta is None:
+            return
+        w = st.last_u1 * math.cos(st.last_phi) * math.cos(st.last_theta)
+        if not math.isfinite(w):
+            return
+        if self.weight_n is None or not math.isfinite(dt_s) or dt_s < 0.0:
+            self.weight_n = w
+            return
+        a = min(1.0, dt_s / self.WEIGHT_TAU_S)
+        self.weight_n += a * (w - self.weight_n)
 
     def internals(self) -> dict[str, Any]:
         inner = self._active.internals()

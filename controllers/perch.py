@@ -19,6 +19,32 @@ What the RPYT link can actuate decides how each is used:
   is frozen in contact, and out of contact unless ``perch.adapt_unactuated`` (a weight law fed
   by an error nothing acts on only winds up).
 
+**Touch, then pitch, in rate mode** (``Reference.stage``; the executor decides the stages):
+
+- ``contact-pitch``: the bumper tip is on the wall, level. The vehicle pivots about the tip;
+  in angle mode the wall's moment eats the int16-saturated rate loop (≈ 0.004 N m) and the
+  pitch stalls at ≈ 0.18 rad. So the command is a *rate-mode* one (``Command.rate_mode``)
+  that makes the firmware's pitch-rate PID output a chosen torque U: the host keeps a copy
+  Î of the firmware's rate integrator and commands q_cmd = gyro_y + e with
+  e = clip((U − ki·Î)/kp, ±rate_error_max_dps), Î += e·dt (clamped ±ilimit), kp/ki/ilimit
+  the firmware defaults. U = min(rate_torque_max, 2·(65535 − thrust) − margin), so the mixer
+  never lowers the collective. Thrust = min(cap, k·W/cos θ): k = ``rate_k_early`` (< 1, the
+  tip slips down a little and the kinetic friction's moment is nose-up, which beats the wall's
+  resistance) while θ < ``rate_theta_early_rad``, ``rate_k`` (the cap, in effect) after:
+  pivoting from level to 1 rad lifts the CoM ≈ 6 cm. Roll and yaw rates 0.
+- ``contact-hold``: rate mode, roll and yaw rates 0, thrust ``hold_thrust`` (friction
+  carries the rest). ``hold_law: rate`` (default): pitch rate = clip(hold_k·(θ_d − θ),
+  ±hold_rate_max_dps), which the firmware's rate PID turns into a PID on θ (its integral
+  gives a slow, ≈ 1.4 s, lightly damped oscillation that settles within ≈ 0.05 rad in a few
+  seconds). ``hold_law: torque`` (experimental): the same torque targeting as the pitch-up
+  with U = clip(hold_torque_kp·(θ_d − θ)° − hold_torque_kd·q°/s), a PD without integral.
+- ``wall-leave``: angle mode again, pitching back to level on the wall with thrust
+  ``leave_thrust_k``·W/cos θ (open loop in z: the height estimate is off by decimetres while
+  the down ranger looks at the wall).
+
+W is the weight the free flight carried (:meth:`enter`). The height estimate is never used in
+these stages.
+
 Roll is commanded level and yaw held by the shared yaw law. All commands go through the same
 output stage as free flight (rate limit, thrust cap), with the perch tilt limit (58°, below the
 firmware's 60° tumble rule).
@@ -33,6 +59,7 @@ from typing import Any
 from controllers.base import (
     FLAG_CONTACT_FREEZE,
     FLAG_COS_FLOOR,
+    FLAG_NONFINITE,
     FLAG_PERCH_INFEASIBLE,
     FLAG_PERCH_WINDOW,
     OutputStage,
@@ -42,6 +69,9 @@ from controllers.base import (
 from controllers.config import ControllerConfig, as_config
 from controllers.feedback_linearization import ChannelLaw
 from controllers.types import Command, Reference, VehicleModel, VehicleState
+
+FLAG_RATE_MODE = "rate_mode"
+"""The command is a rate-mode one (``Command.rate_mode``): roll/pitch are body rates."""
 
 _cos = math.cos
 _sin = math.sin
@@ -194,16 +224,32 @@ class PerchController:
         self.u_xp_n = 0.0
         self.window_n = (0.0, math.inf)
         self._w_n = self.model.hover_thrust_n
+        self._rate_active = False
+        self.i_hat = 0.0
+        """Host copy of the firmware's pitch-rate integrator (contact-pitch), deg."""
+        self.rate_torque = 0.0
+        """The pitch-rate PID output targeted (firmware torque units), 0 outside contact-pitch."""
 
     def reset(self) -> None:
         self.reset_channels()
         self.stage.reset()
 
-    def enter(self) -> None:
+    def enter(self, carried_weight_n: float | None = None) -> None:
         """Forget the ramp: the next tick starts a new pitch-up from where the vehicle is,
-        and take the weight the free-flight law was holding as this phase's weight."""
+        and take the weight the free-flight law was holding as this phase's weight
+        (``carried_weight_n``, e.g. a filtered one, if given; else the last command's)."""
         self.ramp.active = False
-        self._w_n = self._carried_weight_n()
+        self._rate_active = False
+        w = self._carried_weight_n()
+        if carried_weight_n is not None and _isfinite(carried_weight_n):
+            st = self.stage
+            w = min(max(carried_weight_n, self._m * self._g), 0.98 * st.u1_max)
+        self._w_n = w
+
+    @property
+    def weight_n(self) -> float:
+        """The weight this phase carries (N): what :meth:`enter` took."""
+        return self._w_n
 
     def _carried_weight_n(self) -> float:
         """The weight the vehicle really has, as the free-flight thrust just before the
@@ -222,6 +268,9 @@ class PerchController:
     def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
         stage = self.stage
         pc = self.perch
+        if reference.stage in ("contact-pitch", "contact-hold"):
+            return self._rate_mode(state, reference, dt_s)
+        self._rate_active = False
         if not inputs_finite(state, reference, dt_s):
             return self._safe(dt_s)
         p = state.pos_m.tolist()
@@ -304,6 +353,12 @@ class PerchController:
                 # unreliable while pitching fast, so the z law is not trusted here.
                 u1 = hi
 
+        if reference.stage == "wall-leave":
+            # pitching back on the wall: the height estimate is off (the down ranger sees the
+            # wall), so the thrust carries the weight open loop, within the envelope
+            u1 = pc.leave_thrust_k * m_eff * self._g / max(cc, pc.min_cos_tilt)
+            lo, hi = stage.u1_min, stage.u1_max
+
         # x_p: recorded; the wall governs x
         x_target = rp[0]
         r = state.front_range_m
@@ -327,6 +382,72 @@ class PerchController:
         self.phi_d_rad = stage.last_phi
         self.theta_d_rad = stage.last_theta
         return cmd
+
+    def _rate_mode(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
+        """``contact-pitch`` / ``contact-hold``: a rate-mode command (see the module doc)."""
+        pc = self.perch
+        stage = self.stage
+        roll, pitch, _ = state.rpy_rad.tolist()
+        q_dps = math.degrees(float(state.rates_radps[1]))
+        flags = [FLAG_RATE_MODE, FLAG_CONTACT_FREEZE]
+        if not self._rate_active:
+            self._rate_active = True
+            self.i_hat = 0.0
+        ok = _isfinite(pitch) and _isfinite(roll) and _isfinite(dt_s) and dt_s >= 0.0
+        if not _isfinite(q_dps):
+            q_dps = 0.0
+        theta_d = reference.theta_d_rad if _isfinite(reference.theta_d_rad) else pitch
+        if not ok:
+            # unusable state on the wall: no rate, keep pressing (levelling drops the vehicle)
+            flags.append(FLAG_NONFINITE)
+            q_cmd = 0.0
+            thrust = int(stage.last_thrust)
+        elif reference.stage == "contact-pitch":
+            th = max(0.0, pitch)
+            k = pc.rate_k_early if th < pc.rate_theta_early_rad else pc.rate_k
+            thrust = self.model.thrust_cmd(k * self._w_n / max(0.4, _cos(th)))
+            u = min(pc.rate_torque_max, 2.0 * (65535 - thrust) - pc.rate_torque_margin)
+            q_cmd = q_dps + self._torque_error(u, dt_s)
+            self.rate_torque = u
+        elif pc.hold_law == "torque":
+            thrust = min(int(pc.hold_thrust), self.model.thrust_cap_cmd)
+            u_max = min(pc.rate_torque_max, 2.0 * (65535 - thrust) - pc.rate_torque_margin)
+            u = pc.hold_torque_kp * math.degrees(theta_d - pitch) - pc.hold_torque_kd * q_dps
+            u = u_max if u > u_max else (-u_max if u < -u_max else u)
+            q_cmd = q_dps + self._torque_error(u, dt_s)
+            self.rate_torque = u
+        else:
+            lim = pc.hold_rate_max_dps
+            q_cmd = min(lim, max(-lim, pc.hold_k * math.degrees(theta_d - pitch)))
+            thrust = min(int(pc.hold_thrust), self.model.thrust_cap_cmd)
+            self.i_hat = 0.0
+            self.rate_torque = 0.0
+        # the angle-mode stages that follow start from where the vehicle is
+        stage.last_phi = roll if _isfinite(roll) else 0.0
+        stage.last_theta = pitch if _isfinite(pitch) else 0.0
+        stage.last_thrust = thrust
+        stage.last_u1 = self.model.u1_from_cmd(thrust)
+        stage.rate_limited = False
+        stage.thrust_saturated = False
+        self.ramp.active = False
+        self.u1_n = stage.last_u1
+        self.phi_d_rad = 0.0
+        self.theta_d_rad = theta_d
+        for ch in (self.theta, self.z, self.x):
+            ch.adapt(dt_s if _isfinite(dt_s) and dt_s >= 0.0 else 0.0, freeze=True)
+        return Command(0.0, q_cmd, 0.0, int(thrust), frozenset(flags), rate_mode=True)
+
+    def _torque_error(self, u: float, dt_s: float) -> float:
+        """The rate error e (deg/s) that makes the firmware's pitch-rate PID output ``u``:
+        u = kp·e + ki·I with I its integrator, of which :attr:`i_hat` is the host's copy
+        (I += e·dt, clamped to ±ilimit like the firmware's)."""
+        pc = self.perch
+        e = (u - pc.fw_pitch_rate_ki * self.i_hat) / pc.fw_pitch_rate_kp
+        e_max = pc.rate_error_max_dps
+        e = e_max if e > e_max else (-e_max if e < -e_max else e)
+        lim = pc.fw_pitch_rate_ilimit
+        self.i_hat = min(lim, max(-lim, self.i_hat + e * dt_s))
+        return e
 
     def _safe(self, dt_s: float) -> Command:
         cmd = self.stage.safe(hold=True)

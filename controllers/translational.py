@@ -29,6 +29,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from controllers.base import (
+    FLAG_NO_NOSE_UP,
     FLAG_THRUST_MIN,
     FLAG_TILT,
     OutputStage,
@@ -44,6 +45,10 @@ _asin = math.asin
 _atan2 = math.atan2
 _cos = math.cos
 _sin = math.sin
+_isfinite = math.isfinite
+_HALF_PI = 0.5 * math.pi
+NOSE_UP_RAY_MARGIN = 0.6
+"""Fraction of atan(wall distance / height) a nose-up pitch may use near a wall."""
 
 
 class TranslationalController:
@@ -125,11 +130,26 @@ class TranslationalController:
         sy = _sin(yaw)
         phi = _asin(max(-1.0, min(1.0, (ux * sy - uy * cy) / n)))
         theta = _atan2(ux * cy + uy * sy, az)
+        # Near a wall a nose-up pitch turns the down ranger's ray (−z_b) onto the wall, which
+        # then reads as the floor and wrecks the height estimate: keep the ray on the floor,
+        # |θ| < atan(wall distance / height) with a margin; closing in, never nose-up at all.
+        theta_min = -_HALF_PI
+        if reference.stage == "close-in":
+            theta_min = 0.0
+        else:
+            r = state.front_range_m
+            if r is not None and _isfinite(r) and r > 0.0 and p[2] > 0.05:
+                ahead = r * _cos(state.rpy_rad[1])
+                theta_min = -NOSE_UP_RAY_MARGIN * _atan2(ahead, p[2])
+        no_nose_up = theta < theta_min
+        if no_nose_up:
+            theta = theta_min
+            flags.append(FLAG_NO_NOSE_UP)
         yaw_rate = stage.yaw_rate(yaw, reference, flags)
         cmd = stage.emit(phi, theta, yaw_rate, self._m * n, dt_s, flags)
 
         thrust_sat = z_sat or stage.thrust_saturated
-        xy_sat = tilt_limited or stage.rate_limited or stage.thrust_saturated
+        xy_sat = tilt_limited or no_nose_up or stage.rate_limited or stage.thrust_saturated
         self.x.adapt(dt_s, saturated=xy_sat)
         self.y.adapt(dt_s, saturated=xy_sat)
         self.z.adapt(dt_s, saturated=thrust_sat)

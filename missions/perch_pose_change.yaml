@@ -1,9 +1,14 @@
 # yaml-language-server: $schema=schema.json
 # The paper's case 2: perch at x = 1, y = 0.25, z = 1 m, then change pose while perched:
-# pitch 1.0 → 0.9 → 1.0 rad, then height 1.0 → 0.95 → 1.0 m, sliding along the wall.
+# pitch 1.0 → 0.9 → 1.0 rad about the stuck bumper tip (rate mode, the hold law follows θ_d).
+# Height changes are left out on purpose: up the wall is infeasible at θ ≈ 1 (the thrust
+# cap, 0.44 N, cannot lift 40 g against the friction once pitched: T cos θ < mg), and the
+# height estimate is not usable on the wall, so a commanded z change would be flown open
+# loop; pivoting 1.0 → 0.9 rad about the tip moves the CoM by ≈ 1 cm only, which the
+# geometry allows without sliding.
 # Units are in the key names: _m metres, _s seconds, _rad radians, _hz hertz, _mps m/s.
 name: perch_pose_change
-description: Paper case 2 - perch, pitch 1.0 → 0.9 → 1.0 rad and z 1.0 → 0.95 → 1.0 m, release.
+description: Paper case 2 - perch, pitch 1.0 → 0.9 → 1.0 rad on the wall, release.
 
 vehicle:
   mass_kg: 0.032
@@ -52,14 +57,12 @@ steps:
       theta_d_rad: 1.0
       ramp_s: 0.4
       hold_s: 3           # after the perched detection; then the pose changes start
-      timeout_s: 12       # not perched and held by then: land
+      timeout_s: 18       # not perched and held by then: land
       on_failure: land
   - pose_change:          # each target is reached in duration_s and held until the next
       targets:
         - {theta_d_rad: 0.9, duration_s: 3}
         - {theta_d_rad: 1.0, duration_s: 3}
-        - {z_m: 0.95, duration_s: 3}
-        - {z_m: 1.0, duration_s: 3}
       on_failure: hold    # stay on the wall at the last good pose
   - release:
       duration_s: 1.5

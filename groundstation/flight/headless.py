@@ -52,7 +52,9 @@ def format_summary(r: FlightResult) -> str:
                      + (f", position error {r.perch_position_error_m * 100:.1f} cm"
                         if r.perch_position_error_m is not None else ""))
     t = r.truth
-    if t:
+    if t and not t.get("reached", True):
+        lines.append("  simulator truth (physics doc §4.4): the perch phase was never reached")
+    elif t:
         lines.append(
             "  simulator truth (physics doc §4.4): "
             f"{'perched' if t.get('perched') else 'NOT perched'}"

@@ -21,6 +21,7 @@ starts it there), or in a script's own process for scripts and lockstep tests. I
 
 from __future__ import annotations
 
+import gc
 import logging
 import math
 import os
@@ -448,6 +449,11 @@ class FlightSession:
         estop_thread = threading.Thread(target=self._estop_main, name="estop", daemon=True)
         estop_thread.start()
         self._threads.append(estop_thread)
+        # Everything allocated so far (cflib, the TOCs, numba, the simulator) lives as long as
+        # the flight: move it out of the collector's reach, so that a full collection during
+        # the flight walks only what the flight allocates (tens of ms otherwise: an overrun)
+        gc.collect()
+        gc.freeze()
         if isinstance(self.clock, VirtualClock):
             self._loop_main()  # lockstep: the loop drives the simulator from this thread
         else:
@@ -536,9 +542,13 @@ class FlightSession:
                 if store.fresh.is_set():
                     store.fresh.clear()
                     due = min(deadline, max(rx, deadline - window))
-                    # steer t0 so arrivals sit in the middle of the window (crystal drift)
+                    # steer t0 so arrivals sit in the middle of the window: jump there when
+                    # far off (the start, a reconnection), then follow crystal drift slowly
                     err = rx - (deadline - window // 2)
-                    t0 += max(-PHASE_STEP_NS, min(PHASE_STEP_NS, err // 20))
+                    if abs(err) > window // 4:
+                        t0 += err
+                    else:
+                        t0 += max(-PHASE_STEP_NS, min(PHASE_STEP_NS, err // 20))
                 else:
                     clock.sleep_until_ns(deadline)
             else:

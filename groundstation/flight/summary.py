@@ -171,8 +171,11 @@ def truth_perch_check(mission: Mission, trace: FlightTrace, vehicle: Any) -> dic
     t = np.asarray(trace.t_s)
     perch_rows = [k for k, ph in enumerate(trace.phase) if ph == "perch"]
     perch_index = next((i for i, s in enumerate(mission.steps) if s.kind == "perch"), None)
-    if not perch_rows or perch_index is None:
+    if perch_index is None:
         return {}
+    if not perch_rows:
+        return {"perched": False, "hold_s": 0.0, "reached": False,
+                "landed_on_floor": bool(tr[-1, 13] > 0.5)}
     theta_d = mission.steps[perch_index].theta_d_rad or 1.0
     target = _perch_target(mission, perch_index) or (float(tr[perch_rows[0], 1]),
                                                      float(tr[perch_rows[0], 2]))

@@ -15,7 +15,12 @@ The ranger updates at 10 Hz and drops readings, so contact is only declared lost
 
 "Perched" (doc §4.4 adapted to what is measured): contact held, |θ − θ_d| < 0.1 rad,
 |φ| < 0.1 rad, |v| < 0.05 m/s and tilt < 60° (the firmware's tumble rule, doc §2.6), all held
-together for ``perched_after_s`` (2 s).
+together for ``perched_after_s`` (2 s). The speed is the estimate's only while nearly level:
+pitched on the wall the flow deck looks at the wall and the estimate's velocity drifts by
+≈ 0.1 m/s, so in contact beyond ``still_tilt_rad`` "still" means the horizontal front range
+and the pitch both steady over ``still_window_s`` (|d(range·cos θ)/dt| < 0.05 m/s,
+|dθ/dt| < ``still_pitch_rate_radps``) and the vertical estimated speed < 0.05 m/s (until the
+window has filled, the whole estimated speed).
 """
 
 from __future__ import annotations
@@ -60,6 +65,12 @@ class DetectionConfig:
     max_tilt_rad: float = math.radians(60.0)
     perched_after_s: float = 2.0
     """All perched conditions must hold together this long."""
+    still_tilt_rad: float = 0.35
+    """In contact and tilted beyond this, "still" comes from the front range and the pitch,
+    not from the (drifting) velocity estimate."""
+    still_window_s: float = 0.5
+    still_pitch_rate_radps: float = 0.3
+    """The hold's slow pitch oscillation (±0.05 rad, ≈ 1.4 s) peaks at ≈ 0.2 rad/s."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,6 +116,45 @@ class ContactDetector:
         self.conditions_since_s: float | None = None
         """When all perched conditions started to hold together (None = not holding)."""
         self.perched_since_s: float | None = None
+        self._wall_hist: list[tuple[float, float | None, float]] = []
+        """(t, horizontal front range or None, pitch) over the last ``still_window_s``."""
+        self.wall_speed_mps: float | None = None
+        """Closing speed from the front range over the window (None: not enough readings)."""
+        self.pitch_rate_radps: float | None = None
+
+    def _note_wall(self, tel: Telemetry) -> None:
+        cfg = self.config
+        t = float(tel.t_s)
+        pitch = float(tel.rpy_rad[1])
+        r = tel.front_range_m
+        h = r * math.cos(pitch) if r is not None and math.isfinite(r) and r > 0.0 else None
+        hist = self._wall_hist
+        hist.append((t, h, pitch))
+        while hist and t - hist[0][0] > cfg.still_window_s + 1e-9:
+            hist.pop(0)
+        span = t - hist[0][0]
+        if span < 0.6 * cfg.still_window_s:
+            self.wall_speed_mps = self.pitch_rate_radps = None
+            return
+        self.pitch_rate_radps = (pitch - hist[0][2]) / span
+        ranged = [(tk, hk) for tk, hk, _ in hist if hk is not None]
+        if len(ranged) >= 2 and ranged[-1][0] - ranged[0][0] >= 0.3 * cfg.still_window_s:
+            self.wall_speed_mps = (ranged[-1][1] - ranged[0][1]) / (ranged[-1][0] - ranged[0][0])
+        else:
+            self.wall_speed_mps = None
+
+    def _still(self, tel: Telemetry) -> bool:
+        cfg = self.config
+        roll, pitch = float(tel.rpy_rad[0]), float(tel.rpy_rad[1])
+        if self.contact and tilt_rad(roll, pitch) > cfg.still_tilt_rad \
+                and self.wall_speed_mps is not None and self.pitch_rate_radps is not None:
+            # the vertical estimate (barometer-free: accelerometer + the last ToF) stays
+            # usable; the horizontal one drifts with the flow deck looking at the wall
+            return (abs(self.wall_speed_mps) < cfg.perched_speed_mps
+                    and abs(self.pitch_rate_radps) < cfg.still_pitch_rate_radps
+                    and abs(float(tel.vel_mps[2])) < cfg.perched_speed_mps)
+        speed = math.sqrt(sum(float(v) ** 2 for v in tel.vel_mps))
+        return speed < cfg.perched_speed_mps
 
     def _evidence(self, tel: Telemetry) -> str | None:
         cfg = self.config
@@ -124,7 +174,6 @@ class ContactDetector:
         """The perched conditions that fail now (empty = all hold); for messages and tests."""
         cfg = self.config
         roll, pitch = float(tel.rpy_rad[0]), float(tel.rpy_rad[1])
-        speed = math.sqrt(sum(float(v) ** 2 for v in tel.vel_mps))
         failing = []
         if not self.contact:
             failing.append("no contact")
@@ -132,7 +181,7 @@ class ContactDetector:
             failing.append("|θ-θd|")
         if not abs(roll) < cfg.perched_roll_tol_rad:
             failing.append("|φ|")
-        if not speed < cfg.perched_speed_mps:
+        if not self._still(tel):
             failing.append("|v|")
         if not tilt_rad(roll, pitch) < cfg.max_tilt_rad:
             failing.append("tilt")
@@ -144,6 +193,7 @@ class ContactDetector:
         cfg = self.config
         t = float(tel.t_s)
         events: list[DetectionEvent] = []
+        self._note_wall(tel)
         self.evidence = self._evidence(tel)
         if self.evidence is not None:
             self.last_evidence_s = t

@@ -26,10 +26,20 @@ Design choices, and why:
   θ_d over at least ``contact_ramp_s`` while in contact; x drifts to ``contact_standoff_m``
   off the estimated wall (x is the wall's in the perch phase). Leaving the wall, x re-bases
   to the measured x while pitching back, then backs off at ≤ ``release_accel_mps2``.
-  ``pitch_entry="free"`` (the default) starts stage 2 instead at ``pitch_range_m`` off the
+  ``pitch_entry="free"`` starts stage 2 instead at ``pitch_range_m`` off the
   wall, before any contact, with a fast ramp (``free_pitch_ramp_s``), so that the bumper
   meets the wall already past θ ≈ 0.56 rad: in contact below that, the wall's moment takes
   the whole saturated pitch torque of the firmware and the pitch stalls at ≈ 0.18 rad.
+- **The perch in rate mode** (``pitch_entry="rate"``, the default): close in level (stage 1
+  above) until the accelerometer says the bumper is on the wall (body acc.x < −``touch_acc_g``
+  on ``touch_acc_ticks`` consecutive ticks with the front range < ``touch_acc_range_m``: the
+  thrust has no body-x component, so body x specific force is drag plus the wall), then the
+  perch phase with ``Reference.stage`` = ``contact-pitch`` (the perch controller pivots about
+  the tip in the firmware's rate mode) until the pitch passes ``contact_pitch_switch_rad``,
+  then ``contact-hold`` (rate mode) for the perch, the pose changes and a ``hold`` policy.
+  Leaving the wall is ``wall-leave`` (angle mode, pitching back, z open loop), then free flight.
+  While on the wall the height estimate is not trusted (the down ranger sees the wall): z
+  guards use the estimated height at the touch (:attr:`MissionExecutor.touch_z_m`).
 """
 
 from __future__ import annotations
@@ -50,6 +60,7 @@ from groundstation.mission.detection import (
 )
 from groundstation.mission.model import GUARD_KEYS, Guard, Mission, PoseTarget, Step
 from groundstation.mission.references import (
+    Quintic,
     RefSample,
     Segment,
     blend_duration_s,
@@ -83,19 +94,38 @@ class ExecutorConfig:
     contact_standoff_m: float = 0.06
     """CoM-to-wall distance when perched: the front rotor-disc tips' world-x reach at
     θ = 1 rad, 0.0559·cos θ + 0.035·sin θ ≈ 0.060 m."""
+    pivot_rise_m: float = 0.025
+    """The close-in flies this much below the perch height: pivoting on the stuck bumper tip
+    from level to 1 rad lifts the centre of mass 6.3 cm, less the 1-4 cm the tip slips
+    while the pitch starts, so the vehicle ends about this much above where it touched."""
+    pivot_lower_s: float = 1.5
+    """How long the close-in takes to come down by ``pivot_rise_m``."""
     close_in_speed_mps: float = 0.06
     """Stage 1 of the perch: speed toward the wall, level, until the bumper touches (doc
     §4.4 item 3 wants ≲ 0.3 m/s at contact; slower keeps the impact ≲ 1 N, no bounce)."""
     contact_ramp_s: float = 1.0
     """Shortest pitch-up ramp in contact: the wall resists the pitch-up (the bumper has to
     slide back ~1 cm as its reach grows to 0.066 m at 0.56 rad) and a faster ramp bounces."""
-    pitch_entry: str = "free"
-    """Where the pitch-up starts. ``free``: in free air, ``pitch_range_m`` off the wall, so
+    pitch_entry: str = "rate"
+    """Where the pitch-up starts. ``rate`` (the default): touch level (accelerometer), then
+    pitch about the bumper tip in the firmware's rate mode (module docstring). ``free``:
+    in free air, ``pitch_range_m`` off the wall, so
     that the bumper meets the wall already pitched past ≈ 0.56 rad (beyond there its reach
     shrinks as θ grows, so the wall no longer resists the rest of the pitch-up). ``touch``:
     touch the wall level, then pitch in contact; on the fake this stalls at θ ≈ 0.18 rad:
     the wall's moment (normal force above the CoM, friction ahead of it, ≈ 0.06 m × N) eats
     the whole int16-saturated pitch torque of the firmware's rate loop (≈ 0.004 N m)."""
+    touch_acc_g: float = 0.025
+    """``rate`` entry: body acc.x below −this (g) is the wall pushing back (0.03 missed one
+    seed in ten on the fake)."""
+    touch_acc_ticks: int = 2
+    """``rate`` entry: consecutive ticks of acc evidence that make the touch."""
+    touch_acc_range_m: float = 0.10
+    """``rate`` entry: the acc evidence counts only with the front range below this (m)."""
+    contact_pitch_switch_rad: float = 0.6
+    """``rate`` entry: pitch at which the in-contact pitch-up hands over to the hold."""
+    contact_pitch_max_s: float = 1.5
+    """``rate`` entry: the hold starts at the latest this long after the touch."""
     pitch_range_m: float = 0.17
     """``free`` entry: horizontal front range (≈ CoM-to-wall distance) at which the pitch-up
     starts while closing in."""
@@ -106,6 +136,10 @@ class ExecutorConfig:
     """Front readings over this window give the true closing speed (range slope)."""
     close_in_accel_mps2: float = 0.3
     """Peak acceleration of the blend into the close-in speed."""
+    close_in_bias_max_mps: float = 0.25
+    """Largest flow-velocity bias the close-in servo corrects (m/s): the estimate's x velocity
+    can be off by > 0.1 m/s near the wall (the vehicle coasting into it at 0.16 m/s while the
+    estimate reads it stopped), so the reference speed may go well below zero."""
     touch_reach_m: float = 0.056
     """The bumper's world-x reach level (θ ≈ 0): the CoM's horizontal distance at touch."""
     touch_tolerance_m: float = 0.008
@@ -215,6 +249,17 @@ class MissionExecutor:
         self._range_hist: deque[tuple[float, float, float, float]] = deque()
         self._close_in_v = 0.0
         self._x_wall_est: float | None = None
+        self._wall_stage = ""
+        """``Reference.stage`` while in the perch phase (see the module docstring)."""
+        self._acc_ticks = 0
+        self._touch_t_s: float | None = None
+        self.touch_z_m: float | None = None
+        self.touch_y_m: float | None = None
+        self.touch_x_m: float | None = None
+        """Estimated x at the touch (the wall holds it; see the flight's re-anchoring)."""
+        """Estimated y at the touch: the wall holds y from then on, the estimate drifts."""
+        """The estimated height at the touch (level, the down ranger on the floor): the
+        height while on the wall, where the estimate is off by decimetres."""
         self.done = False
         self.failed = False
         self._last_t_s: float | None = None
@@ -290,6 +335,8 @@ class MissionExecutor:
         ref = Reference(
             pos_m=s.pos_m, vel_mps=s.vel_mps, acc_mps2=s.acc_mps2, yaw_rad=self.yaw_rad,
             yaw_rate_radps=0.0, phase=self._ref_phase, theta_d_rad=theta,
+            stage=(self._wall_stage if self._ref_phase == "perch" else
+                   ("close-in" if self._closing_in() else "")),
         )
         step = self.step
         return ExecutorOutput(
@@ -297,6 +344,13 @@ class MissionExecutor:
             step_name=step.name if step is not None else "", events=events, action=action,
             done=self.done, failed=self.failed, activity=self._activity, sample=s,
         )
+
+    def _closing_in(self) -> bool:
+        """The perch step's close-in stage is what the reference does now (not a landing or
+        a hold that followed it)."""
+        step = self.step
+        return (self._mode == _STEPS and step is not None and step.kind == "perch"
+                and self._perch_state == "close-in" and self._activity.startswith("close-in"))
 
     def _current(self, t: float) -> RefSample:
         assert self._segment is not None
@@ -345,6 +399,8 @@ class MissionExecutor:
         T = self.config.leave_wall_pitch_s
 
         def build(s: RefSample, t: float) -> Segment:
+            if self._wall_stage:
+                self._wall_stage = "wall-leave"  # angle mode again, z open loop
             goal = s.pos_m + s.vel_mps * 0.5 * T
             tel = self._last_tel
             if tel is not None:
@@ -490,11 +546,24 @@ class MissionExecutor:
         self._range_hist.clear()
         self._close_in_v = v_c
         self._x_wall_est = self._wall_x_from(self._last_tel)
+        self._wall_stage = ""
+        self._acc_ticks = 0
+        self._touch_t_s = None
+        self.touch_z_m = None
+        self.touch_y_m = None
+        self.touch_x_m = None
 
         def build(s: RefSample, t0: float) -> Segment:
             dv = abs(v_c - float(s.vel_mps[0]))
             T = max(cfg.min_segment_s, blend_duration_s(dv, cfg.close_in_accel_mps2))
-            return Segment.velocity_blend(s, t0, (v_c, 0.0, 0.0), T)
+            seg = Segment.velocity_blend(s, t0, (v_c, 0.0, 0.0), T)
+            if cfg.pivot_rise_m > 0.0:  # touch this much low: the pivot lifts it back
+                z0 = s.axis(2)
+                axes = list(seg.axes)
+                axes[2] = Quintic.between(t0, max(T, cfg.pivot_lower_s), z0,
+                                          (z0[0] - cfg.pivot_rise_m, 0.0, 0.0))
+                seg = Segment(tuple(axes))  # type: ignore[arg-type]
+            return seg
 
         self._set_stages([_Stage("close-in", "free", build)], t, events)
 
@@ -517,6 +586,8 @@ class MissionExecutor:
         if tel is None:
             return None
         r = tel.front_range_m
+        if cfg.pitch_entry == "rate":
+            return self._touch_by_acc(tel)
         if r is not None and math.isfinite(r) and r > 0.0:
             horizontal = r * math.cos(float(tel.rpy_rad[1]))
             if horizontal <= cfg.touch_reach_m + cfg.touch_tolerance_m:
@@ -527,6 +598,25 @@ class MissionExecutor:
             ax = world_x_accel_g(tel.rpy_rad, tel.acc_g)
             if math.isfinite(ax) and ax < -cfg.touch_spike_g:
                 return f"x-deceleration {ax:.2f} g"
+        return None
+
+    def _touch_by_acc(self, tel: Telemetry) -> str | None:
+        """``rate`` entry: body acc.x < −``touch_acc_g`` on ``touch_acc_ticks`` consecutive
+        ticks with the front range < ``touch_acc_range_m`` (call once per tick). Without an
+        accelerometer, the horizontal front range at the level reach (no tolerance)."""
+        cfg = self.config
+        r = tel.front_range_m
+        near = r is not None and math.isfinite(r) and 0.0 < r < cfg.touch_acc_range_m
+        acc = tel.acc_g
+        if acc is None or not math.isfinite(float(acc[0])):
+            self._acc_ticks = 0
+            if near and r * math.cos(float(tel.rpy_rad[1])) <= cfg.touch_reach_m:  # type: ignore[operator]
+                return f"range {r:.3f} m (no accelerometer)"
+            return None
+        ax = float(acc[0])
+        self._acc_ticks = self._acc_ticks + 1 if near and ax < -cfg.touch_acc_g else 0
+        if self._acc_ticks >= max(1, cfg.touch_acc_ticks):
+            return f"acc.x {ax:.3f} g x{self._acc_ticks}, range {r:.3f} m"
         return None
 
     def _tick_close_in(
@@ -551,7 +641,10 @@ class MissionExecutor:
         s = self._current(t)
         if why is None and self._touch_arrived_s is None:
             self._servo_close_in_speed(t, s)
-        if why is None and self._x_wall_est is not None:
+        if why is None and self._x_wall_est is not None and cfg.pitch_entry != "rate":
+            # (the rate entry keeps cruising instead: the flow estimate's x is biased by
+            # centimetres near the wall, and an early "arrival" would pitch in free air; the
+            # wall stops the vehicle and the accelerometer sees it)
             x_touch = self._x_wall_est - cfg.touch_reach_m + cfg.touch_push_m
             if self._touch_arrived_s is None and float(s.pos_m[0]) >= x_touch:
                 # arrived without evidence: hold the reference there (pressing lightly)
@@ -603,13 +696,17 @@ class MissionExecutor:
         v_est = float(ts @ np.array([h[2] for h in hist])) / den
         bias = v_true - v_est
         v_c = cfg.close_in_speed_mps
-        want = min(max(v_c - bias, -0.5 * v_c), 2.0 * v_c)
+        b_max = cfg.close_in_bias_max_mps
+        want = min(max(v_c - bias, v_c - b_max), v_c + b_max)
         if abs(want - self._close_in_v) < 0.01:
             return
         self._close_in_v = want
         dv = abs(want - float(s.vel_mps[0]))
         T = max(cfg.min_segment_s, blend_duration_s(dv, cfg.close_in_accel_mps2))
-        self._segment = Segment.velocity_blend(s, t, (want, 0.0, 0.0), T)
+        seg = Segment.velocity_blend(s, t, (want, 0.0, 0.0), T)
+        if self._segment is not None:  # x only: keep the close-in's height profile
+            seg = Segment((seg.axes[0], seg.axes[1], self._segment.axes[2], seg.axes[3]))
+        self._segment = seg
 
     def _start_pitch_up(self, step: Step, t: float, events: list[MissionEvent]) -> None:
         """Stage 2: in contact, ramp θ to θ_d in the perch phase (friction carries the
@@ -617,6 +714,9 @@ class MissionExecutor:
         frame (x is the wall's, not the controller's, in the perch phase)."""
         cfg = self.config
         theta_d = step.theta_d_rad if step.theta_d_rad is not None else cfg.perch_theta_rad
+        if cfg.pitch_entry == "rate":
+            self._start_rate_pitch(step, t, theta_d, events)
+            return
         if cfg.pitch_entry == "free":
             ramp = max(cfg.free_pitch_ramp_s, 1e-3)
         else:
@@ -633,6 +733,39 @@ class MissionExecutor:
             return Segment.to_pose(s, t0, goal, theta_d, durations)
 
         self._set_stages([_Stage("pitch-up", "perch", build)], t, events)
+
+    def _start_rate_pitch(
+        self, step: Step, t: float, theta_d: float, events: list[MissionEvent]
+    ) -> None:
+        """``rate`` entry, stage 2: on the wall, level. The reference stops where it is (the
+        wall holds x; z is the contact height) and θ_d ramps to the goal over the step's
+        ramp time (the hold law follows it; the pitch-up itself is the controller's)."""
+        cfg = self.config
+        ramp = max(step.ramp_s or cfg.perch_ramp_s, 1e-3)
+        tel = self._last_tel
+        self._wall_stage = "contact-pitch"
+        self._touch_t_s = t
+        self.touch_z_m = float(tel.pos_m[2]) if tel is not None else None
+        self.touch_y_m = float(tel.pos_m[1]) if tel is not None else None
+        self.touch_x_m = float(tel.pos_m[0]) if tel is not None else None
+
+        def build(s: RefSample, t0: float) -> Segment:
+            T = self._stop_s(s)
+            goal = s.pos_m + s.vel_mps * 0.5 * T
+            return Segment.to_pose(s, t0, goal, theta_d, [T, T, T, ramp])
+
+        self._set_stages([_Stage("contact-pitch", "perch", build)], t, events)
+
+    def _tick_contact_pitch(self, t: float, tel: Telemetry | None) -> None:
+        """Hand the in-contact pitch-up over to the hold past the switch pitch (or late)."""
+        cfg = self.config
+        if self._wall_stage != "contact-pitch":
+            return
+        late = self._touch_t_s is not None and t - self._touch_t_s >= cfg.contact_pitch_max_s
+        pitched = tel is not None and float(tel.rpy_rad[1]) > cfg.contact_pitch_switch_rad
+        if pitched or late:
+            self._wall_stage = "contact-hold"
+            self._activity = "contact-hold"
 
     def _pose_stage(self, k: int, target: PoseTarget) -> _Stage:
         def build(s: RefSample, t0: float) -> Segment:
@@ -677,6 +810,7 @@ class MissionExecutor:
         elif kind == "perch" and self._perch_state == "close-in":
             outcome = self._tick_close_in(step, t, tel, events)
         elif kind == "perch":
+            self._tick_contact_pitch(t, tel)
             if self.detector.perched:
                 if self._perched_at_s is None:
                     self._perched_at_s = t
@@ -706,10 +840,13 @@ class MissionExecutor:
             checks.append(r is not None and r < g.front_range_below_m)
         if g.front_range_above_m is not None:
             checks.append(r is not None and r > g.front_range_above_m)
+        z = None if tel is None else float(tel.pos_m[2])
+        if self._ref_phase == "perch" and self._wall_stage and self.touch_z_m is not None:
+            z = self.touch_z_m  # on the wall the estimate's z is off: the height at the touch
         if g.z_above_m is not None:
-            checks.append(tel is not None and float(tel.pos_m[2]) > g.z_above_m)
+            checks.append(z is not None and z > g.z_above_m)
         if g.z_below_m is not None:
-            checks.append(tel is not None and float(tel.pos_m[2]) < g.z_below_m)
+            checks.append(z is not None and z < g.z_below_m)
         if g.speed_below_mps is not None:
             checks.append(tel is not None and float(
                 np.linalg.norm(np.asarray(tel.vel_mps, dtype=float))) < g.speed_below_mps)

@@ -146,3 +146,39 @@ def test_switching_to_perch_continues_from_the_commanded_pitch_without_a_jump() 
     first = ctrl.update(state, PERCH_REF, 0.01)
     assert abs(first.pitch_deg - last.pitch_deg) < 0.01
     assert set(ctrl.internals()["channels"]) == {"theta", "z", "x"}
+
+
+def test_the_rate_mode_stages_target_the_firmware_torque_then_hold():
+    import math as _m
+
+    import numpy as _np
+
+    from controllers import Reference, VehicleState, make_controller
+
+    ctl = make_controller("fl")
+    w = ctl.perch.model.hover_thrust_n
+
+    def state(pitch, q_radps=0.0):
+        return VehicleState(t_s=0.0, pos_m=_np.array([1.0, 0.5, 1.5]), vel_mps=_np.zeros(3),
+                            rpy_rad=_np.array([0.0, pitch, 0.0]),
+                            rates_radps=_np.array([0.0, q_radps, 0.0]), contact=True)
+
+    ref = Reference(pos_m=_np.array([1.0, 0.5, 1.5]), phase="perch", theta_d_rad=1.0,
+                    stage="contact-pitch")
+    cmd = ctl.update(state(0.0, _m.radians(10.0)), ref, 0.01)
+    assert cmd.rate_mode and cmd.roll_deg == 0.0 and cmd.yawrate_dps == 0.0
+    pc = ctl.perch.perch
+    assert cmd.thrust == ctl.perch.model.thrust_cmd(pc.rate_k_early * w)
+    u = min(pc.rate_torque_max, 2.0 * (65535 - cmd.thrust) - pc.rate_torque_margin)
+    assert cmd.pitch_deg == pytest.approx(10.0 + u / pc.fw_pitch_rate_kp)  # gyro + e, I = 0
+    assert ctl.perch.i_hat == pytest.approx(u / pc.fw_pitch_rate_kp * 0.01)
+    cmd = ctl.update(state(0.3), ref, 0.01)
+    assert cmd.thrust == min(60000, ctl.perch.model.thrust_cmd(pc.rate_k * w / _m.cos(0.3)))
+    hold = Reference(pos_m=ref.pos_m, phase="perch", theta_d_rad=1.0, stage="contact-hold")
+    cmd = ctl.update(state(0.95), hold, 0.01)
+    assert cmd.rate_mode and cmd.thrust == pc.hold_thrust < 60000
+    assert cmd.pitch_deg == pytest.approx(pc.hold_k * _m.degrees(0.05))
+    assert ctl.update(state(0.5), hold, 0.01).pitch_deg == pytest.approx(pc.hold_rate_max_dps)
+    leave = Reference(pos_m=ref.pos_m, phase="perch", theta_d_rad=0.9, stage="wall-leave")
+    cmd = ctl.update(state(1.0), leave, 0.01)
+    assert not cmd.rate_mode and cmd.pitch_deg < _m.degrees(1.0)

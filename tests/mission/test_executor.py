@@ -110,9 +110,13 @@ def assert_continuous(outs: list[ExecutorOutput]) -> None:
 FULL = mission(TAKEOFF, HOVER, APPROACH, PERCH, POSES, RELEASE, LAND)
 
 
+FREE_ENTRY = ExecutorConfig(pitch_entry="free")
+
+
 @pytest.fixture(scope="module")
 def full_flight():
-    return fly(FULL)
+    """The free-air pitch entry (the default is the rate-mode entry, tested below)."""
+    return fly(FULL, config=FREE_ENTRY)
 
 
 TOUCH_ENTRY = ExecutorConfig(pitch_entry="touch")
@@ -372,8 +376,8 @@ def test_the_free_entry_pitches_in_free_air_at_the_pitch_range(full_flight):
     # in-contact pitch-up stalls at ≈ 0.18 rad on the fake), so the pitch-up starts at
     # pitch_range_m off the wall, quickly, before any contact
     _, outs = full_flight
-    cfg = ExecutorConfig()
-    assert cfg.pitch_entry == "free"
+    cfg = FREE_ENTRY
+    assert ExecutorConfig().pitch_entry == "rate"
     perch = [o for o in outs if o.step_name == "perch"]
     touch_i = next(i for i, o in enumerate(perch) if any(e.event == "touch" for e in o.events))
     touch = next(e for e in perch[touch_i].events if e.event == "touch")
@@ -399,3 +403,45 @@ def test_without_a_touch_the_close_in_holds_when_the_reference_arrives():
     _, outs = fly(FULL, front_range=blind_near, t_end_s=60.0, config=TOUCH_ENTRY)
     touch = [e for o in outs for e in o.events if e.event == "touch"]
     assert touch and touch[0].detail == "reference arrived and held"
+
+
+def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages():
+    # kinematic vehicle that stops at the wall (CoM 0.056 m off it) and reads acc.x < 0 there
+    ex = MissionExecutor(FULL, (0.0, 0.5, 0.0), 0.0)
+    stop_x = WALL_X_M - 0.056
+    ref = None
+    theta = 0.0
+    outs = []
+    for k in range(4000):
+        t = k * DT_S
+        tel = None
+        if ref is not None:
+            x = min(float(ref.pos_m[0]), stop_x)
+            pos = (x, float(ref.pos_m[1]), float(ref.pos_m[2]))
+            at_wall = x >= stop_x - 1e-9 and ref.vel_mps[0] > 0.0
+            tel = Telemetry(t_s=t, pos_m=pos, vel_mps=(0.0, 0.0, 0.0) if at_wall else
+                            tuple(ref.vel_mps), rpy_rad=(0.0, theta, 0.0),
+                            front_range_m=ray_cast(t, np.array(pos), theta),
+                            acc_g=(-0.05 if at_wall else 0.0, 0.0, 1.0), battery_v=4.0)
+        out = ex.update(t, tel)
+        outs.append(out)
+        ref = out.reference
+        if ref.stage == "contact-hold":
+            theta = min(1.0, theta + 0.02)
+        elif ref.stage == "contact-pitch":
+            theta = min(1.0, theta + 0.01)
+        elif ref.stage == "wall-leave" or ref.phase == "free":
+            theta = max(0.0, theta - 0.05)
+        if out.done:
+            break
+    touch = [e for o in outs for e in o.events if e.event == "touch"]
+    assert touch and touch[0].detail.startswith("acc.x")
+    stages = [o.reference.stage for o in outs]
+    first = {s: stages.index(s) for s in ("contact-pitch", "contact-hold", "wall-leave")}
+    assert first["contact-pitch"] < first["contact-hold"] < first["wall-leave"]
+    assert all(o.reference.stage in ("", "close-in") for o in outs
+               if o.reference.phase == "free")
+    close_in = [k for k, o in enumerate(outs) if o.reference.stage == "close-in"]
+    assert close_in and max(close_in) < first["contact-pitch"]  # free flight before the touch
+    assert ex.touch_z_m == pytest.approx(1.5 - ex.config.pivot_rise_m, abs=0.01)
+    assert outs[-1].done and not outs[-1].failed

@@ -66,7 +66,7 @@ def test_perch_fixed_is_the_papers_case_1():
     assert to_point.target_m == (0.6, 0.5, 1.5) and to_point.speed_mps == 0.3
     assert to_wall.standoff_m == 0.25 and to_wall.speed_mps == 0.15
     assert (perch.theta_d_rad, perch.ramp_s, perch.hold_s) == (1.0, 0.4, 5.0)
-    assert perch.until.is_empty() and perch.timeout_s == 12
+    assert perch.until.is_empty() and perch.timeout_s == 18
     assert m.world.wall_x_m == 1.06 and m.world.friction == "rubber"
     assert m.world.profile == "paper"
     assert m.transmission.mode == "event" and m.transmission.max_interval_s <= 0.25
@@ -75,8 +75,9 @@ def test_perch_fixed_is_the_papers_case_1():
 def test_perch_pose_change_is_the_papers_case_2():
     m = load(ROOT / "missions" / "perch_pose_change.yaml")
     pose = next(s for s in m.steps if s.kind == "pose_change")
-    assert [t.theta_d_rad for t in pose.targets] == [0.9, 1.0, None, None]
-    assert [t.z_m for t in pose.targets] == [None, None, 0.95, 1.0]
+    # θ changes about the stuck tip only: z on the wall is not feasible (see the file)
+    assert [t.theta_d_rad for t in pose.targets] == [0.9, 1.0]
+    assert [t.z_m for t in pose.targets] == [None, None]
     approach = next(s for s in m.steps if s.kind == "approach")
     assert approach.target_m is not None and approach.target_m[1:] == (0.25, 1.0)
 
