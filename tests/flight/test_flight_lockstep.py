@@ -9,7 +9,6 @@ import pytest
 from groundstation.recording.reader import FlightLog
 from tests.flight.conftest import fly_lockstep
 
-
 PERCH_OPEN = pytest.mark.xfail(
     strict=True,
     reason="issue 6, open: the touch-then-pitch perch perches in truth on about 3 seeds of 20 "
