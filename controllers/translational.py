@@ -132,15 +132,15 @@ class TranslationalController:
         theta = _atan2(ux * cy + uy * sy, az)
         # Near a wall a nose-up pitch turns the down ranger's ray (−z_b) onto the wall, which
         # then reads as the floor and wrecks the height estimate: keep the ray on the floor,
-        # |θ| < atan(wall distance / height) with a margin; closing in, never nose-up at all.
+        # |θ| < atan(wall distance / height) with a margin (closing in too: with a range-aided
+        # x the close-in must be able to brake; without a range, never nose-up there).
         theta_min = -_HALF_PI
-        if reference.stage == "close-in":
+        r = state.front_range_m
+        if r is not None and _isfinite(r) and r > 0.0 and p[2] > 0.05:
+            ahead = r * _cos(state.rpy_rad[1])
+            theta_min = -NOSE_UP_RAY_MARGIN * _atan2(ahead, p[2])
+        elif reference.stage == "close-in":  # no wall distance: no nose-up at all
             theta_min = 0.0
-        else:
-            r = state.front_range_m
-            if r is not None and _isfinite(r) and r > 0.0 and p[2] > 0.05:
-                ahead = r * _cos(state.rpy_rad[1])
-                theta_min = -NOSE_UP_RAY_MARGIN * _atan2(ahead, p[2])
         no_nose_up = theta < theta_min
         if no_nose_up:
             theta = theta_min

@@ -53,6 +53,7 @@ from groundstation.flight.status import FlightResult, FlightStatus
 from groundstation.flight.summary import FlightTrace, summarise
 from groundstation.flight.telemetry_store import TelemetryStore
 from groundstation.flight.transmission import Transmitter
+from groundstation.flight.wall_aiding import WallAiding
 from groundstation.link import log_plan as plans
 from groundstation.link import preflight as preflight_checks
 from groundstation.mission.commands import CommandedExecutor
@@ -75,6 +76,8 @@ lock keeps arrivals mid-window, so ±4 ms of radio and scheduling jitter still c
 REANCHOR_SETTLE_S = 0.5
 """After the wall the position stays pinned this long while the flow deck's velocity
 settles (the onboard estimate's drifted velocity is corrected in a few frames)."""
+WALL_STAGES = ("contact-pitch", "contact-hold", "wall-leave")
+"""``Reference.stage`` while the vehicle is on the wall (or leaving it)."""
 MODE_SWITCH_TIMEOUT_S = 0.2
 """Longest wait for the Crazyflie to confirm a stabilisation-mode switch."""
 PHASE_STEP_NS = 20_000
@@ -225,6 +228,10 @@ class FlightSession:
         self._pos_corr = np.zeros(3)
         """Added to the estimated position after the wall (see :meth:`_reanchor`)."""
         self._on_wall = False
+        self._wall_visited = False
+        """Once on the wall the range aiding is over (the re-anchoring's correction rules)."""
+        self._wall_aid = WallAiding()
+        """Range-aided x before the wall (see :meth:`_reanchor`)."""
         self._wall_left_s: float | None = None
         self._rate_mode = False
         """What the Crazyflie's roll/pitch stabilisation is in: False angle, True rate."""
@@ -708,7 +715,11 @@ class FlightSession:
         return (sp if sent else None), age_ms, sent_ns
 
     def _reanchor(self, m: Measured) -> Measured:
-        """On the wall the flow deck is blind (tilt > 45°) and the onboard x, y estimate
+        """Before the wall, in free flight with the wall within ``WallAidingConfig.engage_m``
+        of the front ranger, x and its velocity are range-aided (:class:`WallAiding`: the
+        flow estimate comes loose near the wall, the ranger does not); the correction
+        freezes when the readings stop, and the touch pins from there. On the wall the flow
+        deck is blind (tilt > 45°) and the onboard x, y estimate
         drifts by decimetres while the wall holds the vehicle where it touched. From the
         touch until it has left the wall (and ``REANCHOR_SETTLE_S`` more) the position is
         pinned there (the correction follows the drift); afterwards the last correction
@@ -718,19 +729,21 @@ class FlightSession:
         ex = self.executor
         out = self._last_out
         stage = out.reference.stage if out is not None else ""
-        if stage in ("contact-pitch", "contact-hold", "wall-leave"):
+        if stage in WALL_STAGES:
             self._wall_left_s = None
         elif self._on_wall and self._wall_left_s is None:
             self._wall_left_s = m.telemetry.t_s if m.telemetry is not None else 0.0
         settling = (self._wall_left_s is not None and m.telemetry is not None
                     and m.telemetry.t_s - self._wall_left_s < REANCHOR_SETTLE_S)
-        on_wall = ((stage in ("contact-pitch", "contact-hold", "wall-leave") or settling)
+        on_wall = ((stage in WALL_STAGES or settling)
                    and ex is not None and getattr(ex, "touch_x_m", None) is not None)
+        vel_corr = None
         if on_wall and m.finite and m.complete:
             assert ex is not None
             corr = np.array([ex.touch_x_m - m.pos_m[0], ex.touch_y_m - m.pos_m[1], 0.0])
             if not self._on_wall:
                 self._on_wall = True
+                self._wall_visited = True
             self._pos_corr = corr
         elif self._on_wall:
             self._on_wall = False
@@ -739,7 +752,21 @@ class FlightSession:
             self._record("/mission/event", {
                 "event": "reanchor", "phase": out.reference.phase if out else "",
                 "detail": f"off the wall: estimate corrected by ({c[0]:+.3f}, {c[1]:+.3f}) m"})
-        return m.shifted(self._pos_corr, still_xy=self._on_wall)
+        elif not self._wall_visited and m.finite and m.complete and m.telemetry is not None:
+            # before the wall: range-aided x near it (see groundstation.flight.wall_aiding)
+            tel = m.telemetry
+            free = ex is not None and ex.phase == "free" and stage not in WALL_STAGES
+            was = self._wall_aid.last.active
+            aid = self._wall_aid.update(tel.t_s, float(m.pos_m[0]), float(m.vel_mps[0]),
+                                        tel.front_range_m, float(m.rpy_rad[1]), enabled=free)
+            if aid.active != was:
+                self._record("/mission/event", {
+                    "event": "wall_aiding", "phase": out.reference.phase if out else "",
+                    "detail": (f"{'on' if aid.active else 'frozen'}: x corrected by "
+                               f"{aid.dx_m:+.3f} m")})
+            self._pos_corr = np.array([aid.dx_m, 0.0, 0.0])
+            vel_corr = np.array([aid.dvx_mps, 0.0, 0.0])
+        return m.shifted(self._pos_corr, still_xy=self._on_wall, vel_correction_mps=vel_corr)
 
     def _control(self, ctl: Controller, m: Measured, out: ExecutorOutput, t_s: float,
                  dt_s: float, contact: bool) -> Command:

@@ -53,13 +53,16 @@ class Measured:
     complete: bool
     """False until every state variable has arrived at least once."""
 
-    def shifted(self, correction_m: np.ndarray, still_xy: bool = False) -> Measured:
-        """The same view with ``correction_m`` added to the position (and, ``still_xy``,
-        no horizontal velocity): the flight's re-anchoring after the wall."""
-        if not correction_m.any() and not still_xy:
+    def shifted(self, correction_m: np.ndarray, still_xy: bool = False,
+                vel_correction_mps: np.ndarray | None = None) -> Measured:
+        """The same view with ``correction_m`` added to the position (and
+        ``vel_correction_mps`` to the velocity; ``still_xy``: no horizontal velocity): the
+        flight's range aiding near the wall and its re-anchoring after it."""
+        dv = vel_correction_mps is not None and bool(vel_correction_mps.any())
+        if not correction_m.any() and not still_xy and not dv:
             return self
         pos = self.pos_m + correction_m
-        vel = self.vel_mps.copy()
+        vel = self.vel_mps + vel_correction_mps if dv else self.vel_mps.copy()
         if still_xy:
             vel[0:2] = 0.0
         tel = self.telemetry

@@ -68,7 +68,8 @@ def test_the_mission_never_sent_a_nan_or_out_of_range_setpoint(perch_flight):
             continue
         assert all(math.isfinite(d[k]) for k in ("roll_deg", "pitch_deg", "yawrate_dps"))
         assert 0 <= d["thrust"] <= 60000
-        assert abs(d["pitch_deg"]) <= 58.0 and abs(d["roll_deg"]) <= 58.0
+        bound = 300.0 if d.get("rate_mode") else 58.0  # deg/s in rate mode, else deg
+        assert abs(d["pitch_deg"]) <= bound and abs(d["roll_deg"]) <= bound
 
 
 @pytest.mark.parametrize("mission", ["hover.yaml",
