@@ -118,7 +118,7 @@ def _step_criteria(mission: Mission, trace: FlightTrace, i: int,
                 # y drifts (the flow deck is blind beyond 45° of tilt)
                 z = np.asarray(trace.pos)[sel][:, 2]
                 y = touch_y_m if touch_y_m is not None else float(np.asarray(trace.pos)[sel][0, 1])
-                err = float(np.max(np.hypot(y - target[0], z - target[1])))
+                err = float(max(abs(y - target[0]), float(np.max(np.abs(z - target[1])))))
                 crit["position_yz"] = _crit(err <= PERCH_TARGET_TOL_M, err, PERCH_TARGET_TOL_M,
                                             "m")
     elif step.kind == "land":
