@@ -80,4 +80,8 @@ class ClockTimeBase(TimeBase):
 
     def now_ns(self) -> int:
         clock: Clock = self._clock  # type: ignore[attr-defined]
-        return self.wall0_ns + (clock.now_ns() - self._clock0_ns)  # type: ignore[attr-defined]
+        return self.log_ns(clock.now_ns())
+
+    def log_ns(self, clock_ns: int) -> int:
+        """The log time of an instant read on the clock earlier (e.g. a packet's arrival)."""
+        return self.wall0_ns + (clock_ns - self._clock0_ns)  # type: ignore[attr-defined]

@@ -443,10 +443,12 @@ class FlightSession:
         return cond()
 
     def _record_sample(self, block: str, cf_ms: int, rx_ns: int, values: Any) -> None:
+        """The store's listener (cflib's thread): a queue append, stamped at arrival."""
         rec = self.recorder
         if rec is not None:
-            rec.record_log_block(block, cf_ms, dict(values), rec.timebase.wall0_ns
-                                 + rx_ns - rec.timebase._clock0_ns)  # type: ignore[attr-defined]
+            tb = rec.timebase
+            at = tb.log_ns(rx_ns) if isinstance(tb, ClockTimeBase) else None
+            rec.record_log_block(block, cf_ms, dict(values), at)
 
     # -- flying --------------------------------------------------------------------------
     def fly(self) -> None:
