@@ -659,12 +659,11 @@ class FlightSession:
         m = self._reanchor(measure(snap, t_s))
         phase = self.executor.phase
         ui_age = None
-        if self.options.ui_heartbeat:
-            if self._ui_lost:
-                ui_age = math.inf
-            else:  # never heard from: count from the start of the flight
-                since = self._last_heartbeat_ns or self._start_t_ns or self.clock.now_ns()
-                ui_age = (self.clock.now_ns() - since) / 1e9
+        if self._ui_lost:  # the pipe to the UI (or the headless runner) closed: it died
+            ui_age = math.inf
+        elif self.options.ui_heartbeat:  # never heard from: count from the start
+            since = self._last_heartbeat_ns or self._start_t_ns or self.clock.now_ns()
+            ui_age = (self.clock.now_ns() - since) / 1e9
         for fs in self.failsafes.check(t_s, phase, m, age_ms / 1e3, ui_age, self._armed):
             self._apply_failsafe(fs, t_s)
             if self.estopped:
@@ -680,11 +679,11 @@ class FlightSession:
             self._finish("mission failed" if out.failed else "mission complete", out.failed)
             return None, age_ms, 0
         contact = self.executor.detector.contact
-        cmd = self._control(self.controller, m, out, t_s, dt_s, contact)
-        if blind:
+        if blind:  # no state: the controller would only learn from a stale one
             cmd = self._blind_command(out.phase, t_s)
         else:
             self._blind_since_s = None
+            cmd = self._control(self.controller, m, out, t_s, dt_s, contact)
         if cmd.rate_mode != self._rate_mode and not self._switch_rate_mode(cmd.rate_mode, m):
             last = self.envelope.last  # not confirmed: keep what the firmware understands
             cmd = Command(last.roll_deg, last.pitch_deg, 0.0, last.thrust,

@@ -152,3 +152,14 @@ def test_rate_mode_commands_switch_the_firmware_mode_and_back(tmp_path):
     assert switches == ["rate mode", "angle mode"]
     rates = [m.data for m in log.messages("/cf/setpoint") if m.data.get("rate_mode")]
     assert rates and all(d["pitch_deg"] == 0.0 for d in rates)
+
+
+def test_a_dead_runner_lands_the_flight_even_without_heartbeats(tmp_path):
+    """The pipe to the runner closing (it was killed) is UI loss, heartbeats or not."""
+    def hook(session, t_s):
+        if abs(t_s - 3.0) < 0.005:
+            session.ui_lost()
+
+    result, session = fly_lockstep(tmp_path, "hover.yaml", on_tick=hook, record=False)
+    assert [(f["cause"], f["policy"]) for f in result.failsafes] == [("ui_loss", "land")]
+    assert session.vehicle.truth().on_floor and result.exit_code == 1
