@@ -11,7 +11,7 @@ from tests.flight.conftest import fly_lockstep
 
 PERCH_OPEN = pytest.mark.xfail(
     strict=True,
-    reason="issue 6, open: the touch-then-pitch perch perches in truth on about 3 seeds of 20 "
+    reason="issue 6, open: the touch-then-pitch perch perches in truth on 4 seeds of 20 "
     "through the flight session (the flow estimate comes loose near the wall, the creep "
     "speed is not the commanded one, the hold overshoots); strict, so a fix shows up here",
 )
