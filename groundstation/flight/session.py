@@ -61,6 +61,7 @@ from groundstation.mission.executor import ExecutorOutput
 from groundstation.mission.model import Mission
 from groundstation.recording import Recorder
 from groundstation.recording.foxglove_messages import frame_transform, pose_in_frame
+from groundstation.sim.physics import quaternion_from_euler
 
 log = logging.getLogger("groundstation.flight")
 
@@ -935,7 +936,7 @@ class FlightSession:
         truth = self._truth()
         if truth is not None:
             rec.record("/sim/truth", _truth_payload(truth), now)
-            tq = _quat((truth.roll_rad, truth.pitch_rad, truth.yaw_rad))
+            tq = (truth.qx, truth.qy, truth.qz, truth.qw)
             rec.record("/sim/truth_pose", pose_in_frame(
                 now, truth.x_m, truth.y_m, truth.z_m, tq), now)
         if t_s - self._last_link_record_s >= LINK_STATS_PERIOD_S:
@@ -1114,13 +1115,9 @@ def _xyz(v: np.ndarray, yaw: float | None = None) -> dict[str, float]:
 
 
 def _quat(rpy: Any) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of the project's roll/pitch/yaw (pitch > 0 nose down = +y rotation)."""
-    roll, pitch, yaw = (float(a) for a in rpy)
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+    """(x, y, z, w), as Foxglove wants it, of the project's roll/pitch/yaw."""
+    w, x, y, z = quaternion_from_euler(*(float(a) for a in rpy))
+    return x, y, z, w
 
 
 def _setpoint_payload(sp: Setpoint, source: str, kind: str = "rpyt") -> dict[str, Any]:
