@@ -39,12 +39,12 @@ def main() -> int:
     ap.add_argument("--controller", default=None)
     args = ap.parse_args()
     mission = loader.load(args.mission)
-    ok = perched = 0
+    ok = perched = wall = 0
     seeds = _seeds(args.seeds)
     t0 = time.perf_counter()
-    print("| seed | mission | truth perched | hold s | θ rad | y err cm | z err cm | peak N "
-          "| why |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| seed | mission | truth perched | on wall but y | hold s | θ rad | y err cm "
+          "| est y drift cm | z err cm | peak N | why |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for seed in seeds:
             opts = FlightOptions(uri=args.uri, speed="max", seed=seed, log_dir=tmp, record=False,
@@ -53,13 +53,18 @@ def main() -> int:
             t = r.truth or {}
             ok += r.ok
             perched += bool(t.get("perched"))
+            wall += bool(t.get("perched_but_y"))
             print(f"| {seed} | {'ok' if r.ok else 'FAILED'} | {bool(t.get('perched'))} | "
-                  f"{t.get('hold_s', 0):.1f} | {t.get('theta_rad', 0):.2f} | "
-                  f"{100 * t.get('y_error_m', 0):+.1f} | {100 * t.get('z_error_m', 0):+.1f} | "
+                  f"{bool(t.get('perched_but_y'))} | "
+                  f"{t.get('hold_but_y_s', 0):.1f} | {t.get('theta_rad', 0):.2f} | "
+                  f"{100 * t.get('y_error_m', 0):+.1f} | "
+                  f"{100 * (t.get('estimate_y_drift_m') or 0):+.1f} | "
+                  f"{100 * t.get('z_error_m', 0):+.1f} | "
                   f"{t.get('peak_normal_n', 0):.2f} | {'' if r.ok else r.reason[:70]} |",
                   flush=True)
     n = len(seeds)
-    print(f"\nmission ok {ok}/{n}, truth perched {perched}/{n} "
+    print(f"\nmission ok {ok}/{n}, truth perched {perched}/{n}, on the wall but for y "
+          f"{wall}/{n} "
           f"({time.perf_counter() - t0:.0f} s wall)")
     return 0
 

@@ -254,6 +254,50 @@ class PerchConfig:
         "and rate mode has nothing to wind up against the stuck airframe (below the 60000 "
         "cap: physics doc §4.4 wants the perch below it)", ge=1000, le=60000,
     )
+    contact_law: str = _f(
+        "moment",
+        "the in-contact pitch-up and hold: moment (one pivot law for both stages: the thrust "
+        "and the rate loop's torque make the moment about the bumper tip that a PD on θ asks "
+        "for) | stages (the older torque-target pitch-up, then hold_law)",
+        choices=("moment", "stages"),
+    )
+    tip_x_m: float = _f(
+        0.0559, "moment law: the wall-touching bumper tips' body x (ahead of the CoM), m", gt=0.0
+    )
+    tip_z_m: float = _f(
+        0.035, "moment law: the bumper tips' body z (above the CoM), m", ge=0.0
+    )
+    contact_wn: float = _f(
+        6.0, "moment law: natural frequency of the pivot's PD on θ, rad/s", gt=0.0
+    )
+    contact_zeta: float = _f(0.9, "moment law: damping ratio of the pivot's PD", gt=0.0)
+    contact_mu: float = _f(
+        0.6,
+        "moment law: assumed sliding friction for the thrust floor W/(cos θ + μ sin θ) that "
+        "keeps the tip from sliding down while the thrust brakes an overshoot",
+        ge=0.0,
+    )
+    contact_floor_from_rad: float = _f(
+        0.5, "moment law: the thrust floor applies above this pitch, rad (below it the "
+        "pitch-up wants the cap anyway, and a slip there costs height, not the perch)", ge=0.0
+    )
+    settle_thrust_k: float = _f(
+        1.08,
+        "wall-settle (level beside the wall after pitching back): thrust = k·W open loop; "
+        "above 1 it arrests the ≈ 0.3 m/s sink that pivoting back about the tip leaves",
+        gt=0.0, le=1.5,
+    )
+    pump_below_rad: float = _f(
+        0.75,
+        "moment law: below this pitch, while the pitch falls back (rate < -pump_rate_radps), "
+        "the thrust drops to the tip's stick floor: the next swing up at the cap then has "
+        "a·ΔT·Δθ more energy (a swing pumped), enough to carry it over the weight's peak "
+        "lever at 0.56 rad, which the cap alone only just balances", ge=0.0,
+    )
+    pump_rate_radps: float = _f(0.1, "moment law: fall-back rate that starts pumping", ge=0.0)
+    pump_thrust_k: float = _f(
+        0.85, "moment law: pumping thrust, at least this fraction of the weight", gt=0.0
+    )
     leave_thrust_k: float = _f(
         1.0,
         "wall-leave (angle mode, pitching back on the wall): thrust = k·W/cos θ, open loop "

@@ -41,6 +41,8 @@ What the RPYT link can actuate decides how each is used:
 - ``wall-leave``: angle mode again, pitching back to level on the wall with thrust
   ``leave_thrust_k``·W/cos θ (open loop in z: the height estimate is off by decimetres while
   the down ranger looks at the wall).
+- ``wall-settle``: level beside the wall, still open loop in z (``settle_thrust_k``·W), while
+  the height estimate recovers from the wall (≈ 0.5 s).
 
 W is the weight the free flight carried (:meth:`enter`). The height estimate is never used in
 these stages.
@@ -209,6 +211,11 @@ class PerchController:
         self._kx_m = self.model.drag_nspm[0] / m
         self._kz_m = self.model.drag_nspm[2] / m
         self._gyro_y = (jz - jx) / jy
+        self._couple_per_unit = (
+            2.0 * self.model.thrust_max_per_motor_n * self.model.arm_m / math.sqrt(2.0) / 65535.0
+        )
+        """Pitch couple (N m) per unit of the firmware's pitch output: its legacy mixer adds
+        ±u/2 to each motor's 16-bit command, 4 motors at the per-axis lever arm/√2."""
         self._max_tilt = math.radians(pc.max_tilt_deg)
         self.reset_channels()
 
@@ -353,10 +360,13 @@ class PerchController:
                 # unreliable while pitching fast, so the z law is not trusted here.
                 u1 = hi
 
-        if reference.stage == "wall-leave":
-            # pitching back on the wall: the height estimate is off (the down ranger sees the
-            # wall), so the thrust carries the weight open loop, within the envelope
-            u1 = pc.leave_thrust_k * m_eff * self._g / max(cc, pc.min_cos_tilt)
+        if reference.stage in ("wall-leave", "wall-settle"):
+            # pitching back on the wall, then level beside it: the height estimate is off
+            # (the down ranger sees the wall, then its filter takes ≈ 0.5 s to come back), so
+            # the thrust carries the weight open loop, within the envelope; settling, a
+            # little more, to arrest the sink that pivoting back about the tip left
+            k = pc.leave_thrust_k if reference.stage == "wall-leave" else pc.settle_thrust_k
+            u1 = k * m_eff * self._g / max(cc, pc.min_cos_tilt)
             lo, hi = stage.u1_min, stage.u1_max
 
         # x_p: recorded; the wall governs x
@@ -402,6 +412,10 @@ class PerchController:
             flags.append(FLAG_NONFINITE)
             q_cmd = 0.0
             thrust = int(stage.last_thrust)
+        elif pc.contact_law == "moment":
+            thrust, u = self._pivot_moment(pitch, math.radians(q_dps), theta_d)
+            q_cmd = q_dps + self._torque_error(u, dt_s)
+            self.rate_torque = u
         elif reference.stage == "contact-pitch":
             th = max(0.0, pitch)
             k = pc.rate_k_early if th < pc.rate_theta_early_rad else pc.rate_k
@@ -436,6 +450,56 @@ class PerchController:
         for ch in (self.theta, self.z, self.x):
             ch.adapt(dt_s if _isfinite(dt_s) and dt_s >= 0.0 else 0.0, freeze=True)
         return Command(0.0, q_cmd, 0.0, int(thrust), frozenset(flags), rate_mode=True)
+
+    def _pivot_moment(self, theta: float, q_radps: float, theta_d: float) -> tuple[int, float]:
+        """The moment law: (thrust command, rate-loop torque target) for the pivot about the
+        bumper tip, both stages in one.
+
+        With the tip stuck at body (a, 0, h), the moment about it is
+        M = a·T − W·(a cos θ + h sin θ) + k_τ·u (the thrust acts along body z through the CoM,
+        a lever a; the weight's lever is the CoM's horizontal offset; k_τ·u is the mixer's
+        pitch couple). The weight's lever peaks at θ = atan(h/a) ≈ 0.56 rad, where even the
+        thrust cap with the mixer's headroom only just balances it at 40 g: the pitch-up must
+        carry momentum through there, and past it the same cap would overshoot. So one PD on
+        θ, with the weight's moment as feed-forward, asks for a moment; the thrust makes what
+        it can between a floor (above ``contact_floor_from_rad``: W/(cos θ + μ sin θ), the
+        least that keeps the tip from sliding down) and the cap, and the rate loop's couple
+        the rest, within the mixer's headroom (it never lowers the collective). Far below θ_d
+        the demand saturates into the cap plus the largest couple (the fastest pitch-up);
+        near θ_d the thrust falls to brake, which is where the hold's strength lies.
+        """
+        pc = self.perch
+        w = self._w_n
+        a, h = pc.tip_x_m, pc.tip_z_m
+        c, s = _cos(theta), _sin(theta)
+        m_eff = w / self._g
+        inertia = self.model.inertia_kgm2[1] + m_eff * (a * a + h * h)
+        wn, zeta = pc.contact_wn, pc.contact_zeta
+        acc_d = -wn * wn * (theta - theta_d) - 2.0 * zeta * wn * q_radps
+        m_d = w * (a * c + h * s) + inertia * acc_d
+        cap_n = self.model.u1_from_cmd(self.model.thrust_cap_cmd)
+        t_floor = 0.0
+        if theta > pc.contact_floor_from_rad:
+            den = c + pc.contact_mu * s
+            t_floor = min(cap_n, w / den) if den > 0.0 else cap_n
+        k_tau = self._couple_per_unit
+        # the couple first takes the PD's share (it turns the vehicle whether or not the tip
+        # is on the wall: after a bounce only the couple does), the thrust the rest
+        u_max = min(pc.rate_torque_max,
+                    2.0 * (65535 - self.model.thrust_cap_cmd) - pc.rate_torque_margin)
+        u = inertia * acc_d / k_tau
+        u = u_max if u > u_max else (-u_max if u < -u_max else u)
+        t_n = min(cap_n, max(t_floor, (m_d - k_tau * u) / a))
+        if theta < pc.pump_below_rad and q_radps < -pc.pump_rate_radps:
+            den = c + pc.contact_mu * s
+            stick = w / den if den > 0.0 else cap_n
+            t_n = min(t_n, max(pc.pump_thrust_k * w, stick))
+        thrust = self.model.thrust_cmd(t_n)
+        t_n = self.model.u1_from_cmd(thrust)
+        u_max = min(pc.rate_torque_max, 2.0 * (65535 - thrust) - pc.rate_torque_margin)
+        u = (m_d - a * t_n) / k_tau
+        u = u_max if u > u_max else (-u_max if u < -u_max else u)
+        return thrust, u
 
     def _torque_error(self, u: float, dt_s: float) -> float:
         """The rate error e (deg/s) that makes the firmware's pitch-rate PID output ``u``:

@@ -17,7 +17,7 @@ import numpy as np
 PHASES = ("free", "perch")
 """Reference phases: ``free`` flight (approach, hover) and ``perch`` (pitch-up, contact, hold)."""
 
-STAGES = ("", "close-in", "contact-pitch", "contact-hold", "wall-leave")
+STAGES = ("", "close-in", "contact-pitch", "contact-hold", "wall-leave", "wall-settle")
 """Perch sub-stages the executor names in :attr:`Reference.stage` (``""``: the phase's usual
 law). ``contact-pitch``: the bumper is on the wall, level; pitch up about it in the firmware's
 RATE mode. ``contact-hold``: perched (or changing θ) in rate mode. ``wall-leave``: back in

@@ -162,6 +162,21 @@ def _perch_holds(trace: FlightTrace) -> dict[int, float]:
     return holds
 
 
+def _longest_window(ok: np.ndarray, t: np.ndarray) -> tuple[float, int]:
+    """Longest run of consecutive True rows, as (seconds, index of its last row)."""
+    best, best_end, start = 0.0, -1, None
+    for k in range(len(t)):
+        if ok[k]:
+            if start is None:
+                start = k
+            dur = t[k] - t[start]
+            if dur > best:
+                best, best_end = dur, k
+        else:
+            start = None
+    return float(best), best_end
+
+
 def truth_perch_check(mission: Mission, trace: FlightTrace, vehicle: Any) -> dict[str, Any]:
     """Physics doc §4.4 on the simulator's ground truth: the longest window (s) in which
     every condition held, and the figures at its best."""
@@ -221,18 +236,14 @@ def truth_perch_check(mission: Mission, trace: FlightTrace, vehicle: Any) -> dic
         "thrust < cap": thrust < THRUST_CAP,
     }
     allc = np.ones(len(t), dtype=bool)
-    for c in cond.values():
-        allc &= c
-    best, best_end, start = 0.0, -1, None
-    for k in range(len(t)):
-        if allc[k]:
-            if start is None:
-                start = k
-            dur = t[k] - t[start]
-            if dur > best:
-                best, best_end = dur, k
-        else:
-            start = None
+    for name, c in cond.items():
+        if name != "y ±0.05":
+            allc &= c
+    # the y condition apart: along the wall only the flow estimate knows y, and its drift
+    # (decimetres over a flight at 1.5 m) is the estimator's, not the perch's
+    wall_best, _ = _longest_window(allc, t)
+    allc &= cond["y ±0.05"]
+    best, best_end = _longest_window(allc, t)
     rows = np.asarray(perch_rows)
     held = {name: float(np.mean(c[rows])) for name, c in cond.items()}
     pc = rows[normal[rows] > 0.05]
@@ -240,10 +251,14 @@ def truth_perch_check(mission: Mission, trace: FlightTrace, vehicle: Any) -> dic
     return {
         "perched": bool(best >= TRUTH_HOLD_S - 0.02),
         "hold_s": round(float(best), 3),
+        "perched_but_y": bool(wall_best >= TRUTH_HOLD_S - 0.02),
+        "hold_but_y_s": round(float(wall_best), 3),
         "x_m": round(float(x[at]), 4), "y_m": round(float(y[at]), 4), "z_m": round(float(z[at]), 4),
         "theta_rad": round(float(pitch[at]), 4),
         "y_error_m": round(float(y[at] - target[0]), 4),
         "z_error_m": round(float(z[at] - target[1]), 4),
+        "estimate_y_drift_m": (round(float(trace.pos[at][1] - y[at]), 4)
+                               if len(trace.pos) > at else None),
         "peak_normal_n": round(float(normal[rows].max()), 3) if rows.size else 0.0,
         "mean_normal_n": round(float(normal[pc].mean()), 3) if pc.size else 0.0,
         "fraction_of_perch_phase": {k: round(v, 3) for k, v in held.items()},

@@ -94,6 +94,19 @@ def world_x_accel_g(rpy_rad: Sequence[float], acc_g: Sequence[float]) -> float:
     return (cp * ct) * fx + (cp * st * sf - sp * cf) * fy + (cp * st * cf + sp * sf) * fz
 
 
+def _slope(points: Sequence[tuple[float, float]]) -> float | None:
+    """Least-squares slope of (t, value) points; None for fewer than two distinct times."""
+    n = len(points)
+    if n < 2:
+        return None
+    mt = sum(p[0] for p in points) / n
+    mv = sum(p[1] for p in points) / n
+    den = sum((p[0] - mt) ** 2 for p in points)
+    if den <= 0.0:
+        return None
+    return sum((p[0] - mt) * (p[1] - mv) for p in points) / den
+
+
 def tilt_rad(roll_rad: float, pitch_rad: float) -> float:
     """Angle between body z and world z."""
     c = math.cos(roll_rad) * math.cos(pitch_rad)
@@ -116,8 +129,13 @@ class ContactDetector:
         self.conditions_since_s: float | None = None
         """When all perched conditions started to hold together (None = not holding)."""
         self.perched_since_s: float | None = None
-        self._wall_hist: list[tuple[float, float | None, float]] = []
-        """(t, horizontal front range or None, pitch) over the last ``still_window_s``."""
+        self._wall_hist: list[tuple[float, float | None, float, float]] = []
+        """(t, horizontal front range or None, pitch, height estimate) over the last
+        ``still_window_s``."""
+        self.climb_rate_mps: float | None = None
+        """Vertical speed as the height estimate's slope over the window: on the wall the
+        estimator's own vz wanders by ±0.05 m/s (the down ranger sees the floor through a
+        tilted cone), which would end a steady perch every few seconds."""
         self.wall_speed_mps: float | None = None
         """Closing speed from the front range over the window (None: not enough readings)."""
         self.pitch_rate_radps: float | None = None
@@ -129,15 +147,17 @@ class ContactDetector:
         r = tel.front_range_m
         h = r * math.cos(pitch) if r is not None and math.isfinite(r) and r > 0.0 else None
         hist = self._wall_hist
-        hist.append((t, h, pitch))
+        z = float(tel.pos_m[2])
+        hist.append((t, h, pitch, z))
         while hist and t - hist[0][0] > cfg.still_window_s + 1e-9:
             hist.pop(0)
         span = t - hist[0][0]
         if span < 0.6 * cfg.still_window_s:
-            self.wall_speed_mps = self.pitch_rate_radps = None
+            self.wall_speed_mps = self.pitch_rate_radps = self.climb_rate_mps = None
             return
         self.pitch_rate_radps = (pitch - hist[0][2]) / span
-        ranged = [(tk, hk) for tk, hk, _ in hist if hk is not None]
+        self.climb_rate_mps = _slope([(tk, zk) for tk, _, _, zk in hist])
+        ranged = [(tk, hk) for tk, hk, _, _ in hist if hk is not None]
         if len(ranged) >= 2 and ranged[-1][0] - ranged[0][0] >= 0.3 * cfg.still_window_s:
             self.wall_speed_mps = (ranged[-1][1] - ranged[0][1]) / (ranged[-1][0] - ranged[0][0])
         else:
@@ -147,12 +167,13 @@ class ContactDetector:
         cfg = self.config
         roll, pitch = float(tel.rpy_rad[0]), float(tel.rpy_rad[1])
         if self.contact and tilt_rad(roll, pitch) > cfg.still_tilt_rad \
-                and self.wall_speed_mps is not None and self.pitch_rate_radps is not None:
-            # the vertical estimate (barometer-free: accelerometer + the last ToF) stays
-            # usable; the horizontal one drifts with the flow deck looking at the wall
+                and self.wall_speed_mps is not None and self.pitch_rate_radps is not None \
+                and self.climb_rate_mps is not None:
+            # the height estimate (the down ranger's cone) stays usable, as a slope over the
+            # window; the horizontal one drifts with the flow deck looking at the wall
             return (abs(self.wall_speed_mps) < cfg.perched_speed_mps
                     and abs(self.pitch_rate_radps) < cfg.still_pitch_rate_radps
-                    and abs(float(tel.vel_mps[2])) < cfg.perched_speed_mps)
+                    and abs(self.climb_rate_mps) < cfg.perched_speed_mps)
         speed = math.sqrt(sum(float(v) ** 2 for v in tel.vel_mps))
         return speed < cfg.perched_speed_mps
 

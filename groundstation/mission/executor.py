@@ -37,7 +37,8 @@ Design choices, and why:
   perch phase with ``Reference.stage`` = ``contact-pitch`` (the perch controller pivots about
   the tip in the firmware's rate mode) until the pitch passes ``contact_pitch_switch_rad``,
   then ``contact-hold`` (rate mode) for the perch, the pose changes and a ``hold`` policy.
-  Leaving the wall is ``wall-leave`` (angle mode, pitching back, z open loop), then free flight.
+  Leaving the wall is ``wall-leave`` (angle mode, pitching back, z open loop), ``wall-settle``
+  (level beside it, z open loop while the height estimate heals), then free flight.
   While on the wall the height estimate is not trusted (the down ranger sees the wall): z
   guards use the estimated height at the touch (:attr:`MissionExecutor.touch_z_m`).
 """
@@ -122,6 +123,12 @@ class ExecutorConfig:
     """``rate`` entry: consecutive ticks of acc evidence that make the touch."""
     touch_acc_range_m: float = 0.10
     """``rate`` entry: the acc evidence counts only with the front range below this (m)."""
+    contact_theta_ramp_s: float | None = None
+    """``rate`` entry: θ_d's ramp from the touch to the goal (None: the step's ``ramp_s``).
+    The pitch-up in contact is the controller's pivot law, a PD on θ toward θ_d. A step
+    (0.01 s) saturates it into the largest moment at once and slips less (the perched height
+    spread fell from −5…+3.5 cm to −4…+4.7 cm around a higher mean) but perched on 14 of 20
+    seeds instead of 16, so the step's ramp stays the default."""
     contact_pitch_switch_rad: float = 0.6
     """``rate`` entry: pitch at which the in-contact pitch-up hands over to the hold."""
     contact_pitch_max_s: float = 1.5
@@ -154,6 +161,11 @@ class ExecutorConfig:
     """Peak acceleration backing off the wall: nose-up pitch near the wall turns the down
     ranger's ray onto the wall (tan|θ| > distance/height) and corrupts the z estimate, so
     the back-off asks for at most ≈ 0.02 rad."""
+    leave_settle_s: float = 0.6
+    """After pitching back to level on the wall, stay level beside it this long (z open loop
+    on the carried weight) before the free-flight laws take over: the height estimate reads
+    decimetres off for ≈ 0.5 s once the down ranger stops seeing the wall, and the free z law
+    fed that cut the thrust and dropped the vehicle by up to 0.9 m."""
     release_backoff_m: float = 0.3
     """How far the release (and a landing from the wall) backs away along −x."""
     leave_wall_pitch_s: float = 0.5
@@ -407,7 +419,12 @@ class MissionExecutor:
                 goal[0] = float(tel.pos_m[0])
             return Segment.to_pose(s, t, goal, 0.0, T)
 
-        return [_Stage("pitch-down", "perch", build)]
+        def settle(s: RefSample, t: float) -> Segment:
+            if self._wall_stage:
+                self._wall_stage = "wall-settle"  # level; z open loop while its estimate heals
+            return Segment.dwell(s, t, self.config.leave_settle_s)
+
+        return [_Stage("pitch-down", "perch", build), _Stage("level-settle", "perch", settle)]
 
     def _backoff_s(self, distance_m: float, speed_mps: float, at_least_s: float) -> float:
         """Duration of a rest-to-rest back-off: the peak speed and the peak acceleration
@@ -741,7 +758,8 @@ class MissionExecutor:
         wall holds x; z is the contact height) and θ_d ramps to the goal over the step's
         ramp time (the hold law follows it; the pitch-up itself is the controller's)."""
         cfg = self.config
-        ramp = max(step.ramp_s or cfg.perch_ramp_s, 1e-3)
+        ramp = max(cfg.contact_theta_ramp_s if cfg.contact_theta_ramp_s is not None
+                   else (step.ramp_s or cfg.perch_ramp_s), 1e-3)
         tel = self._last_tel
         self._wall_stage = "contact-pitch"
         self._touch_t_s = t

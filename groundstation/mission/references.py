@@ -204,6 +204,15 @@ class Segment:
         return cls(tuple(Quintic.constant(start.axis(i)[0], t0_s) for i in range(4)))  # type: ignore[arg-type]
 
     @classmethod
+    def dwell(cls, start: RefSample, t0_s: float, duration_s: float) -> Segment:
+        """Stay at ``start`` (at rest) for ``duration_s``: a hold that takes time, so a stage
+        built on it lasts that long."""
+        p = start.axis(0)[0]
+        axes = list(cls.hold(start, t0_s).axes)
+        axes[0] = Quintic.between(t0_s, max(duration_s, 1e-3), (p, 0.0, 0.0), (p, 0.0, 0.0))
+        return cls(tuple(axes))  # type: ignore[arg-type]
+
+    @classmethod
     def to_pose(
         cls,
         start: RefSample,

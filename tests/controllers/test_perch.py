@@ -155,7 +155,7 @@ def test_the_rate_mode_stages_target_the_firmware_torque_then_hold():
 
     from controllers import Reference, VehicleState, make_controller
 
-    ctl = make_controller("fl")
+    ctl = make_controller("fl", {"perch": {"contact_law": "stages"}})
     w = ctl.perch.model.hover_thrust_n
 
     def state(pitch, q_radps=0.0):
@@ -182,3 +182,74 @@ def test_the_rate_mode_stages_target_the_firmware_torque_then_hold():
     leave = Reference(pos_m=ref.pos_m, phase="perch", theta_d_rad=0.9, stage="wall-leave")
     cmd = ctl.update(state(1.0), leave, 0.01)
     assert not cmd.rate_mode and cmd.pitch_deg < _m.degrees(1.0)
+
+
+def _wall_state(pitch, q_radps=0.0):
+    import numpy as _np
+
+    from controllers import VehicleState
+    return VehicleState(t_s=0.0, pos_m=_np.array([1.0, 0.5, 1.5]), vel_mps=_np.zeros(3),
+                        rpy_rad=_np.array([0.0, pitch, 0.0]),
+                        rates_radps=_np.array([0.0, q_radps, 0.0]), contact=True)
+
+
+def _wall_ref(stage, theta_d=1.0):
+    import numpy as _np
+
+    from controllers import Reference
+    return Reference(pos_m=_np.array([1.0, 0.5, 1.5]), phase="perch", theta_d_rad=theta_d,
+                     stage=stage)
+
+
+def test_the_pivot_moment_law_balances_the_weight_about_the_tip_at_rest():
+    """At θ_d and at rest the thrust alone holds the pitch: a·T = W·(a cos θ + h sin θ), the
+    statics of a vehicle pivoting on its bumper tip (a = 0.0559 m ahead, h = 0.035 m above the
+    CoM); the rate loop's couple is left at zero."""
+    import math as _m
+
+    from controllers import make_controller
+    ctl = make_controller("fl")
+    pc = ctl.perch.perch
+    w = ctl.perch.model.hover_thrust_n
+    cmd = ctl.update(_wall_state(1.0), _wall_ref("contact-hold"), 0.01)
+    t_star = w * (_m.cos(1.0) + pc.tip_z_m / pc.tip_x_m * _m.sin(1.0))
+    assert cmd.rate_mode
+    assert cmd.thrust == ctl.perch.model.thrust_cmd(t_star)
+    assert abs(ctl.perch.rate_torque) < 30.0  # firmware units: ≈ 4e-6 N m
+    assert cmd.pitch_deg == pytest.approx(0.0, abs=0.2)  # gyro + e with e ≈ 0
+
+
+def test_the_pivot_moment_law_pitches_up_with_all_it_has_and_brakes_an_overshoot():
+    """Far below θ_d: the thrust cap plus the mixer's whole headroom as couple (the largest
+    moment about the tip). Past θ_d and still turning: the thrust falls to the stick floor
+    W/(cos θ + μ sin θ) and the couple turns nose-back; neither ever leaves its range."""
+    import math as _m
+
+    from controllers import VehicleModel, make_controller
+    ctl = make_controller("fl", None, VehicleModel(mass_kg=0.040))  # the paper's 40 g
+    pc = ctl.perch.perch
+    w = ctl.perch.model.hover_thrust_n
+    up = ctl.update(_wall_state(0.3, 0.5), _wall_ref("contact-pitch"), 0.01)
+    assert up.thrust == 60000
+    assert ctl.perch.rate_torque == pytest.approx(
+        min(pc.rate_torque_max, 2.0 * (65535 - 60000) - pc.rate_torque_margin))
+    assert up.pitch_deg > _m.degrees(0.5)  # the rate asked leads the gyro
+    ctl.perch.reset()
+    over = ctl.update(_wall_state(1.15, 1.0), _wall_ref("contact-hold"), 0.01)
+    floor = w / (_m.cos(1.15) + pc.contact_mu * _m.sin(1.15))
+    assert over.thrust == ctl.perch.model.thrust_cmd(floor)
+    assert ctl.perch.rate_torque < 0.0
+    assert abs(ctl.perch.rate_torque) <= pc.rate_torque_max
+    assert over.pitch_deg < _m.degrees(1.0)  # less than the gyro: braking
+
+
+def test_the_pivot_moment_law_pumps_a_stalled_pitch_up():
+    """Falling back below the weight's peak lever, the thrust drops toward the stick floor,
+    so that the next swing up at the cap carries more energy over the peak."""
+    from controllers import VehicleModel, make_controller
+    ctl = make_controller("fl", None, VehicleModel(mass_kg=0.040))
+    rising = ctl.update(_wall_state(0.4, 0.3), _wall_ref("contact-pitch"), 0.01)
+    ctl.perch.reset()
+    falling = ctl.update(_wall_state(0.4, -0.5), _wall_ref("contact-pitch"), 0.01)
+    assert rising.thrust == 60000
+    assert falling.thrust < 0.95 * rising.thrust

@@ -11,9 +11,10 @@ from tests.flight.conftest import fly_lockstep
 
 PERCH_OPEN = pytest.mark.xfail(
     strict=True,
-    reason="issue 6, open: the touch-then-pitch perch perches in truth on 4 seeds of 20 "
-    "through the flight session (the flow estimate comes loose near the wall, the creep "
-    "speed is not the commanded one, the hold overshoots); strict, so a fix shows up here",
+    reason="issue 6, open: through the flight session the vehicle is on the wall at 1 rad "
+    "(sim truth, §4.4 but for y) on 28 seeds of 40, but the mission's 3 cm criterion fails "
+    "on most: y at the touch is 2-7 cm off (lateral tracking while closing in) and the "
+    "perched height spreads -4..+3.5 cm (slip during the pitch-up); strict, so a fix shows",
 )
 
 

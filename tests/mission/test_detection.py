@@ -15,8 +15,8 @@ from groundstation.mission.detection import (
 )
 
 
-def tel(t, *, x=1.0, theta=1.0, roll=0.0, rng=None, vel=(0.0, 0.0, 0.0), acc=None):
-    return Telemetry(t_s=t, pos_m=(x, 0.0, 1.5), vel_mps=vel, rpy_rad=(roll, theta, 0.0),
+def tel(t, *, x=1.0, z=1.5, theta=1.0, roll=0.0, rng=None, vel=(0.0, 0.0, 0.0), acc=None):
+    return Telemetry(t_s=t, pos_m=(x, 0.0, z), vel_mps=vel, rpy_rad=(roll, theta, 0.0),
                      front_range_m=rng, acc_g=acc, battery_v=3.9)
 
 
@@ -68,11 +68,12 @@ def test_contact_survives_short_dropouts_and_is_lost_after_50_ms():
     assert not d.contact
 
 
-def _hold(d, t0, t1, theta_d=1.0, **kw):
+def _hold(d, t0, t1, theta_d=1.0, sink_mps=0.0, **kw):
+    """Perched samples every 10 ms; ``sink_mps``: the height estimate falls this fast."""
     events = []
     t = t0
     while t <= t1 + 1e-9:
-        events += d.update(tel(t, rng=PERCH_RANGE_M, **kw), theta_d)
+        events += d.update(tel(t, rng=PERCH_RANGE_M, z=1.5 - sink_mps * t, **kw), theta_d)
         t = round(t + 0.01, 10)
     return events
 
@@ -91,24 +92,34 @@ def test_perched_after_2_s_and_not_before():
 def test_any_broken_condition_restarts_the_perched_clock():
     d = ContactDetector()
     _hold(d, 0.0, 1.5)
-    d.update(tel(1.51, rng=PERCH_RANGE_M, vel=(0.0, 0.0, -0.1)), 1.0)  # sliding
+    for k in range(30):  # sliding down at 0.2 m/s for 0.3 s
+        d.update(tel(1.51 + 0.01 * k, rng=PERCH_RANGE_M, z=1.5 - 0.002 * (k + 1)), 1.0)
     assert d.conditions_since_s is None
-    _hold(d, 1.52, 3.4)
+    _hold(d, 1.81, 3.7)
     assert not d.perched
-    _hold(d, 3.41, 3.55)
+    _hold(d, 3.71, 4.4)
     assert d.perched
 
 
 @pytest.mark.parametrize("kw,theta_d", [
     ({"theta": 0.85}, 1.0),  # |θ − θ_d| = 0.15
     ({"roll": 0.15}, 1.0),
-    ({"vel": (0.0, 0.0, -0.06)}, 1.0),
+    ({"sink_mps": 0.06}, 1.0),
     ({"theta": 1.1}, 1.1),  # tumble rule: 63° tilt
 ])
 def test_not_perched_when_a_condition_fails(kw, theta_d):
     d = ContactDetector(DetectionConfig(contact_distance_m=0.2))
     _hold(d, 0.0, 3.0, theta_d=theta_d, **kw)
     assert d.contact and not d.perched
+
+
+def test_a_noisy_vertical_speed_estimate_alone_does_not_end_the_perch():
+    """On the wall the estimator's vz wanders by ±0.05 m/s while the height holds."""
+    d = ContactDetector()
+    _hold(d, 0.0, 2.5)
+    assert d.perched
+    _hold(d, 2.51, 2.6, vel=(0.0, 0.0, 0.07))
+    assert d.perched
 
 
 def test_perched_time_is_configurable():
