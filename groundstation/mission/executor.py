@@ -151,6 +151,8 @@ class ExecutorConfig:
     """The bumper's world-x reach level (θ ≈ 0): the CoM's horizontal distance at touch."""
     touch_tolerance_m: float = 0.008
     """Horizontal front range ≤ reach + this counts as touching (ranger noise ≈ 2.5 mm)."""
+    touch_y_window_s: float = 0.5
+    """The touch's y is the estimate's mean over this long before it (see ``touch_y_m``)."""
     touch_push_m: float = 0.005
     """The close-in reference aims this far past the touch point (presses lightly)."""
     touch_spike_g: float = 0.3
@@ -266,12 +268,17 @@ class MissionExecutor:
         self._acc_ticks = 0
         self._touch_t_s: float | None = None
         self.touch_z_m: float | None = None
-        self.touch_y_m: float | None = None
-        self.touch_x_m: float | None = None
-        """Estimated x at the touch (the wall holds it; see the flight's re-anchoring)."""
-        """Estimated y at the touch: the wall holds y from then on, the estimate drifts."""
         """The estimated height at the touch (level, the down ranger on the floor): the
         height while on the wall, where the estimate is off by decimetres."""
+        self.touch_y_m: float | None = None
+        """Estimated y at the touch, the mean over the ``touch_y_window_s`` before it: the
+        wall holds y from then on while the estimate drifts, and one sample of it is ±3 cm
+        of flow noise at 1.5 m (the vehicle can stand against the wall for half a second
+        before the touch is sensed)."""
+        self.touch_x_m: float | None = None
+        """Estimated x at the touch (the wall holds it; see the flight's re-anchoring)."""
+        self._y_hist: deque[tuple[float, float]] = deque()
+        """(t, estimated y) over the close-in's last ``touch_y_window_s``."""
         self.done = False
         self.failed = False
         self._last_t_s: float | None = None
@@ -569,6 +576,7 @@ class MissionExecutor:
         self.touch_z_m = None
         self.touch_y_m = None
         self.touch_x_m = None
+        self._y_hist.clear()
 
         def build(s: RefSample, t0: float) -> Segment:
             dv = abs(v_c - float(s.vel_mps[0]))
@@ -649,6 +657,10 @@ class MissionExecutor:
         ``touch_hold_s`` (the ranger may have dropped out at the last moment).
         """
         cfg = self.config
+        if tel is not None and math.isfinite(float(tel.pos_m[1])):
+            self._y_hist.append((t, float(tel.pos_m[1])))
+            while self._y_hist and t - self._y_hist[0][0] > cfg.touch_y_window_s:
+                self._y_hist.popleft()
         if tel is not None and tel.front_range_m is not None:
             x_wall = self._wall_x_from(tel)
             if x_wall is not None:
@@ -764,7 +776,8 @@ class MissionExecutor:
         self._wall_stage = "contact-pitch"
         self._touch_t_s = t
         self.touch_z_m = float(tel.pos_m[2]) if tel is not None else None
-        self.touch_y_m = float(tel.pos_m[1]) if tel is not None else None
+        self.touch_y_m = (sum(y for _, y in self._y_hist) / len(self._y_hist) if self._y_hist
+                          else (float(tel.pos_m[1]) if tel is not None else None))
         self.touch_x_m = float(tel.pos_m[0]) if tel is not None else None
 
         def build(s: RefSample, t0: float) -> Segment:

@@ -417,7 +417,8 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
         tel = None
         if ref is not None:
             x = min(float(ref.pos_m[0]), stop_x)
-            pos = (x, float(ref.pos_m[1]), float(ref.pos_m[2]))
+            noise_y = 0.03 if k % 2 else -0.03  # one estimate sample is ±3 cm of flow noise
+            pos = (x, float(ref.pos_m[1]) + noise_y, float(ref.pos_m[2]))
             at_wall = x >= stop_x - 1e-9 and ref.vel_mps[0] > 0.0
             tel = Telemetry(t_s=t, pos_m=pos, vel_mps=(0.0, 0.0, 0.0) if at_wall else
                             tuple(ref.vel_mps), rpy_rad=(0.0, theta, 0.0),
@@ -430,15 +431,22 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
             theta = min(1.0, theta + 0.02)
         elif ref.stage == "contact-pitch":
             theta = min(1.0, theta + 0.01)
-        elif ref.stage == "wall-leave" or ref.phase == "free":
+        elif ref.stage in ("wall-leave", "wall-settle") or ref.phase == "free":
             theta = max(0.0, theta - 0.05)
         if out.done:
             break
     touch = [e for o in outs for e in o.events if e.event == "touch"]
     assert touch and touch[0].detail.startswith("acc.x")
     stages = [o.reference.stage for o in outs]
-    first = {s: stages.index(s) for s in ("contact-pitch", "contact-hold", "wall-leave")}
-    assert first["contact-pitch"] < first["contact-hold"] < first["wall-leave"]
+    first = {s: stages.index(s)
+             for s in ("contact-pitch", "contact-hold", "wall-leave", "wall-settle")}
+    assert first["contact-pitch"] < first["contact-hold"] < first["wall-leave"] \
+        < first["wall-settle"]
+    settle = [o for o in outs if o.reference.stage == "wall-settle"]
+    assert len(settle) * DT_S == pytest.approx(ex.config.leave_settle_s, abs=0.03)
+    assert {o.reference.phase for o in settle} == {"perch"}
+    assert max(abs(o.reference.theta_d_rad) for o in settle) < 1e-6
+    assert ex.touch_y_m == pytest.approx(0.5, abs=0.002)  # the mean, not the last sample
     assert all(o.reference.stage in ("", "close-in") for o in outs
                if o.reference.phase == "free")
     close_in = [k for k, o in enumerate(outs) if o.reference.stage == "close-in"]
