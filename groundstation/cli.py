@@ -137,12 +137,29 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         "speed": args.speed, "seed": args.seed, "log_dir": str(args.log_dir),
         "record": not args.no_record,
     }
-    result = run_headless(args.mission, options, live=None if not args.quiet else False)
+    # with --json, stdout is the JSON alone (for jq and scripts); the progress goes to stderr
+    result = run_headless(args.mission, options, out=sys.stderr if args.json else sys.stdout,
+                          live=None if not args.quiet else False)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2, default=str))
     else:
         print(format_summary(result))
     return int(result.exit_code)
+
+
+def _cmd_tui(args: argparse.Namespace) -> int:
+    from groundstation.tui import run
+    from groundstation.tui.keys import KeymapError
+
+    if args.mission and not Path(args.mission).is_file():
+        print(f"groundstation tui: {args.mission}: no such file", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        return run(args.mission, args.uri, speed=args.speed, log_dir=args.log_dir,
+                   keys=args.keys)
+    except KeymapError as exc:
+        print(f"groundstation tui: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 def offer_recovery(log_dir: Path, interactive: bool | None = None) -> None:
@@ -232,6 +249,25 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--quiet", action="store_true",
                      help="no live progress line: one line per step change")
     fly.set_defaults(func=_cmd_fly)
+    tui = sub.add_parser(
+        "tui",
+        help="the operator console (also: groundstation, at a terminal)",
+        description="The operator console: connect (URI, scan, mission check), fly with live "
+        "health, telemetry, plots and the mission's steps, the Crazyflie's params, log TOC "
+        "and console, and review recordings. F12 or Ctrl+E is the emergency stop on every "
+        "screen.",
+    )
+    tui.add_argument("mission", nargs="?", metavar="MISSION.yaml",
+                     help="preselect this mission (checked at once)")
+    tui.add_argument("--uri", help="cflib URI (default: $CFLIB_URI, else sim://)")
+    tui.add_argument("--speed", default="1", choices=("1", "max"),
+                     help="sim:// only: 1 = real time (default), max = lockstep")
+    tui.add_argument("--log-dir", default=_default_log_dir(), type=Path,
+                     help="where recordings go and are reviewed from (default: "
+                     "$GROUNDSTATION_LOG_DIR or logs/)")
+    tui.add_argument("--keys", type=Path, metavar="FILE",
+                     help="YAML of binding id: keys, to remap (also $GROUNDSTATION_KEYS)")
+    tui.set_defaults(func=_cmd_tui)
     rec = sub.add_parser(
         "recover",
         help="salvage unfinished recordings (.mcap.part) into normal .mcap files",
@@ -249,7 +285,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         offer_recovery(_default_log_dir())
-        parser.print_help()
+        if sys.stdin.isatty() and sys.stdout.isatty():  # at a terminal: the console
+            return _cmd_tui(parser.parse_args(["tui"]))
+        parser.print_help()  # piped or scripted: help, as before
         return EXIT_OK
     return int(args.func(args))
 

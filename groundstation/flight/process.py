@@ -22,12 +22,16 @@ import multiprocessing as mp
 import signal
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from groundstation.flight.shared import SharedStatus
 from groundstation.flight.status import FlightResult, FlightStatus
+
+INBOX_KEEP = 1000
+"""Unread info replies kept (a UI that stopped reading them loses the oldest)."""
 
 
 @dataclass(frozen=True)
@@ -37,13 +41,42 @@ class FlightSpec:
     mission_path: str
     mission_text: str
     options: dict[str, Any]
+    stderr_path: str | None = None
+    """Where the child's stderr goes (a console UI owns the terminal); None: inherited."""
 
 
-def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any) -> None:
+ESTOP_WHY_BYTES = 160
+"""Room for the e-stop's "source<US>reason" in shared memory (longer text is cut)."""
+_US = "\x1f"
+
+
+def _write_why(buf: Any, reason: str, source: str) -> None:
+    data = f"{source}{_US}{reason}".encode("utf-8", "replace")[: ESTOP_WHY_BYTES - 1]
+    buf.raw = data + b"\0" * (ESTOP_WHY_BYTES - len(data))
+
+
+def _read_why(buf: Any) -> tuple[str, str] | None:
+    """(reason, source) written by the parent before it set the e-stop event, or None."""
+    text = bytes(buf.raw).split(b"\0", 1)[0].decode("utf-8", "replace")
+    if _US not in text:
+        return None
+    source, reason = text.split(_US, 1)
+    return reason, source
+
+
+def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
+           estop_why: Any = None) -> None:
     """The flight process's main: build the session, serve commands, report the result."""
     import logging
+    import os
+
+    if spec.stderr_path:  # before anything logs: a full-screen UI owns the terminal
+        fd = os.open(spec.stderr_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        os.dup2(fd, 2)
+        os.close(fd)
 
     from groundstation.flight.session import FlightError, FlightOptions, FlightSession
+    from groundstation.flight.vehicle_info import VehicleInfo
     from groundstation.mission import loader
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
@@ -70,11 +103,21 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any)
             raise loader.MissionError(problems)
         session = FlightSession(mission, FlightOptions(**spec.options), estop_event=estop,
                                 estop_time_ns=estop_time, status_sink=shared.write)
+        if estop_why is not None:
+            session.estop_why_reader = lambda: _read_why(estop_why)
     except (FlightError, loader.MissionError, ValueError) as exc:
         code = getattr(exc, "exit_code", 2)
         conn.send(("result", FlightResult(False, code, str(exc)).to_dict()))
         shared.close()
         return
+
+    send_lock = threading.Lock()
+
+    def reply(msg: tuple[Any, ...]) -> None:  # two threads answer over one pipe
+        with send_lock:
+            conn.send(msg)
+
+    info = VehicleInfo(lambda: session.cf, reply)
 
     def serve() -> None:
         while True:
@@ -99,11 +142,14 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any)
             elif cmd == "estop":
                 session._estop_reason = (msg[1], msg[2])
                 estop.set()
+            elif cmd == "info":
+                info.request(*msg[1:])
 
     threading.Thread(target=serve, name="commands", daemon=True).start()
     result = session.run()
+    info.stop()
     with contextlib.suppress(OSError, ValueError):
-        conn.send(("result", result.to_dict()))
+        reply(("result", result.to_dict()))
     shared.close()
 
 
@@ -111,24 +157,35 @@ class FlightProcess:
     """Parent-side handle of one flight running in its own process."""
 
     def __init__(self, mission_path: str | Path, options: dict[str, Any] | None = None,
-                 mission_text: str | None = None) -> None:
+                 mission_text: str | None = None, stderr_path: str | Path | None = None,
+                 start_method: str = "spawn") -> None:
+        """``start_method``: ``spawn`` (a fresh interpreter), or ``forkserver`` for a parent
+        that lowered its own CPU priority after starting the fork server (the child is forked
+        from the server and keeps the server's priority; see groundstation.tui.priority)."""
         path = str(mission_path)
         text = mission_text if mission_text is not None else Path(path).read_text(
             encoding="utf-8")
-        self.spec = FlightSpec(path, text, dict(options or {}))
-        self._ctx = mp.get_context("spawn")
+        self.spec = FlightSpec(path, text, dict(options or {}),
+                               str(stderr_path) if stderr_path is not None else None)
+        self._ctx = mp.get_context(start_method)
         self.estop_event = self._ctx.Event()
         self._estop_t = self._ctx.Value("q", 0, lock=False)
+        self._estop_why = self._ctx.Array("c", ESTOP_WHY_BYTES, lock=False)
+        """Why the e-stop came, written before the event is set: the flight's e-stop thread
+        wakes on the event and records this, not a placeholder the pipe would correct late."""
         self.shared = SharedStatus(create=True)
         self._conn, child_conn = self._ctx.Pipe()
         self._child_conn = child_conn
         self.process = self._ctx.Process(
             target=_child, name="groundstation-flight",
-            args=(self.spec, self.shared.name, child_conn, self.estop_event, self._estop_t),
+            args=(self.spec, self.shared.name, child_conn, self.estop_event, self._estop_t,
+                  self._estop_why),
             daemon=False,
         )
         self._result: FlightResult | None = None
         self._send_lock = threading.Lock()
+        self._inbox: deque[dict[str, Any]] = deque(maxlen=INBOX_KEEP)
+        self._next_request = 0
 
     def start(self) -> FlightProcess:
         self.process.start()
@@ -147,10 +204,26 @@ class FlightProcess:
     def key(self, key: str, action: str) -> None:
         self._send("key", key, action)
 
+    def request_info(self, what: str, *args: Any) -> int:
+        """Ask the Crazyflie something (:mod:`groundstation.flight.vehicle_info`); the answer
+        arrives later in :meth:`info_replies` with this request id."""
+        self._next_request += 1
+        self._send("info", self._next_request, what, *args)
+        return self._next_request
+
+    def info_replies(self) -> list[dict[str, Any]]:
+        """Answers (and pushed console text) received so far; each is returned once. They
+        are read from the pipe by :meth:`poll_result`, so call that regularly."""
+        out = list(self._inbox)
+        self._inbox.clear()
+        return out
+
     def estop(self, reason: str = "operator", source: str = "ui") -> None:
-        """The emergency stop: the event first (the shortest path), then the why."""
+        """The emergency stop: the event (the shortest path), with the why and the time in
+        shared memory just before it (a few hundred bytes), and the why on the pipe too."""
         if self._estop_t.value <= 0:
             self._estop_t.value = time.monotonic_ns()
+            _write_why(self._estop_why, reason, source)
         self.estop_event.set()
         self._send("estop", reason, source)
 
@@ -165,10 +238,14 @@ class FlightProcess:
     def poll_result(self, timeout_s: float = 0.0) -> FlightResult | None:
         if self._result is None:
             try:
-                if self._conn.poll(timeout_s):
+                wait = timeout_s
+                while self._result is None and self._conn.poll(wait):
                     kind, payload = self._conn.recv()
                     if kind == "result":
                         self._result = FlightResult.from_dict(payload)
+                    else:
+                        self._inbox.append(payload)
+                    wait = 0.0  # drain what is there, then return
             except (EOFError, OSError):
                 pass
         return self._result

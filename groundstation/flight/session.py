@@ -83,6 +83,9 @@ MODE_SWITCH_TIMEOUT_S = 0.2
 """Longest wait for the Crazyflie to confirm a stabilisation-mode switch."""
 PHASE_STEP_NS = 20_000
 """Largest shift of the loop's phase per tick when locking onto the telemetry."""
+CONSOLE_EVERY = 5
+"""Ticks between refreshes of the operator console's extra status fields (20 Hz at 100 Hz:
+a UI draws numbers at most that fast, and the controller's internals cost a few µs)."""
 
 
 class FlightError(Exception):
@@ -194,6 +197,9 @@ class FlightSession:
         self.period_ns = round(1e9 / mission.loop_rate_hz)
         self.estop_event: EventLike = estop_event or threading.Event()
         self._estop_reason: tuple[str, str] = ("operator", "event")
+        self.estop_why_reader: Callable[[], tuple[str, str] | None] | None = None
+        """Where a process parent put (reason, source) before setting the event (see
+        groundstation.flight.process); None: ``_estop_reason`` alone."""
         """(reason, source) of the e-stop; set before the event, read by the e-stop thread."""
         self._estop_time_ns = estop_time_ns
         self.status = FlightStatus()
@@ -479,7 +485,9 @@ class FlightSession:
         ev = self.estop_event
         while not self._done.is_set():
             if ev.wait(0.05):
-                reason, source = self._estop_reason
+                reader = self.estop_why_reader
+                why = reader() if reader is not None else None
+                reason, source = why if why is not None else self._estop_reason
                 self._trigger_estop(reason, source)
                 return
 
@@ -578,6 +586,10 @@ class FlightSession:
                 return
             self._drain_commands()
             if not self._started:
+                if self._abort_requested or self._ui_lost:  # never took off: nothing to land
+                    self._finish("aborted before take-off" if self._abort_requested
+                                 else "the UI was lost before take-off", failed=True)
+                    return
                 self._publish_idle()
                 k += 1
                 continue
@@ -626,6 +638,8 @@ class FlightSession:
                     self._set_state("flying", "resumed")
             elif cmd == "abort" and self._started:
                 self._command_abort(t_s)
+            elif cmd == "abort":
+                self._abort_requested = True  # before take-off: the loop ends the flight
 
     def _begin(self) -> None:
         """Thrust unlock, then the mission clock starts."""
@@ -956,6 +970,7 @@ class FlightSession:
         vb = snap.get("pm.vbat")
         if vb is not None:
             self.status.battery_v = float(vb)
+        _console_fields(self.status, snap, self._link_stats, self.controller)
         self._push_status()
 
     def _publish(self, t_s: float, m: Measured, out: ExecutorOutput, sp: Setpoint, snap: Any,
@@ -991,6 +1006,9 @@ class FlightSession:
             st.lateness_max_ms = recent[-1]
         if self.recorder is not None:
             st.recorder_dropped = self.recorder.stats.dropped
+        st.ticks = len(self.timings)
+        if st.ticks % CONSOLE_EVERY == 0:
+            _console_fields(st, snap, self._link_stats, self.controller)
         if self._held:
             st.state = "held"
         elif self.executor.done:
@@ -1118,6 +1136,31 @@ def _quat(rpy: Any) -> tuple[float, float, float, float]:
     """(x, y, z, w), as Foxglove wants it, of the project's roll/pitch/yaw."""
     w, x, y, z = quaternion_from_euler(*(float(a) for a in rpy))
     return x, y, z, w
+
+
+def _reading(snap: Any, name: str) -> float:
+    v = snap.get(name)
+    return float(v) if v is not None and math.isfinite(v) else -1.0
+
+
+def _console_fields(st: FlightStatus, snap: Any, link: dict[str, float], ctl: Controller) -> None:
+    """The status fields only an operator's console reads: battery %, supervisor, flow
+    quality, link, and the controller's per-channel internals (x, y, z)."""
+    st.battery_pct = _reading(snap, "pm.batteryLevel")
+    st.supervisor_bits = int(_reading(snap, "supervisor.info"))
+    st.flow_squal = _reading(snap, "motion.squal")
+    st.link_latency_ms = float(link.get("latency_ms", -1.0))
+    st.link_rssi = float(link.get("uplink_rssi", 0.0))
+    st.link_up_pps = float(link.get("uplink_rate_pps", -1.0))
+    st.link_down_pps = float(link.get("downlink_rate_pps", -1.0))
+    with _suppress():
+        channels = ctl.internals().get("channels", {})
+        rows = [channels.get(c, {}) for c in ("x", "y", "z")]
+        st.ctl_e = tuple(float(r.get("e", 0.0)) for r in rows)  # type: ignore[assignment]
+        st.ctl_big_e = tuple(float(r.get("E", 0.0)) for r in rows)  # type: ignore[assignment]
+        st.ctl_w_norm = tuple(float(r.get("w_norm", 0.0)) for r in rows)  # type: ignore[assignment]
+        st.ctl_flags = sum((1 << i) * bool(r.get("saturated")) + (8 << i) * bool(r.get("frozen"))
+                           for i, r in enumerate(rows))
 
 
 def _setpoint_payload(sp: Setpoint, source: str, kind: str = "rpyt") -> dict[str, Any]:

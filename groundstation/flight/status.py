@@ -47,6 +47,28 @@ class FlightStatus:
     """The latest line worth showing an operator."""
     recorder_dropped: int = 0
     log_path: str = ""
+    # -- for the operator's console (the TUI's flight screen); -1 = no reading yet --------
+    battery_pct: float = -1.0
+    """``pm.batteryLevel`` (the firmware's estimate, %)."""
+    supervisor_bits: int = -1
+    """``supervisor.info``: the firmware's bitfield (armed, flying, tumbled, locked ...)."""
+    flow_squal: float = -1.0
+    """``motion.squal``: the Flow deck's surface quality, 0-255."""
+    link_latency_ms: float = -1.0
+    link_rssi: float = 0.0
+    """Uplink RSSI as cflib reports it; 0 when the radio gives none."""
+    link_up_pps: float = -1.0
+    link_down_pps: float = -1.0
+    ticks: int = 0
+    """Control-loop ticks run so far (the console derives the loop rate from it)."""
+    ctl_e: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Controller per channel x, y, z: the error e = desired - actual (m)."""
+    ctl_big_e: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """The filtered error E the network adapts on."""
+    ctl_w_norm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """‖Ŵ‖ of each channel's network (0 without one)."""
+    ctl_flags: int = 0
+    """Bit i: channel i (x, y, z) saturated; bit 3 + i: its adaptation frozen."""
 
 
 @dataclass

@@ -28,7 +28,7 @@ def test_fly_json_gives_the_machine_readable_result(tmp_path):
     p = _fly(str(MISSIONS / "hover.yaml"), "--speed", "max", "--log-dir", str(tmp_path),
              "--quiet", "--json", "--no-record")
     assert p.returncode == 0, p.stderr
-    result = json.loads(p.stdout[p.stdout.index("{"):])
+    result = json.loads(p.stdout)  # stdout is the JSON alone; the progress is on stderr
     assert result["ok"] and [s["ok"] for s in result["steps"]] == [True, True, True]
 
 

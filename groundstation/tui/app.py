@@ -1,0 +1,309 @@
+"""The operator console: a Textual App that is a face on a flight running in its own process.
+
+What the App owns, and why here rather than on a screen:
+
+- **the emergency stop** (``action_estop``): an App-level priority binding on non-printable
+  keys (``f12``, ``ctrl+e``) that calls ``FlightProcess.estop()`` directly, before anything
+  else; it works whatever screen, modal or palette is on top, and needs no worker, no timer
+  and no screen to be alive (design.md §2, textual-notes.md §2.1);
+- **the flight handle** and the **frame tick**: one timer reads the published state (shared
+  memory, never blocking the flight), sends the UI heartbeat, drains the flight's replies and
+  hands the derived views to whichever screen is showing. The UI pulls at its own rate; no
+  queue can grow (the Memray pattern). Numbers refresh at ``FRAME_HZ``, plots at
+  ``PLOT_HZ``, the event log in batches at ``LOG_HZ``;
+- **quitting**: refused while flying unless confirmed, and a confirmed quit lands first.
+
+The flight handle comes from ``flight_factory`` (a :class:`FlightProcess` by default), and
+time from ``clock``, so tests can run the real App on a stepped, deterministic source.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any, Protocol
+
+from textual.app import App, SystemCommand
+from textual.screen import Screen
+
+from groundstation.flight.status import FlightResult, FlightStatus
+from groundstation.mission.model import Mission
+from groundstation.tui.format import ENDED_STATES, FLYING_STATES
+from groundstation.tui.keys import APP_BINDINGS
+from groundstation.tui.monitor import FlightMonitor
+from groundstation.tui.screens.connect import ConnectScreen
+from groundstation.tui.screens.crazyflie import CrazyflieScreen
+from groundstation.tui.screens.flight import FlightScreen
+from groundstation.tui.screens.modals import ConfirmModal
+from groundstation.tui.screens.review import ReviewScreen
+
+FRAME_HZ = 15.0
+PLOT_EVERY = 3
+"""Frames between plot redraws (5 Hz at 15 Hz)."""
+LOG_EVERY = 4
+"""Frames between event-log batches (about 4 Hz)."""
+QUIT_TIMEOUT_S = 60.0
+"""A quit waiting for the landing gives up after this long (the flight's own failsafes
+still apply once the pipe closes)."""
+
+
+class FlightHandle(Protocol):
+    """What the console needs of a flight: :class:`FlightProcess` has all of it."""
+
+    def status(self) -> tuple[int, FlightStatus | None]: ...
+    def command(self, name: str) -> None: ...
+    def key(self, key: str, action: str) -> None: ...
+    def estop(self, reason: str = ..., source: str = ...) -> None: ...
+    def poll_result(self, timeout_s: float = ...) -> FlightResult | None: ...
+    def request_info(self, what: str, *args: Any) -> int: ...
+    def info_replies(self) -> list[dict[str, Any]]: ...
+    def close(self) -> None: ...
+
+    @property
+    def alive(self) -> bool: ...
+
+
+FlightFactory = Callable[[str, dict[str, Any]], FlightHandle]
+
+
+FLIGHT_STDERR = "flight-process.log"
+"""In the log folder: the flight process's own messages (the console owns the terminal)."""
+
+
+def start_flight_process(mission_path: str, options: dict[str, Any]) -> FlightHandle:
+    from groundstation.flight.process import FlightProcess
+    from groundstation.tui.priority import flight_start_method
+
+    log_dir = Path(str(options.get("log_dir", "logs")))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    return FlightProcess(mission_path, options, stderr_path=log_dir / FLIGHT_STDERR,
+                         start_method=flight_start_method()).start()
+
+
+class GroundStationApp(App[int]):
+    """See the module docstring."""
+
+    CSS_PATH = "app.tcss"
+    TITLE = "groundstation"
+    BINDINGS = APP_BINDINGS
+
+    def __init__(self, mission: str | None = None, uri: str | None = None, *,
+                 speed: str = "1", log_dir: str | Path | None = None,
+                 flight_factory: FlightFactory | None = None,
+                 clock: Callable[[], float] = time.monotonic, frame_hz: float = FRAME_HZ,
+                 keymap: dict[str, str] | None = None, missions_dir: str | Path = "missions",
+                 cursor_blink: bool = True) -> None:
+        super().__init__()
+        from multiprocessing import resource_tracker
+
+        from groundstation.tui.recording_summary import default_log_dir
+
+        # spawn needs the tracker started while stderr is still a real file: Textual
+        # replaces sys.stderr once it runs, and the tracker's start then fails
+        resource_tracker.ensure_running()
+
+        self.initial_mission = mission
+        self.initial_uri = uri
+        self.initial_speed = speed
+        self.log_dir = Path(log_dir) if log_dir is not None else default_log_dir()
+        self.missions_dir = Path(missions_dir)
+        self.flight_factory = flight_factory or start_flight_process
+        self.clock = clock
+        self.frame_hz = frame_hz
+        self.cursor_blink = cursor_blink
+        """Off in snapshot tests: a blinking cursor makes screenshots differ."""
+        self._keymap = keymap or {}
+        self.flight: FlightHandle | None = None
+        self.mission: Mission | None = None
+        self.flight_uri = ""
+        self.monitor: FlightMonitor | None = None
+        self.result: FlightResult | None = None
+        self.flight_screen: FlightScreen | None = None
+        self._frame = 0
+        self._quit_requested_at: float | None = None
+        self._info_handlers: dict[int, Callable[[dict[str, Any]], None]] = {}
+        self._console_sink: Callable[[str], None] | None = None
+        self.estops_sent = 0
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def on_mount(self) -> None:
+        if self._keymap:
+            self.set_keymap(self._keymap)
+        self.push_screen(ConnectScreen(self.initial_mission, self.initial_uri,
+                                       self.initial_speed, self.missions_dir))
+        if self.frame_hz > 0:
+            self.set_interval(1.0 / self.frame_hz, self.frame, name="frame")
+
+    def on_unmount(self) -> None:
+        self._close_flight()
+
+    # -- the emergency stop --------------------------------------------------------------
+    def action_estop(self, source: str = "key") -> None:
+        """The motors stop: the inter-process event first, everything else after."""
+        flight = self.flight
+        if flight is not None:
+            flight.estop(f"operator ({source})", "ui")
+        self.estops_sent += 1
+        if flight is None:
+            self.notify("No flight to stop.", severity="warning")
+            return
+        if self.monitor is not None:
+            self.monitor.note(f"EMERGENCY STOP sent ({source})")
+        self.notify("EMERGENCY STOP sent", severity="error", timeout=8)
+
+    # -- the flight ----------------------------------------------------------------------
+    def begin_flight(self, mission_path: str, mission: Mission, options: dict[str, Any]) -> None:
+        """Start the flight process (connect and preflight; no take-off) and show it."""
+        self._close_flight()
+        opts = {"auto_start": False, "log_dir": str(self.log_dir), **options}
+        opts.setdefault("ui_heartbeat", str(opts.get("speed", "1")) not in ("max", "lockstep"))
+        self.mission = mission
+        self.flight_uri = opts.get("uri") or "sim://"
+        self.result = None
+        self.monitor = FlightMonitor(mission)
+        self.flight = self.flight_factory(mission_path, opts)
+        self.flight_screen = FlightScreen()
+        self.push_screen(self.flight_screen)
+        self.frame()
+
+    def send_command(self, name: str) -> None:
+        """hold / resume / abort / start, logged in the console's event log."""
+        if self.flight is None:
+            self.notify("Not connected.", severity="warning")
+            return
+        self.flight.command(name)
+        if self.monitor is not None:
+            self.monitor.note(f"sent {name}")
+
+    def flight_state(self) -> str:
+        st = self.monitor.status if self.monitor is not None else None
+        if self.result is not None:
+            return "ended"
+        return st.state if st is not None else ("connecting" if self.flight else "none")
+
+    def end_flight(self) -> None:
+        """Back to the connect screen after a flight ended (or before take-off)."""
+        state = self.flight_state()
+        if state in FLYING_STATES:
+            self.notify("Still flying: land (a) or e-stop first.", severity="warning")
+            return
+        if state not in ("ended", "none") and state not in ENDED_STATES:
+            self.send_command("abort")  # connected, not flying: end the flight process
+        self._close_flight()
+        while len(self.screen_stack) > 2:
+            self.pop_screen()
+
+    def _close_flight(self) -> None:
+        flight, self.flight = self.flight, None
+        if flight is not None:
+            flight.close()
+        self.flight_screen = None
+
+    def request_info(self, what: str, handler: Callable[[dict[str, Any]], None],
+                     *args: Any) -> bool:
+        """Ask the Crazyflie (through the flight process); ``handler`` gets the answer."""
+        if self.flight is None or self.result is not None:
+            return False
+        rid = self.flight.request_info(what, *args)
+        self._info_handlers[rid] = handler
+        return True
+
+    def set_console_sink(self, sink: Callable[[str], None] | None) -> None:
+        self._console_sink = sink
+
+    # -- the frame -----------------------------------------------------------------------
+    def frame(self) -> None:
+        """Read the flight once, heartbeat it, and refresh what is on screen."""
+        self._frame += 1
+        flight = self.flight
+        if flight is not None and self.result is None:
+            flight.command("heartbeat")
+            result = flight.poll_result(0.0)
+            for reply in flight.info_replies():
+                self._dispatch_info(reply)
+            seq, st = flight.status()
+            assert self.monitor is not None
+            self.monitor.update(seq, st, self.clock())
+            if result is not None:
+                self.result = result
+                self.monitor.note(f"flight ended: {result.reason}")
+                if result.log_path:
+                    self.monitor.note(f"recording: {result.log_path}")
+        screen = self.screen
+        if isinstance(screen, FlightScreen) and self.monitor is not None:
+            screen.show(self.monitor, self.result, plots=self._frame % PLOT_EVERY == 0,
+                        log=self._frame % LOG_EVERY == 0 or self.frame_hz <= 0)
+        if self._quit_requested_at is not None:
+            if self.flight is None or self.result is not None or not self.flight.alive:
+                self.exit(0 if self.result is None or self.result.ok else 1)
+            elif self.clock() - self._quit_requested_at > QUIT_TIMEOUT_S:
+                self.exit(1)
+
+    def _dispatch_info(self, reply: dict[str, Any]) -> None:
+        if reply.get("what") == "console" and reply.get("id") == 0:
+            if self._console_sink is not None:
+                self._console_sink(reply.get("data", {}).get("text", ""))
+            return
+        handler = self._info_handlers.pop(int(reply.get("id", -1)), None)
+        if handler is not None:
+            handler(reply)
+
+    # -- navigation ----------------------------------------------------------------------
+    def action_show_flight(self) -> None:
+        if self.flight_screen is None or self.flight_screen not in self.screen_stack:
+            self.notify("No flight yet: connect first.", severity="information")
+            return
+        while self.screen is not self.flight_screen:
+            self.pop_screen()
+
+    def action_show_crazyflie(self) -> None:
+        if not isinstance(self.screen, CrazyflieScreen):
+            self.push_screen(CrazyflieScreen())
+
+    def action_show_review(self) -> None:
+        if not isinstance(self.screen, ReviewScreen):
+            self.push_screen(ReviewScreen(self.log_dir))
+
+    # -- quitting ------------------------------------------------------------------------
+    def action_request_quit(self) -> None:
+        state = self.flight_state()
+        if self.flight is None or state in ("ended", *ENDED_STATES):
+            self.exit(0)
+            return
+        if self._quit_requested_at is not None:
+            self.notify("Quitting once the flight has ended (e-stop: F12).")
+            return
+        if state in FLYING_STATES:
+            def confirmed(yes: bool | None) -> None:
+                if yes:
+                    self.send_command("abort")
+                    self._quit_requested_at = self.clock()
+                    self.notify("Landing; the console quits once the drone is down.")
+
+            self.push_screen(ConfirmModal(
+                "Quit while flying?",
+                "The drone lands first (as abort does); the console quits once it is down. "
+                "The emergency stop stays on F12 / Ctrl+E.", yes="Land and quit",
+                no="Keep flying"), confirmed)
+            return
+        self.send_command("abort")  # connected but on the ground: end the flight process
+        self._quit_requested_at = self.clock()
+
+    def action_quit(self) -> None:  # Textual's own quit (palette, ctrl+q) goes the same way
+        self.action_request_quit()
+
+    # -- the command palette -----------------------------------------------------------------
+    def get_system_commands(self, screen: Screen[Any]) -> Iterable[SystemCommand]:
+        yield SystemCommand("Emergency stop", "Stop the motors now (F12 / Ctrl+E)",
+                            lambda: self.action_estop("palette"))
+        yield SystemCommand("Hold", "Hold position; the mission clock stops",
+                            lambda: self.send_command("hold"))
+        yield SystemCommand("Resume", "Resume the mission", lambda: self.send_command("resume"))
+        yield SystemCommand("Abort and land", "Land now; the mission counts as failed",
+                            lambda: self.send_command("abort"))
+        yield SystemCommand("Crazyflie", "Parameters, log TOC, console",
+                            self.action_show_crazyflie)
+        yield SystemCommand("Review", "Recordings in the log folder", self.action_show_review)
+        yield SystemCommand("Quit", "Quit (lands first while flying)", self.action_request_quit)
+        yield from super().get_system_commands(screen)
