@@ -360,6 +360,27 @@ class FlightSession:
         log.error("connection lost: %s", msg)
 
     # -- preflight and telemetry ---------------------------------------------------------
+    def _fence_view(self, m: Measured) -> Measured:
+        """What the failsafes see. While the vehicle pitches on the wall or off it (stages
+        ``contact-pitch``, ``wall-leave``, ``wall-settle``) the down ranger's ray can meet
+        the wall, and the height estimate reads decimetres low, even below the floor, for
+        a few tenths of a second: the geofence then checks the height at the touch, which
+        the wall holds. In the hold the estimate is good again (the ranger's cone model)."""
+        out = self._last_out
+        ex = self.executor
+        touch_z = getattr(ex, "touch_z_m", None)
+        if out is None or touch_z is None or not m.complete \
+                or out.reference.stage not in ("contact-pitch", "wall-leave", "wall-settle"):
+            return m
+        return m.shifted(np.array([0.0, 0.0, touch_z - float(m.pos_m[2])]))
+
+    def _record_console(self, text: str) -> None:
+        """cflib's incoming thread: hand the text to the recorder's queue, nothing more."""
+        rec = self.recorder
+        if rec is not None:
+            with _suppress():
+                rec.console_text(text)
+
     def prepare(self) -> None:
         """Plan and start the log blocks, start the recorder, run the preflight."""
         assert self.cf is not None
@@ -385,6 +406,8 @@ class FlightSession:
             self.store.add_listener(self._record_sample)
             with _suppress():
                 self.recorder.param_snapshot(_param_values(cf))
+            with _suppress():  # the Crazyflie's console text, line by line on /cf/console
+                cf.console.receivedChar.add_callback(self._record_console)
         self._start_log_blocks()
         state_names = STATE_VARIABLES
         if not self._wait_for(lambda: self.store.snapshot().has(*state_names), 3.0):
@@ -679,7 +702,8 @@ class FlightSession:
         elif self.options.ui_heartbeat:  # never heard from: count from the start
             since = self._last_heartbeat_ns or self._start_t_ns or self.clock.now_ns()
             ui_age = (self.clock.now_ns() - since) / 1e9
-        for fs in self.failsafes.check(t_s, phase, m, age_ms / 1e3, ui_age, self._armed):
+        for fs in self.failsafes.check(t_s, phase, self._fence_view(m), age_ms / 1e3, ui_age,
+                                       self._armed):
             self._apply_failsafe(fs, t_s)
             if self.estopped:
                 return None, age_ms, 0

@@ -647,6 +647,12 @@ class SimVehicle:
             return
         dl.put(header(port, ch), data)
 
+    def console_print(self, text: str) -> None:
+        """Print on the Crazyflie's console (CRTP port 0, in 30-byte packets, as the firmware's
+        consolePrintf does): for scenarios and tests."""
+        with self._lock:
+            self._console(text)
+
     def _console(self, text: str) -> None:
         raw = text.encode()
         for i in range(0, len(raw), 30):

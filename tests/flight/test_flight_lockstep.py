@@ -103,3 +103,20 @@ def test_same_seed_same_recording_apart_from_wall_clock_fields(tmp_path):
             ma = [(m.log_time_ns - t0a, _no_stamp(m.data)) for m in la.messages(topic)]
             mb = [(m.log_time_ns - t0b, _no_stamp(m.data)) for m in lb.messages(topic)]
         assert ma == mb, topic
+
+
+def test_the_crazyflies_console_text_is_recorded_line_by_line(tmp_path):
+    """Console text arrives in 30-byte CRTP pieces; the recording has one /cf/console line
+    per newline, whatever the split."""
+    said = []
+
+    def hook(session, t_s):
+        if not said and t_s > 1.0:
+            session.vehicle.console_print("SYS: a line longer than one 30-byte console packet\n"
+                                          "SYS: and a second one\n")
+            said.append(t_s)
+
+    result, _ = fly_lockstep(tmp_path, "hover.yaml", on_tick=hook)
+    lines = [m.data["message"] for m in FlightLog(result.log_path).messages("/cf/console")]
+    assert "SYS: a line longer than one 30-byte console packet" in lines
+    assert "SYS: and a second one" in lines
