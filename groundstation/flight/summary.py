@@ -106,7 +106,13 @@ def _step_criteria(mission: Mission, trace: FlightTrace, i: int,
         crit["perched_hold"] = _crit(hold >= need - 0.02, hold, need, "s")
         perched = np.asarray(trace.perched)[rows]
         if perched.any():
-            sel = rows[perched]
+            # the last perched run: an attempt that perched off the height and was retried
+            # (the executor's perch_attempts) is not where the vehicle held
+            last = int(np.flatnonzero(perched)[-1])
+            first = last
+            while first > 0 and perched[first - 1]:
+                first -= 1
+            sel = rows[first:last + 1]
             th = np.asarray(trace.pitch)[sel]
             theta_d = step.theta_d_rad if step.theta_d_rad is not None else 1.0
             th_err = float(np.max(np.abs(th - theta_d)))

@@ -71,13 +71,14 @@ from groundstation.mission.references import (
 MISSION_PHASES = ("ground", "free", "perch")
 EVENT_KINDS = (
     "start", "complete", "timeout", "guard", "abort", "contact", "contact_lost", "perched",
-    "done", "phase", "touch",
+    "done", "phase", "touch", "retry",
 )
 """``guard``: an ``until:`` guard was met and ended the step (success). ``timeout``: the step
 failed (its ``timeout_s`` expired, or an approach reached the geofence without seeing the wall);
 its ``on_failure`` policy follows. ``phase``: the reference phase changed (detail "a -> b").
 ``touch``: the perch's close-in stage judged the bumper on the wall (detail: the evidence) and
-the pitch-up starts."""
+the pitch-up starts. ``retry``: a perch attempt failed (detail: why), the vehicle levels off
+the wall and closes in again, at a corrected height if it perched off it."""
 ACTIONS = ("hold", "land", "cut", "abort")
 
 
@@ -151,6 +152,32 @@ class ExecutorConfig:
     """The bumper's world-x reach level (θ ≈ 0): the CoM's horizontal distance at touch."""
     touch_tolerance_m: float = 0.008
     """Horizontal front range ≤ reach + this counts as touching (ranger noise ≈ 2.5 mm)."""
+    perch_attempts: int = 1
+    """Touches a perch step may make (1: no retry, the default). An attempt fails when the
+    pitch-up has not perched within ``attempt_s`` of the touch, or when it perched more than
+    ``reperch_z_tol_m`` off the perch height (the tip slips 0-8 cm while the pitch starts, and
+    once pitched the vehicle can neither climb nor slide down the wall under control). Then it
+    pitches back, levels beside the wall, backs off ``retry_backoff_m`` while moving to the
+    nominal touch height, and closes in again.
+
+    Off by default, measured on the fake (perch_fixed, seeds 0-19, 3 attempts, the step's
+    timeout raised to 40 s): missions ok 7 (4 without), on the wall 18 (16), but 6 of 20 hit
+    a geofence failsafe. After seconds at 1 rad the onboard velocity estimate is dead
+    reckoning (the flow deck is blind beyond 45°) and off by 0.1-0.3 m/s for a second or more
+    once level; the pinned x estimate does not see the vehicle drift 15-25 cm off the wall
+    during the settle and back-off, and the re-approach runs into the x bound of the fence.
+    A retry needs x from the front ranger after the wall, or an onboard estimator reset."""
+    attempt_s: float = 5.0
+    """Longest time from a touch to perched before the attempt counts as failed."""
+    reperch_z_tol_m: float = 0.02
+    """Perched this far off the perch height (the mean over ``reperch_window_s``): try again
+    (the mission's criterion is 3 cm)."""
+    reperch_window_s: float = 0.3
+    """Perched height averaged over this long before judging it."""
+    retry_backoff_m: float = 0.02
+    """How far a retry backs off the wall before closing in again."""
+    retry_backoff_s: float = 1.5
+    """How long that back-off (and the move to the corrected height) takes."""
     touch_y_window_s: float = 0.5
     """The touch's y is the estimate's mean over this long before it (see ``touch_y_m``)."""
     touch_push_m: float = 0.005
@@ -279,6 +306,13 @@ class MissionExecutor:
         """Estimated x at the touch (the wall holds it; see the flight's re-anchoring)."""
         self._y_hist: deque[tuple[float, float]] = deque()
         """(t, estimated y) over the close-in's last ``touch_y_window_s``."""
+        self.perch_attempt = 0
+        """Touches made in the current perch step (1 at the first)."""
+        self._touch_goal_z: float | None = None
+        """The height the next close-in touches at (None: perch height − pivot_rise_m)."""
+        self._z_perched: deque[tuple[float, float]] = deque()
+        """(t, estimated z) since perched, over ``reperch_window_s``."""
+        self._z_judged = False
         self.done = False
         self.failed = False
         self._last_t_s: float | None = None
@@ -561,9 +595,17 @@ class MissionExecutor:
         return None
 
     def _start_perch(self, step: Step, t: float, events: list[MissionEvent]) -> None:
+        """A perch step: its first attempt (see :meth:`_close_in`)."""
+        self.perch_attempt = 0
+        self._touch_goal_z = None
+        self._close_in(t, events)
+
+    def _close_in(self, t: float, events: list[MissionEvent]) -> None:
         """Stage 1 of "touch, then pitch": close in at ``close_in_speed_mps``, level, in
-        free flight (see :meth:`_tick_close_in`); the pitch-up is built at the touch."""
+        free flight (see :meth:`_tick_close_in`); the pitch-up is built at the touch. The
+        height goes to ``_touch_goal_z`` on a retry, else ``pivot_rise_m`` below where it is."""
         cfg = self.config
+        goal_z = self._touch_goal_z
         v_c = cfg.close_in_speed_mps
         self._perch_state = "close-in"
         self._touch_arrived_s = None
@@ -577,16 +619,19 @@ class MissionExecutor:
         self.touch_y_m = None
         self.touch_x_m = None
         self._y_hist.clear()
+        self._z_perched.clear()
+        self._z_judged = False
 
         def build(s: RefSample, t0: float) -> Segment:
             dv = abs(v_c - float(s.vel_mps[0]))
             T = max(cfg.min_segment_s, blend_duration_s(dv, cfg.close_in_accel_mps2))
             seg = Segment.velocity_blend(s, t0, (v_c, 0.0, 0.0), T)
-            if cfg.pivot_rise_m > 0.0:  # touch this much low: the pivot lifts it back
-                z0 = s.axis(2)
+            z0 = s.axis(2)
+            z1 = goal_z if goal_z is not None else z0[0] - cfg.pivot_rise_m
+            if abs(z1 - z0[0]) > 1e-9 or abs(z0[1]) > 1e-9:
+                # touch low: the pivot lifts it back (or at the height a retry corrected)
                 axes = list(seg.axes)
-                axes[2] = Quintic.between(t0, max(T, cfg.pivot_lower_s), z0,
-                                          (z0[0] - cfg.pivot_rise_m, 0.0, 0.0))
+                axes[2] = Quintic.between(t0, max(T, cfg.pivot_lower_s), z0, (z1, 0.0, 0.0))
                 seg = Segment(tuple(axes))  # type: ignore[arg-type]
             return seg
 
@@ -775,6 +820,7 @@ class MissionExecutor:
         tel = self._last_tel
         self._wall_stage = "contact-pitch"
         self._touch_t_s = t
+        self.perch_attempt += 1
         self.touch_z_m = float(tel.pos_m[2]) if tel is not None else None
         self.touch_y_m = (sum(y for _, y in self._y_hist) / len(self._y_hist) if self._y_hist
                           else (float(tel.pos_m[1]) if tel is not None else None))
@@ -840,8 +886,15 @@ class MissionExecutor:
             outcome = self._tick_approach_standoff(step, t, tel)
         elif kind == "perch" and self._perch_state == "close-in":
             outcome = self._tick_close_in(step, t, tel, events)
+        elif kind == "perch" and self._perch_state == "retry":
+            if self._stages_done(t):  # level, backed off, at the corrected height
+                self._close_in(t, events)
         elif kind == "perch":
             self._tick_contact_pitch(t, tel)
+            why = self._attempt_failed(step, t, tel)
+            if why is not None and self.perch_attempt < max(1, self.config.perch_attempts):
+                self._retry_perch(t, why, events)
+                return None
             if self.detector.perched:
                 if self._perched_at_s is None:
                     self._perched_at_s = t
@@ -862,6 +915,65 @@ class MissionExecutor:
         if step.timeout_s is not None and elapsed >= step.timeout_s - 1e-9:
             return f"timeout after {step.timeout_s:g} s"
         return None
+
+    def _attempt_failed(self, step: Step, t: float, tel: Telemetry | None) -> str | None:
+        """Why the current perch attempt failed, or None (see ``perch_attempts``). Sets the
+        touch height of the next attempt."""
+        cfg = self.config
+        if self._touch_t_s is None:
+            return None
+        target = self._perch_height(step)
+        if not self.detector.perched:
+            self._z_perched.clear()
+            if t - self._touch_t_s >= cfg.attempt_s and self._perched_at_s is None:
+                self._touch_goal_z = target - cfg.pivot_rise_m if target is not None \
+                    else self.touch_z_m
+                return f"not perched {cfg.attempt_s:g} s after the touch"
+            return None
+        if self._z_judged or tel is None or target is None:
+            return None
+        self._z_perched.append((t, float(tel.pos_m[2])))
+        if self._z_perched[-1][0] - self._z_perched[0][0] < cfg.reperch_window_s - 1e-9:
+            return None
+        self._z_judged = True
+        z = sum(zk for _, zk in self._z_perched) / len(self._z_perched)
+        err = z - target
+        if abs(err) <= cfg.reperch_z_tol_m:
+            return None
+        # the same touch height again: the slip while the pitch starts varies from touch to
+        # touch (0-8 cm on the fake), so correcting by the last error overshoots as often
+        # as it helps; the nominal height is the best guess
+        self._touch_goal_z = target - cfg.pivot_rise_m
+        return f"perched at z {z:.3f} m, {err * 100:+.1f} cm off {target:.2f} m"
+
+    def _perch_height(self, step: Step) -> float | None:
+        """The height the perch should end at: the approach target's z before this step."""
+        for prev in reversed(self.mission.steps[: self._step_i]):
+            if prev.kind == "approach" and prev.target_m is not None:
+                return float(prev.target_m[2])
+            if prev.kind == "takeoff" and prev.height_m is not None:
+                return float(prev.height_m)
+        return None
+
+    def _retry_perch(self, t: float, why: str, events: list[MissionEvent]) -> None:
+        """Level off the wall, back off a little while moving to the corrected touch height
+        (``_touch_goal_z``), then (in :meth:`_tick_step`) close in again."""
+        cfg = self.config
+        self._emit(events, t, "retry", f"attempt {self.perch_attempt}: {why}")
+        self._perch_state = "retry"
+        self._perched_at_s = None
+        self._touch_t_s = None
+        goal_z = self._touch_goal_z
+
+        def back_off(s: RefSample, t0: float) -> Segment:
+            goal = s.pos_m.copy()
+            goal[0] -= cfg.retry_backoff_m
+            if goal_z is not None:
+                goal[2] = goal_z
+            return Segment.to_pose(s, t0, goal, 0.0, max(cfg.retry_backoff_s, cfg.min_segment_s))
+
+        self._set_stages([*self._leave_wall_stages(), _Stage("re-approach", "free", back_off)],
+                         t, events)
 
     def _guard_met(self, g: Guard, tel: Telemetry | None) -> bool:
         """All set conditions must hold; a condition on missing telemetry does not hold."""
