@@ -81,9 +81,12 @@ class PhasedController:
 
     def internals(self) -> dict[str, Any]:
         inner = self._active.internals()
-        return internals_record(
+        rec = internals_record(
             self.name, inner["channels"], inner["u1_n"], inner["phi_d_rad"], inner["theta_d_rad"]
         )
+        if "pivot_couple_nm" in inner:
+            rec["pivot_couple_nm"] = inner["pivot_couple_nm"]
+        return rec
 
 
 def make_controller(

@@ -278,6 +278,7 @@ class PerchController:
         if reference.stage in ("contact-pitch", "contact-hold"):
             return self._rate_mode(state, reference, dt_s)
         self._rate_active = False
+        self.rate_torque = 0.0  # angle mode: the firmware's attitude loop makes the torque
         if not inputs_finite(state, reference, dt_s):
             return self._safe(dt_s)
         p = state.pos_m.tolist()
@@ -522,7 +523,7 @@ class PerchController:
         return cmd
 
     def internals(self) -> dict[str, Any]:
-        return internals_record(
+        rec = internals_record(
             self.name,
             {
                 "theta": self.theta.internals(),
@@ -533,3 +534,7 @@ class PerchController:
             self.phi_d_rad,
             self.theta_d_rad,
         )
+        # in the rate-mode stages the pitch torque is this couple, asked of the firmware's
+        # rate loop (the θ channel's v_θ is evaluated but not what is applied)
+        rec["pivot_couple_nm"] = float(self.rate_torque * self._couple_per_unit)
+        return rec

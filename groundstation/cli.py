@@ -98,6 +98,77 @@ def _cmd_recover(args: argparse.Namespace) -> int:
     return status
 
 
+def _cmd_review(args: argparse.Namespace) -> int:
+    """Summary + metrics of one recording, or the compare table of several; exit 2 on a bad
+    file (one line on stderr), else 0 for a flight that completed and held, 1 otherwise."""
+    import json
+
+    from groundstation.review import ReviewInputError, open_recording
+    from groundstation.review.compare import compare, format_compare
+    from groundstation.review.summary import format_summary, review
+
+    logs = []
+    try:
+        for name in args.logs:
+            logs.append(open_recording(name))
+        if len(logs) == 1:
+            log = logs[0]
+            summary, metrics = review(log)
+            if args.csv:
+                from groundstation.review.csv_export import export_csv
+
+                written = export_csv(log, args.csv)
+                if not args.json:
+                    print(f"csv: {len(written)} files in {args.csv}")
+            if args.png:
+                from groundstation.review.figures import write_figure
+
+                png = write_figure(log, args.png)
+                if not args.json:
+                    print(f"figure: {png}")
+            if args.json:
+                print(json.dumps({"summary": summary, "metrics": metrics}, indent=1))
+            else:
+                print(format_summary(summary, metrics))
+            return EXIT_OK if summary["ok"] else EXIT_FAILED
+        if args.png or args.csv:
+            print("groundstation review: --png and --csv take one LOG", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        table = compare(logs)
+        print(json.dumps(table, indent=1) if args.json else format_compare(table))
+        return EXIT_OK
+    except ReviewInputError as exc:
+        print(f"groundstation review: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    finally:
+        for log in logs:
+            log.close()
+
+
+def _cmd_rerun(args: argparse.Namespace) -> int:
+    """Fly a recording's mission again on the fake with another controller; print the
+    comparison of the original and the new flight."""
+    from groundstation.review import ReviewInputError, open_recording
+    from groundstation.review.compare import compare, format_compare
+
+    try:
+        open_recording(args.log).close()
+        from groundstation.review.rerun import rerun
+
+        _result, new_path = rerun(args.log, args.controller, speed=args.speed,
+                                  log_dir=args.log_dir)
+        logs = [open_recording(args.log), open_recording(new_path)]
+    except (ReviewInputError, ValueError) as exc:
+        print(f"groundstation rerun: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        print(format_compare(compare(logs)))
+    finally:
+        for log in logs:
+            log.close()
+    return EXIT_OK
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     from groundstation.mission.loader import check, summary
 
@@ -277,6 +348,31 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("files", nargs="+", metavar="LOG.mcap.part")
     rec.add_argument("--keep", action="store_true", help="leave the .part where it is")
     rec.set_defaults(func=_cmd_recover)
+    rev = sub.add_parser(
+        "review",
+        help="summary and metrics of a recording, or several side by side",
+        description="Review recordings: one LOG prints its summary and metrics (exit 0 if the "
+        "mission completed and held, 1 if not); several print a comparison table. Bad or "
+        "unfinished files: one line on stderr, exit 2.",
+    )
+    rev.add_argument("logs", nargs="+", metavar="LOG.mcap")
+    rev.add_argument("--png", type=Path, metavar="FILE", help="write the multi-panel figure")
+    rev.add_argument("--csv", type=Path, metavar="DIR", help="write one CSV per topic")
+    rev.add_argument("--json", action="store_true", help="print JSON instead of text")
+    rev.set_defaults(func=_cmd_review)
+    rr = sub.add_parser(
+        "rerun",
+        help="fly a recording's mission again on the fake with another controller",
+        description="Fly the recorded mission on sim:// with the same profile, scene, seed "
+        "and faults, with another controller, and compare the two flights.",
+    )
+    rr.add_argument("log", metavar="LOG.mcap")
+    rr.add_argument("--controller", required=True, choices=("fl", "pid", "chnn"))
+    rr.add_argument("--speed", default="max", choices=("max", "1"),
+                    help="max = lockstep (default), 1 = real time")
+    rr.add_argument("--log-dir", default=None, type=Path,
+                    help="where the new recording goes (default: next to the original)")
+    rr.set_defaults(func=_cmd_rerun)
     return parser
 
 
@@ -289,7 +385,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_tui(parser.parse_args(["tui"]))
         parser.print_help()  # piped or scripted: help, as before
         return EXIT_OK
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except BrokenPipeError:  # e.g. `groundstation review LOG | head`: the reader has gone
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error at exit
+        return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -1,8 +1,9 @@
 """A recording's summary for the review screen: duration, outcome, phases, events, and the
 z / x / pitch traces against their references, read with :class:`FlightLog`.
 
-This stands in for the review issue's metrics until it lands; it is pure (no Textual) so the
-review screen runs it in a worker thread and the tests call it directly.
+The numbers come from :mod:`groundstation.review` (the same summary and metrics as
+``groundstation review``); this module only shapes them for the screen. It is pure (no
+Textual) so the review screen runs it in a worker thread and the tests call it directly.
 """
 
 from __future__ import annotations
@@ -15,7 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from groundstation.recording import FlightLog
-from groundstation.recording.reader import PartialRecordingError
+from groundstation.review import ReviewInputError, open_recording
+from groundstation.review.format import format_metrics
+from groundstation.review.summary import review
 
 MAX_POINTS = 2000
 """Traces are decimated to this many points (a screen shows a few hundred columns)."""
@@ -40,6 +43,8 @@ class RecordingSummary:
     """Failsafes, e-stops, warnings: what an operator looks for first."""
     series: dict[str, np.ndarray] = field(default_factory=dict)
     """t (s from the start), z, z_ref, x, x_ref, pitch, pitch_ref (deg)."""
+    metrics: list[str] = field(default_factory=list)
+    """The review's metrics as text lines (tracking, perch, controller, truth)."""
 
     def lines(self) -> list[str]:
         if not self.ok:
@@ -53,6 +58,7 @@ class RecordingSummary:
         out.extend(f"  {p}" for p in self.phases or ["(none recorded)"])
         out.append("events:")
         out.extend(f"  {e}" for e in self.events or ["(none)"])
+        out.extend(self.metrics)
         return out
 
 
@@ -82,47 +88,33 @@ def summarise_recording(path: str | Path) -> RecordingSummary:
     path = Path(path)
     out = RecordingSummary(str(path))
     try:
-        log = FlightLog(path)
-    except (PartialRecordingError, OSError) as exc:
+        log = open_recording(path)
+        with log:
+            summary, metrics = review(log)
+            stats = log.summary.statistics
+            t0 = stats.message_start_time if stats is not None and stats.message_count else None
+            out.series = _series(log, t0)
+    except ReviewInputError as exc:
         out.ok = False
-        out.error = str(exc) if isinstance(exc, PartialRecordingError) else (
-            f"cannot read: {exc.strerror or exc}")
+        out.error = str(exc)
         return out
-    with log:
-        md = log.metadata()
-        flight = md.get("flight", {})
-        end = md.get("flight_end", {})
-        out.mission = flight.get("mission", "")
-        out.start_utc = flight.get("start_utc", "")
-        out.topics = {k: v for k, v in log.message_counts().items() if v}
-        out.messages = sum(out.topics.values())
-        out.dropped = int(end.get("messages_dropped", 0) or 0)
-        out.duration_s = float(end.get("duration_s", 0.0) or 0.0)
-        t0 = None
-        stats = log.summary.statistics
-        if stats is not None and stats.message_count:
-            t0 = stats.message_start_time
-        detail = ""
-        for s in log.messages(("/mission/event", "/safety/estop", "/log")):
-            t = (s.log_time_ns - t0) / 1e9 if t0 is not None else 0.0
-            d = s.data
-            if s.topic == "/mission/event":
-                ev = d.get("event", "")
-                if ev in ("start", "complete", "timeout", "guard", "abort", "skipped", "done"):
-                    out.phases.append(f"{t:6.1f} s  {d.get('step_name', '')} {ev}"
-                                      + (f" ({d['detail']})" if ev not in ("start", "complete")
-                                         and d.get("detail") else ""))
-                elif ev == "flight_end":
-                    detail = d.get("detail", "")
-                elif ev not in ("stabilisation", "wall_aiding", "reanchor"):
-                    out.events.append(f"{t:6.1f} s  {ev}: {d.get('detail', '')}")
-            elif s.topic == "/safety/estop":
-                out.events.append(f"{t:6.1f} s  EMERGENCY STOP ({d.get('source', '')}): "
-                                  f"{d.get('reason', '')}")
-            elif int(d.get("level", 0)) >= 3:  # foxglove.Log: 3 warning, 4 error
-                out.events.append(f"{t:6.1f} s  {d.get('message', '')}")
-        out.outcome = end.get("reason", "unfinished") + (f": {detail}" if detail else "")
-        out.series = _series(log, t0)
+    out.mission = summary["mission"]
+    out.start_utc = summary["start_utc"]
+    out.topics = summary["topics"]
+    out.messages = summary["messages"]
+    out.dropped = summary["dropped"]
+    out.duration_s = summary["duration_s"]
+    out.outcome = summary["end_reason"] + (f": {summary['result']}" if summary["result"] else "")
+    for st in summary["steps"]:
+        out.phases.append(f"{st['start_s']:6.1f} s  {st['name']} start")
+        if st["end_s"] is not None:
+            crit = (f" (criteria failed: {', '.join(st['failed_criteria'])})"
+                    if st["failed_criteria"] else "")
+            out.phases.append(f"{st['end_s']:6.1f} s  {st['name']} {st['outcome']}{crit}")
+    for ev in summary["events"]:
+        t = f"{ev['t_s']:6.1f} s  " if ev["t_s"] is not None else ""
+        out.events.append(f"{t}{ev['kind']}: {ev['detail']}")
+    out.metrics = format_metrics(metrics).splitlines()
     return out
 
 

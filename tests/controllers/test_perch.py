@@ -234,6 +234,9 @@ def test_the_pivot_moment_law_pitches_up_with_all_it_has_and_brakes_an_overshoot
     assert ctl.perch.rate_torque == pytest.approx(
         min(pc.rate_torque_max, 2.0 * (65535 - 60000) - pc.rate_torque_margin))
     assert up.pitch_deg > _m.degrees(0.5)  # the rate asked leads the gyro
+    # recorded: the couple asked of the rate loop, 4 motors × ±u/2 × 0.12 N/65535 × arm/√2
+    couple = ctl.internals()["pivot_couple_nm"]
+    assert couple == pytest.approx(ctl.perch.rate_torque * 2 * 0.12 * 0.046 / _m.sqrt(2) / 65535)
     ctl.perch.reset()
     over = ctl.update(_wall_state(1.15, 1.0), _wall_ref("contact-hold"), 0.01)
     floor = w / (_m.cos(1.15) + pc.contact_mu * _m.sin(1.15))

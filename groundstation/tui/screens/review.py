@@ -1,9 +1,11 @@
 """The review screen: pick a recording in the log folder, see its summary and its traces.
 
-Until the review issue lands this shows :mod:`groundstation.tui.recording_summary`: duration,
-outcome, the steps' starts and ends, failsafes and e-stops, and z / x / pitch against their
-references over the whole flight. Reading a recording takes a moment (tens of thousands of
-messages), so it runs in a thread worker that only hands the finished summary back.
+It shows :mod:`groundstation.tui.recording_summary`, which is :mod:`groundstation.review`'s
+summary and metrics (the same as ``groundstation review``): duration, outcome, the steps'
+starts and ends and failed criteria, failsafes and e-stops, tracking / perch / controller
+metrics, and z / x / pitch against their references over the whole flight. Reading a
+recording takes a moment (tens of thousands of messages), so it runs in a thread worker
+that only hands the finished summary back.
 """
 
 from __future__ import annotations

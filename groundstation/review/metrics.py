@@ -1,0 +1,268 @@
+"""Flight metrics from a recording: tracking per phase and step, the perch, the controller's
+adaptation, and the estimate against the simulator's truth.
+
+Definitions (the tests recompute each from the raw messages):
+
+- **tracking**: per tick, error = reference − estimate, the reference from ``/reference``
+  and the estimate from ``/cf/pose`` (what the controller saw, range-aided and re-anchored)
+  at the same log time. Per group (phase, step) and axis: RMSE and max |error|; pitch
+  (θd − θ) only in the ``perch`` phase, where θd means something.
+- **perch** (each ``perch`` or ``pose_change`` step): time from the step's start to the first
+  ``contact`` and to the ``touch``; ``hold_s`` from ``perched`` (a pose change: its start) to
+  the step's end or the first contact loss; ``slip_m``: the z drop of the estimate over the
+  hold (its z at the start of the hold minus its lowest z in it: while perched the estimate
+  is good again, while pitching on the wall the down ranger sees the wall and it reads
+  decimetres off); ``slip_truth_m``: the largest z drop of the truth in one contact interval
+  (``contact``/``touch`` → ``contact_lost``), i.e. its z at the interval's start minus its
+  lowest z, the pitch-up's slip included; the pitch
+  error θ − θd over the hold (RMS, max |·|, last); ``contact_losses`` in the step.
+- **controller** (``/controller/state``), per channel: ‖Ŵ‖ first, last, max, mean and eleven
+  samples evenly over the flight; time saturated and frozen: each sample's flag held until
+  the next sample.
+- **estimate_vs_truth** (``/sim/truth``, simulated flights): RMSE and max |·| per axis of
+  estimate − truth on the same ticks.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from groundstation.recording.reader import FlightLog
+from groundstation.review import accumulate
+from groundstation.review.events import Event, steps_from_events
+from groundstation.review.scan import Batch, start_time_ns
+from groundstation.review.series import TickSeries
+
+AXES = ("x", "y", "z")
+PERCH_KINDS = ("perch", "pose_change")
+W_SAMPLES = 11
+
+
+def _r(v: float | None, nd: int = 4) -> float | None:
+    if v is None or not math.isfinite(v):
+        return None
+    return round(float(v), nd)
+
+
+def error_stats(err: np.ndarray) -> dict[str, Any]:
+    """RMSE and max |error| of a 1-D error array, NaNs left out."""
+    e = err[np.isfinite(err)]
+    if not len(e):
+        return {"n": 0, "rmse": None, "max": None}
+    return {"n": len(e), "rmse": _r(math.sqrt(float(np.mean(e * e)))),
+            "max": _r(float(np.max(np.abs(e))))}
+
+
+class ControllerAcc:
+    topics = ("/controller/state",)
+
+    def __init__(self) -> None:
+        self.kind = ""
+        self.t: list[np.ndarray] = []
+        self.cols: dict[str, list[list[float]]] = {}
+
+    def feed(self, batch: Batch) -> None:
+        names: list[str] = []
+        for d in batch.data[:1]:
+            self.kind = str(d.get("controller", self.kind))
+            names = list(d.get("channels", {}))
+        for name in names:
+            if name not in self.cols:
+                # channels that appear late: NaN for the samples before
+                n = sum(len(t) for t in self.t)
+                self.cols[name] = [[math.nan] * n, [0.0] * n, [0.0] * n]
+        for name, (w, sat, frz) in self.cols.items():
+            empty: dict[str, Any] = {}
+            chans = [d.get("channels", empty).get(name, empty) for d in batch.data]
+            w.extend([c.get("w_norm", math.nan) for c in chans])
+            sat.extend([1.0 if c.get("saturated") else 0.0 for c in chans])
+            frz.extend([1.0 if c.get("frozen") else 0.0 for c in chans])
+        self.t.append(batch.times)
+
+    def result(self) -> dict[str, Any]:
+        if not self.t:
+            return {}
+        t = np.concatenate(self.t) / 1e9
+        dt = np.append(np.diff(t), 0.0)
+        out: dict[str, Any] = {"controller": self.kind, "samples": len(t), "channels": {}}
+        for name, (w, sat, frz) in self.cols.items():
+            wa = np.asarray(w, dtype=np.float64)
+            fin = wa[np.isfinite(wa)]
+            idx = np.linspace(0, len(wa) - 1, W_SAMPLES).astype(int) if len(wa) else []
+            out["channels"][name] = {
+                "w_norm_first": _r(fin[0]) if len(fin) else None,
+                "w_norm_last": _r(fin[-1]) if len(fin) else None,
+                "w_norm_max": _r(float(fin.max())) if len(fin) else None,
+                "w_norm_mean": _r(float(fin.mean())) if len(fin) else None,
+                "w_norm_over_time": [_r(float(wa[i])) for i in idx],
+                "saturated_s": _r(float(np.sum(dt * np.asarray(sat))), 3),
+                "frozen_s": _r(float(np.sum(dt * np.asarray(frz))), 3),
+            }
+        return out
+
+
+class EventsAcc:
+    topics = ("/mission/event",)
+
+    def __init__(self, t0: int) -> None:
+        self.t0 = t0
+        self.events: list[Event] = []
+
+    def feed(self, batch: Batch) -> None:
+        for t, d in zip(batch.times.tolist(), batch.data, strict=True):
+            self.events.append(Event.from_message((t - self.t0) / 1e9, d))
+
+    def result(self) -> dict[str, Any]:
+        self.events.sort(key=lambda e: e.t_s)
+        return {}
+
+
+class MetricsAcc:
+    """All metrics in one accumulator (series, events, controller)."""
+
+    def __init__(self, t0: int) -> None:
+        self.t0 = t0
+        self.series = TickSeries()
+        self.events = EventsAcc(t0)
+        self.controller = ControllerAcc()
+        self.topics = self.series.topics + self.events.topics + self.controller.topics
+
+    def feed(self, batch: Batch) -> None:
+        if batch.topic in self.series.topics:
+            self.series.feed(batch)
+        elif batch.topic in self.events.topics:
+            self.events.feed(batch)
+        else:
+            self.controller.feed(batch)
+
+    def _truth_z(self) -> tuple[np.ndarray, np.ndarray]:
+        tt_ns, trows = self.series.truth()
+        return (tt_ns - self.t0) / 1e9, (trows[:, 6] if len(trows) else np.zeros(0))
+
+    def result(self) -> dict[str, Any]:
+        self.events.result()
+        t_ns, rows = self.series.tracking()
+        t = (t_ns - self.t0) / 1e9
+        out: dict[str, Any] = {
+            "tracking": _tracking(rows, self.series.phase_codes, self.series.step_codes),
+            "perch": _perch(t, rows, self.events.events, *self._truth_z()),
+            "controller": self.controller.result(),
+        }
+        tt_ns, trows = self.series.truth()
+        out["estimate_vs_truth"] = _truth(trows) if len(tt_ns) else None
+        return out
+
+
+def _tracking(rows: np.ndarray, phases: dict[str, int], steps: dict[str, int]
+              ) -> dict[str, Any]:
+    def group(mask: np.ndarray, with_pitch: bool) -> dict[str, Any]:
+        g = {ax: error_stats(rows[mask, 2 + i] - rows[mask, 6 + i]) for i, ax in enumerate(AXES)}
+        if with_pitch:
+            g["pitch"] = error_stats(rows[mask, 5] - rows[mask, 9])
+        g["n"] = int(mask.sum())
+        return g
+
+    perch = phases.get("perch")
+    by_phase = {name: group(rows[:, 0] == code, name == "perch") for name, code in phases.items()}
+    by_step = {}
+    for name, code in steps.items():
+        m = rows[:, 1] == code
+        if name and m.any():
+            by_step[name] = group(m & True, False)
+            if perch is not None and (m & (rows[:, 0] == perch)).any():
+                pm = m & (rows[:, 0] == perch)
+                by_step[name]["pitch"] = error_stats(rows[pm, 5] - rows[pm, 9])
+    return {"by_phase": by_phase, "by_step": by_step}
+
+
+def contact_intervals(events: list[Event], t_end: float) -> list[tuple[float, float]]:
+    """[start, end) of each wall contact the ground station saw."""
+    out: list[tuple[float, float]] = []
+    start: float | None = None
+    for ev in events:
+        if ev.event in ("contact", "touch") and start is None:
+            start = ev.t_s
+        elif ev.event == "contact_lost" and start is not None:
+            out.append((start, ev.t_s))
+            start = None
+    if start is not None:
+        out.append((start, t_end))
+    return out
+
+
+def _perch(t: np.ndarray, rows: np.ndarray, events: list[Event], truth_t: np.ndarray,
+           truth_z: np.ndarray) -> list[dict[str, Any]]:
+    t_end = float(t[-1]) if len(t) else (events[-1].t_s if events else 0.0)
+    steps = steps_from_events(events)
+    contacts = contact_intervals(events, t_end)
+    out = []
+    for st in steps:
+        if st.kind not in PERCH_KINDS:
+            continue
+        end = st.end_s if st.end_s is not None else t_end
+        mine = [e for e in events if e.step_index == st.index and st.start_s <= e.t_s <= end]
+
+        def first(kind: str, mine: list[Event] = mine) -> float | None:
+            return next((e.t_s for e in mine if e.event == kind), None)
+
+        contact, touch, perched = first("contact"), first("touch"), first("perched")
+        losses = [e.t_s for e in mine if e.event == "contact_lost"]
+        hold_start = perched if st.kind == "perch" else st.start_s
+        hold_end = end
+        if hold_start is not None:
+            hold_end = min([end, *[x for x in losses if x > hold_start]])
+        rec: dict[str, Any] = {
+            "step": st.name, "kind": st.kind, "start_s": _r(st.start_s, 3),
+            "end_s": _r(end, 3), "outcome": st.outcome,
+            "time_to_contact_s": _r(contact - st.start_s, 3) if contact is not None else None,
+            "time_to_touch_s": _r(touch - st.start_s, 3) if touch is not None else None,
+            "perched": perched is not None if st.kind == "perch" else None,
+            "hold_s": _r(hold_end - hold_start, 3) if hold_start is not None else 0.0,
+            "contact_losses": len(losses),
+        }
+        rec["slip_m"] = (_slip(t, rows[:, 8], [(hold_start, hold_end + 1e-9)], st.start_s, end)
+                         if hold_start is not None and len(rows) else None)
+        rec["slip_truth_m"] = (_slip(truth_t, truth_z, contacts, st.start_s, end)
+                               if len(truth_t) else None)
+        if hold_start is not None and len(t):
+            m = (t >= hold_start) & (t <= hold_end)
+            e = rows[m, 9] - rows[m, 5]
+            e = e[np.isfinite(e)]
+            rec["pitch_error_rad"] = ({"rms": _r(math.sqrt(float(np.mean(e * e)))),
+                                       "max": _r(float(np.max(np.abs(e)))),
+                                       "last": _r(float(e[-1]))} if len(e) else None)
+        else:
+            rec["pitch_error_rad"] = None
+        out.append(rec)
+    return out
+
+
+def _slip(t: np.ndarray, z: np.ndarray, contacts: list[tuple[float, float]], lo: float,
+          hi: float) -> float | None:
+    worst: float | None = None
+    for a, b in contacts:
+        a, b = max(a, lo), min(b, hi)
+        if b <= a:
+            continue
+        m = (t >= a) & (t < b)
+        zz = z[m]
+        zz = zz[np.isfinite(zz)]
+        if len(zz):
+            drop = max(0.0, float(zz[0] - zz.min()))
+            worst = drop if worst is None else max(worst, drop)
+    return _r(worst)
+
+
+def _truth(rows: np.ndarray) -> dict[str, Any]:
+    out = {ax: error_stats(rows[:, i] - rows[:, 4 + i]) for i, ax in enumerate(AXES)}
+    out["pitch"] = error_stats(rows[:, 3] - rows[:, 7])
+    return out
+
+
+def compute(log: FlightLog) -> dict[str, Any]:
+    """The metrics of one recording, JSON-able (one streaming pass)."""
+    (result,) = accumulate.run(log, MetricsAcc(start_time_ns(log)))
+    return result

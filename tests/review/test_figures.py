@@ -1,0 +1,69 @@
+"""The paper's figure (issue 8: "the figure file is produced and has the six panels") from a
+recording made by a real lockstep flight of case 1 on the fake."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from groundstation.flight.session import FlightOptions, FlightSession
+from groundstation.mission import loader
+from groundstation.recording.reader import FlightLog
+from groundstation.review.figures import PANEL_TITLES, load_figure_data, make_figure, write_figure
+
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def perch_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One recorded flight of perch_fixed.yaml (about 4 s in lockstep), shared by the module."""
+    log_dir = tmp_path_factory.mktemp("figure-flight")
+    mission = loader.load(MISSIONS / "perch_fixed.yaml")
+    result = FlightSession(mission, FlightOptions(speed="max", seed=0, log_dir=log_dir)).run()
+    assert result.log_path is not None
+    return Path(result.log_path)
+
+
+def test_write_figure_makes_a_png(perch_log: Path, tmp_path: Path) -> None:
+    out = tmp_path / "sub" / "case1.png"
+    with FlightLog(perch_log) as log:
+        assert write_figure(log, out) == out
+    data = out.read_bytes()
+    assert data.startswith(PNG_MAGIC)
+    assert len(data) > 50_000  # six panels of lines, not an empty canvas
+
+
+def test_figure_has_the_six_panels_of_the_paper(perch_log: Path) -> None:
+    with FlightLog(perch_log) as log:
+        fig = make_figure(log)
+    assert len(fig.axes) == 6
+    assert [ax.get_title(loc="left") for ax in fig.axes] == list(PANEL_TITLES)
+    for ax in fig.axes:
+        assert ax.lines, f"{ax.get_title(loc='left')}: nothing drawn"
+        assert ax.get_ylabel().endswith(")"), "every y axis carries its unit"
+    # references dashed: x, y, z, pitch (θ_d) and the weight line on the force panel
+    for ax in fig.axes[:5]:
+        assert any(line.get_linestyle() == "--" for line in ax.lines)
+
+
+def test_figure_data_follows_the_recording(perch_log: Path) -> None:
+    with FlightLog(perch_log) as log:
+        data = load_figure_data(log)
+        n_pose = log.message_counts()["/cf/pose"]
+    t, est = data.series["est"]
+    assert len(t) == n_pose and t[0] >= 0.0
+    assert np.all(np.diff(t) >= 0)
+    # the perch phase is shaded, and the touch and the perched events are marked
+    assert "perch" in [name for _, _, name in data.phases]
+    kinds = {kind for _, kind, _ in data.events}
+    assert "touch" in kinds
+    # θ_d of case 1 is 1 rad, and the estimate reaches it on the wall
+    _, ref = data.series["ref"]
+    assert np.nanmax(ref["theta_d"]) == pytest.approx(1.0)
+    assert np.nanmax(est["pitch"]) > 0.8
+    # the perch law's pitch torque exists while on the wall, nowhere else
+    _, ctl = data.series["ctl"]
+    assert np.isfinite(ctl["tau"]).any() and np.isnan(ctl["tau"]).any()
