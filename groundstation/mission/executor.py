@@ -166,7 +166,12 @@ class ExecutorConfig:
     reckoning (the flow deck is blind beyond 45°) and off by 0.1-0.3 m/s for a second or more
     once level; the pinned x estimate does not see the vehicle drift 15-25 cm off the wall
     during the settle and back-off, and the re-approach runs into the x bound of the fence.
-    A retry needs x from the front ranger after the wall, or an onboard estimator reset."""
+    Tried and reverted: range-aided x again after the wall, against the touched wall. With the
+    position correction it pulled the vehicle back into the wall (the release's reference had
+    started from the pinned x); with the velocity only, a nose-up brake a few centimetres off
+    the wall in the re-approach put the down ranger's ray on the wall, the height estimate
+    fell below the floor, and the geofence tripped. A retry that never leaves the wall
+    (level off, re-climb while touching, pitch again) is the next thing to try."""
     attempt_s: float = 5.0
     """Longest time from a touch to perched before the attempt counts as failed."""
     reperch_z_tol_m: float = 0.02
