@@ -373,7 +373,38 @@ def build_parser() -> argparse.ArgumentParser:
     rr.add_argument("--log-dir", default=None, type=Path,
                     help="where the new recording goes (default: next to the original)")
     rr.set_defaults(func=_cmd_rerun)
+    ev = sub.add_parser(
+        "evaluate",
+        help="Monte Carlo: randomised lockstep flights per controller, success rates and RMSE",
+        description="Fly MISSION --runs times per controller on sim:// in lockstep through "
+        "cflib, over randomised scenarios (mass ±25 %%, thrust map ±15 %%, drag ×0.5–2, gusts "
+        "≤ 0.5 m/s, wall μ 0.45–1.0, sensor noise ×0.5–2, loss 0–10 %%, latency 0–20 ms), the "
+        "same scenarios for every controller; print the table and write it (Markdown, JSON), "
+        "a figure and the failed runs' recordings to --out.",
+    )
+    ev.add_argument("mission", metavar="MISSION.yaml")
+    ev.add_argument("--controllers", default="chnn,fl,pid",
+                    help="comma-separated, from chnn, fl, pid (default: all three)")
+    ev.add_argument("--runs", type=int, default=20, help="scenarios (default 20)")
+    ev.add_argument("--jobs", type=int, default=None,
+                    help="local worker processes (default: all cores)")
+    ev.add_argument("--seed", type=int, default=0, help="scenario sampler seed (default 0)")
+    ev.add_argument("--out", type=Path, default=None, metavar="DIR",
+                    help="write evaluation.md, evaluation.json, evaluation.png (and runs/)")
+    ev.add_argument("--record", choices=("none", "failures", "all"), default="failures",
+                    help="with --out: keep the recordings of failed runs (default), all, none")
+    ev.add_argument("--cluster", default=None, metavar="ADDRESS",
+                    help="a Dask distributed scheduler (tcp://HOST:8786) instead of the local "
+                    "pool; needs the 'evaluate' extra")
+    ev.add_argument("--quiet", action="store_true", help="no progress line")
+    ev.set_defaults(func=_cmd_evaluate)
     return parser
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from groundstation.evaluate.command import main as evaluate_main
+
+    return evaluate_main(args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

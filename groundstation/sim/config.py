@@ -40,6 +40,9 @@ class SimConfig:
     seed: int = 0
     speed: float = 1.0
     """Real-time factor; ``LOCKSTEP`` (0) for a caller-driven virtual clock."""
+    sensor_noise_scale: float = 1.0
+    """Multiplier of every sensor's white noise (IMU, flow, rangers, battery voltage) as the
+    fake generates it; the onboard estimator keeps assuming the nominal noise. 1 = nominal."""
 
     @property
     def lockstep(self) -> bool:
@@ -49,6 +52,9 @@ class SimConfig:
 KEYS: dict[str, str] = {
     "profile": "vehicle profile: cf21 | paper",
     "mass_kg": "override the profile's mass",
+    "thrust_scale": "true thrust over the firmware's thrust map (0.5..1.5; 1.15 = +15 %)",
+    "drag_scale": "multiplier of the translational drag coefficients (0..10)",
+    "noise_scale": "multiplier of every sensor's white noise: IMU, flow, rangers, battery (0..10)",
     "seed": "random seed (integer)",
     "speed": "real-time factor (1 = real time), or lockstep | max",
     "wall_x": "wall plane x in metres, or none",
@@ -149,6 +155,8 @@ def from_mapping(values: Mapping[str, Any], base: SimConfig | None = None) -> Si
     faults = replace(cfg.faults)
     start = cfg.start
     seed, speed = cfg.seed, cfg.speed
+    noise_scale = cfg.sensor_noise_scale
+    scales: dict[str, float] = {}
     for key, value in values.items():
         if key == "profile":
             profile = get_profile(str(value))
@@ -159,6 +167,15 @@ def from_mapping(values: Mapping[str, Any], base: SimConfig | None = None) -> Si
             if not 0.005 <= mass <= 0.2:
                 raise ValueError(f"sim config: mass_kg {mass} out of range 0.005..0.2")
             profile = replace(profile, mass_kg=mass)
+        elif key in ("thrust_scale", "drag_scale"):
+            lo, hi = (0.5, 1.5) if key == "thrust_scale" else (0.0, 10.0)
+            scales[key] = _float(key, value)
+            if not lo <= scales[key] <= hi:
+                raise ValueError(f"sim config: {key} {scales[key]:g} out of range {lo:g}..{hi:g}")
+        elif key == "noise_scale":
+            noise_scale = _non_negative(key, value)
+            if noise_scale > 10.0:
+                raise ValueError(f"sim config: noise_scale {noise_scale:g} out of range 0..10")
         elif key == "seed":
             seed = _int(key, value)
         elif key == "speed":
@@ -213,9 +230,12 @@ def from_mapping(values: Mapping[str, Any], base: SimConfig | None = None) -> Si
         faults.validate()
     except ValueError as exc:
         raise ValueError(f"sim config: {exc}") from None
+    if scales:  # after the loop: a ``profile`` key anywhere in the query must not undo them
+        profile = replace(profile, **scales)
     scene = replace(scene, wind=wind)
     return SimConfig(
-        profile=profile, scene=scene, faults=faults, start=start, seed=seed, speed=speed
+        profile=profile, scene=scene, faults=faults, start=start, seed=seed, speed=speed,
+        sensor_noise_scale=noise_scale,
     )
 
 

@@ -133,8 +133,8 @@ class RigidBodyPhysics:
         p[pk.PARAM_GEAR_H] = prof.landing_gear_height_m
         p[pk.PARAM_TAU_UP] = prof.motor_tau_up_s
         p[pk.PARAM_TAU_DOWN] = prof.motor_tau_down_s
-        p[pk.PARAM_KXY] = prof.drag_xy_nspm
-        p[pk.PARAM_KZ] = prof.drag_z_nspm
+        p[pk.PARAM_KXY] = prof.drag_xy_nspm * prof.drag_scale
+        p[pk.PARAM_KZ] = prof.drag_z_nspm * prof.drag_scale
         p[pk.PARAM_KROT] = prof.rot_drag_nmsprad
         p[pk.PARAM_KN] = scene.contact_stiffness_npm
         p[pk.PARAM_CN] = scene.contact_damping_nspm

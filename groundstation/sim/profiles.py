@@ -69,6 +69,13 @@ class VehicleProfile:
     contact_points: tuple[ContactPoint, ...] = field(default=())
     landing_gear_height_m: float = 0.015
     """Height of the centre of mass above the floor when resting on it."""
+    thrust_scale: float = 1.0
+    """True thrust over the firmware's map (a thrust-map error): every force the motors make
+    (the map, its idle floor and the battery-limited maximum) is this times the nominal one.
+    The firmware and the paper's onboard laws keep the nominal map; 1 = no error."""
+    drag_scale: float = 1.0
+    """Multiplier of the translational drag coefficients ``drag_xy_nspm`` / ``drag_z_nspm``
+    as the physics applies them; 1 = the nominal drag."""
 
     @property
     def arm_axis_m(self) -> float:

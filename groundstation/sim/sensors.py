@@ -181,11 +181,15 @@ def down_ray_hits_m(
 class MultiRanger:
     """Multi-ranger deck: five VL53L1x along +x_b, -x_b, +z_b, +y_b, -y_b (doc 3.3).
 
-    Stateless; the class exists so the simulator can swap or configure decks. Called at
+    Stateless but for its noise scale (the VL53L1x noise curve times ``noise_scale``, 1 =
+    nominal); the class exists so the simulator can swap or configure decks. Called at
     10 Hz by the caller, like multiranger.c.
     """
 
-    __slots__ = ()
+    __slots__ = ("_noise_scale",)
+
+    def __init__(self, noise_scale: float = 1.0) -> None:
+        self._noise_scale = noise_scale
 
     def measure(
         self,
@@ -207,19 +211,20 @@ class MultiRanger:
             inv = MULTIRANGER_INVALID_MM
             return inv, inv, inv, inv, inv
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
-        front = _ranger_mm(raycast_m(x, y, z, r00, r10, r20, wall_x), rng)
-        back = _ranger_mm(raycast_m(x, y, z, -r00, -r10, -r20, wall_x), rng)
-        up = _ranger_mm(raycast_m(x, y, z, r02, r12, r22, wall_x), rng)
-        left = _ranger_mm(raycast_m(x, y, z, r01, r11, r21, wall_x), rng)
-        right = _ranger_mm(raycast_m(x, y, z, -r01, -r11, -r21, wall_x), rng)
+        k = self._noise_scale
+        front = _ranger_mm(raycast_m(x, y, z, r00, r10, r20, wall_x), rng, k)
+        back = _ranger_mm(raycast_m(x, y, z, -r00, -r10, -r20, wall_x), rng, k)
+        up = _ranger_mm(raycast_m(x, y, z, r02, r12, r22, wall_x), rng, k)
+        left = _ranger_mm(raycast_m(x, y, z, r01, r11, r21, wall_x), rng, k)
+        right = _ranger_mm(raycast_m(x, y, z, -r01, -r11, -r21, wall_x), rng, k)
         return front, back, up, left, right
 
 
-def _ranger_mm(distance_m: float, rng: random.Random) -> int:
+def _ranger_mm(distance_m: float, rng: random.Random, noise_scale: float = 1.0) -> int:
     """One multi-ranger reading in mm from a true distance, or the invalid code."""
     if distance_m > RANGE_MAX_M:
         return MULTIRANGER_INVALID_MM
-    reading_m = distance_m + rng.gauss(0.0, range_noise_std_m(distance_m))
+    reading_m = distance_m + rng.gauss(0.0, range_noise_std_m(distance_m) * noise_scale)
     if reading_m < RANGE_MIN_M or reading_m > RANGE_MAX_M:
         return MULTIRANGER_INVALID_MM
     return round(reading_m * 1000.0)
@@ -250,10 +255,14 @@ class ZRanger:
     sensor reports the nearest surface in its field of view, not the point on its axis, and
     the EKF inverts exactly this, so a tilted vehicle (the perch: θ = 1 rad) keeps an
     unbiased height. The wall is ray-cast along −z_b (nose-up near it, the ray meets the
-    wall first), and the nearer return wins. Called at 40 Hz.
+    wall first), and the nearer return wins. The noise is the VL53L1x curve times
+    ``noise_scale`` (1 = nominal). Called at 40 Hz.
     """
 
-    __slots__ = ()
+    __slots__ = ("_noise_scale",)
+
+    def __init__(self, noise_scale: float = 1.0) -> None:
+        self._noise_scale = noise_scale
 
     def measure(
         self,
@@ -274,7 +283,7 @@ class ZRanger:
         d = zranger_distance_m(x, z, R, wall_x)
         if d > RANGE_MAX_M:
             return ZRANGER_NO_TARGET_MM
-        reading_m = d + rng.gauss(0.0, range_noise_std_m(d))
+        reading_m = d + rng.gauss(0.0, range_noise_std_m(d) * self._noise_scale)
         if reading_m <= 0.0:
             return 0
         return round(reading_m * 1000.0)
@@ -293,10 +302,16 @@ class FlowSensor:
     instead of the sensor ray-casting itself, because the caller already casts the down
     ray for the ZRanger and ``measure`` does not know the position.
 
+    ``noise_scale`` multiplies the true flow noise (``FLOW_STD_COUNTS``, 1 = nominal); the
+    firmware keeps assuming the nominal one.
+
     Called at 100 Hz with dt = 0.01 s, like flowdeck_v1v2.c.
     """
 
-    __slots__ = ()
+    __slots__ = ("_flow_std_counts",)
+
+    def __init__(self, noise_scale: float = 1.0) -> None:
+        self._flow_std_counts = FLOW_STD_COUNTS * noise_scale
 
     def measure(
         self,
@@ -329,8 +344,9 @@ class FlowSensor:
             return delta_x, delta_y, min(max(squal, 0), 255), FLOW_MOTION_VALID
         h = height_m if height_m > FLOW_MODEL_MIN_HEIGHT_M else FLOW_MODEL_MIN_HEIGHT_M
         gain = dt_s * FLOW_NPIX / (FLOW_THETAPIX_RAD * FLOW_RES)
-        accpx = round(gain * (v_body[0] / h - omega_body_rad_s[1]) + gauss(0.0, FLOW_STD_COUNTS))
-        accpy = round(gain * (v_body[1] / h + omega_body_rad_s[0]) + gauss(0.0, FLOW_STD_COUNTS))
+        std = self._flow_std_counts
+        accpx = round(gain * (v_body[0] / h - omega_body_rad_s[1]) + gauss(0.0, std))
+        accpy = round(gain * (v_body[1] / h + omega_body_rad_s[0]) + gauss(0.0, std))
         delta_x = min(max(-accpy, _INT16_MIN), _INT16_MAX)
         delta_y = min(max(-accpx, _INT16_MIN), _INT16_MAX)
         squal = round(_FLOW_SQUAL_GOOD + gauss(0.0, _FLOW_SQUAL_STD))
@@ -356,7 +372,9 @@ class Imu:
         acc_bias_std_g: float = 0.002,
         gyro_noise_dps: float = 0.1,
         gyro_bias_std_dps: float = 0.05,
+        noise_scale: float = 1.0,
     ) -> None:
+        """``noise_scale`` multiplies both white-noise levels (not the biases); 1 = nominal."""
         g = rng.gauss
         self._acc_bias_g: Vec3 = (
             g(0.0, acc_bias_std_g),
@@ -368,8 +386,8 @@ class Imu:
             g(0.0, gyro_bias_std_dps),
             g(0.0, gyro_bias_std_dps),
         )
-        self._acc_noise_g = acc_noise_g
-        self._gyro_noise_dps = gyro_noise_dps
+        self._acc_noise_g = acc_noise_g * noise_scale
+        self._gyro_noise_dps = gyro_noise_dps * noise_scale
 
     @property
     def acc_bias_g(self) -> Vec3:
@@ -426,12 +444,14 @@ class Battery:
         resistance_ohm: float = 0.18,
         soc: float = 1.0,
         noise_v: float = 0.01,
+        noise_scale: float = 1.0,
     ) -> None:
+        """``noise_scale`` multiplies the voltage noise ``noise_v``; 1 = nominal."""
         self._rng = rng
         self._capacity_as = capacity_ah * 3600.0
         self._resistance_ohm = resistance_ohm
         self._soc = min(max(soc, 0.0), 1.0)
-        self._noise_v = noise_v
+        self._noise_v = noise_v * noise_scale
         self._vbat_v = self.ocv_v - resistance_ohm * self.IDLE_CURRENT_A
         self._low_since_s: float | None = None
         self._crit_since_s: float | None = None

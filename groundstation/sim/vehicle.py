@@ -131,11 +131,12 @@ class SimVehicle:
         self._frac_ms = 0.0
         self.physics = RigidBodyPhysics(self.profile, self.scene, self._rng_sensors)
         self.physics.reset(cfg.start.x_m, cfg.start.y_m, cfg.start.yaw_rad)
-        self.imu = Imu(self._rng_sensors)
-        self.flow_sensor = FlowSensor()
-        self.zranger = ZRanger()
-        self.multiranger = MultiRanger()
-        self.battery = Battery(self._rng_sensors)
+        noise = cfg.sensor_noise_scale
+        self.imu = Imu(self._rng_sensors, noise_scale=noise)
+        self.flow_sensor = FlowSensor(noise_scale=noise)
+        self.zranger = ZRanger(noise_scale=noise)
+        self.multiranger = MultiRanger(noise_scale=noise)
+        self.battery = Battery(self._rng_sensors, noise_scale=noise)
         self.estimator = OnboardEstimator()
         self.estimator.reset(cfg.start.x_m, cfg.start.y_m, 0.0, cfg.start.yaw_rad)
         self.est: EstimatorOutput = self.estimator.output()
@@ -163,9 +164,10 @@ class SimVehicle:
         self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
         self._noise_at = np.zeros(1, dtype=np.int64)
         self._mot = np.zeros(il.N_MOT)
-        self._mot[il.MOT_N_PER_CMD] = self.profile.thrust_max_per_motor_n / 65535.0
-        self._mot[il.MOT_F_MIN] = self.profile.thrust_min_per_motor_n
-        self._mot[il.MOT_F_AVAIL] = self.profile.thrust_max_per_motor_n
+        k_thrust = self.profile.thrust_scale
+        self._mot[il.MOT_N_PER_CMD] = self.profile.thrust_max_per_motor_n * k_thrust / 65535.0
+        self._mot[il.MOT_F_MIN] = self.profile.thrust_min_per_motor_n * k_thrust
+        self._mot[il.MOT_F_AVAIL] = self.profile.thrust_max_per_motor_n * k_thrust
         self._mot[il.MOT_SCALE : il.MOT_SCALE + 4] = 1.0
         self._mot[il.MOT_ALLOWED] = 1.0
         self._scales_set = (1.0, 1.0, 1.0, 1.0)
@@ -847,6 +849,7 @@ class SimVehicle:
         v = bat.vbat_v
         a0, a1, a2, a3 = self.profile.motor_cubic
         f_avail = max(0.0, a0 + a1 * v + a2 * v * v + a3 * v * v * v) if v >= 2.0 else 0.0
+        f_avail *= self.profile.thrust_scale
         self._mot[il.MOT_F_AVAIL] = f_avail
         self.pm_state = bat.pm_state(self._p_low.value, self._p_critical.value, t / 1000.0)
         scales = f.motor_scales()

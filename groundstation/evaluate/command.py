@@ -1,0 +1,93 @@
+"""``groundstation evaluate``: sample, fly, reduce, report."""
+
+from __future__ import annotations
+
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from groundstation.evaluate import report, results, runner
+from groundstation.evaluate.scenarios import RANGES, sample
+
+CONTROLLERS = ("chnn", "fl", "pid")
+
+
+def evaluate(mission: str | Path, controllers: list[str], runs: int, seed: int = 0,
+             jobs: int | None = None, out: str | Path | None = None, cluster: Any = None,
+             record: str = "failures", progress: runner.Progress | None = None,
+             command: str = "") -> dict[str, Any]:
+    """The API behind the command: returns ``{"meta", "controllers", "runs", "files"}``."""
+    from groundstation.mission import loader
+
+    loader.load(mission)  # bad input fails here, once, not in every worker
+    scenarios = sample(runs, seed)
+    out_dir = Path(out) if out is not None else None
+    tasks = runner.make_tasks(mission, controllers, scenarios,
+                              runs_dir=out_dir / "runs" if out_dir else None,
+                              record=record if out_dir else "none")
+    workers = 1 if cluster is not None else min(jobs or os.cpu_count() or 1, max(1, len(tasks)))
+    t0 = time.perf_counter()
+    run_list = runner.run_tasks(tasks, jobs=workers, cluster=cluster, progress=progress)
+    wall = time.perf_counter() - t0
+    stats = results.aggregate(run_list)
+    paired = {}
+    for a, b in (("chnn", "fl"), ("chnn", "pid")):
+        if a in stats and b in stats:
+            for metric in ("rmse_z_m", "rmse_approach_m"):
+                paired[f"{metric} {a}/{b}"] = results.paired_ratio(run_list, metric, a, b)
+    meta = {"mission": str(mission), "controllers": controllers, "runs": runs, "seed": seed,
+            "jobs": "dask" if cluster is not None else workers, "wall_s": round(wall, 1),
+            "tasks": len(tasks), "command": command, "paired": paired,
+            "ranges": {k: list(v) for k, v in RANGES.items()}}
+    files = report.write(out_dir, stats, run_list, meta) if out_dir else {}
+    return {"meta": meta, "controllers": stats, "runs": run_list,
+            "files": {k: str(v) for k, v in files.items()}}
+
+
+def main(args: Any) -> int:
+    controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    bad = [c for c in controllers if c not in CONTROLLERS]
+    if bad or not controllers:
+        print(f"groundstation evaluate: unknown controller {bad[0] if bad else '(none)'!r}; "
+              f"choose from {', '.join(CONTROLLERS)}", file=sys.stderr)
+        return 2
+    if args.runs < 1 or (args.jobs is not None and args.jobs < 1):
+        print("groundstation evaluate: --runs and --jobs must be >= 1", file=sys.stderr)
+        return 2
+    from groundstation.mission.loader import MissionError
+
+    done = [0]
+    total = args.runs * len(controllers)
+
+    def progress(r: dict[str, Any]) -> None:
+        done[0] += 1
+        if not args.quiet:
+            print(f"\r{done[0]}/{total} runs ({r['controller']} s{r['index']}: "
+                  f"{r['failure']})".ljust(60), end="", file=sys.stderr, flush=True)
+
+    parts = [str(args.mission), "--controllers", ",".join(controllers), "--runs",
+             str(args.runs), "--seed", str(args.seed)]
+    if args.jobs:
+        parts += ["--jobs", str(args.jobs)]
+    if args.out:
+        parts += ["--out", str(args.out)]
+    command = "groundstation evaluate " + " ".join(shlex.quote(a) for a in parts)
+    try:
+        res = evaluate(args.mission, controllers, args.runs, seed=args.seed, jobs=args.jobs,
+                       out=args.out, cluster=args.cluster, record=args.record,
+                       progress=progress, command=command)
+    except MissionError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except (OSError, ValueError, RuntimeError) as exc:
+        print(f"groundstation evaluate: {exc}", file=sys.stderr)
+        return 2
+    if not args.quiet:
+        print(file=sys.stderr)
+    print(report.markdown(res["controllers"], res["meta"]))
+    for kind, path in res["files"].items():
+        print(f"{kind}: {path}")
+    return 0

@@ -1,0 +1,69 @@
+"""Evaluations that fly: the CLI end to end, the +25 % mass regression, the Dask path."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from groundstation.cli import main
+from groundstation.evaluate.runner import make_tasks, run_task, run_tasks
+from groundstation.evaluate.scenarios import Scenario, sample
+
+ROOT = Path(__file__).resolve().parents[2]
+HOVER = str(ROOT / "missions" / "hover.yaml")
+
+
+def test_two_runs_two_controllers_through_the_cli(tmp_path, capsys):
+    out = tmp_path / "ev"
+    code = main(["evaluate", HOVER, "--controllers", "chnn,fl", "--runs", "2", "--jobs", "2",
+                 "--seed", "3", "--out", str(out), "--record", "all", "--quiet"])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "| chnn |" in text and "| fl |" in text
+    data = json.loads((out / "evaluation.json").read_text())
+    assert set(data["controllers"]) == {"chnn", "fl"}
+    assert len(data["runs"]) == 4
+    for r in data["runs"]:
+        assert r["failure"] and "rmse_z_m" in r["metrics"], r.get("error")
+        assert r["log_path"] and Path(r["log_path"]).is_file()  # --record all: openable
+    pairs = {}
+    for r in data["runs"]:
+        pairs.setdefault(r["index"], []).append(r["scenario"])
+    assert all(a == b for a, b in pairs.values())  # the same scenario for both controllers
+    assert (out / "evaluation.md").read_text().startswith("`groundstation evaluate")
+    assert (out / "evaluation.png").stat().st_size > 10_000
+
+
+def test_bad_input_exits_2(tmp_path, capsys):
+    assert main(["evaluate", HOVER, "--controllers", "chnn,lqr", "--quiet"]) == 2
+    assert main(["evaluate", str(tmp_path / "missing.yaml"), "--runs", "1", "--quiet"]) == 2
+
+
+def test_plus_25_percent_mass_chnn_altitude_rmse_below_fl():
+    """The issue's CI regression: true mass 1.25 × the controllers' model (40 g against 32 g),
+    everything else nominal, hover mission, sim seed 1. Measured: ChNN z RMSE 3.3 cm,
+    FL+PD 21 cm (FL+PD also misses the take-off height criterion)."""
+    sc = Scenario.nominal(1, name="mass+25%", mass_scale=1.25)
+    rmse = {}
+    for c in ("chnn", "fl"):
+        r = run_task({"mission": HOVER, "controller": c, "scenario": sc.to_dict()})
+        assert "error" not in r, r.get("error")
+        rmse[c] = r["metrics"]["rmse_z_m"]
+    assert rmse["chnn"] < rmse["fl"]
+    assert rmse["chnn"] <= 0.6 * rmse["fl"]  # the issue's target ratio, on this case
+
+
+def test_dask_local_cluster_runs_the_same_tasks():
+    distributed = pytest.importorskip("dask.distributed")
+    tasks = make_tasks(HOVER, ["chnn"], sample(2, seed=5))
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        got = run_tasks(tasks, cluster=cluster)
+    assert [r["index"] for r in got] == [0, 1]
+    for r in got:
+        assert "error" not in r, r.get("error")
+        assert r["failure"] and r["metrics"]
+    assert [r["scenario"] for r in got] == [t["scenario"] for t in tasks]
+    assert got[0]["uri"] != got[1]["uri"]
