@@ -45,13 +45,8 @@ from groundstation.flight.session import FlightOptions, FlightSession  # noqa: E
 from groundstation.mission import loader  # noqa: E402
 from groundstation.mission.model import Mission, Transmission  # noqa: E402
 
-
-def _seeds(text: str) -> list[int]:
-    out: list[int] = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        out.extend(range(int(lo), int(hi or lo) + 1))
-    return out
+sys.path.insert(0, str(ROOT / "bench"))
+from perch_seeds import _seeds  # noqa: E402  (the same "0-9,12" seed lists)
 
 
 def with_transmission(mission: Mission, mode: str, threshold: float = 0.5,
