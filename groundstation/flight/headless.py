@@ -55,10 +55,16 @@ def format_summary(r: FlightResult) -> str:
     if t and not t.get("reached", True):
         lines.append("  simulator truth (physics doc §4.4): the perch phase was never reached")
     elif t:
+        if t.get("perched"):
+            verdict = f"perched for {t.get('hold_s', 0):.1f} s"
+        elif t.get("perched_but_y"):
+            verdict = (f"NOT perched (on the wall, all but y, for {t.get('hold_but_y_s', 0):.1f}"
+                       " s)")
+        else:
+            verdict = "NOT perched"
         lines.append(
-            "  simulator truth (physics doc §4.4): "
-            f"{'perched' if t.get('perched') else 'NOT perched'}"
-            f" for {t.get('hold_s', 0):.1f} s at θ {t.get('theta_rad', 0):.3f} rad, "
+            f"  simulator truth (physics doc §4.4): {verdict} at θ "
+            f"{t.get('theta_rad', 0):.3f} rad, "
             f"y {t.get('y_error_m', 0) * 100:+.1f} cm, z {t.get('z_error_m', 0) * 100:+.1f} cm "
             f"from the target, peak wall force {t.get('peak_normal_n', 0):.2f} N")
     for f in r.failsafes:

@@ -247,13 +247,14 @@ def truth_perch_check(mission: Mission, trace: FlightTrace, vehicle: Any) -> dic
             allc &= c
     # the y condition apart: along the wall only the flow estimate knows y, and its drift
     # (decimetres over a flight at 1.5 m) is the estimator's, not the perch's
-    wall_best, _ = _longest_window(allc, t)
+    wall_best, wall_end = _longest_window(allc, t)
     allc &= cond["y ±0.05"]
     best, best_end = _longest_window(allc, t)
     rows = np.asarray(perch_rows)
     held = {name: float(np.mean(c[rows])) for name, c in cond.items()}
     pc = rows[normal[rows] > 0.05]
-    at = best_end if best_end >= 0 else int(rows[-1])
+    # the figures where it held best: the whole check, else the check but for y, else the end
+    at = best_end if best_end >= 0 else (wall_end if wall_end >= 0 else int(rows[-1]))
     return {
         "perched": bool(best >= TRUTH_HOLD_S - 0.02),
         "hold_s": round(float(best), 3),
