@@ -421,12 +421,12 @@ class PerchController:
             th = max(0.0, pitch)
             k = pc.rate_k_early if th < pc.rate_theta_early_rad else pc.rate_k
             thrust = self.model.thrust_cmd(k * self._w_n / max(0.4, _cos(th)))
-            u = min(pc.rate_torque_max, 2.0 * (65535 - thrust) - pc.rate_torque_margin)
+            u = self._couple_limit(thrust)
             q_cmd = q_dps + self._torque_error(u, dt_s)
             self.rate_torque = u
         elif pc.hold_law == "torque":
             thrust = min(int(pc.hold_thrust), self.model.thrust_cap_cmd)
-            u_max = min(pc.rate_torque_max, 2.0 * (65535 - thrust) - pc.rate_torque_margin)
+            u_max = self._couple_limit(thrust)
             u = pc.hold_torque_kp * math.degrees(theta_d - pitch) - pc.hold_torque_kd * q_dps
             u = u_max if u > u_max else (-u_max if u < -u_max else u)
             q_cmd = q_dps + self._torque_error(u, dt_s)
@@ -479,28 +479,31 @@ class PerchController:
         acc_d = -wn * wn * (theta - theta_d) - 2.0 * zeta * wn * q_radps
         m_d = w * (a * c + h * s) + inertia * acc_d
         cap_n = self.model.u1_from_cmd(self.model.thrust_cap_cmd)
-        t_floor = 0.0
-        if theta > pc.contact_floor_from_rad:
-            den = c + pc.contact_mu * s
-            t_floor = min(cap_n, w / den) if den > 0.0 else cap_n
+        # the least thrust that keeps the tip from sliding down: W/(cos θ + μ sin θ)
+        den = c + pc.contact_mu * s
+        stick_n = min(cap_n, w / den) if den > 0.0 else cap_n
+        t_floor = stick_n if theta > pc.contact_floor_from_rad else 0.0
         k_tau = self._couple_per_unit
         # the couple first takes the PD's share (it turns the vehicle whether or not the tip
         # is on the wall: after a bounce only the couple does), the thrust the rest
-        u_max = min(pc.rate_torque_max,
-                    2.0 * (65535 - self.model.thrust_cap_cmd) - pc.rate_torque_margin)
+        u_max = self._couple_limit(self.model.thrust_cap_cmd)
         u = inertia * acc_d / k_tau
         u = u_max if u > u_max else (-u_max if u < -u_max else u)
         t_n = min(cap_n, max(t_floor, (m_d - k_tau * u) / a))
         if theta < pc.pump_below_rad and q_radps < -pc.pump_rate_radps:
-            den = c + pc.contact_mu * s
-            stick = w / den if den > 0.0 else cap_n
-            t_n = min(t_n, max(pc.pump_thrust_k * w, stick))
+            t_n = min(t_n, max(pc.pump_thrust_k * w, stick_n))
         thrust = self.model.thrust_cmd(t_n)
         t_n = self.model.u1_from_cmd(thrust)
-        u_max = min(pc.rate_torque_max, 2.0 * (65535 - thrust) - pc.rate_torque_margin)
+        u_max = self._couple_limit(thrust)
         u = (m_d - a * t_n) / k_tau
         u = u_max if u > u_max else (-u_max if u < -u_max else u)
         return thrust, u
+
+    def _couple_limit(self, thrust: int) -> float:
+        """The largest rate-loop output (firmware units) that the mixer's headroom above this
+        collective allows without lowering it (±u/2 per motor), within ``rate_torque_max``."""
+        pc = self.perch
+        return min(pc.rate_torque_max, 2.0 * (65535 - thrust) - pc.rate_torque_margin)
 
     def _torque_error(self, u: float, dt_s: float) -> float:
         """The rate error e (deg/s) that makes the firmware's pitch-rate PID output ``u``:
