@@ -308,10 +308,17 @@ class FlowSensor:
     Called at 100 Hz with dt = 0.01 s, like flowdeck_v1v2.c.
     """
 
-    __slots__ = ("_flow_std_counts",)
+    __slots__ = ("_flow_std_counts", "_residual_x", "_residual_y")
 
     def __init__(self, noise_scale: float = 1.0) -> None:
         self._flow_std_counts = FLOW_STD_COUNTS * noise_scale
+        self._residual_x = 0.0
+        self._residual_y = 0.0
+        """Sub-count motion not yet reported (counts): like a mouse sensor, the PMW3901
+        accumulates motion between reads and reports whole counts, so slow motion comes out
+        as an occasional count instead of none. Rounding each frame afresh would hide any
+        speed below half a count per frame (0.15 m/s at 1.5 m), a dead zone that the
+        onboard EKF and the host's position loop turn into a lateral limit cycle."""
 
     def measure(
         self,
@@ -335,9 +342,11 @@ class FlowSensor:
         """
         r22 = R[8]
         if dropout or r22 < _FLOW_MAX_TILT_COS or wall_hit_m < FLOW_WALL_MIN_M:
+            self._residual_x = self._residual_y = 0.0
             return 0, 0, 0, 0
         gauss = rng.gauss
         if height_m < FLOW_MIN_WORKING_DISTANCE_M:
+            self._residual_x = self._residual_y = 0.0
             delta_x = round(gauss(0.0, _FLOW_DEFOCUSED_STD_COUNTS))
             delta_y = round(gauss(0.0, _FLOW_DEFOCUSED_STD_COUNTS))
             squal = round(_FLOW_SQUAL_DEFOCUSED + gauss(0.0, _FLOW_SQUAL_STD))
@@ -345,8 +354,12 @@ class FlowSensor:
         h = height_m if height_m > FLOW_MODEL_MIN_HEIGHT_M else FLOW_MODEL_MIN_HEIGHT_M
         gain = dt_s * FLOW_NPIX / (FLOW_THETAPIX_RAD * FLOW_RES)
         std = self._flow_std_counts
-        accpx = round(gain * (v_body[0] / h - omega_body_rad_s[1]) + gauss(0.0, std))
-        accpy = round(gain * (v_body[1] / h + omega_body_rad_s[0]) + gauss(0.0, std))
+        px = gain * (v_body[0] / h - omega_body_rad_s[1]) + gauss(0.0, std) + self._residual_x
+        py = gain * (v_body[1] / h + omega_body_rad_s[0]) + gauss(0.0, std) + self._residual_y
+        accpx = round(px)
+        accpy = round(py)
+        self._residual_x = px - accpx
+        self._residual_y = py - accpy
         delta_x = min(max(-accpy, _INT16_MIN), _INT16_MAX)
         delta_y = min(max(-accpx, _INT16_MIN), _INT16_MAX)
         squal = round(_FLOW_SQUAL_GOOD + gauss(0.0, _FLOW_SQUAL_STD))

@@ -241,6 +241,21 @@ def test_flow_gain_is_4_88_counts_per_frame_at_1mps_and_1m():
     assert statistics.pstdev(f[1] for f in frames) == pytest.approx(2.0, abs=0.15)
 
 
+def test_flow_reports_slow_motion_below_half_a_count_per_frame():
+    """Sub-count motion carries over between frames (like a mouse sensor): 5 cm/s at 1.5 m
+    is 0.16 counts a frame, which per-frame rounding reported as no motion at all."""
+    rng = random.Random(21)
+    fs = FlowSensor(noise_scale=0.0)
+    frames = [
+        fs.measure((0.05, 0.0, 0.0), (0.0, 0.0, 0.0), 1.5, LEVEL, 0.01, rng, False)
+        for _ in range(1000)
+    ]
+    per_frame = 0.01 * 35.0 / (0.71674 * 0.1) * 0.05 / 1.5
+    total = sum(-f[1] for f in frames)
+    assert abs(total - 1000 * per_frame) <= 1.0  # nothing lost but the last fraction
+    assert set(-f[1] for f in frames) == {0, 1}
+
+
 def test_flow_body_y_velocity_shows_up_in_delta_x():
     rng = random.Random(14)
     fs = FlowSensor()

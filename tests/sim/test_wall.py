@@ -119,7 +119,10 @@ def _fly_in_and_perch(friction: str) -> list:
                 set_param_sync(scf, "flightmode.stabModePitch", 0)
                 rate_mode = True
             if rate_mode:
-                q = max(-60.0, min(60.0, math.degrees(6.0 * (PERCH_PITCH_RAD - v.est.pitch))))
+                # on the true pitch: this is a test of the contact model, not of the
+                # estimator (a few hundredths of estimate error move it on the lever's flat top)
+                err = PERCH_PITCH_RAD - v.truth().pitch_rad
+                q = max(-60.0, min(60.0, math.degrees(6.0 * err)))
                 cf.commander.send_setpoint(0, q, 0, 60000)
             else:
                 k = min(1.0, (i + 1) / 40)
