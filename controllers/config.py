@@ -271,6 +271,17 @@ class PerchConfig:
         6.0, "moment law: natural frequency of the pivot's PD on θ, rad/s", gt=0.0
     )
     contact_zeta: float = _f(0.9, "moment law: damping ratio of the pivot's PD", gt=0.0)
+    contact_ki: float = _f(
+        30.0, "moment law: integral gain on the hold's pitch error, rad/s² per rad·s "
+        "(the PD alone leaves a steady error from the model's W, a, h)", ge=0.0,
+    )
+    contact_ki_max: float = _f(
+        8.0, "moment law: bound of the integral's angular acceleration, rad/s²", ge=0.0
+    )
+    contact_ki_band_rad: float = _f(
+        0.15, "moment law: the integral runs only this close to θ_d (not in the swing up)",
+        gt=0.0,
+    )
     contact_mu: float = _f(
         0.6,
         "moment law: assumed sliding friction for the thrust floor W/(cos θ + μ sin θ) that "
@@ -290,13 +301,16 @@ class PerchConfig:
     pump_below_rad: float = _f(
         0.75,
         "moment law: below this pitch, while the pitch falls back (rate < -pump_rate_radps), "
-        "the thrust drops to the tip's stick floor: the next swing up at the cap then has "
-        "a·ΔT·Δθ more energy (a swing pumped), enough to carry it over the weight's peak "
-        "lever at 0.56 rad, which the cap alone only just balances", ge=0.0,
+        "the thrust drops to pump_thrust_k × the weight (at least the tip's stick floor): "
+        "the next swing up at the cap then has a·ΔT·Δθ more energy (a swing pumped) to "
+        "carry it over the weight's peak lever at 0.56 rad, which the cap alone only just "
+        "balances", ge=0.0,
     )
     pump_rate_radps: float = _f(0.1, "moment law: fall-back rate that starts pumping", ge=0.0)
     pump_thrust_k: float = _f(
-        0.85, "moment law: pumping thrust, at least this fraction of the weight", gt=0.0
+        1.0, "moment law: pumping thrust, this fraction of the weight (0.85 lost 2-8 cm of "
+        "height per pumped swing and perched low on 1 seed in 6; 1.0 on the fake: missions "
+        "ok 32/80 instead of 27/80, the slips fewer)", gt=0.0
     )
     leave_thrust_k: float = _f(
         1.0,

@@ -234,6 +234,8 @@ class PerchController:
         self._rate_active = False
         self.i_hat = 0.0
         """Host copy of the firmware's pitch-rate integrator (contact-pitch), deg."""
+        self.theta_int = 0.0
+        """The moment law's integral of the pitch error in the hold, rad/s²."""
         self.rate_torque = 0.0
         """The pitch-rate PID output targeted (firmware torque units), 0 outside contact-pitch."""
 
@@ -404,6 +406,7 @@ class PerchController:
         if not self._rate_active:
             self._rate_active = True
             self.i_hat = 0.0
+            self.theta_int = 0.0
         ok = _isfinite(pitch) and _isfinite(roll) and _isfinite(dt_s) and dt_s >= 0.0
         if not _isfinite(q_dps):
             q_dps = 0.0
@@ -414,7 +417,9 @@ class PerchController:
             q_cmd = 0.0
             thrust = int(stage.last_thrust)
         elif pc.contact_law == "moment":
-            thrust, u = self._pivot_moment(pitch, math.radians(q_dps), theta_d)
+            hold = reference.stage == "contact-hold"
+            thrust, u = self._pivot_moment(pitch, math.radians(q_dps), theta_d,
+                                           dt_s if hold else 0.0)
             q_cmd = q_dps + self._torque_error(u, dt_s)
             self.rate_torque = u
         elif reference.stage == "contact-pitch":
@@ -452,7 +457,8 @@ class PerchController:
             ch.adapt(dt_s if _isfinite(dt_s) and dt_s >= 0.0 else 0.0, freeze=True)
         return Command(0.0, q_cmd, 0.0, int(thrust), frozenset(flags), rate_mode=True)
 
-    def _pivot_moment(self, theta: float, q_radps: float, theta_d: float) -> tuple[int, float]:
+    def _pivot_moment(self, theta: float, q_radps: float, theta_d: float,
+                      hold_dt_s: float = 0.0) -> tuple[int, float]:
         """The moment law: (thrust command, rate-loop torque target) for the pivot about the
         bumper tip, both stages in one.
 
@@ -468,6 +474,12 @@ class PerchController:
         the rest, within the mixer's headroom (it never lowers the collective). Far below θ_d
         the demand saturates into the cap plus the largest couple (the fastest pitch-up);
         near θ_d the thrust falls to brake, which is where the hold's strength lies.
+
+        In the hold (``hold_dt_s`` > 0) an integral of the pitch error, within
+        ``contact_ki_max`` and only while within ``contact_ki_band_rad`` of θ_d, removes the
+        steady error that a wrong W, a or h leaves: on the fake the PD alone settled 0.07 rad
+        above 1 rad, past the firmware's 60° tumble rule (acc.z < 0.5 g for 1 s), which
+        then cut the motors on the wall.
         """
         pc = self.perch
         w = self._w_n
@@ -476,7 +488,11 @@ class PerchController:
         m_eff = w / self._g
         inertia = self.model.inertia_kgm2[1] + m_eff * (a * a + h * h)
         wn, zeta = pc.contact_wn, pc.contact_zeta
-        acc_d = -wn * wn * (theta - theta_d) - 2.0 * zeta * wn * q_radps
+        err = theta - theta_d
+        if hold_dt_s > 0.0 and abs(err) < pc.contact_ki_band_rad:
+            lim = pc.contact_ki_max
+            self.theta_int = min(lim, max(-lim, self.theta_int - pc.contact_ki * err * hold_dt_s))
+        acc_d = -wn * wn * err - 2.0 * zeta * wn * q_radps + self.theta_int
         m_d = w * (a * c + h * s) + inertia * acc_d
         cap_n = self.model.u1_from_cmd(self.model.thrust_cap_cmd)
         # the least thrust that keeps the tip from sliding down: W/(cos θ + μ sin θ)

@@ -247,8 +247,8 @@ def test_the_pivot_moment_law_pitches_up_with_all_it_has_and_brakes_an_overshoot
 
 
 def test_the_pivot_moment_law_pumps_a_stalled_pitch_up():
-    """Falling back below the weight's peak lever, the thrust drops toward the stick floor,
-    so that the next swing up at the cap carries more energy over the peak."""
+    """Falling back below the weight's peak lever, the thrust drops to the weight (the stick
+    floor at least), so that the next swing up at the cap carries more energy over the peak."""
     from controllers import VehicleModel, make_controller
     ctl = make_controller("fl", None, VehicleModel(mass_kg=0.040))
     rising = ctl.update(_wall_state(0.4, 0.3), _wall_ref("contact-pitch"), 0.01)
@@ -256,3 +256,32 @@ def test_the_pivot_moment_law_pumps_a_stalled_pitch_up():
     falling = ctl.update(_wall_state(0.4, -0.5), _wall_ref("contact-pitch"), 0.01)
     assert rising.thrust == 60000
     assert falling.thrust < 0.95 * rising.thrust
+
+
+def test_the_pivot_moment_law_integrates_a_steady_pitch_error_in_the_hold_only():
+    """Held 0.05 rad above θ_d (a model error the PD alone would leave, which on the fake
+    sat past the 60° tumble rule), the hold's integral asks for ever more nose-back moment,
+    up to its bound; the swing up (contact-pitch) never winds it up, and a new entry into
+    rate mode starts it from zero."""
+    from controllers import VehicleModel, make_controller
+    ctl = make_controller("fl", None, VehicleModel(mass_kg=0.040))
+    pc = ctl.perch.perch
+    for _ in range(50):
+        ctl.update(_wall_state(1.05), _wall_ref("contact-pitch"), 0.01)
+    assert ctl.perch.theta_int == 0.0
+    moments = []  # about the tip: a·T + the rate loop's couple
+    model = ctl.perch.model
+    for _ in range(600):  # 6 s: 30 rad/s³ × 0.05 rad × 6 s is past the 8 rad/s² bound
+        cmd = ctl.update(_wall_state(1.05), _wall_ref("contact-hold"), 0.01)
+        moments.append(pc.tip_x_m * model.u1_from_cmd(cmd.thrust)
+                       + ctl.internals()["pivot_couple_nm"])
+    assert ctl.perch.theta_int == pytest.approx(-pc.contact_ki_max)  # bounded
+    assert moments[-1] < moments[0] - 1e-4  # more nose-back moment than at first
+    assert all(b <= a + 2e-6 for a, b in itertools.pairwise(moments))  # (one thrust step)
+    ctl.update(_wall_state(0.0), _wall_ref("wall-leave", 0.0), 0.01)
+    ctl.update(_wall_state(1.05), _wall_ref("contact-hold"), 0.01)
+    assert abs(ctl.perch.theta_int) <= pc.contact_ki * 0.05 * 0.01 + 1e-12
+    # outside the band (the swing itself) the hold does not integrate either
+    ctl.perch.reset()
+    ctl.update(_wall_state(0.5), _wall_ref("contact-hold"), 0.01)
+    assert ctl.perch.theta_int == 0.0
