@@ -71,14 +71,18 @@ from groundstation.mission.references import (
 MISSION_PHASES = ("ground", "free", "perch")
 EVENT_KINDS = (
     "start", "complete", "timeout", "guard", "abort", "contact", "contact_lost", "perched",
-    "done", "phase", "touch", "retry",
+    "done", "phase", "touch", "retry", "align", "touchdown",
 )
 """``guard``: an ``until:`` guard was met and ended the step (success). ``timeout``: the step
 failed (its ``timeout_s`` expired, or an approach reached the geofence without seeing the wall);
 its ``on_failure`` policy follows. ``phase``: the reference phase changed (detail "a -> b").
 ``touch``: the perch's close-in stage judged the bumper on the wall (detail: the evidence) and
 the pitch-up starts. ``retry``: a perch attempt failed (detail: why), the vehicle levels off
-the wall and closes in again, at a corrected height if it perched off it."""
+the wall and closes in again, at a corrected height if it perched off it. ``align``: the
+close-in paused a few centimetres off the wall until the estimated y settled (detail: the
+range), then went on to the touch (detail: settled or not, and how long it waited).
+``touchdown``: a landing reached the floor before its reference did (detail: the height); the
+landing ends there and the flight stops the motors."""
 ACTIONS = ("hold", "land", "cut", "abort")
 
 
@@ -185,6 +189,28 @@ class ExecutorConfig:
     """How long that back-off (and the move to the corrected height) takes."""
     touch_y_window_s: float = 0.5
     """The touch's y is the estimate's mean over this long before it (see ``touch_y_m``)."""
+    align_range_m: float | None = 0.09
+    """Close-in: at this horizontal front range (m) the vehicle pauses, level, until its
+    estimated y has settled on the perch's y, then touches (None: no pause). The estimate's
+    y swings ±5-8 cm around the reference in the close-in (the onboard EKF's velocity
+    corrections are an acceleration disturbance the lateral loop tracks only below its
+    bandwidth), and the wall pins y at whatever it is at the touch. 0.09 m: braking there
+    needs ≈ 2° of nose-up, below the ≈ 3.4° at which the down ranger's ray would meet the wall
+    at 1.5 m; from there the touch is ≈ 0.6 s away, too short for y to wander far."""
+    align_tol_m: float = 0.01
+    """The pause ends when the estimate's mean y over ``align_window_s`` is this close to
+    the reference's y, and its mean y velocity over it below ``align_speed_mps``."""
+    align_speed_mps: float = 0.04
+    align_window_s: float = 0.3
+    align_max_s: float = 2.5
+    """The longest pause: then it touches anyway (the step's timeout bounds the perch)."""
+    align_brake_mps2: float = 0.45
+    """Peak acceleration of the speed changes while paused (the close-in's own is
+    ``close_in_accel_mps2``): the stop must come within a centimetre or two, and 0.45 m/s²
+    is ≈ 2.6° of nose-up."""
+    align_gain_per_s: float = 1.0
+    """While paused, the reference x speed is this times the range error (range-servoed,
+    like the close-in speed), at most the close-in speed either way."""
     touch_push_m: float = 0.005
     """The close-in reference aims this far past the touch point (presses lightly)."""
     touch_spike_g: float = 0.3
@@ -206,6 +232,15 @@ class ExecutorConfig:
     """Pitch-back-to-level time when leaving the wall."""
     land_z_m: float = 0.0
     land_speed_mps: float = 0.3
+    touchdown_z_m: float = 0.05
+    """A landing's descent is over (the flight cuts the motors) once the estimated height
+    has stayed below this, with ``touchdown_speed_mps``, for ``touchdown_s``, and the
+    reference is within ``touchdown_ref_m`` of the floor: a vehicle left on the floor with
+    the thrust near its weight has almost no friction there, and any tilt (an x or y error
+    of the estimate) slides it along the floor."""
+    touchdown_speed_mps: float = 0.1
+    touchdown_s: float = 0.3
+    touchdown_ref_m: float = 0.15
     geofence_margin_m: float = 0.1
     ramp_theta: bool = True
     """True: θ_d in the reference ramps (min-jerk) with the step's times, and the perch
@@ -311,6 +346,11 @@ class MissionExecutor:
         """Estimated x at the touch (the wall holds it; see the flight's re-anchoring)."""
         self._y_hist: deque[tuple[float, float]] = deque()
         """(t, estimated y) over the close-in's last ``touch_y_window_s``."""
+        self._align_state = ""
+        """Close-in pause (``align_range_m``): "" before it, "hold" in it, "done" after."""
+        self._align_t_s: float | None = None
+        self._align_y: deque[tuple[float, float, float]] = deque()
+        """(t, estimated y, estimated ẏ) over the pause's last ``align_window_s``."""
         self.perch_attempt = 0
         """Touches made in the current perch step (1 at the first)."""
         self._touch_goal_z: float | None = None
@@ -318,6 +358,7 @@ class MissionExecutor:
         self._z_perched: deque[tuple[float, float]] = deque()
         """(t, estimated z) since perched, over ``reperch_window_s``."""
         self._z_judged = False
+        self._touchdown_since_s: float | None = None
         self.done = False
         self.failed = False
         self._last_t_s: float | None = None
@@ -359,7 +400,7 @@ class MissionExecutor:
                 break
             self._advance_stages(t, events)
             if self._mode == _LANDING:
-                if self._stages_done(t):
+                if self._stages_done(t) or self._touched_down(t, telemetry, events):
                     self._airborne = False
                     self._finish(t, self._fail_after_landing, events)
                 break
@@ -502,6 +543,27 @@ class MissionExecutor:
         stages.append(_Stage("descend", "free", build))
         return stages
 
+    def _touched_down(self, t: float, tel: Telemetry | None,
+                      events: list[MissionEvent]) -> bool:
+        """A landing's descent has reached the floor (see ``touchdown_z_m``); call once a
+        tick while landing."""
+        cfg = self.config
+        s = self._current(t)
+        on_floor = (self._activity == "descend" and tel is not None
+                    and float(s.pos_m[2]) <= cfg.land_z_m + cfg.touchdown_ref_m
+                    and float(tel.pos_m[2]) < cfg.land_z_m + cfg.touchdown_z_m
+                    and abs(float(tel.vel_mps[2])) < cfg.touchdown_speed_mps)
+        if not on_floor:
+            self._touchdown_since_s = None
+            return False
+        if self._touchdown_since_s is None:
+            self._touchdown_since_s = t
+        if t - self._touchdown_since_s < cfg.touchdown_s - 1e-9:
+            return False
+        self._emit(events, t, "touchdown", f"height {float(tel.pos_m[2]):.3f} m")  # type: ignore[union-attr]
+        self._touchdown_since_s = None
+        return True
+
     # -- steps ----------------------------------------------------------------------------
 
     def _start_step(self, i: int, t: float, events: list[MissionEvent]) -> None:
@@ -624,6 +686,9 @@ class MissionExecutor:
         self.touch_y_m = None
         self.touch_x_m = None
         self._y_hist.clear()
+        self._align_state = "" if cfg.align_range_m is not None else "done"
+        self._align_t_s = None
+        self._align_y.clear()
         self._z_perched.clear()
         self._z_judged = False
 
@@ -718,6 +783,8 @@ class MissionExecutor:
                 self._note_range(t, tel)
         why = self._touch_evidence(tel)
         s = self._current(t)
+        if why is None:
+            self._tick_align(t, tel, s, events)
         if why is None and self._touch_arrived_s is None:
             self._servo_close_in_speed(t, s)
         if why is None and self._x_wall_est is not None and cfg.pitch_entry != "rate":
@@ -742,6 +809,52 @@ class MissionExecutor:
         if float(s.pos_m[0]) >= limit:
             return "no wall touch before the geofence"
         return None
+
+    def _tick_align(self, t: float, tel: Telemetry | None, s: RefSample,
+                    events: list[MissionEvent]) -> None:
+        """The close-in's pause at ``align_range_m`` (see there): hold the range, level,
+        until the estimated y has settled on the reference's y, or ``align_max_s``."""
+        cfg = self.config
+        if self._align_state == "done" or tel is None or cfg.align_range_m is None:
+            return
+        r = tel.front_range_m
+        horizontal = (r * math.cos(float(tel.rpy_rad[1]))
+                      if r is not None and math.isfinite(r) and r > 0.0 else None)
+        if self._align_state == "":
+            if horizontal is not None and horizontal <= cfg.align_range_m:
+                self._align_state = "hold"
+                self._align_t_s = t
+                self._activity = "close-in align"
+                self._emit(events, t, "align", f"pausing at range {horizontal:.3f} m")
+            return
+        y, vy = float(tel.pos_m[1]), float(tel.vel_mps[1])
+        if math.isfinite(y) and math.isfinite(vy):
+            self._align_y.append((t, y, vy))
+        while self._align_y and t - self._align_y[0][0] > cfg.align_window_s:
+            self._align_y.popleft()
+        settled = False
+        hist = self._align_y
+        if hist and hist[-1][0] - hist[0][0] >= cfg.align_window_s - 0.02:
+            y_mean = sum(h[1] for h in hist) / len(hist)
+            vy_mean = sum(h[2] for h in hist) / len(hist)
+            settled = (abs(y_mean - float(s.pos_m[1])) <= cfg.align_tol_m
+                       and abs(vy_mean) <= cfg.align_speed_mps)
+        waited = t - (self._align_t_s if self._align_t_s is not None else t)
+        if settled or waited >= cfg.align_max_s:
+            self._align_state = "done"
+            self._activity = "close-in"
+            why = "y settled" if settled else f"not settled in {cfg.align_max_s:g} s"
+            self._emit(events, t, "align", f"closing in ({why}, after {waited:.2f} s)")
+
+    def _close_in_target_mps(self) -> float:
+        """The true closing speed the close-in servo aims at: the close-in speed, or in the
+        y pause a range-hold (``align_gain_per_s`` × range error)."""
+        cfg = self.config
+        v_c = cfg.close_in_speed_mps
+        if self._align_state != "hold" or cfg.align_range_m is None or not self._range_hist:
+            return v_c
+        err = self._range_hist[-1][1] - cfg.align_range_m
+        return min(max(cfg.align_gain_per_s * err, -v_c), v_c)
 
     def _note_range(self, t: float, tel: Telemetry) -> None:
         """Keep the last ``close_in_window_s`` of distinct front readings (the ranger is
@@ -774,14 +887,15 @@ class MissionExecutor:
         v_true = -float(ts @ np.array([h[1] for h in hist])) / den
         v_est = float(ts @ np.array([h[2] for h in hist])) / den
         bias = v_true - v_est
-        v_c = cfg.close_in_speed_mps
+        v_c = self._close_in_target_mps()
         b_max = cfg.close_in_bias_max_mps
         want = min(max(v_c - bias, v_c - b_max), v_c + b_max)
         if abs(want - self._close_in_v) < 0.01:
             return
         self._close_in_v = want
         dv = abs(want - float(s.vel_mps[0]))
-        T = max(cfg.min_segment_s, blend_duration_s(dv, cfg.close_in_accel_mps2))
+        accel = cfg.align_brake_mps2 if self._align_state == "hold" else cfg.close_in_accel_mps2
+        T = max(cfg.min_segment_s, blend_duration_s(dv, accel))
         seg = Segment.velocity_blend(s, t, (want, 0.0, 0.0), T)
         if self._segment is not None:  # x only: keep the close-in's height profile
             seg = Segment((seg.axes[0], seg.axes[1], self._segment.axes[2], seg.axes[3]))
@@ -910,7 +1024,7 @@ class MissionExecutor:
                     self._activity = "perched"
             else:
                 self._perched_at_s = None
-        elif self._stages_done(t):
+        elif self._stages_done(t) or (kind == "land" and self._touched_down(t, tel, events)):
             outcome = "ok"
         if outcome is not None:
             return outcome

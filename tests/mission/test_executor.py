@@ -258,7 +258,10 @@ def test_a_perch_timeout_with_land_lands_from_where_it_is():
     assert events(outs[i:], ("timeout", "abort", "phase", "done")) == [
         ("perch", "timeout"), ("perch", "done")]
     assert outs[-1].done and not outs[-1].failed
-    assert outs[-1].reference.pos_m[2] == pytest.approx(0.0, abs=1e-9)
+    # it ends at the touchdown (the height below 5 cm for 0.3 s), a little before the
+    # reference itself reaches the floor
+    assert events(outs[i:], ("touchdown",)) == [("perch", "touchdown")]
+    assert 0.0 <= outs[-1].reference.pos_m[2] < 0.05
     assert outs[-1].reference.pos_m[0] == pytest.approx(outs[i].reference.pos_m[0] - 0.3,
                                                         abs=0.05)
     assert outs[-1].phase == "ground"
@@ -282,7 +285,7 @@ def test_a_perch_timeout_with_abort_lands_then_fails():
     assert [e.event for e in outs[i].events][:2] == ["timeout", "abort"]
     assert not any(o.failed for o in outs[:-1])  # it keeps flying the landing ...
     assert outs[-1].done and outs[-1].failed  # ... and fails once down
-    assert outs[-1].reference.pos_m[2] == pytest.approx(0.0, abs=1e-9)
+    assert 0.0 <= outs[-1].reference.pos_m[2] < 0.05  # (at the touchdown)
     assert_continuous(outs)
 
 
@@ -492,3 +495,122 @@ def test_a_failed_perch_attempt_levels_off_and_touches_again_when_retries_are_on
     assert "wall-leave" in later and "wall-settle" in later and "close-in" in later
     assert ex.perch_attempt == 2
     assert outs[-1].failed  # the second attempt never perched either: the step's timeout
+
+
+def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig | None = None,
+                    t_end_s: float = 40.0) -> tuple[MissionExecutor, list[ExecutorOutput]]:
+    """The rate entry against a kinematic vehicle that stops at the wall and reads acc.x < 0
+    there; the estimate's y is the reference's plus ``y_offset(t)``."""
+    ex = MissionExecutor(FULL, (0.0, 0.5, 0.0), 0.0, config)
+    stop_x = WALL_X_M - 0.056
+    ref = None
+    outs = []
+    for k in range(round(t_end_s / DT_S)):
+        t = k * DT_S
+        tel = None
+        if ref is not None:
+            x = min(float(ref.pos_m[0]), stop_x)
+            pos = (x, float(ref.pos_m[1]) + y_offset(t), float(ref.pos_m[2]))
+            at_wall = x >= stop_x - 1e-9 and ref.vel_mps[0] > 0.0
+            tel = Telemetry(t_s=t, pos_m=pos, vel_mps=(0.0, 0.0, 0.0) if at_wall else
+                            tuple(ref.vel_mps), rpy_rad=(0.0, 0.0, 0.0),
+                            front_range_m=ray_cast(t, np.array(pos), 0.0),
+                            acc_g=(-0.05 if at_wall else 0.0, 0.0, 1.0), battery_v=4.0)
+        out = ex.update(t, tel)
+        outs.append(out)
+        ref = out.reference
+        if any(e.event == "touch" for e in out.events):
+            break
+    return ex, outs
+
+
+def _align_events(outs: list[ExecutorOutput]) -> list[tuple[float, str]]:
+    return [(e.t_s, e.detail) for o in outs for e in o.events if e.event == "align"]
+
+
+def test_the_close_in_pauses_off_the_wall_until_the_estimated_y_settles():
+    release_s: list[float] = []
+
+    def offset(t: float) -> float:  # 5 cm off until 1.5 s into the pause, then on target
+        return 0.05 if not release_s or t < release_s[0] + 1.5 else 0.0
+
+    ex = MissionExecutor(FULL, (0.0, 0.5, 0.0), 0.0)
+    cfg = ex.config
+    assert cfg.align_range_m is not None
+    # find when the pause starts with a first flight, then release y 1.5 s after it
+    _, outs = _fly_rate_entry(lambda t: 0.05)
+    (t_pause, _), *_ = _align_events(outs)
+    release_s.append(t_pause)
+    _, outs = _fly_rate_entry(offset)
+    events_ = _align_events(outs)
+    assert events_[0][0] == pytest.approx(t_pause)
+    assert "pausing at range" in events_[0][1]
+    r = float(events_[0][1].split("range ")[1].split(" m")[0])
+    assert cfg.align_range_m - 0.01 <= r <= cfg.align_range_m
+    t_go, detail = events_[1]
+    assert "y settled" in detail
+    # settled once the window's mean is within align_tol_m: the 5 cm samples must have
+    # left all but 1/5 of the 0.3 s window
+    assert t_pause + 1.5 + 0.2 <= t_go <= t_pause + 1.5 + 0.4
+    touch = next(e.t_s for o in outs for e in o.events if e.event == "touch")
+    assert touch > t_go
+    paused = [o for k, o in enumerate(outs) if t_pause + 0.5 < k * DT_S < t_go]
+    assert paused and all(o.activity == "close-in align" for o in paused)
+    assert max(abs(float(o.reference.vel_mps[0])) for o in paused) < 0.02  # holding the range
+
+
+def test_the_close_in_pause_gives_up_after_align_max_s():
+    ex, outs = _fly_rate_entry(lambda t: 0.05)
+    (t_pause, _), (t_go, detail) = _align_events(outs)[:2]
+    assert "not settled" in detail
+    assert t_go - t_pause == pytest.approx(ex.config.align_max_s, abs=DT_S)
+    assert any(e.event == "touch" for o in outs for e in o.events)
+
+
+def test_without_the_pause_the_close_in_goes_straight_to_the_touch():
+    _, outs = _fly_rate_entry(lambda t: 0.05, ExecutorConfig(align_range_m=None))
+    assert _align_events(outs) == []
+    assert any(e.event == "touch" for o in outs for e in o.events)
+
+
+def _fly_landing(z_bias_m: float) -> list[ExecutorOutput]:
+    """Take off and land a kinematic vehicle whose height estimate is the reference's plus
+    ``z_bias_m``, floored at 0 (on the floor the ranger reads the floor)."""
+    ex = MissionExecutor(mission(TAKEOFF, LAND), (0.0, 0.0, 0.0), 0.0)
+    ref = None
+    outs = []
+    for k in range(2000):
+        t = k * DT_S
+        tel = None
+        if ref is not None:
+            z = max(0.0, float(ref.pos_m[2]) + z_bias_m)
+            vz = 0.0 if z == 0.0 else float(ref.vel_mps[2])
+            tel = Telemetry(t_s=t, pos_m=(0.0, 0.0, z), vel_mps=(0.0, 0.0, vz),
+                            rpy_rad=(0.0, 0.0, 0.0), battery_v=4.0)
+        out = ex.update(t, tel)
+        outs.append(out)
+        ref = out.reference
+        if out.done:
+            break
+    return outs
+
+
+def test_a_landing_that_meets_the_floor_early_ends_there():
+    """The estimate reads 20 cm below the reference: on the floor while the reference is still
+    descending; the landing ends at the touchdown (and the flight stops the motors) instead
+    of holding thrust near the weight on the floor until the reference gets there."""
+    outs = _fly_landing(-0.20)
+    down = [(k, e) for k, o in enumerate(outs) for e in o.events if e.event == "touchdown"]
+    assert len(down) == 1
+    k, _ = down[0]
+    assert outs[-1].done and not outs[-1].failed and k == len(outs) - 1
+    assert float(outs[k].reference.pos_m[2]) > 0.01  # the reference was still coming down
+    land_start = next(e.t_s for o in outs for e in o.events
+                      if e.event == "start" and e.step_name == "land")
+    assert outs[k].events[0].t_s - land_start < 2.0 - DT_S  # before its 2 s descent ended
+
+
+def test_a_landing_that_never_reads_the_floor_ends_with_its_reference():
+    outs = _fly_landing(+0.10)
+    assert not any(e.event == "touchdown" for o in outs for e in o.events)
+    assert outs[-1].done and outs[-1].reference.pos_m[2] == pytest.approx(0.0, abs=1e-9)
