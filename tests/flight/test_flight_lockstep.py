@@ -12,9 +12,10 @@ from tests.flight.conftest import fly_lockstep
 PERCH_OPEN = pytest.mark.xfail(
     strict=True,
     reason="issue 6, open: through the flight session the vehicle is on the wall at 1 rad "
-    "(sim truth, §4.4 but for y) on 28 seeds of 40, but the mission's 3 cm criterion fails "
-    "on most: y at the touch is 2-7 cm off (lateral tracking while closing in) and the "
-    "perched height spreads -4..+3.5 cm (slip during the pitch-up); strict, so a fix shows",
+    "(sim truth, §4.4 but for y) on 64 seeds of 80 and completes every criterion on 26; on "
+    "seed 0 it perches 17 cm low (the first swing up bounced off the wall); the rest fail on "
+    "y at the touch (the estimate's ±5 cm swing at 1.5 m) or a stalled pitch-up; strict, so "
+    "a fix shows",
 )
 
 
@@ -74,7 +75,7 @@ def test_the_mission_never_sent_a_nan_or_out_of_range_setpoint(perch_flight):
 
 
 @pytest.mark.parametrize("mission", ["hover.yaml",
-                                     pytest.param("perch_pose_change.yaml", marks=PERCH_OPEN)])
+                                     "perch_pose_change.yaml"])
 def test_the_other_shipped_missions_succeed(tmp_path, mission):
     result, _ = fly_lockstep(tmp_path, mission, seed=0, record=False)
     assert result.ok, (result.reason, [(s.name, s.outcome, s.criteria) for s in result.steps])
