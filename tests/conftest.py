@@ -82,7 +82,8 @@ def udp_sim() -> Iterator[str]:
 def fly_up_rpyt(scf: SyncCrazyflie, v: gsim.SimVehicle, height_m: float = 1.0) -> None:
     """Unlock and climb with raw thrust, then settle at about ``height_m`` (lockstep)."""
     cf = scf.cf
-    cf.commander.send_setpoint(0, 0, 0, 0)
+    for _ in range(3):  # the unlock, three times: a lossy link may drop one
+        cf.commander.send_setpoint(0, 0, 0, 0)
     v.advance(0.01)
     hover = v.profile.hover_thrust_cmd
     for _ in range(1000):

@@ -65,6 +65,9 @@ from groundstation.sim.physics import quaternion_from_euler
 
 log = logging.getLogger("groundstation.flight")
 
+UNLOCK_PACKETS = 3
+"""Copies of the thrust-unlock setpoint (at 10 % loss all three are lost once in 1000)."""
+
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 WATCHDOG_FEED_EVERY = 2
 """Ticks between emergency-stop watchdog keepalives (20 ms at 100 Hz; the firmware's is 1 s)."""
@@ -665,9 +668,12 @@ class FlightSession:
                 self._abort_requested = True  # before take-off: the loop ends the flight
 
     def _begin(self) -> None:
-        """Thrust unlock, then the mission clock starts."""
+        """Thrust unlock, then the mission clock starts. The zero setpoint goes out
+        ``UNLOCK_PACKETS`` times: setpoints are not acknowledged end to end, and a lost
+        unlock leaves the thrust locked for the whole take-off."""
         assert self.cf is not None
-        self.cf.commander.send_setpoint(0.0, 0.0, 0.0, 0)
+        for _ in range(UNLOCK_PACKETS):
+            self.cf.commander.send_setpoint(0.0, 0.0, 0.0, 0)
         self._record_setpoint(IDLE, "unlock")
         self.envelope.reset_to(IDLE)
         self._start_t_ns = self.clock.now_ns()

@@ -11,6 +11,7 @@ time (setpoints taking effect, log data, watchdogs) happens on ticks.
 
 from __future__ import annotations
 
+import hashlib
 import heapq
 import logging
 import math
@@ -107,8 +108,10 @@ class SimVehicle:
         self._lock = threading.RLock()
         seed = self.config.seed
         self._rng_sensors = random.Random(seed * 7919 + 1)
-        self._rng_up = random.Random(seed * 7919 + 2)
-        self._rng_down = random.Random(seed * 7919 + 3)
+        self._link_seed = seed
+        """Link faults draw from (seed, direction, sim time, packet), see :meth:`_link_draw`."""
+        self._draw_ms = -1
+        self._draw_seen: dict[bytes, int] = {}
         self._rng_side = random.Random(seed * 7919 + 4)
         self.modes = FlightModes()
         self.counters = LinkCounters()
@@ -384,11 +387,11 @@ class SimVehicle:
             stream = port == PORT_COMMANDER or (port == PORT_GENERIC and channel == 0)
             if stream:
                 f = self.faults
-                if f.uplink_loss and self._rng_up.random() < f.uplink_loss:
+                if f.uplink_loss and self._link_draw(0, hdr, data) < f.uplink_loss:
                     self.counters.up_lost += 1
                     self._stats_window[1] += 1
                     return
-                delay = self._delay_ms(self._rng_up)
+                delay = self._delay_ms(1, hdr, data)
                 if delay:
                     self._seq += 1
                     heapq.heappush(
@@ -397,12 +400,28 @@ class SimVehicle:
                     return
             self._dispatch(port, channel, data)
 
-    def _delay_ms(self, rng: random.Random) -> int:
+    def _delay_ms(self, direction: int, hdr: int, data: bytes) -> int:
         f = self.faults
         if not f.latency_ms and not f.jitter_ms:
             return 0
-        d = f.latency_ms + (rng.random() * f.jitter_ms if f.jitter_ms else 0.0)
-        return round(d)
+        jitter = self._link_draw(direction, hdr, data) * f.jitter_ms if f.jitter_ms else 0.0
+        return round(f.latency_ms + jitter)
+
+    def _link_draw(self, direction: int, hdr: int, data: bytes) -> float:
+        """A uniform draw in [0, 1) for one packet's loss or jitter, from the seed, the
+        direction (0/1 up loss/jitter, 2/3 down), the sim time, the packet's bytes and how
+        many identical packets came before it in this millisecond: not from the order in
+        which packets reach the fake. A sequential RNG per direction made a lossy lockstep
+        run differ from one process to the next (the host's threads interleave cflib's own
+        packets with the loop's differently each time, and every later draw shifted)."""
+        if self._draw_ms != self.now_ms:
+            self._draw_ms = self.now_ms
+            self._draw_seen.clear()
+        key = struct.pack("<qBqB", self._link_seed, direction, self.now_ms, hdr & 0xFF) + data
+        n = self._draw_seen.get(key, 0)
+        self._draw_seen[key] = n + 1
+        digest = hashlib.blake2b(key + n.to_bytes(4, "little"), digest_size=8).digest()
+        return int.from_bytes(digest, "little") / 18446744073709551616.0
 
     def _ignored(self) -> None:
         self.counters.ignored += 1
@@ -634,12 +653,13 @@ class SimVehicle:
         self.counters.down_packets += 1
         self._stats_window[2] += 1
         if self._blacked_out() or (
-            self.faults.downlink_loss and self._rng_down.random() < self.faults.downlink_loss
+            self.faults.downlink_loss
+            and self._link_draw(2, header(port, ch), data) < self.faults.downlink_loss
         ):
             self.counters.down_lost += 1
             self._stats_window[3] += 1
             return
-        delay = self._delay_ms(self._rng_down)
+        delay = self._delay_ms(3, header(port, ch), data)
         if delay:
             hdr = header(port, ch)
             release = max(self.now_ms + delay, self._down_last_release.get(hdr, 0))

@@ -121,3 +121,13 @@ def test_the_crazyflies_console_text_is_recorded_line_by_line(tmp_path):
     lines = [m.data["message"] for m in FlightLog(result.log_path).messages("/cf/console")]
     assert "SYS: a line longer than one 30-byte console packet" in lines
     assert "SYS: and a second one" in lines
+
+
+def test_a_lossy_lockstep_flight_is_the_same_flight_twice(tmp_path):
+    """5 % loss both ways: the fake's drop decisions depend on the packets and the sim time,
+    not on how the host's threads interleave them, so one seed flies one flight."""
+    runs = [fly_lockstep(tmp_path / str(k), "hover.yaml", seed=1, record=False,
+                         uri="sim://?loss=0.05")[0] for k in range(3)]
+    assert all(r.ok for r in runs), [r.reason for r in runs]
+    assert len({r.tracking_rmse_m for r in runs}) == 1, [r.tracking_rmse_m for r in runs]
+    assert len({r.loop.get("sent") for r in runs}) == 1

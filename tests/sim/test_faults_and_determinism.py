@@ -225,3 +225,31 @@ def test_config_file_gives_the_same_keys(tmp_path):
     assert cfg.profile.name == "paper" and cfg.scene.friction.mu_static == 0.35
     assert cfg.scene.wind.mean_mps == (0.5, 0.0, 0.0)
     assert cfg.faults.motor_scales() == (1.0, 1.0, 0.8, 1.0)
+
+
+def test_link_loss_decisions_do_not_depend_on_the_order_packets_arrive_in():
+    """Same seed, same packets at the same sim time, two arrival orders: the same packets are
+    lost (the host's threads interleave packets differently from run to run; a sequential
+    RNG made a lossy lockstep flight differ from one process to the next)."""
+    packets = [struct.pack("<fffH", 0.0, float(k), 0.0, 10000 + k) for k in range(200)]
+    lost = []
+    for order in (packets, list(reversed(packets))):
+        v = SimVehicle(parse_sim_uri("sim://o?speed=lockstep&seed=5&loss_up=0.5")[1])
+        dropped = set()
+        for p in order:
+            before = v.counters.up_lost
+            v.host_packet(0x30, p)  # commander port, channel 0: a setpoint
+            if v.counters.up_lost > before:
+                dropped.add(p)
+        lost.append(dropped)
+    assert lost[0] == lost[1]
+    assert 60 < len(lost[0]) < 140  # about half
+    # a different seed loses different packets
+    v = SimVehicle(parse_sim_uri("sim://o?speed=lockstep&seed=6&loss_up=0.5")[1])
+    other = set()
+    for p in packets:
+        before = v.counters.up_lost
+        v.host_packet(0x30, p)
+        if v.counters.up_lost > before:
+            other.add(p)
+    assert other != lost[0]
