@@ -292,11 +292,6 @@ class PerchConfig:
         0.5, "moment law: the thrust floor applies above this pitch, rad (below it the "
         "pitch-up wants the cap anyway, and a slip there costs height, not the perch)", ge=0.0
     )
-    contact_floor_release_rad: float = _f(
-        0.08, "moment law: more than this past θ_d and still turning, the thrust floor is "
-        "dropped so that the thrust can brake (the floor's moment would carry it over)",
-        ge=0.0,
-    )
     settle_thrust_k: float = _f(
         1.08,
         "wall-settle (level beside the wall after pitching back): thrust = k·W open loop; "

@@ -499,11 +499,6 @@ class PerchController:
         den = c + pc.contact_mu * s
         stick_n = min(cap_n, w / den) if den > 0.0 else cap_n
         t_floor = stick_n if theta > pc.contact_floor_from_rad else 0.0
-        if theta > theta_d + pc.contact_floor_release_rad and q_radps >= 0.0:
-            # still turning past θ_d: beyond ≈ 1.2 rad the floor's own thrust moment a·T
-            # outgrows the weight's shrinking lever and would turn the vehicle over the
-            # wall; a slip down the wall is recoverable, a flip is not
-            t_floor = 0.0
         k_tau = self._couple_per_unit
         # the couple first takes the PD's share (it turns the vehicle whether or not the tip
         # is on the wall: after a bounce only the couple does), the thrust the rest

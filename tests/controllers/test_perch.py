@@ -238,9 +238,8 @@ def test_the_pivot_moment_law_pitches_up_with_all_it_has_and_brakes_an_overshoot
     couple = ctl.internals()["pivot_couple_nm"]
     assert couple == pytest.approx(ctl.perch.rate_torque * 2 * 0.12 * 0.046 / _m.sqrt(2) / 65535)
     ctl.perch.reset()
-    # (within contact_floor_release_rad of θ_d; further past it the floor goes, see below)
-    over = ctl.update(_wall_state(1.05, 2.0), _wall_ref("contact-hold"), 0.01)
-    floor = w / (_m.cos(1.05) + pc.contact_mu * _m.sin(1.05))
+    over = ctl.update(_wall_state(1.15, 1.0), _wall_ref("contact-hold"), 0.01)
+    floor = w / (_m.cos(1.15) + pc.contact_mu * _m.sin(1.15))
     assert over.thrust == ctl.perch.model.thrust_cmd(floor)
     assert ctl.perch.rate_torque < 0.0
     assert abs(ctl.perch.rate_torque) <= pc.rate_torque_max
@@ -286,22 +285,3 @@ def test_the_pivot_moment_law_integrates_a_steady_pitch_error_in_the_hold_only()
     ctl.perch.reset()
     ctl.update(_wall_state(0.5), _wall_ref("contact-hold"), 0.01)
     assert ctl.perch.theta_int == 0.0
-
-
-def test_the_pivot_moment_law_drops_its_thrust_floor_when_turning_well_past_the_goal():
-    """Past θ_d + contact_floor_release_rad and still turning, the no-slide floor would
-    carry the vehicle over (its moment a·T outgrows the weight's lever, 0.052 m at 1.23 rad):
-    the thrust may fall below it; turning back, the floor holds again."""
-    import math as _m
-
-    from controllers import VehicleModel, make_controller
-    ctl = make_controller("fl", None, VehicleModel(mass_kg=0.040))
-    pc = ctl.perch.perch
-    w = ctl.perch.model.hover_thrust_n
-    theta = 1.0 + pc.contact_floor_release_rad + 0.1
-    floor = ctl.perch.model.thrust_cmd(w / (_m.cos(theta) + pc.contact_mu * _m.sin(theta)))
-    over = ctl.update(_wall_state(theta, 1.0), _wall_ref("contact-hold"), 0.01)
-    assert over.thrust < floor
-    ctl.perch.reset()
-    back = ctl.update(_wall_state(theta, -0.2), _wall_ref("contact-hold"), 0.01)
-    assert back.thrust >= floor
