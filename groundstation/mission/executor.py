@@ -195,8 +195,9 @@ class ExecutorConfig:
     y swings ±5-8 cm around the reference in the close-in (the onboard EKF's velocity
     corrections are an acceleration disturbance the lateral loop tracks only below its
     bandwidth), and the wall pins y at whatever it is at the touch. 0.09 m: braking there
-    needs ≈ 2° of nose-up, below the ≈ 3.4° at which the down ranger's ray would meet the wall
-    at 1.5 m; from there the touch is ≈ 0.6 s away, too short for y to wander far."""
+    (``align_brake_mps2``, ≈ 2.6° of nose-up) stays below the ≈ 3.4° at which the down
+    ranger's ray would meet the wall at 1.5 m; from there the touch is ≈ 0.6 s away. On
+    perch_fixed, seeds 0-79: 32 missions ok with the pause, 21 without."""
     align_tol_m: float = 0.01
     """The pause ends when the estimate's mean y over ``align_window_s`` is this close to
     the reference's y, and its mean y velocity over it below ``align_speed_mps``."""
