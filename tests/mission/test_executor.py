@@ -458,49 +458,12 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
     assert outs[-1].done and not outs[-1].failed
 
 
-def test_a_failed_perch_attempt_levels_off_and_touches_again_when_retries_are_on():
-    """perch_attempts > 1: a pitch-up that has not perched ``attempt_s`` after the touch
-    pitches back (wall-leave, wall-settle), backs off, and closes in for another touch."""
-    from dataclasses import replace as _replace
-
-    cfg = _replace(ExecutorConfig(), perch_attempts=2, attempt_s=1.0)
-    ex = MissionExecutor(FULL, (0.0, 0.5, 0.0), 0.0, config=cfg)
-    stop_x = WALL_X_M - 0.056
-    ref = None
-    outs = []
-    for k in range(6000):
-        t = k * DT_S
-        tel = None
-        if ref is not None:
-            x = min(float(ref.pos_m[0]), stop_x)
-            pos = (x, float(ref.pos_m[1]), float(ref.pos_m[2]))
-            at_wall = x >= stop_x - 1e-9 and ref.vel_mps[0] > 0.0
-            tel = Telemetry(t_s=t, pos_m=pos, vel_mps=(0.0, 0.0, 0.0) if at_wall else
-                            tuple(ref.vel_mps), rpy_rad=(0.0, 0.0, 0.0),  # never pitches
-                            front_range_m=ray_cast(t, np.array(pos), 0.0),
-                            acc_g=(-0.05 if at_wall else 0.0, 0.0, 1.0), battery_v=4.0)
-        out = ex.update(t, tel)
-        outs.append(out)
-        ref = out.reference
-        if out.done:
-            break
-    events = [e for o in outs for e in o.events]
-    touches = [e for e in events if e.event == "touch"]
-    retries = [e for e in events if e.event == "retry"]
-    assert len(touches) == 2 and len(retries) == 1
-    assert retries[0].detail == "attempt 1: not perched 1 s after the touch"
-    stages = [o.reference.stage for o in outs]
-    k_retry = next(k for k, o in enumerate(outs) if any(e.event == "retry" for e in o.events))
-    later = stages[k_retry:]
-    assert "wall-leave" in later and "wall-settle" in later and "close-in" in later
-    assert ex.perch_attempt == 2
-    assert outs[-1].failed  # the second attempt never perched either: the step's timeout
-
-
 def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig | None = None,
-                    t_end_s: float = 40.0) -> tuple[MissionExecutor, list[ExecutorOutput]]:
-    """The rate entry against a kinematic vehicle that stops at the wall and reads acc.x < 0
-    there; the estimate's y is the reference's plus ``y_offset(t)``."""
+                    t_end_s: float = 40.0, until_touch: bool = True,
+                    ) -> tuple[MissionExecutor, list[ExecutorOutput]]:
+    """The rate entry against a kinematic vehicle that stops at the wall, reads acc.x < 0
+    there and never pitches; the estimate's y is the reference's plus ``y_offset(t)``. It
+    stops at the first touch (``until_touch``), else when the mission is done."""
     ex = MissionExecutor(FULL, (0.0, 0.5, 0.0), 0.0, config)
     stop_x = WALL_X_M - 0.056
     ref = None
@@ -519,9 +482,30 @@ def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig |
         out = ex.update(t, tel)
         outs.append(out)
         ref = out.reference
-        if any(e.event == "touch" for e in out.events):
+        if out.done or (until_touch and any(e.event == "touch" for e in out.events)):
             break
     return ex, outs
+
+
+
+def test_a_failed_perch_attempt_levels_off_and_touches_again_when_retries_are_on():
+    """perch_attempts > 1: a pitch-up that has not perched ``attempt_s`` after the touch
+    pitches back (wall-leave, wall-settle), backs off, and closes in for another touch."""
+    from dataclasses import replace as _replace
+
+    cfg = _replace(ExecutorConfig(), perch_attempts=2, attempt_s=1.0)
+    ex, outs = _fly_rate_entry(lambda t: 0.0, cfg, t_end_s=60.0, until_touch=False)
+    events = [e for o in outs for e in o.events]
+    touches = [e for e in events if e.event == "touch"]
+    retries = [e for e in events if e.event == "retry"]
+    assert len(touches) == 2 and len(retries) == 1
+    assert retries[0].detail == "attempt 1: not perched 1 s after the touch"
+    stages = [o.reference.stage for o in outs]
+    k_retry = next(k for k, o in enumerate(outs) if any(e.event == "retry" for e in o.events))
+    later = stages[k_retry:]
+    assert "wall-leave" in later and "wall-settle" in later and "close-in" in later
+    assert ex.perch_attempt == 2
+    assert outs[-1].failed  # the second attempt never perched either: the step's timeout
 
 
 def _align_events(outs: list[ExecutorOutput]) -> list[tuple[float, str]]:

@@ -8,23 +8,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from groundstation.flight.session import FlightOptions, FlightSession
-from groundstation.mission import loader
 from groundstation.recording.reader import FlightLog
 from groundstation.review.figures import PANEL_TITLES, load_figure_data, make_figure, write_figure
 
-MISSIONS = Path(__file__).resolve().parents[2] / "missions"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.fixture(scope="module")
-def perch_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """One recorded flight of perch_fixed.yaml (about 4 s in lockstep), shared by the module."""
-    log_dir = tmp_path_factory.mktemp("figure-flight")
-    mission = loader.load(MISSIONS / "perch_fixed.yaml")
-    result = FlightSession(mission, FlightOptions(speed="max", seed=0, log_dir=log_dir)).run()
-    assert result.log_path is not None
-    return Path(result.log_path)
+@pytest.fixture
+def perch_log(case1_log: Path) -> Path:
+    """The session's recorded flight of case 1 (perch_fixed.yaml, seed 0; tests/review/
+    conftest.py), the same flight this module used to fly again for itself."""
+    return case1_log
 
 
 def test_write_figure_makes_a_png(perch_log: Path, tmp_path: Path) -> None:
