@@ -40,6 +40,7 @@ import groundstation.sim  # noqa: F401  (registers sim:// with cflib)
 from controllers import Command, Controller, VehicleModel, load_config, make_controller
 from groundstation.flight import uri as uri_rules
 from groundstation.flight.clock import Clock, ClockTimeBase, RealClock, VirtualClock
+from groundstation.flight.height_guard import HeightGuard
 from groundstation.flight.safety import (
     IDLE,
     Failsafe,
@@ -242,6 +243,9 @@ class FlightSession:
         """Once on the wall the range aiding is over (the re-anchoring's correction rules)."""
         self._wall_aid = WallAiding()
         """Range-aided x before the wall (see :meth:`_reanchor`)."""
+        self._height_guard = HeightGuard()
+        """When the height estimate is not to be trusted in free flight near the wall (see
+        :meth:`_guard_height`)."""
         self._wall_left_s: float | None = None
         self._rate_mode = False
         """What the Crazyflie's roll/pitch stabilisation is in: False angle, True rate."""
@@ -700,7 +704,7 @@ class FlightSession:
         assert self.store is not None and self.executor is not None and self.cf is not None
         snap = self.store.snapshot()
         age_ms = snap.age_of_ms("stateEstimate.x")
-        m = self._reanchor(measure(snap, t_s))
+        m = self._guard_height(self._reanchor(measure(snap, t_s)))
         phase = self.executor.phase
         ui_age = None
         if self._ui_lost:  # the pipe to the UI (or the headless runner) closed: it died
@@ -813,6 +817,35 @@ class FlightSession:
             self._pos_corr = np.array([aid.dx_m, 0.0, 0.0])
             vel_corr = np.array([aid.dvx_mps, 0.0, 0.0])
         return m.shifted(self._pos_corr, still_xy=self._on_wall, vel_correction_mps=vel_corr)
+
+    def _guard_height(self, m: Measured) -> Measured:
+        """In free flight near the wall, while the down ranger's ray is on the wall (see
+        :mod:`groundstation.flight.height_guard`), the height and vertical velocity are the
+        reference's; on the wall the stages have their own (the touch height,
+        :meth:`_fence_view`)."""
+        tel = m.telemetry
+        if tel is None or not m.finite or not m.complete:
+            return m
+        ex = self.executor
+        out = self._last_out
+        stage = out.reference.stage if out is not None else ""
+        enabled = ex is not None and ex.phase == "free" and stage not in WALL_STAGES
+        guard = self._height_guard
+        was = guard.holding
+        h = guard.update(tel.t_s, float(m.pos_m[2]), float(m.vel_mps[2]), float(m.rpy_rad[1]),
+                         tel.front_range_m, enabled=enabled)
+        if guard.holding != was:
+            self._record("/mission/event", {
+                "event": "height_guard", "phase": out.reference.phase if out else "",
+                "detail": (f"holding z {h.z_m:.3f} m: the down ranger sees the wall"
+                           if guard.holding else
+                           f"estimate trusted again at z {float(m.pos_m[2]):.3f} m")})
+        if not h.held or out is None:
+            return m
+        # the height loop sees no error: it keeps the thrust that carries the weight (a held
+        # height with its error still there ran the thrust to its cap for 1.5 s and climbed
+        # 1.5 m on the fake)
+        return m.with_height(float(out.reference.pos_m[2]), float(out.reference.vel_mps[2]))
 
     def _control(self, ctl: Controller, m: Measured, out: ExecutorOutput, t_s: float,
                  dt_s: float, contact: bool) -> Command:

@@ -70,6 +70,18 @@ class Measured:
             tel = replace(tel, pos_m=pos, vel_mps=vel)
         return replace(self, telemetry=tel, pos_m=pos, vel_mps=vel)
 
+    def with_height(self, z_m: float, vz_mps: float) -> Measured:
+        """The same view with the height and vertical velocity replaced (the flight's
+        height guard near the wall)."""
+        pos = self.pos_m.copy()
+        vel = self.vel_mps.copy()
+        pos[2] = z_m
+        vel[2] = vz_mps
+        tel = self.telemetry
+        if tel is not None:
+            tel = replace(tel, pos_m=pos, vel_mps=vel)
+        return replace(self, telemetry=tel, pos_m=pos, vel_mps=vel)
+
     def vehicle_state(self, t_s: float, contact: bool) -> VehicleState:
         front = self.telemetry.front_range_m if self.telemetry is not None else None
         return VehicleState(
