@@ -57,7 +57,7 @@ steps:
       theta_d_rad: 1.0
       ramp_s: 0.4
       hold_s: 3           # after the perched detection; then the pose changes start
-      timeout_s: 18       # not perched and held by then: land
+      timeout_s: 24       # not perched and held by then: land
       on_failure: land
   - pose_change:          # each target is reached in duration_s and held until the next
       targets:

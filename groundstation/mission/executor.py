@@ -100,10 +100,12 @@ class ExecutorConfig:
     contact_standoff_m: float = 0.06
     """CoM-to-wall distance when perched: the front rotor-disc tips' world-x reach at
     θ = 1 rad, 0.0559·cos θ + 0.035·sin θ ≈ 0.060 m."""
-    pivot_rise_m: float = 0.025
+    pivot_rise_m: float = 0.035
     """The close-in flies this much below the perch height: pivoting on the stuck bumper tip
     from level to 1 rad lifts the centre of mass 6.3 cm, less the 1-4 cm the tip slips
-    while the pitch starts, so the vehicle ends about this much above where it touched."""
+    while the pitch starts, so the vehicle ends about this much above where it touched.
+    With the y gate (``align_abort_m``) the perched height came out 1.5 cm high at 0.025
+    (median over 66 perches); 0.035 centres it."""
     pivot_lower_s: float = 1.5
     """How long the close-in takes to come down by ``pivot_rise_m``."""
     close_in_speed_mps: float = 0.06
@@ -204,7 +206,29 @@ class ExecutorConfig:
     align_speed_mps: float = 0.04
     align_window_s: float = 0.3
     align_max_s: float = 2.5
-    """The longest pause: then it touches anyway (the step's timeout bounds the perch)."""
+    """The longest single pause: then it closes in anyway."""
+    align_abort_m: float | None = 0.02
+    """The y gate (None: off). A settled y at the pause's end is no settled y at the touch:
+    the estimate's y swings by ±5 cm in ≈ 1.3 s, about the time the closing takes, and the
+    touch's y (``touch_y_m``) is the mean over the ``touch_y_window_s`` before it. So while
+    closing, and at the touch itself (a touch during a pause too), that same mean is checked
+    against the reference's y: this far off, the vehicle goes back to the pause (the
+    range-hold takes it off the wall, level) and touches again. A level touch is undone in
+    a second; a perch at the wrong y is not. The gate stops with ``align_budget_s``.
+
+    Measured on the fake (perch_fixed, lockstep, seeds 0-79, ``bench/perch_seeds.py``): of
+    the runs that touched, y more than 3 cm off in 31 of 70 without it, 2 of 63 with it
+    (missions ok 26 → 38; seeds 80-159: 24 → 35)."""
+    align_abort_range_m: float = 0.07
+    """While closing, no going back nearer than this horizontal front range (m): the nose-up
+    a vehicle may use this near the wall stops it within ≈ 1 cm at the close-in speed (the
+    touch reach is 0.056 m); nearer, the touch itself is gated."""
+    align_budget_s: float = 8.0
+    """All the pauses of one close-in together (s): then it touches wherever y is."""
+    align_reserve_s: float = 4.0
+    """… and they end, at the latest, when the perch step's timeout is nearer than its
+    ``hold_s`` plus this (s): the touch, the pitch-up and the perched detection take 3-4 s.
+    perch_fixed's 24 s timeout leaves the whole budget."""
     align_brake_mps2: float = 0.45
     """Peak acceleration of the speed changes while paused (the close-in's own is
     ``close_in_accel_mps2``): the stop must come within a centimetre or two, and 0.45 m/s²
@@ -348,8 +372,13 @@ class MissionExecutor:
         self._y_hist: deque[tuple[float, float]] = deque()
         """(t, estimated y) over the close-in's last ``touch_y_window_s``."""
         self._align_state = ""
-        """Close-in pause (``align_range_m``): "" before it, "hold" in it, "done" after."""
+        """Close-in pause (``align_range_m``): "" before it, "hold" in it, "closing" after
+        it (may go back to "hold", see ``align_abort_m``), "done" when it may not."""
         self._align_t_s: float | None = None
+        self._align_paused_s = 0.0
+        """Time spent in the close-in's earlier pauses (``align_budget_s``)."""
+        self._touch_rejected = False
+        """The y gate turned the current contact down (cleared once the evidence ends)."""
         self._align_y: deque[tuple[float, float, float]] = deque()
         """(t, estimated y, estimated ẏ) over the pause's last ``align_window_s``."""
         self.perch_attempt = 0
@@ -689,6 +718,8 @@ class MissionExecutor:
         self._y_hist.clear()
         self._align_state = "" if cfg.align_range_m is not None else "done"
         self._align_t_s = None
+        self._align_paused_s = 0.0
+        self._touch_rejected = False
         self._align_y.clear()
         self._z_perched.clear()
         self._z_judged = False
@@ -785,6 +816,11 @@ class MissionExecutor:
         why = self._touch_evidence(tel)
         s = self._current(t)
         if why is None:
+            self._touch_rejected = False
+        elif self._align_state in ("hold", "closing"):
+            # one verdict per contact: a rejected touch stays rejected until it has ended
+            why = None if self._touch_rejected else self._touch_y_gate(t, s, why, events)
+        if why is None:
             self._tick_align(t, tel, s, events)
         if why is None and self._touch_arrived_s is None:
             self._servo_close_in_speed(t, s)
@@ -823,10 +859,22 @@ class MissionExecutor:
                       if r is not None and math.isfinite(r) and r > 0.0 else None)
         if self._align_state == "":
             if horizontal is not None and horizontal <= cfg.align_range_m:
-                self._align_state = "hold"
-                self._align_t_s = t
-                self._activity = "close-in align"
-                self._emit(events, t, "align", f"pausing at range {horizontal:.3f} m")
+                self._pause_close_in(t, f"pausing at range {horizontal:.3f} m", events)
+            return
+        if self._align_state == "closing":
+            if (cfg.align_abort_m is None or horizontal is None or not self._y_hist
+                    or horizontal <= cfg.align_abort_range_m):
+                return
+            y_touch = sum(y for _, y in self._y_hist) / len(self._y_hist)
+            off = y_touch - float(s.pos_m[1])
+            if abs(off) > cfg.align_abort_m:
+                if self._pause_left_s(t) <= 0.0:
+                    self._align_state = "done"
+                    self._emit(events, t, "align", f"touching {off * 100:+.1f} cm off in y "
+                               f"(no pause time left after {self._align_paused_s:.2f} s)")
+                else:
+                    self._pause_close_in(t, f"pausing again at range {horizontal:.3f} m: y "
+                                         f"{off * 100:+.1f} cm off", events)
             return
         y, vy = float(tel.pos_m[1]), float(tel.vel_mps[1])
         if math.isfinite(y) and math.isfinite(vy):
@@ -841,11 +889,53 @@ class MissionExecutor:
             settled = (abs(y_mean - float(s.pos_m[1])) <= cfg.align_tol_m
                        and abs(vy_mean) <= cfg.align_speed_mps)
         waited = t - (self._align_t_s if self._align_t_s is not None else t)
-        if settled or waited >= cfg.align_max_s:
-            self._align_state = "done"
+        if settled or waited >= cfg.align_max_s or self._pause_left_s(t) <= 0.0:
+            self._align_paused_s += waited
+            self._align_state = "closing"
             self._activity = "close-in"
-            why = "y settled" if settled else f"not settled in {cfg.align_max_s:g} s"
+            why = "y settled" if settled else f"not settled in {waited:.2f} s"
             self._emit(events, t, "align", f"closing in ({why}, after {waited:.2f} s)")
+
+    def _touch_y_gate(self, t: float, s: RefSample, why: str,
+                      events: list[MissionEvent]) -> str | None:
+        """A touch during or after the pause: pitch up (``why``) if its y, the mean over
+        ``touch_y_window_s`` that becomes ``touch_y_m``, is within ``align_abort_m`` of the
+        reference's, else (pause time left) back to the pause, level, and touch again."""
+        cfg = self.config
+        if cfg.align_abort_m is None or not self._y_hist or self._pause_left_s(t) <= 0.0:
+            return why
+        off = sum(y for _, y in self._y_hist) / len(self._y_hist) - float(s.pos_m[1])
+        if abs(off) <= cfg.align_abort_m:
+            return why
+        self._touch_rejected = True
+        self._pause_close_in(t, f"touched {off * 100:+.1f} cm off in y ({why}): "
+                             "back to the pause", events)
+        return None
+
+    def _pause_left_s(self, t: float) -> float:
+        """Pause time the close-in has left: ``align_budget_s`` less the pauses so far
+        (this one too), and no later than the step's timeout allows (``align_reserve_s``)."""
+        cfg = self.config
+        used = self._align_paused_s
+        if self._align_state == "hold" and self._align_t_s is not None:
+            used += t - self._align_t_s
+        left = cfg.align_budget_s - used
+        step = self.mission.steps[self._step_i]
+        if step.timeout_s is not None:
+            deadline = self._step_t0_s + step.timeout_s - (step.hold_s or 0.0) \
+                - cfg.align_reserve_s
+            left = min(left, deadline - t)
+        return left
+
+    def _pause_close_in(self, t: float, why: str, events: list[MissionEvent]) -> None:
+        """Enter the close-in's y pause (range-hold at ``align_range_m``), or restart it."""
+        if self._align_state == "hold" and self._align_t_s is not None:
+            self._align_paused_s += t - self._align_t_s
+        self._align_state = "hold"
+        self._align_t_s = t
+        self._align_y.clear()
+        self._activity = "close-in align"
+        self._emit(events, t, "align", why)
 
     def _close_in_target_mps(self) -> float:
         """The true closing speed the close-in servo aims at: the close-in speed, or in the

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 
@@ -108,6 +109,9 @@ def assert_continuous(outs: list[ExecutorOutput]) -> None:
 
 
 FULL = mission(TAKEOFF, HOVER, APPROACH, PERCH, POSES, RELEASE, LAND)
+PERCH_LONG = step("perch", theta_d_rad=1.0, ramp_s=0.4, hold_s=1.0, timeout_s=24.0)
+FULL_LONG = mission(TAKEOFF, HOVER, APPROACH, PERCH_LONG, POSES, RELEASE, LAND)
+"""With a perch timeout that leaves the y pauses their whole budget (as perch_fixed's)."""
 
 
 FREE_ENTRY = ExecutorConfig(pitch_entry="free")
@@ -459,12 +463,12 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
 
 
 def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig | None = None,
-                    t_end_s: float = 40.0, until_touch: bool = True,
+                    t_end_s: float = 40.0, until_touch: bool = True, plan: Mission = FULL_LONG,
                     ) -> tuple[MissionExecutor, list[ExecutorOutput]]:
     """The rate entry against a kinematic vehicle that stops at the wall, reads acc.x < 0
     there and never pitches; the estimate's y is the reference's plus ``y_offset(t)``. It
     stops at the first touch (``until_touch``), else when the mission is done."""
-    ex = MissionExecutor(FULL, (0.0, 0.5, 0.0), 0.0, config)
+    ex = MissionExecutor(plan, (0.0, 0.5, 0.0), 0.0, config)
     stop_x = WALL_X_M - 0.056
     ref = None
     outs = []
@@ -518,7 +522,7 @@ def test_the_close_in_pauses_off_the_wall_until_the_estimated_y_settles():
     def offset(t: float) -> float:  # 5 cm off until 1.5 s into the pause, then on target
         return 0.05 if not release_s or t < release_s[0] + 1.5 else 0.0
 
-    ex = MissionExecutor(FULL, (0.0, 0.5, 0.0), 0.0)
+    ex = MissionExecutor(FULL_LONG, (0.0, 0.5, 0.0), 0.0)
     cfg = ex.config
     assert cfg.align_range_m is not None
     # find when the pause starts with a first flight, then release y 1.5 s after it
@@ -549,6 +553,73 @@ def test_the_close_in_pause_gives_up_after_align_max_s():
     assert "not settled" in detail
     assert t_go - t_pause == pytest.approx(ex.config.align_max_s, abs=DT_S)
     assert any(e.event == "touch" for o in outs for e in o.events)
+
+
+def _pause_time_s(events_: list[tuple[float, str]]) -> float:
+    """Total time between each pause's start and the next "closing in"."""
+    total, start = 0.0, None
+    for t, detail in events_:
+        if detail.startswith(("pausing", "touched")):
+            if start is not None:
+                total += t - start
+            start = t
+        elif detail.startswith("closing in") and start is not None:
+            total += t - start
+            start = None
+    return total
+
+
+def _first(outs: list[ExecutorOutput], kind: str, prefix: str = "") -> float:
+    return next(e.t_s for o in outs for e in o.events
+                if e.event == kind and e.detail.startswith(prefix))
+
+
+def test_a_touch_off_in_y_is_turned_down_once_and_the_vehicle_touches_again():
+    """The estimate's y settles in the pause, then swings 8 cm off once the closing is too
+    near the wall to go back: the touch itself is turned down (one verdict for the whole
+    contact), the vehicle goes back to the pause, and since y stays off, it touches for good
+    once the pause time is used up."""
+    _, outs = _fly_rate_entry(lambda t: 0.0)
+    t_close = _first(outs, "align", "closing in")
+    t_touch = _first(outs, "touch")
+    assert t_touch - t_close > 0.3
+
+    def offset(t: float) -> float:
+        return 0.08 if t >= t_close + 0.25 else 0.0
+
+    ex, outs = _fly_rate_entry(offset)
+    events_ = _align_events(outs)
+    turned = [(t, d) for t, d in events_ if d.startswith("touched")]
+    assert turned and turned[0][0] == pytest.approx(t_touch, abs=0.05)
+    assert "back to the pause" in turned[0][1] and "+" in turned[0][1]
+    assert not any(e.event == "touch" and e.t_s < t_touch + 0.1 for o in outs for e in o.events)
+    # one verdict per contact: the next align event after a turned-down touch is not another
+    for (t0, d0), (t1, d1) in itertools.pairwise(events_):
+        if d0.startswith("touched"):
+            assert not d1.startswith("touched") or t1 - t0 > 0.5, (d0, d1)
+    touch = [e for o in outs for e in o.events if e.event == "touch"]
+    assert len(touch) == 1 and touch[0].t_s > turned[-1][0]
+    assert ex.touch_y_m is not None and ex.touch_y_m > 0.5 + 0.02  # off, but out of time
+    assert _pause_time_s(events_) == pytest.approx(ex.config.align_budget_s, abs=0.05)
+
+
+def test_a_touch_on_target_in_y_pitches_at_once():
+    _, outs = _fly_rate_entry(lambda t: 0.01)
+    assert not [d for _, d in _align_events(outs) if d.startswith(("touched", "pausing again"))]
+    assert any(e.event == "touch" for o in outs for e in o.events)
+
+
+def test_the_pauses_leave_the_perch_steps_timeout_room_for_the_perch():
+    """perch timeout 8 s, hold 1 s: the pauses end 1 + align_reserve_s before the timeout,
+    whatever y does, and the touch comes in time."""
+    ex, outs = _fly_rate_entry(lambda t: 0.05, plan=FULL)
+    start = next(e.t_s for o in outs for e in o.events
+                 if e.event == "start" and e.step_name == "perch")
+    deadline = start + 8.0 - 1.0 - ex.config.align_reserve_s
+    events_ = _align_events(outs)
+    assert events_ and all(t <= deadline + DT_S for t, d in events_ if d.startswith("pausing"))
+    touch = next(e.t_s for o in outs for e in o.events if e.event == "touch")
+    assert touch < start + 8.0 - 1.0
 
 
 def test_without_the_pause_the_close_in_goes_straight_to_the_touch():
