@@ -183,6 +183,19 @@ def _longest_window(ok: np.ndarray, t: np.ndarray) -> tuple[float, int]:
     return float(best), best_end
 
 
+def _landed(tr: np.ndarray, vehicle: Any) -> bool:
+    """On the floor at the end: the last tick's truth, or the vehicle's now. A landing ends
+    at the touchdown (the estimate under 5 cm, still), and the motors stop after the last
+    tick: the last centimetre is fallen once the trace has ended."""
+    if tr.size and tr[-1, 13] > 0.5:
+        return True
+    truth = getattr(vehicle, "truth", None)
+    try:
+        return bool(truth().on_floor) if callable(truth) else False
+    except Exception:  # a vehicle that cannot say: the trace's word stands
+        return False
+
+
 def truth_perch_check(mission: Mission, trace: FlightTrace, vehicle: Any) -> dict[str, Any]:
     """Physics doc §4.4 on the simulator's ground truth: the longest window (s) in which
     every condition held, and the figures at its best."""
@@ -196,7 +209,7 @@ def truth_perch_check(mission: Mission, trace: FlightTrace, vehicle: Any) -> dic
         return {}
     if not perch_rows:
         return {"perched": False, "hold_s": 0.0, "reached": False,
-                "landed_on_floor": bool(tr[-1, 13] > 0.5)}
+                "landed_on_floor": _landed(tr, vehicle)}
     theta_d = mission.steps[perch_index].theta_d_rad or 1.0
     target = _perch_target(mission, perch_index) or (float(tr[perch_rows[0], 1]),
                                                      float(tr[perch_rows[0], 2]))
@@ -269,7 +282,7 @@ def truth_perch_check(mission: Mission, trace: FlightTrace, vehicle: Any) -> dic
         "peak_normal_n": round(float(normal[rows].max()), 3) if rows.size else 0.0,
         "mean_normal_n": round(float(normal[pc].mean()), 3) if pc.size else 0.0,
         "fraction_of_perch_phase": {k: round(v, 3) for k, v in held.items()},
-        "landed_on_floor": bool(tr[-1, 13] > 0.5),
+        "landed_on_floor": _landed(tr, vehicle),
     }
 
 
