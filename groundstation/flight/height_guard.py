@@ -15,10 +15,14 @@ says the ray is on the wall (the host knows it: the front ranger gives the horiz
 distance, the estimate the pitch) until the ray has been off for ``settle_s`` *and* the
 estimate is back within ``agree_m`` of the height it had before, at most ``max_s``. It holds
 that height (with a zero vertical velocity) as its output. The flight
-(:meth:`FlightSession._guard_height`) feeds the height loop its *reference* meanwhile, so that
-it sees no error and keeps the thrust that carries the weight: fed the held height instead,
-with whatever error that had, the loop ran the thrust to its cap for the whole 1.5 s on the
-fake, and the vehicle climbed 1.5 m.
+(:meth:`FlightSession._guard_height`) keeps the height loop's *error* meanwhile: the height
+it feeds the loop is the reference less the error the last trusted height had, with the
+reference's vertical velocity, so the loop keeps the thrust that carried the weight. Two
+other ways were measured on the fake and dropped: the held height itself with a zero velocity
+(the loop's damping term then pushed against a climb it no longer saw: the thrust went to its
+cap for 1.5 s and the vehicle climbed 1.5 m), and the reference itself (no error: a fixed-gain
+law then flies the nominal hover thrust, and a vehicle 15 % short of thrust sank by a metre
+while held: 15 of 60 randomised FL+PD flights tripped the geofence, 2 with this).
 
 Pure: no I/O, no clock; the flight calls :meth:`update` once per tick in free flight.
 """
@@ -41,8 +45,9 @@ class HeightGuardConfig:
     filter needs a few tenths of a second to take the floor back)."""
     agree_m: float = 0.04
     """… and the estimate back within this of the held height."""
-    max_s: float = 1.5
-    """Never hold longer than this (m: the height loop is open meanwhile)."""
+    max_s: float = 0.6
+    """Never hold longer than this (s: the height loop is open meanwhile; the onboard
+    estimate takes ≈ 0.3-0.5 s to take the floor back; 1.5 s was no better)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -244,6 +244,8 @@ class FlightSession:
         self._wall_aid = WallAiding()
         """Range-aided x before the wall (see :meth:`_reanchor`)."""
         self._height_guard = HeightGuard()
+        self._guard_error_m = 0.0
+        """The height loop's error while the guard holds (reference − last trusted height)."""
         """When the height estimate is not to be trusted in free flight near the wall (see
         :meth:`_guard_height`)."""
         self._wall_left_s: float | None = None
@@ -820,9 +822,9 @@ class FlightSession:
 
     def _guard_height(self, m: Measured) -> Measured:
         """In free flight near the wall, while the down ranger's ray is on the wall (see
-        :mod:`groundstation.flight.height_guard`), the height and vertical velocity are the
-        reference's; on the wall the stages have their own (the touch height,
-        :meth:`_fence_view`)."""
+        :mod:`groundstation.flight.height_guard`), the height loop keeps the error it had
+        and the reference's vertical velocity; on the wall the stages have their own (the
+        touch height, :meth:`_fence_view`)."""
         tel = m.telemetry
         if tel is None or not m.finite or not m.complete:
             return m
@@ -842,10 +844,10 @@ class FlightSession:
                            f"estimate trusted again at z {float(m.pos_m[2]):.3f} m")})
         if not h.held or out is None:
             return m
-        # the height loop sees no error: it keeps the thrust that carries the weight (a held
-        # height with its error still there ran the thrust to its cap for 1.5 s and climbed
-        # 1.5 m on the fake)
-        return m.with_height(float(out.reference.pos_m[2]), float(out.reference.vel_mps[2]))
+        ref_z = float(out.reference.pos_m[2])
+        if not was:  # the loop's error as it was at the last trusted height, kept
+            self._guard_error_m = ref_z - h.z_m
+        return m.with_height(ref_z - self._guard_error_m, float(out.reference.vel_mps[2]))
 
     def _control(self, ctl: Controller, m: Measured, out: ExecutorOutput, t_s: float,
                  dt_s: float, contact: bool) -> Command:

@@ -217,8 +217,8 @@ class ExecutorConfig:
     a second; a perch at the wrong y is not. The gate stops with ``align_budget_s``.
 
     Measured on the fake (perch_fixed, lockstep, seeds 0-79, ``bench/perch_seeds.py``): of
-    the runs that touched, y more than 3 cm off in 31 of 70 without it, 2 of 63 with it
-    (missions ok 26 → 38; seeds 80-159: 24 → 35)."""
+    the runs that touched, y more than 3 cm off in 31 of 70 without it, 8 of 64 with it
+    (missions ok 26 → 36; seeds 80-159: 24 → 38)."""
     align_abort_range_m: float = 0.07
     """While closing, no going back nearer than this horizontal front range (m): the nose-up
     a vehicle may use this near the wall stops it within ≈ 1 cm at the close-in speed (the

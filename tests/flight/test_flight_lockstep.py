@@ -9,13 +9,6 @@ import pytest
 from groundstation.recording.reader import FlightLog
 from tests.flight.conftest import fly_lockstep
 
-POSE_CHANGE_OPEN = pytest.mark.xfail(
-    strict=True,
-    reason="issue 6, open: perch_pose_change completes every criterion on 25 seeds of 40 "
-    "(lockstep); on seed 0 its touch's estimated y is 3.1 cm off the target, 1 mm outside "
-    "the criterion; strict, so a fix shows",
-)
-
 
 def test_case_1_perches_at_1_rad_within_3_cm_and_lands(perch_flight):
     result, _ = perch_flight
@@ -72,8 +65,7 @@ def test_the_mission_never_sent_a_nan_or_out_of_range_setpoint(perch_flight):
 
 
 @pytest.mark.parametrize("mission", ["hover.yaml",
-                                     pytest.param("perch_pose_change.yaml",
-                                                  marks=POSE_CHANGE_OPEN)])
+                                     "perch_pose_change.yaml"])
 def test_the_other_shipped_missions_succeed(tmp_path, mission):
     result, _ = fly_lockstep(tmp_path, mission, seed=0, record=False)
     assert result.ok, (result.reason, [(s.name, s.outcome, s.criteria) for s in result.steps])

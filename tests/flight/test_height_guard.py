@@ -50,7 +50,7 @@ def test_holds_the_height_from_before_the_ray_met_the_wall_until_it_is_good_agai
     def z(t: float) -> float:
         return 0.3 if 1.01 <= t < 1.6 else Z_M
 
-    cfg = HeightGuardConfig()
+    cfg = HeightGuardConfig(max_s=1.5)  # longer than the episode: the agreement releases it
     out = _run(HeightGuard(cfg), z, pitch, 0.08, 3.0)
     held = [(t, h) for t, h in out if h.held]
     assert held[0][0] == pytest.approx(1.0)
