@@ -69,6 +69,9 @@ class HeightGuard:
         self._held_z: float | None = None
         self._held_since_s: float | None = None
         self._ray_off_since_s: float | None = None
+        self._rearm = True
+        """False after a hold ran out with the ray still on the wall: the estimate is then
+        no "height from before", so no new hold starts until the ray has left the wall."""
 
     @property
     def holding(self) -> bool:
@@ -96,7 +99,10 @@ class HeightGuard:
             return HeldHeight(z_m, vz_mps, False)
         if self._held_z is None:
             geometry_z = self._trusted_z if self._trusted_z is not None else z_m
-            if self.ray_on_wall(geometry_z, pitch_rad, front_range_m):
+            on_wall = self.ray_on_wall(geometry_z, pitch_rad, front_range_m)
+            if not on_wall:
+                self._rearm = True
+            if on_wall and self._rearm:
                 self._held_z = geometry_z
                 self._held_since_s = t_s
                 self._ray_off_since_s = None
@@ -113,6 +119,7 @@ class HeightGuard:
                    and t_s - self._ray_off_since_s >= cfg.settle_s
                    and abs(z_m - held) <= cfg.agree_m)
         if settled or t_s - self._held_since_s >= cfg.max_s:
+            self._rearm = settled or self._ray_off_since_s is not None
             self._release()
             self._trusted_z = z_m
             return HeldHeight(z_m, vz_mps, False)

@@ -73,6 +73,27 @@ def test_never_holds_longer_than_max_s():
     assert not out[-1][1].held and out[-1][1].z_m == 0.3  # the estimate, however bad
 
 
+def test_a_hold_that_ran_out_on_the_wall_does_not_restart_from_a_bad_estimate():
+    """The ray stays on the wall past max_s: the estimate (0.3 m, the wall) comes back, and
+    no new hold may take it as the height from before; once the ray has left the wall a
+    later episode is guarded again."""
+    cfg = HeightGuardConfig(max_s=0.5)
+
+    def pitch(t: float) -> float:
+        return NOSE_UP_5DEG if (1.0 <= t < 2.0 or t >= 2.5) else 0.0
+
+    def z(t: float) -> float:
+        return 0.3 if 1.01 <= t < 2.2 else Z_M
+
+    out = _run(HeightGuard(cfg), z, pitch, 0.08, 3.0)
+    held_t = [t for t, h in out if h.held]
+    first = [t for t in held_t if t < 2.5]
+    assert first[0] == pytest.approx(1.0) and first[-1] == pytest.approx(1.5 - DT_S)
+    assert all(not h.held for t, h in out if 1.5 <= t < 2.5)  # 0.3 m was never held
+    second = [h for t, h in out if t >= 2.5 and h.held]
+    assert second and all(h.z_m == Z_M for h in second)
+
+
 def test_disabled_passes_the_estimate_through_and_drops_a_hold():
     g = HeightGuard()
     out = _run(g, lambda t: Z_M, lambda t: NOSE_UP_5DEG, 0.08, 0.5, enabled=False)
