@@ -244,10 +244,10 @@ class FlightSession:
         self._wall_aid = WallAiding()
         """Range-aided x before the wall (see :meth:`_reanchor`)."""
         self._height_guard = HeightGuard()
-        self._guard_error_m = 0.0
-        """The height loop's error while the guard holds (reference − last trusted height)."""
         """When the height estimate is not to be trusted in free flight near the wall (see
         :meth:`_guard_height`)."""
+        self._guard_error_m = 0.0
+        """The height loop's error while the guard holds (reference − last trusted height)."""
         self._wall_left_s: float | None = None
         self._rate_mode = False
         """What the Crazyflie's roll/pitch stabilisation is in: False angle, True rate."""
