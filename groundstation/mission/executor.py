@@ -862,10 +862,10 @@ class MissionExecutor:
                 self._pause_close_in(t, f"pausing at range {horizontal:.3f} m", events)
             return
         if self._align_state == "closing":
-            if (cfg.align_abort_m is None or horizontal is None or not self._y_hist
+            y_touch = self._touch_window_y()
+            if (cfg.align_abort_m is None or horizontal is None or y_touch is None
                     or horizontal <= cfg.align_abort_range_m):
                 return
-            y_touch = sum(y for _, y in self._y_hist) / len(self._y_hist)
             off = y_touch - float(s.pos_m[1])
             if abs(off) > cfg.align_abort_m:
                 if self._pause_left_s(t) <= 0.0:
@@ -902,15 +902,22 @@ class MissionExecutor:
         ``touch_y_window_s`` that becomes ``touch_y_m``, is within ``align_abort_m`` of the
         reference's, else (pause time left) back to the pause, level, and touch again."""
         cfg = self.config
-        if cfg.align_abort_m is None or not self._y_hist or self._pause_left_s(t) <= 0.0:
+        y_touch = self._touch_window_y()
+        if cfg.align_abort_m is None or y_touch is None or self._pause_left_s(t) <= 0.0:
             return why
-        off = sum(y for _, y in self._y_hist) / len(self._y_hist) - float(s.pos_m[1])
+        off = y_touch - float(s.pos_m[1])
         if abs(off) <= cfg.align_abort_m:
             return why
         self._touch_rejected = True
         self._pause_close_in(t, f"touched {off * 100:+.1f} cm off in y ({why}): "
                              "back to the pause", events)
         return None
+
+    def _touch_window_y(self) -> float | None:
+        """The estimate's mean y over the last ``touch_y_window_s`` (what ``touch_y_m``
+        would be were this the touch), None before any sample."""
+        hist = self._y_hist
+        return sum(y for _, y in hist) / len(hist) if hist else None
 
     def _pause_left_s(self, t: float) -> float:
         """Pause time the close-in has left: ``align_budget_s`` less the pauses so far
@@ -1032,8 +1039,9 @@ class MissionExecutor:
         self._touch_t_s = t
         self.perch_attempt += 1
         self.touch_z_m = float(tel.pos_m[2]) if tel is not None else None
-        self.touch_y_m = (sum(y for _, y in self._y_hist) / len(self._y_hist) if self._y_hist
-                          else (float(tel.pos_m[1]) if tel is not None else None))
+        y_touch = self._touch_window_y()
+        self.touch_y_m = y_touch if y_touch is not None else (
+            float(tel.pos_m[1]) if tel is not None else None)
         self.touch_x_m = float(tel.pos_m[0]) if tel is not None else None
 
         def build(s: RefSample, t0: float) -> Segment:
