@@ -52,7 +52,8 @@ steps:
       on_failure: land
   - perch:
       theta_d_rad: 1.0    # 57°: below the firmware's 60° tumble limit
-      ramp_s: 0.4         # pitch-up ramp
+      ramp_s: 0.1         # θ_d's ramp after the touch: the pivot law's reference; a slower
+                          # one loses the first swing and slips down the wall (RESULTS §7)
       hold_s: 5           # the step waits for the perched detection (contact, still,
                           # pitch settled), then holds this long; no `until:` here, it
                           # would end the step the moment it is perched

@@ -55,7 +55,8 @@ steps:
       on_failure: land
   - perch:
       theta_d_rad: 1.0
-      ramp_s: 0.4
+      ramp_s: 0.1         # θ_d's ramp after the touch: the pivot law's reference; a slower
+                          # one loses the first swing and slips down the wall (RESULTS §7)
       hold_s: 3           # after the perched detection; then the pose changes start
       timeout_s: 24       # not perched and held by then: land
       on_failure: land

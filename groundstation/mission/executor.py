@@ -100,12 +100,13 @@ class ExecutorConfig:
     contact_standoff_m: float = 0.06
     """CoM-to-wall distance when perched: the front rotor-disc tips' world-x reach at
     θ = 1 rad, 0.0559·cos θ + 0.035·sin θ ≈ 0.060 m."""
-    pivot_rise_m: float = 0.035
+    pivot_rise_m: float = 0.05
     """The close-in flies this much below the perch height: pivoting on the stuck bumper tip
-    from level to 1 rad lifts the centre of mass 6.3 cm, less the 1-4 cm the tip slips
+    from level to 1 rad lifts the centre of mass 6.3 cm, less the 0-2 cm the tip slips
     while the pitch starts, so the vehicle ends about this much above where it touched.
-    With the y gate (``align_abort_m``) the perched height came out 1.5 cm high at 0.025
-    (median over 66 perches); 0.035 centres it."""
+    With a 0.1 s θ_d ramp in contact (the shipped missions' ``ramp_s``) the perched height
+    came out +0.9 cm at 0.045 and +0.4 cm at 0.05 (medians over 65 perches, seeds 80-159);
+    with 0.4 s the tip slipped 3-30 cm on 1 touch in 2 and 0.035 centred it."""
     pivot_lower_s: float = 1.5
     """How long the close-in takes to come down by ``pivot_rise_m``."""
     close_in_speed_mps: float = 0.06
@@ -132,10 +133,15 @@ class ExecutorConfig:
     """``rate`` entry: the acc evidence counts only with the front range below this (m)."""
     contact_theta_ramp_s: float | None = None
     """``rate`` entry: θ_d's ramp from the touch to the goal (None: the step's ``ramp_s``).
-    The pitch-up in contact is the controller's pivot law, a PD on θ toward θ_d. A step
-    (0.01 s) saturates it into the largest moment at once and slips less (the perched height
-    spread fell from −5…+3.5 cm to −4…+4.7 cm around a higher mean) but perched on 14 of 20
-    seeds instead of 16, so the step's ramp stays the default."""
+    The pitch-up in contact is the controller's pivot law, a PD on θ toward θ_d, so the
+    ramp only shapes its reference; the shipped missions use 0.1 s. A slow one loses the
+    first swing: the touch kicks the nose away from the wall (a 0.05-0.1 m/s touch by
+    0.05-0.13 rad), the bumper leaves the wall, the pitch-up builds up speed in free air and
+    the bumper strikes the wall again and bounces; each lost swing lets the tip slip 2-10 cm
+    down the wall. Measured on perch_fixed, lockstep (``bench/perch_seeds.py``): touches
+    followed by a slip over 3 cm, 0.4 s: 33 of 76, 0.2 s: 16, 0.1 s: 7, 0.01 s: 7; missions
+    ok (with ``pivot_rise_m`` re-centred, seeds 80-159) 0.2 s: 53, 0.1 s: 56, 0.01 s: 54,
+    against 38 at 0.4 s."""
     contact_pitch_switch_rad: float = 0.6
     """``rate`` entry: pitch at which the in-contact pitch-up hands over to the hold."""
     contact_pitch_max_s: float = 1.5
@@ -266,6 +272,14 @@ class ExecutorConfig:
     touchdown_speed_mps: float = 0.1
     touchdown_s: float = 0.3
     touchdown_ref_m: float = 0.15
+    arrive_tol_m: float = 0.05
+    """An approach to a target is over once its reference has arrived and the estimate is
+    within this of the target (the summary's criterion is twice this), like a waypoint's
+    acceptance radius: the reference arriving is not the vehicle arriving (the estimate's
+    lateral swing is ±5 cm, and a ChNN still learning lags by up to 10 cm)."""
+    arrive_max_s: float = 3.0
+    """… or this long after the reference arrived, wherever the vehicle is (the step's
+    criterion then reports the miss)."""
     geofence_margin_m: float = 0.1
     ramp_theta: bool = True
     """True: θ_d in the reference ramps (min-jerk) with the step's times, and the perch
@@ -276,7 +290,7 @@ class ExecutorConfig:
     hover_s: float = 2.0
     approach_speed_mps: float = 0.3
     perch_theta_rad: float = 1.0
-    perch_ramp_s: float = 0.4
+    perch_ramp_s: float = 0.1
     perch_hold_s: float = 2.0
     release_s: float = 2.0
     land_s: float = 2.0
@@ -350,6 +364,8 @@ class MissionExecutor:
         self._fail_after_landing = False
         self._perched_at_s: float | None = None
         self._approach_state = ""
+        self._arrived_ref_s: float | None = None
+        """When an approach's reference reached its target (see ``arrive_tol_m``)."""
         self._perch_state = ""
         self._touch_arrived_s: float | None = None
         self._range_hist: deque[tuple[float, float, float, float]] = deque()
@@ -642,6 +658,7 @@ class MissionExecutor:
         if step.target_m is not None:
             target = np.asarray(step.target_m, dtype=float)
             self._approach_state = "target"
+            self._arrived_ref_s = None
 
             def build(s: RefSample, t0: float) -> Segment:
                 dist = float(np.linalg.norm(target - s.pos_m))
@@ -657,6 +674,22 @@ class MissionExecutor:
             return Segment.velocity_blend(s, t0, (speed, 0.0, 0.0), T)
 
         self._set_stages([_Stage("cruise", "free", cruise)], t, events)
+
+    def _tick_arrival(self, step: Step, t: float, tel: Telemetry | None) -> str | None:
+        """An approach to a target: "ok" once the reference is there and the vehicle too
+        (``arrive_tol_m``), or ``arrive_max_s`` after the reference."""
+        cfg = self.config
+        if not self._stages_done(t):
+            return None
+        if self._arrived_ref_s is None:
+            self._arrived_ref_s = t
+            self._activity = "arriving"
+        if t - self._arrived_ref_s >= cfg.arrive_max_s - 1e-9:
+            return "ok"
+        if tel is None or step.target_m is None:
+            return None
+        err = math.dist([float(v) for v in tel.pos_m], [float(v) for v in step.target_m])
+        return "ok" if err <= cfg.arrive_tol_m else None
 
     def _tick_approach_standoff(self, step: Step, t: float, tel: Telemetry | None) -> str | None:
         """Cruise along +x until the wall is ``standoff_m`` ahead, then stop smoothly there."""
@@ -1102,6 +1135,8 @@ class MissionExecutor:
                 outcome = "ok"
         elif kind == "approach" and self._approach_state != "target":
             outcome = self._tick_approach_standoff(step, t, tel)
+        elif kind == "approach":
+            outcome = self._tick_arrival(step, t, tel)
         elif kind == "perch" and self._perch_state == "close-in":
             outcome = self._tick_close_in(step, t, tel, events)
         elif kind == "perch" and self._perch_state == "retry":

@@ -201,7 +201,8 @@ KINDS: dict[str, Obj] = {
         "Pitch up to theta_d_rad against the wall, detect contact, hold.",
         {
             "theta_d_rad": PITCH,
-            "ramp_s": Num("pitch-up ramp time, s", 0.4, gt=0.0),
+            "ramp_s": Num("pitch-up ramp time, s (touching the wall first, the pivot law's "
+                          "reference: 0.1 s slips least)", 0.1, gt=0.0),
             "hold_s": Num("time to hold once perched, s", 5.0, ge=0.0),
         },
         ("theta_d_rad",),

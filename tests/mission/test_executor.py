@@ -326,6 +326,59 @@ def test_an_approach_to_a_target_is_speed_limited_and_arrives():
     assert_continuous(outs)
 
 
+def _fly_offset(m: Mission, offset_of_t: Callable[[float], float], t_end_s: float = 20.0,
+                ) -> list[ExecutorOutput]:
+    """Fly with the estimate ``offset_of_t(t)`` metres off the reference in y (a vehicle that
+    lags, or an estimate that swings)."""
+    ex = MissionExecutor(m, (0.0, 0.5, 0.0), 0.0)
+    outs: list[ExecutorOutput] = []
+    ref: Reference | None = None
+    for k in range(round(t_end_s / DT_S) + 1):
+        t = k * DT_S
+        tel = None
+        if ref is not None:
+            pos = np.asarray(ref.pos_m, dtype=float) + np.array([0.0, offset_of_t(t), 0.0])
+            tel = Telemetry(t_s=t, pos_m=tuple(pos), vel_mps=tuple(ref.vel_mps),
+                            rpy_rad=(0.0, 0.0, 0.0), front_range_m=None, acc_g=None,
+                            battery_v=4.0)
+        out = ex.update(t, tel)
+        outs.append(out)
+        ref = out.reference
+        if out.done:
+            break
+    return outs
+
+
+def _approach_done_s(outs: list[ExecutorOutput]) -> tuple[float, float]:
+    """(when the approach's reference arrived, when the step completed)."""
+    arrived = next(k for k, o in enumerate(outs) if o.step_name == "approach"
+                   and np.allclose(o.reference.pos_m, (0.6, 0.5, 1.5), atol=1e-6))
+    done = next(k for k, o in enumerate(outs)
+                if any(e.event == "complete" and e.step_name == "approach" for e in o.events))
+    return arrived * DT_S, done * DT_S
+
+
+def test_an_approach_waits_for_the_vehicle_not_just_the_reference():
+    """A waypoint is reached when the vehicle is within ``arrive_tol_m`` of it: an estimate
+    8 cm off for 1 s after the reference arrived holds the step at the target until then."""
+    app = step("approach", target_m=(0.6, 0.5, 1.5), speed_mps=0.3, timeout_s=12.0)
+    outs = _fly_offset(mission(TAKEOFF, app, LAND), lambda t: 0.0)
+    arrived, done = _approach_done_s(outs)
+    assert done == pytest.approx(arrived, abs=5 * DT_S)
+    late = arrived + 1.0
+    outs = _fly_offset(mission(TAKEOFF, app, LAND), lambda t: 0.08 if t < late else 0.0)
+    assert _approach_done_s(outs) == pytest.approx((arrived, late), abs=5 * DT_S)
+    cfg = ExecutorConfig()
+    # an estimate that never comes within the tolerance: the step ends arrive_max_s later
+    outs = _fly_offset(mission(TAKEOFF, app, LAND), lambda t: 0.08)
+    arrived, done = _approach_done_s(outs)
+    assert done == pytest.approx(arrived + cfg.arrive_max_s, abs=5 * DT_S)
+    # and one within it ends with the reference
+    outs = _fly_offset(mission(TAKEOFF, app, LAND), lambda t: 0.04)
+    arrived, done = _approach_done_s(outs)
+    assert done == pytest.approx(arrived, abs=5 * DT_S)
+
+
 def test_the_land_step_takes_its_duration_and_a_failure_landing_its_speed():
     _, outs = fly(mission(TAKEOFF, LAND))
     land = [e.t_s for o in outs for e in o.events if e.step_name == "land"

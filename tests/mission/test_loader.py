@@ -65,7 +65,7 @@ def test_perch_fixed_is_the_papers_case_1():
     perch = next(s for s in m.steps if s.kind == "perch")
     assert to_point.target_m == (0.6, 0.5, 1.5) and to_point.speed_mps == 0.3
     assert to_wall.standoff_m == 0.25 and to_wall.speed_mps == 0.15
-    assert (perch.theta_d_rad, perch.ramp_s, perch.hold_s) == (1.0, 0.4, 5.0)
+    assert (perch.theta_d_rad, perch.ramp_s, perch.hold_s) == (1.0, 0.1, 5.0)
     assert perch.until.is_empty() and perch.timeout_s == 24  # room for the y pauses
     assert m.world.wall_x_m == 1.06 and m.world.friction == "rubber"
     assert m.world.profile == "paper"
@@ -157,7 +157,7 @@ def test_the_summary_fits_one_screen_and_totals_the_plan():
         assert kind in text
     total = sum(loader.step_time_s(s) or 0.0 for s in m.steps)
     assert f"expected flight time {total:.1f} s" in text
-    assert math.isclose(total, 3 + 2.6 + 1.4 + 5.4 + 1.5 + 3, abs_tol=0.1)
+    assert math.isclose(total, 3 + 2.6 + 1.4 + 5.1 + 1.5 + 3, abs_tol=0.1)
 
 
 def test_the_mission_keeps_its_text_for_the_recording():
