@@ -292,6 +292,14 @@ class PerchConfig:
         0.5, "moment law: the thrust floor applies above this pitch, rad (below it the "
         "pitch-up wants the cap anyway, and a slip there costs height, not the perch)", ge=0.0
     )
+    contact_yaw_follow_per_s: float = _f(
+        5.0,
+        "rate-mode stages (on the wall): the yaw-rate command moves the firmware's yaw "
+        "setpoint onto the measured yaw at this rate (1/s; 0: hold the yaw at entry). The "
+        "wall's friction holds the yaw; a yaw loop fighting it winds up its integrator until "
+        "the diagonal motors saturate and the pitch hold is lost",
+        ge=0.0,
+    )
     settle_thrust_k: float = _f(
         1.08,
         "wall-settle (level beside the wall after pitching back): thrust = k·W open loop; "

@@ -67,6 +67,7 @@ from controllers.base import (
     OutputStage,
     inputs_finite,
     internals_record,
+    wrap_pi,
 )
 from controllers.config import ControllerConfig, as_config
 from controllers.feedback_linearization import ChannelLaw
@@ -238,6 +239,8 @@ class PerchController:
         """The moment law's integral of the pitch error in the hold, rad/s²."""
         self.rate_torque = 0.0
         """The pitch-rate PID output targeted (firmware torque units), 0 outside contact-pitch."""
+        self.yaw_fw_rad = 0.0
+        """Host copy of the firmware's yaw setpoint in the rate-mode stages, rad."""
 
     def reset(self) -> None:
         self.reset_channels()
@@ -400,13 +403,15 @@ class PerchController:
         """``contact-pitch`` / ``contact-hold``: a rate-mode command (see the module doc)."""
         pc = self.perch
         stage = self.stage
-        roll, pitch, _ = state.rpy_rad.tolist()
+        roll, pitch, yaw = state.rpy_rad.tolist()
         q_dps = math.degrees(float(state.rates_radps[1]))
         flags = [FLAG_RATE_MODE, FLAG_CONTACT_FREEZE]
         if not self._rate_active:
             self._rate_active = True
             self.i_hat = 0.0
             self.theta_int = 0.0
+            self.yaw_fw_rad = yaw if _isfinite(yaw) else 0.0
+        yaw_rate = self._yaw_follow(yaw, dt_s)
         ok = _isfinite(pitch) and _isfinite(roll) and _isfinite(dt_s) and dt_s >= 0.0
         if not _isfinite(q_dps):
             q_dps = 0.0
@@ -455,7 +460,23 @@ class PerchController:
         self.theta_d_rad = theta_d
         for ch in (self.theta, self.z, self.x):
             ch.adapt(dt_s if _isfinite(dt_s) and dt_s >= 0.0 else 0.0, freeze=True)
-        return Command(0.0, q_cmd, 0.0, int(thrust), frozenset(flags), rate_mode=True)
+        return Command(0.0, q_cmd, -math.degrees(yaw_rate), int(thrust), frozenset(flags),
+                       rate_mode=True)
+
+    def _yaw_follow(self, yaw: float, dt_s: float) -> float:
+        """The yaw rate (CCW rad/s) that moves the firmware's yaw setpoint, which integrates
+        the commanded rate (``yaw_fw_rad`` is the host's copy, from the yaw at entry), onto
+        the measured yaw (``contact_yaw_follow_per_s``). The wall's friction holds the yaw;
+        a yaw setpoint held against it winds the firmware's yaw integrator up until two
+        diagonal motors sit at full thrust (seen on the fake: 6 s of a steady perch, then
+        the pitch hold gave way)."""
+        k = self.perch.contact_yaw_follow_per_s
+        if k <= 0.0 or not (_isfinite(yaw) and _isfinite(dt_s)) or dt_s < 0.0:
+            return 0.0
+        lim = self.stage.yaw_max_radps
+        rate = min(lim, max(-lim, k * wrap_pi(yaw - self.yaw_fw_rad)))
+        self.yaw_fw_rad = wrap_pi(self.yaw_fw_rad + rate * dt_s)
+        return rate
 
     def _pivot_moment(self, theta: float, q_radps: float, theta_d: float,
                       hold_dt_s: float = 0.0) -> tuple[int, float]:

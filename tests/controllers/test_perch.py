@@ -285,3 +285,33 @@ def test_the_pivot_moment_law_integrates_a_steady_pitch_error_in_the_hold_only()
     ctl.perch.reset()
     ctl.update(_wall_state(0.5), _wall_ref("contact-hold"), 0.01)
     assert ctl.perch.theta_int == 0.0
+
+
+def test_on_the_wall_the_firmware_yaw_setpoint_follows_the_measured_yaw():
+    """The wall's friction holds the yaw, so the rate-mode stages move the firmware's yaw
+    setpoint (which integrates the commanded rate) onto the measured yaw instead of fighting
+    it: from the yaw at entry, the host's copy converges on a 0.1 rad yaw offset within a
+    second, and the command (clockwise-positive deg/s on the wire) turns the way it does."""
+    import math as _m
+
+    import numpy as _np
+
+    from controllers import VehicleState, make_controller
+
+    def state(yaw):
+        return VehicleState(t_s=0.0, pos_m=_np.array([1.0, 0.5, 1.5]), vel_mps=_np.zeros(3),
+                            rpy_rad=_np.array([0.0, 1.0, yaw]), rates_radps=_np.zeros(3),
+                            contact=True)
+
+    ctl = make_controller("fl")
+    cmd = ctl.update(state(0.0), _wall_ref("contact-hold"), 0.01)
+    assert cmd.rate_mode and cmd.yawrate_dps == 0.0
+    k = ctl.perch.perch.contact_yaw_follow_per_s
+    cmd = ctl.update(state(0.1), _wall_ref("contact-hold"), 0.01)  # friction turned it CCW
+    assert cmd.yawrate_dps == pytest.approx(-_m.degrees(k * 0.1))  # a CCW rate, on the wire
+    for _ in range(100):
+        ctl.update(state(0.1), _wall_ref("contact-hold"), 0.01)
+    assert ctl.perch.yaw_fw_rad == pytest.approx(0.1, abs=0.1 * _m.exp(-k * 1.0) * 1.1)
+    off = make_controller("fl", {"perch": {"contact_yaw_follow_per_s": 0.0}})
+    off.update(state(0.0), _wall_ref("contact-hold"), 0.01)
+    assert off.update(state(0.1), _wall_ref("contact-hold"), 0.01).yawrate_dps == 0.0
