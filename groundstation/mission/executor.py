@@ -131,6 +131,13 @@ class ExecutorConfig:
     """``rate`` entry: consecutive ticks of acc evidence that make the touch."""
     touch_acc_range_m: float = 0.10
     """``rate`` entry: the acc evidence counts only with the front range below this (m)."""
+    touch_press_s: float = 0.3
+    """``rate`` entry: the front ranger reading the level reach (horizontal range ≤
+    ``touch_reach_m`` + ``touch_tolerance_m``) for this long is a touch too (0: off). A
+    vehicle that drifted onto the wall during the y pause closes in from contact, with no
+    impact for the accelerometer to see; the close-in's reference then ran on to the
+    geofence while the vehicle, pitched into the wall (angle mode stalls there, the mixer
+    saturated), slid down it to the floor (real time, perch_pose_change, 2 runs in 3)."""
     contact_theta_ramp_s: float | None = None
     """``rate`` entry: θ_d's ramp from the touch to the goal (None: the step's ``ramp_s``).
     The pitch-up in contact is the controller's pivot law, a PD on θ toward θ_d, so the
@@ -370,6 +377,8 @@ class MissionExecutor:
         self._touch_arrived_s: float | None = None
         self._range_hist: deque[tuple[float, float, float, float]] = deque()
         self._close_in_v = 0.0
+        self._press_since_s: float | None = None
+        """First of the front readings in a row at the level reach (``touch_press_s``)."""
         self._x_wall_est: float | None = None
         self._wall_stage = ""
         """``Reference.stage`` while in the perch phase (see the module docstring)."""
@@ -740,6 +749,7 @@ class MissionExecutor:
         self._perch_state = "close-in"
         self._touch_arrived_s = None
         self._range_hist.clear()
+        self._press_since_s = None
         self._close_in_v = v_c
         self._x_wall_est = self._wall_x_from(self._last_tel)
         self._wall_stage = ""
@@ -784,7 +794,7 @@ class MissionExecutor:
             return None
         return float(tel.pos_m[0]) + r * math.cos(float(tel.rpy_rad[1]))
 
-    def _touch_evidence(self, tel: Telemetry | None) -> str | None:
+    def _touch_evidence(self, tel: Telemetry | None, t: float) -> str | None:
         """Why the pitch-up starts now (None: not yet): the bumper judged on the wall, or
         (``free`` entry) the wall at ``pitch_range_m``."""
         cfg = self.config
@@ -792,7 +802,7 @@ class MissionExecutor:
             return None
         r = tel.front_range_m
         if cfg.pitch_entry == "rate":
-            return self._touch_by_acc(tel)
+            return self._touch_by_acc(tel, t)
         if r is not None and math.isfinite(r) and r > 0.0:
             horizontal = r * math.cos(float(tel.rpy_rad[1]))
             if horizontal <= cfg.touch_reach_m + cfg.touch_tolerance_m:
@@ -805,7 +815,7 @@ class MissionExecutor:
                 return f"x-deceleration {ax:.2f} g"
         return None
 
-    def _touch_by_acc(self, tel: Telemetry) -> str | None:
+    def _touch_by_acc(self, tel: Telemetry, t: float) -> str | None:
         """``rate`` entry: body acc.x < −``touch_acc_g`` on ``touch_acc_ticks`` consecutive
         ticks with the front range < ``touch_acc_range_m`` (call once per tick). Without an
         accelerometer, the horizontal front range at the level reach (no tolerance)."""
@@ -822,7 +832,15 @@ class MissionExecutor:
         self._acc_ticks = self._acc_ticks + 1 if near and ax < -cfg.touch_acc_g else 0
         if self._acc_ticks >= max(1, cfg.touch_acc_ticks):
             return f"acc.x {ax:.3f} g x{self._acc_ticks}, range {r:.3f} m"
-        return None
+        return self._touch_by_press(t)
+
+    def _touch_by_press(self, t: float) -> str | None:
+        """The front ranger at the level reach for ``touch_press_s`` (see there)."""
+        cfg = self.config
+        since = self._press_since_s
+        if cfg.touch_press_s <= 0.0 or since is None or t - since < cfg.touch_press_s - 1e-9:
+            return None
+        return f"range {self._range_hist[-1][1]:.3f} m at the reach for {t - since:.2f} s"
 
     def _tick_close_in(
         self, step: Step, t: float, tel: Telemetry | None, events: list[MissionEvent]
@@ -846,7 +864,7 @@ class MissionExecutor:
             if x_wall is not None:
                 self._x_wall_est = x_wall
                 self._note_range(t, tel)
-        why = self._touch_evidence(tel)
+        why = self._touch_evidence(tel, t)
         s = self._current(t)
         if why is None:
             self._touch_rejected = False
@@ -995,7 +1013,13 @@ class MissionExecutor:
         hist = self._range_hist
         if hist and hist[-1][3] == r:
             return
-        hist.append((t, r * math.cos(float(tel.rpy_rad[1])), float(tel.pos_m[0]), r))
+        horizontal = r * math.cos(float(tel.rpy_rad[1]))
+        hist.append((t, horizontal, float(tel.pos_m[0]), r))
+        cfg = self.config
+        if horizontal > cfg.touch_reach_m + cfg.touch_tolerance_m:
+            self._press_since_s = None
+        elif self._press_since_s is None:
+            self._press_since_s = t
         while hist and t - hist[0][0] > self.config.close_in_window_s:
             hist.popleft()
 

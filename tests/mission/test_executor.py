@@ -517,10 +517,12 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
 
 def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig | None = None,
                     t_end_s: float = 40.0, until_touch: bool = True, plan: Mission = FULL_LONG,
+                    acc_at_wall_g: float = -0.05,
                     ) -> tuple[MissionExecutor, list[ExecutorOutput]]:
-    """The rate entry against a kinematic vehicle that stops at the wall, reads acc.x < 0
-    there and never pitches; the estimate's y is the reference's plus ``y_offset(t)``. It
-    stops at the first touch (``until_touch``), else when the mission is done."""
+    """The rate entry against a kinematic vehicle that stops at the wall, reads acc.x =
+    ``acc_at_wall_g`` there and never pitches; the estimate's y is the reference's plus
+    ``y_offset(t)``. It stops at the first touch (``until_touch``), else when the mission is
+    done."""
     ex = MissionExecutor(plan, (0.0, 0.5, 0.0), 0.0, config)
     stop_x = WALL_X_M - 0.056
     ref = None
@@ -535,7 +537,7 @@ def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig |
             tel = Telemetry(t_s=t, pos_m=pos, vel_mps=(0.0, 0.0, 0.0) if at_wall else
                             tuple(ref.vel_mps), rpy_rad=(0.0, 0.0, 0.0),
                             front_range_m=ray_cast(t, np.array(pos), 0.0),
-                            acc_g=(-0.05 if at_wall else 0.0, 0.0, 1.0), battery_v=4.0)
+                            acc_g=(acc_at_wall_g if at_wall else 0.0, 0.0, 1.0), battery_v=4.0)
         out = ex.update(t, tel)
         outs.append(out)
         ref = out.reference
@@ -543,6 +545,25 @@ def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig |
             break
     return ex, outs
 
+
+
+def test_resting_against_the_wall_is_a_touch_even_without_an_impact():
+    """A vehicle already on the wall when it closes in gives the accelerometer no impact:
+    the front range at the level reach for ``touch_press_s`` is the touch then, instead of
+    the reference running on to the geofence while the vehicle presses into the wall."""
+    from dataclasses import replace as _replace
+
+    _, outs = _fly_rate_entry(lambda t: 0.0, acc_at_wall_g=0.0)
+    touch = next(e for o in outs for e in o.events if e.event == "touch")
+    assert "at the reach for 0.30 s" in touch.detail
+    cfg = ExecutorConfig()
+    reach_x = WALL_X_M - cfg.touch_reach_m - cfg.touch_tolerance_m
+    at_reach = next(k for k, o in enumerate(outs) if o.step_name == "perch"
+                    and o.reference.pos_m[0] >= reach_x)
+    assert touch.t_s - at_reach * DT_S == pytest.approx(cfg.touch_press_s, abs=2 * DT_S)
+    off = _replace(cfg, touch_press_s=0.0)
+    _, outs = _fly_rate_entry(lambda t: 0.0, off, acc_at_wall_g=0.0, until_touch=False)
+    assert not any(e.event == "touch" for o in outs for e in o.events)
 
 
 def test_a_failed_perch_attempt_levels_off_and_touches_again_when_retries_are_on():
