@@ -11,7 +11,8 @@ Design choices, and why:
   θ̇, θ̈), never from the measured state, so r, ṙ and θ are continuous across steps, stages,
   guards, timeouts and failure policies; the controllers see tracking error, not jumps.
 - **Time-driven, telemetry-guarded.** Steps advance on the loop clock; telemetry only decides
-  guards (``until:``), the approach's stand-off and the perch (contact/perched detection).
+  guards (``until:``), the approach's stand-off, its arrival at a target (``arrive_tol_m``)
+  and the perch (contact/perched detection).
   Missing telemetry never makes a guard true.
 - **Stages.** A step is one or more stages (activity, reference phase, segment); e.g. release
   = pitch back to 0 in the perch phase, then back off in free flight. The ``phase`` event marks
@@ -33,8 +34,8 @@ Design choices, and why:
 - **The perch in rate mode** (``pitch_entry="rate"``, the default): close in level (stage 1
   above) until the accelerometer says the bumper is on the wall (body acc.x < −``touch_acc_g``
   on ``touch_acc_ticks`` consecutive ticks with the front range < ``touch_acc_range_m``: the
-  thrust has no body-x component, so body x specific force is drag plus the wall), then the
-  perch phase with ``Reference.stage`` = ``contact-pitch`` (the perch controller pivots about
+  thrust has no body-x component, so body x specific force is drag plus the wall), or the
+  front range at the level reach for ``touch_press_s``, then the perch phase with ``Reference.stage`` = ``contact-pitch`` (the perch controller pivots about
   the tip in the firmware's rate mode) until the pitch passes ``contact_pitch_switch_rad``,
   then ``contact-hold`` (rate mode) for the perch, the pose changes and a ``hold`` policy.
   Leaving the wall is ``wall-leave`` (angle mode, pitching back, z open loop), ``wall-settle``

@@ -326,27 +326,32 @@ def test_an_approach_to_a_target_is_speed_limited_and_arrives():
     assert_continuous(outs)
 
 
-def _fly_offset(m: Mission, offset_of_t: Callable[[float], float], t_end_s: float = 20.0,
-                ) -> list[ExecutorOutput]:
-    """Fly with the estimate ``offset_of_t(t)`` metres off the reference in y (a vehicle that
-    lags, or an estimate that swings)."""
-    ex = MissionExecutor(m, (0.0, 0.5, 0.0), 0.0)
+def _fly_scripted(m: Mission, telemetry: Callable[[float, Reference], Telemetry],
+                  t_end_s: float = 20.0, start_m: tuple[float, float, float] = (0.0, 0.5, 0.0),
+                  ) -> list[ExecutorOutput]:
+    """Fly with the telemetry a function of the time and the last reference."""
+    ex = MissionExecutor(m, start_m, 0.0)
     outs: list[ExecutorOutput] = []
     ref: Reference | None = None
     for k in range(round(t_end_s / DT_S) + 1):
         t = k * DT_S
-        tel = None
-        if ref is not None:
-            pos = np.asarray(ref.pos_m, dtype=float) + np.array([0.0, offset_of_t(t), 0.0])
-            tel = Telemetry(t_s=t, pos_m=tuple(pos), vel_mps=tuple(ref.vel_mps),
-                            rpy_rad=(0.0, 0.0, 0.0), front_range_m=None, acc_g=None,
-                            battery_v=4.0)
-        out = ex.update(t, tel)
+        out = ex.update(t, telemetry(t, ref) if ref is not None else None)
         outs.append(out)
         ref = out.reference
         if out.done:
             break
     return outs
+
+
+def _fly_offset(m: Mission, offset_of_t: Callable[[float], float]) -> list[ExecutorOutput]:
+    """Fly with the estimate ``offset_of_t(t)`` metres off the reference in y (a vehicle that
+    lags, or an estimate that swings)."""
+    def telemetry(t: float, ref: Reference) -> Telemetry:
+        pos = np.asarray(ref.pos_m, dtype=float) + np.array([0.0, offset_of_t(t), 0.0])
+        return Telemetry(t_s=t, pos_m=tuple(pos), vel_mps=tuple(ref.vel_mps),
+                         rpy_rad=(0.0, 0.0, 0.0), front_range_m=None, acc_g=None,
+                         battery_v=4.0)
+    return _fly_scripted(m, telemetry)
 
 
 def _approach_done_s(outs: list[ExecutorOutput]) -> tuple[float, float]:
@@ -705,23 +710,12 @@ def test_without_the_pause_the_close_in_goes_straight_to_the_touch():
 def _fly_landing(z_bias_m: float) -> list[ExecutorOutput]:
     """Take off and land a kinematic vehicle whose height estimate is the reference's plus
     ``z_bias_m``, floored at 0 (on the floor the ranger reads the floor)."""
-    ex = MissionExecutor(mission(TAKEOFF, LAND), (0.0, 0.0, 0.0), 0.0)
-    ref = None
-    outs = []
-    for k in range(2000):
-        t = k * DT_S
-        tel = None
-        if ref is not None:
-            z = max(0.0, float(ref.pos_m[2]) + z_bias_m)
-            vz = 0.0 if z == 0.0 else float(ref.vel_mps[2])
-            tel = Telemetry(t_s=t, pos_m=(0.0, 0.0, z), vel_mps=(0.0, 0.0, vz),
-                            rpy_rad=(0.0, 0.0, 0.0), battery_v=4.0)
-        out = ex.update(t, tel)
-        outs.append(out)
-        ref = out.reference
-        if out.done:
-            break
-    return outs
+    def telemetry(t: float, ref: Reference) -> Telemetry:
+        z = max(0.0, float(ref.pos_m[2]) + z_bias_m)
+        vz = 0.0 if z == 0.0 else float(ref.vel_mps[2])
+        return Telemetry(t_s=t, pos_m=(0.0, 0.0, z), vel_mps=(0.0, 0.0, vz),
+                         rpy_rad=(0.0, 0.0, 0.0), battery_v=4.0)
+    return _fly_scripted(mission(TAKEOFF, LAND), telemetry, start_m=(0.0, 0.0, 0.0))
 
 
 def test_a_landing_that_meets_the_floor_early_ends_there():
