@@ -35,8 +35,9 @@ Design choices, and why:
   above) until the accelerometer says the bumper is on the wall (body acc.x < −``touch_acc_g``
   on ``touch_acc_ticks`` consecutive ticks with the front range < ``touch_acc_range_m``: the
   thrust has no body-x component, so body x specific force is drag plus the wall), or the
-  front range at the level reach for ``touch_press_s``, then the perch phase with ``Reference.stage`` = ``contact-pitch`` (the perch controller pivots about
-  the tip in the firmware's rate mode) until the pitch passes ``contact_pitch_switch_rad``,
+  front range at the level reach for ``touch_press_s``, then the perch phase with
+  ``Reference.stage`` = ``contact-pitch`` (the perch controller pivots about the tip in the
+  firmware's rate mode) until the pitch passes ``contact_pitch_switch_rad``,
   then ``contact-hold`` (rate mode) for the perch, the pose changes and a ``hold`` policy.
   Leaving the wall is ``wall-leave`` (angle mode, pitching back, z open loop), ``wall-settle``
   (level beside it, z open loop while the height estimate heals), then free flight.
