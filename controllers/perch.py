@@ -31,8 +31,10 @@ What the RPYT link can actuate decides how each is used:
   never lowers the collective. Thrust = min(cap, k·W/cos θ): k = ``rate_k_early`` (< 1, the
   tip slips down a little and the kinetic friction's moment is nose-up, which beats the wall's
   resistance) while θ < ``rate_theta_early_rad``, ``rate_k`` (the cap, in effect) after:
-  pivoting from level to 1 rad lifts the CoM ≈ 6 cm. Roll and yaw rates 0.
-- ``contact-hold``: rate mode, roll and yaw rates 0, thrust ``hold_thrust`` (friction
+  pivoting from level to 1 rad lifts the CoM ≈ 6 cm. Roll rate 0; the yaw rate moves the
+  firmware's yaw setpoint onto the measured yaw (``contact_yaw_follow_per_s``: the wall's
+  friction holds the yaw, and a setpoint held against it winds the yaw loop up).
+- ``contact-hold``: rate mode, roll rate 0 and the same yaw, thrust ``hold_thrust`` (friction
   carries the rest). ``hold_law: rate`` (default): pitch rate = clip(hold_k·(θ_d − θ),
   ±hold_rate_max_dps), which the firmware's rate PID turns into a PID on θ (its integral
   gives a slow, ≈ 1.4 s, lightly damped oscillation that settles within ≈ 0.05 rad in a few
