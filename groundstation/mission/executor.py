@@ -131,13 +131,6 @@ class ExecutorConfig:
     seed in ten on the fake)."""
     touch_acc_ticks: int = 2
     """``rate`` entry: consecutive ticks of acc evidence that make the touch."""
-    touch_acc_strong_g: float | None = 0.05
-    """``rate`` entry: one tick of body acc.x below −this (g), with the front range below
-    ``touch_acc_range_m``, is a touch too (None: off): twice the two-tick threshold, 10σ of
-    the fake's accelerometer noise. The second tick costs 10 ms in which a firm touch has
-    already bounced the vehicle back off the wall, so the pitch-up started while moving
-    away. perch_fixed, seeds 0-159 (``bench/perch_seeds.py``): 120 missions ok against 114,
-    perch timeouts 13 against 21."""
     touch_acc_range_m: float = 0.10
     """``rate`` entry: the acc evidence counts only with the front range below this (m)."""
     touch_press_s: float = 0.3
@@ -826,8 +819,7 @@ class MissionExecutor:
 
     def _touch_by_acc(self, tel: Telemetry, t: float) -> str | None:
         """``rate`` entry: body acc.x < −``touch_acc_g`` on ``touch_acc_ticks`` consecutive
-        ticks, or below −``touch_acc_strong_g`` on one, with the front range <
-        ``touch_acc_range_m`` (call once per tick). Without an
+        ticks with the front range < ``touch_acc_range_m`` (call once per tick). Without an
         accelerometer, the horizontal front range at the level reach (no tolerance)."""
         cfg = self.config
         r = tel.front_range_m
@@ -840,8 +832,7 @@ class MissionExecutor:
             return None
         ax = float(acc[0])
         self._acc_ticks = self._acc_ticks + 1 if near and ax < -cfg.touch_acc_g else 0
-        strong = cfg.touch_acc_strong_g is not None and near and ax < -cfg.touch_acc_strong_g
-        if self._acc_ticks >= max(1, cfg.touch_acc_ticks) or strong:
+        if self._acc_ticks >= max(1, cfg.touch_acc_ticks):
             return f"acc.x {ax:.3f} g x{self._acc_ticks}, range {r:.3f} m"
         return self._touch_by_press(t)
 

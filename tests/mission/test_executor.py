@@ -552,18 +552,6 @@ def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig |
 
 
 
-def test_a_firm_impact_is_a_touch_on_its_first_tick():
-    """Past ``touch_acc_strong_g`` one accelerometer tick is enough (a firm touch has bounced
-    off the wall by the second); a light one needs ``touch_acc_ticks`` in a row."""
-    _, outs = _fly_rate_entry(lambda t: 0.0, acc_at_wall_g=-0.08)
-    firm = next(e for o in outs for e in o.events if e.event == "touch")
-    _, outs = _fly_rate_entry(lambda t: 0.0, acc_at_wall_g=-0.04)
-    light = next(e for o in outs for e in o.events if e.event == "touch")
-    assert firm.detail.startswith("acc.x -0.080 g x1")
-    assert light.detail.startswith("acc.x -0.040 g x2")
-    assert light.t_s - firm.t_s == pytest.approx(DT_S, abs=1e-9)
-
-
 def test_resting_against_the_wall_is_a_touch_even_without_an_impact():
     """A vehicle already on the wall when it closes in gives the accelerometer no impact:
     the front range at the level reach for ``touch_press_s`` is the touch then, instead of
