@@ -65,10 +65,7 @@ class Measured:
         vel = self.vel_mps + vel_correction_mps if dv else self.vel_mps.copy()
         if still_xy:
             vel[0:2] = 0.0
-        tel = self.telemetry
-        if tel is not None:
-            tel = replace(tel, pos_m=pos, vel_mps=vel)
-        return replace(self, telemetry=tel, pos_m=pos, vel_mps=vel)
+        return self._with(pos, vel)
 
     def with_height(self, z_m: float, vz_mps: float) -> Measured:
         """The same view with the height and vertical velocity replaced (the flight's
@@ -77,6 +74,11 @@ class Measured:
         vel = self.vel_mps.copy()
         pos[2] = z_m
         vel[2] = vz_mps
+        return self._with(pos, vel)
+
+    def _with(self, pos: np.ndarray, vel: np.ndarray) -> Measured:
+        """This view with a new position and velocity, in its telemetry record too (the
+        executor reads that)."""
         tel = self.telemetry
         if tel is not None:
             tel = replace(tel, pos_m=pos, vel_mps=vel)
