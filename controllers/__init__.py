@@ -7,7 +7,7 @@ Imports nothing but numpy and the standard library (``tests/test_layering.py`` c
 from controllers.base import Controller, OutputStage
 from controllers.config import ControllerConfig, load_config
 from controllers.factory import PhasedController, make_controller
-from controllers.types import Command, Reference, VehicleModel, VehicleState
+from controllers.types import Command, RateLoopState, Reference, VehicleModel, VehicleState
 
 __all__ = [
     "Command",
@@ -15,6 +15,7 @@ __all__ = [
     "ControllerConfig",
     "OutputStage",
     "PhasedController",
+    "RateLoopState",
     "Reference",
     "VehicleModel",
     "VehicleState",

@@ -19,6 +19,7 @@ Layout of the section (all keys optional)::
             adapt_unactuated, pitch_up_full_thrust, pitch_up_lead_rad, rate_k_early,
             rate_theta_early_rad, rate_k, rate_torque_max, rate_torque_margin,
             fw_pitch_rate_kp, fw_pitch_rate_ki, fw_pitch_rate_ilimit, rate_error_max_dps,
+            contact_roll_unwind, fw_roll_rate_kp, fw_roll_rate_ki, fw_roll_rate_ilimit,
             hold_law, hold_torque_kp, hold_torque_kd, hold_k, hold_rate_max_dps,
             hold_thrust, leave_thrust_k,
             channels: {theta: {...}, z: {...}, x: {...}}}
@@ -230,6 +231,23 @@ class PerchConfig:
     )
     rate_error_max_dps: float = _f(
         200.0, "contact-pitch: largest commanded rate error (rate − gyro), deg/s", gt=0.0
+    )
+    contact_roll_unwind: bool = _f(
+        True,
+        "rate-mode stages: the roll-rate command cancels what free flight left in the "
+        "firmware's roll-rate integral (logged at entry; it decays with kp/ki, 0.5 s), a roll "
+        "couple on the wall that takes the pitch-up's motor headroom; the loop keeps its own "
+        "hold of the roll (False: roll rate 0, the integral kept)",
+    )
+    fw_roll_rate_kp: float = _f(
+        250.0, "the firmware's roll rate PID kp (default PID_ROLL_RATE_KP)", gt=0.0
+    )
+    fw_roll_rate_ki: float = _f(
+        500.0, "the firmware's roll rate PID ki (default PID_ROLL_RATE_KI)", ge=0.0
+    )
+    fw_roll_rate_ilimit: float = _f(
+        33.3, "the firmware's roll rate integral limit (default PID_ROLL_RATE_INTEGRATION_LIMIT)",
+        ge=0.0,
     )
     hold_law: str = _f(
         "rate",

@@ -73,7 +73,7 @@ from controllers.base import (
 )
 from controllers.config import ControllerConfig, as_config
 from controllers.feedback_linearization import ChannelLaw
-from controllers.types import Command, Reference, VehicleModel, VehicleState
+from controllers.types import Command, RateLoopState, Reference, VehicleModel, VehicleState
 
 FLAG_RATE_MODE = "rate_mode"
 """The command is a rate-mode one (``Command.rate_mode``): roll/pitch are body rates."""
@@ -180,6 +180,9 @@ class PitchRamp:
         return self.theta0 + d * pos, d * vel, d * acc
 
 
+ON_WALL_ANGLE_STAGES = ("wall-leave", "wall-settle", "wall-climb")
+"""The angle-mode stages on the wall (the rate-mode ones are contact-pitch, contact-hold)."""
+
 SMOOTH_STEP_RAD = 0.08
 """Largest change of the θ target per update that counts as a smooth reference, not a jump:
 a 1 rad minimum-jerk ramp over 0.4 s moves at most 0.047 rad per 10 ms tick."""
@@ -237,12 +240,17 @@ class PerchController:
         self._rate_active = False
         self.i_hat = 0.0
         """Host copy of the firmware's pitch-rate integrator (contact-pitch), deg."""
+        self.i_roll_hat = 0.0
+        """What is left of the firmware's roll-rate integral from before the rate-mode
+        stages (:meth:`_roll_unwind`), deg."""
         self.theta_int = 0.0
         """The moment law's integral of the pitch error in the hold, rad/s²."""
         self.rate_torque = 0.0
         """The pitch-rate PID output targeted (firmware torque units), 0 outside contact-pitch."""
         self.yaw_fw_rad = 0.0
-        """Host copy of the firmware's yaw setpoint in the rate-mode stages, rad."""
+        """Host copy of the firmware's yaw setpoint in the stages on the wall, rad."""
+        self._yaw_following = False
+        """The last tick was on the wall (its yaw followed): ``yaw_fw_rad`` is current."""
 
     def reset(self) -> None:
         self.reset_channels()
@@ -320,9 +328,10 @@ class PerchController:
             flags.append(FLAG_COS_FLOOR)
         lo, hi = stage.u1_min, stage.u1_max
         contact = bool(state.contact)
-        use_window = pc.friction_window == "always" or (
-            pc.friction_window == "contact" and contact
-        )
+        use_window = reference.stage != "wall-climb" and (
+            pc.friction_window == "always" or (pc.friction_window == "contact" and contact))
+        # (a retry's climb along the wall presses it at a few degrees: the thrust carries
+        # the weight there, and the window's floor, meant for 1 rad, would climb on its own)
         m_eff = self._w_n / self._g
         if use_window:
             # In contact the z law's vertical force m(u_z + g) is shared by the thrust
@@ -387,7 +396,20 @@ class PerchController:
         st = _sin(pitch)
         self.u_xp_n = self._m * ux / st if abs(st) > 0.05 else 0.0
 
-        yaw_rate = stage.yaw_rate(yaw, reference, flags)
+        if reference.stage in ON_WALL_ANGLE_STAGES:
+            # on the wall in angle mode too: its friction holds the yaw, and a yaw law
+            # would run the firmware's yaw setpoint away from it (seen on the fake: 8° in
+            # 4 s of a retry's climb, the yaw integrator at its limit, a back motor
+            # saturated and the vehicle sliding down the wall at full thrust)
+            if not self._yaw_following:
+                loop = state.rate_loop
+                self.yaw_fw_rad = (wrap_pi(loop.yaw_setpoint_rad) if loop is not None
+                                   and _isfinite(loop.yaw_setpoint_rad) else yaw)
+            yaw_rate = self._yaw_follow(yaw, dt_s)
+            self._yaw_following = True
+        else:
+            yaw_rate = stage.yaw_rate(yaw, reference, flags)
+            self._yaw_following = False
         if contact:
             flags.append(FLAG_CONTACT_FREEZE)
         cmd = stage.emit(0.0, th_d, yaw_rate, u1, dt_s, flags, lo, hi, hold=True)
@@ -410,10 +432,11 @@ class PerchController:
         flags = [FLAG_RATE_MODE, FLAG_CONTACT_FREEZE]
         if not self._rate_active:
             self._rate_active = True
-            self.i_hat = 0.0
+            self._sync_rate_loop(state.rate_loop, yaw, sync_yaw=not self._yaw_following)
             self.theta_int = 0.0
-            self.yaw_fw_rad = yaw if _isfinite(yaw) else 0.0
         yaw_rate = self._yaw_follow(yaw, dt_s)
+        self._yaw_following = True
+        roll_rate_dps = self._roll_unwind(dt_s)
         ok = _isfinite(pitch) and _isfinite(roll) and _isfinite(dt_s) and dt_s >= 0.0
         if not _isfinite(q_dps):
             q_dps = 0.0
@@ -462,8 +485,42 @@ class PerchController:
         self.theta_d_rad = theta_d
         for ch in (self.theta, self.z, self.x):
             ch.adapt(dt_s if _isfinite(dt_s) and dt_s >= 0.0 else 0.0, freeze=True)
-        return Command(0.0, q_cmd, -math.degrees(yaw_rate), int(thrust), frozenset(flags),
-                       rate_mode=True)
+        return Command(roll_rate_dps, q_cmd, -math.degrees(yaw_rate), int(thrust),
+                       frozenset(flags), rate_mode=True)
+
+    def _sync_rate_loop(self, loop: RateLoopState | None, yaw: float,
+                        sync_yaw: bool = True) -> None:
+        """Start the host's copies of the firmware's loop state where the firmware's is: its
+        logged rate integrators and yaw setpoint if there are any (``VehicleState.rate_loop``),
+        else zero integrators and the measured yaw. ``sync_yaw`` False: the yaw setpoint's
+        copy is already being kept (an angle-mode stage on the wall came first)."""
+        pc = self.perch
+        self.i_hat = self.i_roll_hat = 0.0
+        if sync_yaw:
+            self.yaw_fw_rad = yaw if _isfinite(yaw) else 0.0
+        if loop is None:
+            return
+        lim_p, lim_r = pc.fw_pitch_rate_ilimit, pc.fw_roll_rate_ilimit
+        if pc.fw_pitch_rate_ki > 0.0 and _isfinite(loop.pitch_i_out):
+            self.i_hat = min(lim_p, max(-lim_p, loop.pitch_i_out / pc.fw_pitch_rate_ki))
+        if pc.fw_roll_rate_ki > 0.0 and _isfinite(loop.roll_i_out):
+            self.i_roll_hat = min(lim_r, max(-lim_r, loop.roll_i_out / pc.fw_roll_rate_ki))
+        if sync_yaw and _isfinite(loop.yaw_setpoint_rad):
+            self.yaw_fw_rad = wrap_pi(loop.yaw_setpoint_rad)
+
+    def _roll_unwind(self, dt_s: float) -> float:
+        """The roll-rate command (deg/s) that takes out what free flight left in the
+        firmware's roll-rate integral, and nothing else: with the integral I = D + J, J the
+        integral of this stage's own rate error, the command δ = −(ki/kp)·D cancels ki·D in
+        the output (kp·δ + ki·D = 0) and D decays with kp/ki (0.5 s), while J keeps the
+        roll-rate loop's hold of the roll the vehicle touched with. D starts at the logged
+        integral (:meth:`_sync_rate_loop`; 0 if none was logged: then the command is 0)."""
+        pc = self.perch
+        if not pc.contact_roll_unwind or not _isfinite(dt_s) or dt_s < 0.0:
+            return 0.0
+        cmd = -pc.fw_roll_rate_ki / pc.fw_roll_rate_kp * self.i_roll_hat
+        self.i_roll_hat += cmd * dt_s
+        return cmd
 
     def _yaw_follow(self, yaw: float, dt_s: float) -> float:
         """The yaw rate (CCW rad/s) that moves the firmware's yaw setpoint, which integrates

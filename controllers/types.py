@@ -17,11 +17,14 @@ import numpy as np
 PHASES = ("free", "perch")
 """Reference phases: ``free`` flight (approach, hover) and ``perch`` (pitch-up, contact, hold)."""
 
-STAGES = ("", "close-in", "contact-pitch", "contact-hold", "wall-leave", "wall-settle")
+STAGES = ("", "close-in", "contact-pitch", "contact-hold", "wall-leave", "wall-settle",
+          "wall-climb")
 """Perch sub-stages the executor names in :attr:`Reference.stage` (``""``: the phase's usual
 law). ``contact-pitch``: the bumper is on the wall, level; pitch up about it in the firmware's
 RATE mode. ``contact-hold``: perched (or changing θ) in rate mode. ``wall-leave``: back in
-angle mode, pitching back to level on the wall, with the height estimate not trusted."""
+angle mode, pitching back to level on the wall, with the height estimate not trusted.
+``wall-settle``: level (or pressing) beside the wall while that estimate recovers.
+``wall-climb``: a retry's climb along the wall in angle mode, pressing it, z tracked."""
 
 _EMPTY_FLAGS: frozenset[str] = frozenset()
 
@@ -39,6 +42,24 @@ def _zeros3() -> np.ndarray:
 
 
 @dataclass(frozen=True, slots=True)
+class RateLoopState:
+    """What the firmware's own loops hold, as logged: the roll and pitch rate PIDs' integral
+    outputs and the yaw setpoint its RPYT yaw rate integrates.
+
+    The perch's rate-mode stages command the firmware's rate loop so that its output is a
+    chosen couple; they keep a copy of these integrators, which must start where the
+    firmware's are (an integrator wound in free flight and assumed 0 is a couple nobody asked
+    for: on the fake, 1600-2500 units, enough to cost the pitch-up the lever peak). Units:
+    the rate PIDs' output units (the int16 mixer's), right-handed (roll > 0 right side down,
+    pitch > 0 nose down); yaw in rad, counter-clockwise.
+    """
+
+    roll_i_out: float
+    pitch_i_out: float
+    yaw_setpoint_rad: float
+
+
+@dataclass(frozen=True, slots=True)
 class VehicleState:
     """One estimate of the vehicle's state, as the control loop sees it.
 
@@ -46,6 +67,7 @@ class VehicleState:
     translational controllers do not use them. ``contact`` is the wall-contact detector's
     verdict and ``front_range_m`` the Multi-ranger front reading (None when invalid); the perch
     controller uses them to freeze the constrained channel and to place its x target.
+    ``rate_loop`` is the firmware's loop state (None when not logged).
     """
 
     t_s: float
@@ -55,6 +77,7 @@ class VehicleState:
     rates_radps: np.ndarray = field(default_factory=_zeros3)
     contact: bool = False
     front_range_m: float | None = None
+    rate_loop: RateLoopState | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_m", _vec3("pos_m", self.pos_m))

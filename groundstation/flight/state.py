@@ -13,9 +13,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from controllers import VehicleState
+from controllers import RateLoopState, VehicleState
 from groundstation.flight.telemetry_store import TelemetrySnapshot
-from groundstation.link.conventions import body_rates_from_firmware_dps, rpy_from_firmware_deg
+from groundstation.link.conventions import (
+    body_rates_from_firmware_dps,
+    rate_integrals_from_firmware,
+    rpy_from_firmware_deg,
+)
 from groundstation.mission.detection import Telemetry
 
 POS = ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z")
@@ -23,6 +27,8 @@ VEL = ("stateEstimate.vx", "stateEstimate.vy", "stateEstimate.vz")
 ATT = ("stateEstimate.roll", "stateEstimate.pitch", "stateEstimate.yaw")
 GYRO = ("gyro.x", "gyro.y", "gyro.z")
 ACC = ("acc.x", "acc.y", "acc.z")
+RATE_LOOP = ("pid_rate.roll_outI", "pid_rate.pitch_outI", "controller.yaw")
+"""The firmware's loop state (optional: a TOC without it leaves ``rate_loop`` None)."""
 FRONT = "range.front"
 VBAT = "pm.vbat"
 SUPERVISOR = "supervisor.info"
@@ -52,6 +58,8 @@ class Measured:
     """False if any state variable is NaN/inf (the NaN failsafe keys on it)."""
     complete: bool
     """False until every state variable has arrived at least once."""
+    rate_loop: RateLoopState | None = None
+    """The firmware's rate integrals and yaw setpoint, when logged."""
 
     def shifted(self, correction_m: np.ndarray, still_xy: bool = False,
                 vel_correction_mps: np.ndarray | None = None) -> Measured:
@@ -89,6 +97,7 @@ class Measured:
         return VehicleState(
             t_s=t_s, pos_m=self.pos_m, vel_mps=self.vel_mps, rpy_rad=self.rpy_rad,
             rates_radps=self.rates_radps, contact=contact, front_range_m=front,
+            rate_loop=self.rate_loop,
         )
 
 
@@ -114,4 +123,13 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
         acc_g=acc if acc is not None and all(math.isfinite(a) for a in acc) else None,
         battery_v=battery if battery is not None and math.isfinite(battery) else None,
     )
-    return Measured(tel if finite else None, pos, vel, rpy, rates, finite, True)
+    return Measured(tel if finite else None, pos, vel, rpy, rates, finite, True,
+                    _rate_loop(v) if snap.has(*RATE_LOOP) else None)
+
+
+def _rate_loop(v: dict[str, float]) -> RateLoopState | None:
+    roll_i, pitch_i = rate_integrals_from_firmware(v[RATE_LOOP[0]], v[RATE_LOOP[1]])
+    yaw = math.radians(v[RATE_LOOP[2]])
+    if not (math.isfinite(roll_i) and math.isfinite(pitch_i) and math.isfinite(yaw)):
+        return None
+    return RateLoopState(roll_i, pitch_i, yaw)

@@ -24,3 +24,12 @@ def body_rates_from_firmware_dps(
 ) -> tuple[float, float, float]:
     """``gyro.x/y/z`` (deg/s, right-handed body axes) → (p, q, r) in rad/s."""
     return math.radians(gyro_x_dps), math.radians(gyro_y_dps), math.radians(gyro_z_dps)
+
+
+def rate_integrals_from_firmware(
+    roll_out_i: float, pitch_out_i_legacy: float
+) -> tuple[float, float]:
+    """``pid_rate.roll_outI`` / ``pitch_outI`` (the rate PIDs' integral outputs, mixer units;
+    the pitch PID runs on the legacy sign, measured = −gyro.y) → right-handed (roll, pitch)
+    couples: > 0 right side down, > 0 nose down."""
+    return roll_out_i, -pitch_out_i_legacy

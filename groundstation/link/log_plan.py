@@ -456,6 +456,10 @@ FLIGHT_NEEDS: tuple[Need, ...] = (
     Need("stateEstimate.yaw", 10, 0.2, 180.0),
     *_needs(10, ("gyro.x", "gyro.y", "gyro.z"), 0.5, 1000.0),  # deg/s
     *_needs(10, ("acc.x", "acc.y", "acc.z"), 0.02, 16.0),  # g: ±16 g IMU; contact spike 0.5 g
+    # the firmware's rate-PID integrals (mixer units, ±16650 at the default ilimit) and yaw
+    # setpoint (deg): the perch's rate-mode stages start their copies of them from these
+    *_needs(10, ("pid_rate.roll_outI", "pid_rate.pitch_outI"), 40.0, 33000.0, optional=True),
+    Need("controller.yaw", 10, 0.2, 180.0, optional=True),
     # 25 Hz: the flow deck's ranger and flow
     *_needs(40, ("range.zrange", "motion.deltaX", "motion.deltaY", "motion.squal")),
     # 10 Hz: the Multi-ranger (its own rate), supervisor, link, estimator health

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+from groundstation.sim import inner_loop as il
 from groundstation.sim.crtp.toc import (
     LOG_FLOAT,
     LOG_INT8,
@@ -152,6 +153,17 @@ def build_log_vars(v: SimVehicle) -> list[LogVar]:
         L("ctrltarget", "yaw", LOG_FLOAT, lambda: sp().yaw_rate_dps, "deg/s"),
         L("ctrltarget", "thrust", LOG_FLOAT, lambda: sp().thrust),
     ]
+    # controller_pid.c's desired attitude and attitude_pid_controller.c's rate-PID integrals
+    ctl = v.controller
+    out += [
+        L("controller", "roll", LOG_FLOAT, lambda: ctl.roll_des, "deg"),
+        L("controller", "pitch", LOG_FLOAT, lambda: ctl.pitch_des, "deg, legacy"),
+        L("controller", "yaw", LOG_FLOAT, lambda: ctl.yaw_des, "deg"),
+    ]
+    for axis, pid in (("roll", il.PID_ROLL_RATE), ("pitch", il.PID_PITCH_RATE),
+                      ("yaw", il.PID_YAW_RATE)):
+        out.append(L("pid_rate", f"{axis}_outI", LOG_FLOAT,
+                     lambda p=pid: ctl.rate_integral_out(p), "mixer units"))
     for i in range(4):
         out.append(L("motor", f"m{i + 1}", LOG_UINT32, lambda i=i: v.motor_cmd[i]))
     out += [

@@ -315,3 +315,44 @@ def test_on_the_wall_the_firmware_yaw_setpoint_follows_the_measured_yaw():
     off = make_controller("fl", {"perch": {"contact_yaw_follow_per_s": 0.0}})
     off.update(state(0.0), _wall_ref("contact-hold"), 0.01)
     assert off.update(state(0.1), _wall_ref("contact-hold"), 0.01).yawrate_dps == 0.0
+
+
+def test_the_rate_mode_stages_start_from_the_firmware_loop_state_and_unwind_its_roll_integral():
+    """The rate-mode commands make the firmware's rate loop output a chosen couple, so the
+    host's copies of its integrators start where the logged ones are (a pitch integral wound
+    in free flight, assumed 0, is a couple nobody asked for), the roll-rate command cancels
+    what free flight left in the roll integral (it decays with kp/ki = 0.5 s; the loop's
+    own integral action stays), and the yaw follow starts from the firmware's yaw setpoint."""
+    from controllers import RateLoopState
+
+    def state(loop, roll_rate_radps=0.0):
+        return VehicleState(t_s=0.0, pos_m=np.array([1.0, 0.5, 1.5]), vel_mps=np.zeros(3),
+                            rpy_rad=np.array([0.0, 1.0, 0.0]),
+                            rates_radps=np.array([roll_rate_radps, 0.0, 0.0]), contact=True,
+                            rate_loop=loop)
+
+    loop = RateLoopState(roll_i_out=1000.0, pitch_i_out=2000.0, yaw_setpoint_rad=0.05)
+    synced, blind = make_controller("fl"), make_controller("fl")
+    a = synced.update(state(loop), _wall_ref("contact-hold"), 0.01)
+    b = blind.update(state(None), _wall_ref("contact-hold"), 0.01)
+    pc = synced.perch.perch
+    # the same torque target; the firmware already holds ki·I = 2000 of it
+    assert a.pitch_deg - b.pitch_deg == pytest.approx(-2000.0 / pc.fw_pitch_rate_kp)
+    # roll: p_cmd = −(ki/kp)·I, which makes kp·p_cmd + ki·I = 0
+    assert a.roll_deg == pytest.approx(-pc.fw_roll_rate_ki / pc.fw_roll_rate_kp * 2.0)
+    assert b.roll_deg == 0.0
+    assert pc.fw_roll_rate_kp * a.roll_deg + 1000.0 == pytest.approx(0.0)
+    # yaw: the setpoint 0.05 rad CCW of the vehicle moves back clockwise (> 0 on the wire)
+    k = pc.contact_yaw_follow_per_s
+    assert a.yawrate_dps == pytest.approx(math.degrees(k * 0.05))
+    assert b.yawrate_dps == 0.0
+    for _ in range(99):
+        a = synced.update(state(loop), _wall_ref("contact-hold"), 0.01)
+    assert abs(a.roll_deg) < 0.15 * 4.0  # 1 s later: e^(-2) of it is left
+    # only the integral from before the stage is taken out: a rolling vehicle gets no
+    # command against its rate (the firmware's own P and I act on it as before)
+    c = make_controller("fl")
+    cmd = c.update(state(None, math.radians(20.0)), _wall_ref("contact-hold"), 0.01)
+    assert cmd.roll_deg == 0.0 and c.perch.i_roll_hat == 0.0
+    off = make_controller("fl", {"perch": {"contact_roll_unwind": False}})
+    assert off.update(state(loop), _wall_ref("contact-hold"), 0.01).roll_deg == 0.0

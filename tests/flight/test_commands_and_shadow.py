@@ -154,6 +154,67 @@ def test_rate_mode_commands_switch_the_firmware_mode_and_back(tmp_path):
     assert rates and all(d["pitch_deg"] == 0.0 for d in rates)
 
 
+class _Watching:
+    """A real controller that keeps, each tick, the firmware loop state it was given next to
+    what the fake's firmware holds at that moment."""
+
+    def __init__(self, inner, fake):
+        self.inner, self.fake, self.name, self.pairs = inner, fake, inner.name, []
+
+    def reset(self):
+        self.inner.reset()
+
+    def internals(self):
+        return self.inner.internals()
+
+    def update(self, state, reference, dt_s):
+        import math
+
+        from groundstation.sim import inner_loop as il
+
+        fw = self.fake.get("vehicle")
+        if fw is not None and state.rate_loop is not None:
+            c = fw.controller
+            self.pairs.append((
+                (state.rate_loop.roll_i_out, state.rate_loop.pitch_i_out,
+                 state.rate_loop.yaw_setpoint_rad),
+                (c.rate_integral_out(il.PID_ROLL_RATE), c.rate_integral_out(il.PID_PITCH_RATE),
+                 math.radians(c.yaw_des))))
+        return self.inner.update(state, reference, dt_s)
+
+
+def test_the_firmware_rate_integrals_and_yaw_setpoint_reach_the_controller_in_project_signs(
+        tmp_path):
+    """pid_rate.roll_outI / pitch_outI and controller.yaw are logged at 100 Hz and arrive as
+    VehicleState.rate_loop: right-handed (the pitch PID runs on the legacy sign, so its
+    integral is negated once, in link.conventions), mixer units, rad. Lockstep: the sample is
+    at most a tick old, and in a hover the integrals move little in a tick."""
+    from controllers import make_controller
+
+    fake, made = {}, []
+
+    def factory(kind, cfg, model):
+        made.append(_Watching(make_controller(kind, cfg, model), fake))
+        return made[-1]
+
+    def hook(session, t_s):
+        fake["vehicle"] = session.vehicle
+
+    result, _ = fly_lockstep(tmp_path, "hover.yaml", controller_factory=factory, on_tick=hook,
+                             record=False)
+    assert result.ok, result.reason
+    pairs = made[0].pairs
+    assert len(pairs) > 0.9 * result.loop["ticks"]
+    for axis in range(2):
+        logged = [p[0][axis] for p in pairs]
+        truth = [p[1][axis] * (1 if axis == 0 else -1) for p in pairs]
+        size = sum(abs(v) for v in truth) / len(truth)
+        err = sum(abs(a - b) for a, b in zip(logged, truth, strict=True)) / len(truth)
+        assert size > 10.0 and err < 0.1 * size, (axis, size, err)
+    yaw_err = max(abs(p[0][2] - p[1][2]) for p in pairs)
+    assert yaw_err < 0.01
+
+
 def test_a_dead_runner_lands_the_flight_even_without_heartbeats(tmp_path):
     """The pipe to the runner closing (it was killed) is UI loss, heartbeats or not."""
     def hook(session, t_s):

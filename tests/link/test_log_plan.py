@@ -33,13 +33,14 @@ FAKE_TOC = {
     "supervisor.info": "uint16_t", "radio.rssi": "uint8_t",
     **{f"kalman.varP{a}": "float" for a in "XYZ"},
     "pm.vbat": "float", "pm.state": "int8_t", "pm.batteryLevel": "uint8_t",
+    "pid_rate.roll_outI": "float", "pid_rate.pitch_outI": "float", "controller.yaw": "float",
 }
 
 
 def test_flight_needs_fit_in_three_blocks_at_210_packets_per_second():
     plan = plan_logs(FLIGHT_NEEDS, FAKE_TOC)
     assert [(b.name, b.period_ms, b.size_bytes) for b in plan.blocks] == [
-        ("p10_0", 10, 24), ("p10_1", 10, 13), ("p100_0", 100, 23)]
+        ("p10_0", 10, 26), ("p10_1", 10, 17), ("p100_0", 100, 23)]
     assert plan.packets_per_s == 210 <= 400
     assert all(b.size_bytes <= 26 for b in plan.blocks)
     assert set(plan.need_names) == {n.name for n in FLIGHT_NEEDS}
@@ -156,7 +157,7 @@ def test_log_configs_and_recorder_blocks_follow_the_plan():
     assert [(v.name, v.fetch_as_string) for v in configs[0].variables] == plan.blocks[0].variables
     raw = plan.telemetry_blocks()
     assert raw[0].variables[0] == ("stateEstimateZ.x", "int16_t")
-    assert [b.size_bytes for b in raw] == [24, 13, 23]
+    assert [b.size_bytes for b in raw] == [26, 17, 23]
     decoded = plan.telemetry_blocks(decoded=True)
     assert decoded[0].variables[0] == ("stateEstimate.x", "float")
     assert ("range.front", "uint16_t") in decoded[2].variables

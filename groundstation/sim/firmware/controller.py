@@ -57,6 +57,12 @@ class PidController:
         self.pid_vz = Pid(25.0, 15.0, 0.0, 5000.0)
         self.thrust_base = THRUST_BASE
 
+    def rate_integral_out(self, axis: int) -> float:
+        """pid.c's ``outI`` of a rate PID (``il.PID_ROLL_RATE`` …): ki times its integral, in
+        the mixer's units and the firmware's signs (legacy pitch); the ``pid_rate.*_outI``
+        log variables."""
+        return float(self.gains[axis, 1] * self.ctl[2 * axis])
+
     def _position_pids(self) -> tuple[Pid, ...]:
         return (self.pid_x, self.pid_y, self.pid_z, self.pid_vx, self.pid_vy, self.pid_vz)
 
