@@ -57,7 +57,7 @@ steps:
       hold_s: 5           # the step waits for the perched detection (contact, still,
                           # pitch settled), then holds this long; no `until:` here, it
                           # would end the step the moment it is perched
-      timeout_s: 24       # not perched and held by then: land
+      timeout_s: 40       # not perched and held by then (up to 3 touches): land
       on_failure: land
   - release:
       duration_s: 1.5

@@ -58,7 +58,7 @@ steps:
       ramp_s: 0.1         # θ_d's ramp after the touch: the pivot law's reference; a slower
                           # one loses the first swing and slips down the wall (RESULTS §7)
       hold_s: 3           # after the perched detection; then the pose changes start
-      timeout_s: 24       # not perched and held by then: land
+      timeout_s: 40       # not perched and held by then (up to 3 touches): land
       on_failure: land
   - pose_change:          # each target is reached in duration_s and held until the next
       targets:

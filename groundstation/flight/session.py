@@ -81,7 +81,7 @@ lock keeps arrivals mid-window, so ±4 ms of radio and scheduling jitter still c
 REANCHOR_SETTLE_S = 0.5
 """After the wall the position stays pinned this long while the flow deck's velocity
 settles (the onboard estimate's drifted velocity is corrected in a few frames)."""
-WALL_STAGES = ("contact-pitch", "contact-hold", "wall-leave", "wall-settle")
+WALL_STAGES = ("contact-pitch", "contact-hold", "wall-leave", "wall-settle", "wall-climb")
 """``Reference.stage`` while the vehicle is on the wall (or leaving it)."""
 MODE_SWITCH_TIMEOUT_S = 0.2
 """Longest wait for the Crazyflie to confirm a stabilisation-mode switch."""

@@ -173,28 +173,49 @@ class ExecutorConfig:
     """The bumper's world-x reach level (θ ≈ 0): the CoM's horizontal distance at touch."""
     touch_tolerance_m: float = 0.008
     """Horizontal front range ≤ reach + this counts as touching (ranger noise ≈ 2.5 mm)."""
-    perch_attempts: int = 1
-    """Touches a perch step may make (1: no retry, the default). An attempt fails when the
-    pitch-up has not perched within ``attempt_s`` of the touch, or when it perched more than
+    perch_attempts: int = 3
+    """Touches a perch step may make (1: no retry). An attempt fails when the pitch-up has
+    not perched within ``attempt_s`` of the touch, or when it perched more than
     ``reperch_z_tol_m`` off the perch height (the tip slips 0-8 cm while the pitch starts, and
-    once pitched the vehicle can neither climb nor slide down the wall under control). Then it
-    pitches back, levels beside the wall, backs off ``retry_backoff_m`` while moving to the
-    nominal touch height, and closes in again.
+    once pitched the vehicle can neither climb nor slide down the wall under control). Then
+    the retry stays on the wall (``retry_on_wall``): it pitches back to a light press, climbs
+    or sinks along the wall to ``wall_pivot_rise_m`` below the perch height, and pitches up
+    again from there. Measured on the fake (perch_fixed, seeds 0-159, the step's timeout
+    40 s): missions ok 141 of 160 with 3 attempts, 111-116 with 1.
 
-    Off by default, measured on the fake (perch_fixed, seeds 0-19, 3 attempts, the step's
-    timeout raised to 40 s): missions ok 7 (4 without), on the wall 18 (16), but 6 of 20 hit
-    a geofence failsafe. After seconds at 1 rad the onboard velocity estimate is dead
-    reckoning (the flow deck is blind beyond 45°) and off by 0.1-0.3 m/s for a second or more
-    once level; the pinned x estimate does not see the vehicle drift 15-25 cm off the wall
-    during the settle and back-off, and the re-approach runs into the x bound of the fence.
-    Tried and reverted: range-aided x again after the wall, against the touched wall. With the
-    position correction it pulled the vehicle back into the wall (the release's reference had
-    started from the pinned x); with the velocity only, a nose-up brake a few centimetres off
-    the wall in the re-approach put the down ranger's ray on the wall, the height estimate
-    fell below the floor, and the geofence tripped. A retry that never leaves the wall
-    (level off, re-climb while touching, pitch again) is the next thing to try."""
+    The older retry (``retry_on_wall`` False) leaves the wall: it backs off
+    ``retry_backoff_m`` and closes in again. After seconds at 1 rad the onboard velocity
+    estimate is dead reckoning (the flow deck is blind beyond 45°) and off by 0.1-0.3 m/s for
+    a second or more once level; the pinned x estimate does not see the vehicle drift 15-30
+    cm off the wall during the settle and back-off, and the re-approach runs into the x bound
+    of the fence (20 geofence trips in 160 with 3 attempts, against 7 with 1)."""
     attempt_s: float = 5.0
     """Longest time from a touch to perched before the attempt counts as failed."""
+    retry_on_wall: bool = True
+    """A retry stays on the wall: it pitches back to ``wall_press_rad`` (angle mode, the
+    bumper still on the wall), settles there, climbs to the touch height along the wall and
+    pitches up again, without leaving it. After seconds at 1 rad the x estimate is dead
+    reckoning: a retry that backs off and closes in again runs on it, and on the fake 20 of
+    160 such retries ended at the geofence while the vehicle drifted off the wall unseen.
+    On the wall, x is the wall's. False: back off ``retry_backoff_m`` and close in again.
+    The climb is judged by the height estimate, which the settle has given back."""
+    wall_press_rad: float = 0.06
+    """Pitch toward the wall the on-wall retry holds while it settles and climbs: the
+    thrust's horizontal part (≈ 0.024 N at 40 g) keeps the bumper on the wall."""
+    wall_climb_speed_mps: float = 0.2
+    """Speed of the on-wall retry's climb to the touch height."""
+    wall_pivot_rise_m: float = 0.065
+    """The on-wall retry climbs to this much below the perch height: from a quiet press
+    the tip does not slip, and the pivot to 1 rad lifts the centre of mass its 6.3 cm
+    (``pivot_rise_m`` is for a moving touch, whose tip slips)."""
+    wall_climb_tol_m: float = 0.015
+    """The on-wall retry pitches up once its height estimate is this close to the climb's
+    goal (or ``wall_climb_wait_s`` after the climb's reference arrived)."""
+    wall_climb_wait_s: float = 1.5
+    """How long past the climb's reference the retry waits for the height."""
+    wall_retouch_m: float = 0.03
+    """After the climb, a horizontal front range within the level reach plus this is still
+    on the wall: the pitch-up starts from there (else the retry closes in again)."""
     reperch_z_tol_m: float = 0.02
     """Perched this far off the perch height (the mean over ``reperch_window_s``): try again
     (the mission's criterion is 3 cm)."""
@@ -409,6 +430,9 @@ class MissionExecutor:
         self._align_y: deque[tuple[float, float, float]] = deque()
         """(t, estimated y, estimated ẏ) over the pause's last ``align_window_s``."""
         self.perch_attempt = 0
+        self._retrying_on_wall = False
+        self._climb_goal_z: float | None = None
+        self._climb_done_s: float | None = None
         """Touches made in the current perch step (1 at the first)."""
         self._touch_goal_z: float | None = None
         """The height the next close-in touches at (None: perch height − pivot_rise_m)."""
@@ -544,12 +568,13 @@ class MissionExecutor:
 
     # -- stages shared by release, land and the failure landing ----------------------------
 
-    def _leave_wall_stages(self) -> list[_Stage]:
-        """Pitch back to level while still in the perch phase (the free law would otherwise
-        start from a 1 rad attitude with a level-flight command). x is the wall's in the
-        perch phase (the controller does not track it), so meanwhile the reference's x moves
-        to the measured x: the free phase then starts with no x error, which would otherwise
-        ask for a nose-up jerk next to the wall."""
+    def _leave_wall_stages(self, theta_end_rad: float = 0.0) -> list[_Stage]:
+        """Pitch back to level (or to ``theta_end_rad``, pressing the wall) while still in
+        the perch phase (the free law would otherwise start from a 1 rad attitude with a
+        level-flight command). x is the wall's in the perch phase (the controller does not
+        track it), so meanwhile the reference's x moves to the measured x: the free phase
+        then starts with no x error, which would otherwise ask for a nose-up jerk next to
+        the wall."""
         if self._ref_phase != "perch":
             return []
         T = self.config.leave_wall_pitch_s
@@ -561,7 +586,7 @@ class MissionExecutor:
             tel = self._last_tel
             if tel is not None:
                 goal[0] = float(tel.pos_m[0])
-            return Segment.to_pose(s, t, goal, 0.0, T)
+            return Segment.to_pose(s, t, goal, theta_end_rad, T)
 
         def settle(s: RefSample, t: float) -> Segment:
             if self._wall_stage:
@@ -749,25 +774,15 @@ class MissionExecutor:
         goal_z = self._touch_goal_z
         v_c = cfg.close_in_speed_mps
         self._perch_state = "close-in"
-        self._touch_arrived_s = None
-        self._range_hist.clear()
-        self._press_since_s = None
+        self._reset_touch()
         self._close_in_v = v_c
         self._x_wall_est = self._wall_x_from(self._last_tel)
         self._wall_stage = ""
-        self._acc_ticks = 0
-        self._touch_t_s = None
-        self.touch_z_m = None
-        self.touch_y_m = None
-        self.touch_x_m = None
-        self._y_hist.clear()
         self._align_state = "" if cfg.align_range_m is not None else "done"
         self._align_t_s = None
         self._align_paused_s = 0.0
         self._touch_rejected = False
         self._align_y.clear()
-        self._z_perched.clear()
-        self._z_judged = False
 
         def build(s: RefSample, t0: float) -> Segment:
             dv = abs(v_c - float(s.vel_mps[0]))
@@ -783,6 +798,20 @@ class MissionExecutor:
             return seg
 
         self._set_stages([_Stage("close-in", "free", build)], t, events)
+
+    def _reset_touch(self) -> None:
+        """Forget the last attempt's touch: a new one is to be judged."""
+        self._touch_arrived_s = None
+        self._range_hist.clear()
+        self._press_since_s = None
+        self._acc_ticks = 0
+        self._touch_t_s = None
+        self.touch_z_m = None
+        self.touch_y_m = None
+        self.touch_x_m = None
+        self._y_hist.clear()
+        self._z_perched.clear()
+        self._z_judged = False
 
     @staticmethod
     def _wall_x_from(tel: Telemetry | None) -> float | None:
@@ -1166,8 +1195,14 @@ class MissionExecutor:
         elif kind == "perch" and self._perch_state == "close-in":
             outcome = self._tick_close_in(step, t, tel, events)
         elif kind == "perch" and self._perch_state == "retry":
-            if self._stages_done(t):  # level, backed off, at the corrected height
-                self._close_in(t, events)
+            if self._stages_done(t):  # level (or pressing), at the corrected height
+                if not self._retrying_on_wall:
+                    self._close_in(t, events)
+                elif self._climbed(t, tel):
+                    if self._still_on_wall(tel):
+                        self._retouch(step, t, tel, events)
+                    else:
+                        self._close_in(t, events)
         elif kind == "perch":
             self._tick_contact_pitch(t, tel)
             why = self._attempt_failed(step, t, tel)
@@ -1243,6 +1278,17 @@ class MissionExecutor:
         self._perched_at_s = None
         self._touch_t_s = None
         goal_z = self._touch_goal_z
+        self._retrying_on_wall = cfg.retry_on_wall and self._ref_phase == "perch"
+        if self._retrying_on_wall:
+            step = self.step
+            target = self._perch_height(step) if step is not None else None
+            if target is not None:
+                goal_z = target - cfg.wall_pivot_rise_m
+            self._climb_goal_z = goal_z
+            self._climb_done_s = None
+            self._set_stages([*self._leave_wall_stages(cfg.wall_press_rad),
+                              self._wall_climb_stage(goal_z)], t, events)
+            return
 
         def back_off(s: RefSample, t0: float) -> Segment:
             goal = s.pos_m.copy()
@@ -1253,6 +1299,60 @@ class MissionExecutor:
 
         self._set_stages([*self._leave_wall_stages(), _Stage("re-approach", "free", back_off)],
                          t, events)
+
+    def _wall_climb_stage(self, goal_z: float | None) -> _Stage:
+        """The on-wall retry's climb (``retry_on_wall``): in angle mode, pressing the wall at
+        ``wall_press_rad``, from the height the settle left it at (the estimate's: the
+        reference still has the old contact height) to ``goal_z``. The perch law tracks z;
+        x is the wall's."""
+        cfg = self.config
+
+        def build(s: RefSample, t0: float) -> Segment:
+            self._wall_stage = "wall-climb"
+            tel = self._last_tel
+            start = s
+            if tel is not None and math.isfinite(float(tel.pos_m[2])):
+                pos, vel, acc = s.pos_m.copy(), s.vel_mps.copy(), s.acc_mps2.copy()
+                pos[2], vel[2], acc[2] = float(tel.pos_m[2]), 0.0, 0.0
+                start = RefSample(pos, vel, acc, s.theta_rad, s.theta_rate_radps,
+                                  s.theta_acc_radps2)
+            goal = start.pos_m.copy()
+            if goal_z is not None:
+                goal[2] = goal_z
+            T = self._move_s(abs(float(goal[2] - start.pos_m[2])), cfg.wall_climb_speed_mps)
+            return Segment.to_pose(start, t0, goal, cfg.wall_press_rad, T)
+
+        return _Stage("wall-climb", "perch", build)
+
+    def _climbed(self, t: float, tel: Telemetry | None) -> bool:
+        """The on-wall retry's climb is over: its reference has arrived and the height
+        estimate is within ``wall_climb_tol_m`` of the goal, or that has not happened within
+        ``wall_climb_wait_s`` (the pitch-up goes ahead: the attempt is judged anyway)."""
+        cfg = self.config
+        if self._climb_done_s is None:
+            self._climb_done_s = t
+        goal = self._climb_goal_z
+        if goal is None or t - self._climb_done_s >= cfg.wall_climb_wait_s - 1e-9:
+            return True
+        return tel is not None and abs(float(tel.pos_m[2]) - goal) <= cfg.wall_climb_tol_m
+
+    def _still_on_wall(self, tel: Telemetry | None) -> bool:
+        """The horizontal front range within the level reach + ``wall_retouch_m``."""
+        r = tel.front_range_m if tel is not None else None
+        if r is None or not math.isfinite(r):
+            return False
+        reach = r * math.cos(float(tel.rpy_rad[1])) if tel is not None else r
+        return reach <= self.config.touch_reach_m + self.config.wall_retouch_m
+
+    def _retouch(self, step: Step, t: float, tel: Telemetry | None,
+                 events: list[MissionEvent]) -> None:
+        """The on-wall retry has climbed, still on the wall: pitch up again from here."""
+        self._reset_touch()
+        self._perch_state = "pitch"
+        r = tel.front_range_m if tel is not None else None
+        self._emit(events, t, "touch", "still on the wall after the retry's climb"
+                   + (f" (range {r:.3f} m)" if r is not None else ""))
+        self._start_pitch_up(step, t, events)
 
     def _guard_met(self, g: Guard, tel: Telemetry | None) -> bool:
         """All set conditions must hold; a condition on missing telemetry does not hold."""

@@ -472,7 +472,11 @@ def test_without_a_touch_the_close_in_holds_when_the_reference_arrives():
 
 def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages():
     # kinematic vehicle that stops at the wall (CoM 0.056 m off it) and reads acc.x < 0 there
-    ex = MissionExecutor(FULL, (0.0, 0.5, 0.0), 0.0)
+    # (one attempt: the kinematic perch ends wherever the reference put it)
+    from dataclasses import replace as _replace
+
+    ex = MissionExecutor(FULL, (0.0, 0.5, 0.0), 0.0,
+                         _replace(ExecutorConfig(), perch_attempts=1))
     stop_x = WALL_X_M - 0.056
     ref = None
     theta = 0.0
@@ -571,12 +575,47 @@ def test_resting_against_the_wall_is_a_touch_even_without_an_impact():
     assert not any(e.event == "touch" for o in outs for e in o.events)
 
 
-def test_a_failed_perch_attempt_levels_off_and_touches_again_when_retries_are_on():
-    """perch_attempts > 1: a pitch-up that has not perched ``attempt_s`` after the touch
-    pitches back (wall-leave, wall-settle), backs off, and closes in for another touch."""
+def test_a_failed_perch_attempt_stays_on_the_wall_climbs_and_pitches_up_again():
+    """perch_attempts > 1 (the default, 3): a pitch-up that has not perched ``attempt_s``
+    after the touch pitches back to a light press on the wall, settles, climbs along it to
+    ``wall_pivot_rise_m`` below the perch height and pitches up again from there, without
+    free flight (the x estimate after the wall is dead reckoning; the wall is not)."""
     from dataclasses import replace as _replace
 
-    cfg = _replace(ExecutorConfig(), perch_attempts=2, attempt_s=1.0)
+    cfg = _replace(ExecutorConfig(), attempt_s=1.0)
+    assert cfg.perch_attempts == 3 and cfg.retry_on_wall
+    ex, outs = _fly_rate_entry(lambda t: 0.0, cfg, t_end_s=60.0, until_touch=False)
+    events_ = [e for o in outs for e in o.events]
+    touches = [e for e in events_ if e.event == "touch"]
+    retries = [e for e in events_ if e.event == "retry"]
+    assert len(touches) == 3 and len(retries) == 2
+    assert all(e.detail.startswith("still on the wall after the retry's climb") for e in
+               touches[1:])
+    k_touch = next(k for k, o in enumerate(outs) if any(e.event == "touch" for e in o.events))
+    k_end = next(k for k, o in enumerate(outs) if any(e.event == "timeout" for e in o.events))
+    after = outs[k_touch:k_end]
+    assert {o.reference.phase for o in after} == {"perch"}  # it never left the wall
+    stages = [o.reference.stage for o in after]
+    assert "close-in" not in stages
+    k_retry = next(k for k, o in enumerate(after) if any(e.event == "retry" for e in o.events))
+    seq = [st for k, st in enumerate(stages[k_retry:]) if k == 0 or st != stages[k_retry + k - 1]]
+    assert seq[:4] == ["wall-leave", "wall-settle", "wall-climb", "contact-pitch"]
+    climb = [o for o in after if o.reference.stage == "wall-climb"]
+    assert all(o.reference.theta_d_rad == pytest.approx(cfg.wall_press_rad, abs=1e-3)
+               for o in climb[-10:])
+    # the climb ends at the quiet-press touch height below the perch's 1.5 m
+    assert float(climb[-1].reference.pos_m[2]) == pytest.approx(1.5 - cfg.wall_pivot_rise_m,
+                                                                abs=0.005)
+    assert ex.perch_attempt == 3
+    assert outs[-1].failed  # the vehicle never pitches: the step's timeout
+
+
+def test_the_off_wall_retry_backs_off_and_closes_in_again():
+    """``retry_on_wall`` False: the retry pitches back (wall-leave, wall-settle), backs off,
+    and closes in for another touch."""
+    from dataclasses import replace as _replace
+
+    cfg = _replace(ExecutorConfig(), perch_attempts=2, attempt_s=1.0, retry_on_wall=False)
     ex, outs = _fly_rate_entry(lambda t: 0.0, cfg, t_end_s=60.0, until_touch=False)
     events = [e for o in outs for e in o.events]
     touches = [e for e in events if e.event == "touch"]

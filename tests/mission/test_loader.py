@@ -66,7 +66,7 @@ def test_perch_fixed_is_the_papers_case_1():
     assert to_point.target_m == (0.6, 0.5, 1.5) and to_point.speed_mps == 0.3
     assert to_wall.standoff_m == 0.25 and to_wall.speed_mps == 0.15
     assert (perch.theta_d_rad, perch.ramp_s, perch.hold_s) == (1.0, 0.1, 5.0)
-    assert perch.until.is_empty() and perch.timeout_s == 24  # room for the y pauses
+    assert perch.until.is_empty() and perch.timeout_s == 40  # room for the pauses, 3 touches
     assert m.world.wall_x_m == 1.06 and m.world.friction == "rubber"
     assert m.world.profile == "paper"
     assert m.transmission.mode == "event" and m.transmission.max_interval_s <= 0.25
