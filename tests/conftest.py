@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import atexit
 import itertools
 import os
+import shutil
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -20,6 +23,11 @@ import groundstation.sim as gsim
 from groundstation.sim import registry
 
 _ids = itertools.count()
+
+# hardware-style connections (udp://) keep cflib's TOC cache (groundstation.link.toc_cache)
+# under XDG_CACHE_HOME: the suite's go to a directory of its own, not the user's cache
+os.environ["XDG_CACHE_HOME"] = tempfile.mkdtemp(prefix="groundstation-tests-cache-")
+atexit.register(shutil.rmtree, os.environ["XDG_CACHE_HOME"], ignore_errors=True)
 
 if not any(cls.__name__ == "UdpDriver" for cls in cflib.crtp.CLASSES):
     cflib.crtp.init_drivers()  # the stock drivers (udp:// among them); sim:// is already first

@@ -57,6 +57,7 @@ from groundstation.flight.transmission import Transmitter
 from groundstation.flight.wall_aiding import WallAiding
 from groundstation.link import log_plan as plans
 from groundstation.link import preflight as preflight_checks
+from groundstation.link import toc_cache
 from groundstation.mission.commands import CommandedExecutor
 from groundstation.mission.executor import ExecutorOutput
 from groundstation.mission.model import Mission
@@ -122,6 +123,9 @@ class FlightOptions:
     record: bool = True
     connect_timeout_s: float = 10.0
     connect_attempts: int = 3
+    toc_cache_dir: str | None = None
+    """Where cflib keeps the TOCs between connections (hardware only; None: the default,
+    ``~/.cache/groundstation/toc``; "": none). See :mod:`groundstation.link.toc_cache`."""
     auto_start: bool = True
     """Take off as soon as the preflight passes (headless); a UI sends ``start`` instead."""
     ui_heartbeat: bool = False
@@ -322,9 +326,12 @@ class FlightSession:
                 raise FlightError(f"{self.uri}: {exc}", EXIT_BAD_INPUT) from exc
             if self.speed is None:
                 self.clock = VirtualClock(self._advance_sim)
+        cache = toc_cache.cache_dir(self.simulated, self.options.toc_cache_dir)
+        if cache is None:
+            toc_cache.quiet_uncached_warning()
         last_error = ""
         for attempt in range(1, max(1, self.options.connect_attempts) + 1):
-            cf = Crazyflie(rw_cache=None)
+            cf = Crazyflie(rw_cache=cache)
             ok = threading.Event()
             failed: list[str] = []
 
