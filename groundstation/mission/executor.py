@@ -43,6 +43,10 @@ Design choices, and why:
   (level beside it, z open loop while the height estimate heals), then free flight.
   While on the wall the height estimate is not trusted (the down ranger sees the wall): z
   guards use the estimated height at the touch (:attr:`MissionExecutor.touch_z_m`).
+- **Retries stay on the wall** (``perch_attempts``, ``retry_on_wall``): a failed attempt goes
+  ``wall-leave`` to a light press, ``wall-settle``, ``wall-climb`` (angle mode, pressing, z
+  tracked to the quiet-press touch height) and ``contact-pitch`` again, all in the perch
+  phase: the x estimate after the wall is dead reckoning, and free flight would run on it.
 """
 
 from __future__ import annotations
@@ -79,8 +83,10 @@ EVENT_KINDS = (
 failed (its ``timeout_s`` expired, or an approach reached the geofence without seeing the wall);
 its ``on_failure`` policy follows. ``phase``: the reference phase changed (detail "a -> b").
 ``touch``: the perch's close-in stage judged the bumper on the wall (detail: the evidence) and
-the pitch-up starts. ``retry``: a perch attempt failed (detail: why), the vehicle levels off
-the wall and closes in again, at a corrected height if it perched off it. ``align``: the
+the pitch-up starts (after an on-wall retry's climb: "still on the wall …"). ``retry``: a
+perch attempt failed (detail: why); the vehicle pitches back to a light press on the wall,
+climbs or sinks along it to the touch height and pitches up again (``retry_on_wall``; else it
+backs off and closes in again). ``align``: the
 close-in paused a few centimetres off the wall until the estimated y settled (detail: the
 range), then went on to the touch (detail: settled or not, and how long it waited).
 ``touchdown``: a landing reached the floor before its reference did (detail: the height); the
