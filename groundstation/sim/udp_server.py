@@ -40,8 +40,8 @@ class UdpSimServer:
             self._threads.append(t)
 
     def serve_forever(self) -> None:
-        self.start()
-        try:
+        try:  # a Ctrl-C while the threads start still stops them
+            self.start()
             while not self._stop.wait(0.5):
                 pass
         finally:
