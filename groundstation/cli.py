@@ -58,6 +58,9 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     def _stop(signum: int, frame: object) -> None:
         raise KeyboardInterrupt
 
+    # both explicitly: a SIGINT ignored by the parent stays ignored across exec, and Python
+    # then installs no KeyboardInterrupt for it; "Ctrl-C stops" must not depend on that
+    signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
     with contextlib.suppress(KeyboardInterrupt):
         server.serve_forever()

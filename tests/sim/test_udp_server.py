@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import socket
 import subprocess
@@ -77,12 +78,18 @@ def test_ctrl_c_stops_the_server_cleanly():
     proc = subprocess.Popen(
         [sys.executable, "-m", "groundstation", "sim", "--port", str(port)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONFAULTHANDLER": "1"},
     )
     assert proc.stdout is not None
     assert f"udp://127.0.0.1:{port}" in proc.stdout.readline()
     time.sleep(0.3)
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=10)
+    try:
+        out, err = proc.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)  # the fault handler prints every thread's stack
+        out, err = proc.communicate(timeout=10)
+        raise AssertionError(f"still running 10 s after Ctrl-C; its threads:\n{err}") from None
     assert proc.returncode == 0, err
     assert "stopped after" in out
     assert "Traceback" not in err
