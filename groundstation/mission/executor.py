@@ -202,7 +202,7 @@ class ExecutorConfig:
     bumper still on the wall), settles there, climbs to the touch height along the wall and
     pitches up again, without leaving it. After seconds at 1 rad the x estimate is dead
     reckoning: a retry that backs off and closes in again runs on it, and on the fake 20 of
-    160 such retries ended at the geofence while the vehicle drifted off the wall unseen.
+    160 seeds ended at the geofence that way, the vehicle drifting off the wall unseen.
     On the wall, x is the wall's. False: back off ``retry_backoff_m`` and close in again.
     The climb is judged by the height estimate, which the settle has given back."""
     wall_press_rad: float = 0.06
