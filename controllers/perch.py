@@ -402,9 +402,7 @@ class PerchController:
             # 4 s of a retry's climb, the yaw integrator at its limit, a back motor
             # saturated and the vehicle sliding down the wall at full thrust)
             if not self._yaw_following:
-                loop = state.rate_loop
-                self.yaw_fw_rad = (wrap_pi(loop.yaw_setpoint_rad) if loop is not None
-                                   and _isfinite(loop.yaw_setpoint_rad) else yaw)
+                self._sync_yaw(state.rate_loop, yaw)
             yaw_rate = self._yaw_follow(yaw, dt_s)
             self._yaw_following = True
         else:
@@ -497,7 +495,7 @@ class PerchController:
         pc = self.perch
         self.i_hat = self.i_roll_hat = 0.0
         if sync_yaw:
-            self.yaw_fw_rad = yaw if _isfinite(yaw) else 0.0
+            self._sync_yaw(loop, yaw)
         if loop is None:
             return
         lim_p, lim_r = pc.fw_pitch_rate_ilimit, pc.fw_roll_rate_ilimit
@@ -505,8 +503,14 @@ class PerchController:
             self.i_hat = min(lim_p, max(-lim_p, loop.pitch_i_out / pc.fw_pitch_rate_ki))
         if pc.fw_roll_rate_ki > 0.0 and _isfinite(loop.roll_i_out):
             self.i_roll_hat = min(lim_r, max(-lim_r, loop.roll_i_out / pc.fw_roll_rate_ki))
-        if sync_yaw and _isfinite(loop.yaw_setpoint_rad):
+
+    def _sync_yaw(self, loop: RateLoopState | None, yaw: float) -> None:
+        """The host's copy of the firmware's yaw setpoint from the logged one, else the
+        measured yaw."""
+        if loop is not None and _isfinite(loop.yaw_setpoint_rad):
             self.yaw_fw_rad = wrap_pi(loop.yaw_setpoint_rad)
+        else:
+            self.yaw_fw_rad = yaw if _isfinite(yaw) else 0.0
 
     def _roll_unwind(self, dt_s: float) -> float:
         """The roll-rate command (deg/s) that takes out what free flight left in the

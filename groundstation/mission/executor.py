@@ -942,9 +942,7 @@ class MissionExecutor:
         cfg = self.config
         if self._align_state == "done" or tel is None or cfg.align_range_m is None:
             return
-        r = tel.front_range_m
-        horizontal = (r * math.cos(float(tel.rpy_rad[1]))
-                      if r is not None and math.isfinite(r) and r > 0.0 else None)
+        horizontal = _horizontal_range_m(tel)
         if self._align_state == "":
             if horizontal is not None and horizontal <= cfg.align_range_m:
                 self._pause_close_in(t, f"pausing at range {horizontal:.3f} m", events)
@@ -1344,11 +1342,9 @@ class MissionExecutor:
 
     def _still_on_wall(self, tel: Telemetry | None) -> bool:
         """The horizontal front range within the level reach + ``wall_retouch_m``."""
-        r = tel.front_range_m if tel is not None else None
-        if r is None or not math.isfinite(r):
-            return False
-        reach = r * math.cos(float(tel.rpy_rad[1])) if tel is not None else r
-        return reach <= self.config.touch_reach_m + self.config.wall_retouch_m
+        horizontal = _horizontal_range_m(tel)
+        return horizontal is not None and \
+            horizontal <= self.config.touch_reach_m + self.config.wall_retouch_m
 
     def _retouch(self, step: Step, t: float, tel: Telemetry | None,
                  events: list[MissionEvent]) -> None:
@@ -1425,6 +1421,15 @@ class MissionExecutor:
         if self._activity not in ("cut",):
             self._activity = "done"
         self._emit(events, t, "done", "failed" if failed else "ok")
+
+
+def _horizontal_range_m(tel: Telemetry | None) -> float | None:
+    """The front ranger's reading projected on the horizontal (r·cos θ), None without a
+    valid one."""
+    r = tel.front_range_m if tel is not None else None
+    if r is None or not math.isfinite(r) or r <= 0.0:
+        return None
+    return r * math.cos(float(tel.rpy_rad[1]))  # type: ignore[union-attr]
 
 
 def _guard_text(g: Guard) -> str:
