@@ -239,6 +239,26 @@ class PerchConfig:
         "couple on the wall that takes the pitch-up's motor headroom; the loop keeps its own "
         "hold of the roll (False: roll rate 0, the integral kept)",
     )
+    contact_roll_hold_per_s: float = _f(
+        2.0,
+        "rate-mode stages: the roll-rate command also turns the roll back toward its value "
+        "at the stages' entry at this rate, beyond contact_roll_band_rad (deg/s per deg; 0: "
+        "off). On the wall at 1 rad the body z axis is mostly the wall normal; a tip that "
+        "slips lets the airframe turn about the other one, which reads as roll and yaw "
+        "together, and nothing else holds it",
+        ge=0.0,
+    )
+    contact_roll_band_rad: float = _f(
+        0.05,
+        "rate-mode stages: the roll hold acts only this far from the entry's roll (rad): a "
+        "roll the wall holds still is left alone, since a rate asked against it would wind "
+        "the firmware's roll-rate integral up to its limit, a couple that takes the hold's "
+        "motor headroom",
+        ge=0.0,
+    )
+    contact_roll_rate_max_dps: float = _f(
+        30.0, "rate-mode stages: bound of the roll hold's rate command, deg/s", gt=0.0
+    )
     fw_roll_rate_kp: float = _f(
         250.0, "the firmware's roll rate PID kp (default PID_ROLL_RATE_KP)", gt=0.0
     )
@@ -290,11 +310,11 @@ class PerchConfig:
     )
     contact_zeta: float = _f(0.9, "moment law: damping ratio of the pivot's PD", gt=0.0)
     contact_ki: float = _f(
-        30.0, "moment law: integral gain on the hold's pitch error, rad/s² per rad·s "
+        100.0, "moment law: integral gain on the hold's pitch error, rad/s² per rad·s "
         "(the PD alone leaves a steady error from the model's W, a, h)", ge=0.0,
     )
     contact_ki_max: float = _f(
-        8.0, "moment law: bound of the integral's angular acceleration, rad/s²", ge=0.0
+        15.0, "moment law: bound of the integral's angular acceleration, rad/s²", ge=0.0
     )
     contact_ki_band_rad: float = _f(
         0.15, "moment law: the integral runs only this close to θ_d (not in the swing up)",
@@ -305,6 +325,40 @@ class PerchConfig:
         "moment law: assumed sliding friction for the thrust floor W/(cos θ + μ sin θ) that "
         "keeps the tip from sliding down while the thrust brakes an overshoot",
         ge=0.0,
+    )
+    contact_brake_radps2: float = _f(
+        8.0,
+        "moment law: past contact_brake_from_rad the pitch rate toward θ_d is kept under the "
+        "braking curve √(2·a·(θ_d − θ)) of this deceleration (rad/s²; 0: off); above it the "
+        "law asks for at least this deceleration, plus the PD's damping on the excess. The "
+        "PD alone brakes too late: the motors' spin-down lag eats part of it, and past "
+        "≈ 1.15 rad the tip's stick floor leaves no thrust to brake with (over the top)",
+        ge=0.0,
+    )
+    contact_brake_dead_radps: float = _f(
+        0.1, "moment law: the braking curve acts on rates this far above it (rad/s), and "
+        "reaches its full deceleration over as much again", ge=0.0,
+    )
+    contact_brake_lead_s: float = _f(
+        0.06, "moment law: the braking curve is taken this far ahead of the measured pitch "
+        "(θ + q·lead), s: the estimate and the motors lag a fast swing", ge=0.0,
+    )
+    contact_brake_from_rad: float = _f(
+        0.6, "moment law: the braking curve applies above this pitch, rad (past the weight's "
+        "peak lever at 0.56 rad, where the swing needs all its energy)", ge=0.0,
+    )
+    contact_tilt_tau_s: float = _f(
+        0.3,
+        "moment law, hold: time constant (s) of the pitch correction taken from the "
+        "accelerometer while still on the wall (cos tilt = acc.z there); 0: the estimate's "
+        "pitch alone. The onboard estimate reads up to 0.04 rad low after the swing up (its "
+        "tilt correction saw the pivot's accelerations), and 1 rad by it was 1.05 rad true: "
+        "past the firmware's 60° tumble rule, which cut the motors on the wall",
+        ge=0.0,
+    )
+    contact_tilt_still_radps: float = _f(
+        0.15, "moment law, hold: the accelerometer's tilt is taken only below this pitch "
+        "rate, rad/s (a pivoting airframe's accelerometer sees more than gravity)", gt=0.0,
     )
     contact_floor_from_rad: float = _f(
         0.5, "moment law: the thrust floor applies above this pitch, rad (below it the "

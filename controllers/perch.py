@@ -251,6 +251,10 @@ class PerchController:
         """Host copy of the firmware's yaw setpoint in the stages on the wall, rad."""
         self._yaw_following = False
         """The last tick was on the wall (its yaw followed): ``yaw_fw_rad`` is current."""
+        self.roll_entry_rad = 0.0
+        """The roll at the rate-mode stages' entry: what the roll hold keeps, rad."""
+        self.tilt_offset_rad = 0.0
+        """The true pitch less the estimate's, from the accelerometer in the hold, rad."""
 
     def reset(self) -> None:
         self.reset_channels()
@@ -428,13 +432,16 @@ class PerchController:
         roll, pitch, yaw = state.rpy_rad.tolist()
         q_dps = math.degrees(float(state.rates_radps[1]))
         flags = [FLAG_RATE_MODE, FLAG_CONTACT_FREEZE]
-        if not self._rate_active:
+        entering = not self._rate_active
+        if entering:
             self._rate_active = True
             self._sync_rate_loop(state.rate_loop, yaw, sync_yaw=not self._yaw_following)
             self.theta_int = 0.0
+            self.roll_entry_rad = roll if _isfinite(roll) else 0.0
+            self.tilt_offset_rad = 0.0
         yaw_rate = self._yaw_follow(yaw, dt_s)
         self._yaw_following = True
-        roll_rate_dps = self._roll_unwind(dt_s)
+        roll_rate_dps = self._roll_unwind(dt_s) + self._roll_hold(roll)
         ok = _isfinite(pitch) and _isfinite(roll) and _isfinite(dt_s) and dt_s >= 0.0
         if not _isfinite(q_dps):
             q_dps = 0.0
@@ -446,7 +453,10 @@ class PerchController:
             thrust = int(stage.last_thrust)
         elif pc.contact_law == "moment":
             hold = reference.stage == "contact-hold"
-            thrust, u = self._pivot_moment(pitch, math.radians(q_dps), theta_d,
+            q_radps = math.radians(q_dps)
+            if hold:
+                self._track_tilt(state.acc_z_g, roll, pitch, q_radps, dt_s)
+            thrust, u = self._pivot_moment(pitch + self.tilt_offset_rad, q_radps, theta_d,
                                            dt_s if hold else 0.0)
             q_cmd = q_dps + self._torque_error(u, dt_s)
             self.rate_torque = u
@@ -526,6 +536,48 @@ class PerchController:
         self.i_roll_hat += cmd * dt_s
         return cmd
 
+    def _track_tilt(self, acc_z_g: float | None, roll: float, pitch: float, q_radps: float,
+                    dt_s: float) -> None:
+        """Follow the true pitch less the estimate's (:attr:`tilt_offset_rad`) from the
+        accelerometer while still in the hold: at rest on the wall the non-gravity forces sum
+        to m·g up, so acc.z = cos φ·cos θ, and the firmware's tumble rule cuts the motors
+        when acc.z stays below 0.5 g for 1 s. The onboard estimate's pitch is what the hold
+        targets, and it reads low after the swing up (``contact_tilt_tau_s``)."""
+        pc = self.perch
+        tau = pc.contact_tilt_tau_s
+        if (tau <= 0.0 or acc_z_g is None or not _isfinite(acc_z_g) or not _isfinite(dt_s)
+                or dt_s <= 0.0 or abs(q_radps) > pc.contact_tilt_still_radps):
+            return
+        c_roll = _cos(roll)
+        if c_roll < 0.5:
+            return
+        cz = min(1.0, max(0.0, acc_z_g / c_roll))
+        theta_acc = math.acos(cz)
+        a = min(1.0, dt_s / tau)
+        self.tilt_offset_rad += a * ((theta_acc - pitch) - self.tilt_offset_rad)
+
+    def _roll_hold(self, roll: float) -> float:
+        """The roll-rate command (deg/s) that turns the roll back toward the entry's on the
+        wall, beyond a band (``contact_roll_hold_per_s``, ``contact_roll_band_rad``).
+
+        Perched at 1 rad, a rotation about the wall normal is mostly one about body z. On
+        the fake, a front tip that kept sliding after the swing up let the airframe turn
+        about the other one (body rate −0.22 rad/s about z, roll and yaw growing together),
+        the yaw follow did not resist it, and the roll reached the firmware's 60° tilt rule
+        (seed 29 of ``perch_pose_change``: 0.37 rad in 2 s of hold). With the hold, seeds
+        13, 14 and 29 perched."""
+        pc = self.perch
+        k = pc.contact_roll_hold_per_s
+        if k <= 0.0 or not _isfinite(roll):
+            return 0.0
+        off = roll - self.roll_entry_rad
+        band = pc.contact_roll_band_rad
+        if -band <= off <= band:
+            return 0.0
+        excess = off - band if off > 0.0 else off + band
+        lim = pc.contact_roll_rate_max_dps
+        return min(lim, max(-lim, -k * math.degrees(excess)))
+
     def _yaw_follow(self, yaw: float, dt_s: float) -> float:
         """The yaw rate (CCW rad/s) that moves the firmware's yaw setpoint, which integrates
         the commanded rate (``yaw_fw_rad`` is the host's copy, from the yaw at entry), onto
@@ -564,6 +616,10 @@ class PerchController:
         steady error that a wrong W, a or h leaves: on the fake the PD alone settled 0.07 rad
         above 1 rad, past the firmware's 60° tumble rule (acc.z < 0.5 g for 1 s), which
         then cut the motors on the wall.
+
+        Past ``contact_brake_from_rad`` a braking curve bounds the rate toward θ_d (see
+        ``contact_brake_radps2``), and in the hold ``theta`` comes in corrected by the
+        accelerometer's tilt (:meth:`_track_tilt`).
         """
         pc = self.perch
         w = self._w_n
@@ -577,6 +633,18 @@ class PerchController:
             lim = pc.contact_ki_max
             self.theta_int = min(lim, max(-lim, self.theta_int - pc.contact_ki * err * hold_dt_s))
         acc_d = -wn * wn * err - 2.0 * zeta * wn * q_radps + self.theta_int
+        a_b = pc.contact_brake_radps2
+        if a_b > 0.0 and theta > pc.contact_brake_from_rad:
+            # the braking curve: rates above it (less a dead band, so that the hold's small
+            # swings about θ_d are the PD's alone) brake harder, continuously in q and θ
+            # (ahead by the telemetry's and the motors' lag: the estimate trails a fast swing)
+            err_ahead = err + q_radps * pc.contact_brake_lead_s
+            q_max = math.sqrt(2.0 * a_b * -err_ahead) if err_ahead < 0.0 else 0.0
+            excess = q_radps - q_max - pc.contact_brake_dead_radps
+            if excess > 0.0:
+                ramp = excess / pc.contact_brake_dead_radps if pc.contact_brake_dead_radps > 0.0 \
+                    else 1.0
+                acc_d -= a_b * min(1.0, ramp) + 2.0 * zeta * wn * excess
         m_d = w * (a * c + h * s) + inertia * acc_d
         cap_n = self.model.u1_from_cmd(self.model.thrust_cap_cmd)
         # the least thrust that keeps the tip from sliding down: W/(cos θ + μ sin θ)

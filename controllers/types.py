@@ -67,7 +67,9 @@ class VehicleState:
     translational controllers do not use them. ``contact`` is the wall-contact detector's
     verdict and ``front_range_m`` the Multi-ranger front reading (None when invalid); the perch
     controller uses them to freeze the constrained channel and to place its x target.
-    ``rate_loop`` is the firmware's loop state (None when not logged).
+    ``rate_loop`` is the firmware's loop state (None when not logged). ``acc_z_g`` is the
+    accelerometer's body-z specific force in g (None when not logged): at rest on the wall it
+    is cos(tilt), which is what the firmware's tumble rule watches (acc.z < 0.5 g for 1 s).
     """
 
     t_s: float
@@ -78,6 +80,7 @@ class VehicleState:
     contact: bool = False
     front_range_m: float | None = None
     rate_loop: RateLoopState | None = None
+    acc_z_g: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_m", _vec3("pos_m", self.pos_m))

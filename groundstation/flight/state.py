@@ -94,10 +94,11 @@ class Measured:
 
     def vehicle_state(self, t_s: float, contact: bool) -> VehicleState:
         front = self.telemetry.front_range_m if self.telemetry is not None else None
+        acc = self.telemetry.acc_g if self.telemetry is not None else None
         return VehicleState(
             t_s=t_s, pos_m=self.pos_m, vel_mps=self.vel_mps, rpy_rad=self.rpy_rad,
             rates_radps=self.rates_radps, contact=contact, front_range_m=front,
-            rate_loop=self.rate_loop,
+            rate_loop=self.rate_loop, acc_z_g=acc[2] if acc is not None else None,
         )
 
 

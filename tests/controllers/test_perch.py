@@ -271,7 +271,8 @@ def test_the_pivot_moment_law_integrates_a_steady_pitch_error_in_the_hold_only()
     assert ctl.perch.theta_int == 0.0
     moments = []  # about the tip: a·T + the rate loop's couple
     model = ctl.perch.model
-    for _ in range(600):  # 6 s: 30 rad/s³ × 0.05 rad × 6 s is past the 8 rad/s² bound
+    assert pc.contact_ki * 0.05 * 6.0 > pc.contact_ki_max  # 6 s of it reach the bound
+    for _ in range(600):
         cmd = ctl.update(_wall_state(1.05), _wall_ref("contact-hold"), 0.01)
         moments.append(pc.tip_x_m * model.u1_from_cmd(cmd.thrust)
                        + ctl.internals()["pivot_couple_nm"])
@@ -356,3 +357,108 @@ def test_the_rate_mode_stages_start_from_the_firmware_loop_state_and_unwind_its_
     assert cmd.roll_deg == 0.0 and c.perch.i_roll_hat == 0.0
     off = make_controller("fl", {"perch": {"contact_roll_unwind": False}})
     assert off.update(state(loop), _wall_ref("contact-hold"), 0.01).roll_deg == 0.0
+
+
+def _rolled_wall_state(pitch, roll, q_radps=0.0, acc_z_g=None):
+    return VehicleState(t_s=0.0, pos_m=np.array([1.0, 0.5, 1.5]), vel_mps=np.zeros(3),
+                        rpy_rad=np.array([roll, pitch, 0.0]),
+                        rates_radps=np.array([0.0, q_radps, 0.0]), contact=True,
+                        acc_z_g=acc_z_g)
+
+
+def test_on_the_wall_the_roll_hold_turns_a_drift_back_and_leaves_a_held_roll_alone():
+    """At 1 rad a slipping tip lets the airframe turn about the other one (roll and yaw
+    together): beyond a band about the roll it entered the rate-mode stages with, the roll
+    rate asked turns it back (deg/s per deg, bounded); inside the band nothing is asked, so
+    the firmware's roll-rate integral is not wound up against a roll the wall holds still."""
+    ctl = make_controller("fl")
+    pc = ctl.perch.perch
+    ctl.update(_rolled_wall_state(1.0, 0.02), _wall_ref("contact-hold"), 0.01)  # entry
+    assert ctl.perch.roll_entry_rad == pytest.approx(0.02)
+    inside = ctl.update(_rolled_wall_state(1.0, 0.02 + 0.9 * pc.contact_roll_band_rad),
+                        _wall_ref("contact-hold"), 0.01)
+    assert inside.roll_deg == 0.0
+    drift = ctl.update(_rolled_wall_state(1.0, 0.02 + pc.contact_roll_band_rad + 0.05),
+                       _wall_ref("contact-hold"), 0.01)
+    assert drift.roll_deg == pytest.approx(-pc.contact_roll_hold_per_s * math.degrees(0.05))
+    # right side down (> 0) is turned back left (< 0), and the other way; never past the bound
+    far = ctl.update(_rolled_wall_state(1.0, -0.6), _wall_ref("contact-hold"), 0.01)
+    assert far.roll_deg == pytest.approx(pc.contact_roll_rate_max_dps)
+    off = make_controller("fl", {"perch": {"contact_roll_hold_per_s": 0.0}})
+    off.update(_rolled_wall_state(1.0, 0.0), _wall_ref("contact-hold"), 0.01)
+    assert off.update(_rolled_wall_state(1.0, 0.3), _wall_ref("contact-hold"),
+                      0.01).roll_deg == 0.0
+
+
+def test_the_hold_takes_its_pitch_from_the_accelerometer_while_still():
+    """On the wall at rest the accelerometer reads acc.z = cos φ·cos θ (the firmware's tumble
+    rule cuts the motors when it stays below 0.5 g for 1 s). The onboard estimate read 1.0 rad
+    at 1.05 true after a swing up on the fake; the hold follows the difference (its time
+    constant), not while the airframe pivots, not in the swing (contact-pitch), and from zero
+    at each entry into rate mode."""
+    ctl = make_controller("fl", None, VehicleModel(mass_kg=0.040))
+    pc = ctl.perch.perch
+    roll = 0.03
+    acc_z = math.cos(roll) * math.cos(1.05)
+    for _ in range(20):
+        ctl.update(_rolled_wall_state(1.0, roll, acc_z_g=acc_z), _wall_ref("contact-pitch"),
+                   0.01)
+    assert ctl.perch.tilt_offset_rad == 0.0
+    for _ in range(round(6 * pc.contact_tilt_tau_s / 0.01)):  # 6 time constants
+        ctl.update(_rolled_wall_state(1.0, roll, acc_z_g=acc_z), _wall_ref("contact-hold"),
+                   0.01)
+    assert ctl.perch.tilt_offset_rad == pytest.approx(0.05, abs=0.05 * math.exp(-6) + 1e-6)
+    # the law now sees 1.05: held there, it asks for more nose-back moment than at 1.0
+    model = ctl.perch.model
+    fresh = make_controller("fl", None, VehicleModel(mass_kg=0.040))
+    at_1 = fresh.update(_rolled_wall_state(1.0, roll), _wall_ref("contact-hold"), 0.01)
+    corrected = ctl.update(_rolled_wall_state(1.0, roll, acc_z_g=acc_z),
+                           _wall_ref("contact-hold"), 0.01)
+
+    def moment(c, cmd):
+        return pc.tip_x_m * model.u1_from_cmd(cmd.thrust) + c.internals()["pivot_couple_nm"]
+
+    assert moment(ctl, corrected) < moment(fresh, at_1) - 1e-4
+    before = ctl.perch.tilt_offset_rad
+    ctl.update(_rolled_wall_state(1.0, roll, q_radps=0.5, acc_z_g=0.2), _wall_ref("contact-hold"),
+               0.01)
+    assert ctl.perch.tilt_offset_rad == before  # pivoting: the accelerometer sees more
+    ctl.update(_rolled_wall_state(0.0, 0.0), _wall_ref("wall-leave", 0.0), 0.01)
+    ctl.update(_rolled_wall_state(1.0, roll), _wall_ref("contact-hold"), 0.01)
+    assert ctl.perch.tilt_offset_rad == 0.0  # a new entry, no accelerometer: none
+
+
+def test_the_pivot_law_brakes_on_a_curve_ahead_of_theta_d_and_continuously():
+    """Past the weight's peak lever the pitch rate is kept under √(2·a·(θ_d − θ)) (taken
+    ``contact_brake_lead_s`` ahead): a swing above the curve asks for more nose-back moment
+    than the PD alone, a swing inside the dead band for the PD's own, and the extra grows
+    from zero, so the hold's small swings about θ_d see no step."""
+    model = VehicleModel(mass_kg=0.040)
+    on = make_controller("fl", None, model)
+    pd = make_controller("fl", {"perch": {"contact_brake_radps2": 0.0}}, model)
+    pc = on.perch.perch
+
+    def moment(c, theta, q):
+        c.perch.reset()
+        cmd = c.update(_wall_state(theta, q), _wall_ref("contact-hold"), 0.01)
+        return pc.tip_x_m * model.u1_from_cmd(cmd.thrust) + c.internals()["pivot_couple_nm"]
+
+    theta = 0.85
+
+    def excess(q):  # the rate above the curve, taken lead_s ahead, less the dead band
+        ahead = theta - 1.0 + q * pc.contact_brake_lead_s
+        return q - math.sqrt(max(0.0, -2.0 * pc.contact_brake_radps2 * ahead)) \
+            - pc.contact_brake_dead_radps
+
+    lo, hi = 0.0, 3.0  # the rate where the braking starts, by bisection
+    for _ in range(60):
+        q_start = 0.5 * (lo + hi)
+        lo, hi = (q_start, hi) if excess(q_start) < 0.0 else (lo, q_start)
+    inside = q_start - 0.05
+    assert moment(on, theta, inside) == pytest.approx(moment(pd, theta, inside), abs=1e-9)
+    just = q_start + 1e-4
+    assert moment(on, theta, just) == pytest.approx(moment(pd, theta, just), abs=1e-5)
+    fast = q_start + 0.5
+    assert moment(on, theta, fast) < moment(pd, theta, fast) - 1e-4
+    # below the curve's start (the swing over the peak lever) it never acts
+    assert moment(on, 0.5, 2.5) == pytest.approx(moment(pd, 0.5, 2.5), abs=1e-9)
