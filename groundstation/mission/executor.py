@@ -978,6 +978,11 @@ class MissionExecutor:
         if settled or waited >= cfg.align_max_s or self._pause_left_s(t) <= 0.0:
             self._align_paused_s += waited
             self._align_state = "closing"
+            # a contact that outlasted the pause is judged again on the y it has now: the
+            # range hold need not pull a vehicle pressed into the wall off it, and kept
+            # rejected, that contact would never pitch up (the reference cruised on to the
+            # geofence while the airframe slid down the wall)
+            self._touch_rejected = False
             self._activity = "close-in"
             why = "y settled" if settled else f"not settled in {waited:.2f} s"
             self._emit(events, t, "align", f"closing in ({why}, after {waited:.2f} s)")

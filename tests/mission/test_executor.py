@@ -526,21 +526,25 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
 
 def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig | None = None,
                     t_end_s: float = 40.0, until_touch: bool = True, plan: Mission = FULL_LONG,
-                    acc_at_wall_g: float = -0.05,
+                    acc_at_wall_g: float = -0.05, sticks: bool = False,
                     ) -> tuple[MissionExecutor, list[ExecutorOutput]]:
     """The rate entry against a kinematic vehicle that stops at the wall, reads acc.x =
     ``acc_at_wall_g`` there and never pitches; the estimate's y is the reference's plus
     ``y_offset(t)``. It stops at the first touch (``until_touch``), else when the mission is
-    done."""
+    done. ``sticks``: once at the wall it stays pressed there, wherever the reference goes
+    (on the fake, an x loop wound up against the wall held it there)."""
     ex = MissionExecutor(plan, (0.0, 0.5, 0.0), 0.0, config)
     stop_x = WALL_X_M - 0.056
     ref = None
     outs = []
+    stuck = False
     for k in range(round(t_end_s / DT_S)):
         t = k * DT_S
         tel = None
         if ref is not None:
             x = min(float(ref.pos_m[0]), stop_x)
+            stuck = sticks and (stuck or x >= stop_x - 1e-9)
+            x = stop_x if stuck else x
             pos = (x, float(ref.pos_m[1]) + y_offset(t), float(ref.pos_m[2]))
             at_wall = x >= stop_x - 1e-9 and ref.vel_mps[0] > 0.0
             tel = Telemetry(t_s=t, pos_m=pos, vel_mps=(0.0, 0.0, 0.0) if at_wall else
@@ -719,6 +723,30 @@ def test_a_touch_off_in_y_is_turned_down_once_and_the_vehicle_touches_again():
     assert len(touch) == 1 and touch[0].t_s > turned[-1][0]
     assert ex.touch_y_m is not None and ex.touch_y_m > 0.5 + 0.02  # off, but out of time
     assert _pause_time_s(events_) == pytest.approx(ex.config.align_budget_s, abs=0.05)
+
+
+def test_a_contact_that_outlasts_the_pause_is_judged_again_when_it_ends():
+    """A touch turned down for its y, by a vehicle that then stays pressed on the wall (the
+    pause's range hold does not pull it off): once the pause is over, that same contact is
+    judged again on the y it has now, and pitches up. Kept turned down, it never pitched:
+    on the fake the reference cruised on to the geofence while the vehicle slid down the
+    wall (3 of 160 seeds of ``perch_pose_change``)."""
+    _, outs = _fly_rate_entry(lambda t: 0.0)
+    t_close, t_touch = _first(outs, "align", "closing in"), _first(outs, "touch")
+
+    def offset(t: float) -> float:  # off from too near the wall to go back, then on target
+        return 0.08 if t_close + 0.25 <= t < t_touch + 0.6 else 0.0
+
+    ex, outs = _fly_rate_entry(offset, sticks=True)
+    events_ = _align_events(outs)
+    turned = [t for t, d in events_ if d.startswith("touched")]
+    assert turned and turned[0] == pytest.approx(t_touch, abs=0.05)
+    t_close = next(t for t, d in events_ if t > turned[0] and d.startswith("closing in"))
+    touch = [e for o in outs for e in o.events if e.event == "touch"]
+    # (at most the y window later: its mean must leave the 8 cm samples behind)
+    assert len(touch) == 1 and t_close <= touch[0].t_s <= t_close + ex.config.touch_y_window_s
+    assert "at the reach" in touch[0].detail  # the contact that was turned down
+    assert ex.touch_y_m == pytest.approx(0.5, abs=0.02)
 
 
 def test_a_touch_on_target_in_y_pitches_at_once():
