@@ -329,10 +329,10 @@ class PerchConfig:
     contact_brake_radps2: float = _f(
         8.0,
         "moment law: past contact_brake_from_rad the pitch rate toward θ_d is kept under the "
-        "braking curve √(2·a·(θ_d − θ)) of this deceleration (rad/s²; 0: off); above it the "
-        "law asks for at least this deceleration, plus the PD's damping on the excess. The "
-        "PD alone brakes too late: the motors' spin-down lag eats part of it, and past "
-        "≈ 1.15 rad the tip's stick floor leaves no thrust to brake with (over the top)",
+        "braking curve √(2·a·(θ_d − θ)) of this deceleration (rad/s²; 0: off): a rate above "
+        "it adds up to this deceleration, and the PD's damping on the excess, to what the PD "
+        "asks. The PD alone brakes too late: the motors' spin-down lag eats part of it, and "
+        "past ≈ 1.15 rad the tip's stick floor leaves no thrust to brake with (over the top)",
         ge=0.0,
     )
     contact_brake_dead_radps: float = _f(
