@@ -351,9 +351,9 @@ class PerchConfig:
         0.3,
         "moment law, hold: time constant (s) of the pitch correction taken from the "
         "accelerometer while still on the wall (cos tilt = acc.z there); 0: the estimate's "
-        "pitch alone. The onboard estimate reads up to 0.04 rad low after the swing up (its "
-        "tilt correction saw the pivot's accelerations), and 1 rad by it was 1.05 rad true: "
-        "past the firmware's 60° tumble rule, which cut the motors on the wall",
+        "pitch alone. On the fake the onboard estimate read 0.03-0.04 rad low after the swing "
+        "up, and 1 rad by it was 1.05 rad true: past the firmware's 60° tumble rule, which "
+        "cut the motors on the wall",
         ge=0.0,
     )
     contact_tilt_still_radps: float = _f(
