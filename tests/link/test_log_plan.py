@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import struct
+import time
 from collections import defaultdict
 
 import pytest
@@ -169,13 +170,22 @@ def test_the_plan_is_deterministic():
 
 # -- on the fake -----------------------------------------------------------------------------
 def _start(scf, v, configs: list[LogConfig]) -> dict[str, dict[int, dict]]:
-    """Start the configs; samples by block name, then CF timestamp."""
+    """Start the configs; samples by block name, then CF timestamp.
+
+    The fake answers log commands as they arrive, so the blocks are first waited for in
+    wall time with the simulated clock still: each block's period starts at its start
+    command's simulated millisecond, and cflib sends the starts from its own thread. Waited
+    for by advancing the clock (the fallback), a loaded machine spread the starts over
+    several milliseconds and the blocks shared no timestamp (a fresh-clone CI run)."""
     got: dict[str, dict[int, dict]] = defaultdict(dict)
     for lc in configs:
         lc.data_received_cb.add_callback(
             lambda ts, data, conf: got[conf.name].__setitem__(ts, dict(data)))
         scf.cf.log.add_config(lc)
         lc.start()
+    deadline = time.monotonic() + 5.0
+    while not all(lc.started for lc in configs) and time.monotonic() < deadline:
+        time.sleep(0.002)
     for _ in range(200):
         if all(lc.started for lc in configs):
             break
