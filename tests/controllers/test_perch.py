@@ -184,13 +184,14 @@ def test_the_rate_mode_stages_target_the_firmware_torque_then_hold():
     assert not cmd.rate_mode and cmd.pitch_deg < _m.degrees(1.0)
 
 
-def _wall_state(pitch, q_radps=0.0):
+def _wall_state(pitch, q_radps=0.0, roll=0.0, acc_z_g=None):
     import numpy as _np
 
     from controllers import VehicleState
     return VehicleState(t_s=0.0, pos_m=_np.array([1.0, 0.5, 1.5]), vel_mps=_np.zeros(3),
-                        rpy_rad=_np.array([0.0, pitch, 0.0]),
-                        rates_radps=_np.array([0.0, q_radps, 0.0]), contact=True)
+                        rpy_rad=_np.array([roll, pitch, 0.0]),
+                        rates_radps=_np.array([0.0, q_radps, 0.0]), contact=True,
+                        acc_z_g=acc_z_g)
 
 
 def _wall_ref(stage, theta_d=1.0):
@@ -359,13 +360,6 @@ def test_the_rate_mode_stages_start_from_the_firmware_loop_state_and_unwind_its_
     assert off.update(state(loop), _wall_ref("contact-hold"), 0.01).roll_deg == 0.0
 
 
-def _rolled_wall_state(pitch, roll, q_radps=0.0, acc_z_g=None):
-    return VehicleState(t_s=0.0, pos_m=np.array([1.0, 0.5, 1.5]), vel_mps=np.zeros(3),
-                        rpy_rad=np.array([roll, pitch, 0.0]),
-                        rates_radps=np.array([0.0, q_radps, 0.0]), contact=True,
-                        acc_z_g=acc_z_g)
-
-
 def test_on_the_wall_the_roll_hold_turns_a_drift_back_and_leaves_a_held_roll_alone():
     """At 1 rad a slipping tip lets the airframe turn about the other one (roll and yaw
     together): beyond a band about the roll it entered the rate-mode stages with, the roll
@@ -373,20 +367,20 @@ def test_on_the_wall_the_roll_hold_turns_a_drift_back_and_leaves_a_held_roll_alo
     the firmware's roll-rate integral is not wound up against a roll the wall holds still."""
     ctl = make_controller("fl")
     pc = ctl.perch.perch
-    ctl.update(_rolled_wall_state(1.0, 0.02), _wall_ref("contact-hold"), 0.01)  # entry
+    ctl.update(_wall_state(1.0, roll=0.02), _wall_ref("contact-hold"), 0.01)  # entry
     assert ctl.perch.roll_entry_rad == pytest.approx(0.02)
-    inside = ctl.update(_rolled_wall_state(1.0, 0.02 + 0.9 * pc.contact_roll_band_rad),
+    inside = ctl.update(_wall_state(1.0, roll=0.02 + 0.9 * pc.contact_roll_band_rad),
                         _wall_ref("contact-hold"), 0.01)
     assert inside.roll_deg == 0.0
-    drift = ctl.update(_rolled_wall_state(1.0, 0.02 + pc.contact_roll_band_rad + 0.05),
+    drift = ctl.update(_wall_state(1.0, roll=0.02 + pc.contact_roll_band_rad + 0.05),
                        _wall_ref("contact-hold"), 0.01)
     assert drift.roll_deg == pytest.approx(-pc.contact_roll_hold_per_s * math.degrees(0.05))
     # right side down (> 0) is turned back left (< 0), and the other way; never past the bound
-    far = ctl.update(_rolled_wall_state(1.0, -0.6), _wall_ref("contact-hold"), 0.01)
+    far = ctl.update(_wall_state(1.0, roll=-0.6), _wall_ref("contact-hold"), 0.01)
     assert far.roll_deg == pytest.approx(pc.contact_roll_rate_max_dps)
     off = make_controller("fl", {"perch": {"contact_roll_hold_per_s": 0.0}})
-    off.update(_rolled_wall_state(1.0, 0.0), _wall_ref("contact-hold"), 0.01)
-    assert off.update(_rolled_wall_state(1.0, 0.3), _wall_ref("contact-hold"),
+    off.update(_wall_state(1.0, roll=0.0), _wall_ref("contact-hold"), 0.01)
+    assert off.update(_wall_state(1.0, roll=0.3), _wall_ref("contact-hold"),
                       0.01).roll_deg == 0.0
 
 
@@ -401,18 +395,18 @@ def test_the_hold_takes_its_pitch_from_the_accelerometer_while_still():
     roll = 0.03
     acc_z = math.cos(roll) * math.cos(1.05)
     for _ in range(20):
-        ctl.update(_rolled_wall_state(1.0, roll, acc_z_g=acc_z), _wall_ref("contact-pitch"),
+        ctl.update(_wall_state(1.0, roll=roll, acc_z_g=acc_z), _wall_ref("contact-pitch"),
                    0.01)
     assert ctl.perch.tilt_offset_rad == 0.0
     for _ in range(round(6 * pc.contact_tilt_tau_s / 0.01)):  # 6 time constants
-        ctl.update(_rolled_wall_state(1.0, roll, acc_z_g=acc_z), _wall_ref("contact-hold"),
+        ctl.update(_wall_state(1.0, roll=roll, acc_z_g=acc_z), _wall_ref("contact-hold"),
                    0.01)
     assert ctl.perch.tilt_offset_rad == pytest.approx(0.05, abs=0.05 * math.exp(-6) + 1e-6)
     # the law now sees 1.05: held there, it asks for more nose-back moment than at 1.0
     model = ctl.perch.model
     fresh = make_controller("fl", None, VehicleModel(mass_kg=0.040))
-    at_1 = fresh.update(_rolled_wall_state(1.0, roll), _wall_ref("contact-hold"), 0.01)
-    corrected = ctl.update(_rolled_wall_state(1.0, roll, acc_z_g=acc_z),
+    at_1 = fresh.update(_wall_state(1.0, roll=roll), _wall_ref("contact-hold"), 0.01)
+    corrected = ctl.update(_wall_state(1.0, roll=roll, acc_z_g=acc_z),
                            _wall_ref("contact-hold"), 0.01)
 
     def moment(c, cmd):
@@ -420,11 +414,11 @@ def test_the_hold_takes_its_pitch_from_the_accelerometer_while_still():
 
     assert moment(ctl, corrected) < moment(fresh, at_1) - 1e-4
     before = ctl.perch.tilt_offset_rad
-    ctl.update(_rolled_wall_state(1.0, roll, q_radps=0.5, acc_z_g=0.2), _wall_ref("contact-hold"),
+    ctl.update(_wall_state(1.0, roll=roll, q_radps=0.5, acc_z_g=0.2), _wall_ref("contact-hold"),
                0.01)
     assert ctl.perch.tilt_offset_rad == before  # pivoting: the accelerometer sees more
-    ctl.update(_rolled_wall_state(0.0, 0.0), _wall_ref("wall-leave", 0.0), 0.01)
-    ctl.update(_rolled_wall_state(1.0, roll), _wall_ref("contact-hold"), 0.01)
+    ctl.update(_wall_state(0.0, roll=0.0), _wall_ref("wall-leave", 0.0), 0.01)
+    ctl.update(_wall_state(1.0, roll=roll), _wall_ref("contact-hold"), 0.01)
     assert ctl.perch.tilt_offset_rad == 0.0  # a new entry, no accelerometer: none
 
 
