@@ -14,17 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-PHASES = ("free", "perch")
-"""Reference phases: ``free`` flight (approach, hover) and ``perch`` (pitch-up, contact, hold)."""
+from controllers.stages import Phase, Stage
 
-STAGES = ("", "close-in", "contact-pitch", "contact-hold", "wall-leave", "wall-settle",
-          "wall-climb")
-"""Perch sub-stages the executor names in :attr:`Reference.stage` (``""``: the phase's usual
-law). ``contact-pitch``: the bumper is on the wall, level; pitch up about it in the firmware's
-RATE mode. ``contact-hold``: perched (or changing θ) in rate mode. ``wall-leave``: back in
-angle mode, pitching back to level on the wall, with the height estimate not trusted.
-``wall-settle``: level (or pressing) beside the wall while that estimate recovers.
-``wall-climb``: a retry's climb along the wall in angle mode, pressing it, z tracked."""
 
 _EMPTY_FLAGS: frozenset[str] = frozenset()
 
@@ -103,19 +94,20 @@ class Reference:
     acc_mps2: np.ndarray = field(default_factory=_zeros3)
     yaw_rad: float = 0.0
     yaw_rate_radps: float = 0.0
-    phase: str = "free"
+    phase: Phase = Phase.FREE
     theta_d_rad: float = 0.0
-    stage: str = ""
-    """The perch sub-stage (one of :data:`STAGES`); ``""`` outside the wall-contact stages."""
+    stage: Stage = Stage.NONE
+    """The perch sub-stage; :attr:`Stage.NONE` outside the wall-contact stages."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_m", _vec3("pos_m", self.pos_m))
         object.__setattr__(self, "vel_mps", _vec3("vel_mps", self.vel_mps))
         object.__setattr__(self, "acc_mps2", _vec3("acc_mps2", self.acc_mps2))
-        if self.phase not in PHASES:
-            raise ValueError(f"phase must be one of {PHASES}, got {self.phase!r}")
-        if self.stage not in STAGES:
-            raise ValueError(f"stage must be one of {STAGES}, got {self.stage!r}")
+        try:
+            object.__setattr__(self, "phase", Phase(self.phase))
+            object.__setattr__(self, "stage", Stage(self.stage))
+        except ValueError as exc:
+            raise ValueError(f"Reference: {exc}") from None
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,0 +1,63 @@
+"""The vocabulary of a reference: its phase and its perch sub-stage.
+
+The mission executor names them in :class:`controllers.types.Reference`; the controllers pick
+their law by them; the flight's estimation and the recording read them. They are
+:class:`enum.StrEnum`, so a member equals its string value and is recorded as that string
+(``Stage.CONTACT_PITCH == "contact-pitch"``): recordings and their readers see the same text
+as before, and no package spells the text itself.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+
+class Phase(StrEnum):
+    """Which family of laws applies: ``free`` flight (take-off, approach, hover, land) or the
+    ``perch`` (close-in, pitch-up, contact, hold)."""
+
+    FREE = "free"
+    PERCH = "perch"
+
+
+class Stage(StrEnum):
+    """The perch sub-stage; :attr:`NONE` outside the wall-contact stages.
+
+    - ``close-in``: the last few centimetres to the wall, level, in angle mode.
+    - ``contact-pitch``: the bumper is on the wall; pitch up about it in the firmware's RATE
+      mode.
+    - ``contact-hold``: perched (or changing θ) in rate mode.
+    - ``wall-leave``: back in angle mode, pitching back to level on the wall; the height
+      estimate is not trusted.
+    - ``wall-settle``: level (or pressing) beside the wall while that estimate recovers.
+    - ``wall-climb``: a retry's climb along the wall in angle mode, pressing it, z tracked.
+    """
+
+    NONE = ""
+    CLOSE_IN = "close-in"
+    CONTACT_PITCH = "contact-pitch"
+    CONTACT_HOLD = "contact-hold"
+    WALL_LEAVE = "wall-leave"
+    WALL_SETTLE = "wall-settle"
+    WALL_CLIMB = "wall-climb"
+
+    @property
+    def on_wall(self) -> bool:
+        """The vehicle is held by the wall: the flow and height estimates are not trusted as
+        in free flight, and the free-flight failsafes that assume no contact do not apply."""
+        return self in _ON_WALL
+
+    @property
+    def rate_mode(self) -> bool:
+        """The firmware flies this stage in its RATE mode (pitch commanded as a rate)."""
+        return self in _RATE_MODE
+
+    @property
+    def angle_on_wall(self) -> bool:
+        """On the wall, but back in the firmware's angle mode (leaving, settling, climbing)."""
+        return self in _ANGLE_ON_WALL
+
+
+_RATE_MODE = frozenset({Stage.CONTACT_PITCH, Stage.CONTACT_HOLD})
+_ANGLE_ON_WALL = frozenset({Stage.WALL_LEAVE, Stage.WALL_SETTLE, Stage.WALL_CLIMB})
+_ON_WALL = _RATE_MODE | _ANGLE_ON_WALL

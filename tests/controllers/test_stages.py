@@ -1,0 +1,18 @@
+"""The stage vocabulary: its groups, and that a member is its string on the wire."""
+
+import orjson
+
+from controllers.stages import Phase, Stage
+
+
+def test_the_wall_groups_partition_the_on_wall_stages() -> None:
+    on_wall = {s for s in Stage if s.on_wall}
+    assert on_wall == {s for s in Stage if s.rate_mode} | {s for s in Stage if s.angle_on_wall}
+    assert not Stage.NONE.on_wall and not Stage.CLOSE_IN.on_wall
+    assert Stage.CONTACT_PITCH.rate_mode and not Stage.WALL_LEAVE.rate_mode
+
+
+def test_members_are_recorded_as_their_text() -> None:
+    assert orjson.dumps({"s": Stage.CONTACT_HOLD, "p": Phase.PERCH}) == (
+        b'{"s":"contact-hold","p":"perch"}')
+    assert Stage("wall-climb") is Stage.WALL_CLIMB
