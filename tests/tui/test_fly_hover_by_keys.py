@@ -1,5 +1,10 @@
 """End to end: the console against sim:// flies missions/hover.yaml to completion driven only
-by key presses (connect, arm, confirm, then quit), and leaves a complete recording."""
+by key presses (connect, arm, confirm, then quit), and leaves a complete recording.
+
+The flight runs in lockstep (``speed="max"``): what is under test is the key path and the
+console's view of a whole mission, not real-time pacing, and a real-time flight on a loaded
+machine may (rightly) trip the link-loss failsafe when the fake's thread is starved. The
+real-time console paths (the e-stop under load) are tested in ``test_estop.py``."""
 
 from __future__ import annotations
 
@@ -12,7 +17,7 @@ pytestmark = [pytest.mark.asyncio, pytest.mark.timeout(120)]
 
 
 async def test_hover_flown_by_keys_leaves_a_complete_recording(tmp_path):
-    app = live_app(tmp_path)
+    app = live_app(tmp_path, speed="max")
     async with app.run_test(size=SIZE) as pilot:
         await connect_and_take_off(pilot, app)
         await wait_until(pilot, lambda: app.result is not None, what="the end of the mission")
