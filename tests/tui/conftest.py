@@ -115,9 +115,27 @@ def begin_stepped_flight(app: GroundStationApp, source: SteppedSource) -> None:
     app.begin_flight(str(HOVER), mission, {"uri": "sim://", "speed": "1"})
 
 
+LIVE_LINK_TIMEOUT_S = 0.5
+"""The live tests' link-loss timeout (the mission's default is 0.1 s). The fake runs inside
+the flight process, so on a loaded machine a starved process shows a telemetry gap that a
+radio link would not have; these tests are about the console's paths, not link-loss
+detection (tests/flight covers that), so they give the real-time flight this margin."""
+
+
+def live_mission(directory: Path) -> Path:
+    """missions/hover.yaml with :data:`LIVE_LINK_TIMEOUT_S`, written into ``directory``."""
+    text = HOVER.read_text(encoding="utf-8")
+    text = text.replace("\nsafety:\n", f"\nsafety:\n  link_timeout_s: {LIVE_LINK_TIMEOUT_S}\n", 1)
+    assert f"link_timeout_s: {LIVE_LINK_TIMEOUT_S}" in text
+    path = directory / "hover.yaml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
 def live_app(log_dir: Path, **kw: Any) -> GroundStationApp:
-    """The real thing: the flight process on sim://, in real time."""
-    return GroundStationApp(str(HOVER), "sim://", log_dir=log_dir, **kw)
+    """The real thing: the flight process on sim://, in real time unless ``speed`` says
+    otherwise, flying :func:`live_mission` from ``log_dir``."""
+    return GroundStationApp(str(live_mission(log_dir)), "sim://", log_dir=log_dir, **kw)
 
 
 async def wait_until(pilot: Any, cond: Any, timeout_s: float = FLIGHT_TIMEOUT_S,
@@ -129,8 +147,11 @@ async def wait_until(pilot: Any, cond: Any, timeout_s: float = FLIGHT_TIMEOUT_S,
         await pilot.pause(0.05)
 
 
-async def connect_and_take_off(pilot: Any, app: GroundStationApp, fly: bool = True) -> None:
-    """ctrl+g (connect and preflight), then s + y (arm and start), by key presses only."""
+async def connect_and_take_off(pilot: Any, app: GroundStationApp, fly: bool = True,
+                               airborne: bool = True) -> None:
+    """ctrl+g (connect and preflight), then s + y (arm and start), by key presses only; then
+    wait until the status shows the vehicle above 0.1 m (unless ``airborne`` is False: a
+    lockstep flight may be over before the console samples it in the air)."""
     await pilot.pause()
     await pilot.press("ctrl+g")
     await wait_until(pilot, lambda: app.flight_state() == "ready", what="ready")
@@ -139,6 +160,8 @@ async def connect_and_take_off(pilot: Any, app: GroundStationApp, fly: bool = Tr
     await pilot.press("s")
     await pilot.pause()
     await pilot.press("y")
+    if not airborne:
+        return
     await wait_until(pilot, lambda: app.monitor is not None and app.monitor.status is not None
                      and app.monitor.status.state == "flying"
                      and app.monitor.status.pos_m[2] > 0.1, what="airborne")

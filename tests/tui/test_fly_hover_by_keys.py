@@ -19,7 +19,7 @@ pytestmark = [pytest.mark.asyncio, pytest.mark.timeout(120)]
 async def test_hover_flown_by_keys_leaves_a_complete_recording(tmp_path):
     app = live_app(tmp_path, speed="max")
     async with app.run_test(size=SIZE) as pilot:
-        await connect_and_take_off(pilot, app)
+        await connect_and_take_off(pilot, app, airborne=False)
         await wait_until(pilot, lambda: app.result is not None, what="the end of the mission")
         result = app.result
         assert result.ok, result.reason
