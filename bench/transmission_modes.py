@@ -62,7 +62,7 @@ def free_rmse_m(session: FlightSession, before_step: int | None = None,
     if given), of the estimate or of the simulator's true position."""
     tr = session.trace
     pos = tr.truth if truth else tr.pos
-    if not pos or len(pos) != len(tr.ref):
+    if not len(pos) or len(pos) != len(tr.ref):
         return None
     acc, n = 0.0, 0
     for phase, step, ref, p in zip(tr.phase, tr.step, tr.ref, pos, strict=True):

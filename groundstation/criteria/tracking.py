@@ -1,0 +1,142 @@
+"""Tracking and thrust figures of a flight, on its trace: the flight's tracking RMSE and the
+per-run figures an evaluation reduces.
+
+Errors are estimate (or truth) − reference, world frame, metres; an RMSE of 3-D errors is
+√(mean ‖e‖²). *free*: the ticks of the ``free`` phase; *approach*: the free ticks of the
+approach steps; *perch*: the ticks of the ``perch`` phase. The thrust is at the cap when
+the command is within 0.5 % of the mission's ``vehicle.thrust_cap_cmd``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from groundstation.criteria.trace import FlightTrace, tilt_deg, truth_position
+from groundstation.criteria.truth import CONTACT_N
+from groundstation.mission.model import Mission
+from groundstation.mission.phases import MissionPhase
+
+DEFAULT_THRUST_CAP = 60000
+AT_CAP = 0.995
+"""A thrust command at or above this fraction of the cap counts as at the cap."""
+
+
+def rmse(d: np.ndarray) -> float | None:
+    """RMSE of 1-D errors, or of (n, 3) errors as √(mean ‖e‖²); None when empty."""
+    if d.size == 0:
+        return None
+    if d.ndim == 1:
+        return float(math.sqrt(float(np.mean(d * d))))
+    return float(math.sqrt(float(np.mean(np.sum(d * d, axis=1)))))
+
+
+def free_rmse_m(trace: FlightTrace) -> float | None:
+    """The flight's tracking RMSE: estimate against reference over the free phase."""
+    free = trace.in_phase(MissionPhase.FREE)
+    return rmse(trace.pos[free] - trace.ref[free])
+
+
+@dataclass(frozen=True, slots=True)
+class TruthTracking:
+    """The truth's tracking (present when the truth has a row for every tick)."""
+
+    rmse_free_m: float | None
+    rmse_z_m: float | None
+    rmse_approach_m: float | None
+    max_tilt_deg: float
+
+
+@dataclass(frozen=True, slots=True)
+class PerchTruthFigures:
+    """The truth over the perch phase (present when the flight reached it)."""
+
+    max_pitch_rad: float
+    contact_fraction: float
+    """Of the perch phase's ticks, the fraction with the wall's normal force > 0.05 N."""
+    sliding_fraction: float
+    """Of the perch phase's ticks, the fraction with the bumper sliding."""
+    z_drop_m: float
+    """z at the perch phase's first tick minus its lowest z in the phase."""
+
+
+@dataclass(frozen=True, slots=True)
+class TraceFigures:
+    """One flight's figures (m, rad, deg; fractions of ticks)."""
+
+    rmse_free_m: float | None
+    rmse_z_m: float | None
+    rmse_approach_m: float | None
+    rmse_approach_z_m: float | None
+    thrust_cap_fraction: float
+    """Of the flying (not ``ground``) ticks, the fraction with the thrust at the cap."""
+    truth: TruthTracking | None = None
+    perch_truth: PerchTruthFigures | None = None
+    perch_thrust_cap_fraction: float | None = None
+    """None when the flight never reached the perch phase."""
+
+    def as_dict(self) -> dict[str, float | None]:
+        """Flat, in the evaluation's keys (absent where not measured)."""
+        out: dict[str, float | None] = {
+            "rmse_free_m": self.rmse_free_m, "rmse_z_m": self.rmse_z_m,
+            "rmse_approach_m": self.rmse_approach_m, "rmse_approach_z_m": self.rmse_approach_z_m,
+        }
+        if self.truth is not None:
+            out.update({"truth_rmse_free_m": self.truth.rmse_free_m,
+                        "truth_rmse_z_m": self.truth.rmse_z_m,
+                        "truth_rmse_approach_m": self.truth.rmse_approach_m,
+                        "max_tilt_deg": self.truth.max_tilt_deg})
+        if self.perch_truth is not None:
+            p = self.perch_truth
+            out.update({"perch_max_pitch_rad": p.max_pitch_rad,
+                        "perch_contact_fraction": p.contact_fraction,
+                        "perch_sliding_fraction": p.sliding_fraction,
+                        "perch_z_drop_m": p.z_drop_m})
+        out["thrust_cap_fraction"] = self.thrust_cap_fraction
+        if self.perch_thrust_cap_fraction is not None:
+            out["perch_thrust_cap_fraction"] = self.perch_thrust_cap_fraction
+        return out
+
+
+def trace_figures(mission: Mission, trace: FlightTrace) -> TraceFigures | None:
+    """The figures of a flight (None for an empty trace)."""
+    if not len(trace):
+        return None
+    pos, ref = trace.pos, trace.ref
+    kinds = [s.kind for s in mission.steps]
+    kind = np.asarray([kinds[i] if 0 <= i < len(kinds) else "" for i in trace.step.tolist()])
+    free = trace.in_phase(MissionPhase.FREE)
+    perch = trace.in_phase(MissionPhase.PERCH)
+    approach = free & (kind == "approach")
+    truth_tracking = perch_truth = None
+    tr = trace.truth
+    if trace.has_truth and len(tr) == len(pos):
+        tpos = truth_position(tr)
+        truth_tracking = TruthTracking(
+            rmse_free_m=rmse(tpos[free] - ref[free]),
+            rmse_z_m=rmse(tpos[free, 2] - ref[free, 2]),
+            rmse_approach_m=rmse(tpos[approach] - ref[approach]),
+            max_tilt_deg=float(tilt_deg(tr["roll"], tr["pitch"]).max()))
+        if perch.any():
+            z = tr["z"][perch]
+            perch_truth = PerchTruthFigures(
+                max_pitch_rad=float(tr["pitch"][perch].max()),
+                contact_fraction=float(np.mean(tr["normal_n"][perch] > CONTACT_N)),
+                sliding_fraction=float(np.mean(tr["sliding"][perch])),
+                z_drop_m=float(z[0] - z.min()))
+    thrust = trace.thrust
+    cap = getattr(mission.vehicle, "thrust_cap_cmd", None) or DEFAULT_THRUST_CAP
+    flying = ~trace.in_phase(MissionPhase.GROUND)
+    return TraceFigures(
+        rmse_free_m=rmse(pos[free] - ref[free]),
+        rmse_z_m=rmse(pos[free, 2] - ref[free, 2]),
+        rmse_approach_m=rmse(pos[approach] - ref[approach]),
+        rmse_approach_z_m=rmse(pos[approach, 2] - ref[approach, 2]),
+        thrust_cap_fraction=(float(np.mean(thrust[flying] >= AT_CAP * cap))
+                             if flying.any() else 0.0),
+        truth=truth_tracking, perch_truth=perch_truth,
+        perch_thrust_cap_fraction=(float(np.mean(thrust[perch] >= AT_CAP * cap))
+                                   if perch.any() else None),
+    )
