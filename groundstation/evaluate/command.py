@@ -7,7 +7,7 @@ import shlex
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 from groundstation.evaluate import report, results, runner
 from groundstation.evaluate.scenarios import RANGES, sample
@@ -15,11 +15,21 @@ from groundstation.evaluate.scenarios import RANGES, sample
 CONTROLLERS = ("chnn", "fl", "pid")
 
 
+class Evaluation(TypedDict):
+    """What :func:`evaluate` returns; ``files``: the paths written, by kind."""
+
+    meta: results.Meta
+    controllers: dict[str, results.ControllerStats]
+    runs: list[runner.RunSummary]
+    files: dict[str, str]
+
+
 def evaluate(mission: str | Path, controllers: list[str], runs: int, seed: int = 0,
              jobs: int | None = None, out: str | Path | None = None, cluster: Any = None,
              record: str = "failures", progress: runner.Progress | None = None,
-             command: str = "") -> dict[str, Any]:
-    """The API behind the command: returns ``{"meta", "controllers", "runs", "files"}``."""
+             command: str = "") -> Evaluation:
+    """The API behind the command: sample ``runs`` scenarios from ``seed``, fly each with
+    every controller, reduce, and write the report to ``out`` if given."""
     from groundstation.mission import loader
 
     loader.load(mission)  # bad input fails here, once, not in every worker
@@ -33,12 +43,13 @@ def evaluate(mission: str | Path, controllers: list[str], runs: int, seed: int =
     run_list = runner.run_tasks(tasks, jobs=workers, cluster=cluster, progress=progress)
     wall = time.perf_counter() - t0
     stats = results.aggregate(run_list)
-    paired = {}
+    paired: dict[str, results.PairedRatio] = {}
     for a, b in (("chnn", "fl"), ("chnn", "pid")):
         if a in stats and b in stats:
             for metric in ("rmse_z_m", "rmse_approach_m"):
                 paired[f"{metric} {a}/{b}"] = results.paired_ratio(run_list, metric, a, b)
-    meta = {"mission": str(mission), "controllers": controllers, "runs": runs, "seed": seed,
+    meta: results.Meta = {
+            "mission": str(mission), "controllers": controllers, "runs": runs, "seed": seed,
             "jobs": "dask" if cluster is not None else workers, "wall_s": round(wall, 1),
             "tasks": len(tasks), "command": command, "paired": paired,
             "ranges": {k: list(v) for k, v in RANGES.items()}}
@@ -62,7 +73,7 @@ def main(args: Any) -> int:
     done = [0]
     total = args.runs * len(controllers)
 
-    def progress(r: dict[str, Any]) -> None:
+    def progress(r: runner.RunSummary) -> None:
         done[0] += 1
         if not args.quiet:
             print(f"\r{done[0]}/{total} runs ({r['controller']} s{r['index']}: "

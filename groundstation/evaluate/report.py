@@ -3,24 +3,27 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from groundstation.evaluate.results import FAILURE_MODES
+from groundstation.evaluate.failure_modes import FailureMode
+from groundstation.evaluate.results import ControllerStats, Dist, Meta, Rate
+from groundstation.evaluate.runner import RunSummary
 
 
-def _pct(rate: dict[str, Any]) -> str:
+def _pct(rate: Rate) -> str:
     if not rate.get("n"):
         return "–"
     lo, hi = rate["ci95"]
     return f"{100 * rate['rate']:.0f} % ({rate['k']}/{rate['n']}; {100 * lo:.0f}–{100 * hi:.0f})"
 
 
-def _cm(d: dict[str, Any], key: str = "median") -> str:
-    return f"{100 * d[key]:.1f}" if d.get("n") else "–"
+def _cm(d: Dist, key: str = "median") -> str:
+    return f"{100 * d[key]:.1f}" if d.get("n") else "–"  # type: ignore[literal-required]
 
 
-def markdown(stats: dict[str, dict[str, Any]], meta: dict[str, Any]) -> str:
+def markdown(stats: Mapping[str, ControllerStats], meta: Mapping[str, Any]) -> str:
     lines = [f"`{meta.get('command', '')}`", "",
              f"{meta.get('runs')} scenarios × {len(stats)} controllers, seed {meta.get('seed')}, "
              f"{meta.get('wall_s', 0):.0f} s wall on {meta.get('jobs')} workers", ""]
@@ -45,7 +48,7 @@ def markdown(stats: dict[str, dict[str, Any]], meta: dict[str, Any]) -> str:
             row += [_cm(m["rmse_approach_m"]),
                     f"{h['median']:.1f} / {h['p90']:.1f}" if h.get("n") else "–"]
         modes = s["failure_modes"]
-        row += [", ".join(f"{k} {v}" for k, v in modes.items() if k != "ok") or "none"]
+        row += [", ".join(f"{k} {v}" for k, v in modes.items() if k != FailureMode.OK) or "none"]
         lines.append("| " + " | ".join(row) + " |")
     ratio = meta.get("paired")
     if ratio:
@@ -55,11 +58,12 @@ def markdown(stats: dict[str, dict[str, Any]], meta: dict[str, Any]) -> str:
                 lines.append(f"- {key}: median ratio {r['median_ratio']:.2f} over {r['n']} "
                              f"paired scenarios, lower in {r['a_lower']}")
     lines += ["", "RMSE: estimate − reference over the free-flight phase (cm); truth perched: "
-              "physics doc §4.4 on the simulator's truth for ≥ 2 s; CI: Wilson 95 %.", ""]
+              "the perched state of docs/perch-physics.md on the simulator's truth for ≥ 2 s; "
+              "CI: Wilson 95 %.", ""]
     return "\n".join(lines)
 
 
-def figure(stats: dict[str, dict[str, Any]], runs: list[dict[str, Any]], path: Path) -> Path:
+def figure(stats: Mapping[str, ControllerStats], runs: Sequence[RunSummary], path: Path) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -100,7 +104,7 @@ def figure(stats: dict[str, dict[str, Any]], runs: list[dict[str, Any]], path: P
         a.set_yscale("log")
     # failure modes, stacked
     bottom = [0] * len(ctl)
-    for mode in FAILURE_MODES:
+    for mode in FailureMode:
         counts = [stats[c]["failure_modes"].get(mode, 0) for c in ctl]
         if any(counts):
             ax[1, 1].bar(ctl, counts, bottom=bottom, label=mode)
@@ -114,8 +118,10 @@ def figure(stats: dict[str, dict[str, Any]], runs: list[dict[str, Any]], path: P
     return path
 
 
-def write(out: Path, stats: dict[str, dict[str, Any]], runs: list[dict[str, Any]],
-          meta: dict[str, Any]) -> dict[str, Path]:
+def write(out: Path, stats: Mapping[str, ControllerStats], runs: Sequence[RunSummary],
+          meta: Meta) -> dict[str, Path]:
+    """evaluation.md, evaluation.json (meta, controllers, runs) and evaluation.png in
+    ``out``; their paths by kind."""
     out.mkdir(parents=True, exist_ok=True)
     md = out / "evaluation.md"
     md.write_text(markdown(stats, meta))

@@ -1,16 +1,14 @@
 """One run = one lockstep ``FlightSession`` on one scenario with one controller; many runs as
 independent tasks on a local process pool or a Dask distributed scheduler.
 
-A task and its result are plain JSON-able dicts, so that either engine can ship them:
-``{"mission": path, "controller": "chnn", "scenario": {...}, "log_dir": path | None}`` in,
-the run's summary (:func:`run_task`) out. A run that raises is a result with
-``failure: "error"``, never a lost task.
+A task (:class:`Task`) and its result (:class:`RunSummary`) are JSON-able dicts (typed as
+:class:`typing.TypedDict`), so that either engine can ship them. A run that raises is a
+result with failure mode ``error``, never a lost task.
 """
 
 from __future__ import annotations
 
 import logging
-import math
 import os
 import shutil
 import time
@@ -19,24 +17,78 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
-import numpy as np
-
+from groundstation.evaluate.failure_modes import FailureMode
 from groundstation.evaluate.scenarios import Scenario
 
 RECORD_MODES = ("none", "failures", "all")
 
-Progress = Callable[[dict[str, Any]], None]
+
+class Task(TypedDict, total=False):
+    """One flight to fly: the mission file, the controller, the scenario
+    (:meth:`Scenario.to_dict`), where to record (None: nowhere) and which recordings to
+    keep (one of :data:`RECORD_MODES`); ``max_duration_s`` optional."""
+
+    mission: str
+    controller: str
+    scenario: dict[str, Any]
+    log_dir: str | None
+    record: str
+    max_duration_s: float | None
+
+
+class StepSummary(TypedDict):
+    name: str
+    kind: str
+    outcome: str
+    ok: bool
+
+
+class RunSummary(TypedDict, total=False):
+    """What one run returns. Always: ``scenario``, ``controller``, ``index``, ``ok``,
+    ``reason``, ``metrics``, ``truth``, ``failsafes``, ``steps``, ``failure``, ``wall_s``;
+    a run that flew adds its result's figures; one that raised adds ``error`` (the
+    traceback)."""
+
+    scenario: dict[str, Any]
+    controller: str
+    index: int
+    ok: bool
+    reason: str
+    uri: str
+    duration_s: float
+    perched: bool
+    perch_hold_s: float
+    tracking_rmse_m: float | None
+    failsafes: list[str]
+    """The failsafe causes, in order."""
+    estop: dict[str, Any] | None
+    steps: list[StepSummary]
+    truth: dict[str, Any]
+    """The truth perch check (``FlightResult.truth``) but its per-condition fractions."""
+    truth_fractions: dict[str, float]
+    """The truth check's ``fraction_of_perch_phase``."""
+    loop: dict[str, Any]
+    metrics: dict[str, float | None]
+    """:meth:`TraceFigures.as_dict <groundstation.criteria.tracking.TraceFigures.as_dict>`."""
+    log_path: str | None
+    has_perch: bool
+    error: str
+    failure: FailureMode
+    wall_s: float
+
+
+Progress = Callable[[RunSummary], None]
 
 
 def make_tasks(mission_path: str | Path, controllers: Iterable[str], scenarios: list[Scenario],
-               runs_dir: str | Path | None = None, record: str = "none") -> list[dict[str, Any]]:
+               runs_dir: str | Path | None = None, record: str = "none") -> list[Task]:
     """Every (scenario, controller) pair, scenario-major: the controllers of one scenario
     run side by side, so a partial evaluation stays paired."""
     if record not in RECORD_MODES:
         raise ValueError(f"record must be one of {', '.join(RECORD_MODES)}, got {record!r}")
-    tasks = []
+    tasks: list[Task] = []
     for sc in scenarios:
         for c in controllers:
             log_dir = None
@@ -47,57 +99,10 @@ def make_tasks(mission_path: str | Path, controllers: Iterable[str], scenarios: 
     return tasks
 
 
-def _rmse(d: np.ndarray) -> float | None:
-    if d.size == 0:
-        return None
-    if d.ndim == 1:
-        return float(math.sqrt(float(np.mean(d * d))))
-    return float(math.sqrt(float(np.mean(np.sum(d * d, axis=1)))))
-
-
-def trace_metrics(mission: Any, trace: Any) -> dict[str, Any]:
-    """Tracking and thrust figures from the session's per-tick trace (estimate vs reference,
-    and the simulator's truth vs reference), in metres."""
-    out: dict[str, Any] = {}
-    if not trace.t_s:
-        return out
-    pos, ref = np.asarray(trace.pos), np.asarray(trace.ref)
-    phase = np.asarray(trace.phase)
-    kinds = [s.kind for s in mission.steps]
-    step = np.asarray(trace.step)
-    kind = np.asarray([kinds[i] if 0 <= i < len(kinds) else "" for i in step])
-    free = phase == "free"
-    approach = free & (kind == "approach")
-    truth = np.asarray(trace.truth) if trace.truth else None
-    out["rmse_free_m"] = _rmse(pos[free] - ref[free])
-    out["rmse_z_m"] = _rmse(pos[free, 2] - ref[free, 2])
-    out["rmse_approach_m"] = _rmse(pos[approach] - ref[approach])
-    out["rmse_approach_z_m"] = _rmse(pos[approach, 2] - ref[approach, 2])
-    if truth is not None and len(truth) == len(pos):
-        out["truth_rmse_free_m"] = _rmse(truth[free, 0:3] - ref[free])
-        out["truth_rmse_z_m"] = _rmse(truth[free, 2] - ref[free, 2])
-        out["truth_rmse_approach_m"] = _rmse(truth[approach, 0:3] - ref[approach])
-        tilt = np.degrees(np.arccos(np.clip(np.cos(truth[:, 6]) * np.cos(truth[:, 7]), -1, 1)))
-        out["max_tilt_deg"] = float(tilt.max())
-        perch = phase == "perch"
-        if perch.any():
-            out["perch_max_pitch_rad"] = float(truth[perch, 7].max())
-            out["perch_contact_fraction"] = float(np.mean(truth[perch, 9] > 0.05))
-            out["perch_sliding_fraction"] = float(np.mean(truth[perch, 12] > 0.5))
-            out["perch_z_drop_m"] = float(truth[perch, 2][0] - truth[perch, 2].min())
-    thrust = np.asarray(trace.thrust)
-    cap = getattr(mission.vehicle, "thrust_cap_cmd", None) or 60000
-    flying = phase != "ground"
-    out["thrust_cap_fraction"] = (float(np.mean(thrust[flying] >= 0.995 * cap))
-                                  if flying.any() else 0.0)
-    if (phase == "perch").any():
-        out["perch_thrust_cap_fraction"] = float(np.mean(thrust[phase == "perch"] >= 0.995 * cap))
-    return out
-
-
-def run_task(task: dict[str, Any]) -> dict[str, Any]:
+def run_task(task: Task) -> RunSummary:
     """Fly one task in this process and return its JSON-able summary."""
-    from groundstation.evaluate.results import classify
+    from groundstation.criteria.tracking import trace_figures
+    from groundstation.evaluate.failure_modes import classify
     from groundstation.flight.session import FlightOptions, FlightSession
     from groundstation.mission import loader
 
@@ -106,7 +111,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     controller = task["controller"]
     record = task.get("record", "none")
     log_dir = task.get("log_dir")
-    summary: dict[str, Any] = {"scenario": sc.to_dict(), "controller": controller,
+    summary: RunSummary = {"scenario": sc.to_dict(), "controller": controller,
                                "index": sc.index}
     t0 = time.perf_counter()
     try:
@@ -117,6 +122,8 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
                              max_duration_s=task.get("max_duration_s"))
         session = FlightSession(mission, opts)
         r = session.run()
+        figures = trace_figures(mission, session.trace)
+        truth = r.truth or {}
         summary.update({
             "ok": bool(r.ok), "reason": r.reason, "uri": r.uri, "duration_s": r.duration_s,
             "perched": bool(r.perched), "perch_hold_s": float(r.perch_hold_s),
@@ -124,12 +131,11 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
             "failsafes": [f["cause"] for f in r.failsafes],
             "estop": r.estop, "steps": [{"name": s.name, "kind": s.kind, "outcome": s.outcome,
                                          "ok": s.ok} for s in r.steps],
-            "truth": {k: v for k, v in (r.truth or {}).items()
-                      if k != "fraction_of_perch_phase"},
-            "truth_fractions": (r.truth or {}).get("fraction_of_perch_phase", {}),
+            "truth": {k: v for k, v in truth.items() if k != "fraction_of_perch_phase"},
+            "truth_fractions": truth.get("fraction_of_perch_phase", {}),
             "loop": {k: r.loop.get(k) for k in ("ticks", "overruns", "setpoints_sent",
                                                 "setpoints_skipped")},
-            "metrics": trace_metrics(mission, session.trace),
+            "metrics": figures.as_dict() if figures is not None else {},
             "log_path": r.log_path,
         })
         summary["has_perch"] = any(s.kind == "perch" for s in mission.steps)
@@ -138,15 +144,15 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
                         "metrics": {}, "truth": {}, "failsafes": [], "steps": []})
     summary["failure"] = classify(summary)
     summary["wall_s"] = round(time.perf_counter() - t0, 3)
-    if log_dir and record == "failures" and summary["failure"] == "ok":
+    if log_dir and record == "failures" and summary["failure"] == FailureMode.OK:
         shutil.rmtree(log_dir, ignore_errors=True)
         summary["log_path"] = None
     return summary
 
 
-def _pool_run(tasks: list[dict[str, Any]], jobs: int, progress: Progress | None,
-              ) -> list[dict[str, Any]]:
-    results: list[dict[str, Any] | None] = [None] * len(tasks)
+def _pool_run(tasks: list[Task], jobs: int, progress: Progress | None,
+              ) -> list[RunSummary]:
+    results: list[RunSummary | None] = [None] * len(tasks)
     if jobs <= 1:
         for i, t in enumerate(tasks):
             results[i] = run_task(t)
@@ -163,8 +169,8 @@ def _pool_run(tasks: list[dict[str, Any]], jobs: int, progress: Progress | None,
     return results  # type: ignore[return-value]
 
 
-def _dask_run(tasks: list[dict[str, Any]], cluster: Any, progress: Progress | None,
-              ) -> list[dict[str, Any]]:
+def _dask_run(tasks: list[Task], cluster: Any, progress: Progress | None,
+              ) -> list[RunSummary]:
     try:
         from dask.distributed import Client
         from dask.distributed import as_completed as dask_completed
@@ -177,7 +183,7 @@ def _dask_run(tasks: list[dict[str, Any]], cluster: Any, progress: Progress | No
     try:
         futures = client.map(run_task, tasks, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
-        results: list[dict[str, Any] | None] = [None] * len(tasks)
+        results: list[RunSummary | None] = [None] * len(tasks)
         for f in dask_completed(futures):
             results[index[f.key]] = f.result()
             if progress:
@@ -188,8 +194,8 @@ def _dask_run(tasks: list[dict[str, Any]], cluster: Any, progress: Progress | No
             client.close()
 
 
-def run_tasks(tasks: list[dict[str, Any]], jobs: int | None = None, cluster: Any = None,
-              progress: Progress | None = None) -> list[dict[str, Any]]:
+def run_tasks(tasks: list[Task], jobs: int | None = None, cluster: Any = None,
+              progress: Progress | None = None) -> list[RunSummary]:
     """Run every task; results in task order. ``cluster``: a Dask scheduler address (or a
     ``Client`` / ``LocalCluster``); otherwise a local pool of ``jobs`` processes (default:
     all cores; 1 = in this process)."""

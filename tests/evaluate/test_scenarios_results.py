@@ -6,7 +6,9 @@ from urllib.parse import parse_qsl, urlsplit
 
 import pytest
 
+from groundstation.criteria.criterion import TruthCondition
 from groundstation.evaluate import results
+from groundstation.evaluate.failure_modes import FailureMode, classify
 from groundstation.evaluate.runner import make_tasks
 from groundstation.evaluate.scenarios import RANGES, Scenario, draw, sample
 from groundstation.sim.config import parse_sim_uri
@@ -83,34 +85,43 @@ def _run(**kw):
 PERCH = {"perch_contact_fraction": 0.9, "perch_sliding_fraction": 0.0, "perch_z_drop_m": 0.0,
          "perch_thrust_cap_fraction": 0.0}
 TOUCHED = {"peak_normal_n": 0.3, "perched_but_y": False}
+FM = FailureMode
 
 
 @pytest.mark.parametrize(
     ("summary", "mode"),
     [
-        (_run(ok=True), "ok"),
-        (_run(error="Traceback"), "error"),
-        (_run(failsafes=["geofence", "tumble"], estop={"source": "failsafe"}), "tumble cut"),
-        (_run(reason="emergency stop (failsafe): failsafe tumble"), "tumble cut"),
-        (_run(failsafes=["geofence"]), "geofence"),
-        (_run(failsafes=["link_loss"]), "watchdog"),
-        (_run(reason="supervisor: setpoint watchdog"), "watchdog"),
-        (_run(truth=TOUCHED, metrics={**PERCH, "perch_sliding_fraction": 0.5}), "slide-down"),
-        (_run(truth=TOUCHED, metrics={**PERCH, "perch_z_drop_m": 0.08}), "slide-down"),
-        (_run(truth=TOUCHED, metrics={**PERCH, "perch_contact_fraction": 0.2}), "bounce-off"),
-        (_run(truth=TOUCHED, truth_fractions={"|θ-θd| < 0.1": 0.0},
-              metrics={**PERCH, "perch_thrust_cap_fraction": 0.6}), "thrust saturation"),
-        (_run(truth=TOUCHED, truth_fractions={"|θ-θd| < 0.1": 0.0},
+        (_run(ok=True), FM.OK),
+        (_run(error="Traceback"), FM.ERROR),
+        (_run(failsafes=["geofence", "tumble"], estop={"source": "failsafe"}), FM.TUMBLE_CUT),
+        (_run(reason="emergency stop (failsafe): failsafe tumble"), FM.TUMBLE_CUT),
+        (_run(failsafes=["geofence"]), FM.GEOFENCE),
+        (_run(failsafes=["link_loss"]), FM.WATCHDOG),
+        (_run(reason="supervisor: setpoint watchdog"), FM.WATCHDOG),
+        (_run(truth=TOUCHED, metrics={**PERCH, "perch_sliding_fraction": 0.5}), FM.SLIDE_DOWN),
+        (_run(truth=TOUCHED, metrics={**PERCH, "perch_z_drop_m": 0.08}), FM.SLIDE_DOWN),
+        (_run(truth=TOUCHED, metrics={**PERCH, "perch_contact_fraction": 0.2}), FM.BOUNCE_OFF),
+        (_run(truth=TOUCHED, truth_fractions={TruthCondition.THETA: 0.0},
+              metrics={**PERCH, "perch_thrust_cap_fraction": 0.6}), FM.THRUST_SATURATION),
+        (_run(truth=TOUCHED, truth_fractions={TruthCondition.THETA: 0.0},
               metrics={**PERCH, "perch_thrust_cap_fraction": 0.1},
-              steps=[{"outcome": "timeout"}]), "timeout"),
-        (_run(steps=[{"outcome": "complete"}, {"outcome": "timeout"}]), "timeout"),
+              steps=[{"outcome": "timeout"}]), FM.TIMEOUT),
+        (_run(steps=[{"outcome": "complete"}, {"outcome": "timeout"}]), FM.TIMEOUT),
         (_run(reason="success criteria not met: 4:perch (position_yz)",
-              truth={**TOUCHED, "perched_but_y": True}, metrics=PERCH), "criteria"),
-        (_run(), "other"),
+              truth={**TOUCHED, "perched_but_y": True}, metrics=PERCH), FM.CRITERIA),
+        (_run(), FM.OTHER),
     ],
 )
 def test_failure_classification(summary, mode):
-    assert results.classify(summary) == mode
+    assert classify(summary) == mode
+
+
+def test_the_failure_modes_keep_their_text():
+    # the tables and the JSON print the members' values
+    assert [str(m) for m in FailureMode] == [
+        "ok", "tumble cut", "geofence", "watchdog", "slide-down", "bounce-off",
+        "thrust saturation", "timeout", "criteria", "error", "other"]
+    assert TruthCondition.THETA == "|θ-θd| < 0.1"
 
 
 def test_aggregate_counts_rates_and_modes():
