@@ -42,6 +42,9 @@ HOLD_SLACK_S = 0.02
 LANDED_SLACK_M = 0.02
 DEFAULT_THETA_D_RAD = 1.0
 """θd of a perch step that does not give one."""
+CRITERIA_NOT_MET = "success criteria not met"
+"""How the flight's reason begins when the mission finished and a criterion failed; it goes
+on ``: STEP (CRITERION, ...); STEP (OUTCOME)`` for each step that is not ok."""
 
 
 @dataclass(frozen=True, slots=True)

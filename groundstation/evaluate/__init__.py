@@ -1,4 +1,4 @@
-"""Monte Carlo evaluation of the controllers (issue 9).
+"""Monte Carlo evaluation of the controllers.
 
 N randomised lockstep flights per controller through the real flight session and cflib, over
 the same sampled scenarios for every controller (``scenarios``); each flight is one

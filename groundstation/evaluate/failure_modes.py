@@ -14,6 +14,7 @@ from typing import Any
 
 from groundstation.criteria.criterion import TruthCondition
 from groundstation.criteria.outcome import StepOutcome
+from groundstation.criteria.steps import CRITERIA_NOT_MET
 from groundstation.criteria.truth import CONTACT_N
 
 
@@ -89,6 +90,6 @@ def classify(s: Mapping[str, Any]) -> FailureMode:
     outcomes = [st.get("outcome") for st in s.get("steps") or []]
     if StepOutcome.TIMEOUT in outcomes:
         return FailureMode.TIMEOUT
-    if "success criteria not met" in reason:
+    if CRITERIA_NOT_MET in reason:
         return FailureMode.CRITERIA
     return FailureMode.OTHER

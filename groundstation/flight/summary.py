@@ -15,7 +15,12 @@ from typing import Any
 
 from groundstation.criteria.criterion import Criterion
 from groundstation.criteria.outcome import StepOutcome
-from groundstation.criteria.steps import perch_holds, step_criteria, step_spans
+from groundstation.criteria.steps import (
+    CRITERIA_NOT_MET,
+    perch_holds,
+    step_criteria,
+    step_spans,
+)
 from groundstation.criteria.trace import FlightTrace
 from groundstation.criteria.tracking import free_rmse_m
 from groundstation.criteria.truth import truth_perch_check
@@ -35,7 +40,7 @@ def _reason(steps: list[StepReport], done: bool, failed: bool) -> str:
                if s.outcome in (StepOutcome.COMPLETE, StepOutcome.GUARD)
                else f"{s.name} ({s.outcome})"
                for s in steps if not s.ok]
-        return "success criteria not met: " + "; ".join(bad)
+        return f"{CRITERIA_NOT_MET}: " + "; ".join(bad)
     return "mission complete"
 
 

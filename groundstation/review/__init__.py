@@ -1,4 +1,4 @@
-"""Offline review of flight recordings (issue 8): open a recording safely, summarise it,
+"""Offline review of flight recordings: open a recording safely, summarise it,
 compute its tracking / perch / controller metrics, export CSV and compare flights.
 
 Everything here streams over the file chunk by chunk (an hour at full telemetry rate is a

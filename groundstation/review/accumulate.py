@@ -6,6 +6,7 @@ Summary and metrics each need a handful of topics; running them as accumulators 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, Protocol
 
 from groundstation.recording.reader import FlightLog
@@ -13,14 +14,16 @@ from groundstation.review.scan import Batch, iter_batches
 
 
 class Accumulator(Protocol):
+    """Reduces the batches of its ``topics`` (in file order); ``result`` once at the end."""
+
     topics: tuple[str, ...]
 
     def feed(self, batch: Batch) -> None: ...
 
-    def result(self) -> dict[str, Any]: ...
+    def result(self) -> Mapping[str, Any]: ...
 
 
-def run(log: FlightLog, *accumulators: Accumulator) -> list[dict[str, Any]]:
+def run(log: FlightLog, *accumulators: Accumulator) -> list[Any]:
     """Feed every accumulator its topics in one pass; their results, in order."""
     routes: dict[str, list[Accumulator]] = {}
     for acc in accumulators:

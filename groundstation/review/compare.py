@@ -7,13 +7,21 @@ and axis, the perch's figures, ‖Ŵ‖ at the end, saturation, estimate error.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 from groundstation.recording.reader import FlightLog
-from groundstation.review.summary import review
+from groundstation.review.metrics import Metrics
+from groundstation.review.summary import RecordingSummary, review
 
 
-def rows_of(summary: dict[str, Any], metrics: dict[str, Any]) -> dict[str, Any]:
+class Comparison(TypedDict):
+    """The recordings compared, and per metric row its value in each (None: absent)."""
+
+    files: list[str]
+    rows: dict[str, list[Any]]
+
+
+def rows_of(summary: RecordingSummary, metrics: Metrics) -> dict[str, Any]:
     """The flat metric rows of one flight (name → value)."""
     r: dict[str, Any] = {
         "mission": summary["mission"], "controller": summary["controller"],
@@ -40,7 +48,7 @@ def rows_of(summary: dict[str, Any], metrics: dict[str, Any]) -> dict[str, Any]:
     return r
 
 
-def compare(logs: list[FlightLog]) -> dict[str, Any]:
+def compare(logs: list[FlightLog]) -> Comparison:
     """``{"files": [...], "rows": {metric: [value per file]}}``."""
     per = [rows_of(*review(log)) for log in logs]
     names: dict[str, None] = {}
@@ -60,7 +68,8 @@ def _cell(v: Any) -> str:
     return str(v)
 
 
-def format_compare(table: dict[str, Any]) -> str:
+def format_compare(table: Comparison) -> str:
+    """The table as terminal text: the files numbered, then one line per metric."""
     heads = [f"[{i + 1}]" for i in range(len(table["files"]))]
     width = max([len(n) for n in table["rows"]] + [6])
     cols = [max([len(h)] + [len(_cell(v[i])) for v in table["rows"].values()])

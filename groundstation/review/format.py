@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
+from groundstation.review.metrics import Metrics
 
-def _cm(stat: dict[str, Any] | None, scale: float = 100.0) -> str:
+
+def _cm(stat: Mapping[str, Any] | None, scale: float = 100.0) -> str:
     if not stat or stat.get("rmse") is None:
         return "      -"
     return f"{stat['rmse'] * scale:5.1f}/{stat['max'] * scale:<5.1f}"
 
 
-def format_metrics(m: dict[str, Any]) -> str:
+def format_metrics(m: Metrics) -> str:
     lines = ["tracking (reference − estimate), RMSE/max: x y z in cm, pitch in mrad:"]
     for name, g in m["tracking"]["by_phase"].items():
         lines.append(f"  phase {name:<8} x {_cm(g['x'])} y {_cm(g['y'])} z {_cm(g['z'])}"

@@ -26,19 +26,89 @@ Definitions (the tests recompute each from the raw messages):
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
+from groundstation.criteria.tracking import rmse
+from groundstation.mission.phases import MissionPhase
 from groundstation.recording.reader import FlightLog
 from groundstation.review import accumulate
 from groundstation.review.events import Event, steps_from_events
 from groundstation.review.scan import Batch, start_time_ns
-from groundstation.review.series import TickSeries
+from groundstation.review.series import TickSeries, Tracking, TruthJoin
 
 AXES = ("x", "y", "z")
 PERCH_KINDS = ("perch", "pose_change")
 W_SAMPLES = 11
+
+
+class ErrorStats(TypedDict):
+    """Of one error series: its finite samples, their RMSE and max |·| (None when none)."""
+
+    n: int
+    rmse: float | None
+    max: float | None
+
+
+class PitchError(TypedDict):
+    """θ − θd over a perch's hold, rad."""
+
+    rms: float | None
+    max: float | None
+    last: float | None
+
+
+class PerchMetrics(TypedDict):
+    """One perch or pose-change step of a recording (s from the recording's start, m, rad);
+    see the module's definitions."""
+
+    step: str
+    kind: str
+    start_s: float | None
+    end_s: float | None
+    outcome: str
+    time_to_contact_s: float | None
+    time_to_touch_s: float | None
+    perched: bool | None
+    """Whether a ``perched`` event came (a perch step; None for a pose change)."""
+    hold_s: float | None
+    contact_losses: int
+    slip_m: float | None
+    slip_truth_m: float | None
+    pitch_error_rad: PitchError | None
+
+
+class ChannelMetrics(TypedDict):
+    w_norm_first: float | None
+    w_norm_last: float | None
+    w_norm_max: float | None
+    w_norm_mean: float | None
+    w_norm_over_time: list[float | None]
+    saturated_s: float | None
+    frozen_s: float | None
+
+
+class ControllerMetrics(TypedDict):
+    controller: str
+    samples: int
+    channels: dict[str, ChannelMetrics]
+
+
+class TrackingMetrics(TypedDict):
+    """Per group (phase name, or step name): per axis (and ``pitch``) the error stats, and
+    ``n`` the group's ticks."""
+
+    by_phase: dict[str, dict[str, Any]]
+    by_step: dict[str, dict[str, Any]]
+
+
+class Metrics(TypedDict):
+    tracking: TrackingMetrics
+    perch: list[PerchMetrics]
+    controller: ControllerMetrics | dict[str, Any]
+    """Empty when the recording has no ``/controller/state``."""
+    estimate_vs_truth: dict[str, ErrorStats] | None
 
 
 def _r(v: float | None, nd: int = 4) -> float | None:
@@ -47,16 +117,17 @@ def _r(v: float | None, nd: int = 4) -> float | None:
     return round(float(v), nd)
 
 
-def error_stats(err: np.ndarray) -> dict[str, Any]:
+def error_stats(err: np.ndarray) -> ErrorStats:
     """RMSE and max |error| of a 1-D error array, NaNs left out."""
     e = err[np.isfinite(err)]
     if not len(e):
         return {"n": 0, "rmse": None, "max": None}
-    return {"n": len(e), "rmse": _r(math.sqrt(float(np.mean(e * e)))),
-            "max": _r(float(np.max(np.abs(e))))}
+    return {"n": len(e), "rmse": _r(rmse(e)), "max": _r(float(np.max(np.abs(e))))}
 
 
 class ControllerAcc:
+    """‖Ŵ‖ and the saturated / frozen flags of each controller channel, over the flight."""
+
     topics = ("/controller/state",)
 
     def __init__(self) -> None:
@@ -82,12 +153,12 @@ class ControllerAcc:
             frz.extend([1.0 if c.get("frozen") else 0.0 for c in chans])
         self.t.append(batch.times)
 
-    def result(self) -> dict[str, Any]:
+    def result(self) -> ControllerMetrics | dict[str, Any]:
         if not self.t:
             return {}
         t = np.concatenate(self.t) / 1e9
         dt = np.append(np.diff(t), 0.0)
-        out: dict[str, Any] = {"controller": self.kind, "samples": len(t), "channels": {}}
+        out: ControllerMetrics = {"controller": self.kind, "samples": len(t), "channels": {}}
         for name, (w, sat, frz) in self.cols.items():
             wa = np.asarray(w, dtype=np.float64)
             fin = wa[np.isfinite(wa)]
@@ -105,6 +176,8 @@ class ControllerAcc:
 
 
 class EventsAcc:
+    """The mission events, in time order once the pass is over."""
+
     topics = ("/mission/event",)
 
     def __init__(self, t0: int) -> None:
@@ -138,43 +211,40 @@ class MetricsAcc:
         else:
             self.controller.feed(batch)
 
-    def _truth_z(self) -> tuple[np.ndarray, np.ndarray]:
-        tt_ns, trows = self.series.truth()
-        return (tt_ns - self.t0) / 1e9, (trows[:, 6] if len(trows) else np.zeros(0))
-
-    def result(self) -> dict[str, Any]:
+    def result(self) -> Metrics:
         self.events.result()
-        t_ns, rows = self.series.tracking()
-        t = (t_ns - self.t0) / 1e9
-        out: dict[str, Any] = {
-            "tracking": _tracking(rows, self.series.phase_codes, self.series.step_codes),
-            "perch": _perch(t, rows, self.events.events, *self._truth_z()),
+        tracking = self.series.tracking()
+        truth = self.series.truth()
+        return {
+            "tracking": _tracking(tracking, self.series.phase_codes, self.series.step_codes),
+            "perch": _perch((tracking.t_ns - self.t0) / 1e9, tracking, self.events.events,
+                            (truth.t_ns - self.t0) / 1e9, truth.truth_pos[:, 2]),
             "controller": self.controller.result(),
+            "estimate_vs_truth": _truth(truth) if len(truth) else None,
         }
-        tt_ns, trows = self.series.truth()
-        out["estimate_vs_truth"] = _truth(trows) if len(tt_ns) else None
-        return out
 
 
-def _tracking(rows: np.ndarray, phases: dict[str, int], steps: dict[str, int]
-              ) -> dict[str, Any]:
+def _tracking(tr: Tracking, phases: dict[str, int], steps: dict[str, int]
+              ) -> TrackingMetrics:
     def group(mask: np.ndarray, with_pitch: bool) -> dict[str, Any]:
-        g = {ax: error_stats(rows[mask, 2 + i] - rows[mask, 6 + i]) for i, ax in enumerate(AXES)}
+        g: dict[str, Any] = {ax: error_stats(tr.ref[mask, i] - tr.pos[mask, i])
+                             for i, ax in enumerate(AXES)}
         if with_pitch:
-            g["pitch"] = error_stats(rows[mask, 5] - rows[mask, 9])
+            g["pitch"] = error_stats(tr.theta_d[mask] - tr.pitch[mask])
         g["n"] = int(mask.sum())
         return g
 
-    perch = phases.get("perch")
-    by_phase = {name: group(rows[:, 0] == code, name == "perch") for name, code in phases.items()}
+    perch = phases.get(MissionPhase.PERCH)
+    by_phase = {name: group(tr.phase == code, name == MissionPhase.PERCH)
+                for name, code in phases.items()}
     by_step = {}
     for name, code in steps.items():
-        m = rows[:, 1] == code
+        m = tr.step == code
         if name and m.any():
-            by_step[name] = group(m & True, False)
-            if perch is not None and (m & (rows[:, 0] == perch)).any():
-                pm = m & (rows[:, 0] == perch)
-                by_step[name]["pitch"] = error_stats(rows[pm, 5] - rows[pm, 9])
+            by_step[name] = group(m, False)
+            if perch is not None and (m & (tr.phase == perch)).any():
+                pm = m & (tr.phase == perch)
+                by_step[name]["pitch"] = error_stats(tr.theta_d[pm] - tr.pitch[pm])
     return {"by_phase": by_phase, "by_step": by_step}
 
 
@@ -193,12 +263,14 @@ def contact_intervals(events: list[Event], t_end: float) -> list[tuple[float, fl
     return out
 
 
-def _perch(t: np.ndarray, rows: np.ndarray, events: list[Event], truth_t: np.ndarray,
-           truth_z: np.ndarray) -> list[dict[str, Any]]:
+def _perch(t: np.ndarray, tr: Tracking, events: list[Event], truth_t: np.ndarray,
+           truth_z: np.ndarray) -> list[PerchMetrics]:
+    """The perch figures of each perch / pose-change step; ``t``: ``tr``'s times, ``truth_t``
+    and ``truth_z``: the truth's times and heights (s from the start, m)."""
     t_end = float(t[-1]) if len(t) else (events[-1].t_s if events else 0.0)
     steps = steps_from_events(events)
     contacts = contact_intervals(events, t_end)
-    out = []
+    out: list[PerchMetrics] = []
     for st in steps:
         if st.kind not in PERCH_KINDS:
             continue
@@ -214,7 +286,7 @@ def _perch(t: np.ndarray, rows: np.ndarray, events: list[Event], truth_t: np.nda
         hold_end = end
         if hold_start is not None:
             hold_end = min([end, *[x for x in losses if x > hold_start]])
-        rec: dict[str, Any] = {
+        rec: PerchMetrics = {
             "step": st.name, "kind": st.kind, "start_s": _r(st.start_s, 3),
             "end_s": _r(end, 3), "outcome": st.outcome,
             "time_to_contact_s": _r(contact - st.start_s, 3) if contact is not None else None,
@@ -222,22 +294,25 @@ def _perch(t: np.ndarray, rows: np.ndarray, events: list[Event], truth_t: np.nda
             "perched": perched is not None if st.kind == "perch" else None,
             "hold_s": _r(hold_end - hold_start, 3) if hold_start is not None else 0.0,
             "contact_losses": len(losses),
+            "slip_m": (_slip(t, tr.pos[:, 2], [(hold_start, hold_end + 1e-9)], st.start_s, end)
+                       if hold_start is not None and len(tr) else None),
+            "slip_truth_m": (_slip(truth_t, truth_z, contacts, st.start_s, end)
+                             if len(truth_t) else None),
+            "pitch_error_rad": (_pitch_error(t, tr, hold_start, hold_end)
+                                if hold_start is not None and len(t) else None),
         }
-        rec["slip_m"] = (_slip(t, rows[:, 8], [(hold_start, hold_end + 1e-9)], st.start_s, end)
-                         if hold_start is not None and len(rows) else None)
-        rec["slip_truth_m"] = (_slip(truth_t, truth_z, contacts, st.start_s, end)
-                               if len(truth_t) else None)
-        if hold_start is not None and len(t):
-            m = (t >= hold_start) & (t <= hold_end)
-            e = rows[m, 9] - rows[m, 5]
-            e = e[np.isfinite(e)]
-            rec["pitch_error_rad"] = ({"rms": _r(math.sqrt(float(np.mean(e * e)))),
-                                       "max": _r(float(np.max(np.abs(e)))),
-                                       "last": _r(float(e[-1]))} if len(e) else None)
-        else:
-            rec["pitch_error_rad"] = None
         out.append(rec)
     return out
+
+
+def _pitch_error(t: np.ndarray, tr: Tracking, start: float, end: float) -> PitchError | None:
+    """θ − θd over [start, end] (s), its finite samples."""
+    m = (t >= start) & (t <= end)
+    e = tr.pitch[m] - tr.theta_d[m]
+    e = e[np.isfinite(e)]
+    if not len(e):
+        return None
+    return {"rms": _r(rmse(e)), "max": _r(float(np.max(np.abs(e)))), "last": _r(float(e[-1]))}
 
 
 def _slip(t: np.ndarray, z: np.ndarray, contacts: list[tuple[float, float]], lo: float,
@@ -256,13 +331,14 @@ def _slip(t: np.ndarray, z: np.ndarray, contacts: list[tuple[float, float]], lo:
     return _r(worst)
 
 
-def _truth(rows: np.ndarray) -> dict[str, Any]:
-    out = {ax: error_stats(rows[:, i] - rows[:, 4 + i]) for i, ax in enumerate(AXES)}
-    out["pitch"] = error_stats(rows[:, 3] - rows[:, 7])
+def _truth(j: TruthJoin) -> dict[str, ErrorStats]:
+    """Estimate − truth per axis and in pitch."""
+    out = {ax: error_stats(j.pos[:, i] - j.truth_pos[:, i]) for i, ax in enumerate(AXES)}
+    out["pitch"] = error_stats(j.pitch - j.truth_pitch)
     return out
 
 
-def compute(log: FlightLog) -> dict[str, Any]:
+def compute(log: FlightLog) -> Metrics:
     """The metrics of one recording, JSON-able (one streaming pass)."""
     (result,) = accumulate.run(log, MetricsAcc(start_time_ns(log)))
     return result

@@ -1,6 +1,6 @@
 """One streaming pass over a recording, chunk by chunk, decoding only the topics asked for.
 
-The mcap reader builds a record object per message (≈10 µs each, mcap-recording.md §3.4): an
+The mcap reader builds a record object per message (≈10 µs each): an
 hour at ~1000 messages/s would take a minute. Here each chunk that holds a wanted channel
 (from the summary's chunk index) is decompressed once, its message index gives every wanted
 message's offset, and each topic's messages in the chunk are decoded by a single

@@ -10,6 +10,7 @@ passed their time. What is kept is compact numpy (≈ 100 bytes a tick: 36 MB fo
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -96,9 +97,59 @@ class _Joiner:
         return np.concatenate(self.out_t), np.vstack(self.out)
 
 
+@dataclass(frozen=True, slots=True)
+class Tracking:
+    """The reference joined with the estimate, one row per tick (views of one array)."""
+
+    t_ns: np.ndarray
+    """Log time, ns."""
+    phase: np.ndarray
+    """The reference's phase, as its code in :attr:`TickSeries.phase_codes`."""
+    step: np.ndarray
+    """The step's name, as its code in :attr:`TickSeries.step_codes`."""
+    ref: np.ndarray
+    """(n, 3) reference position, m."""
+    theta_d: np.ndarray
+    """The reference's θd, rad."""
+    pos: np.ndarray
+    """(n, 3) the estimate the controller saw, m."""
+    pitch: np.ndarray
+    """The estimate's pitch θ, rad."""
+
+    @classmethod
+    def of(cls, t_ns: np.ndarray, rows: np.ndarray) -> Tracking:
+        return cls(t_ns, rows[:, 0], rows[:, 1], rows[:, 2:5], rows[:, 5], rows[:, 6:9],
+                   rows[:, 9])
+
+    def __len__(self) -> int:
+        return len(self.t_ns)
+
+
+@dataclass(frozen=True, slots=True)
+class TruthJoin:
+    """The estimate joined with the simulator's truth, one row per tick."""
+
+    t_ns: np.ndarray
+    pos: np.ndarray
+    """(n, 3) the estimate, m."""
+    pitch: np.ndarray
+    truth_pos: np.ndarray
+    """(n, 3) the true position, m."""
+    truth_pitch: np.ndarray
+    wall_contact: np.ndarray
+    """1.0 in contact with the wall, else 0.0."""
+
+    @classmethod
+    def of(cls, t_ns: np.ndarray, rows: np.ndarray) -> TruthJoin:
+        return cls(t_ns, rows[:, 0:3], rows[:, 3], rows[:, 4:7], rows[:, 7], rows[:, 8])
+
+    def __len__(self) -> int:
+        return len(self.t_ns)
+
+
 class TickSeries:
-    """Feeds on /reference, /cf/pose, /sim/truth; ``tracking()`` gives the joined columns
-    (phase, step, rx, ry, rz, θd, x, y, z, θ) and ``truth()`` (x, y, z, θ, ...truth)."""
+    """Feeds on /reference, /cf/pose, /sim/truth; :meth:`tracking` and :meth:`truth` give
+    the joins."""
 
     topics = (REF, POSE, TRUTH)
 
@@ -121,8 +172,8 @@ class TickSeries:
             self.truth_messages += len(batch.data)
             self._truth.add("b", batch.times, _truth_rows(batch.data))
 
-    def tracking(self) -> tuple[np.ndarray, np.ndarray]:
-        return self._track.result(10)
+    def tracking(self) -> Tracking:
+        return Tracking.of(*self._track.result(10))
 
-    def truth(self) -> tuple[np.ndarray, np.ndarray]:
-        return self._truth.result(9)
+    def truth(self) -> TruthJoin:
+        return TruthJoin.of(*self._truth.result(9))

@@ -8,7 +8,7 @@ topics (loop timing at the loop's rate) are reduced while streaming.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
@@ -17,18 +17,103 @@ from groundstation.review import accumulate
 from groundstation.review.events import Event, steps_from_events
 from groundstation.review.scan import Batch, start_time_ns
 
+if TYPE_CHECKING:
+    from groundstation.review.metrics import Metrics
+
 EVENT_KINDS_SHOWN = ("failsafe", "timeout", "abort", "retry")
 """Mission events listed as events (step starts/ends are in the steps)."""
 
 
+class EventRow(TypedDict):
+    """Something an operator looks for: ``t_s`` from the start (None: the whole file), its
+    kind (a mission event, ``link_loss``, ``estop``, ``warning``, ``overrun``,
+    ``recorder_drops``, ``recorder_error``) and a line of detail."""
+
+    t_s: float | None
+    kind: str
+    detail: str
+
+
+class StepRow(TypedDict):
+    index: int
+    name: str
+    kind: str
+    start_s: float
+    end_s: float | None
+    outcome: str
+    ok: bool
+    failed_criteria: list[str]
+
+
+class PhaseSpan(TypedDict):
+    phase: str
+    start_s: float
+    end_s: float | None
+
+
+class LoopStats(TypedDict):
+    ticks: int
+    overruns: int
+    lateness_p50_ms: float | None
+    lateness_p99_ms: float | None
+    lateness_max_ms: float | None
+
+
+class LinkStats(TypedDict):
+    samples: int
+    quality_min_pct: float | None
+    quality_mean_pct: float | None
+    latency_p50_ms: float | None
+    latency_max_ms: float | None
+    disconnected_samples: int
+
+
+class StreamedPart(TypedDict):
+    """What :class:`SummaryAcc` reduces while streaming."""
+
+    loop: LoopStats
+    link: LinkStats
+    events: list[EventRow]
+
+
+class RecordingSummary(TypedDict):
+    """The summary of one recording (times in s from its start)."""
+
+    file: str
+    mission: str
+    controller: str
+    shadow: str
+    vehicle: str
+    uri: str
+    start_utc: str
+    flight_id: str
+    duration_s: float
+    end_reason: str
+    """The ``flight_end`` metadata's reason (``completed``, ...), ``unfinished`` without."""
+    result: str
+    """The flight's final reason, as its ``flight_end`` event gave it."""
+    ok: bool
+    recovered: bool
+    messages: int
+    dropped: int
+    topics: dict[str, int]
+    steps: list[StepRow]
+    phases: list[PhaseSpan]
+    events: list[EventRow]
+    link: LinkStats
+    loop: LoopStats
+
+
 class SummaryAcc:
+    """Reduces the sparse topics and the loop timing of a recording while streaming."""
+
     topics = ("/mission/event", "/safety/estop", "/log", "/link/quality", "/loop/timing",
               "/gs/recorder")
 
     def __init__(self, t0: int) -> None:
         self.t0 = t0
         self.mission_events: list[Event] = []
-        self.events: list[dict[str, Any]] = []
+        self.events: list[EventRow] = []
         self.link: dict[str, list[float]] = {"quality": [], "latency": []}
         self.disconnected = 0
         self.lateness: list[np.ndarray] = []
@@ -85,7 +170,7 @@ class SummaryAcc:
                 if d.get("error"):
                     self.recorder_error = str(d["error"])
 
-    def result(self) -> dict[str, Any]:
+    def result(self) -> StreamedPart:
         self.mission_events.sort(key=lambda e: e.t_s)
         self.events.sort(key=lambda e: e["t_s"])
         lat = np.concatenate(self.lateness) if self.lateness else np.zeros(0, np.float32)
@@ -112,7 +197,7 @@ class SummaryAcc:
         }
 
 
-def _summary_from(log: FlightLog, acc: SummaryAcc, part: dict[str, Any]) -> dict[str, Any]:
+def _summary_from(log: FlightLog, acc: SummaryAcc, part: StreamedPart) -> RecordingSummary:
     md = log.metadata()
     flight, end = md.get("flight", {}), md.get("flight_end", {})
     end_detail = next((e.detail for e in reversed(acc.mission_events)
@@ -169,9 +254,9 @@ def _vehicle(params: dict[str, str], flight: dict[str, str]) -> str:
     return "Crazyflie" + (f" + {', '.join(decks)}" if decks else "")
 
 
-def _phases(events: list[Event]) -> list[dict[str, Any]]:
+def _phases(events: list[Event]) -> list[PhaseSpan]:
     """ground / free / perch intervals, from the events' phase field."""
-    out: list[dict[str, Any]] = []
+    out: list[PhaseSpan] = []
     for ev in events:
         if not ev.phase:
             continue
@@ -184,7 +269,7 @@ def _phases(events: list[Event]) -> list[dict[str, Any]]:
     return out
 
 
-def summarise(log: FlightLog) -> dict[str, Any]:
+def summarise(log: FlightLog) -> RecordingSummary:
     """The summary of one recording, JSON-able (one streaming pass over the sparse topics
     and the loop timing)."""
     acc = SummaryAcc(start_time_ns(log))
@@ -192,7 +277,7 @@ def summarise(log: FlightLog) -> dict[str, Any]:
     return _summary_from(log, acc, part)
 
 
-def review(log: FlightLog) -> tuple[dict[str, Any], dict[str, Any]]:
+def review(log: FlightLog) -> tuple[RecordingSummary, Metrics]:
     """Summary and metrics in one pass (every chunk decompressed once)."""
     from groundstation.review.metrics import MetricsAcc
 
@@ -208,7 +293,7 @@ def _f(v: Any, unit: str = "", nd: int = 3) -> str:
     return f"{v:.{nd}f}{unit}" if isinstance(v, float) else f"{v}{unit}"
 
 
-def format_summary(s: dict[str, Any], metrics: dict[str, Any] | None = None) -> str:
+def format_summary(s: RecordingSummary, metrics: Metrics | None = None) -> str:
     """The summary (and, if given, the metrics) as terminal text."""
     lines = [
         f"{s['file']}",
