@@ -1,10 +1,10 @@
 """The flight's per-tick trace: what the end-of-flight criteria are computed on.
 
 The flight appends one row per control tick (100 Hz) and the criteria read whole columns at
-the end. Rows live in numpy structured arrays with named fields (:data:`TICK_DTYPE`,
-:data:`TRUTH_DTYPE`), grown by doubling: an append is one row assignment (a few µs), and a
-column is a view, never a copy of Python lists. Memory: about 100 bytes a tick, with the
-truth about 100 more (an hour at 100 Hz: 70 MB).
+the end. An append keeps the row's tuple (a few µs, no numpy call); the columns are numpy
+structured arrays with named fields (:data:`TICK_DTYPE`, :data:`TRUTH_DTYPE`), built from
+the rows appended since they were last read. Memory: about 100 bytes a tick in the arrays
+(with the truth about 200); the pending tuples cost a few times that until read.
 
 Frames and units are the project's (docs/frames.md): world frame, metres, radians, θ > 0
 nose down; the thrust is the command sent (0-65535).
@@ -19,9 +19,11 @@ import numpy as np
 from groundstation.mission.phases import MissionPhase
 
 PHASES: tuple[MissionPhase, ...] = tuple(MissionPhase)
-"""A tick's phase is stored as its index in this tuple."""
+"""A tick's phase is stored as its index in this tuple (a phase not in it: ``len(PHASES)``,
+read back as "")."""
 _PHASE_CODE = {p: i for i, p in enumerate(PHASES)}
-_PHASE_TEXT = np.asarray([p.value for p in PHASES])
+_UNKNOWN_PHASE = len(PHASES)
+_PHASE_TEXT = np.asarray([*(p.value for p in PHASES), ""])
 
 TICK_DTYPE = np.dtype([
     ("t_s", "f8"),          # mission time, s
@@ -45,8 +47,6 @@ TRUTH_DTYPE = np.dtype([
     ("contact", "?"), ("sliding", "?"), ("on_floor", "?"),
 ])
 """One control tick of the simulator's ground truth (``sim://`` only)."""
-
-_INITIAL_ROWS = 4096
 
 
 class _Measured(Protocol):
@@ -92,28 +92,28 @@ class _Truth(Protocol):
 
 
 class _Rows:
-    """A growable structured array: ``append`` one row, ``view`` the rows so far."""
+    """Rows of one dtype: ``append`` keeps the tuple (a list append: well under a µs, the
+    cost that matters at 100 Hz), ``view`` turns the rows appended since the last view into
+    the structured array once."""
 
-    __slots__ = ("_buf", "_n")
+    __slots__ = ("_array", "_dtype", "_pending")
 
     def __init__(self, dtype: np.dtype) -> None:
-        self._buf = np.zeros(_INITIAL_ROWS, dtype)
-        self._n = 0
+        self._dtype = dtype
+        self._array = np.zeros(0, dtype)
+        self._pending: list[tuple[object, ...]] = []
 
     def append(self, row: tuple[object, ...]) -> None:
-        n = self._n
-        if n == len(self._buf):
-            grown = np.zeros(2 * n, self._buf.dtype)
-            grown[:n] = self._buf
-            self._buf = grown
-        self._buf[n] = row
-        self._n = n + 1
+        self._pending.append(row)
 
     def __len__(self) -> int:
-        return self._n
+        return len(self._array) + len(self._pending)
 
     def view(self) -> np.ndarray:
-        return self._buf[:self._n]
+        if self._pending:
+            self._array = np.concatenate([self._array, np.array(self._pending, self._dtype)])
+            self._pending = []
+        return self._array
 
 
 class FlightTrace:
@@ -137,7 +137,7 @@ class FlightTrace:
         phase = MissionPhase.GROUND if out.phase == MissionPhase.GROUND else out.reference.phase
         p, r = m.pos_m, out.reference.pos_m
         self._ticks.append((
-            t_s, int(out.step_index), _PHASE_CODE.get(phase, -1),
+            t_s, int(out.step_index), _PHASE_CODE.get(phase, _UNKNOWN_PHASE),
             (float(p[0]), float(p[1]), float(p[2])), (float(r[0]), float(r[1]), float(r[2])),
             float(m.rpy_rad[1]), float(out.reference.theta_d_rad), bool(detector.perched),
             int(sp.thrust)))
