@@ -3,8 +3,8 @@
 The flight appends one row per control tick (100 Hz) and the criteria read whole columns at
 the end. An append keeps the row's tuple (a few µs, no numpy call); the columns are numpy
 structured arrays with named fields (:data:`TICK_DTYPE`, :data:`TRUTH_DTYPE`), built from
-the rows appended since they were last read. Memory: about 100 bytes a tick in the arrays
-(with the truth about 200); the pending tuples cost a few times that until read.
+the rows appended since they were last read. Memory: about 90 bytes a tick in the arrays
+(the truth about 90 more); the pending tuples cost a few times that until read.
 
 Frames and units are the project's (docs/frames.md): world frame, metres, radians, θ > 0
 nose down; the thrust is the command sent (0-65535).

@@ -1,4 +1,4 @@
-"""The paper's figure (issue 8: "the figure file is produced and has the six panels") from a
+"""The paper's figure (the file is produced and has the six panels) from a
 recording made by a real lockstep flight of case 1 on the fake."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 @pytest.fixture
 def perch_log(case1_log: Path) -> Path:
     """The session's recorded flight of case 1 (perch_fixed.yaml, seed 0; tests/review/
-    conftest.py), the same flight this module used to fly again for itself."""
+    conftest.py)."""
     return case1_log
 
 

@@ -1,4 +1,4 @@
-"""Re-flying a recording with another controller (issue 8, ``groundstation rerun``): same
+"""Re-flying a recording with another controller (``groundstation rerun``): same
 mission text, seed and sim:// scene, another controller, a new recording."""
 
 from __future__ import annotations
