@@ -47,6 +47,8 @@ FLAG_PERCH_INFEASIBLE = "perch_infeasible"
 FLAG_CONTACT_FREEZE = "contact_freeze"
 FLAG_COS_FLOOR = "cos_tilt_floor"
 FLAG_NO_NOSE_UP = "no_nose_up"
+FLAG_RATE_MODE = "rate_mode"
+"""The command is a rate-mode one (``Command.rate_mode``): roll/pitch are body rates."""
 
 
 @runtime_checkable

@@ -28,12 +28,12 @@ from operator import mul
 
 import numpy as np
 
-from controllers.config import ChannelConfig
+from controllers.config import ChannelConfig, Modification
 
 _tanh = math.tanh
 _isfinite = math.isfinite
 
-MODIFICATIONS = ("e-mod", "sigma", "none")
+MODIFICATIONS: tuple[str, ...] = tuple(m.value for m in Modification)
 
 
 def chebyshev_polynomials(s: float, order: int) -> list[float]:

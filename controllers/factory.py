@@ -16,6 +16,7 @@ from controllers.base import Controller, OutputStage, internals_record
 from controllers.config import KINDS, ControllerConfig, as_config
 from controllers.perch import PerchController
 from controllers.pid import PidController
+from controllers.stages import Phase
 from controllers.translational import TranslationalController
 from controllers.types import Command, Reference, VehicleModel, VehicleState
 
@@ -56,7 +57,7 @@ class PhasedController:
         self.weight_n = None
 
     def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
-        ctrl = self.perch if reference.phase == "perch" else self.free
+        ctrl = self.perch if reference.phase is Phase.PERCH else self.free
         if ctrl is not self._active:
             if ctrl is self.perch:
                 self.perch.enter(self.weight_n)

@@ -40,7 +40,8 @@ from controllers.base import (
     limit_tilt,
 )
 from controllers.config import ControllerConfig, as_config
-from controllers.perch import PitchRamp, friction_window
+from controllers.perch import MAX_TILT_DEG, MIN_COS_TILT, WINDOW_MARGIN, PitchRamp, friction_window
+from controllers.stages import Phase
 from controllers.types import Command, Reference, VehicleModel, VehicleState
 
 _cos = math.cos
@@ -149,8 +150,8 @@ class PidController:
             else self.model.hover_thrust_n / self.model.newtons_per_cmd
         )
         self._max_tilt = _radians(cfg.limits.max_tilt_deg)
-        self._perch_max_tilt = _radians(cfg.perch.max_tilt_deg)
-        self.ramp = PitchRamp(cfg.perch.ramp_s, cfg.perch.ramp_shape)
+        self._perch_max_tilt = _radians(MAX_TILT_DEG)
+        self.ramp = PitchRamp()
         self._axes = (self.pos_x, self.pos_y, self.pos_z, self.vel_x, self.vel_y, self.vel_z)
         self.reset_channels()
 
@@ -158,7 +159,7 @@ class PidController:
         for axis in self._axes:
             axis.reset()
         self.ramp.active = False
-        self._phase = "free"
+        self._phase = Phase.FREE
         self._channels: dict[str, tuple[float, float, float, float, bool, bool]] = {}
         self.u1_n = self.model.hover_thrust_n
         self.phi_d_rad = 0.0
@@ -175,18 +176,18 @@ class PidController:
 
     def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
         if not inputs_finite(state, reference, dt_s):
-            cmd = self.stage.safe(hold=reference.phase == "perch")
+            cmd = self.stage.safe(hold=reference.phase is Phase.PERCH)
             self.u1_n = self.stage.last_u1
             return cmd
         if self.stage.last_phi is None:
             roll, pitch, _ = state.rpy_rad.tolist()
             self.stage.prime(roll, pitch)
-        if reference.phase == "perch":
-            if self._phase != "perch":
+        if reference.phase is Phase.PERCH:
+            if self._phase is not Phase.PERCH:
                 self.ramp.active = False
-            self._phase = "perch"
+            self._phase = Phase.PERCH
             return self._perch(state, reference, dt_s)
-        self._phase = "free"
+        self._phase = Phase.FREE
         return self._free(state, reference, dt_s)
 
     def _z_thrust_cmd(self, ez: float, z: float, vz_ref: float, vz: float, dt_s: float) -> float:
@@ -265,17 +266,17 @@ class PidController:
         flags: list[str] = []
         thrust_cmd = self._z_thrust_cmd(rz - z, z, rvz, vz, dt_s)
         cc = _cos(roll) * _cos(pitch)
-        if cc < perch.min_cos_tilt:
-            cc = perch.min_cos_tilt
+        if cc < MIN_COS_TILT:
+            cc = MIN_COS_TILT
             flags.append(FLAG_COS_FLOOR)
         u1 = self.model.u1_from_cmd(thrust_cmd) / cc
         lo, hi = stage.u1_min, stage.u1_max
         contact = bool(state.contact)
-        if perch.friction_window == "always" or (perch.friction_window == "contact" and contact):
+        if contact:
             t_min, t_max = friction_window(self.model.mass_kg, self.model.g_mps2,
                                            max(0.0, pitch), perch.mu)
-            lo = max(lo, t_min * (1.0 + perch.window_margin))
-            hi = min(hi, t_max * (1.0 - perch.window_margin))
+            lo = max(lo, t_min * (1.0 + WINDOW_MARGIN))
+            hi = min(hi, t_max * (1.0 - WINDOW_MARGIN))
             flags.append(FLAG_PERCH_WINDOW)
             if lo > hi:
                 lo = hi

@@ -38,6 +38,7 @@ from controllers.base import (
 )
 from controllers.config import ControllerConfig, as_config
 from controllers.feedback_linearization import ChannelLaw
+from controllers.stages import Stage
 from controllers.types import Command, Reference, VehicleModel, VehicleState
 
 _sqrt = math.sqrt
@@ -139,7 +140,7 @@ class TranslationalController:
         if r is not None and _isfinite(r) and r > 0.0 and p[2] > 0.05:
             ahead = r * _cos(state.rpy_rad[1])
             theta_min = -NOSE_UP_RAY_MARGIN * _atan2(ahead, p[2])
-        elif reference.stage == "close-in":  # no wall distance: no nose-up at all
+        elif reference.stage is Stage.CLOSE_IN:  # no wall distance: no nose-up at all
             theta_min = 0.0
         no_nose_up = theta < theta_min
         if no_nose_up:

@@ -16,7 +16,6 @@ import numpy as np
 
 from controllers.stages import Phase, Stage
 
-
 _EMPTY_FLAGS: frozenset[str] = frozenset()
 
 

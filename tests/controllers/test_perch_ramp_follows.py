@@ -8,7 +8,7 @@ from controllers.perch import PitchRamp
 
 
 def test_a_smoothly_ramping_target_is_followed_without_stalling():
-    ramp = PitchRamp(0.4, "minjerk")
+    ramp = PitchRamp(0.4)
     out = []
     for k in range(101):  # the mission ramps θ_d from 0 to 1 rad over 0.4 s at 100 Hz
         t = k * 0.01
@@ -20,7 +20,7 @@ def test_a_smoothly_ramping_target_is_followed_without_stalling():
 
 
 def test_a_jump_in_the_target_starts_a_new_ramp_from_where_it_is():
-    ramp = PitchRamp(0.4, "minjerk")
+    ramp = PitchRamp(0.4)
     for k in range(60):
         ramp.track(k * 0.01, 1.0, 0.0, 1.2)
     theta, _, _ = ramp.track(0.60, 0.8, 0.0, 1.2)  # pose change: 1.0 → 0.8

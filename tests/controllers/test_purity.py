@@ -1,4 +1,5 @@
-"""``controllers/`` imports numpy, the standard library and itself, nothing else."""
+"""``controllers/`` imports numpy, pydantic (its config models), the standard library and
+itself, nothing else."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import sys
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[2] / "controllers"
-ALLOWED = {"numpy", "controllers", "__future__"}
+ALLOWED = {"numpy", "pydantic", "controllers", "__future__"}
 
 
 def _top_level_imports(path: Path) -> set[str]:
@@ -20,7 +21,7 @@ def _top_level_imports(path: Path) -> set[str]:
     return names
 
 
-def test_controllers_import_only_numpy_and_the_standard_library() -> None:
+def test_controllers_import_only_numpy_pydantic_and_the_standard_library() -> None:
     offenders = {
         f"{path.name}: {name}"
         for path in PACKAGE.rglob("*.py")

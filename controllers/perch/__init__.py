@@ -1,0 +1,59 @@
+"""Perch phase: pitch up to θ_d, touch the wall, and hold there on thrust and friction.
+
+Channels follow eqs (30)–(32): θ_p, z_p, x_p, each with the FL law and its optional ChNN.
+What the RPYT link can actuate decides how each is used (docs/perch-physics.md, the perch):
+
+- **θ_p**: the host sends a pitch *angle*; the onboard attitude loop makes the torque. The
+  commanded pitch is a minimum-jerk ramp θ_pd(t) (:mod:`.ramp`) from the pitch at entry to θ_d.
+  The eq. (30) law is still evaluated on the measured pitch and rate (its torque J_y·v_θ is
+  what :mod:`controllers.attitude` applies in an onboard-style controller) and recorded.
+- **z_p**: sets the collective thrust, U1 = m(u_z + g)/(cos φ cos θ) (eq. 31 with the roll
+  factor), clipped in contact to the friction window T_min = mg/(cos θ + μ sin θ),
+  T_max = min(cap, mg/(cos θ − μ sin θ)) (no upper bound when μ ≥ cot θ), with μ an *assumed*
+  friction (``perch.mu``; :mod:`.window`). Adaptation is frozen while the thrust is clipped,
+  so z adapts only inside the friction window.
+- **x_p**: eq. (32) needs its own thrust u_xp = m·v_x/sin θ, but there is one collective thrust
+  and z has it; in contact the wall governs x. The law is evaluated (x target at the contact
+  stand-off from the front ranger when valid) and recorded; θ and x never adapt (a weight law
+  fed by an error nothing acts on only winds up).
+
+**Touch, then pitch, in rate mode** (``Reference.stage``; the executor decides the stages,
+:class:`controllers.stages.Stage`):
+
+- ``contact-pitch`` and ``contact-hold``: the bumper tip is on the wall; the vehicle pivots
+  about it. The firmware flies its RATE mode and the host makes its pitch-rate PID output a
+  chosen couple; one pivot law (:mod:`.pivot`) gives thrust and couple for the swing up and
+  the hold, and the roll and yaw are steered so as not to fight the wall
+  (:mod:`.contact`, :mod:`.wall_attitude`).
+- ``wall-leave``: angle mode again, pitching back to level on the wall with thrust
+  k·W/cos θ (open loop in z: the height estimate is off by decimetres while the down ranger
+  looks at the wall).
+- ``wall-settle``: level beside the wall, still open loop in z, while the height estimate
+  recovers from the wall (≈ 0.5 s).
+- ``wall-climb``: a retry's climb along the wall in angle mode, z tracked, no window.
+
+W is the weight the free flight carried (:meth:`PerchController.enter`). Roll is commanded
+level and yaw held by the shared yaw law (followed on the wall). All angle-mode commands go
+through the same output stage as free flight (rate limit, thrust cap), with the perch tilt
+limit (58°, below the firmware's 60° tumble rule).
+
+Modules: :mod:`.ramp` (the pitch ramp), :mod:`.window` (the friction window), :mod:`.controller`
+(the phase's controller and its angle-mode law), :mod:`.contact` (the rate-mode stages),
+:mod:`.pivot` (the moment law about the bumper), :mod:`.rate_loop` (the host's copy of the
+firmware's rate PIDs), :mod:`.wall_attitude` (roll hold and yaw follow on the wall).
+"""
+
+from controllers.perch.controller import PerchController
+from controllers.perch.ramp import MAX_TILT_DEG, RAMP_S, SMOOTH_STEP_RAD, PitchRamp
+from controllers.perch.window import MIN_COS_TILT, WINDOW_MARGIN, friction_window
+
+__all__ = [
+    "MAX_TILT_DEG",
+    "MIN_COS_TILT",
+    "RAMP_S",
+    "SMOOTH_STEP_RAD",
+    "WINDOW_MARGIN",
+    "PerchController",
+    "PitchRamp",
+    "friction_window",
+]
