@@ -1,7 +1,9 @@
 """Pure-numpy controllers: ChNN adaptive feedback linearisation, plain FL, and a firmware-style
 PID baseline, all behind one interface (:class:`controllers.base.Controller`).
 
-Imports nothing but numpy and the standard library (``tests/test_layering.py`` checks).
+Imports nothing but numpy, pydantic (the ``controller:`` section's models) and the standard
+library: nothing of the ground station, cflib, Textual or MCAP (``tests/test_layering.py`` and
+``tests/controllers/test_purity.py`` check).
 """
 
 from controllers.base import Controller, OutputStage

@@ -14,7 +14,8 @@ write it as it is. The free-flight channels are x, y, z; the perch channels thet
 :class:`OutputStage` turns desired angles and collective thrust into a :class:`Command`: angle
 rate limit, thrust window, yaw-rate law and the cflib units. Every controller (ChNN, FL, PID,
 both phases) goes through the same stage object, so their saturations are identical (like for
-like comparisons, physics doc §5.6) and a phase switch never makes the angles jump.
+like comparisons; docs/perch-physics.md, the output stage) and a phase switch never makes the
+angles jump.
 """
 
 from __future__ import annotations

@@ -2,13 +2,13 @@
 
 The inputs [e, ė] are squashed by tanh into (−1, 1), s_i = tanh(x_i/x̄_i), because the
 polynomials grow like 2^(n−1)·sⁿ outside [−1, 1] (T3(5) = 485): unscaled metre-level errors
-would blow β up and the weights with it (physics doc §5.2). Each s_i is expanded by the
-recursion T0 = 1, T1 = s, T_{n+1} = 2s·T_n − T_{n−1}; the expansions share one T0, giving
-1 + n·N terms (7 for two inputs at order 3), or the full tensor basis with the cross terms
-T_j(s1)·T_k(s2) (16). The output is f̂ = Ŵᵀβ, in the units of the function it learns.
+would blow β up and the weights with it (docs/perch-physics.md, the ChNN). Each s_i is
+expanded by the recursion T0 = 1, T1 = s, T_{n+1} = 2s·T_n − T_{n−1}; the expansions share
+one T0, giving 1 + n·N terms (7 for two inputs at order 3), or the full tensor basis with the
+cross terms T_j(s1)·T_k(s2) (16). The output is f̂ = Ŵᵀβ, in the units of the function it learns.
 
 Weight law, eq. (23), with e = desired − actual (the only sign for which the paper's laws are
-Lyapunov-consistent; §5.2 derives V̇ = −P·E² − E·ε):
+Lyapunov-consistent: V = ½E² + ½W̃ᵀD⁻¹W̃ has V̇ = −P·E² − E·ε):
 
     Ŵ̇ = −D·(β·E + leak),   leak = σ·Ŵ (σ-mod) | κ·|E|·Ŵ (e-mod) | 0
 

@@ -5,7 +5,7 @@ For a channel ẍ = f(x) + g·u with e = x_d − x (desired minus actual), E = �
     v = −f_nom − f̂ + P·E + ρ·ė + ẍ_d        u = g⁻¹·v
 
 ``f_nom`` is the physics we know (nominal drag; gravity is handled by the caller's mapping), so
-that Ŵ = 0 is exactly plain FL + PD, the §5.6 baseline, and the network has only the residual to
+that Ŵ = 0 is exactly plain FL + PD, the ``fl`` baseline, and the network has only the residual to
 learn (mass and thrust-map error, drag error, wind, contact forces). Substituting gives
 ë = −P·E − ρ·ė + (f̂ − f_res), i.e. Ė = −P·E + W̃ᵀβ − ε with W̃ = Ŵ − W*: the error poles are −ρ
 and −P (K_p = ρP, K_d = ρ + P), and V = ½E² + ½W̃ᵀD⁻¹W̃ has V̇ = −P·E² − E·ε under Ŵ̇ = −DβE.

@@ -1,6 +1,7 @@
-"""Firmware-style PID cascade on the host: the baseline the ChNN must beat (physics doc §5.6).
+"""Firmware-style PID cascade on the host: the baseline the ChNN must beat.
 
-It reproduces ``position_controller_pid.c`` (physics doc §2.4) at the host loop rate:
+It reproduces ``position_controller_pid.c`` (docs/perch-physics.md, the PID baseline) at the
+host loop rate:
 
     v_sp   = PID_pos(pos error)        x, y in the yaw-aligned frame, |v_sp| ≤ 1.0·1.1 m/s
     pitch  = +PID_vx(v_sp,x − v_x)     deg (the firmware writes −PID in its nose-up-positive

@@ -1,9 +1,10 @@
 """Free-flight position control: x, y, z channels → virtual accelerations → RPYT.
 
 Each channel runs the FL law of eqs (24)–(26) (``adaptive=True``: with its ChNN; ``False``:
-plain FL + PD, the §5.6 baseline) and yields a virtual acceleration u_i; the nominal drag
+plain FL + PD, the ``fl`` baseline) and yields a virtual acceleration u_i; the nominal drag
 −k_i·ẋ_i/m is the known f_nom, gravity is added here. The thrust vector that realises
-(u_x, u_y, u_z) is inverted exactly (physics doc §5.5, paper eqs 3–4 generalised to any yaw):
+(u_x, u_y, u_z) is inverted exactly (docs/perch-physics.md, free flight; the paper's eqs 3–4
+generalised to any yaw):
 
     U1  = m·√(u_x² + u_y² + (u_z + g)²)
     φ_d = asin(m·(u_x sin ψ − u_y cos ψ)/U1)
@@ -13,7 +14,7 @@ from ẍ = (cφ sθ cψ + sφ sψ)·U1/m, ÿ = (cφ sθ sψ − sφ cψ)·U1/m, 
 paper's eq. (4) divides by √(1 − (u_x sψ − u_y cψ)²) with the m/U1 factor missing; atan2 is
 the same angle without that slip and without asin's domain trouble.
 
-Saturation order, and which channels it freezes (anti-windup, §5.3):
+Saturation order, and which channels it freezes (anti-windup):
 
 1. u_z + g is floored at min_thrust/m (a demand to fall faster than that) → z frozen;
 2. the horizontal part is scaled so that the tilt ≤ max_tilt, keeping the vertical part and the

@@ -1,7 +1,7 @@
 """Records that cross the controller boundary: what the vehicle is doing, what it should do,
 what to send, and the nominal model the controllers invert.
 
-Conventions (design.md §4): world x toward the wall, y left, z up; right-handed angles, so
+Conventions (docs/frames.md): world x toward the wall, y left, z up; right-handed angles, so
 roll > 0 is right side down (thrust toward −y), pitch > 0 is nose down (thrust toward +x, the
 paper's θ > 0), yaw > 0 is counter-clockwise seen from above. SI units inside; degrees and
 the 16-bit thrust only in :class:`Command`, which is in cflib ``send_setpoint`` units.
@@ -39,7 +39,7 @@ class RateLoopState:
     The perch's rate-mode stages command the firmware's rate loop so that its output is a
     chosen couple; they keep a copy of these integrators, which must start where the
     firmware's are (an integrator wound in free flight and assumed 0 is a couple nobody asked
-    for: on the fake, 1600-2500 units, enough to cost the pitch-up the lever peak). Units:
+    for, which costs the pitch-up motor headroom it needs at the weight's peak lever). Units:
     the rate PIDs' output units (the int16 mixer's), right-handed (roll > 0 right side down,
     pitch > 0 nose down); yaw in rad, counter-clockwise.
     """
@@ -141,8 +141,9 @@ class VehicleModel:
     """The controller's nominal model: what f_nom and g⁻¹ are computed from.
 
     Defaults: 32 g (CF2.1 with flow and multi-ranger decks), the paper's inertia, the firmware's
-    0.046 m arm (the paper's 0.010 m is wrong, physics doc §1.1), 0.12 N per motor through the
-    battery-compensated linear map, the RPYT cap of 60000 and the drag of physics doc §1.6.
+    0.046 m arm (the paper's 0.010 m is wrong), 0.12 N per motor through the
+    battery-compensated linear map, the RPYT cap of 60000 and a linear drag
+    (docs/perch-physics.md, the vehicle).
     The plant may differ from this; the network learns the difference.
     """
 
