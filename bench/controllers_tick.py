@@ -1,10 +1,12 @@
 """Cost of one controller tick (``update``), ChNN vs plain FL vs the PID baseline.
 
 Each controller from ``make_controller(kind, {})`` is fed prebuilt noisy states (so building
-the records is not timed) in both phases: free flight (translational: x, y, z channels, their
-ChNNs and weight updates, the RPYT mapping and the shared output stage) and perch in contact
-(θ, z, x channels, friction window). Kinds are interleaved in rounds so that a neighbour taking
-the shared core hurts all three alike. Printed per kind and phase: median and p99 µs per tick,
+the records is not timed) in three cases: free flight (translational: x, y, z channels, their
+ChNNs and weight updates, the RPYT mapping and the shared output stage), perch in contact in
+angle mode (θ, z, x channels, friction window) and the rate-mode hold on the wall (the pivot
+law and the host's copy of the firmware's rate loop; the PID baseline has no rate mode and
+flies its angle-mode perch there). Kinds are interleaved in rounds so that a neighbour taking
+the shared core hurts all three alike. Printed per kind and case: median and p99 µs per tick,
 then the ChNN/PID and FL/PID ratios of the medians, and the cost of ``internals()`` (the
 recorder calls it at the loop rate too). Targets: ChNN ≤ 30 µs median in CPython and ≤ 3× PID.
 
@@ -23,9 +25,11 @@ import time
 import numpy as np
 
 from controllers import Controller, Reference, VehicleState, make_controller
+from controllers.config import KINDS
+from controllers.stages import Phase, Stage
 
-KINDS = ("chnn", "fl", "pid")
-PHASES = ("free", "perch")
+PHASES = ("free", "perch", "hold")
+"""The cases timed: free flight, the angle-mode perch in contact, the rate-mode hold."""
 DT_S = 0.01
 
 
@@ -35,7 +39,9 @@ def _inputs(phase: str, n: int, seed: int) -> tuple[list[VehicleState], Referenc
         ref = Reference(np.array([0.8, 0.5, 1.5]), np.array([0.1, 0.0, 0.0]))
         base, rpy, contact = np.array([0.75, 0.5, 1.5]), np.zeros(3), False
     else:
-        ref = Reference(np.array([1.0, 0.5, 1.5]), phase="perch", theta_d_rad=1.0)
+        stage = Stage.CONTACT_HOLD if phase == "hold" else Stage.NONE
+        ref = Reference(np.array([1.0, 0.5, 1.5]), phase=Phase.PERCH, theta_d_rad=1.0,
+                        stage=stage)
         base, rpy, contact = np.array([1.0, 0.5, 1.5]), np.array([0.0, 1.0, 0.0]), True
     states = [
         VehicleState(
