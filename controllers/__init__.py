@@ -7,12 +7,13 @@ library: nothing of the ground station, cflib, Textual or MCAP (``tests/test_lay
 """
 
 from controllers.base import Controller, OutputStage
-from controllers.config import ControllerConfig, load_config
+from controllers.config import ConfigError, ControllerConfig, load_config
 from controllers.factory import PhasedController, make_controller
 from controllers.types import Command, RateLoopState, Reference, VehicleModel, VehicleState
 
 __all__ = [
     "Command",
+    "ConfigError",
     "Controller",
     "ControllerConfig",
     "OutputStage",

@@ -30,8 +30,9 @@ Network keys precedence: built-in defaults < ``network:`` < a channel's built-in
 channel's own keys.
 
 The models are strict (a bool is not a number, 2.0 is not an integer, a number is not a
-string) and finite; pydantic checks them and :func:`_message` words its first complaint the
-way this module always has.
+string) and finite. Pydantic checks them; :func:`_message` words the first complaint as
+``<key path> must be ...`` / ``<key path> is not a known key (expected one of: ...)``, the
+text ``groundstation check`` prints.
 """
 
 from __future__ import annotations
