@@ -90,7 +90,6 @@ class ContactLaw:
         if not self.active:
             self._enter(state, roll, yaw)
         yaw_rate = self.wall_yaw.follow(yaw, dt_s)
-        self.wall_yaw.following = True
         roll_rate_dps = self.rate_loop.roll_unwind(dt_s) + roll_hold(roll, self.roll_entry_rad)
         ok = _isfinite(pitch) and _isfinite(roll) and _isfinite(dt_s) and dt_s >= 0.0
         if not _isfinite(q_dps):

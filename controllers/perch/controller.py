@@ -227,10 +227,9 @@ class PerchController:
             if not self.wall_yaw.following:
                 self.wall_yaw.sync(state.rate_loop, yaw)
             yaw_rate = self.wall_yaw.follow(yaw, dt_s)
-            self.wall_yaw.following = True
         else:
             yaw_rate = stage.yaw_rate(yaw, reference, flags)
-            self.wall_yaw.following = False
+            self.wall_yaw.release()
         if contact:
             flags.append(FLAG_CONTACT_FREEZE)
         cmd = stage.emit(0.0, th_d, yaw_rate, u1, dt_s, flags, lo, hi, hold=True)

@@ -58,9 +58,14 @@ class WallYaw:
         else:
             self.setpoint_rad = yaw if _isfinite(yaw) else 0.0
 
+    def release(self) -> None:
+        """Off the wall: the yaw law holds the yaw, the copy goes stale."""
+        self.following = False
+
     def follow(self, yaw: float, dt_s: float) -> float:
         """The yaw rate (CCW rad/s) that moves the firmware's yaw setpoint onto the measured
         yaw at :data:`YAW_FOLLOW_PER_S`, within the output stage's yaw-rate limit."""
+        self.following = True
         if not (_isfinite(yaw) and _isfinite(dt_s)) or dt_s < 0.0:
             return 0.0
         lim = self.stage.yaw_max_radps
