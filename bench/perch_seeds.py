@@ -1,6 +1,6 @@
 """How often the perch works: fly a mission over many seeds in lockstep through the real
 flight session and print, per seed, the mission's verdict and the simulator's ground truth
-(physics doc §4.4), then the counts.
+(the "perched" check of docs/perch-physics.md, the stages), then the counts.
 
     uv run python bench/perch_seeds.py [--mission missions/perch_fixed.yaml] [--seeds 0-19]
                                        [--uri "sim://?loss=0.1"] [--controller chnn|fl|pid]

@@ -11,8 +11,8 @@ mission is printed (Markdown):
 - the same RMSE on the simulator's ground truth (truth position against the reference, free
   phase), which also contains the onboard estimate's drift, so it is the error a bystander
   would measure;
-- perched (ground-station detection / the simulator's physics doc §4.4 check) and mission-ok
-  counts.
+- perched (ground-station detection / the simulator's ground-truth check, docs/perch-physics.md,
+  the stages) and mission-ok counts.
 
     uv run python bench/transmission_modes.py [--missions hover,perch_fixed] [--seeds 0-9]
                                               [--thresholds 0.25,0.5,1,2] [--max-interval 0.1]

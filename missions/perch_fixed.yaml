@@ -1,6 +1,6 @@
 # yaml-language-server: $schema=schema.json
 # The paper's case 1: perch on the wall at x = 1, y = 0.5, z = 1.5 m with θ_d = 1 rad.
-# Frames (design.md §4): x toward the wall, y left, z up; θ > 0 nose toward the wall.
+# Frames (docs/frames.md): x toward the wall, y left, z up; θ > 0 nose toward the wall.
 # Units are in the key names: _m metres, _s seconds, _rad radians, _deg degrees, _hz hertz,
 # _mps m/s, _kg kilograms, _v volts.
 name: perch_fixed
@@ -53,7 +53,7 @@ steps:
   - perch:
       theta_d_rad: 1.0    # 57°: below the firmware's 60° tumble limit
       ramp_s: 0.1         # θ_d's ramp after the touch: the pivot law's reference; a slower
-                          # one loses the first swing and slips down the wall (RESULTS §7)
+                          # one loses the first swing and slips down the wall (bench/RESULTS.md, the perch)
       hold_s: 5           # the step waits for the perched detection (contact, still,
                           # pitch settled), then holds this long; no `until:` here, it
                           # would end the step the moment it is perched

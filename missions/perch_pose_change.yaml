@@ -56,7 +56,7 @@ steps:
   - perch:
       theta_d_rad: 1.0
       ramp_s: 0.1         # θ_d's ramp after the touch: the pivot law's reference; a slower
-                          # one loses the first swing and slips down the wall (RESULTS §7)
+                          # one loses the first swing and slips down the wall (bench/RESULTS.md, the perch)
       hold_s: 3           # after the perched detection; then the pose changes start
       timeout_s: 40       # not perched and held by then (up to 3 touches): land
       on_failure: land

@@ -1,6 +1,5 @@
 """Flight recording: every sample, command, controller internal, event and operator key of a
-flight in one crash-safe MCAP file that Foxglove and PlotJuggler open
-(shared/docs/mcap-recording.md)."""
+flight in one crash-safe MCAP file that Foxglove and PlotJuggler open (docs/recording.md)."""
 
 from groundstation.recording.reader import FlightLog, PartialRecordingError
 from groundstation.recording.recorder import Recorder, RecorderLogHandler, RecorderStats

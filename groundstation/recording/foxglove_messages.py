@@ -1,5 +1,5 @@
 """Builders for the Foxglove well-known messages the recorder writes (field names and
-required fields as Foxglove publishes them; mcap-recording.md §2.3)."""
+required fields as Foxglove publishes them; docs/recording.md, the topics)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,8 @@
 """Recording file names: one file per flight, sortable by UTC start time, naming the mission.
 
-``logs/2026-12-12T10-31-07_perch_fixed.mcap`` (design.md §1). An unfinished recording keeps
-the suffix ``.mcap.part``; a ``.part`` on disk therefore always means "not finalised".
+``logs/2026-12-12T10-31-07_perch_fixed.mcap`` (docs/recording.md, the file). An unfinished
+recording keeps the suffix ``.mcap.part``; a ``.part`` on disk therefore always means "not
+finalised".
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Producers (the control loop, cflib's telemetry callback, the UI, logging) call `
 which stamps the host time and puts the item on a bounded queue, or counts a drop when the
 queue is full. The writer thread serialises, writes, flushes every second and after every
 critical event, fsyncs every two seconds, and at the end finishes the file and renames it from
-``.mcap.part`` to ``.mcap`` (mcap-recording.md §4, §5). If the disk fails (full, removed), the
+``.mcap.part`` to ``.mcap`` (docs/recording.md, the writer). If the disk fails (full, removed), the
 recorder says so in ``stats.error``, counts every later message as dropped and keeps draining
 the queue, so the flight itself never notices.
 """

@@ -1,7 +1,7 @@
 """Salvage of unfinished recordings (``groundstation recover``).
 
 An MCAP file is append-only, so a ``.part`` left by a crash is readable record by record up
-to the last complete one (mcap-recording.md §1.4). ``recover`` copies every schema, channel,
+to the last complete one (docs/recording.md, salvage). ``recover`` copies every schema, channel,
 message, metadata and attachment it can read into a new, indexed file, adds a ``recovery``
 metadata record that says what was kept and why the scan stopped, and moves the ``.part``
 into ``corrupt/`` so that it is not offered again.

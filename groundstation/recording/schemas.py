@@ -1,9 +1,9 @@
 """JSON Schemas of every channel, and which topic uses which.
 
-Foxglove's well-known types keep their published names and fields (``foxglove.PoseInFrame`` …,
-mcap-recording.md §2.3) so that the 3D, Log and State panels recognise them; our own types use
-the ``gs.`` and ``cf.`` namespaces. No JSON key contains a ``.`` (Foxglove message paths split
-on it); times are ``{sec, nsec}`` objects.
+Foxglove's well-known types keep their published names and fields (``foxglove.PoseInFrame`` …;
+docs/recording.md, the topics) so that the 3D, Log and State panels recognise them; our own
+types use the ``gs.`` and ``cf.`` namespaces. No JSON key contains a ``.`` (Foxglove message
+paths split on it); times are ``{sec, nsec}`` objects.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """One host clock for every record: epoch nanoseconds that never jump.
 
 ``log_time = wall0 + (monotonic − mono0)``, anchored once per flight: Foxglove shows real dates,
-and an NTP step during a flight cannot reorder or stretch it (mcap-recording.md §5.1).
+and an NTP step during a flight cannot reorder or stretch it (docs/recording.md, the file).
 """
 
 from __future__ import annotations

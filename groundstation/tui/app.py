@@ -5,7 +5,7 @@ What the App owns, and why here rather than on a screen:
 - **the emergency stop** (``action_estop``): an App-level priority binding on non-printable
   keys (``f12``, ``ctrl+e``) that calls ``FlightProcess.estop()`` directly, before anything
   else; it works whatever screen, modal or palette is on top, and needs no worker, no timer
-  and no screen to be alive (design.md §2, textual-notes.md §2.1);
+  and no screen to be alive (docs/tui.md, the emergency stop from a key press);
 - **the flight handle** and the **frame tick**: one timer reads the published state (shared
   memory, never blocking the flight), sends the UI heartbeat, drains the flight's replies and
   hands the derived views to whichever screen is showing. The UI pulls at its own rate; no

@@ -12,7 +12,8 @@ import math
 
 from groundstation.flight.status import FlightStatus
 
-# the firmware's supervisor.info bits (crtp-fake §5.2; groundstation.sim.firmware.supervisor)
+# the firmware's supervisor.info bits (docs/fake-crazyflie.md, the supervisor;
+# groundstation.sim.firmware.supervisor)
 SUPERVISOR_BITS: tuple[tuple[int, str], ...] = (
     (0x0001, "can arm"), (0x0002, "armed"), (0x0004, "auto-arm"), (0x0008, "can fly"),
     (0x0010, "flying"), (0x0020, "TUMBLED"), (0x0040, "LOCKED"), (0x0080, "CRASHED"),

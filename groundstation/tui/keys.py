@@ -1,10 +1,10 @@
 """The console's keys, as data: every binding has an id, so an operator can remap it
 (``--keys FILE`` or ``$GROUNDSTATION_KEYS``) through Textual's public ``App.set_keymap``.
 
-The emergency stop is special (textual-notes.md §2.1): it is an App-level ``priority``
-binding, the only kind that fires in every state (an input focused, a modal or the command
-palette open, another screen pushed), and only on a *non-printable* key, because inputs
-swallow printable ones. A keymap that would give it a printable key is refused.
+The emergency stop is special (docs/tui.md, the emergency stop from a key press): it is an
+App-level ``priority`` binding, the only kind that fires in every state (an input focused, a
+modal or the command palette open, another screen pushed), and only on a *non-printable* key,
+because inputs swallow printable ones. A keymap that would give it a printable key is refused.
 """
 
 from __future__ import annotations

@@ -1,10 +1,11 @@
 """What the console derives from the stream of published states, without Textual.
 
-The flight publishes only its *latest* state (shared memory, design.md §2); the console reads
-it once a frame. This object turns those reads into what the flight screen shows beyond one
-state: the plots' recent history (z, x and pitch against their references), when the current
-step started (its progress), the loop rate (ticks over wall time), and the event-log lines
-(state, step, failsafe and message changes), so the widgets only draw.
+The flight publishes only its *latest* state (shared memory; docs/architecture.md, the
+processes); the console reads it once a frame. This object turns those reads into what the
+flight screen shows beyond one state: the plots' recent history (z, x and pitch against their
+references), when the current step started (its progress), the loop rate (ticks over wall
+time), and the event-log lines (state, step, failsafe and message changes), so the widgets
+only draw.
 """
 
 from __future__ import annotations

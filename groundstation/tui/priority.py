@@ -1,12 +1,11 @@
-"""Keep the console below the flight in CPU priority (design.md §2: the flight never waits on
-the UI).
+"""Keep the console below the flight in CPU priority: the flight never waits on the UI
+(docs/tui.md, the console below the flight).
 
-On a 2-core laptop the console's rendering (about 0.4 of a core) competes with the flight
-process: its loop was measured 3-4 ms late at p99 with the console beside it, 0.5 ms headless.
-A plain CPU burner of the same duty did the same, at nice 0, 5 or 19 alike (the scheduler's
-wake-up granularity is a few ms whatever the weight), and not at all under ``SCHED_IDLE``
-(p99 0.5 ms). So the console runs as ``SCHED_IDLE``: it gets any CPU time no normal task
-wants, which on two cores with one flight is most of a core.
+The console's rendering competes with the flight process for the CPU and makes its loop late.
+A higher nice value does not help (the scheduler's wake-up granularity is a few milliseconds
+whatever the weight); ``SCHED_IDLE`` does. So the console runs as ``SCHED_IDLE``: it gets any
+CPU time no normal task wants, which on two cores with one flight is most of a core (the
+figures: bench/RESULTS.md, the operator console).
 
 A spawned child would inherit that policy, and an unprivileged process cannot leave it again.
 So the console first starts multiprocessing's fork server at the normal policy, then lowers

@@ -1,5 +1,6 @@
-"""design.md §6: the core never imports Textual, checked twice: statically (every import
-statement of the packages) and at run time (a fresh interpreter imports them all)."""
+"""The core never imports Textual (docs/architecture.md, the import rules), checked twice:
+statically (every import statement of the packages) and at run time (a fresh interpreter
+imports them all)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Confirmations: arm/start, quit while flying, setting a parameter.
 
-Each is a ``ModalScreen`` with its own y/n/escape keys (textual-notes.md §2.4). A modal on top
+Each is a ``ModalScreen`` with its own y/n/escape keys (docs/tui.md, the keys). A modal on top
 cuts the App's ordinary bindings out of the chain, but not the priority e-stop, which is why
 the e-stop is one.
 """

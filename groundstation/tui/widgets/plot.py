@@ -1,7 +1,7 @@
 """A cheap live trace: braille dots drawn by ``render_line``, one Segment per colour run.
 
-Why not a plotting library: a 70×16 plotext/textual-plot chart costs 0.17-0.24 CPU-s/s at
-10 Hz on these machines (textual-notes.md §2.7), and the flight screen has three. This widget
+Why not a plotting library: a chart of this size costs a good part of a core at 10 Hz, and
+the flight screen has three (docs/tui.md, frames, not queues). This widget
 computes its dot grid with numpy only when new data arrives (the screen sends it at ≤ 10 Hz)
 and otherwise just hands back the cached strips (Memray's ``MemoryGraph`` pattern).
 """
