@@ -9,6 +9,7 @@ never by a section number, which would silently point elsewhere after an edit.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -35,12 +36,12 @@ MD_LINK = re.compile(r"\]\(([^)#\s]+\.md)(?:#[^)]*)?\)")
 
 def _files() -> list[Path]:
     out = []
-    for path in ROOT.rglob("*"):
-        rel = path.relative_to(ROOT)
-        if any(part in SKIP_DIRS for part in rel.parts):
-            continue
-        if path.is_file() and path.suffix in SUFFIXES and rel != THIS:
-            out.append(rel)
+    for folder, dirs, names in os.walk(ROOT):
+        dirs[:] = [d for d in dirs if d not in SKIP_DIRS]  # never walk into .venv
+        for name in names:
+            rel = (Path(folder) / name).relative_to(ROOT)
+            if rel.suffix in SUFFIXES and rel != THIS:
+                out.append(rel)
     return sorted(out)
 
 
