@@ -175,7 +175,9 @@ def main() -> int:
             ap.error("compare needs --base REV or --base-file FILE")
         head_file = args.out or tmpdir / "head.jsonl"
         capture(seeds, missions, args.workers, head_file)
-        return compare(_load(base_file), _load(head_file))
+        wanted = {(m, s) for m in missions for s in seeds}
+        base = {k: v for k, v in _load(base_file).items() if k in wanted}
+        return compare(base, _load(head_file))
 
 
 if __name__ == "__main__":
