@@ -12,18 +12,13 @@ the queue, so the flight itself never notices.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import logging
 import os
-import platform
-import socket
-import sys
 import threading
 import time
 import uuid
 from collections import deque
 from dataclasses import dataclass, field
-from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -32,6 +27,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 
 from groundstation import __version__
 from groundstation.recording import naming
+from groundstation.recording.flight_metadata import flight_metadata
 from groundstation.recording.schemas import (
     SCHEMAS,
     TOPICS,
@@ -47,13 +43,6 @@ FSYNC_PERIOD_S = 2.0
 STATS_PERIOD_S = 1.0
 WRITER_WAKE_S = 0.01
 LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
-
-
-def _version(dist: str) -> str:
-    try:
-        return importlib_metadata.version(dist)
-    except importlib_metadata.PackageNotFoundError:
-        return "not installed"
 
 
 @dataclass
@@ -140,7 +129,9 @@ class Recorder:
         self._sequence: dict[str, int] = {}
         for topic, schema_name in self._topics.items():
             self._register(topic, schema_name)
-        self._writer.add_metadata("flight", self._flight_metadata())
+        self._writer.add_metadata("flight", flight_metadata(
+            self.flight_id, self.mission_name, self.timebase, self._mission_text,
+            self._flight_info))
         if self._mission_text is not None:
             now = self.timebase.now_ns()
             self._writer.add_attachment(
@@ -249,26 +240,6 @@ class Recorder:
         return True
 
     # -- writer thread ----------------------------------------------------------------------
-    def _flight_metadata(self) -> dict[str, str]:
-        tb = self.timebase
-        info = {
-            "flight_id": self.flight_id,
-            "mission": self.mission_name,
-            "start_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(tb.wall0_ns // 10**9)),
-            "host": socket.gethostname(),
-            "groundstation": __version__,
-            "cflib": _version("cflib"),
-            "mcap": _version("mcap"),
-            "python": sys.version.split()[0],
-            "platform": platform.platform(),
-            "clock_wall0_ns": str(tb.wall0_ns),
-            "clock_mono0_ns": str(tb.mono0_ns),
-        }
-        if self._mission_text is not None:
-            info["mission_sha256"] = hashlib.sha256(self._mission_text.encode()).hexdigest()
-        info.update({str(k): str(v) for k, v in self._flight_info.items()})
-        return info
-
     def _register(self, topic: str, schema_name: str) -> None:
         if topic in self._channel_ids:
             return
