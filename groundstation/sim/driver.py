@@ -1,9 +1,9 @@
 """The ``sim://`` cflib link driver: real cflib, in-process simulated Crazyflie.
 
-cflib instantiates drivers itself, with no arguments (crtp-fake §9), so the driver finds its
-vehicle through the registry. ``send_packet`` is called by several cflib threads while they
-hold cflib's non-reentrant send lock, so it never calls back into cflib; replies go to a
-queue that cflib's receive thread reads.
+cflib instantiates drivers itself, with no arguments (docs/fake-crazyflie.md, the cflib
+driver), so the driver finds its vehicle through the registry. ``send_packet`` is called by
+several cflib threads while they hold cflib's non-reentrant send lock, so it never calls back
+into cflib; replies go to a queue that cflib's receive thread reads.
 """
 
 from __future__ import annotations

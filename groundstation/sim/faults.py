@@ -6,7 +6,7 @@ operator (plain attribute writes; the simulation thread reads them every tick).
 Link faults apply to the *streams* only: setpoints going up, log data, echo pings and console
 text coming down. Request/reply traffic (TOC, parameters, memory, platform, log control) is
 never lost, because the real Crazyradio retries at the link layer and cflib has no timeouts:
-a dropped handshake reply would hang ``open_link`` forever (crtp-fake-crazyflie.md §1.3).
+a dropped handshake reply would hang ``open_link`` forever (docs/fake-crazyflie.md, link faults).
 A blackout is the exception: while it lasts nothing crosses the link in either direction.
 """
 

@@ -7,7 +7,7 @@ Frames and signs, fixed here for the whole simulator:
 * world: x toward the wall, y left, z up; the floor is z = 0; the wall is the solid x ≥ wall_x;
 * body: x forward, y left, z up; motors M1 front-right (+x,−y), M2 back-right, M3 back-left,
   M4 front-left; M1/M3 spin CCW and M2/M4 CW seen from above, so a +z body torque comes from
-  M2 and M4 (crazyflie-physics-and-control.md §1.2);
+  M2 and M4 (docs/frames.md);
 * quaternion (w, x, y, z) rotates body vectors into the world;
 * right-handed Euler angles: roll > 0 is right side down, pitch > 0 is nose down (thrust
   toward +x, the paper's θ > 0), yaw > 0 is counter-clockwise seen from above.

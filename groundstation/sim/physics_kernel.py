@@ -46,7 +46,8 @@ def _wall_contact(s, p, c, a, r, wall_x, out):  # pragma: no cover - compiled
 
     A stuck point hangs on an anchor spring (a regularised Coulomb law would creep down at
     rest); when the spring would need more than μs·N the point slips with μk·N against its
-    sliding velocity (physics doc §4.3). Writes world force and torque into ``out``.
+    sliding velocity (docs/perch-physics.md, the friction window). Writes world force and
+    torque into ``out``.
     """
     kn, cn, kt, ct = p[PARAM_KN], p[PARAM_CN], p[PARAM_KT], p[PARAM_CT]
     mu_s, mu_k = p[PARAM_MU_S], p[PARAM_MU_K]

@@ -1,6 +1,6 @@
 """Vehicle profiles: the physical constants of the simulated airframe.
 
-Numbers and their sources are in ``shared/docs/crazyflie-physics-and-control.md`` §1. Two
+Numbers and their sources are in docs/perch-physics.md (the vehicle's constants). Two
 profiles exist: ``cf21`` (what the team flies: CF2.1 + Flow deck v2 + Multi-ranger, ETH inertia)
 and ``paper`` (the mass and inertia of Gupta & Behera, with the firmware's real arm length,
 because the paper's 0.010 m arm is wrong).

@@ -1,5 +1,5 @@
 """The log variables and params the simulated firmware exposes, with the firmware's names,
-types and units (crtp-fake §7), bound to a ``SimVehicle``.
+types and units (docs/fake-crazyflie.md, log and param tables), bound to a ``SimVehicle``.
 
 The legacy pitch sign of ``stateEstimate.pitch`` / ``stabilizer.pitch`` (> 0 nose up) is
 applied here, once, when reading the estimator's right-handed angles.

@@ -1,5 +1,5 @@
 """``groundstation sim``: the fake Crazyflie served over UDP, one CRTP packet per datagram,
-as cflib's ``udp://`` driver (and CrazySim) expect (crtp-fake §6.3).
+as cflib's ``udp://`` driver (and CrazySim) expect (docs/fake-crazyflie.md, UDP).
 
 It serves one client at a time. The vehicle answers the sender of the latest datagram, so a
 new client (a restarted ground station, or cflib's scan probe from another port) takes over

@@ -45,7 +45,7 @@ def test_thrust_is_locked_until_a_zero_thrust_setpoint():
 
 
 def test_positive_pitch_command_accelerates_toward_plus_x(lockstep):
-    """cflib pitch > 0 = nose down = thrust toward +x (design.md §4); logs show legacy pitch."""
+    """cflib pitch > 0 = nose down = thrust toward +x (docs/frames.md); logs show legacy pitch."""
     scf, v = lockstep
     fly_up_rpyt(scf, v, 1.0)
     x0 = v.truth().x_m

@@ -145,7 +145,8 @@ def test_flown_into_the_wall_and_pitched_up_the_paper_drone_perches_on_rubber():
 
 
 def test_flown_into_a_plastic_wall_the_paper_drone_slides_down():
-    """μs 0.35 is below the 0.42 that 40 g needs at the RPYT thrust cap (physics doc §4.2)."""
+    """μs 0.35 is below the 0.42 that 40 g needs at the RPYT thrust cap (docs/perch-physics.md,
+    the friction window)."""
     states = _fly_in_and_perch("plastic")
     first_contact = next(i for i, s in enumerate(states) if s.wall_contact)
     assert states[-1].z_m < states[first_contact].z_m - 0.3

@@ -1,2 +1,2 @@
 """The Crazyflie's CRTP services as the firmware implements them, byte for byte
-(shared/docs/crtp-fake-crazyflie.md): log, param, link, platform, memory."""
+(docs/fake-crazyflie.md, CRTP services): log, param, link, platform, memory."""

@@ -3,7 +3,7 @@
 cflib ``send_setpoint(roll, pitch, yawrate, thrust)`` puts ``-pitch`` on the wire, so the wire
 pitch is already in the firmware's legacy sign (> 0 nose up); the firmware then inverts the
 legacy yaw-rate input. Both conventions are applied here and nowhere else in the simulator
-(crtp-fake §4.1, §4.2).
+(docs/fake-crazyflie.md, the commander; docs/frames.md).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Tables of contents for the log and param subsystems, and their CRCs.
 
 The CRC is only a cache key for cflib, but it must change whenever the TOC changes and the log
-and param CRCs must differ (crtp-fake §2.2); both follow from hashing the entries.
+and param CRCs must differ (docs/fake-crazyflie.md, TOC CRCs); both follow from hashing the entries.
 """
 
 from __future__ import annotations
@@ -120,7 +120,7 @@ def _check_name(group: str, name: str) -> None:
 
 def toc_item(index: int, type_byte: int, group: str, name: str) -> bytes:
     """GET_ITEM_V2 reply: ``[2, id, type] + group\\0 + name\\0``, exactly one trailing NUL,
-    because cflib strips exactly one byte after the name (crtp-fake §2.1)."""
+    because cflib strips exactly one byte after the name (docs/fake-crazyflie.md, the TOC)."""
     return struct.pack("<BHB", 2, index, type_byte) + f"{group}\0{name}\0".encode()
 
 

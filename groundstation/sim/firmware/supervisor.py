@@ -1,5 +1,6 @@
 """The supervisor state machine (supervisor.c, supervisor_state_machine.c), reduced to the
-states a ground station can observe, with the firmware's bitfield (crtp-fake §5.2)."""
+states a ground station can observe, with the firmware's bitfield (docs/fake-crazyflie.md,
+the supervisor)."""
 
 from __future__ import annotations
 
