@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from enum import StrEnum
 
 
 @dataclass(frozen=True)
@@ -95,12 +96,19 @@ class VehicleProfile:
         )
 
 
-PROFILES: dict[str, VehicleProfile] = {
-    "cf21": VehicleProfile(
-        name="cf21", mass_kg=0.033, inertia_kgm2=(16.6e-6, 16.7e-6, 29.3e-6)
+class ProfileName(StrEnum):
+    """The airframes the fake can be (the ``profile`` setting, the mission's ``world.profile``)."""
+
+    CF21 = "cf21"
+    PAPER = "paper"
+
+
+PROFILES: dict[ProfileName, VehicleProfile] = {
+    ProfileName.CF21: VehicleProfile(
+        name=ProfileName.CF21, mass_kg=0.033, inertia_kgm2=(16.6e-6, 16.7e-6, 29.3e-6)
     ).with_contacts(),
-    "paper": VehicleProfile(
-        name="paper",
+    ProfileName.PAPER: VehicleProfile(
+        name=ProfileName.PAPER,
         mass_kg=0.040,
         inertia_kgm2=(1.112951e-5, 1.114361e-5, 2.162056e-5),
     ).with_contacts(),
@@ -108,6 +116,7 @@ PROFILES: dict[str, VehicleProfile] = {
 
 
 def get_profile(name: str) -> VehicleProfile:
+    """The profile called ``name``; ValueError naming the known ones otherwise."""
     try:
         return PROFILES[name]
     except KeyError:
