@@ -37,6 +37,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from groundstation.sim.estimator.attitude import (
+    calibrate_gyro,
+    normalised_attitude,
+    quaternion_from_rpy,
+)
+from groundstation.sim.estimator.axis_filter import (
+    PP,
+    VV,
+    P,
+    V,
+    kf_position_update,
+    kf_predict,
+    kf_velocity_update,
+)
 from groundstation.sim.sensors import (
     FLOW_MODEL_MIN_HEIGHT_M,
     FLOW_NPIX,
@@ -65,12 +79,6 @@ _FLOW_MIN_R22 = 0.1
 """Below this R22 the inverse flow model divides by ~0: skip, like the ToF update."""
 _ACC_GATE_LO_G2 = 0.9 * 0.9
 _ACC_GATE_HI_G2 = 1.1 * 1.1
-_CALIB_SAMPLES = 100
-"""Boot gyro calibration window: 100 predicts = 1 s of 100 Hz mean samples."""
-_CALIB_MAX_VAR_DPS2 = 0.01
-"""Still if each axis of the 100 Hz mean gyro varies by less than 0.1 deg/s (std)."""
-_CALIB_MAX_BIAS_DPS = 2.0
-"""A BMI088 offset is well below this; a larger mean means a slow turn, not a bias."""
 _ACC_LIN_TAU_S = 0.2
 """Low-pass time constant of the achieved-acceleration estimate that gates tilt fusion."""
 _STILL_MAX_RATE2_RAD_S = math.radians(5.0) ** 2
@@ -85,11 +93,6 @@ _FLOW_RECENT_S = 0.5
 """Flow older than this no longer vouches for the velocity (and its derivative)."""
 _FLOW_TILT_MAX_ACC_MPS2 = 2.0
 """Largest velocity correction rate the velocity-aided tilt correction will act on."""
-_MAX_COVARIANCE = 99.0
-"""Cap on every variance, just below the firmware's MAX_COVARIANCE of 100."""
-
-# Indices into the per-axis Kalman state lists [p, v, P_pp, P_pv, P_vv].
-_P, _V, _PP, _PV, _VV = 0, 1, 2, 3, 4
 
 
 @dataclass(slots=True)
@@ -120,46 +123,6 @@ class EstimatorOutput:
     var_px: float
     var_py: float
     var_pz: float
-
-
-def _kf_predict(
-    s: list[float], acc_mps2: float, dt_s: float, q_pp: float, q_pv: float, q_vv: float
-) -> None:
-    """Constant-acceleration prediction of one axis, covariance capped (firmware style)."""
-    p_pv = s[_PV]
-    p_vv = s[_VV]
-    s[_P] += (s[_V] + 0.5 * acc_mps2 * dt_s) * dt_s
-    s[_V] += acc_mps2 * dt_s
-    p_pp = s[_PP] + dt_s * (2.0 * p_pv + dt_s * p_vv) + q_pp
-    p_pv = p_pv + dt_s * p_vv + q_pv
-    p_vv = p_vv + q_vv
-    if p_pp > _MAX_COVARIANCE or p_vv > _MAX_COVARIANCE:
-        if p_pp > _MAX_COVARIANCE:
-            p_pp = _MAX_COVARIANCE
-        if p_vv > _MAX_COVARIANCE:
-            p_vv = _MAX_COVARIANCE
-        # Keep the 2x2 covariance positive semi-definite after clipping a diagonal.
-        lim = math.sqrt(p_pp * p_vv)
-        if p_pv > lim:
-            p_pv = lim
-        elif p_pv < -lim:
-            p_pv = -lim
-    s[_PP] = p_pp
-    s[_PV] = p_pv
-    s[_VV] = p_vv
-
-
-def _kf_velocity_update(s: list[float], h: float, innovation: float, inv_s: float) -> None:
-    """Apply one axis's share of a scalar measurement z = h * v + (other axes)."""
-    p_pv = s[_PV]
-    p_vv = s[_VV]
-    k_p = p_pv * h * inv_s
-    k_v = p_vv * h * inv_s
-    s[_P] += k_p * innovation
-    s[_V] += k_v * innovation
-    s[_PP] -= k_p * h * p_pv
-    s[_PV] = p_pv - k_p * h * p_vv
-    s[_VV] = p_vv - k_v * h * p_vv
 
 
 class OnboardEstimator:
@@ -203,7 +166,7 @@ class OnboardEstimator:
         flow_tilt_gain_per_s: float = 0.3,
         acc_fade_mps2: float = 0.5,
     ) -> None:
-        """Tuning, defaults chosen in the project's sensor-noise simulations.
+        """Tuning; the defaults are tuned against the fake's own sensor noise.
 
         tilt_gain_rad_s_per_rad / tilt_integral_gain_per_s2: Mahony Kp and Ki of the
         accelerometer tilt correction. proc_noise_acc_*_mps2: white-acceleration process
@@ -260,95 +223,14 @@ class OnboardEstimator:
     def _align_to_gravity(self, ux: float, uy: float, uz: float) -> None:
         """Set roll/pitch so the unit specific force (body) maps to world up; keep yaw."""
         self._align_pending = False
-        yaw = self._rpy[2]
         roll = math.atan2(uy, uz)
         pitch = math.atan2(-ux, math.sqrt(uy * uy + uz * uz))
-        cr = math.cos(0.5 * roll)
-        sr = math.sin(0.5 * roll)
-        cp = math.cos(0.5 * pitch)
-        sp = math.sin(0.5 * pitch)
-        cy = math.cos(0.5 * yaw)
-        sy = math.sin(0.5 * yaw)
-        self._q = [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
+        self._q = quaternion_from_rpy(roll, pitch, self._rpy[2])
         self._refresh_attitude()
 
     def _refresh_attitude(self) -> None:
         """Normalise q and cache R and Euler angles for the fast accessors."""
-        qw, qx, qy, qz = self._q
-        inv_n = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        qw *= inv_n
-        qx *= inv_n
-        qy *= inv_n
-        qz *= inv_n
-        self._q = [qw, qx, qy, qz]
-        xx = qx * qx
-        yy = qy * qy
-        zz = qz * qz
-        xy = qx * qy
-        xz = qx * qz
-        yz = qy * qz
-        wx = qw * qx
-        wy = qw * qy
-        wz = qw * qz
-        r20 = 2.0 * (xz - wy)
-        self._rot = (
-            1.0 - 2.0 * (yy + zz),
-            2.0 * (xy - wz),
-            2.0 * (xz + wy),
-            2.0 * (xy + wz),
-            1.0 - 2.0 * (xx + zz),
-            2.0 * (yz - wx),
-            r20,
-            2.0 * (yz + wx),
-            1.0 - 2.0 * (xx + yy),
-        )
-        r = self._rot
-        self._rpy = (
-            math.atan2(r[7], r[8]),
-            math.asin(-r20 if -1.0 <= r20 <= 1.0 else math.copysign(1.0, -r20)),
-            math.atan2(r[3], r[0]),
-        )
-
-    def _calibrate_gyro(self, gyro_dps: Vec3, acc_ok: bool) -> None:
-        """Boot-time gyro bias calibration, like the firmware's processGyroBias.
-
-        Accumulates 1 s of samples; if the drone was still (low variance, small mean,
-        |acc| near 1 g) the mean becomes the bias of all three axes, once. Otherwise the
-        window restarts. Until then the tilt-correction integral is the only bias
-        estimate.
-        """
-        c = self._calib
-        assert c is not None
-        if not acc_ok:
-            c[:] = [0.0] * 7
-            return
-        gx, gy, gz = gyro_dps
-        c[0] += 1.0
-        c[1] += gx
-        c[2] += gy
-        c[3] += gz
-        c[4] += gx * gx
-        c[5] += gy * gy
-        c[6] += gz * gz
-        if c[0] < _CALIB_SAMPLES:
-            return
-        n = c[0]
-        means = (c[1] / n, c[2] / n, c[3] / n)
-        still = all(
-            c[4 + i] / n - means[i] * means[i] < _CALIB_MAX_VAR_DPS2
-            and abs(means[i]) < _CALIB_MAX_BIAS_DPS
-            for i in range(3)
-        )
-        if still:
-            self._bias_rad_s = [m * _DEG_TO_RAD for m in means]
-            self._calib = None
-        else:
-            c[:] = [0.0] * 7
+        self._q, self._rot, self._rpy = normalised_attitude(self._q)
 
     def predict(self, gyro_dps: Vec3, acc_g: Vec3, dt_s: float) -> None:
         """Propagate attitude with the gyro and p/v with the rotated accelerometer.
@@ -364,11 +246,15 @@ class OnboardEstimator:
         inv_dt = 1.0 / dt_s
         alpha = dt_s / (dt_s + _ACC_LIN_TAU_S)
         alx, aly = self._acc_lin_mps2
-        alx += alpha * ((kx[_V] - self._v_prev_xy[0]) * inv_dt - alx)
-        aly += alpha * ((ky[_V] - self._v_prev_xy[1]) * inv_dt - aly)
+        alx += alpha * ((kx[V] - self._v_prev_xy[0]) * inv_dt - alx)
+        aly += alpha * ((ky[V] - self._v_prev_xy[1]) * inv_dt - aly)
         self._acc_lin_mps2 = (alx, aly)
         if self._calib is not None:
-            self._calibrate_gyro(gyro_dps, _ACC_GATE_LO_G2 < n2 < _ACC_GATE_HI_G2)
+            acc_ok = _ACC_GATE_LO_G2 < n2 < _ACC_GATE_HI_G2
+            bias = calibrate_gyro(self._calib, gyro_dps, acc_ok)
+            if bias is not None:
+                self._bias_rad_s = bias
+                self._calib = None
         bias = self._bias_rad_s
         wx = gyro_dps[0] * _DEG_TO_RAD - bias[0]
         wy = gyro_dps[1] * _DEG_TO_RAD - bias[1]
@@ -459,10 +345,10 @@ class OnboardEstimator:
         qz_ = self._q_z
         q_pp = 0.25 * dt2 * dt2
         q_pv = 0.5 * dt2 * dt_s
-        _kf_predict(kx, awx * GRAVITY_MPS2, dt_s, qxy * q_pp, qxy * q_pv, qxy * dt2)
-        _kf_predict(ky, awy * GRAVITY_MPS2, dt_s, qxy * q_pp, qxy * q_pv, qxy * dt2)
-        self._v_prev_xy = (kx[_V] - awx * GRAVITY_MPS2 * dt_s, ky[_V] - awy * GRAVITY_MPS2 * dt_s)
-        _kf_predict(self._kz, awz * GRAVITY_MPS2, dt_s, qz_ * q_pp, qz_ * q_pv, qz_ * dt2)
+        kf_predict(kx, awx * GRAVITY_MPS2, dt_s, qxy * q_pp, qxy * q_pv, qxy * dt2)
+        kf_predict(ky, awy * GRAVITY_MPS2, dt_s, qxy * q_pp, qxy * q_pv, qxy * dt2)
+        self._v_prev_xy = (kx[V] - awx * GRAVITY_MPS2 * dt_s, ky[V] - awy * GRAVITY_MPS2 * dt_s)
+        kf_predict(self._kz, awz * GRAVITY_MPS2, dt_s, qz_ * q_pp, qz_ * q_pv, qz_ * dt2)
 
     def update_flow(self, delta_x: int, delta_y: int, dt_s: float, gyro_dps: Vec3) -> bool:
         """Fuse one valid flow frame as body-frame horizontal velocity; True if used.
@@ -494,27 +380,27 @@ class OnboardEstimator:
         wy = gyro_dps[1] * _DEG_TO_RAD - bias[1]
         kx = self._kx
         ky = self._ky
-        z = self._kz[_P]
+        z = self._kz[P]
         h = z if z > FLOW_MODEL_MIN_HEIGHT_M else FLOW_MODEL_MIN_HEIGHT_M
         counts_to_rad = FLOW_RES * FLOW_THETAPIX_RAD / (dt_s * FLOW_NPIX)
         scale = h / r22
         std_mps = FLOW_STD_COUNTS * counts_to_rad * scale
         var_meas = std_mps * std_mps
-        vz = self._kz[_V]
-        vx0 = kx[_V]
-        vy0 = ky[_V]
+        vz = self._kz[V]
+        vx0 = kx[V]
+        vy0 = ky[V]
         # Body x: v_bx = r00*vx + r10*vy + r20*vz (columns of R are the body axes).
         meas = (accpx * counts_to_rad + wy) * scale
-        innovation = meas - (r00 * kx[_V] + r10 * ky[_V] + r20 * vz)
-        inv_s = 1.0 / (r00 * r00 * kx[_VV] + r10 * r10 * ky[_VV] + var_meas)
-        _kf_velocity_update(kx, r00, innovation, inv_s)
-        _kf_velocity_update(ky, r10, innovation, inv_s)
+        innovation = meas - (r00 * kx[V] + r10 * ky[V] + r20 * vz)
+        inv_s = 1.0 / (r00 * r00 * kx[VV] + r10 * r10 * ky[VV] + var_meas)
+        kf_velocity_update(kx, r00, innovation, inv_s)
+        kf_velocity_update(ky, r10, innovation, inv_s)
         # Body y: v_by = r01*vx + r11*vy + r21*vz.
         meas = (accpy * counts_to_rad - wx) * scale
-        innovation = meas - (r01 * kx[_V] + r11 * ky[_V] + r21 * vz)
-        inv_s = 1.0 / (r01 * r01 * kx[_VV] + r11 * r11 * ky[_VV] + var_meas)
-        _kf_velocity_update(kx, r01, innovation, inv_s)
-        _kf_velocity_update(ky, r11, innovation, inv_s)
+        innovation = meas - (r01 * kx[V] + r11 * ky[V] + r21 * vz)
+        inv_s = 1.0 / (r01 * r01 * kx[VV] + r11 * r11 * ky[VV] + var_meas)
+        kf_velocity_update(kx, r01, innovation, inv_s)
+        kf_velocity_update(ky, r11, innovation, inv_s)
         self._since_flow_s = 0.0
         k_c = self._flow_tilt_gain
         if k_c > 0.0:
@@ -528,8 +414,8 @@ class OnboardEstimator:
             # after a crash, is not read as a big tilt error.
             k = 0.5 * k_c / GRAVITY_MPS2
             lim = _FLOW_TILT_MAX_ACC_MPS2 * dt_s
-            dvx = kx[_V] - vx0
-            dvy = ky[_V] - vy0
+            dvx = kx[V] - vx0
+            dvy = ky[V] - vy0
             dvx = -lim if dvx < -lim else (lim if dvx > lim else dvx)
             dvy = -lim if dvy < -lim else (lim if dvy > lim else dvy)
             hx = -k * dvy
@@ -561,31 +447,12 @@ class OnboardEstimator:
         h = 1.0 / math.cos(cone) if cone > 0.0 else 1.0
         meas_m = zrange_mm * 0.001
         std_m = range_noise_std_m(meas_m)
-        s = self._kz
-        p_pp = s[_PP]
-        p_pv = s[_PV]
-        inv_s = 1.0 / (h * h * p_pp + std_m * std_m)
-        innovation = meas_m - h * s[_P]
-        k_p = p_pp * h * inv_s
-        k_v = p_pv * h * inv_s
-        s[_P] += k_p * innovation
-        s[_V] += k_v * innovation
-        s[_PP] = p_pp - k_p * h * p_pp
-        s[_PV] = p_pv - k_p * h * p_pv
-        s[_VV] -= k_v * h * p_pv
+        kf_position_update(self._kz, h, meas_m, std_m)
         return True
 
     def set_attitude(self, roll_rad: float, pitch_rad: float, yaw_rad: float) -> None:
         """Force the attitude estimate (test placement in the simulator: truth = estimate)."""
-        cr, sr = math.cos(roll_rad / 2), math.sin(roll_rad / 2)
-        cp, sp = math.cos(pitch_rad / 2), math.sin(pitch_rad / 2)
-        cy, sy = math.cos(yaw_rad / 2), math.sin(yaw_rad / 2)
-        self._q = [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
+        self._q = quaternion_from_rpy(roll_rad, pitch_rad, yaw_rad)
         # The attitude is now known: no coarse alignment to the next accelerometer
         # sample (which, mid-air with thrust on, would not show gravity).
         self._align_pending = False
@@ -615,12 +482,12 @@ class OnboardEstimator:
         qw, qx, qy, qz = self._q
         ax, ay, az = self._acc_world_g
         return EstimatorOutput(
-            x=kx[_P],
-            y=ky[_P],
-            z=kz[_P],
-            vx=kx[_V],
-            vy=ky[_V],
-            vz=kz[_V],
+            x=kx[P],
+            y=ky[P],
+            z=kz[P],
+            vx=kx[V],
+            vy=ky[V],
+            vz=kz[V],
             ax=ax,
             ay=ay,
             az=az,
@@ -631,7 +498,7 @@ class OnboardEstimator:
             qy=qy,
             qz=qz,
             qw=qw,
-            var_px=kx[_PP],
-            var_py=ky[_PP],
-            var_pz=kz[_PP],
+            var_px=kx[PP],
+            var_py=ky[PP],
+            var_pz=kz[PP],
         )
