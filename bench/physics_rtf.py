@@ -68,9 +68,9 @@ def run_physics_only(sim_s: float) -> tuple[float, float]:
 
 TICK_PARTS = (
     ("inner_loop.py", "run_ticks", "compiled: IMU, attitude PID, mixer, physics"),
-    ("vehicle.py", "_loop_100hz", "100 Hz: estimator, flow, battery, position PID"),
-    ("vehicle.py", "_measure_zrange", "40 Hz: z-ranger + ToF update"),
-    ("vehicle.py", "_loop_10hz", "10 Hz: multi-ranger + link stats"),
+    ("loops.py", "loop_100hz", "100 Hz: estimator, flow, battery, position PID"),
+    ("loops.py", "measure_zrange", "40 Hz: z-ranger + ToF update"),
+    ("loops.py", "loop_10hz", "10 Hz: multi-ranger + link stats"),
 )
 
 

@@ -11,42 +11,46 @@ time (setpoints taking effect, log data, watchdogs) happens on ticks.
 
 from __future__ import annotations
 
-import hashlib
 import heapq
 import logging
 import math
 import random
-import struct
 import threading
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import ClassVar
 
 import numpy as np
 
 from groundstation.sim import inner_loop as il
 from groundstation.sim.config import SimConfig
-from groundstation.sim.crtp.commander import FlightModes, RpytDecoder, decode_generic
+from groundstation.sim.crtp import ports
+from groundstation.sim.crtp.commander import FlightModes, RpytDecoder
 from groundstation.sim.crtp.log_service import LogService
 from groundstation.sim.crtp.param_service import ParamService
+from groundstation.sim.crtp.ports import (
+    PORT_COMMANDER,
+    PORT_CONSOLE,
+    PORT_GENERIC,
+    PORT_LOG,
+    PORT_PARAM,
+    header,
+)
 from groundstation.sim.crtp.toc import LogToc, ParamToc
 from groundstation.sim.downlink import Downlink
 from groundstation.sim.estimator import EstimatorOutput, OnboardEstimator
+from groundstation.sim.firmware import loops
 from groundstation.sim.firmware import planner as pl
 from groundstation.sim.firmware import supervisor as sv
 from groundstation.sim.firmware.controller import PidController
 from groundstation.sim.firmware.paper_attitude import CONTROLLER_PAPER, PaperAttitude
 from groundstation.sim.firmware.setpoint import (
     ABS,
-    DISABLE,
-    PRIORITY_CRTP,
     PRIORITY_DISABLE,
     PRIORITY_HIGHLEVEL,
-    VELOCITY,
     Setpoint,
     null_setpoint,
 )
+from groundstation.sim.link_draws import LinkDraws
 from groundstation.sim.physics import RigidBodyPhysics, TruthState
 from groundstation.sim.scene import FrictionProfile, Wind
 from groundstation.sim.sensors import (
@@ -55,31 +59,15 @@ from groundstation.sim.sensors import (
     Imu,
     MultiRanger,
     ZRanger,
-    down_ray_hits_m,
 )
 from groundstation.sim.toc_definitions import build_log_vars, build_params
 
 _log = logging.getLogger(__name__)
 
-PROTOCOL_VERSION = 12
-HL_SIZES = {0: 2, 3: 2, 4: 23, 5: 9, 6: 9, 7: 15, 8: 15, 11: 24, 12: 24, 13: 10}
-"""Exact payload size of each high-level commander command (cflib's struct formats)."""
-FIRMWARE_TAG = b"2025.02"
-DEVICE_TYPE = b"Crazyflie 2.1"
-SOURCE_REPLY = b"Bitcraze Crazyflie".ljust(30, b"\0")
 DEG = 180.0 / math.pi
 LOCKSTEP_DRAIN_TIMEOUT_S = 10.0
 NOISE_BLOCK = 1 << 15
 """Standard normal samples drawn at a time for the IMU (numpy is fast in bulk)."""
-
-PORT_CONSOLE, PORT_PARAM, PORT_COMMANDER, PORT_MEM, PORT_LOG = 0, 2, 3, 4, 5
-PORT_LOCALIZATION, PORT_GENERIC, PORT_HL, PORT_SUPERVISOR = 6, 7, 8, 9
-PORT_PLATFORM, PORT_LINK = 13, 15
-
-
-def header(port: int, channel: int) -> int:
-    return ((port & 0x0F) << 4) | (channel & 0x03)
-
 
 @dataclass
 class LinkCounters:
@@ -108,10 +96,8 @@ class SimVehicle:
         self._lock = threading.RLock()
         seed = self.config.seed
         self._rng_sensors = random.Random(seed * 7919 + 1)
-        self._link_seed = seed
-        """Link faults draw from (seed, direction, sim time, packet), see :meth:`_link_draw`."""
-        self._draw_ms = -1
-        self._draw_seen: dict[bytes, int] = {}
+        self._link = LinkDraws(seed, self.faults)
+        """Link faults draw from (seed, direction, sim time, packet): ``link_draws``."""
         self._rng_side = random.Random(seed * 7919 + 4)
         self.modes = FlightModes()
         self.counters = LinkCounters()
@@ -387,248 +373,18 @@ class SimVehicle:
             stream = port == PORT_COMMANDER or (port == PORT_GENERIC and channel == 0)
             if stream:
                 f = self.faults
-                if f.uplink_loss and self._link_draw(0, hdr, data) < f.uplink_loss:
+                if f.uplink_loss and self._link.draw(0, hdr, data, self.now_ms) < f.uplink_loss:
                     self.counters.up_lost += 1
                     self._stats_window[1] += 1
                     return
-                delay = self._delay_ms(1, hdr, data)
+                delay = self._link.delay_ms(1, hdr, data, self.now_ms)
                 if delay:
                     self._seq += 1
                     heapq.heappush(
                         self._up_delayed, (self.now_ms + delay, self._seq, port, channel, data)
                     )
                     return
-            self._dispatch(port, channel, data)
-
-    def _delay_ms(self, direction: int, hdr: int, data: bytes) -> int:
-        f = self.faults
-        if not f.latency_ms and not f.jitter_ms:
-            return 0
-        jitter = self._link_draw(direction, hdr, data) * f.jitter_ms if f.jitter_ms else 0.0
-        return round(f.latency_ms + jitter)
-
-    def _link_draw(self, direction: int, hdr: int, data: bytes) -> float:
-        """A uniform draw in [0, 1) for one packet's loss or jitter, from the seed, the
-        direction (0/1 up loss/jitter, 2/3 down), the sim time, the packet's bytes and how
-        many identical packets came before it in this millisecond: not from the order in
-        which packets reach the fake. A sequential RNG per direction made a lossy lockstep
-        run differ from one process to the next (the host's threads interleave cflib's own
-        packets with the loop's differently each time, and every later draw shifted)."""
-        if self._draw_ms != self.now_ms:
-            self._draw_ms = self.now_ms
-            self._draw_seen.clear()
-        key = struct.pack("<qBqB", self._link_seed, direction, self.now_ms, hdr & 0xFF) + data
-        n = self._draw_seen.get(key, 0)
-        self._draw_seen[key] = n + 1
-        digest = hashlib.blake2b(key + n.to_bytes(4, "little"), digest_size=8).digest()
-        return int.from_bytes(digest, "little") / 18446744073709551616.0
-
-    def _ignored(self) -> None:
-        self.counters.ignored += 1
-
-    def _dispatch(self, port: int, ch: int, data: bytes) -> None:
-        try:
-            handler = self._handlers.get(port)
-            if handler is None or not handler(self, ch, data):
-                self._ignored()
-        except (struct.error, IndexError, ValueError, OverflowError):
-            self._ignored()  # malformed: ignored and counted, as the firmware does
-        except Exception:  # a bug here must never take the link down with it
-            self._ignored()
-            _log.exception("sim: packet on port %d channel %d raised; ignored", port, ch)
-
-    # each handler returns True if it understood the packet
-    def _on_link(self, ch: int, data: bytes) -> bool:
-        if ch == 0:
-            self._stream(PORT_LINK, 0, data)
-            return True
-        if ch == 1:
-            self._reply(PORT_LINK, 1, SOURCE_REPLY)
-            return True
-        return ch == 2
-
-    def _on_platform(self, ch: int, data: bytes) -> bool:
-        if not data:
-            return False
-        if ch == 1:
-            if data[0] == 0:
-                self._reply(PORT_PLATFORM, 1, struct.pack("<Bi", 0, PROTOCOL_VERSION))
-            elif data[0] == 1:
-                self._reply(PORT_PLATFORM, 1, b"\x01" + FIRMWARE_TAG)
-            elif data[0] == 2:
-                self._reply(PORT_PLATFORM, 1, b"\x02" + DEVICE_TYPE)
-            else:
-                return False
-            return True
-        if ch == 0:
-            cmd = data[0]
-            if cmd == 0 and len(data) >= 2:
-                self._reply(PORT_PLATFORM, 0, data[:2])
-            elif cmd == 1 and len(data) >= 2:
-                self._reply(PORT_PLATFORM, 0, bytes([1, 1, 1]))
-            elif cmd == 2:
-                ok = self.supervisor.crash_recovery()
-                self._reply(PORT_PLATFORM, 0, bytes([2, int(ok), int(ok)]))
-            elif cmd == 3:
-                self._reply(PORT_PLATFORM, 0, b"")
-            else:
-                return False
-            return True
-        return False
-
-    def _on_mem(self, ch: int, data: bytes) -> bool:
-        if ch == 0 and data and data[0] == 1:
-            self._reply(PORT_MEM, 0, bytes([1, 0]))
-            return True
-        return False
-
-    def _on_log(self, ch: int, data: bytes) -> bool:
-        if ch == 0:
-            reply = self.log.toc_request(data)
-        elif ch == 1:
-            reply = self.log.control(data, self.now_ms)
-        else:
-            return False
-        if reply is None:
-            return False
-        self._reply(PORT_LOG, ch, reply)
-        return True
-
-    def _on_param(self, ch: int, data: bytes) -> bool:
-        if ch == 0:
-            reply = self.params.toc_request(data)
-        elif ch == 1:
-            reply = self.params.read(data)
-        elif ch == 2:
-            reply, _ = self.params.write(data)
-        else:
-            reply, _ = self.params.misc(data)
-        if reply is None:
-            return False
-        self._reply(PORT_PARAM, ch, reply)
-        return True
-
-    def _on_commander(self, ch: int, data: bytes) -> bool:
-        if ch != 0:
-            return False
-        sp = self.rpyt.decode(data, self.now_ms)
-        if sp is None:
-            return False
-        self._accept_crtp_setpoint(sp)
-        return True
-
-    def _on_generic(self, ch: int, data: bytes) -> bool:
-        if ch == 0:
-            sp = decode_generic(data, self.now_ms)
-            if sp is None:
-                return False
-            self._accept_crtp_setpoint(sp)
-            return True
-        if ch == 1 and len(data) == 5 and data[0] == 0:  # notify setpoint stop
-            if self.priority == PRIORITY_CRTP:
-                self.priority = PRIORITY_HIGHLEVEL
-            return True
-        return False
-
-    def _accept_crtp_setpoint(self, sp: Setpoint) -> None:
-        self.counters.setpoints += 1
-        if self.supervisor.state == sv.LOCKED:
-            return
-        self.planner.stop()
-        self.priority = PRIORITY_CRTP
-        self.active_setpoint = sp
-
-    def _on_hl(self, ch: int, data: bytes) -> bool:
-        if ch != 0 or not data:
-            return False
-        cmd = data[0]
-        t = self.now_s
-        result = 0
-        est = self.est
-        if len(data) != HL_SIZES.get(cmd, -1):
-            return False  # unknown command or wrong size: ignored
-        if cmd in (7, 8):  # TAKEOFF_2 / LAND_2
-            _, _mask, height, yaw, use_current, duration = struct.unpack_from("<BBff?f", data)
-            if not all(math.isfinite(v) for v in (height, yaw, duration)) or duration <= 0:
-                return False
-            target_yaw = est.yaw if use_current else yaw
-            if cmd == 7:
-                result = self.planner.takeoff(
-                    (est.x, est.y, est.z), est.yaw, height, target_yaw, duration, t
-                )
-            else:
-                result = self.planner.land(height, target_yaw, duration, t)
-        elif cmd == 3:
-            self.planner.stop()
-        elif cmd in (12, 4):  # GO_TO_2 / GO_TO
-            if cmd == 12:
-                _, _mask, rel, linear, x, y, z, yaw, duration = struct.unpack_from(
-                    "<BBBBfffff", data
-                )
-            else:
-                _, _mask, rel, x, y, z, yaw, duration = struct.unpack_from("<BBBfffff", data)
-                linear = 0
-            if not all(math.isfinite(v) for v in (x, y, z, yaw, duration)) or duration <= 0:
-                return False
-            result = self.planner.go_to((x, y, z), yaw, duration, t, bool(rel), bool(linear))
-        elif cmd == 0:
-            pass  # SET_GROUP_MASK: deprecated, accepted
-        else:
-            result = 8  # ENOEXEC: trajectories and spirals are not emulated (yet)
-        self._reply(PORT_HL, 0, bytes([cmd, 0, 0, result]))
-        return True
-
-    def _on_supervisor(self, ch: int, data: bytes) -> bool:
-        if not data:
-            return False
-        cmd = data[0]
-        if ch == 0:
-            if cmd == 0x0C and len(data) == 1:
-                self._reply(PORT_SUPERVISOR, 0, struct.pack("<BH", 0x8C, self.supervisor_bits()))
-                return True
-            if 0x01 <= cmd <= 0x0B:
-                bit = (self.supervisor_bits() >> (cmd - 1)) & 1
-                self._reply(PORT_SUPERVISOR, 0, bytes([cmd | 0x80, bit]))
-                return True
-            return False
-        if ch == 1:
-            if cmd == 0x01 and len(data) >= 2:
-                ok = self.supervisor.state != sv.LOCKED
-                self._reply(PORT_SUPERVISOR, 1, bytes([0x81, int(ok), int(ok)]))
-            elif cmd == 0x02:
-                ok = self.supervisor.crash_recovery()
-                self._reply(PORT_SUPERVISOR, 1, bytes([0x82, int(ok), int(ok)]))
-            elif cmd == 0x03 and len(data) == 1:
-                self._emergency_stop("emergency stop request")
-            elif cmd == 0x04 and len(data) == 1:
-                self.supervisor.feed_estop_watchdog(self.now_ms)
-            else:
-                return False
-            return True
-        return False
-
-    def _on_localization(self, ch: int, data: bytes) -> bool:
-        if ch == 1 and len(data) == 1:
-            if data[0] == 0x03:
-                self._emergency_stop("emergency stop request (legacy)")
-                return True
-            if data[0] == 0x04:
-                self.supervisor.feed_estop_watchdog(self.now_ms)
-                return True
-        return False  # external position etc. is not used by this fake: ignored
-
-    _handlers: ClassVar[dict[int, Callable[[SimVehicle, int, bytes], bool]]] = {
-        PORT_LINK: _on_link,
-        PORT_PLATFORM: _on_platform,
-        PORT_MEM: _on_mem,
-        PORT_LOG: _on_log,
-        PORT_PARAM: _on_param,
-        PORT_COMMANDER: _on_commander,
-        PORT_GENERIC: _on_generic,
-        PORT_HL: _on_hl,
-        PORT_SUPERVISOR: _on_supervisor,
-        PORT_LOCALIZATION: _on_localization,
-    }
+            ports.dispatch(self, port, channel, data)
 
     def _emergency_stop(self, reason: str) -> None:
         """Motors off from the next physics step and locked until reboot."""
@@ -654,12 +410,12 @@ class SimVehicle:
         self._stats_window[2] += 1
         if self._blacked_out() or (
             self.faults.downlink_loss
-            and self._link_draw(2, header(port, ch), data) < self.faults.downlink_loss
+            and self._link.draw(2, header(port, ch), data, self.now_ms) < self.faults.downlink_loss
         ):
             self.counters.down_lost += 1
             self._stats_window[3] += 1
             return
-        delay = self._delay_ms(3, header(port, ch), data)
+        delay = self._link.delay_ms(3, header(port, ch), data, self.now_ms)
         if delay:
             hdr = header(port, ch)
             release = max(self.now_ms + delay, self._down_last_release.get(hdr, 0))
@@ -760,7 +516,7 @@ class SimVehicle:
             t = self.now_ms + 1
             up = self._up_delayed
             if t % 10 == 0 or t % 25 == 0 or (up and up[0][0] <= t):
-                self._events_before_physics(t)
+                loops.events_before_physics(self, t)
             # the last tick u of this run: no event before physics in (t, u], none after in [t, u)
             u = min(end, t + 9 - t % 10, t + 24 - t % 25)
             if up:
@@ -772,7 +528,7 @@ class SimVehicle:
             if self.onboard is not None:
                 # the paper's laws run here in Python at every even tick, before its physics
                 if t % 2 == 0:
-                    self._onboard_attitude()
+                    loops.onboard_attitude(self)
                     u = min(u, t + 1)
                 else:
                     u = t
@@ -796,180 +552,3 @@ class SimVehicle:
                     _, _, hdr, data = heapq.heappop(down)
                     dl.put(hdr, data)
 
-    def _onboard_attitude(self) -> None:
-        if not self.supervisor.motors_allowed or self.onboard is None:
-            return
-        ctl = self.controller
-        sp = self._active_setpoint
-        cmds, forces = self.onboard.motor_forces(
-            sp, (ctl.roll_des, ctl.pitch_des), ctl.actuator_thrust,
-            self.estimator.attitude_rad(), self.gyro_dps, float(self._mot[il.MOT_F_AVAIL]),
-            self._scales_set,
-        )
-        m = self._mot
-        m[il.MOT_CMD : il.MOT_CMD + 4] = cmds
-        m[il.MOT_FORCE : il.MOT_FORCE + 4] = forces
-        ctl.ctl[il.CTL_OUT_THRUST] = sp.thrust if sp.mode_z == DISABLE else ctl.actuator_thrust
-
-    def _events_before_physics(self, t: int) -> None:
-        self.now_ms = t
-        up = self._up_delayed
-        while up and up[0][0] <= t:
-            _, _, port, ch, data = heapq.heappop(up)
-            self._dispatch(port, ch, data)
-        if t % 10 == 0:
-            self._loop_100hz(t)
-            if t % 100 == 0:
-                self._loop_10hz()
-        if t % 25 == 0:
-            self._measure_zrange()
-
-    def _loop_100hz(self, t: int) -> None:
-        ph = self.physics
-        imu = self._imu
-        sums = imu[il.IMU_GYRO_SUM : il.IMU_N + 1].tolist()
-        k = 1.0 / (sums[6] or 1.0)
-        gyro_mean = (sums[0] * k, sums[1] * k, sums[2] * k)
-        acc_mean = (sums[3] * k, sums[4] * k, sums[5] * k)
-        imu[il.IMU_GYRO_SUM : il.IMU_N + 1] = 0.0
-        est = self.estimator
-        est.predict(gyro_mean, acc_mean, 0.01)
-        # flow deck
-        st = ph.s[0:17].tolist()
-        R = ph.rotation()
-        height, wall_hit = down_ray_hits_m(st[0], st[1], st[2], R, self.scene.wall_x_m)
-        vx, vy, vz = st[3], st[4], st[5]
-        v_body = (
-            R[0] * vx + R[3] * vy + R[6] * vz,
-            R[1] * vx + R[4] * vy + R[7] * vz,
-            R[2] * vx + R[5] * vy + R[8] * vz,
-        )
-        flow = self.flow_sensor.measure(
-            v_body,
-            (st[10], st[11], st[12]),
-            height,
-            R,
-            0.01,
-            self._rng_sensors,
-            self.faults.flow_dropout or self.flow_disabled,
-            wall_hit,
-        )
-        self.flow = flow
-        if flow[3] == 0xB0:
-            if abs(flow[0]) >= 100 or abs(flow[1]) >= 100:
-                self.flow_outliers += 1
-            else:
-                est.update_flow(flow[0], flow[1], 0.01, gyro_mean)
-        self.est = est.output()
-        self._attitude_estimate_to_inner_loop()
-        # battery and thrust limit
-        f = self.faults
-        bat = self.battery
-        bat.step(st[13] + st[14] + st[15] + st[16], 0.01, f.battery_sag_v)
-        v = bat.vbat_v
-        a0, a1, a2, a3 = self.profile.motor_cubic
-        f_avail = max(0.0, a0 + a1 * v + a2 * v * v + a3 * v * v * v) if v >= 2.0 else 0.0
-        f_avail *= self.profile.thrust_scale
-        self._mot[il.MOT_F_AVAIL] = f_avail
-        self.pm_state = bat.pm_state(self._p_low.value, self._p_critical.value, t / 1000.0)
-        scales = f.motor_scales()
-        if scales != self._scales_set:
-            self._mot[il.MOT_SCALE : il.MOT_SCALE + 4] = scales
-            self._scales_set = scales
-        ph.update_gusts(0.01)
-        # commander: the high-level planner feeds setpoints unless the host has priority
-        if self.priority <= PRIORITY_HIGHLEVEL:
-            goal = self.planner.evaluate(t / 1000.0)
-            if goal is None:
-                sp = self._hl_null
-                sp.timestamp_ms = t
-            else:
-                pos, vel, acc = goal
-                sp = self._hl_goal
-                sp.x, sp.y, sp.z, sp.yaw_deg = pos[0], pos[1], pos[2], pos[3] * DEG
-                sp.vx, sp.vy, sp.vz = vel[0], vel[1], vel[2]
-                sp.ax, sp.ay, sp.az = acc[0], acc[1], acc[2]
-                sp.timestamp_ms = t
-            self.priority = PRIORITY_HIGHLEVEL
-            if goal is not None or sp is not self._active_setpoint:
-                self.active_setpoint = sp  # the goal's yaw moves: refresh the inner loop's copy
-        sp = self.active_setpoint
-        age = t - sp.timestamp_ms
-        acc = acc_mean
-        sup = self.supervisor
-        sup.update(
-            t,
-            age,
-            max(self._mot[il.MOT_CMD : il.MOT_CMD + 4].tolist()),
-            acc[2],
-            math.sqrt(acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]),
-        )
-        if sup.state != self._sup_state_seen:
-            self._on_supervisor_change(self._sup_state_seen, sup.state)
-            self._sup_state_seen = sup.state
-        if self.priority == PRIORITY_CRTP and age > sv.WDT_SHUTDOWN_MS:
-            self.priority = PRIORITY_DISABLE
-            self.rpyt.thrust_locked = True
-        if sup.level_out:
-            sp = replace(
-                sp,
-                mode_x=DISABLE,
-                mode_y=DISABLE,
-                mode_roll=ABS,
-                mode_pitch=ABS,
-                roll_deg=0.0,
-                pitch_deg=0.0,
-                mode_yaw=VELOCITY,
-                yaw_rate_dps=0.0,
-            )
-            self.active_setpoint = sp
-        self._mot[il.MOT_ALLOWED] = 1.0 if sup.motors_allowed else 0.0
-        if sup.motors_allowed:
-            e = self.est
-            self.controller.position_update(sp, (e.x, e.y, e.z), (e.vx, e.vy, e.vz), e.yaw * DEG)
-
-    def _on_supervisor_change(self, old: str, new: str) -> None:
-        if new == sv.LOCKED:
-            self._motors_off()
-            self.planner.stop()
-            self.priority = PRIORITY_DISABLE
-            self.rpyt.thrust_locked = True
-            self._console(f"SUP: locked: {self.supervisor.lock_reason}\n")
-        elif new == sv.CRASHED:
-            self._console("SUP: crashed (tumbled), motors stopped\n")
-        elif new == sv.WARNING_LEVEL_OUT:
-            self._console("SUP: no setpoint for 0.5 s, levelling out\n")
-        elif new == sv.LANDED:
-            self._console("SUP: landed\n")
-
-    def _ranger_inputs(self) -> tuple:
-        """What every VL53L1x ray-cast needs: position, attitude, wall, noise, dropout."""
-        ph = self.physics
-        x, y, z = ph.s[0:3].tolist()
-        return (
-            x, y, z, ph.rotation(), self.scene.wall_x_m, self._rng_sensors,
-            self.faults.tof_dropout,
-        )
-
-    def _measure_zrange(self) -> None:
-        z = self.zranger.measure(*self._ranger_inputs())
-        self.zrange_mm = z
-        if z < 5000:
-            self.estimator.update_tof(z)
-
-    def _loop_10hz(self) -> None:
-        self.ranges_mm = list(self.multiranger.measure(*self._ranger_inputs()))
-        w = self._stats_window
-        up, up_lost, down, down_lost = w
-        total = up + down
-        quality = 100.0 if total == 0 else 100.0 * (1.0 - (up_lost + down_lost) / total)
-        if self._blacked_out():
-            quality = 0.0
-        self.rssi_dbm = 40 + int(self._rng_side.random() * 4)
-        self.pending_link_stats = {
-            "link_quality": quality,
-            "uplink_rssi": float(self.rssi_dbm),
-            "uplink_rate": (up - up_lost) * 10.0,
-            "downlink_rate": (down - down_lost) * 10.0,
-        }
-        self._stats_window = [0, 0, 0, 0]

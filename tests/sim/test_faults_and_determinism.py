@@ -11,8 +11,9 @@ from cflib.crazyflie.log import LogConfig
 import groundstation.sim as gsim
 from groundstation.sim import registry
 from groundstation.sim.config import from_mapping, parse_sim_uri
+from groundstation.sim.crtp.ports import HL_SIZES
 from groundstation.sim.firmware import supervisor as sv
-from groundstation.sim.vehicle import HL_SIZES, SimVehicle
+from groundstation.sim.vehicle import SimVehicle
 from tests.conftest import connected, fly_up_rpyt, unique_uri
 
 

@@ -1,0 +1,215 @@
+"""The simulated firmware's periodic loops, run at their exact ticks by ``SimVehicle``.
+
+At 100 Hz: the estimator's prediction and the flow update, the battery and the motors'
+thrust limit, gusts, the commander (high-level planner or the host's setpoint), the
+supervisor and the position controller. At 40 Hz the down ranger, at 10 Hz the Multi-ranger
+and the link statistics. The 500 Hz attitude loop and the 1 kHz physics are compiled
+(``inner_loop``); the paper's onboard attitude laws, when selected, run here at 500 Hz.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+from groundstation.sim import inner_loop as il
+from groundstation.sim.crtp import ports
+from groundstation.sim.firmware import supervisor as sv
+from groundstation.sim.firmware.setpoint import (
+    ABS,
+    DISABLE,
+    PRIORITY_CRTP,
+    PRIORITY_DISABLE,
+    PRIORITY_HIGHLEVEL,
+    VELOCITY,
+)
+from groundstation.sim.sensors import down_ray_hits_m
+
+if TYPE_CHECKING:
+    from groundstation.sim.vehicle import SimVehicle
+
+DEG = 180.0 / math.pi
+
+
+def onboard_attitude(v: SimVehicle) -> None:
+    if not v.supervisor.motors_allowed or v.onboard is None:
+        return
+    ctl = v.controller
+    sp = v._active_setpoint
+    cmds, forces = v.onboard.motor_forces(
+        sp, (ctl.roll_des, ctl.pitch_des), ctl.actuator_thrust,
+        v.estimator.attitude_rad(), v.gyro_dps, float(v._mot[il.MOT_F_AVAIL]),
+        v._scales_set,
+    )
+    m = v._mot
+    m[il.MOT_CMD : il.MOT_CMD + 4] = cmds
+    m[il.MOT_FORCE : il.MOT_FORCE + 4] = forces
+    ctl.ctl[il.CTL_OUT_THRUST] = sp.thrust if sp.mode_z == DISABLE else ctl.actuator_thrust
+
+def events_before_physics(v: SimVehicle, t: int) -> None:
+    v.now_ms = t
+    up = v._up_delayed
+    while up and up[0][0] <= t:
+        _, _, port, ch, data = heapq.heappop(up)
+        ports.dispatch(v, port, ch, data)
+    if t % 10 == 0:
+        loop_100hz(v, t)
+        if t % 100 == 0:
+            loop_10hz(v)
+    if t % 25 == 0:
+        measure_zrange(v)
+
+def loop_100hz(v: SimVehicle, t: int) -> None:
+    ph = v.physics
+    imu = v._imu
+    sums = imu[il.IMU_GYRO_SUM : il.IMU_N + 1].tolist()
+    k = 1.0 / (sums[6] or 1.0)
+    gyro_mean = (sums[0] * k, sums[1] * k, sums[2] * k)
+    acc_mean = (sums[3] * k, sums[4] * k, sums[5] * k)
+    imu[il.IMU_GYRO_SUM : il.IMU_N + 1] = 0.0
+    est = v.estimator
+    est.predict(gyro_mean, acc_mean, 0.01)
+    # flow deck
+    st = ph.s[0:17].tolist()
+    R = ph.rotation()
+    height, wall_hit = down_ray_hits_m(st[0], st[1], st[2], R, v.scene.wall_x_m)
+    vx, vy, vz = st[3], st[4], st[5]
+    v_body = (
+        R[0] * vx + R[3] * vy + R[6] * vz,
+        R[1] * vx + R[4] * vy + R[7] * vz,
+        R[2] * vx + R[5] * vy + R[8] * vz,
+    )
+    flow = v.flow_sensor.measure(
+        v_body,
+        (st[10], st[11], st[12]),
+        height,
+        R,
+        0.01,
+        v._rng_sensors,
+        v.faults.flow_dropout or v.flow_disabled,
+        wall_hit,
+    )
+    v.flow = flow
+    if flow[3] == 0xB0:
+        if abs(flow[0]) >= 100 or abs(flow[1]) >= 100:
+            v.flow_outliers += 1
+        else:
+            est.update_flow(flow[0], flow[1], 0.01, gyro_mean)
+    v.est = est.output()
+    v._attitude_estimate_to_inner_loop()
+    # battery and thrust limit
+    f = v.faults
+    bat = v.battery
+    bat.step(st[13] + st[14] + st[15] + st[16], 0.01, f.battery_sag_v)
+    vbat = bat.vbat_v
+    a0, a1, a2, a3 = v.profile.motor_cubic
+    f_avail = (
+        max(0.0, a0 + a1 * vbat + a2 * vbat * vbat + a3 * vbat * vbat * vbat)
+        if vbat >= 2.0 else 0.0
+    )
+    f_avail *= v.profile.thrust_scale
+    v._mot[il.MOT_F_AVAIL] = f_avail
+    v.pm_state = bat.pm_state(v._p_low.value, v._p_critical.value, t / 1000.0)
+    scales = f.motor_scales()
+    if scales != v._scales_set:
+        v._mot[il.MOT_SCALE : il.MOT_SCALE + 4] = scales
+        v._scales_set = scales
+    ph.update_gusts(0.01)
+    # commander: the high-level planner feeds setpoints unless the host has priority
+    if v.priority <= PRIORITY_HIGHLEVEL:
+        goal = v.planner.evaluate(t / 1000.0)
+        if goal is None:
+            sp = v._hl_null
+            sp.timestamp_ms = t
+        else:
+            pos, vel, acc = goal
+            sp = v._hl_goal
+            sp.x, sp.y, sp.z, sp.yaw_deg = pos[0], pos[1], pos[2], pos[3] * DEG
+            sp.vx, sp.vy, sp.vz = vel[0], vel[1], vel[2]
+            sp.ax, sp.ay, sp.az = acc[0], acc[1], acc[2]
+            sp.timestamp_ms = t
+        v.priority = PRIORITY_HIGHLEVEL
+        if goal is not None or sp is not v._active_setpoint:
+            v.active_setpoint = sp  # the goal's yaw moves: refresh the inner loop's copy
+    sp = v.active_setpoint
+    age = t - sp.timestamp_ms
+    acc = acc_mean
+    sup = v.supervisor
+    sup.update(
+        t,
+        age,
+        max(v._mot[il.MOT_CMD : il.MOT_CMD + 4].tolist()),
+        acc[2],
+        math.sqrt(acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]),
+    )
+    if sup.state != v._sup_state_seen:
+        on_supervisor_change(v, v._sup_state_seen, sup.state)
+        v._sup_state_seen = sup.state
+    if v.priority == PRIORITY_CRTP and age > sv.WDT_SHUTDOWN_MS:
+        v.priority = PRIORITY_DISABLE
+        v.rpyt.thrust_locked = True
+    if sup.level_out:
+        sp = replace(
+            sp,
+            mode_x=DISABLE,
+            mode_y=DISABLE,
+            mode_roll=ABS,
+            mode_pitch=ABS,
+            roll_deg=0.0,
+            pitch_deg=0.0,
+            mode_yaw=VELOCITY,
+            yaw_rate_dps=0.0,
+        )
+        v.active_setpoint = sp
+    v._mot[il.MOT_ALLOWED] = 1.0 if sup.motors_allowed else 0.0
+    if sup.motors_allowed:
+        e = v.est
+        v.controller.position_update(sp, (e.x, e.y, e.z), (e.vx, e.vy, e.vz), e.yaw * DEG)
+
+def on_supervisor_change(v: SimVehicle, old: str, new: str) -> None:
+    if new == sv.LOCKED:
+        v._motors_off()
+        v.planner.stop()
+        v.priority = PRIORITY_DISABLE
+        v.rpyt.thrust_locked = True
+        v._console(f"SUP: locked: {v.supervisor.lock_reason}\n")
+    elif new == sv.CRASHED:
+        v._console("SUP: crashed (tumbled), motors stopped\n")
+    elif new == sv.WARNING_LEVEL_OUT:
+        v._console("SUP: no setpoint for 0.5 s, levelling out\n")
+    elif new == sv.LANDED:
+        v._console("SUP: landed\n")
+
+def ranger_inputs(v: SimVehicle) -> tuple:
+    """What every VL53L1x ray-cast needs: position, attitude, wall, noise, dropout."""
+    ph = v.physics
+    x, y, z = ph.s[0:3].tolist()
+    return (
+        x, y, z, ph.rotation(), v.scene.wall_x_m, v._rng_sensors,
+        v.faults.tof_dropout,
+    )
+
+def measure_zrange(v: SimVehicle) -> None:
+    z = v.zranger.measure(*ranger_inputs(v))
+    v.zrange_mm = z
+    if z < 5000:
+        v.estimator.update_tof(z)
+
+def loop_10hz(v: SimVehicle) -> None:
+    v.ranges_mm = list(v.multiranger.measure(*ranger_inputs(v)))
+    w = v._stats_window
+    up, up_lost, down, down_lost = w
+    total = up + down
+    quality = 100.0 if total == 0 else 100.0 * (1.0 - (up_lost + down_lost) / total)
+    if v._blacked_out():
+        quality = 0.0
+    v.rssi_dbm = 40 + int(v._rng_side.random() * 4)
+    v.pending_link_stats = {
+        "link_quality": quality,
+        "uplink_rssi": float(v.rssi_dbm),
+        "uplink_rate": (up - up_lost) * 10.0,
+        "downlink_rate": (down - down_lost) * 10.0,
+    }
+    v._stats_window = [0, 0, 0, 0]
