@@ -168,7 +168,10 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
         e = v.est
         v.controller.position_update(sp, (e.x, e.y, e.z), (e.vx, e.vy, e.vz), e.yaw * DEG)
 
-def on_supervisor_change(v: SimVehicle, old: str, new: str) -> None:
+def on_supervisor_change(
+    v: SimVehicle, old: sv.SupervisorState, new: sv.SupervisorState
+) -> None:
+    """What the firmware does and prints when the supervisor changes state."""
     if new == sv.LOCKED:
         v._motors_off()
         v.planner.stop()

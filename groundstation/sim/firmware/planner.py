@@ -8,9 +8,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import IntEnum
 
-IDLE, FLYING, LANDING, DISABLED = 0, 1, 2, 3
-STATE_NAMES = {IDLE: "idle", FLYING: "flying", LANDING: "landing", DISABLED: "disabled"}
+
+class PlannerState(IntEnum):
+    """planner.c's TRAJECTORY_STATE_* (its integer values)."""
+
+    IDLE = 0
+    FLYING = 1
+    LANDING = 2
+    DISABLED = 3
+
+
+IDLE, FLYING, LANDING, DISABLED = (
+    PlannerState.IDLE, PlannerState.FLYING, PlannerState.LANDING, PlannerState.DISABLED
+)
 
 
 def _septic(s: float) -> tuple[float, float, float]:
@@ -61,7 +73,7 @@ def _shortest_yaw(start: float, end: float) -> float:
 
 class Planner:
     def __init__(self) -> None:
-        self.state = IDLE
+        self.state: PlannerState = IDLE
         self.segment: Segment | None = None
         self.last = (0.0, 0.0, 0.0, 0.0)
 

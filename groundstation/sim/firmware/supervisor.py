@@ -4,12 +4,29 @@ the supervisor)."""
 
 from __future__ import annotations
 
-READY_TO_FLY = "ready_to_fly"
-FLYING = "flying"
-WARNING_LEVEL_OUT = "warning_level_out"
-LANDED = "landed"
-LOCKED = "locked"
-CRASHED = "crashed"
+from enum import StrEnum
+
+
+class SupervisorState(StrEnum):
+    """The supervisor's states (supervisor_state_machine.c), as far as a host can tell them."""
+
+    READY_TO_FLY = "ready_to_fly"
+    FLYING = "flying"
+    WARNING_LEVEL_OUT = "warning_level_out"
+    """No setpoint for 0.5 s: levelling out before the 2 s shutdown."""
+    LANDED = "landed"
+    LOCKED = "locked"
+    """Motors off until a reboot (e-stop, watchdog, tumble while flying)."""
+    CRASHED = "crashed"
+    """Tumbled on the ground; crash recovery brings it back once upright."""
+
+
+READY_TO_FLY = SupervisorState.READY_TO_FLY
+FLYING = SupervisorState.FLYING
+WARNING_LEVEL_OUT = SupervisorState.WARNING_LEVEL_OUT
+LANDED = SupervisorState.LANDED
+LOCKED = SupervisorState.LOCKED
+CRASHED = SupervisorState.CRASHED
 
 BIT_CAN_BE_ARMED = 0x0001
 BIT_ARMED = 0x0002
@@ -37,7 +54,7 @@ class Supervisor:
     """Tracks flying, the setpoint watchdog, tumble, e-stop; decides when motors must stop."""
 
     def __init__(self) -> None:
-        self.state = READY_TO_FLY
+        self.state: SupervisorState = READY_TO_FLY
         self.last_flying_ms = -(10**9)
         self.landed_since_ms = 0
         self.tilted_since_ms: int | None = None
