@@ -8,6 +8,7 @@ applied here, once, when reading the estimator's right-handed angles.
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import TYPE_CHECKING
 
 from groundstation.sim import inner_loop as il
@@ -27,6 +28,7 @@ from groundstation.sim.crtp.toc import (
     ParamVar,
 )
 from groundstation.sim.encoding import compress_quaternion
+from groundstation.sim.firmware import param_hooks as hooks
 
 if TYPE_CHECKING:
     from groundstation.sim.vehicle import SimVehicle
@@ -188,14 +190,14 @@ def build_params(v: SimVehicle) -> list[ParamVar]:
         P("motion", "disable", P_UINT8, 0, on_set=lambda x: setattr(v, "flow_disabled", bool(x))),
         P("motion", "adaptive", P_UINT8, 0),
         P("multiranger", "filterMask", P_UINT16, 0),
-        P("kalman", "resetEstimation", P_UINT8, 0, on_set=v.on_reset_estimation),
+        P("kalman", "resetEstimation", P_UINT8, 0, on_set=partial(hooks.reset_estimation, v)),
         P("kalman", "initialX", P_FLOAT, 0.0),
         P("kalman", "initialY", P_FLOAT, 0.0),
         P("kalman", "initialZ", P_FLOAT, 0.0),
         P("kalman", "initialYaw", P_FLOAT, 0.0),
         P("stabilizer", "estimator", P_UINT8, 2),
-        P("stabilizer", "controller", P_UINT8, 1, on_set=v.on_controller_select),
-        P("stabilizer", "stop", P_UINT8, 0, on_set=v.on_stabilizer_stop),
+        P("stabilizer", "controller", P_UINT8, 1, on_set=partial(hooks.controller_select, v)),
+        P("stabilizer", "stop", P_UINT8, 0, on_set=partial(hooks.stabilizer_stop, v)),
         P("commander", "enHighLevel", P_UINT8, 1),
         P(
             "flightmode",
@@ -270,7 +272,7 @@ def build_params(v: SimVehicle) -> list[ParamVar]:
             P_UINT8,
             0,
             core=False,
-            on_set=v.on_reboot,
+            on_set=partial(hooks.reboot, v),
             doc="write 1: power-cycle the vehicle (flight state, battery), keep the link",
         ),
         P(

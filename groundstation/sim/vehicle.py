@@ -1,4 +1,5 @@
-"""One simulated Crazyflie 2.1: physics, sensors, onboard firmware and its CRTP services.
+"""One simulated Crazyflie 2.1: physics, sensors, onboard firmware and its CRTP services,
+put together and clocked (docs/fake-crazyflie.md).
 
 Time is an integer millisecond tick (the firmware's 1 kHz stabilizer tick) so that log
 timestamps, rates and the watchdogs are exact and a seeded run repeats bit for bit. Stepping
@@ -42,7 +43,7 @@ from groundstation.sim.firmware import loops
 from groundstation.sim.firmware import planner as pl
 from groundstation.sim.firmware import supervisor as sv
 from groundstation.sim.firmware.controller import PidController
-from groundstation.sim.firmware.paper_attitude import CONTROLLER_PAPER, PaperAttitude
+from groundstation.sim.firmware.paper_attitude import PaperAttitude
 from groundstation.sim.firmware.setpoint import (
     ABS,
     PRIORITY_DISABLE,
@@ -83,7 +84,16 @@ class LinkCounters:
 
 
 class SimVehicle:
-    """A simulated Crazyflie; thread-safe, all state changes under one lock."""
+    """A simulated Crazyflie; thread-safe, all state changes under one lock.
+
+    It is the one object cflib's driver, the UDP server, the registry, the TOC bindings and
+    the tests talk to, so it keeps more than the house's 25 methods (about 27, plus 8
+    properties): its sim-only public API (truth, placement, params, scene, faults, lockstep
+    and real-time stepping), the link's two paths (reliable request/reply, lossy delayed
+    streams) and the tick scheduler. The jobs themselves live elsewhere: the CRTP handlers
+    in ``crtp.ports``, the firmware's loops in ``firmware.loops`` and ``param_hooks``, the
+    link's fault draws in ``link_draws``, the 500 Hz / 1 kHz tick in ``inner_loop``.
+    """
 
     TICK_S = 0.001
 
@@ -304,38 +314,6 @@ class SimVehicle:
     def blackout(self, duration_s: float) -> None:
         """Kill the link in both directions for ``duration_s`` of simulation time."""
         self.faults.blackout_until_s = self.now_s + duration_s
-
-    # -- param hooks ---------------------------------------------------------------------
-    def on_reset_estimation(self, value: float) -> None:
-        if value:
-            gp = self.get_param
-            self.estimator.reset(
-                gp("kalman.initialX"),
-                gp("kalman.initialY"),
-                gp("kalman.initialZ"),
-                gp("kalman.initialYaw"),
-            )
-            self.est = self.estimator.output()
-
-    def on_stabilizer_stop(self, value: float) -> None:
-        if value:
-            self._emergency_stop("stabilizer.stop param")
-
-    def on_controller_select(self, value: float) -> None:
-        """1 (and any firmware value) selects the firmware PID; 7 the paper's attitude laws."""
-        if int(value) == CONTROLLER_PAPER:
-            if self.onboard is None:
-                self.onboard = PaperAttitude(self.profile)
-                self.onboard.reset(self.estimator.attitude_rad()[2])
-            self._mot[il.MOT_DIRECT] = 1.0
-        else:
-            self.onboard = None
-            self._mot[il.MOT_DIRECT] = 0.0
-
-    def on_reboot(self, value: float) -> None:
-        if value:
-            self.params.toc.params[self._param_index["sim.reboot"]].value = 0
-            self.reboot()
 
     # -- link: host -> vehicle -----------------------------------------------------------
     def attach_link(self) -> Downlink:

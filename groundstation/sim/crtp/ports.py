@@ -42,7 +42,9 @@ def header(port: int, channel: int) -> int:
 def _ignored(v: SimVehicle) -> None:
     v.counters.ignored += 1
 
+
 def dispatch(v: SimVehicle, port: int, ch: int, data: bytes) -> None:
+    """Hand one packet from the host to its port's handler; count what none understood."""
     try:
         handler = HANDLERS.get(port)
         if handler is None or not handler(v, ch, data):
@@ -53,6 +55,7 @@ def dispatch(v: SimVehicle, port: int, ch: int, data: bytes) -> None:
         _ignored(v)
         _log.exception("sim: packet on port %d channel %d raised; ignored", port, ch)
 
+
 # each handler returns True if it understood the packet
 def on_link(v: SimVehicle, ch: int, data: bytes) -> bool:
     if ch == 0:
@@ -62,6 +65,7 @@ def on_link(v: SimVehicle, ch: int, data: bytes) -> bool:
         v._reply(PORT_LINK, 1, SOURCE_REPLY)
         return True
     return ch == 2
+
 
 def on_platform(v: SimVehicle, ch: int, data: bytes) -> bool:
     if not data:
@@ -92,11 +96,13 @@ def on_platform(v: SimVehicle, ch: int, data: bytes) -> bool:
         return True
     return False
 
+
 def on_mem(v: SimVehicle, ch: int, data: bytes) -> bool:
     if ch == 0 and data and data[0] == 1:
         v._reply(PORT_MEM, 0, bytes([1, 0]))
         return True
     return False
+
 
 def on_log(v: SimVehicle, ch: int, data: bytes) -> bool:
     if ch == 0:
@@ -109,6 +115,7 @@ def on_log(v: SimVehicle, ch: int, data: bytes) -> bool:
         return False
     v._reply(PORT_LOG, ch, reply)
     return True
+
 
 def on_param(v: SimVehicle, ch: int, data: bytes) -> bool:
     if ch == 0:
@@ -124,6 +131,7 @@ def on_param(v: SimVehicle, ch: int, data: bytes) -> bool:
     v._reply(PORT_PARAM, ch, reply)
     return True
 
+
 def on_commander(v: SimVehicle, ch: int, data: bytes) -> bool:
     if ch != 0:
         return False
@@ -132,6 +140,7 @@ def on_commander(v: SimVehicle, ch: int, data: bytes) -> bool:
         return False
     accept_crtp_setpoint(v, sp)
     return True
+
 
 def on_generic(v: SimVehicle, ch: int, data: bytes) -> bool:
     if ch == 0:
@@ -146,6 +155,7 @@ def on_generic(v: SimVehicle, ch: int, data: bytes) -> bool:
         return True
     return False
 
+
 def accept_crtp_setpoint(v: SimVehicle, sp: Setpoint) -> None:
     v.counters.setpoints += 1
     if v.supervisor.state == sv.LOCKED:
@@ -153,6 +163,7 @@ def accept_crtp_setpoint(v: SimVehicle, sp: Setpoint) -> None:
     v.planner.stop()
     v.priority = PRIORITY_CRTP
     v.active_setpoint = sp
+
 
 def on_hl(v: SimVehicle, ch: int, data: bytes) -> bool:
     if ch != 0 or not data:
@@ -194,6 +205,7 @@ def on_hl(v: SimVehicle, ch: int, data: bytes) -> bool:
     v._reply(PORT_HL, 0, bytes([cmd, 0, 0, result]))
     return True
 
+
 def on_supervisor(v: SimVehicle, ch: int, data: bytes) -> bool:
     if not data:
         return False
@@ -223,6 +235,7 @@ def on_supervisor(v: SimVehicle, ch: int, data: bytes) -> bool:
         return True
     return False
 
+
 def on_localization(v: SimVehicle, ch: int, data: bytes) -> bool:
     if ch == 1 and len(data) == 1:
         if data[0] == 0x03:
@@ -232,6 +245,7 @@ def on_localization(v: SimVehicle, ch: int, data: bytes) -> bool:
             v.supervisor.feed_estop_watchdog(v.now_ms)
             return True
     return False  # external position etc. is not used by this fake: ignored
+
 
 HANDLERS: dict[int, Callable[[SimVehicle, int, bytes], bool]] = {
     PORT_LINK: on_link,

@@ -48,6 +48,7 @@ def onboard_attitude(v: SimVehicle) -> None:
     m[il.MOT_FORCE : il.MOT_FORCE + 4] = forces
     ctl.ctl[il.CTL_OUT_THRUST] = sp.thrust if sp.mode_z == DISABLE else ctl.actuator_thrust
 
+
 def events_before_physics(v: SimVehicle, t: int) -> None:
     v.now_ms = t
     up = v._up_delayed
@@ -60,6 +61,7 @@ def events_before_physics(v: SimVehicle, t: int) -> None:
             loop_10hz(v)
     if t % 25 == 0:
         measure_zrange(v)
+
 
 def loop_100hz(v: SimVehicle, t: int) -> None:
     ph = v.physics
@@ -168,6 +170,7 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
         e = v.est
         v.controller.position_update(sp, (e.x, e.y, e.z), (e.vx, e.vy, e.vz), e.yaw * DEG)
 
+
 def on_supervisor_change(
     v: SimVehicle, old: sv.SupervisorState, new: sv.SupervisorState
 ) -> None:
@@ -185,6 +188,7 @@ def on_supervisor_change(
     elif new == sv.LANDED:
         v._console("SUP: landed\n")
 
+
 def ranger_inputs(v: SimVehicle) -> tuple:
     """What every VL53L1x ray-cast needs: position, attitude, wall, noise, dropout."""
     ph = v.physics
@@ -194,11 +198,13 @@ def ranger_inputs(v: SimVehicle) -> tuple:
         v.faults.tof_dropout,
     )
 
+
 def measure_zrange(v: SimVehicle) -> None:
     z = v.zranger.measure(*ranger_inputs(v))
     v.zrange_mm = z
     if z < 5000:
         v.estimator.update_tof(z)
+
 
 def loop_10hz(v: SimVehicle) -> None:
     v.ranges_mm = list(v.multiranger.measure(*ranger_inputs(v)))

@@ -1,0 +1,53 @@
+"""What the simulated firmware does when the host writes one of these params.
+
+Bound to the param table in ``toc_definitions`` (``on_set``), each called with the new value.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from groundstation.sim import inner_loop as il
+from groundstation.sim.firmware.paper_attitude import CONTROLLER_PAPER, PaperAttitude
+
+if TYPE_CHECKING:
+    from groundstation.sim.vehicle import SimVehicle
+
+
+def reset_estimation(v: SimVehicle, value: float) -> None:
+    """``kalman.resetEstimation``: restart the estimator at ``kalman.initial*``."""
+    if value:
+        gp = v.get_param
+        v.estimator.reset(
+            gp("kalman.initialX"),
+            gp("kalman.initialY"),
+            gp("kalman.initialZ"),
+            gp("kalman.initialYaw"),
+        )
+        v.est = v.estimator.output()
+
+
+def stabilizer_stop(v: SimVehicle, value: float) -> None:
+    """``stabilizer.stop``: an emergency stop."""
+    if value:
+        v._emergency_stop("stabilizer.stop param")
+
+
+def controller_select(v: SimVehicle, value: float) -> None:
+    """``stabilizer.controller``: 1 (and any firmware value) selects the firmware PID, 7 the
+    paper's attitude laws."""
+    if int(value) == CONTROLLER_PAPER:
+        if v.onboard is None:
+            v.onboard = PaperAttitude(v.profile)
+            v.onboard.reset(v.estimator.attitude_rad()[2])
+        v._mot[il.MOT_DIRECT] = 1.0
+    else:
+        v.onboard = None
+        v._mot[il.MOT_DIRECT] = 0.0
+
+
+def reboot(v: SimVehicle, value: float) -> None:
+    """``sim.reboot``: a simulated power cycle."""
+    if value:
+        v.params.toc.params[v._param_index["sim.reboot"]].value = 0
+        v.reboot()
