@@ -1,4 +1,5 @@
-"""Sensor models of the fake Crazyflie (doc sections 2.6, 3.1-3.4), checked with real numbers."""
+"""Sensor models of the fake Crazyflie (docs/fake-crazyflie.md, the sensors), checked with
+real numbers."""
 
 from __future__ import annotations
 
