@@ -186,7 +186,7 @@ class SimSettings(BaseModel):
     profile: Annotated[ProfileName | None, BeforeValidator(_profile)] = Field(
         None, description="vehicle profile: cf21 | paper"
     )
-    mass_kg: Annotated[Number, OutOfRange("{key} {value} out of range 0.005..0.2")] = Field(
+    mass_kg: Annotated[Number, OutOfRange("{key} {value} out of range {lo}..{hi}")] = Field(
         None, ge=0.005, le=0.2, description="override the profile's mass"
     )
     thrust_scale: Annotated[Number, _SPAN] = Field(
