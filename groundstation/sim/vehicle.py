@@ -8,6 +8,9 @@ is done either by the caller (lockstep: ``advance``) or by a real-time runner th
 Request/reply traffic from the host is answered at once, inside ``host_packet``, so a
 lockstep client can connect without anyone advancing the clock; everything that depends on
 time (setpoints taking effect, log data, watchdogs) happens on ticks.
+
+Size: a little over 500 lines because :class:`SimVehicle` is the fake's one facade (see its
+docstring); the jobs behind it live in their own modules.
 """
 
 from __future__ import annotations
@@ -86,7 +89,7 @@ class LinkCounters:
 class SimVehicle:
     """A simulated Crazyflie; thread-safe, all state changes under one lock.
 
-    It is the one object cflib's driver, the UDP server, the registry, the TOC bindings and
+    Size: it is the one object cflib's driver, the UDP server, the registry, the TOC bindings and
     the tests talk to, so it keeps more than the house's 25 methods (about 27, plus 8
     properties): its sim-only public API (truth, placement, params, scene, faults, lockstep
     and real-time stepping), the link's two paths (reliable request/reply, lossy delayed

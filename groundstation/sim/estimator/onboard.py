@@ -30,6 +30,9 @@ measurement models (``mm_flow.c``, ``mm_tof.c``) but a cheaper structure:
 
 Runs at 100 Hz (predict with the mean of ten 1 kHz IMU samples). Hot-path methods use
 plain floats and ``math`` and allocate only small tuples/lists.
+
+Size: just over 500 lines, most of them this contract; the per-axis filter and the
+attitude arithmetic already live in ``axis_filter`` and ``attitude``.
 """
 
 from __future__ import annotations
