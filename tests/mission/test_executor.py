@@ -17,7 +17,25 @@ from groundstation.mission.executor import (
     ExecutorConfig,
     ExecutorOutput,
     MissionExecutor,
+    RetryConfig,
 )
+from groundstation.mission.executor.align import (
+    ALIGN_BUDGET_S,
+    ALIGN_MAX_S,
+    ALIGN_RANGE_M,
+    ALIGN_RESERVE_S,
+)
+from groundstation.mission.executor.approach import ARRIVE_MAX_S
+from groundstation.mission.executor.close_in import (
+    CLOSE_IN_SPEED_MPS,
+    PIVOT_RISE_M,
+    TOUCH_PRESS_S,
+    TOUCH_REACH_M,
+    TOUCH_TOLERANCE_M,
+    TOUCH_Y_WINDOW_S,
+)
+from groundstation.mission.executor.landing import LEAVE_SETTLE_S
+from groundstation.mission.executor.retry import WALL_PIVOT_RISE_M, WALL_PRESS_RAD
 from groundstation.mission.model import Guard, Mission, PoseTarget, SourcePos, Step
 
 DT_S = 0.01
@@ -114,22 +132,11 @@ FULL_LONG = mission(TAKEOFF, HOVER, APPROACH, PERCH_LONG, POSES, RELEASE, LAND)
 """With a perch timeout that leaves the y pauses their whole budget (as perch_fixed's)."""
 
 
-FREE_ENTRY = ExecutorConfig(pitch_entry="free")
-
-
 @pytest.fixture(scope="module")
 def full_flight():
-    """The free-air pitch entry (the default is the rate-mode entry, tested below)."""
-    return fly(FULL, config=FREE_ENTRY)
-
-
-TOUCH_ENTRY = ExecutorConfig(pitch_entry="touch")
-
-
-@pytest.fixture(scope="module")
-def touch_flight():
-    """The "touch, then pitch" entry (the default pitches in free air, see below)."""
-    return fly(FULL, config=TOUCH_ENTRY)
+    """The whole mission against the kinematic vehicle (no accelerometer: the touch is the
+    front range at the level reach)."""
+    return fly(FULL)
 
 
 def test_the_steps_run_in_order(full_flight):
@@ -142,8 +149,8 @@ def test_the_steps_run_in_order(full_flight):
     assert all(e[1] in EVENT_KINDS for e in events(outs))
 
 
-def test_the_perch_is_detected_and_phases_change(touch_flight):
-    _, outs = touch_flight
+def test_the_perch_is_detected_and_phases_change(full_flight):
+    _, outs = full_flight
     evs = events(outs, ("contact", "contact_lost", "perched", "phase", "touch"))
     # touch, then pitch: the close-in (free phase) sees the contact, judges the touch, and
     # only then does the perch phase (the pitch-up) begin
@@ -307,14 +314,6 @@ def test_an_empty_mission_is_done_at_once():
     assert outs[0].done and not outs[0].failed and events(outs) == [("", "done")]
 
 
-def test_theta_can_be_left_to_the_controllers_ramp():
-    cfg = ExecutorConfig(ramp_theta=False)
-    _, outs = fly(mission(TAKEOFF, APPROACH, PERCH), t_end_s=10.0, config=cfg,
-                  stop_when_done=False)
-    perch = [o for o in outs if o.step_name == "perch" and o.reference.phase == "perch"]
-    assert perch and all(o.reference.theta_d_rad == 1.0 for o in perch)
-
-
 def test_an_approach_to_a_target_is_speed_limited_and_arrives():
     app = step("approach", target_m=(0.6, 0.2, 1.2), speed_mps=0.25)
     _, outs = fly(mission(TAKEOFF, app, LAND))
@@ -373,11 +372,10 @@ def test_an_approach_waits_for_the_vehicle_not_just_the_reference():
     late = arrived + 1.0
     outs = _fly_offset(mission(TAKEOFF, app, LAND), lambda t: 0.08 if t < late else 0.0)
     assert _approach_done_s(outs) == pytest.approx((arrived, late), abs=5 * DT_S)
-    cfg = ExecutorConfig()
-    # an estimate that never comes within the tolerance: the step ends arrive_max_s later
+    # an estimate that never comes within the tolerance: the step ends ARRIVE_MAX_S later
     outs = _fly_offset(mission(TAKEOFF, app, LAND), lambda t: 0.08)
     arrived, done = _approach_done_s(outs)
-    assert done == pytest.approx(arrived + cfg.arrive_max_s, abs=5 * DT_S)
+    assert done == pytest.approx(arrived + ARRIVE_MAX_S, abs=5 * DT_S)
     # and one within it ends with the reference
     outs = _fly_offset(mission(TAKEOFF, app, LAND), lambda t: 0.04)
     arrived, done = _approach_done_s(outs)
@@ -415,68 +413,31 @@ def test_a_contact_guard_ends_the_perch_at_first_touch():
     assert_continuous(outs)
 
 
-def test_the_perch_closes_in_level_and_slowly_and_pitches_only_after_the_touch(touch_flight):
-    _, outs = touch_flight
+def test_the_perch_closes_in_level_and_slowly_and_pitches_only_after_the_touch(full_flight):
+    _, outs = full_flight
     perch = [o for o in outs if o.step_name == "perch"]
     touch_i = next(i for i, o in enumerate(perch) if any(e.event == "touch" for e in o.events))
     close_in = perch[:touch_i]
     assert close_in and all(o.reference.phase == "free" for o in close_in)
     assert all(o.sample.theta_rad == 0.0 for o in close_in)  # level until the touch
-    cfg = TOUCH_ENTRY
     # the closing speed is bounded (doc §4.4 item 3: ≲ 0.3 m/s at contact)
-    assert max(o.reference.vel_mps[0] for o in close_in) <= 2.0 * cfg.close_in_speed_mps + 1e-9
+    assert max(o.reference.vel_mps[0] for o in close_in) <= 2.0 * CLOSE_IN_SPEED_MPS + 1e-9
     # the touch was judged on a front reading at the level bumper reach (+ tolerance)
     touch = next(e for e in perch[touch_i].events if e.event == "touch")
     assert touch.detail.startswith("range")
     x = perch[touch_i].reference.pos_m[0]
-    assert WALL_X_M - x <= cfg.touch_reach_m + cfg.touch_tolerance_m + 1e-6
+    assert WALL_X_M - x <= TOUCH_REACH_M + TOUCH_TOLERANCE_M + 1e-6
     # the pitch-up starts at the touch and takes at least the in-contact ramp time
     th = [o.sample.theta_rad for o in perch[touch_i:]]
     t_up = next(i for i, v in enumerate(th) if v >= 1.0 - 1e-6) * DT_S
     assert t_up >= cfg.contact_ramp_s - DT_S
 
 
-def test_the_free_entry_pitches_in_free_air_at_the_pitch_range(full_flight):
-    # default entry: the bumper must meet the wall already pitched past ≈ 0.56 rad (the
-    # in-contact pitch-up stalls at ≈ 0.18 rad on the fake), so the pitch-up starts at
-    # pitch_range_m off the wall, quickly, before any contact
-    _, outs = full_flight
-    cfg = FREE_ENTRY
-    assert ExecutorConfig().pitch_entry == "rate"
-    perch = [o for o in outs if o.step_name == "perch"]
-    touch_i = next(i for i, o in enumerate(perch) if any(e.event == "touch" for e in o.events))
-    touch = next(e for e in perch[touch_i].events if e.event == "touch")
-    assert "free air" in touch.detail
-    assert all(o.sample.theta_rad == 0.0 for o in perch[:touch_i])
-    x = perch[touch_i].reference.pos_m[0]
-    assert WALL_X_M - x <= cfg.pitch_range_m + 1e-6
-    assert WALL_X_M - x > cfg.touch_reach_m + cfg.touch_tolerance_m
-    th = [o.sample.theta_rad for o in perch[touch_i:]]
-    t_up = next(i for i, v in enumerate(th) if v >= 1.0 - 1e-6) * DT_S
-    assert t_up <= cfg.free_pitch_ramp_s + 2 * DT_S
-    # and a contact is seen only after the pitch-up started
-    contact_i = next(i for i, o in enumerate(perch) if any(e.event == "contact" for e in o.events))
-    assert contact_i >= touch_i
-
-
-def test_without_a_touch_the_close_in_holds_when_the_reference_arrives():
-    # a ranger that goes blind inside 0.1 m: the reference reaches the touch point and holds
-    def blind_near(t, pos, theta):
-        r = ray_cast(t, pos, theta)
-        return r if r is not None and r > 0.1 else None
-
-    _, outs = fly(FULL, front_range=blind_near, t_end_s=60.0, config=TOUCH_ENTRY)
-    touch = [e for o in outs for e in o.events if e.event == "touch"]
-    assert touch and touch[0].detail == "reference arrived and held"
-
-
 def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages():
     # kinematic vehicle that stops at the wall (CoM 0.056 m off it) and reads acc.x < 0 there
     # (one attempt: the kinematic perch ends wherever the reference put it)
-    from dataclasses import replace as _replace
-
     ex = MissionExecutor(FULL, (0.0, 0.5, 0.0), 0.0,
-                         _replace(ExecutorConfig(), perch_attempts=1))
+                         ExecutorConfig(retry=RetryConfig(attempts=1)))
     stop_x = WALL_X_M - 0.056
     ref = None
     theta = 0.0
@@ -512,7 +473,7 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
     assert first["contact-pitch"] < first["contact-hold"] < first["wall-leave"] \
         < first["wall-settle"]
     settle = [o for o in outs if o.reference.stage == "wall-settle"]
-    assert len(settle) * DT_S == pytest.approx(ex.config.leave_settle_s, abs=0.03)
+    assert len(settle) * DT_S == pytest.approx(LEAVE_SETTLE_S, abs=0.03)
     assert {o.reference.phase for o in settle} == {"perch"}
     assert max(abs(o.reference.theta_d_rad) for o in settle) < 1e-6
     assert ex.touch_y_m == pytest.approx(0.5, abs=0.002)  # the mean, not the last sample
@@ -520,7 +481,7 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
                if o.reference.phase == "free")
     close_in = [k for k, o in enumerate(outs) if o.reference.stage == "close-in"]
     assert close_in and max(close_in) < first["contact-pitch"]  # free flight before the touch
-    assert ex.touch_z_m == pytest.approx(1.5 - ex.config.pivot_rise_m, abs=0.01)
+    assert ex.touch_z_m == pytest.approx(1.5 - PIVOT_RISE_M, abs=0.01)
     assert outs[-1].done and not outs[-1].failed
 
 
@@ -564,19 +525,13 @@ def test_resting_against_the_wall_is_a_touch_even_without_an_impact():
     """A vehicle already on the wall when it closes in gives the accelerometer no impact:
     the front range at the level reach for ``touch_press_s`` is the touch then, instead of
     the reference running on to the geofence while the vehicle presses into the wall."""
-    from dataclasses import replace as _replace
-
     _, outs = _fly_rate_entry(lambda t: 0.0, acc_at_wall_g=0.0)
     touch = next(e for o in outs for e in o.events if e.event == "touch")
     assert "at the reach for 0.30 s" in touch.detail
-    cfg = ExecutorConfig()
-    reach_x = WALL_X_M - cfg.touch_reach_m - cfg.touch_tolerance_m
+    reach_x = WALL_X_M - TOUCH_REACH_M - TOUCH_TOLERANCE_M
     at_reach = next(k for k, o in enumerate(outs) if o.step_name == "perch"
                     and o.reference.pos_m[0] >= reach_x)
-    assert touch.t_s - at_reach * DT_S == pytest.approx(cfg.touch_press_s, abs=2 * DT_S)
-    off = _replace(cfg, touch_press_s=0.0)
-    _, outs = _fly_rate_entry(lambda t: 0.0, off, acc_at_wall_g=0.0, until_touch=False)
-    assert not any(e.event == "touch" for o in outs for e in o.events)
+    assert touch.t_s - at_reach * DT_S == pytest.approx(TOUCH_PRESS_S, abs=2 * DT_S)
 
 
 def test_a_failed_perch_attempt_stays_on_the_wall_climbs_and_pitches_up_again():
@@ -584,10 +539,8 @@ def test_a_failed_perch_attempt_stays_on_the_wall_climbs_and_pitches_up_again():
     after the touch pitches back to a light press on the wall, settles, climbs along it to
     ``wall_pivot_rise_m`` below the perch height and pitches up again from there, without
     free flight (the x estimate after the wall is dead reckoning; the wall is not)."""
-    from dataclasses import replace as _replace
-
-    cfg = _replace(ExecutorConfig(), attempt_s=1.0)
-    assert cfg.perch_attempts == 3 and cfg.retry_on_wall
+    cfg = ExecutorConfig(retry=RetryConfig(attempt_s=1.0))
+    assert cfg.retry.attempts == 3
     ex, outs = _fly_rate_entry(lambda t: 0.0, cfg, t_end_s=60.0, until_touch=False)
     events_ = [e for o in outs for e in o.events]
     touches = [e for e in events_ if e.event == "touch"]
@@ -605,33 +558,13 @@ def test_a_failed_perch_attempt_stays_on_the_wall_climbs_and_pitches_up_again():
     seq = [st for k, st in enumerate(stages[k_retry:]) if k == 0 or st != stages[k_retry + k - 1]]
     assert seq[:4] == ["wall-leave", "wall-settle", "wall-climb", "contact-pitch"]
     climb = [o for o in after if o.reference.stage == "wall-climb"]
-    assert all(o.reference.theta_d_rad == pytest.approx(cfg.wall_press_rad, abs=1e-3)
+    assert all(o.reference.theta_d_rad == pytest.approx(WALL_PRESS_RAD, abs=1e-3)
                for o in climb[-10:])
     # the climb ends at the quiet-press touch height below the perch's 1.5 m
-    assert float(climb[-1].reference.pos_m[2]) == pytest.approx(1.5 - cfg.wall_pivot_rise_m,
+    assert float(climb[-1].reference.pos_m[2]) == pytest.approx(1.5 - WALL_PIVOT_RISE_M,
                                                                 abs=0.005)
     assert ex.perch_attempt == 3
     assert outs[-1].failed  # the vehicle never pitches: the step's timeout
-
-
-def test_the_off_wall_retry_backs_off_and_closes_in_again():
-    """``retry_on_wall`` False: the retry pitches back (wall-leave, wall-settle), backs off,
-    and closes in for another touch."""
-    from dataclasses import replace as _replace
-
-    cfg = _replace(ExecutorConfig(), perch_attempts=2, attempt_s=1.0, retry_on_wall=False)
-    ex, outs = _fly_rate_entry(lambda t: 0.0, cfg, t_end_s=60.0, until_touch=False)
-    events = [e for o in outs for e in o.events]
-    touches = [e for e in events if e.event == "touch"]
-    retries = [e for e in events if e.event == "retry"]
-    assert len(touches) == 2 and len(retries) == 1
-    assert retries[0].detail == "attempt 1: not perched 1 s after the touch"
-    stages = [o.reference.stage for o in outs]
-    k_retry = next(k for k, o in enumerate(outs) if any(e.event == "retry" for e in o.events))
-    later = stages[k_retry:]
-    assert "wall-leave" in later and "wall-settle" in later and "close-in" in later
-    assert ex.perch_attempt == 2
-    assert outs[-1].failed  # the second attempt never perched either: the step's timeout
 
 
 def _align_events(outs: list[ExecutorOutput]) -> list[tuple[float, str]]:
@@ -644,9 +577,6 @@ def test_the_close_in_pauses_off_the_wall_until_the_estimated_y_settles():
     def offset(t: float) -> float:  # 5 cm off until 1.5 s into the pause, then on target
         return 0.05 if not release_s or t < release_s[0] + 1.5 else 0.0
 
-    ex = MissionExecutor(FULL_LONG, (0.0, 0.5, 0.0), 0.0)
-    cfg = ex.config
-    assert cfg.align_range_m is not None
     # find when the pause starts with a first flight, then release y 1.5 s after it
     _, outs = _fly_rate_entry(lambda t: 0.05)
     (t_pause, _), *_ = _align_events(outs)
@@ -656,7 +586,7 @@ def test_the_close_in_pauses_off_the_wall_until_the_estimated_y_settles():
     assert events_[0][0] == pytest.approx(t_pause)
     assert "pausing at range" in events_[0][1]
     r = float(events_[0][1].split("range ")[1].split(" m")[0])
-    assert cfg.align_range_m - 0.01 <= r <= cfg.align_range_m
+    assert ALIGN_RANGE_M - 0.01 <= r <= ALIGN_RANGE_M
     t_go, detail = events_[1]
     assert "y settled" in detail
     # settled once the window's mean is within align_tol_m: the 5 cm samples must have
@@ -673,7 +603,7 @@ def test_the_close_in_pause_gives_up_after_align_max_s():
     ex, outs = _fly_rate_entry(lambda t: 0.05)
     (t_pause, _), (t_go, detail) = _align_events(outs)[:2]
     assert "not settled" in detail
-    assert t_go - t_pause == pytest.approx(ex.config.align_max_s, abs=DT_S)
+    assert t_go - t_pause == pytest.approx(ALIGN_MAX_S, abs=DT_S)
     assert any(e.event == "touch" for o in outs for e in o.events)
 
 
@@ -722,7 +652,7 @@ def test_a_touch_off_in_y_is_turned_down_once_and_the_vehicle_touches_again():
     touch = [e for o in outs for e in o.events if e.event == "touch"]
     assert len(touch) == 1 and touch[0].t_s > turned[-1][0]
     assert ex.touch_y_m is not None and ex.touch_y_m > 0.5 + 0.02  # off, but out of time
-    assert _pause_time_s(events_) == pytest.approx(ex.config.align_budget_s, abs=0.05)
+    assert _pause_time_s(events_) == pytest.approx(ALIGN_BUDGET_S, abs=0.05)
 
 
 def test_a_contact_that_outlasts_the_pause_is_judged_again_when_it_ends():
@@ -744,7 +674,7 @@ def test_a_contact_that_outlasts_the_pause_is_judged_again_when_it_ends():
     t_close = next(t for t, d in events_ if t > turned[0] and d.startswith("closing in"))
     touch = [e for o in outs for e in o.events if e.event == "touch"]
     # (at most the y window later: its mean must leave the 8 cm samples behind)
-    assert len(touch) == 1 and t_close <= touch[0].t_s <= t_close + ex.config.touch_y_window_s
+    assert len(touch) == 1 and t_close <= touch[0].t_s <= t_close + TOUCH_Y_WINDOW_S
     assert "at the reach" in touch[0].detail  # the contact that was turned down
     assert ex.touch_y_m == pytest.approx(0.5, abs=0.02)
 
@@ -761,17 +691,11 @@ def test_the_pauses_leave_the_perch_steps_timeout_room_for_the_perch():
     ex, outs = _fly_rate_entry(lambda t: 0.05, plan=FULL)
     start = next(e.t_s for o in outs for e in o.events
                  if e.event == "start" and e.step_name == "perch")
-    deadline = start + 8.0 - 1.0 - ex.config.align_reserve_s
+    deadline = start + 8.0 - 1.0 - ALIGN_RESERVE_S
     events_ = _align_events(outs)
     assert events_ and all(t <= deadline + DT_S for t, d in events_ if d.startswith("pausing"))
     touch = next(e.t_s for o in outs for e in o.events if e.event == "touch")
     assert touch < start + 8.0 - 1.0
-
-
-def test_without_the_pause_the_close_in_goes_straight_to_the_touch():
-    _, outs = _fly_rate_entry(lambda t: 0.05, ExecutorConfig(align_range_m=None))
-    assert _align_events(outs) == []
-    assert any(e.event == "touch" for o in outs for e in o.events)
 
 
 def _fly_landing(z_bias_m: float) -> list[ExecutorOutput]:

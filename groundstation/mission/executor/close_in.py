@@ -1,0 +1,230 @@
+"""The perch's first stage: close in to the wall, level, in free flight, until the touch.
+
+The reference cruises toward the wall at ``CLOSE_IN_SPEED_MPS`` while coming down by
+``PIVOT_RISE_M`` (the pivot on the bumper lifts it back), and never brakes toward the wall
+before the touch: braking is nose-up, and nose-up within a few centimetres of the wall turns
+the down ranger's ray onto the wall, which corrupts the height estimate. The wall stops the
+vehicle; the accelerometer sees it.
+
+- **Closing speed.** The flow estimate's velocity is biased near the wall, so the true closing
+  speed comes from the front ranger (the slope of the horizontal range over
+  ``CLOSE_IN_WINDOW_S``) and the reference's cruise speed is offset by the difference.
+- **The touch** (:meth:`CloseIn.touch_evidence`): body acc.x below −``TOUCH_ACC_G`` on
+  ``TOUCH_ACC_TICKS`` consecutive ticks with the front range below ``TOUCH_ACC_RANGE_M`` (the
+  thrust has no body-x component, so body-x specific force is drag plus the wall), or the
+  front range at the level bumper reach for ``TOUCH_PRESS_S`` (a vehicle that drifted onto the
+  wall closes in from contact, with no impact to see). Without an accelerometer, the range at
+  the reach.
+- **The y pause and gate** (``align.py``) may hold the close-in off the wall, and turn a
+  touch down, until the estimated y is on the perch's.
+
+See docs/perch-physics.md, the perch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.stages import Phase
+from groundstation.mission.detection import Telemetry
+from groundstation.mission.executor.align import ALIGN_BRAKE_MPS2, AlignPause
+from groundstation.mission.executor.approach import GEOFENCE_MARGIN_M
+from groundstation.mission.executor.base import StepContext
+from groundstation.mission.executor.records import RUNNING, Verdict, failed
+from groundstation.mission.executor.states import AlignState
+from groundstation.mission.executor.track import MIN_SEGMENT_S, PlannedStage
+from groundstation.mission.references import Quintic, RefSample, Segment, blend_duration_s
+
+CLOSE_IN_SPEED_MPS = 0.06
+"""Speed toward the wall, level, until the bumper touches (m/s): slow keeps the impact
+≲ 1 N, with no bounce."""
+CLOSE_IN_ACCEL_MPS2 = 0.3
+"""Peak acceleration of the blends into and within the close-in speed."""
+CLOSE_IN_WINDOW_S = 0.5
+"""Front readings over this window give the true closing speed (range slope)."""
+CLOSE_IN_BIAS_MAX_MPS = 0.25
+"""Largest flow-velocity bias the closing-speed servo corrects (m/s): the estimate's x
+velocity can be off by more than 0.1 m/s near the wall, so the reference speed may go well
+below zero."""
+PIVOT_RISE_M = 0.05
+"""The close-in flies this much below the perch height (m): pivoting on the stuck bumper tip
+from level to 1 rad lifts the centre of mass 6.3 cm, less the 0-2 cm the tip slips while the
+pitch starts, so the vehicle ends about this much above where it touched."""
+PIVOT_LOWER_S = 1.5
+"""How long the close-in takes to come down by ``PIVOT_RISE_M`` (s)."""
+TOUCH_REACH_M = 0.056
+"""The bumper's world-x reach level (θ ≈ 0): the CoM's horizontal distance at the touch."""
+TOUCH_TOLERANCE_M = 0.008
+"""A horizontal front range ≤ reach + this is at the reach (ranger noise ≈ 2.5 mm)."""
+TOUCH_ACC_G = 0.025
+"""Body acc.x below −this (g) is the wall pushing back."""
+TOUCH_ACC_TICKS = 2
+"""Consecutive ticks of acc evidence that make the touch."""
+TOUCH_ACC_RANGE_M = 0.10
+"""The acc evidence counts only with the front range below this (m)."""
+TOUCH_PRESS_S = 0.3
+"""The front range at the level reach for this long is a touch too (s): a vehicle already
+on the wall gives the accelerometer no impact, and the reference would otherwise run on to
+the geofence while the vehicle, pressed into the wall, slid down it."""
+TOUCH_Y_WINDOW_S = 0.5
+"""The touch's y is the estimate's mean over this long before it (s): one sample of it is
+±3 cm of flow noise at 1.5 m, and the vehicle can stand against the wall for half a second
+before the touch is sensed."""
+
+
+@dataclass(frozen=True, slots=True)
+class Touched:
+    """The close-in judged the bumper on the wall."""
+
+    why: str
+    """The evidence."""
+    y_m: float | None
+    """The touch's y: the estimate's mean over ``TOUCH_Y_WINDOW_S`` (None: no sample)."""
+
+
+class CloseIn:
+    """One close-in, from its start to the touch (see the module docstring)."""
+
+    def __init__(self, ctx: StepContext) -> None:
+        self.ctx = ctx
+        self.align = AlignPause(ctx)
+        self._range_hist: deque[tuple[float, float, float, float]] = deque()
+        """(t, horizontal range, estimated x, raw range) of distinct front readings over the
+        last ``CLOSE_IN_WINDOW_S``."""
+        self._y_hist: deque[tuple[float, float]] = deque()
+        """(t, estimated y) over the last ``TOUCH_Y_WINDOW_S``."""
+        self._v = CLOSE_IN_SPEED_MPS
+        """The reference's current cruise speed (the servo's output)."""
+        self._press_since_s: float | None = None
+        """First of the front readings in a row at the level reach (``TOUCH_PRESS_S``)."""
+        self._acc_ticks = 0
+
+    def start(self, t: float, goal_z: float | None) -> None:
+        """Blend into the close-in speed along +x; z goes to ``goal_z``, or (None)
+        ``PIVOT_RISE_M`` below where it is, over at least ``PIVOT_LOWER_S``."""
+        v_c = CLOSE_IN_SPEED_MPS
+
+        def build(s: RefSample, t0: float) -> Segment:
+            dv = abs(v_c - float(s.vel_mps[0]))
+            T = max(MIN_SEGMENT_S, blend_duration_s(dv, CLOSE_IN_ACCEL_MPS2))
+            seg = Segment.velocity_blend(s, t0, (v_c, 0.0, 0.0), T)
+            z0 = s.axis(2)
+            z1 = goal_z if goal_z is not None else z0[0] - PIVOT_RISE_M
+            if abs(z1 - z0[0]) > 1e-9 or abs(z0[1]) > 1e-9:
+                # touch low: the pivot lifts it back (or at the height a retry corrected)
+                axes = list(seg.axes)
+                axes[2] = Quintic.between(t0, max(T, PIVOT_LOWER_S), z0, (z1, 0.0, 0.0))
+                seg = Segment(tuple(axes))  # type: ignore[arg-type]
+            return seg
+
+        self.ctx.track.set_stages([PlannedStage("close-in", Phase.FREE, build)], t)
+
+    def window_y(self) -> float | None:
+        """The estimate's mean y over the last ``TOUCH_Y_WINDOW_S`` (what the touch's y would
+        be were this the touch), None before any sample."""
+        hist = self._y_hist
+        return sum(y for _, y in hist) / len(hist) if hist else None
+
+    def tick(self, t: float, tel: Telemetry | None) -> Touched | Verdict:
+        """Once a tick: the touch, or how the close-in goes on (failed at the geofence)."""
+        track = self.ctx.track
+        if tel is not None and math.isfinite(float(tel.pos_m[1])):
+            self._y_hist.append((t, float(tel.pos_m[1])))
+            while self._y_hist and t - self._y_hist[0][0] > TOUCH_Y_WINDOW_S:
+                self._y_hist.popleft()
+        if tel is not None and tel.front_range_m is not None:
+            r = tel.front_range_m
+            if math.isfinite(r) and r > 0.0:
+                self._note_range(t, tel)
+        why = self.touch_evidence(tel, t)
+        s = track.current(t)
+        align = self.align
+        if why is None:
+            align.touch_rejected = False
+        elif align.state in (AlignState.HOLD, AlignState.CLOSING):
+            # one verdict per contact: a rejected touch stays rejected until it has ended
+            why = None if align.touch_rejected else align.gate(t, s, why, self.window_y())
+        if why is None:
+            align.tick(t, tel, s, self.window_y())
+            self._servo_speed(t, s)
+        if why is not None:
+            return Touched(why, self.window_y())
+        limit = self.ctx.mission.safety.geofence.x_m[1] - GEOFENCE_MARGIN_M
+        if float(s.pos_m[0]) >= limit:
+            return failed("no wall touch before the geofence")
+        return RUNNING
+
+    def touch_evidence(self, tel: Telemetry | None, t: float) -> str | None:
+        """Why the bumper is judged on the wall now (None: not yet); call once a tick."""
+        if tel is None:
+            return None
+        r = tel.front_range_m
+        near = r is not None and math.isfinite(r) and 0.0 < r < TOUCH_ACC_RANGE_M
+        acc = tel.acc_g
+        if acc is None or not math.isfinite(float(acc[0])):
+            self._acc_ticks = 0
+            if near and r * math.cos(float(tel.rpy_rad[1])) <= TOUCH_REACH_M:  # type: ignore[operator]
+                return f"range {r:.3f} m (no accelerometer)"
+            return None
+        ax = float(acc[0])
+        self._acc_ticks = self._acc_ticks + 1 if near and ax < -TOUCH_ACC_G else 0
+        if self._acc_ticks >= max(1, TOUCH_ACC_TICKS):
+            return f"acc.x {ax:.3f} g x{self._acc_ticks}, range {r:.3f} m"
+        since = self._press_since_s
+        if since is None or t - since < TOUCH_PRESS_S - 1e-9:
+            return None
+        return f"range {self._range_hist[-1][1]:.3f} m at the reach for {t - since:.2f} s"
+
+    def _note_range(self, t: float, tel: Telemetry) -> None:
+        """Keep the last ``CLOSE_IN_WINDOW_S`` of distinct front readings (the ranger is
+        10 Hz; the telemetry repeats its last value between readings) with the estimate's x
+        at the same tick, and time the run of readings at the level reach."""
+        r = float(tel.front_range_m)  # type: ignore[arg-type]
+        hist = self._range_hist
+        if hist and hist[-1][3] == r:
+            return
+        horizontal = r * math.cos(float(tel.rpy_rad[1]))
+        hist.append((t, horizontal, float(tel.pos_m[0]), r))
+        if horizontal > TOUCH_REACH_M + TOUCH_TOLERANCE_M:
+            self._press_since_s = None
+        elif self._press_since_s is None:
+            self._press_since_s = t
+        while hist and t - hist[0][0] > CLOSE_IN_WINDOW_S:
+            hist.popleft()
+
+    def _servo_speed(self, t: float, s: RefSample) -> None:
+        """Make the *true* closing speed the close-in speed (or the pause's range hold): the
+        closing speed seen by the front ranger (slope of the horizontal range) is compared
+        with the estimate's (slope of x̂ over the same readings) and the reference's cruise
+        speed is offset by the difference. Changes are smooth velocity blends of x alone (the
+        height profile is kept), never faster than ``CLOSE_IN_ACCEL_MPS2`` (braking means
+        nose-up pitch), or ``ALIGN_BRAKE_MPS2`` while paused."""
+        hist = self._range_hist
+        if len(hist) < 3 or hist[-1][0] - hist[0][0] < 0.15:
+            return
+        ts = np.array([h[0] for h in hist])
+        ts = ts - ts.mean()
+        den = float(ts @ ts)
+        if den <= 0.0:
+            return
+        v_true = -float(ts @ np.array([h[1] for h in hist])) / den
+        v_est = float(ts @ np.array([h[2] for h in hist])) / den
+        bias = v_true - v_est
+        v_c = self.align.target_speed_mps(CLOSE_IN_SPEED_MPS, hist[-1][1])
+        b_max = CLOSE_IN_BIAS_MAX_MPS
+        want = min(max(v_c - bias, v_c - b_max), v_c + b_max)
+        if abs(want - self._v) < 0.01:
+            return
+        self._v = want
+        dv = abs(want - float(s.vel_mps[0]))
+        accel = ALIGN_BRAKE_MPS2 if self.align.holding else CLOSE_IN_ACCEL_MPS2
+        T = max(MIN_SEGMENT_S, blend_duration_s(dv, accel))
+        seg = Segment.velocity_blend(s, t, (want, 0.0, 0.0), T)
+        track = self.ctx.track
+        if track.segment is not None:  # x only: keep the close-in's height profile
+            seg = Segment((seg.axes[0], seg.axes[1], track.segment.axes[2], seg.axes[3]))
+        track.segment = seg
