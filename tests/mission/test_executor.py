@@ -36,6 +36,18 @@ from groundstation.mission.executor.close_in import (
 )
 from groundstation.mission.executor.landing import LEAVE_SETTLE_S
 from groundstation.mission.executor.retry import WALL_PIVOT_RISE_M, WALL_PRESS_RAD
+from groundstation.mission.executor.states import (
+    ALIGN_TRANSITIONS,
+    APPROACH_TRANSITIONS,
+    MODE_TRANSITIONS,
+    PERCH_TRANSITIONS,
+    AlignState,
+    ApproachState,
+    IllegalTransition,
+    Mode,
+    PerchState,
+    StateMachine,
+)
 from groundstation.mission.model import Guard, Mission, PoseTarget, SourcePos, Step
 
 DT_S = 0.01
@@ -135,8 +147,9 @@ FULL_LONG = mission(TAKEOFF, HOVER, APPROACH, PERCH_LONG, POSES, RELEASE, LAND)
 @pytest.fixture(scope="module")
 def full_flight():
     """The whole mission against the kinematic vehicle (no accelerometer: the touch is the
-    front range at the level reach)."""
-    return fly(FULL)
+    front range at the level reach). One attempt: the kinematic vehicle does not rise as it
+    pivots, so it perches where it touched, below the perch height, and a retry would follow."""
+    return fly(FULL, config=ExecutorConfig(retry=RetryConfig(attempts=1)))
 
 
 def test_the_steps_run_in_order(full_flight):
@@ -171,7 +184,9 @@ def test_the_perch_is_detected_and_phases_change(full_flight):
     assert complete_t - perched_t == pytest.approx(1.0, abs=DT_S)
     last = perch_refs[-1]
     assert last.reference.theta_d_rad == pytest.approx(1.0)
-    assert last.reference.pos_m[0] == pytest.approx(WALL_X_M - 0.06, abs=1e-6)
+    # the wall holds x: the reference stops where the bumper touched (within its stop)
+    touch_x = perch_refs[touch_i].reference.pos_m[0]
+    assert last.reference.pos_m[0] == pytest.approx(touch_x, abs=0.015)
 
 
 def test_the_approach_stops_at_the_standoff_at_the_speed_limit(full_flight):
@@ -192,7 +207,8 @@ def test_pose_change_and_release_reach_their_targets(full_flight):
     assert min(o.reference.theta_d_rad for o in poses) == pytest.approx(0.8, abs=1e-3)
     rel = [o for o in outs if o.step_name == "release"]
     assert rel[-1].reference.phase == "free" and rel[-1].reference.theta_d_rad == pytest.approx(0)
-    assert rel[-1].reference.pos_m[0] == pytest.approx(WALL_X_M - 0.06 - 0.3, abs=1e-6)
+    perch_x = poses[-1].reference.pos_m[0]
+    assert rel[-1].reference.pos_m[0] == pytest.approx(perch_x - 0.3, abs=1e-3)
     assert outs[-1].reference.pos_m[2] == pytest.approx(0.0, abs=1e-9)
 
 
@@ -427,10 +443,10 @@ def test_the_perch_closes_in_level_and_slowly_and_pitches_only_after_the_touch(f
     assert touch.detail.startswith("range")
     x = perch[touch_i].reference.pos_m[0]
     assert WALL_X_M - x <= TOUCH_REACH_M + TOUCH_TOLERANCE_M + 1e-6
-    # the pitch-up starts at the touch and takes at least the in-contact ramp time
+    # the pitch-up starts at the touch and θ_d ramps over the step's ramp time
     th = [o.sample.theta_rad for o in perch[touch_i:]]
     t_up = next(i for i, v in enumerate(th) if v >= 1.0 - 1e-6) * DT_S
-    assert t_up >= cfg.contact_ramp_s - DT_S
+    assert t_up >= PERCH.ramp_s - DT_S
 
 
 def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages():
@@ -600,7 +616,7 @@ def test_the_close_in_pauses_off_the_wall_until_the_estimated_y_settles():
 
 
 def test_the_close_in_pause_gives_up_after_align_max_s():
-    ex, outs = _fly_rate_entry(lambda t: 0.05)
+    _, outs = _fly_rate_entry(lambda t: 0.05)
     (t_pause, _), (t_go, detail) = _align_events(outs)[:2]
     assert "not settled" in detail
     assert t_go - t_pause == pytest.approx(ALIGN_MAX_S, abs=DT_S)
@@ -688,7 +704,7 @@ def test_a_touch_on_target_in_y_pitches_at_once():
 def test_the_pauses_leave_the_perch_steps_timeout_room_for_the_perch():
     """perch timeout 8 s, hold 1 s: the pauses end 1 + align_reserve_s before the timeout,
     whatever y does, and the touch comes in time."""
-    ex, outs = _fly_rate_entry(lambda t: 0.05, plan=FULL)
+    _, outs = _fly_rate_entry(lambda t: 0.05, plan=FULL)
     start = next(e.t_s for o in outs for e in o.events
                  if e.event == "start" and e.step_name == "perch")
     deadline = start + 8.0 - 1.0 - ALIGN_RESERVE_S
@@ -728,3 +744,55 @@ def test_a_landing_that_never_reads_the_floor_ends_with_its_reference():
     outs = _fly_landing(+0.10)
     assert not any(e.event == "touchdown" for o in outs for e in o.events)
     assert outs[-1].done and outs[-1].reference.pos_m[2] == pytest.approx(0.0, abs=1e-9)
+
+
+# -- the sub-state machines ------------------------------------------------------------------
+
+@pytest.mark.parametrize("enum, table", [
+    (Mode, MODE_TRANSITIONS), (ApproachState, APPROACH_TRANSITIONS),
+    (PerchState, PERCH_TRANSITIONS), (AlignState, ALIGN_TRANSITIONS),
+])
+def test_every_state_has_a_row_in_its_transition_table(enum, table):
+    assert set(table) == set(enum)
+    assert all(set(targets) <= set(enum) for targets in table.values())
+
+
+def test_an_illegal_transition_raises():
+    perch = StateMachine("perch", PerchState.CLOSE_IN, PERCH_TRANSITIONS)
+    with pytest.raises(IllegalTransition, match=r"close-in.*retry"):
+        perch.to(PerchState.RETRY)  # a retry needs a touch first
+    perch.to(PerchState.PITCH)
+    perch.to(PerchState.RETRY)
+    assert perch.state is PerchState.RETRY
+    done = StateMachine("executor", Mode.FINISHED, MODE_TRANSITIONS)
+    for mode in Mode:
+        with pytest.raises(IllegalTransition):
+            done.to(mode)
+
+
+def test_a_finished_mission_ignores_the_commands():
+    ex, outs = fly(mission(TAKEOFF, LAND))
+    assert outs[-1].done and ex.mode is Mode.FINISHED
+    t = len(outs) * DT_S
+    assert ex.hold(t) == [] and ex.resume(t) == [] and ex.land(t, "operator") == []
+    assert ex.mode is Mode.FINISHED
+
+
+def test_a_hold_stops_the_step_and_a_resume_starts_it_again():
+    ex = MissionExecutor(mission(TAKEOFF, HOVER, LAND), (0.0, 0.5, 0.0), 0.0)
+    outs = [ex.update(k * DT_S, None) for k in range(100)]
+    assert outs[-1].step_name == "takeoff"
+    evs = ex.hold(1.0)
+    assert [e.event for e in evs] == ["hold"] and ex.mode is Mode.HELD
+    assert ex.hold(1.1) == []  # already held
+    held = [ex.update(1.0 + k * DT_S, None) for k in range(1, 300)]
+    assert all(o.activity == "held" and not o.done for o in held)
+    assert np.linalg.norm(held[-1].reference.vel_mps) < 1e-9
+    evs = ex.resume(4.0)
+    assert [(e.event, e.detail) for e in evs] == [("resume", ""), ("start", "takeoff")]
+    assert ex.mode is Mode.STEPS
+    evs = ex.land(4.5, "operator", fail=False)
+    assert [(e.event, e.detail) for e in evs] == [("land", "operator")]
+    assert ex.mode is Mode.LANDING
+    outs = [ex.update(4.5 + k * DT_S, None) for k in range(1, 1500)]
+    assert outs[-1].done and not outs[-1].failed
