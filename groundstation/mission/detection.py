@@ -1,6 +1,6 @@
 """Wall contact and "perched" from telemetry alone: the Crazyflie has no force sensor.
 
-Evidence of contact (physics doc §3.3, §4.3):
+Evidence of contact (see docs/perch-physics.md, the perch's physics):
 
 - the **front ranger**: its ray (cos θ, 0, −sin θ) meets the wall at range·cos θ ahead of the
   vehicle. Perched at θ = 1 rad with the CoM 0.047 m from the wall it reads ≈ 0.09 m, i.e.
@@ -11,10 +11,10 @@ Evidence of contact (physics doc §3.3, §4.3):
   while pitched toward the wall shows as a negative world-x acceleration.
 
 The ranger updates at 10 Hz and drops readings, so contact is only declared lost after
-``contact_lost_after_s`` (50 ms, doc §4.4) without any evidence.
+``contact_lost_after_s`` (50 ms) without any evidence.
 
-"Perched" (doc §4.4 adapted to what is measured): contact held, |θ − θ_d| < 0.1 rad,
-|φ| < 0.1 rad, |v| < 0.05 m/s and tilt < 60° (the firmware's tumble rule, doc §2.6), all held
+"Perched" (what can be measured of it): contact held, |θ − θ_d| < 0.1 rad, |φ| < 0.1 rad,
+|v| < 0.05 m/s and tilt < 60° (the firmware's tumble rule, docs/perch-physics.md), all held
 together for ``perched_after_s`` (2 s). The speed is the estimate's only while nearly level:
 pitched on the wall the flow deck looks at the wall and the estimate's velocity drifts by
 ≈ 0.1 m/s, so in contact beyond ``still_tilt_rad`` "still" means the horizontal front range

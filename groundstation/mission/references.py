@@ -1,11 +1,12 @@
 """Smooth references for the feed-forward laws: r, ṙ, r̈ (and θ, θ̇, θ̈) as quintic segments.
 
-The controllers are feedback-linearising, so ẍ_d enters the command directly (eq. 10): a
-reference with a jump in ṙ or r̈ kicks the vehicle. Every segment here is a quintic per axis
-that starts from a given (p, v, a) and ends at rest (or at a given cruise velocity with zero
-acceleration), so chaining segments by starting each one from the *current reference* sample
-keeps r and ṙ (and r̈) continuous at every step and phase change. Starting from the vehicle's
-measured state instead would put its tracking error into the reference as a jump.
+The controllers are feedback-linearising, so ẍ_d enters the command directly (see
+docs/perch-physics.md, the control laws): a reference with a jump in ṙ or r̈ kicks the
+vehicle. Every segment here is a quintic per axis that starts from a given (p, v, a) and
+ends at rest (or at a given cruise velocity with zero acceleration), so chaining segments by
+starting each one from the *current reference* sample keeps r and ṙ (and r̈) continuous at
+every step and phase change. Starting from the vehicle's measured state instead would put its
+tracking error into the reference as a jump.
 
 Axes are (x, y, z, θ): world position in metres and the perch pitch θ_d in radians.
 """

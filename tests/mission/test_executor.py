@@ -379,7 +379,7 @@ def _approach_done_s(outs: list[ExecutorOutput]) -> tuple[float, float]:
 
 
 def test_an_approach_waits_for_the_vehicle_not_just_the_reference():
-    """A waypoint is reached when the vehicle is within ``arrive_tol_m`` of it: an estimate
+    """A waypoint is reached when the vehicle is within ``ARRIVE_TOL_M`` of it: an estimate
     8 cm off for 1 s after the reference arrived holds the step at the target until then."""
     app = step("approach", target_m=(0.6, 0.5, 1.5), speed_mps=0.3, timeout_s=12.0)
     outs = _fly_offset(mission(TAKEOFF, app, LAND), lambda t: 0.0)
@@ -436,7 +436,7 @@ def test_the_perch_closes_in_level_and_slowly_and_pitches_only_after_the_touch(f
     close_in = perch[:touch_i]
     assert close_in and all(o.reference.phase == "free" for o in close_in)
     assert all(o.sample.theta_rad == 0.0 for o in close_in)  # level until the touch
-    # the closing speed is bounded (doc §4.4 item 3: ≲ 0.3 m/s at contact)
+    # the closing speed is bounded (≲ 0.3 m/s at contact)
     assert max(o.reference.vel_mps[0] for o in close_in) <= 2.0 * CLOSE_IN_SPEED_MPS + 1e-9
     # the touch was judged on a front reading at the level bumper reach (+ tolerance)
     touch = next(e for e in perch[touch_i].events if e.event == "touch")
@@ -509,7 +509,7 @@ def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig |
     ``acc_at_wall_g`` there and never pitches; the estimate's y is the reference's plus
     ``y_offset(t)``. It stops at the first touch (``until_touch``), else when the mission is
     done. ``sticks``: once at the wall it stays pressed there, wherever the reference goes
-    (on the fake, an x loop wound up against the wall held it there)."""
+    (an x loop wound up against the wall holds it there)."""
     ex = MissionExecutor(plan, (0.0, 0.5, 0.0), 0.0, config)
     stop_x = WALL_X_M - 0.056
     ref = None
@@ -539,7 +539,7 @@ def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig |
 
 def test_resting_against_the_wall_is_a_touch_even_without_an_impact():
     """A vehicle already on the wall when it closes in gives the accelerometer no impact:
-    the front range at the level reach for ``touch_press_s`` is the touch then, instead of
+    the front range at the level reach for ``TOUCH_PRESS_S`` is the touch then, instead of
     the reference running on to the geofence while the vehicle presses into the wall."""
     _, outs = _fly_rate_entry(lambda t: 0.0, acc_at_wall_g=0.0)
     touch = next(e for o in outs for e in o.events if e.event == "touch")
@@ -551,9 +551,9 @@ def test_resting_against_the_wall_is_a_touch_even_without_an_impact():
 
 
 def test_a_failed_perch_attempt_stays_on_the_wall_climbs_and_pitches_up_again():
-    """perch_attempts > 1 (the default, 3): a pitch-up that has not perched ``attempt_s``
+    """``retry.attempts`` > 1 (the default, 3): a pitch-up that has not perched ``attempt_s``
     after the touch pitches back to a light press on the wall, settles, climbs along it to
-    ``wall_pivot_rise_m`` below the perch height and pitches up again from there, without
+    ``WALL_PIVOT_RISE_M`` below the perch height and pitches up again from there, without
     free flight (the x estimate after the wall is dead reckoning; the wall is not)."""
     cfg = ExecutorConfig(retry=RetryConfig(attempt_s=1.0))
     assert cfg.retry.attempts == 3
@@ -615,7 +615,7 @@ def test_the_close_in_pauses_off_the_wall_until_the_estimated_y_settles():
     assert max(abs(float(o.reference.vel_mps[0])) for o in paused) < 0.02  # holding the range
 
 
-def test_the_close_in_pause_gives_up_after_align_max_s():
+def test_the_close_in_pause_gives_up_after_the_longest_pause():
     _, outs = _fly_rate_entry(lambda t: 0.05)
     (t_pause, _), (t_go, detail) = _align_events(outs)[:2]
     assert "not settled" in detail
@@ -674,9 +674,8 @@ def test_a_touch_off_in_y_is_turned_down_once_and_the_vehicle_touches_again():
 def test_a_contact_that_outlasts_the_pause_is_judged_again_when_it_ends():
     """A touch turned down for its y, by a vehicle that then stays pressed on the wall (the
     pause's range hold does not pull it off): once the pause is over, that same contact is
-    judged again on the y it has now, and pitches up. Kept turned down, it never pitched:
-    on the fake the reference cruised on to the geofence while the vehicle slid down the
-    wall (3 of 160 seeds of ``perch_pose_change``)."""
+    judged again on the y it has now, and pitches up. Kept turned down, it would never pitch:
+    the reference would cruise on to the geofence while the vehicle slid down the wall."""
     _, outs = _fly_rate_entry(lambda t: 0.0)
     t_close, t_touch = _first(outs, "align", "closing in"), _first(outs, "touch")
 
@@ -702,7 +701,7 @@ def test_a_touch_on_target_in_y_pitches_at_once():
 
 
 def test_the_pauses_leave_the_perch_steps_timeout_room_for_the_perch():
-    """perch timeout 8 s, hold 1 s: the pauses end 1 + align_reserve_s before the timeout,
+    """perch timeout 8 s, hold 1 s: the pauses end 1 + ALIGN_RESERVE_S before the timeout,
     whatever y does, and the touch comes in time."""
     _, outs = _fly_rate_entry(lambda t: 0.05, plan=FULL)
     start = next(e.t_s for o in outs for e in o.events
