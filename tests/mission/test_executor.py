@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from controllers import Reference
+from controllers.stages import Stage
 from groundstation.mission.detection import Telemetry
 from groundstation.mission.executor import (
     EVENT_KINDS,
@@ -41,6 +42,7 @@ from groundstation.mission.executor.states import (
     APPROACH_TRANSITIONS,
     MODE_TRANSITIONS,
     PERCH_TRANSITIONS,
+    WALL_STAGE_TRANSITIONS,
     AlignState,
     ApproachState,
     IllegalTransition,
@@ -750,6 +752,7 @@ def test_a_landing_that_never_reads_the_floor_ends_with_its_reference():
 @pytest.mark.parametrize("enum, table", [
     (Mode, MODE_TRANSITIONS), (ApproachState, APPROACH_TRANSITIONS),
     (PerchState, PERCH_TRANSITIONS), (AlignState, ALIGN_TRANSITIONS),
+    (Stage, WALL_STAGE_TRANSITIONS),
 ])
 def test_every_state_has_a_row_in_its_transition_table(enum, table):
     assert set(table) == set(enum)

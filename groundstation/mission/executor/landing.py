@@ -68,7 +68,7 @@ def leave_wall_stages(track: Track, theta_end_rad: float = 0.0) -> list[PlannedS
 
     def build(s: RefSample, t: float) -> Segment:
         if track.wall_stage is not Stage.NONE:
-            track.wall_stage = Stage.WALL_LEAVE  # angle mode again, z open loop
+            track.set_wall_stage(Stage.WALL_LEAVE)  # angle mode again, z open loop
         goal = s.pos_m + s.vel_mps * 0.5 * T
         tel = track.last_tel
         if tel is not None:
@@ -77,7 +77,7 @@ def leave_wall_stages(track: Track, theta_end_rad: float = 0.0) -> list[PlannedS
 
     def settle(s: RefSample, t: float) -> Segment:
         if track.wall_stage is not Stage.NONE:
-            track.wall_stage = Stage.WALL_SETTLE  # level; z open loop while its estimate heals
+            track.set_wall_stage(Stage.WALL_SETTLE)  # level; z open loop while its estimate heals
         return Segment.dwell(s, t, LEAVE_SETTLE_S)
 
     return [PlannedStage("pitch-down", Phase.PERCH, build),

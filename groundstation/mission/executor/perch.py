@@ -101,7 +101,7 @@ class PerchStep(StepLogic):
     def _begin_close_in(self, t: float) -> None:
         track = self.ctx.track
         track.contact.forget_touch()
-        track.wall_stage = Stage.NONE
+        track.set_wall_stage(Stage.NONE)
         self._judge = None
         self._close_in = CloseIn(self.ctx)
         self._close_in.start(t, self._touch_goal_z)
@@ -115,7 +115,7 @@ class PerchStep(StepLogic):
         theta_d = step.theta_d_rad if step.theta_d_rad is not None else PERCH_THETA_RAD
         ramp = max(step.ramp_s or PERCH_RAMP_S, 1e-3)
         tel = track.last_tel
-        track.wall_stage = Stage.CONTACT_PITCH
+        track.set_wall_stage(Stage.CONTACT_PITCH)
         contact = track.contact
         contact.attempt += 1
         contact.z_m = float(tel.pos_m[2]) if tel is not None else None
@@ -141,7 +141,7 @@ class PerchStep(StepLogic):
             late = t - judge.touch_t_s >= CONTACT_PITCH_MAX_S
             pitched = tel is not None and float(tel.rpy_rad[1]) > CONTACT_PITCH_SWITCH_RAD
             if pitched or late:
-                track.wall_stage = Stage.CONTACT_HOLD
+                track.set_wall_stage(Stage.CONTACT_HOLD)
                 track.activity = "contact-hold"
         why = judge.failed(t, tel, self._perched_at_s)
         if why is not None:

@@ -116,7 +116,7 @@ class WallRetry:
         goal_z = self.goal_z_m
 
         def build(s: RefSample, t0: float) -> Segment:
-            track.wall_stage = Stage.WALL_CLIMB
+            track.set_wall_stage(Stage.WALL_CLIMB)
             tel = track.last_tel
             start = s
             if tel is not None and math.isfinite(float(tel.pos_m[2])):

@@ -14,6 +14,8 @@ from collections.abc import Mapping
 from enum import StrEnum
 from typing import Generic, TypeVar
 
+from controllers.stages import Stage
+
 S = TypeVar("S", bound=StrEnum)
 
 
@@ -125,3 +127,20 @@ ALIGN_TRANSITIONS: Mapping[AlignState, frozenset[AlignState]] = {
     AlignState.CLOSING: frozenset({AlignState.HOLD, AlignState.DONE}),
     AlignState.DONE: frozenset(),
 }
+
+
+WALL_STAGE_TRANSITIONS: Mapping[Stage, frozenset[Stage]] = {
+    # a close-in starts from wherever the last wall contact ended
+    Stage.NONE: frozenset({Stage.NONE, Stage.CONTACT_PITCH}),
+    Stage.CONTACT_PITCH: frozenset({Stage.CONTACT_HOLD, Stage.WALL_LEAVE, Stage.NONE}),
+    Stage.CONTACT_HOLD: frozenset({Stage.WALL_LEAVE, Stage.NONE}),
+    # leaving again: a release or a landing resumed after a hold while leaving
+    Stage.WALL_LEAVE: frozenset({Stage.WALL_LEAVE, Stage.WALL_SETTLE, Stage.NONE}),
+    Stage.WALL_SETTLE: frozenset({Stage.WALL_LEAVE, Stage.WALL_CLIMB, Stage.NONE}),
+    # a retry's climb ends in a new pitch-up (still on the wall) or a new close-in
+    Stage.WALL_CLIMB: frozenset({Stage.CONTACT_PITCH, Stage.WALL_LEAVE, Stage.NONE}),
+    # never the held stage: the reference says close-in from the perch step's own state
+    Stage.CLOSE_IN: frozenset(),
+}
+"""The perch sub-stage (``Reference.stage`` in the perch phase): touch, pitch-up, hold,
+leave, settle, and a retry's climb back to a pitch-up."""

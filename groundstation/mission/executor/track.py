@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from controllers.stages import Phase, Stage
 from groundstation.mission.detection import Telemetry
 from groundstation.mission.executor.records import EventKind
+from groundstation.mission.executor.states import WALL_STAGE_TRANSITIONS, StateMachine
 from groundstation.mission.references import (
     RefSample,
     Segment,
@@ -78,14 +79,22 @@ class Track:
         self.activity = "idle"
         self.phase = Phase.FREE
         """The reference phase (the controllers' law family)."""
-        self.wall_stage = Stage.NONE
-        """``Reference.stage`` while in the perch phase; it is set by the perch's stages
-        and kept until the next close-in."""
+        self._wall_stage = StateMachine("wall stage", Stage.NONE, WALL_STAGE_TRANSITIONS)
         self.airborne = False
         self.last_tel: Telemetry | None = None
         """The latest telemetry seen (a stage built later plans from it)."""
         self.contact = WallContact()
         self._emit = emit
+
+    @property
+    def wall_stage(self) -> Stage:
+        """``Reference.stage`` while in the perch phase; set by the perch's stages and kept
+        until the next close-in."""
+        return self._wall_stage.state
+
+    def set_wall_stage(self, stage: Stage) -> None:
+        """Change the perch sub-stage (along ``WALL_STAGE_TRANSITIONS`` only)."""
+        self._wall_stage.to(stage)
 
     def emit(self, t: float, event: str, detail: str = "") -> None:
         self._emit(t, event, detail)
