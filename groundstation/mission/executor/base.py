@@ -36,12 +36,14 @@ class StepContext:
 class StepLogic:
     """A step kind's logic; the default ends the step when its planned stages have."""
 
-    closing_in = False
-    """The step is a perch closing in (level, free flight, toward the wall): a landing from
-    here backs off the wall first, and the reference's stage says ``close-in``."""
-
     def __init__(self, ctx: StepContext) -> None:
         self.ctx = ctx
+
+    @property
+    def closing_in(self) -> bool:
+        """The step is a perch closing in (level, free flight, toward the wall): a landing
+        from here backs off the wall first, and the reference's stage says ``close-in``."""
+        return False
 
     def start(self, t: float) -> None:
         """Plan the step's first stages at ``t``."""

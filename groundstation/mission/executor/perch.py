@@ -73,7 +73,7 @@ class PerchStep(StepLogic):
         return self._state.state
 
     @property
-    def closing_in(self) -> bool:  # type: ignore[override]
+    def closing_in(self) -> bool:
         return self._state.state is PerchState.CLOSE_IN
 
     def start(self, t: float) -> None:
