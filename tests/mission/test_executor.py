@@ -798,3 +798,50 @@ def test_a_hold_stops_the_step_and_a_resume_starts_it_again():
     assert ex.mode is Mode.LANDING
     outs = [ex.update(4.5 + k * DT_S, None) for k in range(1, 1500)]
     assert outs[-1].done and not outs[-1].failed
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_commands_at_any_moment_keep_every_state_machine_legal(seed):
+    """Holds, resumes and landings at random moments of a perch with retries (the vehicle
+    never perches: attempts fail after 1 s): no state machine is asked for an illegal
+    transition, and the reference stays continuous."""
+    import random
+
+    rng = random.Random(seed)
+    cfg = ExecutorConfig(retry=RetryConfig(attempt_s=1.0))
+    ex = MissionExecutor(FULL_LONG, (0.0, 0.5, 0.0), 0.0, cfg)
+    stop_x = WALL_X_M - 0.056
+    commands = sorted(rng.uniform(5.0, 40.0) for _ in range(rng.randint(2, 6)))
+    ref: Reference | None = None
+    theta = 0.0
+    outs: list[ExecutorOutput] = []
+    for k in range(round(60.0 / DT_S)):
+        t = k * DT_S
+        while commands and t >= commands[0]:
+            commands.pop(0)
+            kind = rng.choice(["hold", "resume", "resume", "abort", "land"])
+            if kind == "hold":
+                ex.hold(t)
+            elif kind == "resume":
+                ex.resume(t)
+            else:
+                ex.land(t, "test", fail=kind == "abort")
+        tel = None
+        if ref is not None:
+            x = min(float(ref.pos_m[0]), stop_x)
+            pos = (x, float(ref.pos_m[1]) + rng.uniform(-0.02, 0.02), float(ref.pos_m[2]))
+            at_wall = x >= stop_x - 1e-9 and ref.vel_mps[0] > 0.0
+            tel = Telemetry(t_s=t, pos_m=pos, vel_mps=(0.0, 0.0, 0.0) if at_wall else
+                            tuple(ref.vel_mps), rpy_rad=(0.0, theta, 0.0),
+                            front_range_m=ray_cast(t, np.array(pos), theta),
+                            acc_g=(-0.05 if at_wall else 0.0, 0.0, 1.0), battery_v=4.0)
+        out = ex.update(t, tel)
+        outs.append(out)
+        ref = out.reference
+        if ref.stage.rate_mode:
+            theta = min(1.0, theta + 0.02)
+        elif ref.stage.angle_on_wall or ref.phase == "free":
+            theta = max(0.0, theta - 0.05)
+        if out.done:
+            break
+    assert_continuous(outs)
