@@ -11,8 +11,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from groundstation import __version__
-
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+from groundstation.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 
 
 def _cmd_sim(args: argparse.Namespace) -> int:

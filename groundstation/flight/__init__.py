@@ -5,9 +5,10 @@ Nothing here imports Textual; the TUI and the headless runner are faces on
 :class:`FlightProcess`.
 """
 
+from groundstation.errors import FlightError
 from groundstation.flight.api import fly
 from groundstation.flight.process import FlightProcess
-from groundstation.flight.session import FlightError, FlightOptions, FlightSession
+from groundstation.flight.session import FlightOptions, FlightSession
 from groundstation.flight.status import FlightResult, FlightStatus, StepReport
 
 __all__ = [

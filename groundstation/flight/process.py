@@ -75,7 +75,8 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
         os.dup2(fd, 2)
         os.close(fd)
 
-    from groundstation.flight.session import FlightError, FlightOptions, FlightSession
+    from groundstation.errors import FlightError
+    from groundstation.flight.session import FlightOptions, FlightSession
     from groundstation.flight.vehicle_info import VehicleInfo
     from groundstation.mission import loader
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from groundstation.geometry import euler_from_quaternion, quaternion_from_euler
 from groundstation.sim import physics_kernel as pk
 from groundstation.sim.array_fields import array_field
 from groundstation.sim.profiles import VehicleProfile
@@ -59,30 +60,6 @@ class TruthState:
     wall_contact: bool
     wall_sliding: bool
     on_floor: bool
-
-
-def euler_from_quaternion(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
-    """Right-handed ZYX Euler angles (roll, pitch, yaw) in radians."""
-    sinp = 2.0 * (qw * qy - qz * qx)
-    sinp = 1.0 if sinp > 1.0 else (-1.0 if sinp < -1.0 else sinp)
-    roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-    pitch = math.asin(sinp)
-    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    return roll, pitch, yaw
-
-
-def quaternion_from_euler(
-    roll: float, pitch: float, yaw: float
-) -> tuple[float, float, float, float]:
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
 
 
 class RigidBodyPhysics:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from groundstation.flight.height_guard import HeightGuard, HeightGuardConfig
+from groundstation.flight.estimation.height_guard import HeightGuard, HeightGuardConfig
 from groundstation.flight.state import Measured
 
 DT_S = 0.01

@@ -1,4 +1,4 @@
-"""Range-aided x near the wall (groundstation.flight.wall_aiding): pure, no simulator."""
+"""Range-aided x near the wall (groundstation.flight.estimation.wall_aiding): pure, no simulator."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from groundstation.flight.wall_aiding import WallAiding, WallAidingConfig
+from groundstation.flight.estimation.wall_aiding import WallAiding, WallAidingConfig
 
 DT = 0.01
 WALL = 1.06

@@ -20,8 +20,9 @@ turns those readings into a correction of the estimate's x (and x velocity) in t
   estimate's x is kept, the velocity bias dropped; readings in range again restart the
   observer from there (``x`` = the estimate + the frozen offset) with the same wall.
 
-Pure: no I/O and no clock; the flight session (:meth:`FlightSession._reanchor`) calls
-:meth:`WallAiding.update` once per tick and applies the result with ``Measured.shifted``.
+Pure: no I/O and no clock; the flight's re-anchoring
+(:class:`groundstation.flight.estimation.reanchor.Reanchoring`) calls :meth:`WallAiding.update`
+once per tick before the wall and applies the result with ``Measured.shifted``.
 """
 
 from __future__ import annotations

@@ -6,23 +6,20 @@ wall once ``z·tan(−θ)`` exceeds the horizontal distance to it, and the range
 the wall, a fraction of the height. The onboard EKF takes that reading as the floor: the
 height estimate falls by decimetres within a tenth of a second, even below zero, and takes
 a few tenths more to come back once the ray is on the floor again. A free-flight height loop
-fed that estimate cuts the thrust and drops the vehicle for real (traced on the fake: a
-level touch at 0.14 m/s kicked the nose up 7°, the estimate read 0.3 m at 1.47 m, the thrust
-went to its floor and the vehicle fell 0.8 m), and the geofence trips on the height.
+fed that estimate cuts the thrust and drops the vehicle for real, and the geofence trips on
+the height (docs/perch-physics.md, the ranger's cone).
 
 :class:`HeightGuard` says when the estimate is not to be trusted: from the tick the geometry
 says the ray is on the wall (the host knows it: the front ranger gives the horizontal
 distance, the estimate the pitch) until the ray has been off for ``settle_s`` *and* the
 estimate is back within ``agree_m`` of the height it had before, at most ``max_s``. It holds
 that height (with a zero vertical velocity) as its output. The flight
-(:meth:`FlightSession._guard_height`) keeps the height loop's *error* meanwhile: the height
-it feeds the loop is the reference less the error the last trusted height had, with the
-reference's vertical velocity, so the loop keeps the thrust that carried the weight. Two
-other ways were measured on the fake and dropped: the held height itself with a zero velocity
-(the loop's damping term then pushed against a climb it no longer saw: the thrust went to its
-cap for 1.5 s and the vehicle climbed 1.5 m), and the reference itself (no error: a fixed-gain
-law then flies the nominal hover thrust, and a vehicle 15 % short of thrust sank by a metre
-while held: 15 of 60 randomised FL+PD flights tripped the geofence, 2 with this).
+(:class:`groundstation.flight.estimation.height.HeightHolding`) keeps the height loop's
+*error* meanwhile: the height it feeds the loop is the reference less the error the last
+trusted height had, with the reference's vertical velocity, so the loop keeps the thrust that
+carried the weight. Feeding the held height with a zero velocity instead makes the loop's
+damping term push against a climb it no longer sees; feeding the reference itself leaves no
+error, so a fixed-gain law flies the nominal hover thrust and a vehicle short of thrust sinks.
 
 Pure: no I/O, no clock; the flight calls :meth:`update` once per tick in free flight.
 """
@@ -47,7 +44,7 @@ class HeightGuardConfig:
     """… and the estimate back within this of the held height."""
     max_s: float = 0.6
     """Never hold longer than this (s: the height loop is open meanwhile; the onboard
-    estimate takes ≈ 0.3-0.5 s to take the floor back; 1.5 s was no better)."""
+    estimate takes ≈ 0.3-0.5 s to take the floor back)."""
 
 
 @dataclass(frozen=True, slots=True)

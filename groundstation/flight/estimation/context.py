@@ -1,0 +1,69 @@
+"""The one interface of the flight's state corrections, and what each tick tells them.
+
+A correction takes this tick's :class:`~groundstation.flight.state.Measured` (SI, world
+frame, docs/frames.md) and returns the view the rest of the tick uses; it may keep state from
+tick to tick and may note a mission event (a ``/mission/event`` payload, docs/recording.md)
+when it engages or lets go. It reads the mission only through :class:`CorrectionContext`:
+what the executor said on the previous tick (the reference's stage and phase) and where the
+vehicle touched the wall. It never sends, sleeps or records by itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from controllers.stages import Stage
+from groundstation.flight.state import Measured
+from groundstation.mission.phases import MissionPhase
+
+EventNote = Callable[[dict[str, Any]], None]
+"""Where a correction's mission events go (the flight records them on ``/mission/event``)."""
+
+
+@dataclass(frozen=True, slots=True)
+class CorrectionContext:
+    """The mission as the corrections see it at the start of a tick (before the executor
+    runs this tick): the last reference, and the touch the executor recorded."""
+
+    has_reference: bool
+    """False before the executor's first output."""
+    stage: Stage
+    """The last reference's perch sub-stage (``Stage.NONE`` before the first)."""
+    phase: str
+    """The last reference's phase, for the events ("" before the first)."""
+    free_flight: bool
+    """The executor's mission phase is free flight."""
+    touch_x_m: float | None
+    touch_y_m: float | None
+    touch_z_m: float | None
+    """Where the estimate was at the touch (world, m); None before a touch."""
+    reference_z_m: float | None
+    reference_vz_mps: float | None
+    """The last reference's height (m) and vertical velocity (m/s, z up)."""
+
+    @classmethod
+    def of(cls, executor: Any, last_out: Any) -> CorrectionContext:
+        """From the executor (its ``phase`` and ``touch_*_m``) and its last output (None
+        before the first tick)."""
+        ref = last_out.reference if last_out is not None else None
+        return cls(
+            has_reference=last_out is not None,
+            stage=Stage(ref.stage) if ref is not None else Stage.NONE,
+            phase=ref.phase if ref is not None else "",
+            free_flight=executor is not None and executor.phase == MissionPhase.FREE,
+            touch_x_m=getattr(executor, "touch_x_m", None),
+            touch_y_m=getattr(executor, "touch_y_m", None),
+            touch_z_m=getattr(executor, "touch_z_m", None),
+            reference_z_m=float(ref.pos_m[2]) if ref is not None else None,
+            reference_vz_mps=float(ref.vel_mps[2]) if ref is not None else None,
+        )
+
+
+class StateCorrection(Protocol):
+    """One correction of the measured state (see the module docstring)."""
+
+    def correct(self, measured: Measured, ctx: CorrectionContext) -> Measured:
+        """This tick's corrected view of ``measured``."""
+        ...

@@ -1,0 +1,287 @@
+"""What leaves the flight besides setpoints: the recording's payloads and the published status.
+
+:class:`FlightRecording` turns one tick (the state, the reference, the setpoint sent, the
+controller's internals, the simulator's ground truth, the link statistics) and the loop's
+timing into the MCAP topics of docs/recording.md; the :class:`Recorder` queues them for its
+own thread and is never waited on. In rate mode a setpoint's ``roll_deg``/``pitch_deg`` carry
+deg/s (``rate_mode`` says so).
+
+:class:`StatusPublisher` fills :class:`FlightStatus` every tick and hands it to the sink (the
+flight process's shared memory, docs/architecture.md); a failing sink never stops a flight.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from controllers import Controller
+from groundstation.flight.clock import ClockTimeBase
+from groundstation.flight.safety import Setpoint
+from groundstation.flight.state import Measured, measure
+from groundstation.flight.status import FlightStatus
+from groundstation.geometry import quaternion_xyzw_from_euler
+from groundstation.mission.executor import ExecutorOutput
+from groundstation.recording import Recorder
+from groundstation.recording.foxglove_messages import frame_transform, pose_in_frame
+
+log = logging.getLogger("groundstation.flight")
+
+LINK_STATS_PERIOD_S = 1.0
+"""Mission time between ``/link/quality`` records (cflib updates them about that often)."""
+LATENESS_STATS_EVERY = 25
+"""Ticks between refreshes of the published lateness percentiles (a quarter second at 100 Hz:
+sorting the window every tick would cost more than the UI can show)."""
+LATENESS_WINDOW = 100
+"""Ticks the published lateness percentiles are taken over (the last second at 100 Hz)."""
+LATENESS_QUANTILE = 0.99
+"""The published lateness percentile."""
+CONSOLE_EVERY = 5
+"""Ticks between refreshes of the operator console's extra status fields (20 Hz at 100 Hz:
+a UI draws numbers at most that fast, and the controller's internals cost a few µs)."""
+
+
+@dataclass(frozen=True, slots=True)
+class TickTiming:
+    """One tick's timing (clock nanoseconds; ``telemetry_age_ms`` inf without a sample)."""
+
+    tick: int
+    scheduled_ns: int
+    start_ns: int
+    compute_ns: int
+    send_ns: int
+    telemetry_age_ms: float
+    overrun: bool
+
+
+class FlightRecording:
+    """The flight's side of the :class:`Recorder` (None: not recording, every call a no-op)."""
+
+    def __init__(self, controller_kind: str) -> None:
+        self.recorder: Recorder | None = None
+        self.controller_kind = controller_kind
+        self._last_link_record_s = -1e9
+
+    def record(self, topic: str, payload: dict[str, Any]) -> None:
+        if self.recorder is not None:
+            self.recorder.record(topic, payload)
+
+    def event(self, payload: dict[str, Any]) -> None:
+        """A ``/mission/event``."""
+        self.record("/mission/event", payload)
+
+    def log(self, level: str, message: str) -> None:
+        if self.recorder is not None:
+            self.recorder.log("/log", level, message)
+
+    def critical(self) -> None:
+        if self.recorder is not None:
+            self.recorder.critical()
+
+    def setpoint(self, sp: Setpoint, kind_source: str) -> None:
+        """A setpoint that went out outside a tick (the unlock, the stop tail)."""
+        kind = "stop" if kind_source == "stop" else "rpyt"
+        self.record("/cf/setpoint", setpoint_payload(sp, kind_source, kind))
+
+    def sample(self, block: str, cf_ms: int, rx_ns: int, values: Any) -> None:
+        """The telemetry store's listener (cflib's thread): a queue append, stamped at
+        arrival."""
+        rec = self.recorder
+        if rec is not None:
+            tb = rec.timebase
+            at = tb.log_ns(rx_ns) if isinstance(tb, ClockTimeBase) else None
+            rec.record_log_block(block, cf_ms, dict(values), at)
+
+    def console(self, text: str) -> None:
+        """cflib's incoming thread: hand the text to the recorder's queue, nothing more."""
+        rec = self.recorder
+        if rec is not None:
+            rec.console_text(text)
+
+    def shadow(self, sp: Setpoint, internals: dict[str, Any]) -> None:
+        self.record("/shadow/setpoint", setpoint_payload(sp, "shadow"))
+        self.record("/shadow/state", internals)
+
+    def timing(self, t: TickTiming, overruns: int) -> None:
+        self.record("/loop/timing", {
+            "tick": t.tick, "lateness_ms": (t.start_ns - t.scheduled_ns) / 1e6,
+            "compute_ms": t.compute_ns / 1e6, "send_ms": t.send_ns / 1e6,
+            "telemetry_age_ms": t.telemetry_age_ms if math.isfinite(t.telemetry_age_ms)
+            else -1.0, "overrun": t.overrun, "overruns": overruns})
+
+    def tick(self, t_s: float, m: Measured, out: ExecutorOutput, sp: Setpoint, sent: bool,
+             controller: Controller, truth: Callable[[], Any],
+             link_stats: dict[str, float]) -> None:
+        """One tick's records, all stamped with the same instant; ``truth()`` is the
+        simulator's ground truth (None on hardware)."""
+        rec = self.recorder
+        if rec is None:
+            return
+        now = rec.timebase.now_ns()
+        ref = out.reference
+        if sent:
+            rec.record("/cf/setpoint", setpoint_payload(sp, self.controller_kind), now)
+        rs = out.sample
+        rec.record("/reference", {
+            "phase": ref.phase, "theta_d_rad": float(ref.theta_d_rad),
+            "r": _xyz(ref.pos_m, yaw=ref.yaw_rad), "r_dot": _xyz(ref.vel_mps),
+            "r_ddot": _xyz(ref.acc_mps2), "step": out.step_name, "activity": out.activity,
+            "theta_dot_rad": float(getattr(rs, "theta_dot_radps", 0.0) or 0.0),
+        }, now)
+        rec.record("/controller/state", controller.internals(), now)
+        if m.finite and m.complete:
+            q = quaternion_xyzw_from_euler(*(float(a) for a in m.rpy_rad))
+            rec.record("/cf/pose", pose_in_frame(now, *m.pos_m.tolist(), q), now)
+            rec.record("/tf", frame_transform(now, *m.pos_m.tolist(), q), now)
+        tr = truth()
+        if tr is not None:
+            rec.record("/sim/truth", truth_payload(tr), now)
+            tq = (tr.qx, tr.qy, tr.qz, tr.qw)
+            rec.record("/sim/truth_pose", pose_in_frame(now, tr.x_m, tr.y_m, tr.z_m, tq), now)
+        if t_s - self._last_link_record_s >= LINK_STATS_PERIOD_S:
+            self._last_link_record_s = t_s
+            payload: dict[str, Any] = {k: float(v) for k, v in link_stats.items()}
+            payload["connected"] = bool(link_stats.get("connected", 1.0))
+            rec.record("/link/quality", payload, now)
+
+
+class StatusPublisher:
+    """Fills :attr:`status` and pushes it to the sink (None: nobody reads it)."""
+
+    def __init__(self, sink: Callable[[FlightStatus], None] | None) -> None:
+        self.status = FlightStatus()
+        self._sink = sink
+
+    def push(self) -> None:
+        if self._sink is not None:
+            try:
+                self._sink(self.status)
+            except Exception as exc:  # a face's failure (a closed pipe, a full buffer, a
+                # bug in a script's callback) must never stop the flight that feeds it
+                log.debug("status sink: %r", exc)
+
+    def set_state(self, state: str, message: str) -> None:
+        self.status.state = state
+        self.status.message = message
+        self.push()
+
+    def idle(self, snap: Any, link_stats: dict[str, float], ctl: Controller) -> None:
+        """Before take-off: where the vehicle is, the battery, the console fields."""
+        st = self.status
+        m = measure(snap, 0.0)
+        if m.finite and m.complete:
+            st.pos_m = tuple(m.pos_m.tolist())  # type: ignore[assignment]
+            st.rpy_rad = tuple(m.rpy_rad.tolist())  # type: ignore[assignment]
+        vb = snap.get("pm.vbat")
+        if vb is not None:
+            st.battery_v = float(vb)
+        console_fields(st, snap, link_stats, ctl)
+        self.push()
+
+    def tick(self, t_s: float, m: Measured, out: ExecutorOutput, sp: Setpoint, snap: Any,
+             age_ms: float, *, executor: Any, held: bool, timings: Sequence[TickTiming],
+             overruns: int, recorder: Recorder | None, link_stats: dict[str, float],
+             ctl: Controller) -> None:
+        """One tick's status."""
+        st = self.status
+        st.t_s = t_s
+        st.phase = out.phase
+        st.step_index = out.step_index
+        st.step_name = out.step_name
+        st.activity = out.activity
+        if m.finite and m.complete:
+            st.pos_m = tuple(m.pos_m.tolist())  # type: ignore[assignment]
+            st.vel_mps = tuple(m.vel_mps.tolist())  # type: ignore[assignment]
+            st.rpy_rad = tuple(m.rpy_rad.tolist())  # type: ignore[assignment]
+        st.ref_m = tuple(out.reference.pos_m.tolist())  # type: ignore[assignment]
+        st.theta_d_rad = float(out.reference.theta_d_rad)
+        fr = m.telemetry.front_range_m if m.telemetry is not None else None
+        st.front_range_m = -1.0 if fr is None else float(fr)
+        vb = snap.get("pm.vbat")
+        if vb is not None and math.isfinite(vb):
+            st.battery_v = float(vb)
+        st.contact = bool(executor.detector.contact)
+        st.perched = bool(executor.detector.perched)
+        st.setpoint = sp.as_tuple()  # type: ignore[assignment]
+        st.overruns = overruns
+        st.telemetry_age_ms = age_ms if math.isfinite(age_ms) else -1.0
+        st.link_quality_pct = float(link_stats.get("link_quality_pct", 0.0))
+        if timings and len(timings) % LATENESS_STATS_EVERY == 0:
+            recent = [(t.start_ns - t.scheduled_ns) / 1e6 for t in timings[-LATENESS_WINDOW:]]
+            recent.sort()
+            st.lateness_p99_ms = recent[int(LATENESS_QUANTILE * (len(recent) - 1))]
+            st.lateness_max_ms = recent[-1]
+        if recorder is not None:
+            st.recorder_dropped = recorder.stats.dropped
+        st.ticks = len(timings)
+        if st.ticks % CONSOLE_EVERY == 0:
+            console_fields(st, snap, link_stats, ctl)
+        if held:
+            st.state = "held"
+        elif executor.done:
+            st.state = "failed" if executor.failed else "done"
+        self.push()
+
+
+def lateness_ms(timings: Sequence[TickTiming]) -> np.ndarray:
+    """Each tick's lateness (ms); a single zero without ticks."""
+    if not timings:
+        return np.zeros(1)
+    return np.array([(t.start_ns - t.scheduled_ns) / 1e6 for t in timings])
+
+
+def _xyz(v: np.ndarray, yaw: float | None = None) -> dict[str, float]:
+    d = {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+    if yaw is not None:
+        d["yaw"] = float(yaw)
+    return d
+
+
+def _reading(snap: Any, name: str) -> float:
+    v = snap.get(name)
+    return float(v) if v is not None and math.isfinite(v) else -1.0
+
+
+def console_fields(st: FlightStatus, snap: Any, link: dict[str, float], ctl: Controller) -> None:
+    """The status fields only an operator's console reads: battery %, supervisor, flow
+    quality, link, and the controller's per-channel internals (x, y, z)."""
+    st.battery_pct = _reading(snap, "pm.batteryLevel")
+    st.supervisor_bits = int(_reading(snap, "supervisor.info"))
+    st.flow_squal = _reading(snap, "motion.squal")
+    st.link_latency_ms = float(link.get("latency_ms", -1.0))
+    st.link_rssi = float(link.get("uplink_rssi", 0.0))
+    st.link_up_pps = float(link.get("uplink_rate_pps", -1.0))
+    st.link_down_pps = float(link.get("downlink_rate_pps", -1.0))
+    try:
+        channels = ctl.internals().get("channels", {})
+        rows = [channels.get(c, {}) for c in ("x", "y", "z")]
+        st.ctl_e = tuple(float(r.get("e", 0.0)) for r in rows)  # type: ignore[assignment]
+        st.ctl_big_e = tuple(float(r.get("E", 0.0)) for r in rows)  # type: ignore[assignment]
+        st.ctl_w_norm = tuple(float(r.get("w_norm", 0.0)) for r in rows)  # type: ignore[assignment]
+        st.ctl_flags = sum((1 << i) * bool(r.get("saturated")) + (8 << i) * bool(r.get("frozen"))
+                           for i, r in enumerate(rows))
+    except (AttributeError, TypeError, ValueError) as exc:  # internals without channels
+        log.debug("console fields: %r", exc)
+
+
+def setpoint_payload(sp: Setpoint, source: str, kind: str = "rpyt") -> dict[str, Any]:
+    """A ``/cf/setpoint`` (or ``/shadow/setpoint``) payload."""
+    return {"kind": kind, "roll_deg": sp.roll_deg, "pitch_deg": sp.pitch_deg,
+            "yawrate_dps": sp.yawrate_dps, "thrust": int(sp.thrust), "source": source,
+            "flags": sorted(sp.flags), "rate_mode": bool(sp.rate_mode)}
+
+
+def truth_payload(tr: Any) -> dict[str, Any]:
+    """A ``/sim/truth`` payload of the simulator's ground truth."""
+    return {"x_m": tr.x_m, "y_m": tr.y_m, "z_m": tr.z_m, "vx_mps": tr.vx_mps,
+            "vy_mps": tr.vy_mps, "vz_mps": tr.vz_mps, "roll_rad": tr.roll_rad,
+            "pitch_rad": tr.pitch_rad, "yaw_rad": tr.yaw_rad,
+            "wall_normal_n": tr.wall_normal_n, "wall_friction_n": tr.wall_friction_n,
+            "wall_contact": bool(tr.wall_contact), "wall_sliding": bool(tr.wall_sliding),
+            "on_floor": bool(tr.on_floor), "motor_thrust_n": [float(f) for f in
+                                                              tr.motor_thrust_n]}

@@ -1,0 +1,216 @@
+"""One control tick: measure → correct → failsafes → executor → controller → envelope → send.
+
+Then, after the send so that nothing delays the real command: the shadow controller, the
+recording, the trace and the published status (docs/architecture.md, the tick pipeline).
+
+- *measure*: the telemetry store's snapshot in SI and the project's signs
+  (:func:`~groundstation.flight.state.measure`, docs/frames.md);
+- *correct*: the estimation's corrections near and on the wall
+  (:class:`~groundstation.flight.estimation.StateCorrector`); the failsafes see their own
+  view of the result (the touch height while pitching on the wall);
+- *failsafes*: each new one is applied by the host (hold, land or cut) before anything else;
+- *executor*: the mission's reference and events; without a state (link loss, NaN) it gets
+  none, and the blind policy (:mod:`groundstation.flight.blind`) replaces the controller;
+- *controller*: the command; a stabilisation-mode switch first if it changes mode;
+- *envelope*: the command made finite, in range and rate-limited
+  (:class:`~groundstation.flight.safety.SafetyEnvelope`);
+- *send*: when the transmission mode says so (always while blind or held), and the
+  emergency-stop watchdog's keepalive every ``WATCHDOG_FEED_EVERY`` ticks.
+
+An e-stop fired by the e-stop thread during the tick stops it before the send: nothing more
+leaves but the stop tail.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from cflib.crazyflie import Crazyflie
+
+from controllers import Command, Controller
+from groundstation.flight.blind import BlindPolicy
+from groundstation.flight.clock import Clock
+from groundstation.flight.estimation import CorrectionContext, StateCorrector
+from groundstation.flight.safety import Failsafe, FailsafeMonitor, SafetyEnvelope, Setpoint
+from groundstation.flight.stabilisation import StabilisationMode
+from groundstation.flight.state import Measured, measure
+from groundstation.flight.summary import FlightTrace
+from groundstation.flight.telemetry_out import FlightRecording, StatusPublisher, TickTiming
+from groundstation.flight.telemetry_store import TelemetryStore
+from groundstation.flight.transmission import Transmitter
+from groundstation.mission.commands import CommandedExecutor
+from groundstation.mission.executor import ExecutorOutput
+from groundstation.recording import Recorder
+
+log = logging.getLogger("groundstation.flight")
+
+WATCHDOG_FEED_EVERY = 2
+"""Ticks between emergency-stop watchdog keepalives (20 ms at 100 Hz; the firmware's is 1 s)."""
+
+
+class TickHost(Protocol):
+    """What a tick needs of the flight around it (the :class:`FlightSession`)."""
+
+    @property
+    def estopped(self) -> bool: ...
+    @property
+    def held(self) -> bool: ...
+    @property
+    def armed(self) -> bool: ...
+    @property
+    def timings(self) -> Sequence[TickTiming]: ...
+    @property
+    def overruns(self) -> int: ...
+    @property
+    def recorder(self) -> Recorder | None: ...
+
+    def ui_age_s(self) -> float | None:
+        """Seconds since the UI was last heard of (inf: it is gone; None: not watched)."""
+        ...
+
+    def apply_failsafe(self, fs: Failsafe, t_s: float) -> None: ...
+    def trigger_estop(self, reason: str, source: str) -> None: ...
+    def finish(self, reason: str, failed: bool) -> None: ...
+    def emit_events(self, events: list[Any], phase: str | None = None) -> None: ...
+
+
+@dataclass(frozen=True, slots=True)
+class TickOutcome:
+    sent: Setpoint | None
+    """The setpoint sent, or None (none sent, or the tick ended early)."""
+    telemetry_age_ms: float
+    """The state sample's age at the start of the tick (inf without one)."""
+    sent_ns: int
+    """Clock time just after the send, or 0."""
+
+
+@dataclass(slots=True)
+class TickParts:
+    """The collaborators of a tick (built by the session once the preflight has passed)."""
+
+    cf: Crazyflie
+    clock: Clock
+    store: TelemetryStore
+    executor: CommandedExecutor
+    failsafes: FailsafeMonitor
+    corrector: StateCorrector
+    blind: BlindPolicy
+    controller: Controller
+    shadow: Controller | None
+    stabilisation: StabilisationMode
+    envelope: SafetyEnvelope
+    transmitter: Transmitter
+    recording: FlightRecording
+    publisher: StatusPublisher
+    trace: FlightTrace
+    truth: Callable[[], Any]
+    link_stats: dict[str, float]
+
+
+class TickPipeline:
+    """One tick at a time (see the module docstring); :attr:`last_out` is the executor's
+    latest output (None before the first tick)."""
+
+    def __init__(self, parts: TickParts, host: TickHost) -> None:
+        self.p = parts
+        self.host = host
+        self.last_out: ExecutorOutput | None = None
+
+    def run(self, t_s: float, dt_s: float, k: int) -> TickOutcome:
+        """Tick ``k`` at mission time ``t_s`` (s), ``dt_s`` the period."""
+        p, host = self.p, self.host
+        ex = p.executor
+        snap = p.store.snapshot()
+        age_ms = snap.age_of_ms("stateEstimate.x")
+        ctx = CorrectionContext.of(ex, self.last_out)
+        m = p.corrector.correct(measure(snap, t_s), ctx)
+        phase = ex.phase
+        ui_age = host.ui_age_s()
+        for fs in p.failsafes.check(t_s, phase, p.corrector.fence_view(m, ctx), age_ms / 1e3,
+                                    ui_age, host.armed):
+            host.apply_failsafe(fs, t_s)
+            if host.estopped:
+                return TickOutcome(None, age_ms, 0)
+        blind = p.blind.is_blind(p.failsafes.active)
+        out = ex.update(t_s, None if blind else m.telemetry)
+        self.last_out = out
+        host.emit_events(out.events, out.phase)
+        if out.action == "cut":
+            host.trigger_estop(f"mission step {out.step_name}: on_failure cut", "mission")
+            return TickOutcome(None, age_ms, 0)
+        if out.done:
+            host.finish("mission failed" if out.failed else "mission complete", out.failed)
+            return TickOutcome(None, age_ms, 0)
+        contact = ex.detector.contact
+        stab = p.stabilisation
+        if blind:  # no state: the controller would only learn from a stale one
+            cmd = p.blind.command(out.phase, t_s, p.envelope.last, stab.rate, p.failsafes.active)
+        else:
+            p.blind.clear()
+            cmd = self.control(p.controller, m, out, t_s, dt_s, contact)
+        if cmd.rate_mode != stab.rate and not stab.switch(cmd.rate_mode, m):
+            last = p.envelope.last  # not confirmed: keep what the firmware understands
+            cmd = Command(last.roll_deg, last.pitch_deg, 0.0, last.thrust,
+                          frozenset({"mode_switch_failed"}), stab.rate)
+        sp = p.envelope.apply(cmd.roll_deg, cmd.pitch_deg, cmd.yawrate_dps, cmd.thrust,
+                              out.reference.phase, dt_s, cmd.rate_mode)
+        sent_ns = self._send(sp, t_s, k, force=blind or host.held)
+        if sent_ns is None:  # the e-stop thread fired during this tick: nothing more leaves
+            return TickOutcome(None, age_ms, 0)
+        sent = sent_ns > 0
+        if p.shadow is not None:  # after the send: it must not delay the real command
+            shadow_cmd = self.control(p.shadow, m, out, t_s, dt_s, contact)
+            p.recording.shadow(Setpoint(*shadow_cmd.as_setpoint(), shadow_cmd.flags,
+                                        shadow_cmd.rate_mode), p.shadow.internals())
+        p.recording.tick(t_s, m, out, sp, sent, p.controller, p.truth, p.link_stats)
+        p.trace.add(t_s, m, out, sp, ex.detector, p.truth())
+        p.publisher.tick(t_s, m, out, sp, snap, age_ms, executor=ex, held=host.held,
+                         timings=host.timings, overruns=host.overruns,
+                         recorder=host.recorder, link_stats=p.link_stats, ctl=p.controller)
+        return TickOutcome(sp if sent else None, age_ms, sent_ns)
+
+    def _send(self, sp: Setpoint, t_s: float, k: int, *, force: bool) -> int | None:
+        """Send ``sp`` if the transmission mode says so; feed the watchdog. Returns the clock
+        time just after the send (0: not sent), None if the e-stop has fired."""
+        p = self.p
+        if self.host.estopped:
+            return None
+        sent_ns = 0
+        if p.transmitter.should_send(sp, t_s, force):
+            p.cf.commander.send_setpoint(*sp.as_tuple())
+            sent_ns = p.clock.now_ns()
+            p.transmitter.mark_sent(sp, t_s)
+        else:
+            p.transmitter.mark_skipped()
+        if k % WATCHDOG_FEED_EVERY == 0:
+            p.cf.supervisor.send_emergency_stop_watchdog()
+        return sent_ns
+
+    def control(self, ctl: Controller, m: Measured, out: ExecutorOutput, t_s: float,
+                dt_s: float, contact: bool) -> Command:
+        """``ctl``'s command; a controller that raises gets a safe command in its place."""
+        try:
+            return ctl.update(m.vehicle_state(t_s, contact), out.reference, dt_s)
+        except Exception as exc:  # never let a controller bug leave the loop without output
+            log.error("controller %s failed: %s", getattr(ctl, "name", "?"), exc)
+            last = self.p.envelope.last
+            if self.p.stabilisation.rate:  # hold still
+                return Command(0.0, 0.0, 0.0, last.thrust, frozenset({"controller_error"}), True)
+            return Command(last.roll_deg, last.pitch_deg, 0.0, last.thrust,
+                           frozenset({"controller_error"}))
+
+
+def ui_age_s(ui_lost: bool, watch: bool, last_heartbeat_ns: int | None,
+             start_ns: int | None, now_ns: int) -> float | None:
+    """The UI-loss failsafe's input: inf once the UI's pipe closed, else (when heartbeats
+    are watched) the seconds since the last one, counted from the start if none came."""
+    if ui_lost:
+        return math.inf
+    if watch:
+        since = last_heartbeat_ns or start_ns or now_ns
+        return (now_ns - since) / 1e9
+    return None
