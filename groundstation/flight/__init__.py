@@ -1,5 +1,5 @@
 """One flight: the FlightSession (connect, preflight, control loop, e-stop, failsafes,
-recording) and the process that runs it (design.md §1–§3).
+recording) and the process that runs it (docs/architecture.md).
 
 Nothing here imports Textual; the TUI and the headless runner are faces on
 :class:`FlightProcess`.

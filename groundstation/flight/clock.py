@@ -1,4 +1,5 @@
-"""One clock interface for the control loop, real or simulated (design.md §3).
+"""One clock interface for the control loop, real or simulated (docs/architecture.md, the
+control loop).
 
 The loop only ever asks for ``now_ns()`` and ``sleep_until_ns(deadline)``: deadlines are
 absolute (tick k is due at ``t0 + k·period``), so a late tick never shifts the ones after it,

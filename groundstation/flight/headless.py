@@ -53,7 +53,8 @@ def format_summary(r: FlightResult) -> str:
                         if r.perch_position_error_m is not None else ""))
     t = r.truth
     if t and not t.get("reached", True):
-        lines.append("  simulator truth (physics doc §4.4): the perch phase was never reached")
+        lines.append("  simulator truth (the perch check of docs/perch-physics.md): the perch "
+                     "phase was never reached")
     elif t:
         if t.get("perched"):
             verdict = f"perched for {t.get('hold_s', 0):.1f} s"
@@ -63,7 +64,7 @@ def format_summary(r: FlightResult) -> str:
         else:
             verdict = "NOT perched"
         lines.append(
-            f"  simulator truth (physics doc §4.4): {verdict} at θ "
+            f"  simulator truth (the perch check of docs/perch-physics.md): {verdict} at θ "
             f"{t.get('theta_rad', 0):.3f} rad, "
             f"y {t.get('y_error_m', 0) * 100:+.1f} cm, z {t.get('z_error_m', 0) * 100:+.1f} cm "
             f"from the target, peak wall force {t.get('peak_normal_n', 0):.2f} N")

@@ -1,7 +1,9 @@
-"""The flight in a process of its own (design.md §2), and the handle a UI or runner holds.
+"""The flight in a process of its own, and the handle a UI or runner holds (docs/architecture.md,
+processes and threads).
 
-Measured on these 2-core machines, a 100 Hz loop beside a UI is late by up to 120 ms; in its
-own process it stays within about 1 ms. :class:`FlightProcess` starts
+A control loop sharing a process (and its GIL and collector) with a UI is as late as the UI's
+longest frame; in its own process it is late by about the scheduler's jitter.
+:class:`FlightProcess` starts
 :class:`~groundstation.flight.session.FlightSession` in a ``spawn``-ed child and gives the
 parent three channels, none of which can block the flight:
 

@@ -20,8 +20,12 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
+from controllers.stages import Phase
 from groundstation.flight.state import Measured
 from groundstation.mission.model import Mission
+from groundstation.mission.phases import MissionPhase
+
+_GROUND, _FREE, _PERCH = MissionPhase.GROUND, MissionPhase.FREE, MissionPhase.PERCH
 
 FLOOR_MARGIN_M = 0.05
 CAUSES = ("link_loss", "low_battery", "geofence", "tumble", "nan", "overruns", "ui_loss")
@@ -51,7 +55,7 @@ IDLE = Setpoint(0.0, 0.0, 0.0, 0)
 class EnvelopeLimits:
     max_tilt_free_deg: float = 30.0
     max_tilt_perch_deg: float = 58.0
-    """Below the firmware's 60° tumble rule (physics doc §2.6)."""
+    """Below the firmware's 60° tumble rule (docs/perch-physics.md, the tumble rule)."""
     max_angle_rate_dps: float = 720.0
     """A safety net well above the controllers' own rate limits and the perch ramp."""
     max_yaw_rate_dps: float = 200.0
@@ -101,7 +105,7 @@ class SafetyEnvelope:
             sp = Setpoint(float(r), float(p), float(y), t, frozenset(flags), True)
             self.last = sp
             return sp
-        tilt = lim.max_tilt_perch_deg if phase == "perch" else lim.max_tilt_free_deg
+        tilt = lim.max_tilt_perch_deg if phase == Phase.PERCH else lim.max_tilt_free_deg
         r = min(max(roll_deg, -tilt), tilt)
         p = min(max(pitch_deg, -tilt), tilt)
         if (r, p) != (roll_deg, pitch_deg):
@@ -156,10 +160,10 @@ class FailsafeConfig:
             "link_loss": link,
             "ui_loss": link,
             "nan": link,
-            "low_battery": {"ground": "cut", "free": "land", "perch": "land"},
-            "geofence": {"ground": "cut", "free": "land", "perch": "land"},
-            "tumble": {"ground": "cut", "free": "cut", "perch": "cut"},
-            "overruns": {"ground": "cut", "free": "land", "perch": "land"},
+            "low_battery": {_GROUND: "cut", _FREE: "land", _PERCH: "land"},
+            "geofence": {_GROUND: "cut", _FREE: "land", _PERCH: "land"},
+            "tumble": {_GROUND: "cut", _FREE: "cut", _PERCH: "cut"},
+            "overruns": {_GROUND: "cut", _FREE: "land", _PERCH: "land"},
         }
         values: dict[str, Any] = {"link_timeout_s": mission.safety.link_timeout_s}
         values.update(overrides)
@@ -169,7 +173,7 @@ class FailsafeConfig:
         p = self.policies.get(cause, {}).get(phase)
         if p in POLICIES:
             return p
-        return "cut" if phase == "ground" else "land"
+        return "cut" if phase == MissionPhase.GROUND else "land"
 
 
 @dataclass(frozen=True, slots=True)
@@ -225,7 +229,7 @@ class FailsafeMonitor:
             fence = self.mission.safety.geofence
             # the estimate reads a few cm below a floor-level bound while landed
             lifted = (p[0], p[1], p[2] + FLOOR_MARGIN_M if p[2] < fence.z_m[0] else p[2])
-            if phase == "perch":
+            if phase == MissionPhase.PERCH:
                 # on the wall the flow is blind (tilt > 45°) and x, y drift in the estimate
                 # while the wall holds them: only the height is checked
                 lifted = (fence.x_m[0], fence.y_m[0], lifted[2])

@@ -71,6 +71,7 @@ from groundstation.link import preflight as preflight_checks
 from groundstation.mission.commands import CommandedExecutor
 from groundstation.mission.executor import ExecutorOutput
 from groundstation.mission.model import Mission
+from groundstation.mission.phases import MissionPhase
 from groundstation.recording import Recorder
 
 log = logging.getLogger("groundstation.flight")
@@ -669,7 +670,7 @@ class FlightSession:
             reason = "estop" if self.estopped else ("failed" if not self._result.ok
                                                     else "completed")
             self.recording.event({"event": "flight_end", "detail": self._result.reason,
-                                  "phase": "ground"})
+                                  "phase": MissionPhase.GROUND})
             path = rec.close(reason)
             self._result.log_path = str(path) if path else str(rec.part_path)
             self.status.log_path = self._result.log_path

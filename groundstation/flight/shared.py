@@ -3,7 +3,8 @@
 The flight process writes a :class:`FlightStatus` every tick; a UI in another process reads it
 at its own frame rate without ever blocking the writer: the writer makes the sequence odd,
 writes, makes it even; a reader retries while it is odd or changed under it. No lock is
-shared between the processes, so a hung UI cannot stall the control loop (design.md §2).
+shared between the processes, so a hung UI cannot stall the control loop
+(docs/architecture.md, processes and threads).
 """
 
 from __future__ import annotations

@@ -108,7 +108,7 @@ class FlightResult:
     perch_position_error_m: float | None = None
     """Estimated perch position (y, z) against the mission's target, m."""
     truth: dict[str, Any] = field(default_factory=dict)
-    """sim:// only: the physics doc §4.4 perch check on the simulator's ground truth."""
+    """sim:// only: the perch check of docs/perch-physics.md on the simulator's ground truth."""
     failsafes: list[dict[str, Any]] = field(default_factory=list)
     estop: dict[str, Any] | None = None
     loop: dict[str, Any] = field(default_factory=dict)

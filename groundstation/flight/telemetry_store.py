@@ -1,9 +1,9 @@
 """The latest telemetry, written by cflib's packet thread and read by the control loop.
 
 cflib calls the log callbacks on its incoming-packet thread, which must never block or compute
-(design.md §2); :meth:`TelemetryStore.on_block` only decodes the values into a dict and stamps
-them. The loop takes a :meth:`snapshot` at the start of every tick: a consistent copy, never a
-view that changes under it.
+(docs/architecture.md, processes and threads); :meth:`TelemetryStore.on_block` only decodes
+the values into a dict and stamps them. The loop takes a :meth:`snapshot` at the start of
+every tick: a consistent copy, never a view that changes under it.
 
 Crazyflie time: log packets carry a 24-bit millisecond timestamp since boot. :class:`CfTimeMap`
 unwraps it and maps it onto the host clock with the smallest observed (host − CF) offset, i.e.

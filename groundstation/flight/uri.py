@@ -1,5 +1,5 @@
-"""Which Crazyflie to fly: the URI rule of design.md §4, and the sim:// settings a mission's
-``world:`` section implies.
+"""Which Crazyflie to fly: the URI contract of docs/architecture.md, and the sim:// settings a
+mission's ``world:`` section implies.
 
 ``--uri`` beats ``CFLIB_URI`` beats ``sim://`` (never a radio by accident). For ``sim://`` the
 mission's world (profile, wall, friction, wind, seed) fills in whatever the URI leaves out, the

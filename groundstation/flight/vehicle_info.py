@@ -1,10 +1,11 @@
 """What an operator's console asks of the connected Crazyflie: its parameters (read and set),
 its log TOC and its console text, answered from inside the flight process.
 
-Only the flight process holds the cflib link (design.md §2), so the console cannot ask cflib
-itself. Questions arrive over the command pipe and are answered on a thread of their own: a
-parameter write waits for the Crazyflie's echo (up to a second on a lossy radio), and that
-wait must delay neither the heartbeats nor the other commands, let alone the control loop.
+Only the flight process holds the cflib link (docs/architecture.md, processes and threads), so
+the console cannot ask cflib itself. Questions arrive over the command pipe and are answered
+on a thread of their own: a parameter write waits for the Crazyflie's echo (up to a second on
+a lossy radio), and that wait must delay neither the heartbeats nor the other commands, let
+alone the control loop.
 Answers go back over the same pipe as ``("info", {...})`` messages; console text is pushed
 only after a ``console`` subscription, so the headless runner, which never asks, never sees
 any of this.

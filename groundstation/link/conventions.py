@@ -1,4 +1,4 @@
-"""Sign and unit conversions at the cflib boundary, written once (design.md §4).
+"""Sign and unit conversions at the cflib boundary, written once (docs/frames.md).
 
 Inside the project: SI units, radians, right-handed angles (roll > 0 right side down,
 pitch > 0 nose down, yaw > 0 counter-clockwise). The Crazyflie logs ``stateEstimate.roll/

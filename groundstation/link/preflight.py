@@ -44,7 +44,8 @@ REQUIRED_DECKS: dict[str, str] = {
 """Deck params (``deck.bc<Name>`` = 1 when the deck was detected at boot) the flight needs."""
 
 TUMBLE_LIMIT_DEG = math.degrees(TUMBLE_LIMIT_RAD)
-"""The firmware supervisor's tumble angle, 60° (physics doc §2.6): a perch must stay below it."""
+"""The firmware supervisor's tumble angle, 60° (docs/perch-physics.md, the tumble rule): a perch
+must stay below it."""
 WATCHDOG_S = 0.5
 """The firmware's setpoint watchdog: no setpoint for 0.5 s and it levels out, then cuts."""
 HOVER_MAX_FRACTION = 0.85

@@ -18,8 +18,9 @@ def test_case_1_perches_at_1_rad_within_3_cm_and_lands(perch_flight):
     assert result.perch_theta_error_rad < 0.1
     assert result.perch_position_error_m <= 0.03
     truth = result.truth
-    # physics doc §4.4 on the simulator's ground truth, all but y: along the wall only the
-    # flow estimate knows y, and its drift over the flight (10 cm here) is the estimator's
+    # the perch check of docs/perch-physics.md on the simulator's ground truth, all but y:
+    # along the wall only the flow estimate knows y, and its drift over the flight (10 cm
+    # here) is the estimator's
     assert truth["perched_but_y"] and truth["hold_but_y_s"] >= 2.0, truth
     assert abs(truth["theta_rad"] - 1.0) < 0.1
     assert abs(truth["z_error_m"]) < 0.05
@@ -35,7 +36,7 @@ def test_a_perch_that_is_not_achieved_ends_safely_on_the_floor(perch_flight):
         assert result.exit_code == 1 and result.reason
         assert perch.outcome in ("complete", "timeout", "interrupted") or result.failsafes \
             or result.estop
-    assert result.truth  # the simulator's §4.4 verdict is always reported on sim://
+    assert result.truth  # the simulator's perch verdict is always reported on sim://
     assert truth is None or truth.on_floor
 
 

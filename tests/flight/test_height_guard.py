@@ -13,7 +13,7 @@ from groundstation.flight.state import Measured
 DT_S = 0.01
 Z_M = 1.5
 NOSE_UP_5DEG = -math.radians(5.0)
-"""Project sign (design.md §4): θ < 0 is nose up, which swings the −z_b ray toward +x."""
+"""Project sign (docs/frames.md): θ < 0 is nose up, which swings the −z_b ray toward +x."""
 
 
 def test_the_ray_meets_the_wall_only_nose_up_and_near_it():
