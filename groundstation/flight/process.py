@@ -96,7 +96,7 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
         if estop_t.value <= 0:
             estop_t.value = time.monotonic_ns()
         if session is not None:
-            session._estop_reason = ("Ctrl-C", "SIGINT")
+            session.estop_reason = ("Ctrl-C", "SIGINT")
         estop.set()
 
     signal.signal(signal.SIGINT, on_sigint)
@@ -143,7 +143,7 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
             elif cmd == "key":
                 session.operator_input(msg[1], msg[2])
             elif cmd == "estop":
-                session._estop_reason = (msg[1], msg[2])
+                session.estop_reason = (msg[1], msg[2])
                 estop.set()
             elif cmd == "info":
                 info.request(*msg[1:])

@@ -11,19 +11,22 @@ and lockstep tests. It orchestrates; the jobs live in modules named for them:
 - :mod:`~groundstation.flight.tick`: one tick, snapshot → corrected state → failsafes →
   executor → controller (and the shadow) → safety envelope → RPYT setpoint;
 - :mod:`~groundstation.flight.estimation`: the state corrections near and on the wall;
-- :mod:`~groundstation.flight.telemetry_out`: the recording's payloads and the published
-  :class:`FlightStatus`.
+- :mod:`~groundstation.flight.commands`: what the commands do (start, hold, resume, abort,
+  a failsafe's hold, land or cut);
+- :mod:`~groundstation.flight.telemetry_out`: the recording's payloads, the log lines and
+  events, the published :class:`FlightStatus`;
+- :mod:`~groundstation.flight.result`: the :class:`FlightResult` at the end.
 
-What stays here: the lifecycle (connect, preflight, fly, close), the commands from a UI
-(start, hold, resume, abort, heartbeat, keys) and what the failsafes ask for (hold, land,
-cut), and the **e-stop thread**: it sleeps on an event (a ``threading.Event`` or a
-``multiprocessing.Event`` set by another process) and sends the emergency stop the moment it
-is set, straight to the Crazyflie, whatever the loop, the UI or the recorder are doing;
-afterwards the loop sends only stop setpoints. While flying the loop feeds the firmware's
-emergency-stop watchdog, so a hung or killed flight process stops the drone within about 1 s.
+What stays here: the lifecycle (connect, preflight, fly, close), the command methods a UI
+calls (from any thread: they only queue), and the **e-stop thread**: it sleeps on an event (a
+``threading.Event`` or a ``multiprocessing.Event`` set by another process) and sends the
+emergency stop the moment it is set, straight to the Crazyflie, whatever the loop, the UI or
+the recorder are doing (it waits on none of them); afterwards the loop sends only stop
+setpoints. While flying the loop feeds the firmware's emergency-stop watchdog, so a hung or
+killed flight process stops the drone within about 1 s.
 
-The class has more than 25 methods because it is the flight's one public face: the command
-methods, the run steps and the few properties the tick and the tests read are its API.
+The class is at the edge of the house's 25 methods because it is the flight's one public
+face: the command methods, the run steps and the few views scripts and tests read are its API.
 """
 
 from __future__ import annotations
@@ -31,12 +34,10 @@ from __future__ import annotations
 import gc
 import logging
 import os
-import queue
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import replace
 from typing import Any, Protocol
 
 from cflib.crazyflie import Crazyflie
@@ -46,25 +47,25 @@ from groundstation.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, FlightErr
 from groundstation.flight import uri as uri_rules
 from groundstation.flight.blind import BlindPolicy
 from groundstation.flight.clock import Clock, ClockTimeBase, RealClock, VirtualClock
+from groundstation.flight.commands import FlightCommands
 from groundstation.flight.estimation import StateCorrector
 from groundstation.flight.link import Link, forget_sim_vehicle, sim_vehicle
+from groundstation.flight.options import FlightOptions
 from groundstation.flight.pacing import Pacer, wait_for
 from groundstation.flight.result import FlightRecord, flight_result
-from groundstation.flight.safety import (
-    IDLE,
-    Failsafe,
-    FailsafeConfig,
-    FailsafeMonitor,
-    SafetyEnvelope,
-    Setpoint,
-)
+from groundstation.flight.safety import FailsafeConfig, FailsafeMonitor, SafetyEnvelope, Setpoint
 from groundstation.flight.stabilisation import StabilisationMode
 from groundstation.flight.state import STATE_VARIABLES, measure
 from groundstation.flight.status import FlightResult, FlightStatus
 from groundstation.flight.summary import FlightTrace
-from groundstation.flight.telemetry_out import FlightRecording, StatusPublisher, TickTiming
+from groundstation.flight.telemetry_out import (
+    FlightRecording,
+    FlightReporter,
+    StatusPublisher,
+    TickTiming,
+)
 from groundstation.flight.telemetry_store import TelemetryStore
-from groundstation.flight.tick import TickParts, TickPipeline, ui_age_s
+from groundstation.flight.tick import TickParts, TickPipeline
 from groundstation.flight.transmission import Transmitter
 from groundstation.link import log_plan as plans
 from groundstation.link import preflight as preflight_checks
@@ -88,8 +89,6 @@ __all__ = [
     "TickTiming",
 ]
 
-UNLOCK_PACKETS = 3
-"""Copies of the thrust-unlock setpoint (at 10 % loss all three are lost once in 1000)."""
 STOP_TAIL_S = 0.3
 """After the end (landed, cut or e-stopped) stop setpoints keep going out this long."""
 STATE_TELEMETRY_TIMEOUT_S = 3.0
@@ -103,55 +102,13 @@ itself wakes it at once)."""
 ESTOP_JOIN_S = 1.0
 """How long the end of the flight waits for the e-stop thread."""
 LOOP_JOIN_POLL_S = 0.1
-"""The main thread's join on the control loop, in slices so a signal is handled."""
-NOTED_EVENTS = ("timeout", "abort", "perched", "contact", "done", "start")
-"""Mission events that also go to the log and the status message."""
-WARNING_EVENTS = ("timeout", "abort")
+"""The main thread joins the control loop in slices this long, so that it handles signals."""
 
 
 class EventLike(Protocol):
     def is_set(self) -> bool: ...
     def set(self) -> None: ...
     def wait(self, timeout: float | None = None) -> bool: ...
-
-
-@dataclass
-class FlightOptions:
-    uri: str | None = None
-    """None: ``CFLIB_URI`` or ``sim://`` (docs/architecture.md, the URI contract)."""
-    controller: str | None = None
-    """Overrides the mission's ``controller.type``."""
-    shadow: str | None = None
-    """A second controller run on the same state every tick, recorded, never sent."""
-    speed: str | float = 1
-    """Real-time factor (sim:// only; hardware is always 1), or ``max`` = lockstep."""
-    seed: int | None = None
-    log_dir: str | Path = "logs"
-    record: bool = True
-    connect_timeout_s: float = 10.0
-    connect_attempts: int = 3
-    toc_cache_dir: str | None = None
-    """Where cflib keeps the TOCs between connections (hardware only; None: the default,
-    ``~/.cache/groundstation/toc``; "": none). See :mod:`groundstation.link.toc_cache`."""
-    auto_start: bool = True
-    """Take off as soon as the preflight passes (headless); a UI sends ``start`` instead."""
-    ui_heartbeat: bool = False
-    """Apply the UI-loss failsafe when heartbeats stop."""
-    require_decks: bool = True
-    failsafe: dict[str, float] = field(default_factory=dict)
-    """Overrides of :class:`FailsafeConfig` fields."""
-    max_duration_s: float | None = None
-    """Safety net for scripts: abort (land) after this long; None = the mission's own limits."""
-    vehicle_id: str | None = None
-    """sim:// vehicle name (default: unique per flight)."""
-    controller_factory: Callable[[str, dict[str, Any], VehicleModel], Controller] | None = None
-    """For tests and research scripts: build controllers yourself."""
-    pacing: str = "deadline"
-    """``deadline`` (absolute deadlines, phase-locked to the telemetry in real time), or
-    ``naive``: ``sleep(period)`` after each tick, the common script pattern; only the
-    benchmark's baseline uses it."""
-    on_tick: Callable[[FlightSession, float], None] | None = None
-    """Called by the loop every tick (tests: fault injection at a given time). Keep it cheap."""
 
 
 class FlightSession:
@@ -167,8 +124,7 @@ class FlightSession:
         status_sink: Callable[[FlightStatus], None] | None = None,
     ) -> None:
         self.mission = mission
-        self.options = options or FlightOptions()
-        opts = self.options
+        self.options = opts = options or FlightOptions()
         self.speed = uri_rules.parse_speed(opts.speed)
         self.uri = uri_rules.resolve_uri(opts.uri)
         self.simulated = uri_rules.is_sim(self.uri)
@@ -198,52 +154,47 @@ class FlightSession:
             mission, replace(FailsafeConfig.for_mission(mission), **opts.failsafe))
         self.transmitter = Transmitter(mission.transmission)
         self.period_ns = round(1e9 / mission.loop_rate_hz)
+        self.clock: Clock = RealClock()
+        self.vehicle: Any = None
+        """The simulated vehicle (sim:// only): ground truth for the record and the summary."""
+        self.store: TelemetryStore | None = None
+        self.plan: Any = None
+        self.executor: CommandedExecutor | None = None
         self.link = Link(self.uri, simulated=self.simulated,
                          connect_timeout_s=opts.connect_timeout_s,
                          connect_attempts=opts.connect_attempts,
                          toc_cache_dir=opts.toc_cache_dir)
         self.recording = FlightRecording(self.controller_kind)
-        self.publisher = StatusPublisher(status_sink)
+        self.reporter = FlightReporter(self.recording, StatusPublisher(status_sink),
+                                       lambda: self.executor.phase if self.executor else "")
+        self.events = self.reporter.events
+        self.commands = FlightCommands(
+            now_ns=lambda: self.clock.now_ns(), cf=lambda: self.link.cf,
+            envelope=self.envelope, reporter=self.reporter, estop=self.trigger_estop,
+            watch_heartbeat=opts.ui_heartbeat)
         self.corrector = StateCorrector(self.recording.event)
         self.blind = BlindPolicy(self.model)
         self.stabilisation = StabilisationMode(
-            self.link, self.envelope, self.recording, self._log,
+            self.link, self.envelope, self.recording, self.reporter.log,
             lambda: self.executor.phase if self.executor else "")
-        # -- the e-stop path: nothing here waits on the loop, the UI or the recorder
-        self.estop_event: EventLike = estop_event or threading.Event()
-        self._estop_reason: tuple[str, str] = ("operator", "event")
-        """(reason, source) of the e-stop; set before the event, read by the e-stop thread."""
-        self.estop_why_reader: Callable[[], tuple[str, str] | None] | None = None
-        """Where a process parent put (reason, source) before setting the event (see
-        groundstation.flight.process); None: ``_estop_reason`` alone."""
-        self._estop_time_ns = estop_time_ns
-        self._estop_lock = threading.Lock()
-        self.estopped = False
-        self.estop_info: dict[str, Any] | None = None
-        # -- the flight
-        self._commands: queue.SimpleQueue[tuple[str, str]] = queue.SimpleQueue()
-        self.vehicle: Any = None
-        """The simulated vehicle (sim:// only): ground truth for the record and the summary."""
-        self.clock: Clock = RealClock()
-        self.store: TelemetryStore | None = None
-        self.plan: Any = None
-        self.executor: CommandedExecutor | None = None
         self.pacer: Pacer | None = None
         self.tick: TickPipeline | None = None
         self.trace = FlightTrace()
         self.preflight_lines: list[str] = []
         self.timings: list[TickTiming] = []
-        self.events: list[dict[str, Any]] = []
-        self.held = False
-        self.armed = False
-        self._started = False
-        self._start_t_ns: int | None = None
+        # -- the e-stop path: nothing here waits on the loop, the UI or the recorder
+        self.estop_event: EventLike = estop_event or threading.Event()
+        self.estop_reason: tuple[str, str] = ("operator", "event")
+        """(reason, source) of the e-stop; set before the event, read by the e-stop thread."""
+        self.estop_why_reader: Callable[[], tuple[str, str] | None] | None = None
+        """Where a process parent put (reason, source) before setting the event (see
+        groundstation.flight.process); None: :attr:`estop_reason` alone."""
+        self._estop_time_ns = estop_time_ns
+        self._estop_lock = threading.Lock()
+        self.estopped = False
+        self.estop_info: dict[str, Any] | None = None
         self._done = threading.Event()
         self._finish_reason = ""
-        self._failed = False
-        self._abort_requested = False
-        self._last_heartbeat_ns: int | None = None
-        self._ui_lost = False
         self._result: FlightResult | None = None
         self._threads: list[threading.Thread] = []
 
@@ -254,48 +205,44 @@ class FlightSession:
 
     @property
     def status(self) -> FlightStatus:
-        return self.publisher.status
-
-    @property
-    def recorder(self) -> Recorder | None:
-        return self.recording.recorder
+        return self.reporter.publisher.status
 
     @property
     def overruns(self) -> int:
         return self.pacer.overruns if self.pacer is not None else 0
 
     @property
-    def _last_out(self) -> ExecutorOutput | None:
+    def last_out(self) -> ExecutorOutput | None:
         """The executor's latest output (None before the first tick)."""
         return self.tick.last_out if self.tick is not None else None
 
     # -- commands (any thread) -----------------------------------------------------------
     def start(self) -> None:
-        self._commands.put(("start", ""))
+        self.commands.put("start")
 
     def hold(self) -> None:
-        self._commands.put(("hold", ""))
+        self.commands.put("hold")
 
     def resume(self) -> None:
-        self._commands.put(("resume", ""))
+        self.commands.put("resume")
 
     def abort(self) -> None:
         """Land now; the mission then counts as failed."""
-        self._commands.put(("abort", ""))
+        self.commands.put("abort")
 
     def heartbeat(self) -> None:
-        self._last_heartbeat_ns = self.clock.now_ns()
+        self.commands.heartbeat()
 
     def ui_lost(self) -> None:
         """The UI's pipe closed: the UI-loss failsafe applies at once."""
-        self._ui_lost = True
+        self.commands.ui_lost = True
 
     def operator_input(self, key: str, action: str) -> None:
-        self._commands.put(("key", f"{key}\t{action}"))
+        self.commands.put("key", f"{key}\t{action}")
 
     def estop(self, reason: str = "operator", source: str = "api") -> None:
         """Emergency stop through the same path as every other: the e-stop event."""
-        self._estop_reason = (reason, source)
+        self.estop_reason = (reason, source)
         self.estop_event.set()
 
     # -- the whole flight ----------------------------------------------------------------
@@ -321,7 +268,7 @@ class FlightSession:
     def connect(self) -> None:
         """The link (and, on sim://, the simulated vehicle and in lockstep its clock)."""
         Link.init_drivers(self.simulated)
-        self._set_state("connecting", f"connecting to {self.uri}")
+        self.reporter.set_state("connecting", f"connecting to {self.uri}")
         if self.simulated:
             try:
                 self.vehicle = sim_vehicle(self.uri)
@@ -335,7 +282,8 @@ class FlightSession:
         """Plan and start the log blocks, start the recorder, run the preflight."""
         cf = self.cf
         assert cf is not None
-        self._set_state("preflight", "preflight")
+        rep = self.reporter
+        rep.set_state("preflight", "preflight")
         self.store = store = TelemetryStore(self.clock.now_ns)
         try:
             self.plan = plans.plan_for_crazyflie(cf, plans.FLIGHT_NEEDS)
@@ -343,7 +291,7 @@ class FlightSession:
             raise FlightError(f"preflight: {exc}", EXIT_FAILED,
                               [f"FAIL log blocks: {exc}"]) from exc
         if self.options.record:
-            self._start_recorder(cf)
+            self._start_recorder(cf, store)
         self.link.start_log_blocks(self.plan, store.on_block)
         if not wait_for(self.clock, lambda: store.snapshot().has(*STATE_VARIABLES),
                         STATE_TELEMETRY_TIMEOUT_S):
@@ -360,17 +308,17 @@ class FlightSession:
             supervisor_info=snap.get("supervisor.info"))
         self.preflight_lines = report.lines()
         for line in self.preflight_lines:
-            self._log("info" if line.startswith("ok") else "error", f"preflight: {line}")
+            rep.log("info" if line.startswith("ok") else "error", f"preflight: {line}")
         if not report.ok:
             first = next((c for c in report.checks if not c.ok), None)
             why = first.message if first is not None else "failed"
             raise FlightError(f"preflight failed: {why}", EXIT_FAILED, self.preflight_lines)
         self.executor = CommandedExecutor(self.mission, m.pos_m, float(m.rpy_rad[2]))
-        self._set_state("ready", "ready: " + ("taking off" if self.options.auto_start
-                                               else "waiting for start"))
+        self.commands.executor = self.executor
+        rep.set_state("ready", "ready: " + ("taking off" if self.options.auto_start
+                                             else "waiting for start"))
 
-    def _start_recorder(self, cf: Crazyflie) -> None:
-        assert self.store is not None
+    def _start_recorder(self, cf: Crazyflie, store: TelemetryStore) -> None:
         opts = self.options
         info = {"uri": self.uri, "controller": self.controller_kind,
                 "shadow": self.shadow_kind or "", "speed": str(opts.speed),
@@ -382,7 +330,7 @@ class FlightSession:
         self.status.log_path = str(rec.part_path)
         for block in self.plan.blocks:
             rec.add_log_block(block.name, block.record_variables())
-        self.store.add_listener(self.recording.sample)
+        store.add_listener(self.recording.sample)
         rec.param_snapshot(self.link.param_values())
         # the Crazyflie's console text, line by line on /cf/console
         cf.console.receivedChar.add_callback(self.recording.console)
@@ -417,12 +365,13 @@ class FlightSession:
             if ev.wait(ESTOP_POLL_S):
                 reader = self.estop_why_reader
                 why = reader() if reader is not None else None
-                reason, source = why if why is not None else self._estop_reason
+                reason, source = why if why is not None else self.estop_reason
                 self.trigger_estop(reason, source)
                 return
 
     def trigger_estop(self, reason: str, source: str) -> None:
-        """Send the emergency stop now (any thread); record it; idempotent."""
+        """Send the emergency stop now (any thread); record it; idempotent. It takes only its
+        own lock and hands the record to the recorder's queue: it waits on nothing else."""
         with self._estop_lock:
             if self.estopped:
                 return
@@ -439,17 +388,12 @@ class FlightSession:
             latency_ms = (t_after - t_req) / 1e6 if t_req else (t_after - t_sent) / 1e6
             self.estop_info = {"reason": reason, "source": source,
                                "latency_ms": round(latency_ms, 3),
-                               "t_s": self._mission_t_s()}
-        rec = self.recorder
+                               "t_s": self.commands.mission_t_s()}
+        rec = self.recording.recorder
         if rec is not None:
             rec.emergency_stop(reason, source, latency_ms)
         self.status.message = f"EMERGENCY STOP ({source}): {reason}"
         log.critical("EMERGENCY STOP (%s): %s", source, reason)
-
-    def _mission_t_s(self) -> float:
-        if self._start_t_ns is None:
-            return 0.0
-        return (self.clock.now_ns() - self._start_t_ns) / 1e9
 
     def _loop_main(self) -> None:
         try:
@@ -461,42 +405,45 @@ class FlightSession:
             self._stop_tail()
 
     def _loop(self) -> None:
-        """Pace the ticks (:class:`Pacer`), run commands, then one tick each
+        """Pace the ticks (:class:`Pacer`), apply the commands, then one tick each
         (:class:`TickPipeline`) until the mission ends, the flight is e-stopped, or it is
         aborted before take-off."""
         cf, store, ex = self.cf, self.store, self.executor
         assert cf is not None and store is not None and ex is not None
         clock = self.clock
+        commands = self.commands
         dt_s = self.period_ns / 1e9
         self.tick = tick = TickPipeline(TickParts(
             cf=cf, clock=clock, store=store, executor=ex, failsafes=self.failsafes,
             corrector=self.corrector, blind=self.blind, controller=self.controller,
             shadow=self.shadow, stabilisation=self.stabilisation, envelope=self.envelope,
-            transmitter=self.transmitter, recording=self.recording, publisher=self.publisher,
-            trace=self.trace, truth=self._truth, link_stats=self.link.stats), self)
-        phase_locked = not isinstance(clock, VirtualClock)
-        self.pacer = pacer = Pacer(clock, self.period_ns, store, phase_locked=phase_locked,
+            transmitter=self.transmitter, commands=commands, reporter=self.reporter,
+            trace=self.trace, truth=self.vehicle.truth if self.vehicle is not None else _none,
+            link_stats=self.link.stats), self)
+        self.pacer = pacer = Pacer(clock, self.period_ns, store,
+                                   phase_locked=not isinstance(clock, VirtualClock),
                                    naive=self.options.pacing == "naive")
         max_s = self.options.max_duration_s
         while True:
             beat = pacer.wait()
             if beat.overrun:
-                self.failsafes.note_overrun(self._mission_t_s())
+                self.failsafes.note_overrun(commands.mission_t_s())
             if self.estopped:
-                self._send_stop_tail_and_finish("emergency stop")
+                self.finish("emergency stop", failed=True)
+                self.reporter.set_state("estopped", self.status.message or "emergency stop")
+                self._stop_tail()
                 return
-            self._drain_commands()
-            if not self._started:
-                if self._abort_requested or self._ui_lost:  # never took off: nothing to land
-                    self.finish("aborted before take-off" if self._abort_requested
+            commands.drain()
+            if not commands.started:
+                if commands.abort_requested or commands.ui_lost:  # never took off: no landing
+                    self.finish("aborted before take-off" if commands.abort_requested
                                 else "the UI was lost before take-off", failed=True)
                     return
-                self._publish_idle()
+                self.reporter.publisher.idle(store.snapshot(), self.link.stats, self.controller)
                 pacer.advance()
                 continue
-            t_s = ((beat.deadline_ns - self._start_t_ns) / 1e9
-                   if self._start_t_ns is not None else 0.0)
-            t_s = max(t_s, 0.0)
+            start_ns = commands.start_t_ns
+            t_s = max((beat.deadline_ns - start_ns) / 1e9 if start_ns is not None else 0.0, 0.0)
             outcome = tick.run(t_s, dt_s, beat.k)
             end = clock.now_ns()
             sent_ns = outcome.sent_ns
@@ -512,95 +459,15 @@ class FlightSession:
                 if not self.estopped:
                     self._stop_tail()
                 return
-            if max_s is not None and t_s > max_s and not self._abort_requested:
-                self._log("warning", f"max duration {max_s:g} s reached: landing")
-                self._command_abort(t_s)
+            if max_s is not None and t_s > max_s and not commands.abort_requested:
+                self.reporter.log("warning", f"max duration {max_s:g} s reached: landing")
+                commands.abort(t_s)
             pacer.advance()
-
-    def _drain_commands(self) -> None:
-        while True:
-            try:
-                cmd, arg = self._commands.get_nowait()
-            except queue.Empty:
-                return
-            t_s = self._mission_t_s()
-            self.recording.record("/operator/input", {
-                "command": cmd, "key": arg.split("\t")[0], "action": arg.split("\t")[-1],
-                "estop": False})
-            if cmd == "start" and not self._started:
-                self._begin()
-            elif cmd == "hold" and self._started and not self.held:
-                self._apply_hold(t_s, "operator")
-            elif cmd == "resume" and self.held and self.executor is not None:
-                evs = self.executor.resume(t_s)
-                if evs:
-                    self.held = False
-                    self.emit_events(evs)
-                    self._set_state("flying", "resumed")
-            elif cmd == "abort" and self._started:
-                self._command_abort(t_s)
-            elif cmd == "abort":
-                self._abort_requested = True  # before take-off: the loop ends the flight
-
-    def _begin(self) -> None:
-        """Thrust unlock, then the mission clock starts. The zero setpoint goes out
-        ``UNLOCK_PACKETS`` times: setpoints are not acknowledged end to end, and a lost
-        unlock leaves the thrust locked for the whole take-off."""
-        assert self.cf is not None
-        for _ in range(UNLOCK_PACKETS):
-            self.cf.commander.send_setpoint(0.0, 0.0, 0.0, 0)
-        self.recording.setpoint(IDLE, "unlock")
-        self.envelope.reset_to(IDLE)
-        self._start_t_ns = self.clock.now_ns()
-        self._started = True
-        self.armed = True
-        self._set_state("flying", "taking off")
-
-    def _apply_hold(self, t_s: float, why: str) -> None:
-        assert self.executor is not None
-        self.held = True
-        self.emit_events(self.executor.hold(t_s, why))
-        self._set_state("held", f"holding ({why})")
-
-    def _command_abort(self, t_s: float) -> None:
-        assert self.executor is not None
-        self._abort_requested = True
-        self.held = False
-        self.emit_events(self.executor.land(t_s, "abort", fail=True))
-        self._set_state("landing", "aborting: landing")
-
-    def ui_age_s(self) -> float | None:
-        """The UI-loss failsafe's input (see :func:`groundstation.flight.tick.ui_age_s`)."""
-        return ui_age_s(self._ui_lost, self.options.ui_heartbeat, self._last_heartbeat_ns,
-                        self._start_t_ns, self.clock.now_ns())
-
-    def apply_failsafe(self, fs: Failsafe, t_s: float) -> None:
-        """Record a new failsafe and do what its policy says: cut (e-stop), land or hold."""
-        assert self.executor is not None
-        last = self._last_out
-        detail = f"{fs.cause}: {fs.detail}; policy {fs.policy} ({fs.phase} phase)"
-        self.recording.event({"event": "failsafe", "detail": detail, "phase": fs.phase,
-                              "step_index": last.step_index if last else 0,
-                              "step_name": last.step_name if last else ""})
-        self.events.append({"t_s": round(t_s, 3), "event": "failsafe", "detail": detail})
-        self._log("warning", f"FAILSAFE {detail}")
-        self.status.failsafe = f"{fs.cause} -> {fs.policy}"
-        self.recording.critical()
-        if fs.policy == "cut":
-            self.trigger_estop(f"failsafe {fs.cause}: {fs.detail}", "failsafe")
-        elif fs.policy == "land":
-            if not self.executor.done:
-                self.held = False
-                self.emit_events(self.executor.land(t_s, f"failsafe {fs.cause}", fail=True))
-                self._set_state("landing", f"failsafe {fs.cause}: landing")
-        elif fs.policy == "hold" and not self.held:
-            self._apply_hold(t_s, f"failsafe {fs.cause}")
 
     def finish(self, reason: str, failed: bool) -> None:
         """The flight ends (the first reason given counts)."""
         if not self._finish_reason:
             self._finish_reason = reason
-            self._failed = failed
         self._done.set()
 
     def _stop_tail(self) -> None:
@@ -622,41 +489,7 @@ class FlightSession:
                 self.recording.setpoint(Setpoint(0.0, 0.0, 0.0, 0), "stop")
             t += self.period_ns
             self.clock.sleep_until_ns(t)
-        self.armed = False
-
-    def _send_stop_tail_and_finish(self, reason: str) -> None:
-        self.finish(reason, failed=True)
-        self._set_state("estopped", self.status.message or "emergency stop")
-        self._stop_tail()
-
-    # -- what the flight says --------------------------------------------------------------
-    def _log(self, level: str, message: str) -> None:
-        getattr(log, "warning" if level == "warning" else
-                ("error" if level in ("error", "fatal") else "info"))(message)
-        self.status.message = message
-        self.recording.log(level, message)
-
-    def emit_events(self, events: list[Any], phase: str | None = None) -> None:
-        """The executor's events: recorded, kept for the summary, the notable ones logged."""
-        for ev in events:
-            payload = {"step_index": int(ev.step_index), "step_name": ev.step_name,
-                       "event": ev.event, "detail": ev.detail,
-                       "phase": phase or (self.executor.phase if self.executor else "")}
-            self.recording.event(payload)
-            self.events.append({"t_s": round(float(ev.t_s), 3), **payload})
-            if ev.event in NOTED_EVENTS:
-                text = f"{ev.step_name}: {ev.event}" + (f" ({ev.detail})" if ev.detail else "")
-                self._log("warning" if ev.event in WARNING_EVENTS else "info", text)
-
-    def _truth(self) -> Any:
-        return self.vehicle.truth() if self.vehicle is not None else None
-
-    def _publish_idle(self) -> None:
-        if self.store is not None:
-            self.publisher.idle(self.store.snapshot(), self.link.stats, self.controller)
-
-    def _set_state(self, state: str, message: str) -> None:
-        self.publisher.set_state(state, message)
+        self.commands.armed = False
 
     # -- the end ---------------------------------------------------------------------------
     def close(self) -> FlightResult | None:
@@ -665,7 +498,7 @@ class FlightSession:
         if self._result is None:
             self._result = self._compute_result()
         self.link.close()
-        rec = self.recorder
+        rec = self.recording.recorder
         if rec is not None:
             reason = "estop" if self.estopped else ("failed" if not self._result.ok
                                                     else "completed")
@@ -681,7 +514,7 @@ class FlightSession:
         if st.state != "estopped":
             st.state = "done" if self._result.ok else "failed"
         st.message = self._result.reason
-        self.publisher.push()
+        self.reporter.publisher.push()
         return self._result
 
     def _compute_result(self) -> FlightResult:
@@ -698,9 +531,14 @@ class FlightSession:
                            "nan_guards": self.envelope.nan_guards},
             link_stats=self.link.stats, plan=self.plan, preflight_lines=self.preflight_lines,
             failsafe_history=self.failsafes.history, estop_info=self.estop_info,
-            estopped=self.estopped, abort_requested=self._abort_requested))
+            estopped=self.estopped, abort_requested=self.commands.abort_requested))
 
     def _error_result(self, reason: str, code: int, lines: list[str] | None = None) -> FlightResult:
         return FlightResult(ok=False, exit_code=code, reason=reason, mission=self.mission.name,
                             uri=self.uri, controller=self.controller_kind,
                             preflight=list(lines or self.preflight_lines))
+
+
+def _none() -> None:
+    """The ground truth on hardware: none."""
+    return None

@@ -285,3 +285,42 @@ def truth_payload(tr: Any) -> dict[str, Any]:
             "wall_contact": bool(tr.wall_contact), "wall_sliding": bool(tr.wall_sliding),
             "on_floor": bool(tr.on_floor), "motor_thrust_n": [float(f) for f in
                                                               tr.motor_thrust_n]}
+
+
+NOTED_EVENTS = ("timeout", "abort", "perched", "contact", "done", "start")
+"""Mission events that also go to the log and the status message."""
+WARNING_EVENTS = ("timeout", "abort")
+
+
+class FlightReporter:
+    """What the flight says as it goes: log lines (Python's log, the status message and
+    ``/log``), the executor's events (recorded, kept for the summary in :attr:`events`, the
+    notable ones logged) and the state changes (published)."""
+
+    def __init__(self, recording: FlightRecording, publisher: StatusPublisher,
+                 phase: Callable[[], str]) -> None:
+        self.recording = recording
+        self.publisher = publisher
+        self._phase = phase
+        self.events: list[dict[str, Any]] = []
+
+    def log(self, level: str, message: str) -> None:
+        getattr(log, "warning" if level == "warning" else
+                ("error" if level in ("error", "fatal") else "info"))(message)
+        self.publisher.status.message = message
+        self.recording.log(level, message)
+
+    def emit(self, events: list[Any], phase: str | None = None) -> None:
+        """The executor's events (``phase``: the one to record, default the executor's)."""
+        for ev in events:
+            payload = {"step_index": int(ev.step_index), "step_name": ev.step_name,
+                       "event": ev.event, "detail": ev.detail,
+                       "phase": phase or self._phase()}
+            self.recording.event(payload)
+            self.events.append({"t_s": round(float(ev.t_s), 3), **payload})
+            if ev.event in NOTED_EVENTS:
+                text = f"{ev.step_name}: {ev.event}" + (f" ({ev.detail})" if ev.detail else "")
+                self.log("warning" if ev.event in WARNING_EVENTS else "info", text)
+
+    def set_state(self, state: str, message: str) -> None:
+        self.publisher.set_state(state, message)

@@ -8,7 +8,8 @@ recording, the trace and the published status (docs/architecture.md, the tick pi
 - *correct*: the estimation's corrections near and on the wall
   (:class:`~groundstation.flight.estimation.StateCorrector`); the failsafes see their own
   view of the result (the touch height while pitching on the wall);
-- *failsafes*: each new one is applied by the host (hold, land or cut) before anything else;
+- *failsafes*: each new one is applied (:class:`~groundstation.flight.commands.FlightCommands`:
+  hold, land or cut) before anything else;
 - *executor*: the mission's reference and events; without a state (link loss, NaN) it gets
   none, and the blind policy (:mod:`groundstation.flight.blind`) replaces the controller;
 - *controller*: the command; a stabilisation-mode switch first if it changes mode;
@@ -24,7 +25,6 @@ leaves but the stop tail.
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -34,17 +34,17 @@ from cflib.crazyflie import Crazyflie
 from controllers import Command, Controller
 from groundstation.flight.blind import BlindPolicy
 from groundstation.flight.clock import Clock
+from groundstation.flight.commands import FlightCommands
 from groundstation.flight.estimation import CorrectionContext, StateCorrector
-from groundstation.flight.safety import Failsafe, FailsafeMonitor, SafetyEnvelope, Setpoint
+from groundstation.flight.safety import FailsafeMonitor, SafetyEnvelope, Setpoint
 from groundstation.flight.stabilisation import StabilisationMode
 from groundstation.flight.state import Measured, measure
 from groundstation.flight.summary import FlightTrace
-from groundstation.flight.telemetry_out import FlightRecording, StatusPublisher, TickTiming
+from groundstation.flight.telemetry_out import FlightReporter, TickTiming
 from groundstation.flight.telemetry_store import TelemetryStore
 from groundstation.flight.transmission import Transmitter
 from groundstation.mission.commands import CommandedExecutor
 from groundstation.mission.executor import ExecutorOutput
-from groundstation.recording import Recorder
 
 log = logging.getLogger("groundstation.flight")
 
@@ -58,24 +58,12 @@ class TickHost(Protocol):
     @property
     def estopped(self) -> bool: ...
     @property
-    def held(self) -> bool: ...
-    @property
-    def armed(self) -> bool: ...
-    @property
     def timings(self) -> Sequence[TickTiming]: ...
     @property
     def overruns(self) -> int: ...
-    @property
-    def recorder(self) -> Recorder | None: ...
 
-    def ui_age_s(self) -> float | None:
-        """Seconds since the UI was last heard of (inf: it is gone; None: not watched)."""
-        ...
-
-    def apply_failsafe(self, fs: Failsafe, t_s: float) -> None: ...
     def trigger_estop(self, reason: str, source: str) -> None: ...
     def finish(self, reason: str, failed: bool) -> None: ...
-    def emit_events(self, events: list[Any], phase: str | None = None) -> None: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,8 +92,8 @@ class TickParts:
     stabilisation: StabilisationMode
     envelope: SafetyEnvelope
     transmitter: Transmitter
-    recording: FlightRecording
-    publisher: StatusPublisher
+    commands: FlightCommands
+    reporter: FlightReporter
     trace: FlightTrace
     truth: Callable[[], Any]
     link_stats: dict[str, float]
@@ -129,16 +117,17 @@ class TickPipeline:
         ctx = CorrectionContext.of(ex, self.last_out)
         m = p.corrector.correct(measure(snap, t_s), ctx)
         phase = ex.phase
-        ui_age = host.ui_age_s()
+        commands = p.commands
+        ui_age = commands.ui_age_s()
         for fs in p.failsafes.check(t_s, phase, p.corrector.fence_view(m, ctx), age_ms / 1e3,
-                                    ui_age, host.armed):
-            host.apply_failsafe(fs, t_s)
+                                    ui_age, commands.armed):
+            commands.apply_failsafe(fs, t_s, self.last_out)
             if host.estopped:
                 return TickOutcome(None, age_ms, 0)
         blind = p.blind.is_blind(p.failsafes.active)
         out = ex.update(t_s, None if blind else m.telemetry)
         self.last_out = out
-        host.emit_events(out.events, out.phase)
+        p.reporter.emit(out.events, out.phase)
         if out.action == "cut":
             host.trigger_estop(f"mission step {out.step_name}: on_failure cut", "mission")
             return TickOutcome(None, age_ms, 0)
@@ -158,19 +147,21 @@ class TickPipeline:
                           frozenset({"mode_switch_failed"}), stab.rate)
         sp = p.envelope.apply(cmd.roll_deg, cmd.pitch_deg, cmd.yawrate_dps, cmd.thrust,
                               out.reference.phase, dt_s, cmd.rate_mode)
-        sent_ns = self._send(sp, t_s, k, force=blind or host.held)
+        sent_ns = self._send(sp, t_s, k, force=blind or commands.held)
         if sent_ns is None:  # the e-stop thread fired during this tick: nothing more leaves
             return TickOutcome(None, age_ms, 0)
         sent = sent_ns > 0
+        recording = p.reporter.recording
         if p.shadow is not None:  # after the send: it must not delay the real command
             shadow_cmd = self.control(p.shadow, m, out, t_s, dt_s, contact)
-            p.recording.shadow(Setpoint(*shadow_cmd.as_setpoint(), shadow_cmd.flags,
-                                        shadow_cmd.rate_mode), p.shadow.internals())
-        p.recording.tick(t_s, m, out, sp, sent, p.controller, p.truth, p.link_stats)
+            recording.shadow(Setpoint(*shadow_cmd.as_setpoint(), shadow_cmd.flags,
+                                      shadow_cmd.rate_mode), p.shadow.internals())
+        recording.tick(t_s, m, out, sp, sent, p.controller, p.truth, p.link_stats)
         p.trace.add(t_s, m, out, sp, ex.detector, p.truth())
-        p.publisher.tick(t_s, m, out, sp, snap, age_ms, executor=ex, held=host.held,
-                         timings=host.timings, overruns=host.overruns,
-                         recorder=host.recorder, link_stats=p.link_stats, ctl=p.controller)
+        p.reporter.publisher.tick(t_s, m, out, sp, snap, age_ms, executor=ex,
+                                  held=commands.held, timings=host.timings,
+                                  overruns=host.overruns, recorder=recording.recorder,
+                                  link_stats=p.link_stats, ctl=p.controller)
         return TickOutcome(sp if sent else None, age_ms, sent_ns)
 
     def _send(self, sp: Setpoint, t_s: float, k: int, *, force: bool) -> int | None:
@@ -203,14 +194,3 @@ class TickPipeline:
             return Command(last.roll_deg, last.pitch_deg, 0.0, last.thrust,
                            frozenset({"controller_error"}))
 
-
-def ui_age_s(ui_lost: bool, watch: bool, last_heartbeat_ns: int | None,
-             start_ns: int | None, now_ns: int) -> float | None:
-    """The UI-loss failsafe's input: inf once the UI's pipe closed, else (when heartbeats
-    are watched) the seconds since the last one, counted from the start if none came."""
-    if ui_lost:
-        return math.inf
-    if watch:
-        since = last_heartbeat_ns or start_ns or now_ns
-        return (now_ns - since) / 1e9
-    return None

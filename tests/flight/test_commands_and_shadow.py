@@ -31,7 +31,7 @@ def test_hold_stops_the_mission_clock_and_resume_finishes_it(tmp_path):
         if abs(t_s - 3.0) < 0.005:
             session.hold()
         if 3.5 < t_s < 6.5:
-            held_refs.append(session._last_out.reference.pos_m.copy())
+            held_refs.append(session.last_out.reference.pos_m.copy())
         if abs(t_s - 6.5) < 0.005:
             session.resume()
 

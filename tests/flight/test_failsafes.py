@@ -7,6 +7,7 @@ import math
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from controllers.stages import Phase
 from groundstation.flight.state import STATE_VARIABLES
 from groundstation.recording.reader import FlightLog
 from tests.flight.conftest import fly_lockstep
@@ -42,7 +43,7 @@ def test_a_1s_blackout_during_the_approach_triggers_the_link_loss_policy_within_
 
 
 def test_a_blackout_in_the_perch_phase_applies_the_perch_policy(tmp_path):
-    hook = At(lambda s, t: s._last_out is not None and s._last_out.reference.phase == "perch"
+    hook = At(lambda s, t: s.last_out is not None and s.last_out.reference.phase == Phase.PERCH
               and s.executor.detector.contact, lambda s, t: s.vehicle.blackout(0.5))
     result, _ = fly_lockstep(tmp_path, "perch_fixed.yaml", seed=1, on_tick=hook, record=False)
     assert hook.t_s is not None  # seed 1 reaches the wall (the perch is not robust yet)
