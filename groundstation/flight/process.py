@@ -96,7 +96,7 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
         if estop_t.value <= 0:
             estop_t.value = time.monotonic_ns()
         if session is not None:
-            session.estop_reason = ("Ctrl-C", "SIGINT")
+            session.emergency.reason = ("Ctrl-C", "SIGINT")
         estop.set()
 
     signal.signal(signal.SIGINT, on_sigint)
@@ -107,7 +107,7 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
         session = FlightSession(mission, FlightOptions(**spec.options), estop_event=estop,
                                 estop_time_ns=estop_time, status_sink=shared.write)
         if estop_why is not None:
-            session.estop_why_reader = lambda: _read_why(estop_why)
+            session.emergency.why_reader = lambda: _read_why(estop_why)
     except (FlightError, loader.MissionError, ValueError) as exc:
         code = getattr(exc, "exit_code", 2)
         conn.send(("result", FlightResult(False, code, str(exc)).to_dict()))
@@ -143,7 +143,7 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
             elif cmd == "key":
                 session.operator_input(msg[1], msg[2])
             elif cmd == "estop":
-                session.estop_reason = (msg[1], msg[2])
+                session.emergency.reason = (msg[1], msg[2])
                 estop.set()
             elif cmd == "info":
                 info.request(*msg[1:])

@@ -35,10 +35,9 @@ import gc
 import logging
 import os
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import replace
-from typing import Any, Protocol
+from typing import Any
 
 from cflib.crazyflie import Crazyflie
 
@@ -49,6 +48,7 @@ from groundstation.flight.blind import BlindPolicy
 from groundstation.flight.clock import Clock, ClockTimeBase, RealClock, VirtualClock
 from groundstation.flight.commands import FlightCommands
 from groundstation.flight.estimation import StateCorrector
+from groundstation.flight.estop import EmergencyStop, EventLike
 from groundstation.flight.link import Link, forget_sim_vehicle, sim_vehicle
 from groundstation.flight.options import FlightOptions
 from groundstation.flight.pacing import Pacer, wait_for
@@ -96,19 +96,8 @@ STATE_TELEMETRY_TIMEOUT_S = 3.0
 at 100 Hz: a few periods are enough; this covers a slow radio's first packets)."""
 BATTERY_TELEMETRY_TIMEOUT_S = 1.0
 """Longest wait for the battery's first sample (its block runs slower)."""
-ESTOP_POLL_S = 0.05
-"""The e-stop thread wakes at least this often to notice the end of the flight (an e-stop
-itself wakes it at once)."""
-ESTOP_JOIN_S = 1.0
-"""How long the end of the flight waits for the e-stop thread."""
 LOOP_JOIN_POLL_S = 0.1
 """The main thread joins the control loop in slices this long, so that it handles signals."""
-
-
-class EventLike(Protocol):
-    def is_set(self) -> bool: ...
-    def set(self) -> None: ...
-    def wait(self, timeout: float | None = None) -> bool: ...
 
 
 class FlightSession:
@@ -170,7 +159,8 @@ class FlightSession:
         self.events = self.reporter.events
         self.commands = FlightCommands(
             now_ns=lambda: self.clock.now_ns(), cf=lambda: self.link.cf,
-            envelope=self.envelope, reporter=self.reporter, estop=self.trigger_estop,
+            envelope=self.envelope, reporter=self.reporter,
+            estop=lambda reason, source: self.emergency.trigger(reason, source),
             watch_heartbeat=opts.ui_heartbeat)
         self.corrector = StateCorrector(self.recording.event)
         self.blind = BlindPolicy(self.model)
@@ -182,21 +172,17 @@ class FlightSession:
         self.trace = FlightTrace()
         self.preflight_lines: list[str] = []
         self.timings: list[TickTiming] = []
-        # -- the e-stop path: nothing here waits on the loop, the UI or the recorder
-        self.estop_event: EventLike = estop_event or threading.Event()
-        self.estop_reason: tuple[str, str] = ("operator", "event")
-        """(reason, source) of the e-stop; set before the event, read by the e-stop thread."""
-        self.estop_why_reader: Callable[[], tuple[str, str] | None] | None = None
-        """Where a process parent put (reason, source) before setting the event (see
-        groundstation.flight.process); None: :attr:`estop_reason` alone."""
-        self._estop_time_ns = estop_time_ns
-        self._estop_lock = threading.Lock()
-        self.estopped = False
-        self.estop_info: dict[str, Any] | None = None
+        # the e-stop path: nothing in it waits on the loop, the UI or the recorder
+        status = self.reporter.publisher.status
+        self.emergency = EmergencyStop(
+            estop_event, cf=lambda: self.link.cf, mission_t_s=self.commands.mission_t_s,
+            recorder=lambda: self.recording.recorder,
+            on_message=lambda text: setattr(status, "message", text),
+            request_time_ns=estop_time_ns)
+        self.estop_event = self.emergency.event
         self._done = threading.Event()
         self._finish_reason = ""
         self._result: FlightResult | None = None
-        self._threads: list[threading.Thread] = []
 
     # -- views -----------------------------------------------------------------------------
     @property
@@ -206,6 +192,15 @@ class FlightSession:
     @property
     def status(self) -> FlightStatus:
         return self.reporter.publisher.status
+
+    @property
+    def estopped(self) -> bool:
+        return self.emergency.fired
+
+    @property
+    def estop_info(self) -> dict[str, Any] | None:
+        """reason, source, latency_ms, t_s of the e-stop (None: none)."""
+        return self.emergency.info
 
     @property
     def overruns(self) -> int:
@@ -242,8 +237,7 @@ class FlightSession:
 
     def estop(self, reason: str = "operator", source: str = "api") -> None:
         """Emergency stop through the same path as every other: the e-stop event."""
-        self.estop_reason = (reason, source)
-        self.estop_event.set()
+        self.emergency.request(reason, source)
 
     # -- the whole flight ----------------------------------------------------------------
     def run(self) -> FlightResult:
@@ -340,9 +334,7 @@ class FlightSession:
         """Run the loop and e-stop threads until the mission ends; blocks."""
         if self.executor is None:
             raise FlightError("fly() before prepare()")
-        estop_thread = threading.Thread(target=self._estop_main, name="estop", daemon=True)
-        estop_thread.start()
-        self._threads.append(estop_thread)
+        self.emergency.start(self._done)
         # Everything allocated so far (cflib, the TOCs, numba, the simulator) lives as long as
         # the flight: move it out of the collector's reach, so that a full collection during
         # the flight walks only what the flight allocates (tens of ms otherwise: an overrun)
@@ -353,47 +345,14 @@ class FlightSession:
         else:
             loop = threading.Thread(target=self._loop_main, name="control-loop", daemon=True)
             loop.start()
-            self._threads.append(loop)
             while loop.is_alive():
                 loop.join(LOOP_JOIN_POLL_S)
         self._done.set()
-        estop_thread.join(ESTOP_JOIN_S)
-
-    def _estop_main(self) -> None:
-        ev = self.estop_event
-        while not self._done.is_set():
-            if ev.wait(ESTOP_POLL_S):
-                reader = self.estop_why_reader
-                why = reader() if reader is not None else None
-                reason, source = why if why is not None else self.estop_reason
-                self.trigger_estop(reason, source)
-                return
+        self.emergency.join()
 
     def trigger_estop(self, reason: str, source: str) -> None:
-        """Send the emergency stop now (any thread); record it; idempotent. It takes only its
-        own lock and hands the record to the recorder's queue: it waits on nothing else."""
-        with self._estop_lock:
-            if self.estopped:
-                return
-            self.estopped = True
-            cf = self.cf
-            t_sent = time.monotonic_ns()
-            if cf is not None:
-                try:
-                    cf.supervisor.send_emergency_stop()
-                except Exception as exc:  # a dead link raises anything; the stop goes on
-                    log.error("sending the emergency stop: %r", exc)
-            t_after = time.monotonic_ns()
-            t_req = self._estop_time_ns() if self._estop_time_ns is not None else None
-            latency_ms = (t_after - t_req) / 1e6 if t_req else (t_after - t_sent) / 1e6
-            self.estop_info = {"reason": reason, "source": source,
-                               "latency_ms": round(latency_ms, 3),
-                               "t_s": self.commands.mission_t_s()}
-        rec = self.recording.recorder
-        if rec is not None:
-            rec.emergency_stop(reason, source, latency_ms)
-        self.status.message = f"EMERGENCY STOP ({source}): {reason}"
-        log.critical("EMERGENCY STOP (%s): %s", source, reason)
+        """Send the emergency stop now (any thread); see :class:`EmergencyStop`."""
+        self.emergency.trigger(reason, source)
 
     def _loop_main(self) -> None:
         try:
