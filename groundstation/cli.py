@@ -73,6 +73,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
 
 DEFAULT_LOG_DIR = "logs"
+SIM_UDP_HOST, SIM_UDP_PORT = "127.0.0.1", 19850
+"""Where ``groundstation sim`` serves the fake by default (loopback: it is a test fixture)."""
 
 
 def _default_log_dir() -> Path:
@@ -273,11 +275,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sim = sub.add_parser(
         "sim",
-        help="serve the simulated Crazyflie over UDP (udp://127.0.0.1:19850)",
+        help=f"serve the simulated Crazyflie over UDP (udp://{SIM_UDP_HOST}:{SIM_UDP_PORT})",
         description="Serve the fake Crazyflie over UDP for cflib, cfclient or any CRTP client.",
     )
-    sim.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback)")
-    sim.add_argument("--port", type=int, default=19850, help="UDP port (default 19850)")
+    sim.add_argument("--host", default=SIM_UDP_HOST, help="address to bind (default loopback)")
+    sim.add_argument("--port", type=int, default=SIM_UDP_PORT,
+                     help=f"UDP port (default {SIM_UDP_PORT})")
     sim.add_argument("--profile", default="cf21", help="vehicle profile: cf21 | paper")
     sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sim.add_argument("--config", help="YAML/JSON file of sim settings (same keys as sim:// URIs)")
@@ -421,8 +424,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except BrokenPipeError:  # e.g. `groundstation review LOG | head`: the reader has gone
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error at exit
         return EXIT_OK
 
