@@ -357,7 +357,7 @@ class FlightSession:
     def _loop_main(self) -> None:
         try:
             self._loop()
-        except Exception as exc:
+        except Exception as exc:  # a bug in the loop must still stop the drone, then end
             log.exception("control loop crashed")
             self.trigger_estop(f"control loop error: {exc!r}", "flight")
             self.finish("control loop error", failed=True)

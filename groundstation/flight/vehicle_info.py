@@ -95,7 +95,8 @@ class VehicleInfo:
     def _send(self, payload: dict[str, Any]) -> None:
         try:
             self._reply(("info", payload))
-        except Exception as exc:
+        except Exception as exc:  # a closed or broken pipe (any of several types): the UI
+            # that asked is gone, and the flight must not notice
             log.debug("info reply lost: %r", exc)
 
     def _attach(self) -> None:
@@ -183,6 +184,6 @@ def set_param(cf: Any, full_name: str, value: str, timeout_s: float = PARAM_SET_
     finally:
         try:
             cf.param.remove_update_callback(group=group, name=name, cb=on_update)
-        except Exception as exc:
+        except ValueError as exc:  # cflib: the callback was not (or no longer) registered
             log.debug("remove_update_callback: %r", exc)
     return echoed[0]
