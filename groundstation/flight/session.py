@@ -424,7 +424,9 @@ class FlightSession:
             pacer.advance()
 
     def finish(self, reason: str, failed: bool) -> None:
-        """The flight ends (the first reason given counts)."""
+        """The flight ends for ``reason`` (the first one given counts). ``failed`` says
+        whether that is a failure; the result's verdict itself comes from the criteria, the
+        failsafes and the e-stop (:mod:`groundstation.flight.result`)."""
         if not self._finish_reason:
             self._finish_reason = reason
         self._done.set()
