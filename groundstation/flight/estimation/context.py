@@ -16,6 +16,7 @@ from typing import Any, Protocol
 
 from controllers.stages import Stage
 from groundstation.flight.state import Measured
+from groundstation.mission.executor import ExecutorOutput
 from groundstation.mission.phases import MissionPhase
 
 EventNote = Callable[[dict[str, Any]], None]
@@ -44,7 +45,7 @@ class CorrectionContext:
     """The last reference's height (m) and vertical velocity (m/s, z up)."""
 
     @classmethod
-    def of(cls, executor: Any, last_out: Any) -> CorrectionContext:
+    def of(cls, executor: Any, last_out: ExecutorOutput | None) -> CorrectionContext:
         """From the executor (its ``phase`` and ``touch_*_m``) and its last output (None
         before the first tick)."""
         ref = last_out.reference if last_out is not None else None
