@@ -1,13 +1,14 @@
 """One flight: the FlightSession (connect, preflight, control loop, e-stop, failsafes,
-recording) and the process that runs it (design.md §1–§3).
+recording) and the process that runs it (docs/architecture.md).
 
 Nothing here imports Textual; the TUI and the headless runner are faces on
 :class:`FlightProcess`.
 """
 
+from groundstation.errors import FlightError
 from groundstation.flight.api import fly
 from groundstation.flight.process import FlightProcess
-from groundstation.flight.session import FlightError, FlightOptions, FlightSession
+from groundstation.flight.session import FlightOptions, FlightSession
 from groundstation.flight.status import FlightResult, FlightStatus, StepReport
 
 __all__ = [

@@ -1,7 +1,9 @@
-"""The flight in a process of its own (design.md §2), and the handle a UI or runner holds.
+"""The flight in a process of its own, and the handle a UI or runner holds (docs/architecture.md,
+processes and threads).
 
-Measured on these 2-core machines, a 100 Hz loop beside a UI is late by up to 120 ms; in its
-own process it stays within about 1 ms. :class:`FlightProcess` starts
+A control loop sharing a process (and its GIL and collector) with a UI is as late as the UI's
+longest frame; in its own process it is late by about the scheduler's jitter.
+:class:`FlightProcess` starts
 :class:`~groundstation.flight.session.FlightSession` in a ``spawn``-ed child and gives the
 parent three channels, none of which can block the flight:
 
@@ -75,7 +77,8 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
         os.dup2(fd, 2)
         os.close(fd)
 
-    from groundstation.flight.session import FlightError, FlightOptions, FlightSession
+    from groundstation.errors import FlightError
+    from groundstation.flight.session import FlightOptions, FlightSession
     from groundstation.flight.vehicle_info import VehicleInfo
     from groundstation.mission import loader
 
@@ -93,7 +96,7 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
         if estop_t.value <= 0:
             estop_t.value = time.monotonic_ns()
         if session is not None:
-            session._estop_reason = ("Ctrl-C", "SIGINT")
+            session.emergency.reason = ("Ctrl-C", "SIGINT")
         estop.set()
 
     signal.signal(signal.SIGINT, on_sigint)
@@ -104,7 +107,7 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
         session = FlightSession(mission, FlightOptions(**spec.options), estop_event=estop,
                                 estop_time_ns=estop_time, status_sink=shared.write)
         if estop_why is not None:
-            session.estop_why_reader = lambda: _read_why(estop_why)
+            session.emergency.why_reader = lambda: _read_why(estop_why)
     except (FlightError, loader.MissionError, ValueError) as exc:
         code = getattr(exc, "exit_code", 2)
         conn.send(("result", FlightResult(False, code, str(exc)).to_dict()))
@@ -140,7 +143,7 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
             elif cmd == "key":
                 session.operator_input(msg[1], msg[2])
             elif cmd == "estop":
-                session._estop_reason = (msg[1], msg[2])
+                session.emergency.reason = (msg[1], msg[2])
                 estop.set()
             elif cmd == "info":
                 info.request(*msg[1:])

@@ -1,10 +1,11 @@
 """What an operator's console asks of the connected Crazyflie: its parameters (read and set),
 its log TOC and its console text, answered from inside the flight process.
 
-Only the flight process holds the cflib link (design.md §2), so the console cannot ask cflib
-itself. Questions arrive over the command pipe and are answered on a thread of their own: a
-parameter write waits for the Crazyflie's echo (up to a second on a lossy radio), and that
-wait must delay neither the heartbeats nor the other commands, let alone the control loop.
+Only the flight process holds the cflib link (docs/architecture.md, processes and threads), so
+the console cannot ask cflib itself. Questions arrive over the command pipe and are answered
+on a thread of their own: a parameter write waits for the Crazyflie's echo (up to a second on
+a lossy radio), and that wait must delay neither the heartbeats nor the other commands, let
+alone the control loop.
 Answers go back over the same pipe as ``("info", {...})`` messages; console text is pushed
 only after a ``console`` subscription, so the headless runner, which never asks, never sees
 any of this.
@@ -94,7 +95,8 @@ class VehicleInfo:
     def _send(self, payload: dict[str, Any]) -> None:
         try:
             self._reply(("info", payload))
-        except Exception as exc:
+        except Exception as exc:  # a closed or broken pipe (any of several types): the UI
+            # that asked is gone, and the flight must not notice
             log.debug("info reply lost: %r", exc)
 
     def _attach(self) -> None:
@@ -182,6 +184,6 @@ def set_param(cf: Any, full_name: str, value: str, timeout_s: float = PARAM_SET_
     finally:
         try:
             cf.param.remove_update_callback(group=group, name=name, cb=on_update)
-        except Exception as exc:
+        except ValueError as exc:  # cflib: the callback was not (or no longer) registered
             log.debug("remove_update_callback: %r", exc)
     return echoed[0]
