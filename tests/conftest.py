@@ -13,6 +13,7 @@ import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 import cflib.crtp
 import pytest
@@ -31,6 +32,27 @@ atexit.register(shutil.rmtree, os.environ["XDG_CACHE_HOME"], ignore_errors=True)
 
 if not any(cls.__name__ == "UdpDriver" for cls in cflib.crtp.CLASSES):
     cflib.crtp.init_drivers()  # the stock drivers (udp:// among them); sim:// is already first
+
+
+LOADED_MACHINE_LINK_TIMEOUT_S = 0.5
+"""The link-loss timeout of the real-time tests' missions (a mission's default is 0.1 s).
+
+A fake in the flight process, or a UDP fake in the test process, shares the CPU with the
+flight: on a loaded machine a starved process shows telemetry gaps of 100 ms and more that a
+radio link would not have, and the flight (rightly) lands for link loss before the stop under
+test. Those tests are about their stop paths, not link-loss detection (``test_failsafes.py``
+covers that in lockstep), so they fly with this margin."""
+
+
+def with_link_margin(mission: Path, directory: Path) -> Path:
+    """``mission`` with :data:`LOADED_MACHINE_LINK_TIMEOUT_S`, written into ``directory``."""
+    text = mission.read_text(encoding="utf-8")
+    line = f"  link_timeout_s: {LOADED_MACHINE_LINK_TIMEOUT_S}\n"
+    text = text.replace("\nsafety:\n", "\nsafety:\n" + line, 1)
+    assert line in text, f"{mission} has no top-level safety: section"
+    path = directory / mission.name
+    path.write_text(text, encoding="utf-8")
+    return path
 
 
 def unique_uri(query: str = "") -> str:

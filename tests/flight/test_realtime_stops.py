@@ -1,7 +1,8 @@
 """The emergency stop and the watchdog in real time, against a fake that outlives the flight.
 
-These run on the wall clock on a shared machine, so their margins are generous where the
-issue allows; the figures measured are printed (``-s``) for bench/RESULTS.md.
+These run on the wall clock on a shared machine, so their margins are generous: the missions
+fly with the loaded-machine link margin (:func:`tests.conftest.with_link_margin`), and the
+figures measured are printed (``-s``) for bench/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from groundstation.mission import loader
 from groundstation.sim.config import from_mapping
 from groundstation.sim.firmware.supervisor import LOCKED
 from groundstation.sim.udp_server import UdpSimServer
-from tests.conftest import free_udp_port
+from tests.conftest import free_udp_port, with_link_margin
 from tests.flight.conftest import MISSIONS
 
 HOVER = MISSIONS / "hover.yaml"
@@ -65,7 +66,8 @@ def _until_locked(vehicle, timeout_s: float) -> float:
 def test_sigint_sends_the_stop_at_once_and_the_motors_stop(udp_fake, tmp_path):
     server, uri = udp_fake
     v = server.vehicle
-    with FlightProcess(HOVER, {"uri": uri, "log_dir": str(tmp_path)}) as proc:
+    mission = with_link_margin(HOVER, tmp_path)
+    with FlightProcess(mission, {"uri": uri, "log_dir": str(tmp_path)}) as proc:
         _wait_flying(proc, v)
         os.kill(proc.process.pid, signal.SIGINT)
         latency_s = _until_locked(v, 1.0)
@@ -82,7 +84,8 @@ def test_the_fakes_motors_stop_within_1_1s_after_the_flight_process_is_killed(ud
                                                                              tmp_path):
     server, uri = udp_fake
     v = server.vehicle
-    with FlightProcess(HOVER, {"uri": uri, "log_dir": str(tmp_path)}) as proc:
+    mission = with_link_margin(HOVER, tmp_path)
+    with FlightProcess(mission, {"uri": uri, "log_dir": str(tmp_path)}) as proc:
         _wait_flying(proc, v)
         proc.kill()
         stop_s = _until_locked(v, 3.0)
@@ -116,7 +119,7 @@ class _Stalling:
 
 
 def test_a_stalled_controller_does_not_delay_the_emergency_stop(tmp_path):
-    mission = loader.load(HOVER)
+    mission = loader.load(with_link_margin(HOVER, tmp_path))
     stalled = threading.Event()
 
     def factory(kind, cfg, model):

@@ -12,6 +12,7 @@ from typing import Any
 from groundstation.flight.status import FlightResult, FlightStatus
 from groundstation.mission import loader
 from groundstation.tui.app import GroundStationApp
+from tests.conftest import with_link_margin
 
 ROOT = Path(__file__).resolve().parents[2]
 HOVER = ROOT / "missions" / "hover.yaml"
@@ -115,27 +116,12 @@ def begin_stepped_flight(app: GroundStationApp, source: SteppedSource) -> None:
     app.begin_flight(str(HOVER), mission, {"uri": "sim://", "speed": "1"})
 
 
-LIVE_LINK_TIMEOUT_S = 0.5
-"""The live tests' link-loss timeout (the mission's default is 0.1 s). The fake runs inside
-the flight process, so on a loaded machine a starved process shows a telemetry gap that a
-radio link would not have; these tests are about the console's paths, not link-loss
-detection (tests/flight covers that), so they give the real-time flight this margin."""
-
-
-def live_mission(directory: Path) -> Path:
-    """missions/hover.yaml with :data:`LIVE_LINK_TIMEOUT_S`, written into ``directory``."""
-    text = HOVER.read_text(encoding="utf-8")
-    text = text.replace("\nsafety:\n", f"\nsafety:\n  link_timeout_s: {LIVE_LINK_TIMEOUT_S}\n", 1)
-    assert f"link_timeout_s: {LIVE_LINK_TIMEOUT_S}" in text
-    path = directory / "hover.yaml"
-    path.write_text(text, encoding="utf-8")
-    return path
-
-
 def live_app(log_dir: Path, **kw: Any) -> GroundStationApp:
     """The real thing: the flight process on sim://, in real time unless ``speed`` says
-    otherwise, flying :func:`live_mission` from ``log_dir``."""
-    return GroundStationApp(str(live_mission(log_dir)), "sim://", log_dir=log_dir, **kw)
+    otherwise, flying missions/hover.yaml with the loaded-machine link margin
+    (:func:`tests.conftest.with_link_margin`)."""
+    return GroundStationApp(str(with_link_margin(HOVER, log_dir)), "sim://", log_dir=log_dir,
+                            **kw)
 
 
 async def wait_until(pilot: Any, cond: Any, timeout_s: float = FLIGHT_TIMEOUT_S,
