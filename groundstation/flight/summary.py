@@ -25,6 +25,7 @@ from groundstation.criteria.trace import FlightTrace
 from groundstation.criteria.tracking import free_rmse_m
 from groundstation.criteria.truth import truth_perch_check
 from groundstation.flight.status import FlightResult, StepReport
+from groundstation.mission.executor import MissionExecutor
 from groundstation.mission.model import Mission
 
 __all__ = ["FlightTrace", "summarise"]
@@ -45,14 +46,14 @@ def _reason(steps: list[StepReport], done: bool, failed: bool) -> str:
 
 
 def summarise(mission: Mission, trace: FlightTrace, events: list[Mapping[str, Any]],
-              executor: Any, vehicle: Any = None) -> FlightResult:
+              executor: MissionExecutor | None, vehicle: Any = None) -> FlightResult:
     """The flight's result from its trace and its mission events (``{"t_s", "event",
     "step_index", ...}``). ``executor``: the mission executor at the end (``done``,
     ``failed``, ``touch_y_m``); ``vehicle``: the simulated vehicle on ``sim://`` (for the
     truth check), else None."""
     holds = perch_holds(trace)
     spans = step_spans(events)
-    touch_y_m = getattr(executor, "touch_y_m", None)
+    touch_y_m = executor.touch_y_m if executor is not None else None
     steps: list[StepReport] = []
     for i, step in enumerate(mission.steps):
         span = spans.get(i)
@@ -71,8 +72,8 @@ def summarise(mission: Mission, trace: FlightTrace, events: list[Mapping[str, An
                 theta_err = s.criteria[Criterion.THETA]["value"]
             if Criterion.POSITION_YZ in s.criteria:
                 pos_err = s.criteria[Criterion.POSITION_YZ]["value"]
-    done = bool(getattr(executor, "done", False))
-    failed = bool(getattr(executor, "failed", False))
+    done = executor is not None and executor.done
+    failed = executor is not None and executor.failed
     all_ok = done and not failed and all(s.ok for s in steps)
     n = len(trace)
     result = FlightResult(

@@ -16,7 +16,7 @@ from typing import Any, Protocol
 
 from controllers.stages import Stage
 from groundstation.flight.state import Measured
-from groundstation.mission.executor import ExecutorOutput
+from groundstation.mission.executor import ExecutorOutput, MissionExecutor
 from groundstation.mission.phases import MissionPhase
 
 EventNote = Callable[[dict[str, Any]], None]
@@ -45,7 +45,8 @@ class CorrectionContext:
     """The last reference's height (m) and vertical velocity (m/s, z up)."""
 
     @classmethod
-    def of(cls, executor: Any, last_out: ExecutorOutput | None) -> CorrectionContext:
+    def of(cls, executor: MissionExecutor | None,
+           last_out: ExecutorOutput | None) -> CorrectionContext:
         """From the executor (its ``phase`` and ``touch_*_m``) and its last output (None
         before the first tick)."""
         ref = last_out.reference if last_out is not None else None
@@ -54,9 +55,9 @@ class CorrectionContext:
             stage=Stage(ref.stage) if ref is not None else Stage.NONE,
             phase=ref.phase if ref is not None else "",
             free_flight=executor is not None and executor.phase == MissionPhase.FREE,
-            touch_x_m=getattr(executor, "touch_x_m", None),
-            touch_y_m=getattr(executor, "touch_y_m", None),
-            touch_z_m=getattr(executor, "touch_z_m", None),
+            touch_x_m=executor.touch_x_m if executor is not None else None,
+            touch_y_m=executor.touch_y_m if executor is not None else None,
+            touch_z_m=executor.touch_z_m if executor is not None else None,
             reference_z_m=float(ref.pos_m[2]) if ref is not None else None,
             reference_vz_mps=float(ref.vel_mps[2]) if ref is not None else None,
         )
