@@ -89,7 +89,7 @@ def _num(value: Any) -> float:
 
 def _pitch_from_quaternion(q: dict[str, Any]) -> float:
     """The project's pitch (nose down > 0) of a Foxglove (x, y, z, w) quaternion, the inverse
-    of ``sim.physics.quaternion_from_euler`` (Z-Y-X)."""
+    of ``groundstation.geometry.quaternion_from_euler`` (Z-Y-X)."""
     x, y, z, w = (_num(q.get(k)) for k in ("x", "y", "z", "w"))
     s = 2.0 * (w * y - z * x)
     return math.asin(max(-1.0, min(1.0, s)))

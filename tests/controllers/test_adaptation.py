@@ -1,4 +1,5 @@
-"""The weight law learns what the FL law must cancel, with the sign of §5.2, and stays bounded.
+"""The weight law learns what the FL law must cancel, with the sign of docs/perch-physics.md
+(the Chebyshev network), and stays bounded.
 
 All on pure-numpy double integrators ẍ = f + g_true·u, so a failure points at the law.
 """
