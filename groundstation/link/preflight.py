@@ -35,7 +35,7 @@ from groundstation.link.log_plan import (
     toc_lookup,
 )
 from groundstation.mission.model import Mission
-from groundstation.mission.schema import TUMBLE_LIMIT_RAD
+from groundstation.mission.model import TUMBLE_LIMIT_RAD
 
 REQUIRED_DECKS: dict[str, str] = {
     "deck.bcFlow2": "Flow deck v2",

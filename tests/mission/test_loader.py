@@ -10,7 +10,7 @@ import jsonschema
 import pytest
 import yaml
 
-from groundstation.mission import loader, schema
+from groundstation.mission import loader, model, schema
 from groundstation.mission.loader import MissionError, Problem, check, check_text, load, summary
 from groundstation.mission.model import GUARD_KEYS, STEP_KINDS, Mission, SourcePos
 
@@ -133,11 +133,11 @@ def test_a_missing_file_is_a_problem_not_an_exception(tmp_path: Path):
 
 
 def test_the_perch_window_matches_the_physics_doc():
-    """§4.2: required μ at the 0.44 N cap is 0.42 at 40 g (θ = 1 rad)."""
+    """The friction window: required μ at the 0.44 N cap is 0.42 at 40 g (θ = 1 rad)."""
     assert loader.perch_thrust_min_n(0.040, 1.0, 0.42) == pytest.approx(0.44, abs=0.005)
-    assert loader.perch_thrust_min_n(0.040, 1.0, 0.35) > schema.THRUST_CAP_N
-    assert loader.perch_thrust_min_n(0.032, 1.0, 0.35) < schema.THRUST_CAP_N
-    assert pytest.approx(1.047, abs=1e-3) == schema.TUMBLE_LIMIT_RAD
+    assert loader.perch_thrust_min_n(0.040, 1.0, 0.35) > model.THRUST_CAP_N
+    assert loader.perch_thrust_min_n(0.032, 1.0, 0.35) < model.THRUST_CAP_N
+    assert pytest.approx(1.047, abs=1e-3) == model.TUMBLE_LIMIT_RAD
 
 
 def test_a_number_friction_is_accepted():
