@@ -67,10 +67,12 @@ class MissionError(ValueError):
 # ---------------------------------------------------------------------------- helpers
 
 
-def _prune(value: Any, loc: Loc, reported: set[Loc], memo: dict[int, Any]) -> Any:
-    """``value`` without its :data:`BAD` parts: a bad mapping value is left out (its path
-    goes to ``reported``), a list with a bad item is bad as a whole."""
+def _mark(value: Any, loc: Loc, reported: set[Loc], memo: dict[int, Any]) -> Any:
+    """``value`` with the paths of its :data:`BAD` parts in ``reported``. A bad value keeps
+    its place, so that an unknown key is still named and a list still has its length; the
+    validation errors about the value itself are not reported again."""
     if value is BAD:
+        reported.add(loc)
         return BAD
     if not isinstance(value, dict | list):
         return value
@@ -78,16 +80,9 @@ def _prune(value: Any, loc: Loc, reported: set[Loc], memo: dict[int, Any]) -> An
         return memo[id(value)]
     out: Any
     if isinstance(value, dict):
-        out = {}
-        for k, v in value.items():
-            pv = _prune(v, (*loc, k), reported, memo)
-            if pv is BAD:
-                reported.add((*loc, k))
-            else:
-                out[k] = pv
+        out = {k: _mark(v, (*loc, k), reported, memo) for k, v in value.items()}
     else:
-        items = [_prune(v, (*loc, i), reported, memo) for i, v in enumerate(value)]
-        out = BAD if any(v is BAD for v in items) else items
+        out = [_mark(v, (*loc, i), reported, memo) for i, v in enumerate(value)]
     memo[id(value)] = out
     return out
 
@@ -118,7 +113,7 @@ def _keep(errors: list[Any], base: Loc, reported: set[Loc]) -> list[Any]:
     out = []
     for e in errors:
         loc = (*base, *e["loc"])
-        if _under(loc, reported):
+        if _under(loc, reported) and e["type"] != "extra_forbidden":
             continue
         value, ctx = e.get("input"), e.get("ctx") or {}
         if e["type"] == "too_short" and isinstance(value, list | tuple) and \
@@ -129,11 +124,12 @@ def _keep(errors: list[Any], base: Loc, reported: set[Loc]) -> list[Any]:
 
 
 def _bad_at(key_loc: Loc, errors: list[Any], reported: set[Loc], exact: bool = False) -> bool:
-    for e in errors:
-        loc = tuple(e["loc"])
-        if loc == key_loc or (not exact and loc[: len(key_loc)] == key_loc):
-            return True
-    return _under(key_loc, reported) if not exact else key_loc in reported
+    """Something is wrong at ``key_loc`` (``exact``: there itself, else there or inside)."""
+    if exact:
+        return key_loc in reported or any(tuple(e["loc"]) == key_loc for e in errors)
+    n = len(key_loc)
+    return _under(key_loc, reported) or any(r[:n] == key_loc for r in reported) or any(
+        tuple(e["loc"][:n]) == key_loc for e in errors)
 
 
 def _params(raw: dict[str, Any], step: Any, errors: list[Any], reported: set[Loc]) -> dict:
@@ -182,6 +178,8 @@ class _Check:
     def __init__(self, src: Source, text: str) -> None:
         self.src, self.text = src, text
         self.issues: list[Issue] = []
+        self.refused: set[Loc] = set()
+        """Where validation refused a key or a value: nothing inside it was looked at."""
 
     # ------------------------------------------------------------------- positions
 
@@ -215,8 +213,9 @@ class _Check:
     def run(self) -> Mission | None:
         src, root = self.src, self.src.root
         if not isinstance(root, MappingNode):
-            got = "a list" if isinstance(root, SequenceNode) else describe(src.scalar(root))
-            src.report(root, f"the mission must be a mapping, got {got}")
+            value = [] if isinstance(root, SequenceNode) else src.scalar(root)
+            if value is not BAD:
+                src.report(root, f"the mission must be a mapping, got {describe(value)}")
             return None
         header: dict[str, Any] = {}
         steps_node: Node | None = None
@@ -230,7 +229,9 @@ class _Check:
             else:
                 header[key] = src.data(v_node, (key,))
         reported: set[Loc] = set()
-        header = _prune(header, (), reported, {})
+        header = _mark(header, (), reported, {})
+        if header.get("controller") is BAD:
+            del header["controller"]
         errors = _runtime_keys(header, Mission)
         if header.get("name", "") == "":
             header["name"] = Path(src.file).stem
@@ -238,10 +239,12 @@ class _Check:
             header["steps"] = ()
         header.update(source=src.file, text=self.text)
         mission, found = _validate(Mission, header)
+        ctx = self._context(header, errors + found, reported)
         errors = _keep(errors + found, (), reported)
+        self.refused = {tuple(e["loc"]) for e in errors if e["type"] != "missing"}
         self.issues += translate(errors, Mission)
-        ctx = self._context(header, errors, reported)
         steps = self._steps(steps_node, ctx) if steps_node is not None else None
+        src.flush(self.refused)
         self.place()
         if src.problems or mission is None or steps is None:
             return None
@@ -251,14 +254,17 @@ class _Check:
         """The sections the steps are checked against: each key that validated, the
         default for each that did not."""
         repaired = dict(header, steps=())
-        for e in errors:
-            loc = tuple(e["loc"])
+        for loc in [tuple(e["loc"]) for e in errors] + sorted(reported, key=len):
+            if not loc:
+                continue
             parent, i = repaired, 0
             while i < len(loc) - 1 and isinstance(parent.get(loc[i]), dict):
-                parent = parent[loc[i]] = dict(parent[loc[i]])
-                i += 1
+                child = dict(parent[loc[i]])
+                parent[loc[i]] = child
+                parent, i = child, i + 1
             if isinstance(parent, dict):
                 parent.pop(loc[i], None)
+        repaired["steps"] = ()
         mission, _ = _validate(Mission, repaired)
         if mission is None:
             mission = Mission(steps=())
@@ -292,7 +298,7 @@ class _Check:
             kind, raw = parsed
             loc: Loc = ("steps", i, kind)
             reported: set[Loc] = set()
-            raw = _prune(raw, (), reported, {})
+            raw = _mark(raw, (), reported, {})
             model = STEP_TYPES[StepKind(kind)]
             errors = _runtime_keys(raw, model)
             data = dict(raw, pos=position(src.file, item))
@@ -300,6 +306,7 @@ class _Check:
                 data["name"] = f"{i + 1}:{kind}"
             step, found = _validate(model, data)
             errors = _keep(errors + found, (), reported)
+            self.refused |= {(*loc, *e["loc"]) for e in errors if e["type"] != "missing"}
             self.issues += translate(errors, model, loc)
             if (issue := phases.step(kind, loc)) is not None:
                 self.issues.append(issue)

@@ -149,7 +149,7 @@ def _shape(n: int) -> BeforeValidator:
     """A fixed-length list of numbers: the length first, so one message says what is wrong."""
 
     def check(value: Any) -> Any:
-        if value is None or isinstance(value, list | tuple) and len(value) == n:
+        if isinstance(value, list | tuple) and len(value) == n:
             return value
         got = f"{len(value)} items" if isinstance(value, list | tuple) else describe(value)
         raise PydanticCustomError("vector_shape", "must be a list of {n} numbers, got {got}",

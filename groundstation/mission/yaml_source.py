@@ -32,12 +32,7 @@ MAX_DEPTH = 64
 """Deeper than any mission key; a collection below it reads as empty."""
 
 
-class _Bad:
-    def __repr__(self) -> str:
-        return "BAD"
-
-
-BAD: Any = _Bad()
+BAD: Any = object()
 """A value already reported as a problem: one mistake gives one message, not a cascade."""
 
 Loc = tuple[str | int, ...]
@@ -130,6 +125,9 @@ class Source:
     root: Node
     problems: list[Problem] = field(default_factory=list)
     bad_nodes: set[int] = field(default_factory=set)
+    deferred: list[tuple[Loc, Node, str]] = field(default_factory=list)
+    """Problems :meth:`data` found, kept until it is known whether their key is one of the
+    file's (see :meth:`flush`)."""
 
     def __post_init__(self) -> None:
         self._constructor = yaml.constructor.SafeConstructor()
@@ -175,30 +173,46 @@ class Source:
 
     # -------------------------------------------------------------------------- values
 
-    def scalar(self, node: ScalarNode) -> Any:
-        """The value ``safe_load`` would give this scalar, or :data:`BAD` (reported)."""
+    def scalar(self, node: ScalarNode, loc: Loc | None = None) -> Any:
+        """The value ``safe_load`` would give this scalar, or :data:`BAD` (reported, or
+        deferred at ``loc`` when given)."""
         try:
             return self._constructor.construct_object(node, deep=True)
         except Exception as exc:  # a tagged scalar whose text does not parse (e.g. !!int x)
-            self.report(node, f"cannot read this value: {getattr(exc, 'problem', exc)}")
+            self._report(loc, node, f"cannot read this value: {getattr(exc, 'problem', exc)}")
             return BAD
 
-    def key(self, node: Node, where: str) -> Any:
+    def _report(self, loc: Loc | None, node: Node, message: str) -> None:
+        if loc is None:
+            self.report(node, message)
+        else:
+            self.deferred.append((loc, node, message))
+
+    def flush(self, refused: set[Loc]) -> None:
+        """Report the deferred problems, but none inside a key the file should not have or
+        a value of the wrong shape (that message says enough)."""
+        for loc, node, message in self.deferred:
+            if not any(loc[: len(u)] == u for u in refused):
+                self.report(node, message)
+        self.deferred.clear()
+
+    def key(self, node: Node, where: str, loc: Loc | None = None) -> Any:
         """A mapping key: must be a plain string (else reported, :data:`BAD`)."""
         if id(node) in self.bad_nodes:
             return BAD
-        value = self.scalar(node) if isinstance(node, ScalarNode) else BAD
+        value = self.scalar(node, loc) if isinstance(node, ScalarNode) else BAD
         if value is BAD or not isinstance(value, str):
             shown = describe(value) if value is not BAD else "a " + type(node).__name__
-            self.report(node, f"keys in {where} must be strings, got {shown}")
+            self._report(loc, node, f"keys in {where} must be strings, got {shown}")
             return BAD
         return value
 
-    def entries(self, node: MappingNode, where: str) -> list[tuple[str, Node, Node]]:
+    def entries(self, node: MappingNode, where: str,
+                loc: Loc | None = None) -> list[tuple[str, Node, Node]]:
         """(key, key node, value node) of a mapping; bad keys (reported) are left out."""
         out = []
         for k_node, v_node in node.value:
-            k = self.key(k_node, where)
+            k = self.key(k_node, where, loc)
             if k is not BAD:
                 out.append((k, k_node, v_node))
         return out
@@ -206,7 +220,7 @@ class Source:
     def data(self, node: Node, loc: Loc) -> Any:
         """A node as plain data: dicts, lists, scalars, :data:`BAD` where a problem was.
 
-        Shared (aliased) nodes are converted once; a tree deeper than :data:`MAX_DEPTH`, an
+        Its problems are deferred (:meth:`flush`). Shared (aliased) nodes are converted once; a tree deeper than :data:`MAX_DEPTH`, an
         alias that refers to itself, or more than :data:`MAX_NODES` nodes read as empty
         collections there (no mission key is that deep, so that changes no outcome).
         """
@@ -218,7 +232,7 @@ class Source:
             if id(n) in self.bad_nodes:
                 return BAD
             if isinstance(n, ScalarNode):
-                return self.scalar(n)
+                return self.scalar(n, here)
             if id(n) in memo:
                 return memo[id(n)]
             budget[0] -= 1
@@ -230,7 +244,7 @@ class Source:
                     out: Any = [walk(c, (*here, i), depth + 1) for i, c in enumerate(n.value)]
                 else:
                     out = {}
-                    for k, _, v_node in self.entries(n, path_text(here) or "the mission"):
+                    for k, _, v_node in self.entries(n, path_text(here) or "the mission", here):
                         if k not in out:  # a duplicate (reported) keeps the first
                             out[k] = walk(v_node, (*here, k), depth + 1)
             finally:
