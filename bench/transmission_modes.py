@@ -25,7 +25,6 @@ asserts. The periodic baseline is always flown in the same run, on the same seed
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import logging
 import math
@@ -52,8 +51,8 @@ from perch_seeds import _seeds  # noqa: E402  (the same "0-9,12" seed lists)
 def with_transmission(mission: Mission, mode: str, threshold: float = 0.5,
                       max_interval_s: float = 0.1) -> Mission:
     """The mission with its ``transmission:`` section replaced (the rest untouched)."""
-    return dataclasses.replace(mission, transmission=Transmission(
-        mode=mode, threshold=threshold, max_interval_s=max_interval_s))
+    return mission.model_copy(update={"transmission": Transmission(
+        mode=mode, threshold=threshold, max_interval_s=max_interval_s)})
 
 
 def free_rmse_m(session: FlightSession, before_step: int | None = None,

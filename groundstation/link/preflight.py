@@ -34,8 +34,7 @@ from groundstation.link.log_plan import (
     plan_logs,
     toc_lookup,
 )
-from groundstation.mission.model import Mission
-from groundstation.mission.model import TUMBLE_LIMIT_RAD
+from groundstation.mission.model import TUMBLE_LIMIT_RAD, Mission
 
 REQUIRED_DECKS: dict[str, str] = {
     "deck.bcFlow2": "Flow deck v2",

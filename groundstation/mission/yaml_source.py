@@ -220,9 +220,10 @@ class Source:
     def data(self, node: Node, loc: Loc) -> Any:
         """A node as plain data: dicts, lists, scalars, :data:`BAD` where a problem was.
 
-        Its problems are deferred (:meth:`flush`). Shared (aliased) nodes are converted once; a tree deeper than :data:`MAX_DEPTH`, an
-        alias that refers to itself, or more than :data:`MAX_NODES` nodes read as empty
-        collections there (no mission key is that deep, so that changes no outcome).
+        Its problems are deferred (:meth:`flush`). Shared (aliased) nodes are converted
+        once; a tree deeper than :data:`MAX_DEPTH`, an alias that refers to itself, or more
+        than :data:`MAX_NODES` nodes read as empty collections there (no mission key is that
+        deep, so that changes no outcome).
         """
         memo: dict[int, Any] = {}
         active: set[int] = set()

@@ -3,7 +3,6 @@ and nothing waits without a timeout."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from pathlib import Path
@@ -190,21 +189,23 @@ def test_the_shipped_missions_are_valid_for_the_vehicle(hover, perch):
 
 
 def test_a_vehicle_too_heavy_for_the_thrust_cap_fails(hover):
-    heavy = dataclasses.replace(hover, vehicle=dataclasses.replace(hover.vehicle, mass_kg=0.040))
+    vehicle = hover.vehicle.model_copy(update={"mass_kg": 0.040})
+    heavy = hover.model_copy(update={"vehicle": vehicle})
     assert _only_failure(heavy) == ("FAIL hover thrust: m·g 0.392 N is 89% of the 0.439 N thrust "
                                     "cap (limit 85%, vehicle.mass_kg 0.04)")
 
 
 def test_a_perch_at_the_tumble_limit_fails(perch):
-    steps = tuple(dataclasses.replace(s, theta_d_rad=math.radians(60.0)) if s.kind == "perch"
+    steps = tuple(s.model_copy(update={"theta_d_rad": math.radians(60.0)}) if s.kind == "perch"
                   else s for s in perch.steps)
-    line = _only_failure(dataclasses.replace(perch, steps=steps))
+    line = _only_failure(perch.model_copy(update={"steps": steps}))
     assert line.startswith("FAIL perch tilt: steps[") and line.endswith(
         "θ_d 60.0° reaches the 60° tumble limit")
 
 
 def test_an_event_interval_beyond_the_watchdog_fails(hover):
-    slow = dataclasses.replace(hover, transmission=Transmission("event", 0.5, 0.6))
+    slow = hover.model_copy(update={"transmission": Transmission.model_construct(
+        mode="event", threshold=0.5, max_interval_s=0.6)})  # past what a file may say
     assert _only_failure(slow) == ("FAIL setpoint watchdog: transmission.max_interval_s 0.6 s is "
                                    "not below the firmware's 0.5 s watchdog")
 

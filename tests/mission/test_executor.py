@@ -18,7 +18,7 @@ from groundstation.mission.executor import (
     ExecutorOutput,
     MissionExecutor,
 )
-from groundstation.mission.model import Guard, Mission, PoseTarget, SourcePos, Step
+from groundstation.mission.model import Guard, Mission, PoseTarget, SourcePos, Step, new_step
 
 DT_S = 0.01
 WALL_X_M = 1.05
@@ -26,7 +26,7 @@ POS = SourcePos("test.yaml", 1, 1)
 
 
 def step(kind: str, name: str | None = None, **kw) -> Step:
-    return Step(kind=kind, name=name or kind, pos=POS, **kw)
+    return new_step(kind, name=name or kind, pos=POS, **kw)
 
 
 def mission(*steps: Step) -> Mission:
@@ -37,7 +37,8 @@ TAKEOFF = step("takeoff", height_m=1.5, duration_s=2.0)
 HOVER = step("hover", duration_s=1.0)
 APPROACH = step("approach", standoff_m=0.2, speed_mps=0.3, timeout_s=10.0)
 PERCH = step("perch", theta_d_rad=1.0, ramp_s=0.4, hold_s=1.0, timeout_s=8.0)
-POSES = step("pose_change", targets=(PoseTarget(0.8, None, 1.0), PoseTarget(1.0, 1.45, 1.0)))
+POSES = step("pose_change", targets=(PoseTarget(theta_d_rad=0.8, z_m=None, duration_s=1.0),
+                                     PoseTarget(theta_d_rad=1.0, z_m=1.45, duration_s=1.0)))
 RELEASE = step("release", duration_s=2.0)
 LAND = step("land", duration_s=2.0)
 
