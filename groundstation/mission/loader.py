@@ -30,12 +30,12 @@ from groundstation.mission.model import (
     Mission,
     SourcePos,
     StepKind,
-    describe,
     file_keys,
     friction_mu,
     perch_thrust_min_n,
 )
 from groundstation.mission.summary import step_time_s, summary
+from groundstation.mission.values import describe
 from groundstation.mission.yaml_source import (
     BAD,
     Loc,

@@ -19,7 +19,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel
 
-from groundstation.mission.model import describe, did_you_mean, file_keys
+from groundstation.mission.model import file_keys
+from groundstation.mission.values import describe, did_you_mean
 from groundstation.mission.yaml_source import Loc, path_text
 
 At = Literal["key", "value", "owner", "controller"]

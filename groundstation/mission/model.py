@@ -18,7 +18,8 @@ Conventions of these models:
 - Fields marked runtime (``SkipJsonSchema``) are filled by the loader (where a step came from,
   the mission's text) and are not keys of the file.
 - A field typed ``X | None`` without a meaning for null (``timeout_s``, the guard keys...) is
-  None when left out; a file cannot write null there (:func:`_not_null`), code may pass None.
+  None when left out; a file cannot write null there (:func:`~groundstation.mission.values.
+  not_null`), code may pass None. The value types are :mod:`groundstation.mission.values`.
 - Rules that need more than one field or section (a target inside the geofence, a perch the
   thrust can hold, the order of phases) are :mod:`groundstation.mission.checks`.
 """
@@ -31,14 +32,12 @@ from enum import StrEnum
 from typing import Annotated, Any, Literal
 
 from pydantic import (
-    AfterValidator,
     BaseModel,
     BeforeValidator,
     ConfigDict,
     Field,
     StrictBool,
     StrictStr,
-    ValidationInfo,
     model_validator,
 )
 from pydantic.fields import FieldInfo
@@ -46,6 +45,19 @@ from pydantic.json_schema import SkipJsonSchema
 from pydantic_core import PydanticCustomError
 
 from groundstation.mission.phases import MissionPhase
+from groundstation.mission.values import (
+    FRICTION_PROFILES,
+    NUMBER,
+    NonNegative,
+    Pitch,
+    Positive,
+    Real,
+    Side,
+    Vec3,
+    friction_value,
+    not_null,
+    shape,
+)
 
 TUMBLE_LIMIT_RAD = math.radians(60.0)
 """Firmware supervisor: tilt ≥ 60° for 1 s cuts the motors (docs/perch-physics.md, the tumble
@@ -54,9 +66,6 @@ THRUST_CAP_N = 0.44
 """Collective thrust the RPYT commander can ask for (docs/perch-physics.md)."""
 MAX_EVENT_INTERVAL_S = 0.25
 """Event mode must re-send well inside the firmware's 0.5 s setpoint watchdog."""
-FRICTION_PROFILES = {"rubber": 0.8, "plastic": 0.35, "wet": 0.3}
-"""Static friction μ_s of the named world profiles (docs/perch-physics.md, the friction
-window)."""
 G = 9.81
 """Gravity, m/s²."""
 
@@ -116,114 +125,6 @@ GUARD_KEYS = (
 """Telemetry conditions an ``until:`` guard may combine (all must hold)."""
 
 
-# ------------------------------------------------------------------------ value types
-
-
-def describe(value: Any) -> str:
-    """How a wrong value is named in a message: ``null``, ``true``, ``'text'``, ``2.5``,
-    ``a list``..."""
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return f"'{value}'" if len(value) <= 40 else f"'{value[:37]}...'"
-    if isinstance(value, int | float):
-        return f"{value:g}" if not isinstance(value, int) or abs(value) < 10**15 else "a huge int"
-    if isinstance(value, dict):
-        return "a mapping"
-    if isinstance(value, list | tuple):
-        return "a list"
-    return f"a {type(value).__name__}"
-
-
-def _from_file(info: ValidationInfo) -> bool:
-    return bool(info.context and info.context.get("file"))
-
-
-def _not_null(expected: str) -> BeforeValidator:
-    """Null is not a value of this key in a file (leave the key out instead); code may pass
-    None for "absent"."""
-
-    def check(value: Any, info: ValidationInfo) -> Any:
-        if value is None and _from_file(info):
-            raise PydanticCustomError("null_value", "must be {expected}, got null",
-                                      {"expected": expected})
-        return value
-
-    return BeforeValidator(check)
-
-
-def _shape(n: int) -> BeforeValidator:
-    """A fixed-length list of numbers: the length first, so one message says what is wrong."""
-
-    def check(value: Any) -> Any:
-        if isinstance(value, list | tuple) and len(value) == n:
-            return value
-        got = f"{len(value)} items" if isinstance(value, list | tuple) else describe(value)
-        raise PydanticCustomError("vector_shape", "must be a list of {n} numbers, got {got}",
-                                  {"n": n, "got": got})
-
-    return BeforeValidator(check)
-
-
-def _ordered(value: Any) -> Any:
-    if isinstance(value, tuple) and not value[0] < value[1]:
-        raise PydanticCustomError("interval_order",
-                                  "must be [min, max] with min < max, got [{lo}, {hi}]",
-                                  {"lo": f"{value[0]:g}", "hi": f"{value[1]:g}"})
-    return value
-
-
-def _friction(value: Any) -> Any:
-    """A profile name or a number μ_s ≥ 0, with the messages of both."""
-    names = tuple(FRICTION_PROFILES)
-    if isinstance(value, list | tuple | dict):
-        raise PydanticCustomError("friction_type", "must be {expected} or a number, got {got}",
-                                  {"expected": ", ".join(names), "got": describe(value)})
-    if isinstance(value, str):
-        if value in names:
-            return value
-        raise PydanticCustomError(
-            "friction_name", ": unknown friction '{value}' (expected {expected} or a number "
-            "μ_s){hint}", {"value": value, "expected": ", ".join(names),
-                           "hint": did_you_mean(value, names)})
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise PydanticCustomError("number_type", "must be a number, got {got}",
-                                  {"got": describe(value)})
-    try:
-        mu = float(value)
-    except OverflowError:
-        mu = math.inf
-    if not math.isfinite(mu):
-        raise PydanticCustomError("finite_value", "must be a finite number, got {got}",
-                                  {"got": describe(mu)})
-    if mu < 0.0:
-        raise PydanticCustomError("friction_bound", "must be >= 0, got {got}",
-                                  {"got": f"{mu:.4g}"})
-    return mu
-
-
-def did_you_mean(word: str, options: tuple[str, ...] | list[str]) -> str:
-    """`` (did you mean 'x'?)`` when one option is close, else nothing."""
-    import difflib
-
-    close = difflib.get_close_matches(word, options, n=1, cutoff=0.6)
-    return f" (did you mean '{close[0]}'?)" if close else ""
-
-
-Real = Annotated[float, Field(strict=True, allow_inf_nan=False)]
-"""A finite number (an integer is one too), metres, seconds... by the key's suffix."""
-Positive = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0)]
-NonNegative = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0)]
-Pitch = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, lt=math.pi / 2)]
-"""A pitch, rad: > 0 is nose toward the wall; the tumble limit is a check (60°)."""
-Vec3 = Annotated[tuple[Real, Real, Real], _shape(3)]
-Side = Annotated[tuple[Real, Real], _shape(2), AfterValidator(_ordered)]
-"""One side of the geofence: [min, max] with min < max."""
-_NUMBER = _not_null("a number")
-
-
 # ------------------------------------------------------------------------------ records
 
 
@@ -274,17 +175,17 @@ class Guard(Record):
 
     model_config = ConfigDict(title="until", json_schema_extra=None)
 
-    front_range_below_m: Annotated[Positive | None, _NUMBER] = Field(
+    front_range_below_m: Annotated[Positive | None, NUMBER] = Field(
         None, description="front ToF range below this, m")
-    front_range_above_m: Annotated[Positive | None, _NUMBER] = Field(
+    front_range_above_m: Annotated[Positive | None, NUMBER] = Field(
         None, description="front ToF range above this, m")
-    z_above_m: Annotated[Real | None, _NUMBER] = Field(None, description="height above this, m")
-    z_below_m: Annotated[Real | None, _NUMBER] = Field(None, description="height below this, m")
-    contact: Annotated[StrictBool | None, _not_null("true or false")] = Field(
+    z_above_m: Annotated[Real | None, NUMBER] = Field(None, description="height above this, m")
+    z_below_m: Annotated[Real | None, NUMBER] = Field(None, description="height below this, m")
+    contact: Annotated[StrictBool | None, not_null("true or false")] = Field(
         None, description="wall contact detected (true) or lost (false)")
-    perched: Annotated[StrictBool | None, _not_null("true or false")] = Field(
+    perched: Annotated[StrictBool | None, not_null("true or false")] = Field(
         None, description="perched: contact, still, pitch settled (true) or not")
-    speed_below_mps: Annotated[Positive | None, _NUMBER] = Field(
+    speed_below_mps: Annotated[Positive | None, NUMBER] = Field(
         None, description="speed below this, m/s")
 
     def is_empty(self) -> bool:
@@ -299,9 +200,9 @@ class PoseTarget(Record):
         "description": "One pose while perched: pitch and/or height, reached in duration_s.",
         "anyOf": [{"required": ["theta_d_rad"]}, {"required": ["z_m"]}]})
 
-    theta_d_rad: Annotated[Pitch | None, _NUMBER] = Field(
+    theta_d_rad: Annotated[Pitch | None, NUMBER] = Field(
         None, description="pitch, rad (> 0 nose toward the wall)")
-    z_m: Annotated[Real | None, _NUMBER] = Field(None, description="height, m")
+    z_m: Annotated[Real | None, NUMBER] = Field(None, description="height, m")
     duration_s: Positive = Field(description="time to move to this pose and hold it, s")
 
 
@@ -326,7 +227,7 @@ class _StepBase(Record):
                                             "'<n>:<kind>'")
     until: Guard = Field(default_factory=Guard, description="End the step (successfully) as "
                          "soon as all these telemetry conditions hold.")
-    timeout_s: Annotated[Positive | None, _NUMBER] = Field(
+    timeout_s: Annotated[Positive | None, NUMBER] = Field(
         None, description="fail the step after this long, s")
     on_failure: FailurePolicy = Field(
         FailurePolicy.ABORT,
@@ -364,9 +265,9 @@ class ApproachStep(_StepBase):
                                              {"required": ["standoff_m"]}])))
 
     kind: SkipJsonSchema[Literal[StepKind.APPROACH]] = StepKind.APPROACH
-    target_m: Annotated[Vec3 | None, _not_null("a list of 3 numbers")] = Field(
+    target_m: Annotated[Vec3 | None, not_null("a list of 3 numbers")] = Field(
         None, description="target position [x, y, z], m")
-    standoff_m: Annotated[Positive | None, _NUMBER] = Field(
+    standoff_m: Annotated[Positive | None, NUMBER] = Field(
         None, description="stop this far from the wall (front ToF), m")
     speed_mps: Positive = Field(0.3, description="speed limit of the reference, m/s")
     duration_s: SkipJsonSchema[float | None] = None
@@ -440,7 +341,7 @@ class VehicleSection(Record):
 
     mass_kg: float = Field(0.032, strict=True, allow_inf_nan=False, gt=0.0, le=0.1,
                            description="mass, kg")
-    inertia_kgm2: Annotated[tuple[Positive, Positive, Positive], _shape(3)] = Field(
+    inertia_kgm2: Annotated[tuple[Positive, Positive, Positive], shape(3)] = Field(
         (1.112951e-5, 1.114361e-5, 2.162056e-5),
         description="principal inertia [Ixx, Iyy, Izz], kg m²")
     arm_m: Positive = Field(0.046, description="motor arm length, m")
@@ -503,7 +404,8 @@ class LinkLoss(Record):
 class Safety(Record):
     """Limits the safety envelope enforces."""
 
-    geofence: Geofence = Field(default_factory=Geofence)
+    geofence: Geofence = Field(default_factory=Geofence,
+                               description="Box the drone must stay inside, m.")
     max_speed_mps: float = Field(1.5, strict=True, allow_inf_nan=False, gt=0.0, le=3.0,
                                  description="speed limit, m/s")
     max_tilt_deg: float = Field(30.0, strict=True, allow_inf_nan=False, gt=0.0, lt=60.0,
@@ -514,7 +416,8 @@ class Safety(Record):
     link_timeout_s: float = Field(0.1, strict=True, allow_inf_nan=False, ge=0.03, le=2.0,
                                   description="no state telemetry for this long = link lost, s")
     """No state telemetry for this long (10 samples at 100 Hz) means the link is lost."""
-    link_loss: LinkLoss = Field(default_factory=LinkLoss)
+    link_loss: LinkLoss = Field(default_factory=LinkLoss,
+                                description="Policy per phase when the link is lost.")
 
 
 class World(Record):
@@ -524,7 +427,7 @@ class World(Record):
     seed: int = Field(0, strict=True, ge=0, le=2**32 - 1, description="random seed")
     wall_x_m: Real | None = Field(1.05, description="wall plane x, m; null: no wall")
     friction: Annotated[Literal["rubber", "plastic", "wet"] | NonNegative,
-                        BeforeValidator(_friction)] = Field(
+                        BeforeValidator(friction_value)] = Field(
         "rubber",
         description="wall friction: rubber (μ 0.8) | plastic (0.35) | wet (0.3) | a number μ_s")
     wind_mps: Vec3 = Field((0.0, 0.0, 0.0), description="steady wind [x, y, z], m/s")
@@ -551,20 +454,26 @@ class Mission(Record):
 
     name: StrictStr = Field("", description="mission name; default: the file name")
     description: StrictStr = Field("", description="free text for the operator")
-    vehicle: VehicleSection = Field(default_factory=VehicleSection)
+    vehicle: VehicleSection = Field(
+        default_factory=VehicleSection,
+        description="The controller's nominal model (not the simulator's truth).")
     controller: Annotated[dict[str, Any], BeforeValidator(_controller)] = Field(
         default_factory=dict, description="controller type and gains: see controllers/config.py")
     """Validated by ``controllers.load_config``; kept as written."""
     shadow_controller: Annotated[ControllerName | None,
-                                 _not_null("one of " + ", ".join(ControllerName))] = Field(
+                                 not_null("one of " + ", ".join(ControllerName))] = Field(
         None, description="a second controller run on the same state every tick, recorded, "
                           "never sent")
     """Shadow mode: this controller also runs on the same state every tick and is recorded
     (``/shadow/*``) but never sent, to judge a new law on real flights before trusting it."""
-    loop: Loop = Field(default_factory=Loop)
-    transmission: Transmission = Field(default_factory=Transmission)
-    safety: Safety = Field(default_factory=Safety)
-    world: World = Field(default_factory=World)
+    loop: Loop = Field(default_factory=Loop, description="The host control loop.")
+    transmission: Transmission = Field(
+        default_factory=Transmission,
+        description="How setpoints go out: every tick, or on change (event).")
+    safety: Safety = Field(default_factory=Safety,
+                           description="Limits the safety envelope enforces.")
+    world: World = Field(default_factory=World,
+                         description="Simulator only: becomes its sim:// settings.")
     steps: tuple[Step, ...] = Field(description="the mission's steps, in order",
                                     json_schema_extra={"minItems": 1})
     source: SkipJsonSchema[str] = "<mission>"

@@ -17,7 +17,7 @@ from typing import Any
 
 from pydantic.json_schema import GenerateJsonSchema
 
-from groundstation.mission.model import STEP_TYPES, Mission
+from groundstation.mission.model import STEP_TYPES, Mission, file_keys
 
 _NULLABLE = {("world", "wall_x_m")}
 """Keys where null means something (no wall): the only ones that keep ``null``."""
@@ -50,7 +50,7 @@ def _drop_null(node: Any, path: tuple[str, ...] = ()) -> Any:
     if path[-2:] not in _NULLABLE and isinstance(any_of, list) and len(any_of) == 2 \
             and {"type": "null"} in any_of:
         inner = next(v for v in any_of if v != {"type": "null"})
-        node = {**{k: v for k, v in node.items() if k not in ("anyOf", "default")}, **inner}
+        node = {**inner, **{k: v for k, v in node.items() if k != "anyOf"}}
         if node.get("default", "absent") is None:
             node.pop("default")
     out = {}
@@ -70,6 +70,7 @@ def _step_items() -> dict[str, Any]:
     for kind, model in STEP_TYPES.items():
         params = model.model_json_schema(schema_generator=_FileSchema)
         params = _drop_null(_inline(params, params.pop("$defs", {})))
+        params["properties"] = {k: params["properties"][k] for k in file_keys(model)}
         variants.append({"type": "object", "properties": {str(kind): params},
                          "required": [str(kind)], "additionalProperties": False})
     return {"oneOf": variants}

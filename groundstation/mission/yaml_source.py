@@ -17,7 +17,8 @@ from typing import Any
 import yaml
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from groundstation.mission.model import SourcePos, describe
+from groundstation.mission.model import SourcePos
+from groundstation.mission.values import describe
 
 _YAML = "tag:yaml.org,2002:"
 _STANDARD_TAGS = {
