@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from groundstation.mission.messages import Issue
+from groundstation.mission.messages import At, Issue
 from groundstation.mission.model import (
     STEP_TYPES,
     THRUST_CAP_N,
@@ -33,6 +33,7 @@ from groundstation.mission.model import (
 )
 from groundstation.mission.model import Safety as SafetySection
 from groundstation.mission.yaml_source import BAD, Loc
+from groundstation.mission.yaml_source import path_text as _path
 
 Point = tuple[float, float, float]
 
@@ -94,12 +95,6 @@ class Phases:
         return None
 
 
-def _path(loc: Loc) -> str:
-    from groundstation.mission.yaml_source import path_text
-
-    return path_text(loc)
-
-
 def _default(kind: str, key: str) -> Any:
     info = STEP_TYPES[StepKind(kind)].model_fields.get(key)
     return None if info is None or info.is_required() else info.default
@@ -114,8 +109,8 @@ def check_step(kind: str, loc: Loc, p: dict[str, Any], ctx: Context, here: Point
     def val(key: str) -> Any:
         return p[key] if key in p else _default(kind, key)
 
-    def report(where: Loc, message: str, at: str = "value") -> None:
-        issues.append(Issue(where, at, message))  # type: ignore[arg-type]
+    def report(where: Loc, message: str, at: At = "value") -> None:
+        issues.append(Issue(where, at, message))
 
     fence, safety, world = ctx.safety.geofence, ctx.safety, ctx.world
     bad = any(v is BAD for v in p.values())

@@ -23,9 +23,11 @@ from groundstation.mission.model import file_keys
 from groundstation.mission.values import describe, did_you_mean
 from groundstation.mission.yaml_source import Loc, path_text
 
-At = Literal["key", "value", "owner", "controller"]
+At = Literal["key", "value", "owner", "params", "controller"]
 """Which node a message points at: the key, its value, the mapping a missing key belongs in
-(see :func:`owner_loc`), or the node a ``controller.a.b`` message names."""
+(the key that holds it; a list item or a step's parameters themselves), a step's parameters
+(their mapping, or the kind's key when they are empty), or the node a ``controller.a.b``
+message names."""
 
 _BOUNDS = {"greater_than": (">", "gt"), "greater_than_equal": (">=", "ge"),
            "less_than": ("<", "lt"), "less_than_equal": ("<=", "le")}

@@ -173,7 +173,7 @@ class SourcePos:
 class Guard(Record):
     """``until:`` — the step ends (successfully) as soon as all its conditions hold."""
 
-    model_config = ConfigDict(title="until", json_schema_extra=None)
+    model_config = ConfigDict(json_schema_extra=None)
 
     front_range_below_m: Annotated[Positive | None, NUMBER] = Field(
         None, description="front ToF range below this, m")

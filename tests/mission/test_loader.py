@@ -12,7 +12,14 @@ import yaml
 
 from groundstation.mission import loader, model, schema
 from groundstation.mission.loader import MissionError, Problem, check, check_text, load, summary
-from groundstation.mission.model import GUARD_KEYS, STEP_KINDS, Mission, SourcePos
+from groundstation.mission.model import (
+    GUARD_KEYS,
+    STEP_KINDS,
+    Mission,
+    SourcePos,
+    StepKind,
+    new_step,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSIONS = sorted((ROOT / "missions").glob("*.yaml"))
@@ -163,3 +170,28 @@ def test_the_summary_fits_one_screen_and_totals_the_plan():
 def test_the_mission_keeps_its_text_for_the_recording():
     path = ROOT / "missions" / "hover.yaml"
     assert load(path).text == path.read_text()
+
+
+def test_a_step_kind_is_a_str_enum_and_a_step_answers_every_parameter():
+    m = load(ROOT / "missions" / "hover.yaml")
+    takeoff, hover, _ = m.steps
+    assert takeoff.kind is StepKind.TAKEOFF and takeoff.kind == "takeoff"
+    assert hover.height_m is None and hover.targets == ()  # parameters of other kinds
+    assert new_step("hover", name="h", pos=hover.pos, duration_s=5.0) == \
+        hover.model_copy(update={"name": "h"})
+
+
+def test_keys_the_loader_fills_are_not_keys_of_a_file():
+    text = ("source: x\nsteps:\n  - takeoff: {height_m: 1.0, pos: 1}\n"
+            "  - approach: {standoff_m: 0.2, duration_s: 2}\n  - land:\n")
+    mission, problems = check_text(text, "f.yaml")
+    assert mission is None
+    assert [str(p) for p in problems] == [
+        "f.yaml:1:1: unknown key 'source' at the top level (expected one of: name, "
+        "description, vehicle, controller, shadow_controller, loop, transmission, safety, "
+        "world, steps)",
+        "f.yaml:3:30: unknown key 'pos' in steps[0].takeoff (expected one of: height_m, "
+        "duration_s, name, until, timeout_s, on_failure)",
+        "f.yaml:4:33: unknown key 'duration_s' in steps[1].approach (expected one of: "
+        "target_m, standoff_m, speed_mps, name, until, timeout_s, on_failure)",
+    ]
