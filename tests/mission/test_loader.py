@@ -10,9 +10,16 @@ import jsonschema
 import pytest
 import yaml
 
-from groundstation.mission import loader, schema
+from groundstation.mission import loader, model, schema
 from groundstation.mission.loader import MissionError, Problem, check, check_text, load, summary
-from groundstation.mission.model import GUARD_KEYS, STEP_KINDS, Mission, SourcePos
+from groundstation.mission.model import (
+    GUARD_KEYS,
+    STEP_KINDS,
+    Mission,
+    SourcePos,
+    StepKind,
+    new_step,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSIONS = sorted((ROOT / "missions").glob("*.yaml"))
@@ -133,11 +140,11 @@ def test_a_missing_file_is_a_problem_not_an_exception(tmp_path: Path):
 
 
 def test_the_perch_window_matches_the_physics_doc():
-    """§4.2: required μ at the 0.44 N cap is 0.42 at 40 g (θ = 1 rad)."""
+    """The friction window: required μ at the 0.44 N cap is 0.42 at 40 g (θ = 1 rad)."""
     assert loader.perch_thrust_min_n(0.040, 1.0, 0.42) == pytest.approx(0.44, abs=0.005)
-    assert loader.perch_thrust_min_n(0.040, 1.0, 0.35) > schema.THRUST_CAP_N
-    assert loader.perch_thrust_min_n(0.032, 1.0, 0.35) < schema.THRUST_CAP_N
-    assert pytest.approx(1.047, abs=1e-3) == schema.TUMBLE_LIMIT_RAD
+    assert loader.perch_thrust_min_n(0.040, 1.0, 0.35) > model.THRUST_CAP_N
+    assert loader.perch_thrust_min_n(0.032, 1.0, 0.35) < model.THRUST_CAP_N
+    assert pytest.approx(1.047, abs=1e-3) == model.TUMBLE_LIMIT_RAD
 
 
 def test_a_number_friction_is_accepted():
@@ -163,3 +170,28 @@ def test_the_summary_fits_one_screen_and_totals_the_plan():
 def test_the_mission_keeps_its_text_for_the_recording():
     path = ROOT / "missions" / "hover.yaml"
     assert load(path).text == path.read_text()
+
+
+def test_a_step_kind_is_a_str_enum_and_a_step_answers_every_parameter():
+    m = load(ROOT / "missions" / "hover.yaml")
+    takeoff, hover, _ = m.steps
+    assert takeoff.kind is StepKind.TAKEOFF and takeoff.kind == "takeoff"
+    assert hover.height_m is None and hover.targets == ()  # parameters of other kinds
+    assert new_step("hover", name="h", pos=hover.pos, duration_s=5.0) == \
+        hover.model_copy(update={"name": "h"})
+
+
+def test_keys_the_loader_fills_are_not_keys_of_a_file():
+    text = ("source: x\nsteps:\n  - takeoff: {height_m: 1.0, pos: 1}\n"
+            "  - approach: {standoff_m: 0.2, duration_s: 2}\n  - land:\n")
+    mission, problems = check_text(text, "f.yaml")
+    assert mission is None
+    assert [str(p) for p in problems] == [
+        "f.yaml:1:1: unknown key 'source' at the top level (expected one of: name, "
+        "description, vehicle, controller, shadow_controller, loop, transmission, safety, "
+        "world, steps)",
+        "f.yaml:3:30: unknown key 'pos' in steps[0].takeoff (expected one of: height_m, "
+        "duration_s, name, until, timeout_s, on_failure)",
+        "f.yaml:4:33: unknown key 'duration_s' in steps[1].approach (expected one of: "
+        "target_m, standoff_m, speed_mps, name, until, timeout_s, on_failure)",
+    ]
