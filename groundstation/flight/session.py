@@ -25,8 +25,9 @@ the recorder are doing (it waits on none of them); afterwards the loop sends onl
 setpoints. While flying the loop feeds the firmware's emergency-stop watchdog, so a hung or
 killed flight process stops the drone within about 1 s.
 
-The class is at the edge of the house's 25 methods because it is the flight's one public
-face: the command methods, the run steps and the few views scripts and tests read are its API.
+Size: the module and the class sit at the edge of the house's 500 lines and 25 methods
+because :class:`FlightSession` is the flight's one public face: the command methods, the run
+steps and the few views scripts and tests read are its API, and each of them delegates.
 """
 
 from __future__ import annotations
@@ -101,7 +102,10 @@ LOOP_JOIN_POLL_S = 0.1
 
 
 class FlightSession:
-    """Connect, preflight, fly one mission, record it; see the module docstring."""
+    """Connect, preflight, fly one mission, record it; see the module docstring.
+
+    Size: 27 methods, the flight's public API (see the module docstring's Size paragraph).
+    """
 
     def __init__(
         self,
