@@ -170,7 +170,8 @@ class FlightSession:
         self.blind = BlindPolicy(self.model)
         self.stabilisation = StabilisationMode(
             self.link, self.envelope, self.recording, self.reporter.log,
-            lambda: self.executor.phase if self.executor else "")
+            lambda: self.executor.phase if self.executor else "",
+            lambda: self.clock.lockstep)
         self.pacer: Pacer | None = None
         self.tick: TickPipeline | None = None
         self.trace = FlightTrace()

@@ -20,7 +20,13 @@ from groundstation.flight.state import Measured
 from groundstation.flight.telemetry_out import FlightRecording
 
 MODE_SWITCH_TIMEOUT_S = 0.2
-"""Longest wait for the Crazyflie to confirm a stabilisation-mode switch."""
+"""Longest wait, in real time, for the Crazyflie to confirm a stabilisation-mode switch."""
+LOCKSTEP_ECHO_TIMEOUT_S = 10.0
+"""The same wait in lockstep, where it is a barrier: no simulated time passes while the tick
+waits, so the echo is always there in simulated time, only cflib's threads may take a while
+to deliver it on a loaded machine. A wall-clock limit as short as the real-time one would
+make a seeded flight depend on the machine's load (the switch counted as failed while the fake
+had applied it); only a blocked callback reaches this one."""
 STAB_MODE_PARAMS = ("flightmode.stabModeRoll", "flightmode.stabModePitch")
 RATE_VALUE, ANGLE_VALUE = "0", "1"
 """The params' values for rate and angle mode."""
@@ -30,21 +36,24 @@ class StabilisationMode:
     """What the firmware's stabilisation is in (:attr:`rate`), and the switch."""
 
     def __init__(self, link: Link, envelope: SafetyEnvelope, recording: FlightRecording,
-                 log_line: Callable[[str, str], None], phase: Callable[[], str]) -> None:
+                 log_line: Callable[[str, str], None], phase: Callable[[], str],
+                 lockstep: Callable[[], bool]) -> None:
         self._link = link
         self._envelope = envelope
         self._recording = recording
         self._log_line = log_line
         self._phase = phase
+        self._lockstep = lockstep
         self.rate = False
         """False: angle mode; True: rate mode (as last confirmed)."""
 
     def switch(self, on: bool, m: Measured | None = None) -> bool:
         """Switch to rate (``on``) or angle mode; True once the Crazyflie has echoed both
-        params, False (and logged) if it did not within ``MODE_SWITCH_TIMEOUT_S``."""
+        params, False (and logged) if it did not within ``MODE_SWITCH_TIMEOUT_S`` (in
+        lockstep ``LOCKSTEP_ECHO_TIMEOUT_S``)."""
         value = RATE_VALUE if on else ANGLE_VALUE
-        ok = self._link.set_params_sync({n: value for n in STAB_MODE_PARAMS},
-                                        MODE_SWITCH_TIMEOUT_S)
+        timeout_s = LOCKSTEP_ECHO_TIMEOUT_S if self._lockstep() else MODE_SWITCH_TIMEOUT_S
+        ok = self._link.set_params_sync({n: value for n in STAB_MODE_PARAMS}, timeout_s)
         if not ok:
             self._log_line("error",
                            f"the Crazyflie did not confirm {'rate' if on else 'angle'} mode")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 
@@ -124,3 +125,30 @@ def test_a_lossy_lockstep_flight_is_the_same_flight_twice(tmp_path):
     assert all(r.ok for r in runs), [r.reason for r in runs]
     assert len({r.tracking_rmse_m for r in runs}) == 1, [r.tracking_rmse_m for r in runs]
     assert len({r.loop.get("sent") for r in runs}) == 1
+
+
+def test_a_slow_param_echo_under_load_does_not_change_a_lockstep_flight(tmp_path, perch_flight,
+                                                                        monkeypatch):
+    """The perch switches to rate mode and back with a param write that the flight waits for.
+    On a loaded machine cflib's incoming thread can deliver the echo late in wall time; in
+    lockstep no simulated time passes meanwhile, so the flight must wait for it and fly the
+    same flight, not give up after a wall-clock timeout and fly on without the switch."""
+    from cflib.crazyflie import param
+
+    original = param.Param._param_updated
+
+    def late_echo(self, pk):
+        if pk.channel == param.WRITE_CHANNEL:
+            time.sleep(0.3)  # a descheduled incoming thread: longer than MODE_SWITCH_TIMEOUT_S
+        return original(self, pk)
+
+    monkeypatch.setattr(param.Param, "_param_updated", late_echo)
+    slow, _ = fly_lockstep(tmp_path, "perch_fixed.yaml", seed=0)
+    base, _ = perch_flight
+    la, lb = FlightLog(base.log_path), FlightLog(slow.log_path)
+    for topic in ("/cf/setpoint", "/mission/event"):
+        ma, mb = list(la.messages(topic)), list(lb.messages(topic))
+        ra = [(m.log_time_ns - ma[0].log_time_ns, _no_stamp(m.data)) for m in ma]
+        rb = [(m.log_time_ns - mb[0].log_time_ns, _no_stamp(m.data)) for m in mb]
+        assert ra == rb, topic
+    assert any(m.data.get("event") == "stabilisation" for m in lb.messages("/mission/event"))
