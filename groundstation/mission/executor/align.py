@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
+from controllers.stages import Stage
 from groundstation.mission.detection import Telemetry
 from groundstation.mission.executor.base import StepContext
 from groundstation.mission.executor.records import EventKind
@@ -140,7 +141,7 @@ class AlignPause:
             # range hold need not pull a vehicle pressed into the wall off it, and kept
             # rejected, that contact would never pitch up
             self.touch_rejected = False
-            self.ctx.track.activity = "close-in"
+            self.ctx.track.activity = Stage.CLOSE_IN
             why = "y settled" if settled else f"not settled in {waited:.2f} s"
             self.ctx.track.emit(t, EventKind.ALIGN, f"closing in ({why}, after {waited:.2f} s)")
 

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.stages import Phase
+from controllers.stages import Phase, Stage
 from groundstation.mission.detection import Telemetry
 from groundstation.mission.executor.align import ALIGN_BRAKE_MPS2, AlignPause
 from groundstation.mission.executor.approach import GEOFENCE_MARGIN_M
@@ -121,7 +121,7 @@ class CloseIn:
                 seg = Segment(tuple(axes))  # type: ignore[arg-type]
             return seg
 
-        self.ctx.track.set_stages([PlannedStage("close-in", Phase.FREE, build)], t)
+        self.ctx.track.set_stages([PlannedStage(Stage.CLOSE_IN, Phase.FREE, build)], t)
 
     def window_y(self) -> float | None:
         """The estimate's mean y over the last ``TOUCH_Y_WINDOW_S`` (what the touch's y would

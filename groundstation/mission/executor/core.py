@@ -235,7 +235,7 @@ class MissionExecutor:
         """The perch's close-in is what the reference does now (not a landing or a hold that
         followed it)."""
         return (self.mode is Mode.STEPS and self._perch_closing_in()
-                and self.track.activity.startswith("close-in"))
+                and self.track.activity.startswith(Stage.CLOSE_IN))
 
     def _perch_closing_in(self) -> bool:
         return self._logic is not None and self._logic.closing_in

@@ -130,7 +130,7 @@ class PerchStep(StepLogic):
             goal = s.pos_m + s.vel_mps * 0.5 * T
             return Segment.to_pose(s, t0, goal, theta_d, [T, T, T, ramp])
 
-        track.set_stages([PlannedStage("contact-pitch", Phase.PERCH, build)], t)
+        track.set_stages([PlannedStage(Stage.CONTACT_PITCH, Phase.PERCH, build)], t)
 
     def _tick_pitch(self, t: float, tel: Telemetry | None) -> Verdict:
         ctx = self.ctx
@@ -142,7 +142,7 @@ class PerchStep(StepLogic):
             pitched = tel is not None and float(tel.rpy_rad[1]) > CONTACT_PITCH_SWITCH_RAD
             if pitched or late:
                 track.set_wall_stage(Stage.CONTACT_HOLD)
-                track.activity = "contact-hold"
+                track.activity = Stage.CONTACT_HOLD
         why = judge.failed(t, tel, self._perched_at_s)
         if why is not None:
             self._touch_goal_z = judge.next_goal_z

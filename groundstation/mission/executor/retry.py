@@ -130,7 +130,7 @@ class WallRetry:
             T = track.move_s(abs(float(goal[2] - start.pos_m[2])), WALL_CLIMB_SPEED_MPS)
             return Segment.to_pose(start, t0, goal, WALL_PRESS_RAD, T)
 
-        return PlannedStage("wall-climb", Phase.PERCH, build)
+        return PlannedStage(Stage.WALL_CLIMB, Phase.PERCH, build)
 
     def climbed(self, t: float, tel: Telemetry | None) -> bool:
         """Call once a tick after the climb's reference has arrived: the height estimate is
