@@ -32,16 +32,9 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 TOPICS = ("/cf/setpoint", "/mission/event")
 DEFAULT_MISSIONS = "perch_fixed,perch_pose_change,hover"
-
-
-def _seeds(text: str) -> list[int]:
-    out: list[int] = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        out.extend(range(int(lo), int(hi or lo) + 1))
-    return out
 
 
 def _fly_one(job: tuple[str, str, int]) -> dict[str, object]:
@@ -153,6 +146,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path)
     args = ap.parse_args()
+    from perch_seeds import _seeds  # the same seed-list syntax (bench/perch_seeds.py)
+
     seeds, missions = _seeds(args.seeds), args.missions.split(",")
     if args.mode == "capture":
         capture(seeds, missions, args.workers, args.out or Path("equivalence.jsonl"))

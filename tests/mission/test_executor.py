@@ -452,6 +452,22 @@ def test_the_perch_closes_in_level_and_slowly_and_pitches_only_after_the_touch(f
     assert t_up >= PERCH.ramp_s - DT_S
 
 
+def _at_the_wall(t: float, ref: Reference | None, stop_x: float, theta: float,
+                 noise_y: float) -> Telemetry | None:
+    """A kinematic vehicle on the reference that stops at ``stop_x`` (the wall) and reads
+    acc.x < 0 there, pitched ``theta``, its y estimate off by ``noise_y``; None before the
+    first reference."""
+    if ref is None:
+        return None
+    x = min(float(ref.pos_m[0]), stop_x)
+    pos = (x, float(ref.pos_m[1]) + noise_y, float(ref.pos_m[2]))
+    at_wall = x >= stop_x - 1e-9 and ref.vel_mps[0] > 0.0
+    return Telemetry(t_s=t, pos_m=pos, vel_mps=(0.0, 0.0, 0.0) if at_wall else
+                     tuple(ref.vel_mps), rpy_rad=(0.0, theta, 0.0),
+                     front_range_m=ray_cast(t, np.array(pos), theta),
+                     acc_g=(-0.05 if at_wall else 0.0, 0.0, 1.0), battery_v=4.0)
+
+
 def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages():
     # kinematic vehicle that stops at the wall (CoM 0.056 m off it) and reads acc.x < 0 there
     # (one attempt: the kinematic perch ends wherever the reference put it)
@@ -463,16 +479,8 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
     outs = []
     for k in range(4000):
         t = k * DT_S
-        tel = None
-        if ref is not None:
-            x = min(float(ref.pos_m[0]), stop_x)
-            noise_y = 0.03 if k % 2 else -0.03  # one estimate sample is ±3 cm of flow noise
-            pos = (x, float(ref.pos_m[1]) + noise_y, float(ref.pos_m[2]))
-            at_wall = x >= stop_x - 1e-9 and ref.vel_mps[0] > 0.0
-            tel = Telemetry(t_s=t, pos_m=pos, vel_mps=(0.0, 0.0, 0.0) if at_wall else
-                            tuple(ref.vel_mps), rpy_rad=(0.0, theta, 0.0),
-                            front_range_m=ray_cast(t, np.array(pos), theta),
-                            acc_g=(-0.05 if at_wall else 0.0, 0.0, 1.0), battery_v=4.0)
+        noise_y = 0.03 if k % 2 else -0.03  # one estimate sample is ±3 cm of flow noise
+        tel = _at_the_wall(t, ref, stop_x, theta, noise_y)
         out = ex.update(t, tel)
         outs.append(out)
         ref = out.reference
@@ -827,15 +835,7 @@ def test_commands_at_any_moment_keep_every_state_machine_legal(seed):
                 ex.resume(t)
             else:
                 ex.land(t, "test", fail=kind == "abort")
-        tel = None
-        if ref is not None:
-            x = min(float(ref.pos_m[0]), stop_x)
-            pos = (x, float(ref.pos_m[1]) + rng.uniform(-0.02, 0.02), float(ref.pos_m[2]))
-            at_wall = x >= stop_x - 1e-9 and ref.vel_mps[0] > 0.0
-            tel = Telemetry(t_s=t, pos_m=pos, vel_mps=(0.0, 0.0, 0.0) if at_wall else
-                            tuple(ref.vel_mps), rpy_rad=(0.0, theta, 0.0),
-                            front_range_m=ray_cast(t, np.array(pos), theta),
-                            acc_g=(-0.05 if at_wall else 0.0, 0.0, 1.0), battery_v=4.0)
+        tel = _at_the_wall(t, ref, stop_x, theta, rng.uniform(-0.02, 0.02)) if ref else None
         out = ex.update(t, tel)
         outs.append(out)
         ref = out.reference
