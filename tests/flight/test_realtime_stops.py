@@ -20,7 +20,7 @@ from groundstation.flight.process import FlightProcess
 from groundstation.flight.session import FlightOptions, FlightSession
 from groundstation.mission import loader
 from groundstation.sim.config import from_mapping
-from groundstation.sim.firmware.supervisor import LOCKED
+from groundstation.sim.firmware.supervisor import SupervisorState
 from groundstation.sim.udp_server import UdpSimServer
 from tests.conftest import free_udp_port, with_link_margin
 from tests.flight.conftest import MISSIONS
@@ -56,7 +56,7 @@ def _wait_flying(proc: FlightProcess, vehicle, min_t_s: float = 2.5, timeout_s: 
 
 def _until_locked(vehicle, timeout_s: float) -> float:
     t0 = time.perf_counter()
-    while vehicle.supervisor.state != LOCKED:
+    while vehicle.supervisor.state != SupervisorState.LOCKED:
         if time.perf_counter() - t0 > timeout_s:
             break
         time.sleep(0.0002)

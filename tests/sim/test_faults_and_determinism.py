@@ -49,7 +49,7 @@ def test_uplink_loss_drops_setpoints_but_flight_goes_on():
         v = gsim.get_vehicle(uri)
         fly_up_rpyt(scf, v, 0.8)
         assert v.counters.up_lost > 0
-        assert v.supervisor.state == sv.FLYING
+        assert v.supervisor.state == sv.SupervisorState.FLYING
     registry.remove(uri)
 
 
@@ -147,7 +147,7 @@ def test_random_bytes_on_every_port_for_10s_change_nothing_and_crash_nothing():
         assert v.counters.ignored > 0.5 * sent
         truth = v.truth()
         assert truth.on_floor and abs(truth.x_m) < 1e-9 and abs(truth.y_m) < 1e-9
-        assert v.supervisor.state == sv.READY_TO_FLY
+        assert v.supervisor.state == sv.SupervisorState.READY_TO_FLY
         assert [p.value for p in v.params.toc.params] == params_before
         assert v.motor_cmd == [0, 0, 0, 0]
         # and the link still works

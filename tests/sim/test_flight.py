@@ -93,7 +93,7 @@ def test_motion_commander_takes_off_moves_and_lands():
         time.sleep(0.5)
         truth = v.truth()
         assert truth.on_floor and truth.z_m < 0.05
-        assert v.supervisor.state != sv.LOCKED
+        assert v.supervisor.state != sv.SupervisorState.LOCKED
     registry.remove(uri)
 
 
@@ -117,7 +117,7 @@ def test_high_level_commander_takeoff_go_to_and_land(lockstep):
     v.advance(5.0)
     assert v.truth().on_floor
     assert v.motor_cmd == [0, 0, 0, 0]
-    assert v.supervisor.state in (sv.LANDED, sv.READY_TO_FLY)
+    assert v.supervisor.state in (sv.SupervisorState.LANDED, sv.SupervisorState.READY_TO_FLY)
 
 
 def test_takeoff_is_refused_while_the_planner_is_flying(lockstep):

@@ -14,14 +14,14 @@ def test_silence_levels_out_after_half_a_second_then_locks_after_two(lockstep):
         v.advance(0.01)
     assert abs(v.truth().roll_rad) > 0.1
     v.advance(0.45)
-    assert v.supervisor.state == sv.FLYING
+    assert v.supervisor.state == sv.SupervisorState.FLYING
     v.advance(0.1)
-    assert v.supervisor.state == sv.WARNING_LEVEL_OUT
+    assert v.supervisor.state == sv.SupervisorState.WARNING_LEVEL_OUT
     v.advance(0.4)
     assert abs(v.truth().roll_rad) < 0.03  # levelled
     assert any(v.motor_cmd)
     v.advance(1.1)  # 2.05 s after the last setpoint
-    assert v.supervisor.state == sv.LOCKED
+    assert v.supervisor.state == sv.SupervisorState.LOCKED
     assert v.motor_cmd == [0, 0, 0, 0]
     assert v.supervisor_bits() & sv.BIT_LOCKED
     assert scf.cf.supervisor.is_locked
@@ -37,7 +37,7 @@ def test_locked_vehicle_ignores_setpoints_until_reboot(lockstep):
     assert v.motor_cmd == [0, 0, 0, 0] and v.truth().on_floor
     set_param_sync(scf, "sim.reboot", 1)
     v.advance(0.05)
-    assert v.supervisor.state == sv.READY_TO_FLY
+    assert v.supervisor.state == sv.SupervisorState.READY_TO_FLY
     scf.cf.commander.send_setpoint(0, 0, 0, 0)
     for _ in range(100):
         scf.cf.commander.send_setpoint(0, 0, 0, 50000)
@@ -54,7 +54,7 @@ def test_emergency_stop_cuts_the_motors_at_the_next_physics_step(lockstep):
     v.advance(0.001)
     assert requested_before_step == (0.0, 0.0, 0.0, 0.0)
     assert v.motor_cmd == [0, 0, 0, 0]
-    assert v.supervisor.state == sv.LOCKED
+    assert v.supervisor.state == sv.SupervisorState.LOCKED
     assert v.supervisor_bits() & 0x00FF == sv.BIT_LOCKED | sv.BIT_AUTO_ARM
     v.advance(2.0)
     assert v.truth().on_floor
@@ -65,7 +65,7 @@ def test_stabilizer_stop_param_is_an_emergency_stop(lockstep):
     fly_up_rpyt(scf, v, 0.5)
     set_param_sync(scf, "stabilizer.stop", 1)
     v.advance(0.05)
-    assert v.supervisor.state == sv.LOCKED and v.motor_cmd == [0, 0, 0, 0]
+    assert v.supervisor.state == sv.SupervisorState.LOCKED and v.motor_cmd == [0, 0, 0, 0]
 
 
 def test_emergency_stop_watchdog_locks_when_not_fed(lockstep):
@@ -75,34 +75,34 @@ def test_emergency_stop_watchdog_locks_when_not_fed(lockstep):
         scf.cf.supervisor.send_emergency_stop_watchdog()
         scf.cf.commander.send_setpoint(0, 0, 0, v.profile.hover_thrust_cmd)
         v.advance(0.01)
-    assert v.supervisor.state == sv.FLYING
+    assert v.supervisor.state == sv.SupervisorState.FLYING
     for _ in range(90):
         scf.cf.commander.send_setpoint(0, 0, 0, v.profile.hover_thrust_cmd)
         v.advance(0.01)
-    assert v.supervisor.state == sv.FLYING
+    assert v.supervisor.state == sv.SupervisorState.FLYING
     for _ in range(30):
         scf.cf.commander.send_setpoint(0, 0, 0, v.profile.hover_thrust_cmd)
         v.advance(0.01)
-    assert v.supervisor.state == sv.LOCKED
+    assert v.supervisor.state == sv.SupervisorState.LOCKED
     assert "watchdog" in v.supervisor.lock_reason
 
 
 def test_legacy_localization_emergency_stop_also_locks(lockstep):
     _scf, v = lockstep
     v.host_packet(0x61, b"\x03")
-    assert v.supervisor.state == sv.LOCKED
+    assert v.supervisor.state == sv.SupervisorState.LOCKED
 
 
 def test_tumble_rule_trips_after_one_second_below_half_g():
     """acc.z < 0.5 g for 1 s (not in free fall) means tumbled: crashed, motors stop."""
     sup = sv.Supervisor()
     sup.update(0, 0, 40000, 1.0, 1.0)
-    assert sup.state == sv.FLYING
+    assert sup.state == sv.SupervisorState.FLYING
     for t in range(10, 1000, 10):
         sup.update(t, 0, 40000, 0.45, 1.0)
-    assert sup.state == sv.FLYING and not sup.tumbled
+    assert sup.state == sv.SupervisorState.FLYING and not sup.tumbled
     sup.update(1020, 0, 40000, 0.45, 1.0)
-    assert sup.state == sv.CRASHED and sup.tumbled and not sup.motors_allowed
+    assert sup.state == sv.SupervisorState.CRASHED and sup.tumbled and not sup.motors_allowed
     assert sup.bitfield(False, True, False) & (sv.BIT_CRASHED | sv.BIT_TUMBLED)
 
 
@@ -110,25 +110,25 @@ def test_free_fall_and_free_flight_tilt_do_not_trip_the_tumble_rule():
     sup = sv.Supervisor()
     for t in range(0, 3000, 10):
         sup.update(t, 0, 40000, 0.02, 0.05)  # free fall: everything near 0 g
-    assert sup.state == sv.FLYING
+    assert sup.state == sv.SupervisorState.FLYING
 
 
 def test_upside_down_trips_after_100ms():
     sup = sv.Supervisor()
     for t in range(0, 130, 10):
         sup.update(t, 0, 40000, -0.5, 1.0)
-    assert sup.state == sv.CRASHED
+    assert sup.state == sv.SupervisorState.CRASHED
 
 
 def test_crash_recovery_needs_an_upright_vehicle(lockstep):
     scf, v = lockstep
-    v.supervisor.state = sv.CRASHED
+    v.supervisor.state = sv.SupervisorState.CRASHED
     v.supervisor.tumbled = True
     assert not v.supervisor.crash_recovery()
     v.supervisor.tumbled = False
     scf.cf.supervisor.send_crash_recovery_request()
     v.advance(0.02)
-    assert v.supervisor.state == sv.READY_TO_FLY
+    assert v.supervisor.state == sv.SupervisorState.READY_TO_FLY
 
 
 def test_flying_bitfield_and_landed_after_motors_stop(lockstep):
@@ -140,6 +140,6 @@ def test_flying_bitfield_and_landed_after_motors_stop(lockstep):
         v.advance(0.01)
     scf.cf.commander.send_notify_setpoint_stop()
     v.advance(2.5)
-    assert v.supervisor.state == sv.LANDED
+    assert v.supervisor.state == sv.SupervisorState.LANDED
     v.advance(3.5)
-    assert v.supervisor.state == sv.READY_TO_FLY
+    assert v.supervisor.state == sv.SupervisorState.READY_TO_FLY

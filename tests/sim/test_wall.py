@@ -73,7 +73,7 @@ def test_rubber_at_1rad_with_paper_mass_sticks():
     assert abs(end.z_m - settled.z_m) < 0.01  # < 1 cm slide over 3 s
     assert end.pitch_rad == pytest.approx(PERCH_PITCH_RAD, abs=0.1)
     assert end.wall_normal_n > 0.05
-    assert v.supervisor.state == sv.FLYING  # acc.z = cos(1) = 0.54 > 0.5: no tumble
+    assert v.supervisor.state == sv.SupervisorState.FLYING  # acc.z = cos(1) = 0.54 > 0.5: no tumble
 
 
 def test_wet_wall_mu_0_3_slides_down():
@@ -90,7 +90,7 @@ def test_accelerometer_reads_cos_tilt_when_perched():
 
 def test_perch_beyond_60_degrees_trips_the_tumble_check():
     v, _states, bits = _perch("rubber", pitch_rad=1.15, seconds=2.5)
-    assert v.supervisor.state == sv.CRASHED
+    assert v.supervisor.state == sv.SupervisorState.CRASHED
     assert bits & sv.BIT_CRASHED
 
 

@@ -175,17 +175,17 @@ def on_supervisor_change(
     v: SimVehicle, old: sv.SupervisorState, new: sv.SupervisorState
 ) -> None:
     """What the firmware does and prints when the supervisor changes state."""
-    if new == sv.LOCKED:
+    if new == sv.SupervisorState.LOCKED:
         v._motors_off()
         v.planner.stop()
         v.priority = PRIORITY_DISABLE
         v.rpyt.thrust_locked = True
         v._console(f"SUP: locked: {v.supervisor.lock_reason}\n")
-    elif new == sv.CRASHED:
+    elif new == sv.SupervisorState.CRASHED:
         v._console("SUP: crashed (tumbled), motors stopped\n")
-    elif new == sv.WARNING_LEVEL_OUT:
+    elif new == sv.SupervisorState.WARNING_LEVEL_OUT:
         v._console("SUP: no setpoint for 0.5 s, levelling out\n")
-    elif new == sv.LANDED:
+    elif new == sv.SupervisorState.LANDED:
         v._console("SUP: landed\n")
 
 

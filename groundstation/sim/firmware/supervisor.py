@@ -21,12 +21,6 @@ class SupervisorState(StrEnum):
     """Tumbled on the ground; crash recovery brings it back once upright."""
 
 
-READY_TO_FLY = SupervisorState.READY_TO_FLY
-FLYING = SupervisorState.FLYING
-WARNING_LEVEL_OUT = SupervisorState.WARNING_LEVEL_OUT
-LANDED = SupervisorState.LANDED
-LOCKED = SupervisorState.LOCKED
-CRASHED = SupervisorState.CRASHED
 
 BIT_CAN_BE_ARMED = 0x0001
 BIT_ARMED = 0x0002
@@ -50,11 +44,16 @@ ESTOP_WATCHDOG_MS = 1000
 FLYING_THRESHOLD_CMD = 1000.0
 
 
+_ARMED_STATES = frozenset({SupervisorState.READY_TO_FLY, SupervisorState.FLYING,
+                           SupervisorState.WARNING_LEVEL_OUT, SupervisorState.LANDED})
+"""The states in which the firmware reports itself armed and able to fly."""
+
+
 class Supervisor:
     """Tracks flying, the setpoint watchdog, tumble, e-stop; decides when motors must stop."""
 
     def __init__(self) -> None:
-        self.state: SupervisorState = READY_TO_FLY
+        self.state: SupervisorState = SupervisorState.READY_TO_FLY
         self.last_flying_ms = -(10**9)
         self.landed_since_ms = 0
         self.tilted_since_ms: int | None = None
@@ -74,24 +73,24 @@ class Supervisor:
         self.estop_watchdog_deadline_ms = now_ms + ESTOP_WATCHDOG_MS
 
     def crash_recovery(self) -> bool:
-        if self.state == CRASHED and not self.tumbled:
-            self.state = READY_TO_FLY
+        if self.state == SupervisorState.CRASHED and not self.tumbled:
+            self.state = SupervisorState.READY_TO_FLY
             return True
         return False
 
     def _lock(self, reason: str) -> None:
-        if self.state != LOCKED:
-            self.state = LOCKED
+        if self.state != SupervisorState.LOCKED:
+            self.state = SupervisorState.LOCKED
             self.lock_reason = reason
 
     # -- periodic update -----------------------------------------------------------------
     @property
     def motors_allowed(self) -> bool:
-        return self.state not in (LOCKED, CRASHED)
+        return self.state not in (SupervisorState.LOCKED, SupervisorState.CRASHED)
 
     @property
     def level_out(self) -> bool:
-        return self.state == WARNING_LEVEL_OUT
+        return self.state == SupervisorState.WARNING_LEVEL_OUT
 
     def update(
         self,
@@ -108,30 +107,31 @@ class Supervisor:
             self.last_flying_ms = now_ms
         is_flying = now_ms - self.last_flying_ms < IS_FLYING_HYSTERESIS_MS
         self._update_tumble(now_ms, acc_z_g, acc_norm_g)
-        if self.state == LOCKED:
+        if self.state == SupervisorState.LOCKED:
             return
-        if self.state == CRASHED:
+        if self.state == SupervisorState.CRASHED:
             return
         if self.tumbled and self.tumble_check_enabled:
-            self.state = CRASHED
+            self.state = SupervisorState.CRASHED
             return
-        if self.state in (READY_TO_FLY, LANDED):
+        if self.state in (SupervisorState.READY_TO_FLY, SupervisorState.LANDED):
             if is_flying:
-                self.state = FLYING
-            elif self.state == LANDED and now_ms - self.landed_since_ms > LANDED_TIMEOUT_MS:
-                self.state = READY_TO_FLY
+                self.state = SupervisorState.FLYING
+            elif (self.state == SupervisorState.LANDED
+                  and now_ms - self.landed_since_ms > LANDED_TIMEOUT_MS):
+                self.state = SupervisorState.READY_TO_FLY
             return
-        # FLYING or WARNING_LEVEL_OUT
+        # SupervisorState.FLYING or SupervisorState.WARNING_LEVEL_OUT
         if not is_flying:
-            self.state = LANDED
+            self.state = SupervisorState.LANDED
             self.landed_since_ms = now_ms
             return
         if setpoint_age_ms > WDT_SHUTDOWN_MS:
             self._lock("setpoint watchdog: no setpoint for 2 s")
         elif setpoint_age_ms > WDT_WARNING_MS:
-            self.state = WARNING_LEVEL_OUT
+            self.state = SupervisorState.WARNING_LEVEL_OUT
         else:
-            self.state = FLYING
+            self.state = SupervisorState.FLYING
 
     def _update_tumble(self, now_ms: int, acc_z_g: float, acc_norm_g: float) -> None:
         free_fall = acc_norm_g < 0.1
@@ -152,15 +152,15 @@ class Supervisor:
     def bitfield(self, hl_active: bool, hl_finished: bool, hl_disabled: bool) -> int:
         bits = BIT_AUTO_ARM
         s = self.state
-        if s in (READY_TO_FLY, FLYING, WARNING_LEVEL_OUT, LANDED):
+        if s in _ARMED_STATES:
             bits |= BIT_ARMED | BIT_CAN_FLY
-        if s in (FLYING, WARNING_LEVEL_OUT):
+        if s in (SupervisorState.FLYING, SupervisorState.WARNING_LEVEL_OUT):
             bits |= BIT_FLYING
         if self.tumbled:
             bits |= BIT_TUMBLED
-        if s == LOCKED:
+        if s == SupervisorState.LOCKED:
             bits |= BIT_LOCKED
-        if s == CRASHED:
+        if s == SupervisorState.CRASHED:
             bits |= BIT_CRASHED
         if hl_active:
             bits |= BIT_HL_ACTIVE
