@@ -15,6 +15,7 @@ from collections.abc import Mapping
 
 from controllers import Command, VehicleModel
 from groundstation.flight.safety import Failsafe, Setpoint
+from groundstation.mission.model import FailurePolicy
 from groundstation.mission.phases import MissionPhase
 
 BLIND_CAUSES = ("link_loss", "nan")
@@ -51,8 +52,8 @@ class BlindPolicy:
         if rate_mode:  # rates: hold the attitude still, keep pressing
             return Command(0.0, 0.0, 0.0, last.thrust, rate_mode=True)
         policy = next((fs.policy for fs in active.values() if fs.cause in BLIND_CAUSES),
-                      "hold")
-        if policy == "hold" or phase == MissionPhase.PERCH:
+                      FailurePolicy.HOLD)
+        if policy == FailurePolicy.HOLD or phase == MissionPhase.PERCH:
             return Command(last.roll_deg, last.pitch_deg, 0.0, last.thrust)
         hover = self.model.thrust_cmd(self.model.hover_thrust_n)
         fraction = BLIND_LAND_START_FRACTION - BLIND_LAND_DECAY_PER_S * (t_s - self.since_s)

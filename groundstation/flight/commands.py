@@ -21,6 +21,7 @@ from typing import Any
 from groundstation.flight.safety import IDLE, Failsafe, SafetyEnvelope
 from groundstation.flight.telemetry_out import FlightReporter
 from groundstation.mission.commands import CommandedExecutor
+from groundstation.mission.model import FailurePolicy
 
 UNLOCK_PACKETS = 3
 """Copies of the thrust-unlock setpoint (at 10 % loss all three are lost once in 1000)."""
@@ -146,12 +147,12 @@ class FlightCommands:
         rep.log("warning", f"FAILSAFE {detail}")
         rep.publisher.status.failsafe = f"{fs.cause} -> {fs.policy}"
         rep.recording.critical()
-        if fs.policy == "cut":
+        if fs.policy == FailurePolicy.CUT:
             self._estop(f"failsafe {fs.cause}: {fs.detail}", "failsafe")
-        elif fs.policy == "land":
+        elif fs.policy == FailurePolicy.LAND:
             if not ex.done:
                 self.held = False
                 rep.emit(ex.land(t_s, f"failsafe {fs.cause}", fail=True))
                 rep.set_state("landing", f"failsafe {fs.cause}: landing")
-        elif fs.policy == "hold" and not self.held:
+        elif fs.policy == FailurePolicy.HOLD and not self.held:
             self.hold(t_s, f"failsafe {fs.cause}")

@@ -104,7 +104,7 @@ LOOP_JOIN_POLL_S = 0.1
 class FlightSession:
     """Connect, preflight, fly one mission, record it; see the module docstring.
 
-    Size: 27 methods, the flight's public API (see the module docstring's Size paragraph).
+    Size: its methods are the flight's public API (see the module docstring's Size paragraph).
     """
 
     def __init__(

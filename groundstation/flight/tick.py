@@ -44,7 +44,7 @@ from groundstation.flight.telemetry_out import FlightReporter, TickTiming
 from groundstation.flight.telemetry_store import TelemetryStore
 from groundstation.flight.transmission import Transmitter
 from groundstation.mission.commands import CommandedExecutor
-from groundstation.mission.executor import ExecutorOutput
+from groundstation.mission.executor import Action, ExecutorOutput
 
 log = logging.getLogger("groundstation.flight")
 
@@ -128,7 +128,7 @@ class TickPipeline:
         out = ex.update(t_s, None if blind else m.telemetry)
         self.last_out = out
         p.reporter.emit(out.events, out.phase)
-        if out.action == "cut":
+        if out.action == Action.CUT:
             host.trigger_estop(f"mission step {out.step_name}: on_failure cut", "mission")
             return TickOutcome(None, age_ms, 0)
         if out.done:

@@ -10,7 +10,6 @@ the executor reports, ``config.py`` what a caller may tune.
 from groundstation.mission.executor.config import ExecutorConfig, RetryConfig
 from groundstation.mission.executor.core import MissionExecutor
 from groundstation.mission.executor.records import (
-    ACTIONS,
     EVENT_KINDS,
     Action,
     EventKind,
@@ -20,7 +19,6 @@ from groundstation.mission.executor.records import (
 from groundstation.mission.executor.states import IllegalTransition, Mode
 
 __all__ = [
-    "ACTIONS",
     "EVENT_KINDS",
     "Action",
     "EventKind",

@@ -32,7 +32,6 @@ from groundstation.mission.executor.base import StepContext, StepLogic
 from groundstation.mission.executor.config import ExecutorConfig
 from groundstation.mission.executor.landing import Touchdown, landing_stages
 from groundstation.mission.executor.records import (
-    ACTIONS,
     Action,
     EventKind,
     ExecutorOutput,
@@ -271,7 +270,7 @@ class MissionExecutor:
         step = self.step
         assert step is not None
         track = self.track
-        policy = Action(step.on_failure) if step.on_failure in ACTIONS else Action.ABORT
+        policy = Action(step.on_failure)
         self._emit(t, EventKind.TIMEOUT, f"{why}; on_failure {policy}")
         if policy is Action.HOLD:
             self._mode.to(Mode.HELD)

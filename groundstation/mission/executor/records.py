@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 from controllers import Reference
+from groundstation.mission.model import FailurePolicy
 from groundstation.mission.phases import MissionPhase
 from groundstation.mission.references import RefSample
 
@@ -55,20 +56,9 @@ class EventKind(StrEnum):
 EVENT_KINDS: tuple[str, ...] = tuple(EventKind)
 
 
-class Action(StrEnum):
-    """A step's failure policy (``on_failure``), which the flight session applies."""
-
-    HOLD = "hold"
-    """Stop where the reference is and stay (the step's clock stops)."""
-    LAND = "land"
-    """Land; the mission ends as it would have."""
-    CUT = "cut"
-    """Stop the motors now; the mission fails."""
-    ABORT = "abort"
-    """Land, then the mission fails."""
-
-
-ACTIONS: tuple[str, ...] = tuple(Action)
+Action = FailurePolicy
+"""A step's failure policy (``on_failure``), which the flight session applies: the mission
+file's own vocabulary (:class:`groundstation.mission.model.FailurePolicy`)."""
 
 
 @dataclass(frozen=True, slots=True)
