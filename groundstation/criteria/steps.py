@@ -28,7 +28,7 @@ import numpy as np
 from groundstation.criteria.criterion import Criterion
 from groundstation.criteria.outcome import StepOutcome
 from groundstation.criteria.trace import FlightTrace
-from groundstation.mission.model import Mission
+from groundstation.mission.model import Mission, StepKind
 
 TAKEOFF_TOL_M = 0.05
 APPROACH_TOL_M = 0.05
@@ -101,14 +101,14 @@ def step_spans(events: Iterable[Mapping[str, Any]]) -> dict[int, StepSpan]:
 def perch_target(mission: Mission, perch_index: int) -> tuple[float, float] | None:
     """(y, z) of the last approach target before the perch step ``perch_index``, m."""
     for step in reversed(mission.steps[:perch_index]):
-        if step.kind == "approach" and step.target_m is not None:
+        if step.kind == StepKind.APPROACH and step.target_m is not None:
             return float(step.target_m[1]), float(step.target_m[2])
     return None
 
 
 def perch_step_index(mission: Mission) -> int | None:
     """The index of the mission's first perch step, if it has one."""
-    return next((i for i, s in enumerate(mission.steps) if s.kind == "perch"), None)
+    return next((i for i, s in enumerate(mission.steps) if s.kind == StepKind.PERCH), None)
 
 
 def perch_holds(trace: FlightTrace) -> dict[int, float]:
@@ -150,15 +150,15 @@ def step_criteria(mission: Mission, trace: FlightTrace, i: int, holds: Mapping[i
         return {}
     pos = trace.pos[rows]
     crit: StepCriteria = {}
-    if step.kind == "takeoff" and step.height_m is not None:
+    if step.kind == StepKind.TAKEOFF and step.height_m is not None:
         err = abs(float(pos[-1, 2]) - step.height_m)
         crit[Criterion.HEIGHT] = CriterionResult.judge(err <= TAKEOFF_TOL_M, err,
                                                        TAKEOFF_TOL_M, "m")
-    elif step.kind == "approach" and step.target_m is not None:
+    elif step.kind == StepKind.APPROACH and step.target_m is not None:
         err = float(np.linalg.norm(pos[-1] - np.asarray(step.target_m)))
         crit[Criterion.POSITION] = CriterionResult.judge(err <= APPROACH_TOL_M * 2, err,
                                                          APPROACH_TOL_M * 2, "m")
-    elif step.kind == "perch":
+    elif step.kind == StepKind.PERCH:
         hold = holds.get(i, 0.0)
         need = step.hold_s or 0.0
         crit[Criterion.PERCHED_HOLD] = CriterionResult.judge(hold >= need - HOLD_SLACK_S, hold,
@@ -177,7 +177,7 @@ def step_criteria(mission: Mission, trace: FlightTrace, i: int, holds: Mapping[i
                 err = float(max(abs(y - target[0]), float(np.max(np.abs(held[:, 2] - target[1])))))
                 crit[Criterion.POSITION_YZ] = CriterionResult.judge(
                     err <= PERCH_TARGET_TOL_M, err, PERCH_TARGET_TOL_M, "m")
-    elif step.kind == "land":
+    elif step.kind == StepKind.LAND:
         z = float(pos[-1, 2])
         crit[Criterion.LANDED] = CriterionResult.judge(z < LANDED_Z_M + LANDED_SLACK_M, z,
                                                        LANDED_Z_M + LANDED_SLACK_M, "m")

@@ -16,7 +16,7 @@ import numpy as np
 
 from groundstation.criteria.trace import FlightTrace, tilt_deg, truth_position
 from groundstation.criteria.truth import CONTACT_N
-from groundstation.mission.model import Mission
+from groundstation.mission.model import Mission, StepKind
 from groundstation.mission.phases import MissionPhase
 
 DEFAULT_THRUST_CAP = 60000
@@ -109,7 +109,7 @@ def trace_figures(mission: Mission, trace: FlightTrace) -> TraceFigures | None:
     kind = np.asarray([kinds[i] if 0 <= i < len(kinds) else "" for i in trace.step.tolist()])
     free = trace.in_phase(MissionPhase.FREE)
     perch = trace.in_phase(MissionPhase.PERCH)
-    approach = free & (kind == "approach")
+    approach = free & (kind == StepKind.APPROACH)
     truth_tracking = perch_truth = None
     tr = trace.truth
     if trace.has_truth and len(tr) == len(pos):

@@ -21,6 +21,7 @@ from typing import Any, TypedDict
 
 from groundstation.evaluate.failure_modes import FailureMode
 from groundstation.evaluate.scenarios import Scenario
+from groundstation.mission.model import StepKind
 
 RECORD_MODES = ("none", "failures", "all")
 
@@ -138,7 +139,7 @@ def run_task(task: Task) -> RunSummary:
             "metrics": figures.as_dict() if figures is not None else {},
             "log_path": r.log_path,
         })
-        summary["has_perch"] = any(s.kind == "perch" for s in mission.steps)
+        summary["has_perch"] = any(s.kind == StepKind.PERCH for s in mission.steps)
     except Exception as exc:  # a broken run is a result, not a lost task
         summary.update({"ok": False, "reason": f"error: {exc!r}", "error": traceback.format_exc(),
                         "metrics": {}, "truth": {}, "failsafes": [], "steps": []})

@@ -18,6 +18,7 @@ import queue
 from collections.abc import Callable
 from typing import Any
 
+from groundstation.flight.operator import OperatorCommand
 from groundstation.flight.safety import IDLE, Failsafe, SafetyEnvelope
 from groundstation.flight.telemetry_out import FlightReporter
 from groundstation.mission.commands import CommandedExecutor
@@ -90,19 +91,19 @@ class FlightCommands:
                 "command": cmd, "key": arg.split("\t")[0], "action": arg.split("\t")[-1],
                 "estop": False})
             ex = self.executor
-            if cmd == "start" and not self.started:
+            if cmd == OperatorCommand.START and not self.started:
                 self.begin()
-            elif cmd == "hold" and self.started and not self.held:
+            elif cmd == OperatorCommand.HOLD and self.started and not self.held:
                 self.hold(t_s, "operator")
-            elif cmd == "resume" and self.held and ex is not None:
+            elif cmd == OperatorCommand.RESUME and self.held and ex is not None:
                 evs = ex.resume(t_s)
                 if evs:
                     self.held = False
                     self._reporter.emit(evs)
                     self._reporter.set_state("flying", "resumed")
-            elif cmd == "abort" and self.started:
+            elif cmd == OperatorCommand.ABORT and self.started:
                 self.abort(t_s)
-            elif cmd == "abort":
+            elif cmd == OperatorCommand.ABORT:
                 self.abort_requested = True  # before take-off: the loop ends the flight
 
     def begin(self) -> None:

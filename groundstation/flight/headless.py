@@ -16,6 +16,7 @@ from typing import Any, TextIO
 
 from groundstation.flight.process import FlightProcess
 from groundstation.flight.status import FlightResult, FlightStatus
+from groundstation.mission.model import StepKind
 
 REFRESH_S = 0.2
 
@@ -44,7 +45,7 @@ def format_summary(r: FlightResult) -> str:
     if r.tracking_rmse_m is not None:
         lines.append(f"  tracking RMSE (free flight, estimate vs reference): "
                      f"{r.tracking_rmse_m * 100:.1f} cm")
-    if any(s.kind == "perch" for s in r.steps):
+    if any(s.kind == StepKind.PERCH for s in r.steps):
         lines.append(f"  perch: {'achieved' if r.perched else 'not achieved'}, held "
                      f"{r.perch_hold_s:.1f} s"
                      + (f", θ error {r.perch_theta_error_rad:.3f} rad"

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from groundstation.flight.operator import OperatorCommand
 from groundstation.flight.shared import SharedStatus
 from groundstation.flight.status import FlightResult, FlightStatus
 
@@ -130,17 +131,17 @@ def _child(spec: FlightSpec, shm_name: str, conn: Any, estop: Any, estop_t: Any,
                 session.ui_lost()
                 return
             cmd = msg[0]
-            if cmd == "heartbeat":
+            if cmd == OperatorCommand.HEARTBEAT:
                 session.heartbeat()
-            elif cmd == "start":
+            elif cmd == OperatorCommand.START:
                 session.start()
-            elif cmd == "hold":
+            elif cmd == OperatorCommand.HOLD:
                 session.hold()
-            elif cmd == "resume":
+            elif cmd == OperatorCommand.RESUME:
                 session.resume()
-            elif cmd == "abort":
+            elif cmd == OperatorCommand.ABORT:
                 session.abort()
-            elif cmd == "key":
+            elif cmd == OperatorCommand.KEY:
                 session.operator_input(msg[1], msg[2])
             elif cmd == "estop":
                 session.emergency.reason = (msg[1], msg[2])
@@ -201,11 +202,11 @@ class FlightProcess:
             self._conn.send(msg)
 
     def command(self, name: str) -> None:
-        """start | hold | resume | abort | heartbeat."""
+        """One of :class:`~groundstation.flight.operator.OperatorCommand`."""
         self._send(name)
 
     def key(self, key: str, action: str) -> None:
-        self._send("key", key, action)
+        self._send(OperatorCommand.KEY, key, action)
 
     def request_info(self, what: str, *args: Any) -> int:
         """Ask the Crazyflie something (:mod:`groundstation.flight.vehicle_info`); the answer

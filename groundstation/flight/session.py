@@ -51,6 +51,7 @@ from groundstation.flight.commands import FlightCommands
 from groundstation.flight.estimation import StateCorrector
 from groundstation.flight.estop import EmergencyStop, EventLike
 from groundstation.flight.link import Link, forget_sim_vehicle, sim_vehicle
+from groundstation.flight.operator import OperatorCommand
 from groundstation.flight.options import FlightOptions
 from groundstation.flight.pacing import Pacer, wait_for
 from groundstation.flight.result import FlightRecord, flight_result
@@ -218,17 +219,17 @@ class FlightSession:
 
     # -- commands (any thread) -----------------------------------------------------------
     def start(self) -> None:
-        self.commands.put("start")
+        self.commands.put(OperatorCommand.START)
 
     def hold(self) -> None:
-        self.commands.put("hold")
+        self.commands.put(OperatorCommand.HOLD)
 
     def resume(self) -> None:
-        self.commands.put("resume")
+        self.commands.put(OperatorCommand.RESUME)
 
     def abort(self) -> None:
         """Land now; the mission then counts as failed."""
-        self.commands.put("abort")
+        self.commands.put(OperatorCommand.ABORT)
 
     def heartbeat(self) -> None:
         self.commands.heartbeat()
@@ -238,7 +239,7 @@ class FlightSession:
         self.commands.ui_lost = True
 
     def operator_input(self, key: str, action: str) -> None:
-        self.commands.put("key", f"{key}\t{action}")
+        self.commands.put(OperatorCommand.KEY, f"{key}\t{action}")
 
     def estop(self, reason: str = "operator", source: str = "api") -> None:
         """Emergency stop through the same path as every other: the e-stop event."""

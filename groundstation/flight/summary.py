@@ -26,7 +26,7 @@ from groundstation.criteria.tracking import free_rmse_m
 from groundstation.criteria.truth import truth_perch_check
 from groundstation.flight.status import FlightResult, StepReport
 from groundstation.mission.executor import MissionExecutor
-from groundstation.mission.model import Mission
+from groundstation.mission.model import Mission, StepKind
 
 __all__ = ["FlightTrace", "summarise"]
 
@@ -63,11 +63,11 @@ def summarise(mission: Mission, trace: FlightTrace, events: list[Mapping[str, An
         crit = step_criteria(mission, trace, i, holds, touch_y_m)
         steps.append(StepReport(i, step.name, step.kind, span.outcome, span.start_s, span.end_s,
                                 {k: c.as_dict() for k, c in crit.items()}))
-    perch_steps = [i for i, s in enumerate(mission.steps) if s.kind == "perch"]
+    perch_steps = [i for i, s in enumerate(mission.steps) if s.kind == StepKind.PERCH]
     hold = max((holds.get(i, 0.0) for i in perch_steps), default=0.0)
     theta_err = pos_err = None
     for s in steps:
-        if s.kind == "perch":
+        if s.kind == StepKind.PERCH:
             if Criterion.THETA in s.criteria:
                 theta_err = s.criteria[Criterion.THETA]["value"]
             if Criterion.POSITION_YZ in s.criteria:

@@ -34,7 +34,7 @@ from groundstation.link.log_plan import (
     plan_logs,
     toc_lookup,
 )
-from groundstation.mission.model import TUMBLE_LIMIT_RAD, Mission
+from groundstation.mission.model import TUMBLE_LIMIT_RAD, Mission, StepKind
 
 REQUIRED_DECKS: dict[str, str] = {
     "deck.bcFlow2": "Flow deck v2",
@@ -186,7 +186,7 @@ def check_mission(mission: Mission, position: Sequence[float] | None = None) -> 
 
     pitches = []
     for i, s in enumerate(mission.steps):
-        if s.kind == "perch" and s.theta_d_rad is not None:
+        if s.kind == StepKind.PERCH and s.theta_d_rad is not None:
             pitches.append((f"steps[{i}].perch", s.theta_d_rad))
         for j, t in enumerate(s.targets):
             if t.theta_d_rad is not None:

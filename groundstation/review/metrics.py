@@ -31,6 +31,7 @@ from typing import Any, TypedDict
 import numpy as np
 
 from groundstation.criteria.tracking import rmse
+from groundstation.mission.model import StepKind
 from groundstation.mission.phases import MissionPhase
 from groundstation.recording.reader import FlightLog
 from groundstation.review import accumulate
@@ -282,7 +283,7 @@ def _perch(t: np.ndarray, tr: Tracking, events: list[Event], truth_t: np.ndarray
 
         contact, touch, perched = first("contact"), first("touch"), first("perched")
         losses = [e.t_s for e in mine if e.event == "contact_lost"]
-        hold_start = perched if st.kind == "perch" else st.start_s
+        hold_start = perched if st.kind == StepKind.PERCH else st.start_s
         hold_end = end
         if hold_start is not None:
             hold_end = min([end, *[x for x in losses if x > hold_start]])
@@ -291,7 +292,7 @@ def _perch(t: np.ndarray, tr: Tracking, events: list[Event], truth_t: np.ndarray
             "end_s": _r(end, 3), "outcome": st.outcome,
             "time_to_contact_s": _r(contact - st.start_s, 3) if contact is not None else None,
             "time_to_touch_s": _r(touch - st.start_s, 3) if touch is not None else None,
-            "perched": perched is not None if st.kind == "perch" else None,
+            "perched": perched is not None if st.kind == StepKind.PERCH else None,
             "hold_s": _r(hold_end - hold_start, 3) if hold_start is not None else 0.0,
             "contact_losses": len(losses),
             "slip_m": (_slip(t, tr.pos[:, 2], [(hold_start, hold_end + 1e-9)], st.start_s, end)

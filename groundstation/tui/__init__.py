@@ -17,8 +17,11 @@ def run(mission: str | None = None, uri: str | None = None, *, speed: str = "1",
     from groundstation.tui.keys import load_keymap
     from groundstation.tui.priority import lower_console_priority
 
-    lower_console_priority()  # the flights keep the normal priority (see priority.py)
-    app = GroundStationApp(mission, uri, speed=speed, log_dir=log_dir,
-                           keymap=load_keymap(keys))
+    keymap = load_keymap(keys)  # a bad keymap is refused before anything else happens
+    # the flights keep the normal priority (see priority.py); only a console that will run
+    # drops its own: an idle-class process that only prints an error could take seconds to
+    # exit on a busy machine
+    lower_console_priority()
+    app = GroundStationApp(mission, uri, speed=speed, log_dir=log_dir, keymap=keymap)
     code = app.run()
     return int(code or 0)

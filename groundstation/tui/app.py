@@ -27,6 +27,7 @@ from typing import Any, Protocol
 from textual.app import App, SystemCommand
 from textual.screen import Screen
 
+from groundstation.flight.operator import OperatorCommand
 from groundstation.flight.status import FlightResult, FlightStatus
 from groundstation.mission.model import Mission
 from groundstation.tui.format import ENDED_STATES, FLYING_STATES
@@ -189,7 +190,8 @@ class GroundStationApp(App[int]):
             self.notify("Still flying: land (a) or e-stop first.", severity="warning")
             return
         if state not in ("ended", "none") and state not in ENDED_STATES:
-            self.send_command("abort")  # connected, not flying: end the flight process
+            # connected, not flying: end the flight process
+            self.send_command(OperatorCommand.ABORT)
         self._close_flight()
         while len(self.screen_stack) > 2:
             self.pop_screen()
@@ -218,7 +220,7 @@ class GroundStationApp(App[int]):
         self._frame += 1
         flight = self.flight
         if flight is not None and self.result is None:
-            flight.command("heartbeat")
+            flight.command(OperatorCommand.HEARTBEAT)
             result = flight.poll_result(0.0)
             for reply in flight.info_replies():
                 self._dispatch_info(reply)
@@ -277,7 +279,7 @@ class GroundStationApp(App[int]):
         if state in FLYING_STATES:
             def confirmed(yes: bool | None) -> None:
                 if yes:
-                    self.send_command("abort")
+                    self.send_command(OperatorCommand.ABORT)
                     self._quit_requested_at = self.clock()
                     self.notify("Landing; the console quits once the drone is down.")
 
@@ -287,7 +289,8 @@ class GroundStationApp(App[int]):
                 "The emergency stop stays on F12 / Ctrl+E.", yes="Land and quit",
                 no="Keep flying"), confirmed)
             return
-        self.send_command("abort")  # connected but on the ground: end the flight process
+        # connected but on the ground: end the flight process
+        self.send_command(OperatorCommand.ABORT)
         self._quit_requested_at = self.clock()
 
     def action_quit(self) -> None:  # Textual's own quit (palette, ctrl+q) goes the same way
@@ -298,10 +301,11 @@ class GroundStationApp(App[int]):
         yield SystemCommand("Emergency stop", "Stop the motors now (F12 / Ctrl+E)",
                             lambda: self.action_estop("palette"))
         yield SystemCommand("Hold", "Hold position; the mission clock stops",
-                            lambda: self.send_command("hold"))
-        yield SystemCommand("Resume", "Resume the mission", lambda: self.send_command("resume"))
+                            lambda: self.send_command(OperatorCommand.HOLD))
+        yield SystemCommand("Resume", "Resume the mission",
+                            lambda: self.send_command(OperatorCommand.RESUME))
         yield SystemCommand("Abort and land", "Land now; the mission counts as failed",
-                            lambda: self.send_command("abort"))
+                            lambda: self.send_command(OperatorCommand.ABORT))
         yield SystemCommand("Crazyflie", "Parameters, log TOC, console",
                             self.action_show_crazyflie)
         yield SystemCommand("Review", "Recordings in the log folder", self.action_show_review)

@@ -18,6 +18,7 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Button, Footer, Log, Static
 
+from groundstation.flight.operator import OperatorCommand
 from groundstation.flight.status import FlightResult, FlightStatus
 from groundstation.tui import format as fmt
 from groundstation.tui.keys import ESTOP_KEYS, FLIGHT_BINDINGS
@@ -202,7 +203,7 @@ class FlightScreen(Screen[None]):
 
         def confirmed(yes: bool | None) -> None:
             if yes:
-                app.send_command("start")  # type: ignore[attr-defined]
+                app.send_command(OperatorCommand.START)  # type: ignore[attr-defined]
 
         self.app.push_screen(ConfirmModal(
             "Arm and take off?",
@@ -211,13 +212,13 @@ class FlightScreen(Screen[None]):
             yes="Arm and start", no="Cancel"), confirmed)
 
     def action_hold(self) -> None:
-        self.app.send_command("hold")  # type: ignore[attr-defined]
+        self.app.send_command(OperatorCommand.HOLD)  # type: ignore[attr-defined]
 
     def action_resume(self) -> None:
-        self.app.send_command("resume")  # type: ignore[attr-defined]
+        self.app.send_command(OperatorCommand.RESUME)  # type: ignore[attr-defined]
 
     def action_abort(self) -> None:
-        self.app.send_command("abort")  # type: ignore[attr-defined]
+        self.app.send_command(OperatorCommand.ABORT)  # type: ignore[attr-defined]
 
     def action_new_flight(self) -> None:
         self.app.end_flight()  # type: ignore[attr-defined]
