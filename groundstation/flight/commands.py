@@ -20,6 +20,7 @@ from typing import Any
 
 from groundstation.flight.operator import OperatorCommand
 from groundstation.flight.safety import IDLE, Failsafe, SafetyEnvelope
+from groundstation.flight.status import FlightState
 from groundstation.flight.telemetry_out import FlightReporter
 from groundstation.mission.commands import CommandedExecutor
 from groundstation.mission.model import FailurePolicy
@@ -100,7 +101,7 @@ class FlightCommands:
                 if evs:
                     self.held = False
                     self._reporter.emit(evs)
-                    self._reporter.set_state("flying", "resumed")
+                    self._reporter.set_state(FlightState.FLYING, "resumed")
             elif cmd == OperatorCommand.ABORT and self.started:
                 self.abort(t_s)
             elif cmd == OperatorCommand.ABORT:
@@ -119,13 +120,13 @@ class FlightCommands:
         self.start_t_ns = self._now_ns()
         self.started = True
         self.armed = True
-        self._reporter.set_state("flying", "taking off")
+        self._reporter.set_state(FlightState.FLYING, "taking off")
 
     def hold(self, t_s: float, why: str) -> None:
         assert self.executor is not None
         self.held = True
         self._reporter.emit(self.executor.hold(t_s, why))
-        self._reporter.set_state("held", f"holding ({why})")
+        self._reporter.set_state(FlightState.HELD, f"holding ({why})")
 
     def abort(self, t_s: float) -> None:
         """Land now; the mission then counts as failed."""
@@ -133,7 +134,7 @@ class FlightCommands:
         self.abort_requested = True
         self.held = False
         self._reporter.emit(self.executor.land(t_s, "abort", fail=True))
-        self._reporter.set_state("landing", "aborting: landing")
+        self._reporter.set_state(FlightState.LANDING, "aborting: landing")
 
     def apply_failsafe(self, fs: Failsafe, t_s: float, last_out: Any) -> None:
         """Record a new failsafe and do what its policy says: cut (e-stop), land or hold."""
@@ -154,6 +155,6 @@ class FlightCommands:
             if not ex.done:
                 self.held = False
                 rep.emit(ex.land(t_s, f"failsafe {fs.cause}", fail=True))
-                rep.set_state("landing", f"failsafe {fs.cause}: landing")
+                rep.set_state(FlightState.LANDING, f"failsafe {fs.cause}: landing")
         elif fs.policy == FailurePolicy.HOLD and not self.held:
             self.hold(t_s, f"failsafe {fs.cause}")

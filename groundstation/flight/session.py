@@ -58,7 +58,7 @@ from groundstation.flight.result import FlightRecord, flight_result
 from groundstation.flight.safety import FailsafeConfig, FailsafeMonitor, SafetyEnvelope, Setpoint
 from groundstation.flight.stabilisation import StabilisationMode
 from groundstation.flight.state import STATE_VARIABLES, measure
-from groundstation.flight.status import FlightResult, FlightStatus
+from groundstation.flight.status import FlightResult, FlightState, FlightStatus
 from groundstation.flight.summary import FlightTrace
 from groundstation.flight.telemetry_out import (
     FlightRecording,
@@ -268,7 +268,7 @@ class FlightSession:
     def connect(self) -> None:
         """The link (and, on sim://, the simulated vehicle and in lockstep its clock)."""
         Link.init_drivers(self.simulated)
-        self.reporter.set_state("connecting", f"connecting to {self.uri}")
+        self.reporter.set_state(FlightState.CONNECTING, f"connecting to {self.uri}")
         if self.simulated:
             try:
                 self.vehicle = sim_vehicle(self.uri)
@@ -283,7 +283,7 @@ class FlightSession:
         cf = self.cf
         assert cf is not None
         rep = self.reporter
-        rep.set_state("preflight", "preflight")
+        rep.set_state(FlightState.PREFLIGHT, "preflight")
         self.store = store = TelemetryStore(self.clock.now_ns)
         try:
             self.plan = plans.plan_for_crazyflie(cf, plans.FLIGHT_NEEDS)
@@ -315,7 +315,7 @@ class FlightSession:
             raise FlightError(f"preflight failed: {why}", EXIT_FAILED, self.preflight_lines)
         self.executor = CommandedExecutor(self.mission, m.pos_m, float(m.rpy_rad[2]))
         self.commands.executor = self.executor
-        rep.set_state("ready", "ready: " + ("taking off" if self.options.auto_start
+        rep.set_state(FlightState.READY, "ready: " + ("taking off" if self.options.auto_start
                                              else "waiting for start"))
 
     def _start_recorder(self, cf: Crazyflie, store: TelemetryStore) -> None:
@@ -395,7 +395,8 @@ class FlightSession:
                 self.failsafes.note_overrun(commands.mission_t_s())
             if self.estopped:
                 self.finish("emergency stop", failed=True)
-                self.reporter.set_state("estopped", self.status.message or "emergency stop")
+                self.reporter.set_state(FlightState.ESTOPPED,
+                                        self.status.message or "emergency stop")
                 self._stop_tail()
                 return
             commands.drain()
@@ -478,8 +479,8 @@ class FlightSession:
         if self.simulated and self.options.vehicle_id is None:
             forget_sim_vehicle(self.uri)
         st = self.status
-        if st.state != "estopped":
-            st.state = "done" if self._result.ok else "failed"
+        if st.state != FlightState.ESTOPPED:
+            st.state = FlightState.DONE if self._result.ok else "failed"
         st.message = self._result.reason
         self.reporter.publisher.push()
         return self._result

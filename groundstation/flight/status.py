@@ -9,15 +9,31 @@ prints).
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from enum import StrEnum
 from typing import Any
 
-STATES = ("connecting", "preflight", "ready", "flying", "held", "landing", "done", "failed",
-          "estopped")
+
+class FlightState(StrEnum):
+    """Where a flight is, as :class:`FlightStatus` publishes it to the console and scripts."""
+
+    CONNECTING = "connecting"
+    PREFLIGHT = "preflight"
+    READY = "ready"
+    """The preflight passed; waiting for the operator's start (or taking off, headless)."""
+    FLYING = "flying"
+    HELD = "held"
+    LANDING = "landing"
+    DONE = "done"
+    FAILED = "failed"
+    ESTOPPED = "estopped"
+
+
+STATES = tuple(FlightState)
 
 
 @dataclass(slots=True)
 class FlightStatus:
-    state: str = "connecting"
+    state: str = FlightState.CONNECTING
     t_s: float = 0.0
     """Mission time (s since start)."""
     phase: str = "ground"

@@ -24,9 +24,9 @@ from controllers import Controller
 from groundstation.flight.clock import ClockTimeBase
 from groundstation.flight.safety import Setpoint
 from groundstation.flight.state import Measured, measure
-from groundstation.flight.status import FlightStatus
+from groundstation.flight.status import FlightState, FlightStatus
 from groundstation.geometry import quaternion_xyzw_from_euler
-from groundstation.mission.executor import ExecutorOutput
+from groundstation.mission.executor import EventKind, ExecutorOutput
 from groundstation.recording import Recorder
 from groundstation.recording.foxglove_messages import frame_transform, pose_in_frame
 
@@ -222,9 +222,9 @@ class StatusPublisher:
         if st.ticks % CONSOLE_EVERY == 0:
             console_fields(st, snap, link_stats, ctl)
         if held:
-            st.state = "held"
+            st.state = FlightState.HELD
         elif executor.done:
-            st.state = "failed" if executor.failed else "done"
+            st.state = FlightState.FAILED if executor.failed else "done"
         self.push()
 
 
@@ -287,9 +287,10 @@ def truth_payload(tr: Any) -> dict[str, Any]:
                                                               tr.motor_thrust_n]}
 
 
-NOTED_EVENTS = ("timeout", "abort", "perched", "contact", "done", "start")
+NOTED_EVENTS = (EventKind.TIMEOUT, EventKind.ABORT, EventKind.PERCHED, EventKind.CONTACT,
+                EventKind.DONE, EventKind.START)
 """Mission events that also go to the log and the status message."""
-WARNING_EVENTS = ("timeout", "abort")
+WARNING_EVENTS = (EventKind.TIMEOUT, EventKind.ABORT)
 
 
 class FlightReporter:

@@ -31,6 +31,7 @@ from typing import Any, TypedDict
 import numpy as np
 
 from groundstation.criteria.tracking import rmse
+from groundstation.mission.executor import EventKind
 from groundstation.mission.model import StepKind
 from groundstation.mission.phases import MissionPhase
 from groundstation.recording.reader import FlightLog
@@ -254,7 +255,7 @@ def contact_intervals(events: list[Event], t_end: float) -> list[tuple[float, fl
     out: list[tuple[float, float]] = []
     start: float | None = None
     for ev in events:
-        if ev.event in ("contact", "touch") and start is None:
+        if ev.event in (EventKind.CONTACT, EventKind.TOUCH) and start is None:
             start = ev.t_s
         elif ev.event == "contact_lost" and start is not None:
             out.append((start, ev.t_s))
@@ -281,7 +282,8 @@ def _perch(t: np.ndarray, tr: Tracking, events: list[Event], truth_t: np.ndarray
         def first(kind: str, mine: list[Event] = mine) -> float | None:
             return next((e.t_s for e in mine if e.event == kind), None)
 
-        contact, touch, perched = first("contact"), first("touch"), first("perched")
+        contact, touch = first(EventKind.CONTACT), first(EventKind.TOUCH)
+        perched = first(EventKind.PERCHED)
         losses = [e.t_s for e in mine if e.event == "contact_lost"]
         hold_start = perched if st.kind == StepKind.PERCH else st.start_s
         hold_end = end

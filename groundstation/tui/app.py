@@ -28,7 +28,7 @@ from textual.app import App, SystemCommand
 from textual.screen import Screen
 
 from groundstation.flight.operator import OperatorCommand
-from groundstation.flight.status import FlightResult, FlightStatus
+from groundstation.flight.status import FlightResult, FlightState, FlightStatus
 from groundstation.mission.model import Mission
 from groundstation.tui.format import ENDED_STATES, FLYING_STATES
 from groundstation.tui.keys import APP_BINDINGS
@@ -181,7 +181,7 @@ class GroundStationApp(App[int]):
         st = self.monitor.status if self.monitor is not None else None
         if self.result is not None:
             return "ended"
-        return st.state if st is not None else ("connecting" if self.flight else "none")
+        return st.state if st is not None else (FlightState.CONNECTING if self.flight else "none")
 
     def end_flight(self) -> None:
         """Back to the connect screen after a flight ended (or before take-off)."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from groundstation.flight.status import FlightStatus
+from groundstation.flight.status import FlightState, FlightStatus
 
 # the firmware's supervisor.info bits (docs/fake-crazyflie.md, the supervisor;
 # groundstation.sim.firmware.supervisor)
@@ -27,13 +27,15 @@ BATTERY_WARN_MARGIN_V = 0.3
 """Above the mission's minimum by less than this: warn (yellow); at or below it: red."""
 
 STATE_STYLE = {
-    "connecting": "yellow", "preflight": "yellow", "ready": "cyan", "flying": "bold green",
-    "held": "bold yellow", "landing": "bold yellow", "done": "green", "failed": "bold red",
-    "estopped": "bold white on red",
+    FlightState.CONNECTING: "yellow", FlightState.PREFLIGHT: "yellow",
+    FlightState.READY: "cyan", FlightState.FLYING: "bold green",
+    FlightState.HELD: "bold yellow", FlightState.LANDING: "bold yellow",
+    FlightState.DONE: "green", FlightState.FAILED: "bold red",
+    FlightState.ESTOPPED: "bold white on red",
 }
-FLYING_STATES = ("flying", "held", "landing")
+FLYING_STATES = (FlightState.FLYING, FlightState.HELD, FlightState.LANDING)
 """States in which quitting needs a confirmation (and lands first)."""
-ENDED_STATES = ("done", "failed", "estopped")
+ENDED_STATES = (FlightState.DONE, FlightState.FAILED, FlightState.ESTOPPED)
 
 
 def battery_style(volts: float, min_v: float) -> str:

@@ -13,10 +13,12 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
-from groundstation.flight.status import FlightStatus
+from groundstation.flight.status import FlightState, FlightStatus
 from groundstation.mission.loader import step_time_s
 from groundstation.mission.model import Mission
-from groundstation.tui.format import clock, deg
+from groundstation.tui.format import FLYING_STATES, clock, deg
+
+_BEFORE_TAKEOFF = (FlightState.CONNECTING, FlightState.PREFLIGHT, FlightState.READY)
 
 HISTORY_S = 20.0
 """The plots show the last 20 s of mission time."""
@@ -66,7 +68,7 @@ class FlightMonitor:
         self.status = st
         self.frames += 1
         self._note_changes(prev, st)
-        if st.state in ("flying", "held", "landing") or (st.t_s > 0 and st.state != "ready"):
+        if st.state in FLYING_STATES or (st.t_s > 0 and st.state != FlightState.READY):
             self._append(st)
         return True
 
@@ -110,7 +112,7 @@ class FlightMonitor:
         if prev is None or prev.state != st.state:
             self._events.append(f"{t}  state {st.state}")
         if st.step_name and (prev is None or prev.step_name != st.step_name) \
-                and st.state not in ("connecting", "preflight", "ready"):
+                and st.state not in _BEFORE_TAKEOFF:
             self._events.append(f"{t}  step {st.step_name}")
         if st.step_index != self._step_index:
             if self._step_index >= 0:
@@ -128,8 +130,8 @@ class FlightMonitor:
         if self.mission is None:
             return []
         st = self.status
-        started = st is not None and st.state not in ("connecting", "preflight", "ready")
-        ended = st is not None and st.state in ("done",)
+        started = st is not None and st.state not in _BEFORE_TAKEOFF
+        ended = st is not None and st.state == FlightState.DONE
         out = []
         for i, step in enumerate(self.mission.steps):
             planned = step_time_s(step)

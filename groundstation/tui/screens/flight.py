@@ -19,7 +19,7 @@ from textual.screen import Screen
 from textual.widgets import Button, Footer, Log, Static
 
 from groundstation.flight.operator import OperatorCommand
-from groundstation.flight.status import FlightResult, FlightStatus
+from groundstation.flight.status import FlightResult, FlightState, FlightStatus
 from groundstation.tui import format as fmt
 from groundstation.tui.keys import ESTOP_KEYS, FLIGHT_BINDINGS
 from groundstation.tui.monitor import FlightMonitor
@@ -40,7 +40,7 @@ def _kv(rows: list[tuple[str, str | Text]]) -> Table:
 
 def header_text(app_uri: str, mission: str, st: FlightStatus | None,
                 result: FlightResult | None) -> Text:
-    state = st.state if st is not None else "connecting"
+    state = st.state if st is not None else FlightState.CONNECTING
     text = Text()
     text.append(f" {state.upper():^10} ", style=fmt.STATE_STYLE.get(state, "bold"))
     text.append(f"  mission {mission}  ", style="bold")
@@ -195,7 +195,7 @@ class FlightScreen(Screen[None]):
     def action_start(self) -> None:
         app = self.app
         state = app.flight_state()  # type: ignore[attr-defined]
-        if state != "ready":
+        if state != FlightState.READY:
             self.notify(f"Cannot start: the flight is {state} (it must be ready).",
                         severity="warning")
             return
