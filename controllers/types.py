@@ -102,9 +102,12 @@ class Reference:
         object.__setattr__(self, "pos_m", _vec3("pos_m", self.pos_m))
         object.__setattr__(self, "vel_mps", _vec3("vel_mps", self.vel_mps))
         object.__setattr__(self, "acc_mps2", _vec3("acc_mps2", self.acc_mps2))
+        # the executor passes members (every tick): convert only what arrives as text
         try:
-            object.__setattr__(self, "phase", Phase(self.phase))
-            object.__setattr__(self, "stage", Stage(self.stage))
+            if type(self.phase) is not Phase:
+                object.__setattr__(self, "phase", Phase(self.phase))
+            if type(self.stage) is not Stage:
+                object.__setattr__(self, "stage", Stage(self.stage))
         except ValueError as exc:
             raise ValueError(f"Reference: {exc}") from None
 

@@ -13,20 +13,27 @@ The e-stop is not a command: it has its own thread and event (the session's).
 
 from __future__ import annotations
 
+import logging
 import math
 import queue
 from collections.abc import Callable
 from typing import Any
 
+from groundstation.flight.clock import Clock
 from groundstation.flight.operator import OperatorCommand
-from groundstation.flight.safety import IDLE, Failsafe, SafetyEnvelope
+from groundstation.flight.safety import IDLE, Failsafe, SafetyEnvelope, Setpoint
+from groundstation.flight.stabilisation import StabilisationMode
 from groundstation.flight.status import FlightState
 from groundstation.flight.telemetry_out import FlightReporter
 from groundstation.mission.commands import CommandedExecutor
 from groundstation.mission.model import FailurePolicy
 
+log = logging.getLogger("groundstation.flight")
+
 UNLOCK_PACKETS = 3
 """Copies of the thrust-unlock setpoint (at 10 % loss all three are lost once in 1000)."""
+STOP_TAIL_S = 0.3
+"""After the end (landed, cut or e-stopped) stop setpoints keep going out this long."""
 
 
 class FlightCommands:
@@ -121,6 +128,27 @@ class FlightCommands:
         self.started = True
         self.armed = True
         self._reporter.set_state(FlightState.FLYING, "taking off")
+
+    def stop_tail(self, clock: Clock, period_ns: int, stabilisation: StabilisationMode,
+                  estopped: bool) -> None:
+        """Motors off at the end, the counterpart of :meth:`begin`: stop setpoints for
+        ``STOP_TAIL_S`` (the drone is on the floor), paced by ``clock`` at the loop's period,
+        and the stabilisation mode back to the firmware's default (angle) unless e-stopped."""
+        cf = self._cf()
+        if stabilisation.rate and not estopped:
+            stabilisation.switch(False)
+        n = max(1, int(STOP_TAIL_S * 1e9 / period_ns))
+        t = clock.now_ns()
+        for i in range(n):
+            try:
+                cf.commander.send_stop_setpoint()
+            except Exception as exc:  # a dead link raises anything; keep the tail's timing
+                log.debug("stop setpoint: %r", exc)
+            if i == 0:
+                self._reporter.recording.setpoint(Setpoint(0.0, 0.0, 0.0, 0), "stop")
+            t += period_ns
+            clock.sleep_until_ns(t)
+        self.armed = False
 
     def hold(self, t_s: float, why: str) -> None:
         assert self.executor is not None

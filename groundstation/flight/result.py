@@ -43,6 +43,14 @@ class FlightRecord:
     abort_requested: bool
 
 
+def error_result(mission: Mission, uri: str, controller_kind: str, reason: str, code: int,
+                 preflight_lines: Sequence[str]) -> FlightResult:
+    """The result of a flight that ended before it flew (bad input, a failed preflight, a
+    lost link), with the preflight's lines so far."""
+    return FlightResult(ok=False, exit_code=code, reason=reason, mission=mission.name, uri=uri,
+                        controller=controller_kind, preflight=list(preflight_lines))
+
+
 def flight_result(r: FlightRecord) -> FlightResult:
     """The result of a flown (or at least prepared) flight."""
     lat = lateness_ms(r.timings)

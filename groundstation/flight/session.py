@@ -24,10 +24,6 @@ emergency stop the moment it is set, straight to the Crazyflie, whatever the loo
 the recorder are doing (it waits on none of them); afterwards the loop sends only stop
 setpoints. While flying the loop feeds the firmware's emergency-stop watchdog, so a hung or
 killed flight process stops the drone within about 1 s.
-
-Size: the module and the class sit at the edge of the house's 500 lines and 25 methods
-because :class:`FlightSession` is the flight's one public face: the command methods, the run
-steps and the few views scripts and tests read are its API, and each of them delegates.
 """
 
 from __future__ import annotations
@@ -54,8 +50,8 @@ from groundstation.flight.link import Link, forget_sim_vehicle, sim_vehicle
 from groundstation.flight.operator import OperatorCommand
 from groundstation.flight.options import FlightOptions
 from groundstation.flight.pacing import Pacer, wait_for
-from groundstation.flight.result import FlightRecord, flight_result
-from groundstation.flight.safety import FailsafeConfig, FailsafeMonitor, SafetyEnvelope, Setpoint
+from groundstation.flight.result import FlightRecord, error_result, flight_result
+from groundstation.flight.safety import FailsafeConfig, FailsafeMonitor, SafetyEnvelope
 from groundstation.flight.stabilisation import StabilisationMode
 from groundstation.flight.state import STATE_VARIABLES, measure
 from groundstation.flight.status import FlightResult, FlightState, FlightStatus
@@ -91,8 +87,6 @@ __all__ = [
     "TickTiming",
 ]
 
-STOP_TAIL_S = 0.3
-"""After the end (landed, cut or e-stopped) stop setpoints keep going out this long."""
 STATE_TELEMETRY_TIMEOUT_S = 3.0
 """Longest wait in the preflight for every state variable's first sample (the log blocks run
 at 100 Hz: a few periods are enough; this covers a slow radio's first packets)."""
@@ -105,7 +99,9 @@ LOOP_JOIN_POLL_S = 0.1
 class FlightSession:
     """Connect, preflight, fly one mission, record it; see the module docstring.
 
-    Size: its methods are the flight's public API (see the module docstring's Size paragraph).
+    Size: a little over the house's 25 methods because it is the flight's one public face:
+    the command methods, the run steps and the few views scripts and tests read are its API,
+    and each of them delegates to the modules named in the module docstring.
     """
 
     def __init__(
@@ -255,11 +251,11 @@ class FlightSession:
                 self.start()
             self.fly()
         except FlightError as exc:
-            self._result = self._error_result(str(exc), exc.exit_code, exc.lines)
+            self._result = self._error(str(exc), exc.exit_code, exc.lines)
         except Exception as exc:  # a bug must still stop the drone and close the file
             log.exception("flight crashed")
             self.trigger_estop(f"flight error: {exc}", "flight")
-            self._result = self._error_result(f"internal error: {exc!r}", EXIT_FAILED)
+            self._result = self._error(f"internal error: {exc!r}", EXIT_FAILED)
         finally:
             self.close()
         assert self._result is not None
@@ -290,8 +286,15 @@ class FlightSession:
         except plans.LogPlanError as exc:
             raise FlightError(f"preflight: {exc}", EXIT_FAILED,
                               [f"FAIL log blocks: {exc}"]) from exc
-        if self.options.record:
-            self._start_recorder(cf, store)
+        opts = self.options
+        if opts.record:
+            info = {"uri": self.uri, "controller": self.controller_kind,
+                    "shadow": self.shadow_kind or "", "speed": str(opts.speed),
+                    "seed": "" if opts.seed is None else str(opts.seed)}
+            self.status.log_path = self.recording.start_recorder(
+                Recorder(opts.log_dir, self.mission.name, flight_info=info,
+                         mission_text=self.mission.text, timebase=ClockTimeBase(self.clock)),
+                self.plan, store, self.link.param_values(), cf)
         self.link.start_log_blocks(self.plan, store.on_block)
         if not wait_for(self.clock, lambda: store.snapshot().has(*STATE_VARIABLES),
                         STATE_TELEMETRY_TIMEOUT_S):
@@ -317,23 +320,6 @@ class FlightSession:
         self.commands.executor = self.executor
         rep.set_state(FlightState.READY, "ready: " + ("taking off" if self.options.auto_start
                                              else "waiting for start"))
-
-    def _start_recorder(self, cf: Crazyflie, store: TelemetryStore) -> None:
-        opts = self.options
-        info = {"uri": self.uri, "controller": self.controller_kind,
-                "shadow": self.shadow_kind or "", "speed": str(opts.speed),
-                "seed": "" if opts.seed is None else str(opts.seed)}
-        rec = Recorder(opts.log_dir, self.mission.name, flight_info=info,
-                       mission_text=self.mission.text, timebase=ClockTimeBase(self.clock))
-        self.recording.recorder = rec
-        rec.start()
-        self.status.log_path = str(rec.part_path)
-        for block in self.plan.blocks:
-            rec.add_log_block(block.name, block.record_variables())
-        store.add_listener(self.recording.sample)
-        rec.param_snapshot(self.link.param_values())
-        # the Crazyflie's console text, line by line on /cf/console
-        cf.console.receivedChar.add_callback(self.recording.console)
 
     # -- flying --------------------------------------------------------------------------
     def fly(self) -> None:
@@ -439,25 +425,9 @@ class FlightSession:
         self._done.set()
 
     def _stop_tail(self) -> None:
-        """Motors off at the end: stop setpoints for a moment (the drone is on the floor);
-        the stabilisation mode back to the firmware's default (angle)."""
-        cf = self.cf
-        if cf is None:
-            return
-        if self.stabilisation.rate and not self.estopped:
-            self.stabilisation.switch(False)
-        n = max(1, int(STOP_TAIL_S * 1e9 / self.period_ns))
-        t = self.clock.now_ns()
-        for i in range(n):
-            try:
-                cf.commander.send_stop_setpoint()
-            except Exception as exc:  # a dead link raises anything; keep the tail's timing
-                log.debug("stop setpoint: %r", exc)
-            if i == 0:
-                self.recording.setpoint(Setpoint(0.0, 0.0, 0.0, 0), "stop")
-            t += self.period_ns
-            self.clock.sleep_until_ns(t)
-        self.commands.armed = False
+        if self.cf is not None:
+            self.commands.stop_tail(self.clock, self.period_ns, self.stabilisation,
+                                    self.estopped)
 
     # -- the end ---------------------------------------------------------------------------
     def close(self) -> FlightResult | None:
@@ -480,14 +450,18 @@ class FlightSession:
             forget_sim_vehicle(self.uri)
         st = self.status
         if st.state != FlightState.ESTOPPED:
-            st.state = FlightState.DONE if self._result.ok else "failed"
+            st.state = FlightState.DONE if self._result.ok else FlightState.FAILED
         st.message = self._result.reason
         self.reporter.publisher.push()
         return self._result
 
+    def _error(self, reason: str, code: int, lines: list[str] | None = None) -> FlightResult:
+        return error_result(self.mission, self.uri, self.controller_kind, reason, code,
+                            lines or self.preflight_lines)
+
     def _compute_result(self) -> FlightResult:
         if self.executor is None:
-            return self._error_result(self._finish_reason or "not flown", EXIT_FAILED)
+            return self._error(self._finish_reason or "not flown", EXIT_FAILED)
         pacer = self.pacer
         return flight_result(FlightRecord(
             mission=self.mission, uri=self.uri, controller_kind=self.controller_kind,
@@ -500,12 +474,6 @@ class FlightSession:
             link_stats=self.link.stats, plan=self.plan, preflight_lines=self.preflight_lines,
             failsafe_history=self.failsafes.history, estop_info=self.estop_info,
             estopped=self.estopped, abort_requested=self.commands.abort_requested))
-
-    def _error_result(self, reason: str, code: int, lines: list[str] | None = None) -> FlightResult:
-        return FlightResult(ok=False, exit_code=code, reason=reason, mission=self.mission.name,
-                            uri=self.uri, controller=self.controller_kind,
-                            preflight=list(lines or self.preflight_lines))
-
 
 def _none() -> None:
     """The ground truth on hardware: none."""

@@ -25,7 +25,9 @@ from groundstation.flight.clock import ClockTimeBase
 from groundstation.flight.safety import Setpoint
 from groundstation.flight.state import Measured, measure
 from groundstation.flight.status import FlightState, FlightStatus
+from groundstation.flight.telemetry_store import TelemetryStore
 from groundstation.geometry import quaternion_xyzw_from_euler
+from groundstation.link.log_plan import LogPlan
 from groundstation.mission.executor import EventKind, ExecutorOutput
 from groundstation.recording import Recorder
 from groundstation.recording.foxglove_messages import frame_transform, pose_in_frame
@@ -66,6 +68,20 @@ class FlightRecording:
         self.recorder: Recorder | None = None
         self.controller_kind = controller_kind
         self._last_link_record_s = -1e9
+
+    def start_recorder(self, rec: Recorder, plan: LogPlan, store: TelemetryStore,
+                       params: dict[str, Any], cf: Any) -> str:
+        """Start ``rec`` and record into it from now on: the log blocks' layouts, the
+        telemetry (the store's listener), the parameters' values, the Crazyflie's console
+        text line by line on ``/cf/console``. Returns the ``.part`` path being written."""
+        self.recorder = rec
+        rec.start()
+        for block in plan.blocks:
+            rec.add_log_block(block.name, block.record_variables())
+        store.add_listener(self.sample)
+        rec.param_snapshot(params)
+        cf.console.receivedChar.add_callback(self.console)
+        return str(rec.part_path)
 
     def record(self, topic: str, payload: dict[str, Any]) -> None:
         if self.recorder is not None:

@@ -1,4 +1,5 @@
-"""The link's fault draws: which stream packets are lost, and how late the rest arrive.
+"""The link's fault draws (which stream packets are lost, and how late the rest arrive) and
+its counters (what crossed it).
 
 Every draw is a function of the seed, the direction, the sim time, the packet's bytes and how
 many identical packets came before it in that millisecond, not of the order in which packets
@@ -11,8 +12,22 @@ from __future__ import annotations
 
 import hashlib
 import struct
+from dataclasses import dataclass
 
 from groundstation.sim.faults import Faults
+
+
+@dataclass
+class LinkCounters:
+    """What crossed the simulated link, for tests and link-health displays."""
+
+    up_packets: int = 0
+    up_lost: int = 0
+    down_packets: int = 0
+    down_lost: int = 0
+    ignored: int = 0
+    """Unknown, short or malformed packets: dropped without any effect."""
+    setpoints: int = 0
 
 
 class LinkDraws:

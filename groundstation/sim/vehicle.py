@@ -8,9 +8,6 @@ is done either by the caller (lockstep: ``advance``) or by a real-time runner th
 Request/reply traffic from the host is answered at once, inside ``host_packet``, so a
 lockstep client can connect without anyone advancing the clock; everything that depends on
 time (setpoints taking effect, log data, watchdogs) happens on ticks.
-
-Size: a little over 500 lines because :class:`SimVehicle` is the fake's one facade (see its
-docstring); the jobs behind it live in their own modules.
 """
 
 from __future__ import annotations
@@ -20,8 +17,7 @@ import logging
 import math
 import random
 import threading
-import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -54,8 +50,9 @@ from groundstation.sim.firmware.setpoint import (
     Setpoint,
     null_setpoint,
 )
-from groundstation.sim.link_draws import LinkDraws
+from groundstation.sim.link_draws import LinkCounters, LinkDraws
 from groundstation.sim.physics import RigidBodyPhysics, TruthState
+from groundstation.sim.realtime import RealtimeRunner
 from groundstation.sim.scene import FrictionProfile, Wind
 from groundstation.sim.sensors import (
     Battery,
@@ -73,29 +70,17 @@ LOCKSTEP_DRAIN_TIMEOUT_S = 10.0
 NOISE_BLOCK = 1 << 15
 """Standard normal samples drawn at a time for the IMU (numpy is fast in bulk)."""
 
-@dataclass
-class LinkCounters:
-    """What crossed the simulated link, for tests and link-health displays."""
-
-    up_packets: int = 0
-    up_lost: int = 0
-    down_packets: int = 0
-    down_lost: int = 0
-    ignored: int = 0
-    """Unknown, short or malformed packets: dropped without any effect."""
-    setpoints: int = 0
-
-
 class SimVehicle:
     """A simulated Crazyflie; thread-safe, all state changes under one lock.
 
     Size: it is the one object cflib's driver, the UDP server, the registry, the TOC bindings and
-    the tests talk to, so it keeps more than the house's 25 methods (about 27, plus 8
-    properties): its sim-only public API (truth, placement, params, scene, faults, lockstep
+    the tests talk to, so it keeps more than the house's 25 methods (properties included):
+    its sim-only public API (truth, placement, params, scene, faults, lockstep
     and real-time stepping), the link's two paths (reliable request/reply, lossy delayed
     streams) and the tick scheduler. The jobs themselves live elsewhere: the CRTP handlers
     in ``crtp.ports``, the firmware's loops in ``firmware.loops`` and ``param_hooks``, the
-    link's fault draws in ``link_draws``, the 500 Hz / 1 kHz tick in ``inner_loop``.
+    link's fault draws and counters in ``link_draws``, the real-time pacing in ``realtime``,
+    the 500 Hz / 1 kHz tick in ``inner_loop``.
     """
 
     TICK_S = 0.001
@@ -115,9 +100,8 @@ class SimVehicle:
         self.modes = FlightModes()
         self.counters = LinkCounters()
         self.downlink: Downlink | None = None
-        self._runner: threading.Thread | None = None
-        self._running = False
-        self.realtime_overruns = 0
+        self._realtime = RealtimeRunner(f"sim-{vehicle_id}", self.config.speed,
+                                        lambda: self.now_ms, self._run_ticks, self._lock)
         self._build()
         self.log = LogService(LogToc(build_log_vars(self)))
         self.params = ParamService(ParamToc(build_params(self)))
@@ -424,7 +408,7 @@ class SimVehicle:
         With ``sync`` the call returns only once the host has consumed every packet the
         vehicle sent (its callbacks have run), which makes closed loops deterministic.
         """
-        if self._running:
+        if self._realtime.running:
             raise RuntimeError("advance() is for lockstep vehicles; this one runs in real time")
         with self._lock:
             self._frac_ms += seconds * 1000.0
@@ -442,42 +426,18 @@ class SimVehicle:
         self.advance(max(0.0, t_s - self.now_s), sync)
 
     def start_realtime(self) -> None:
-        """Run ticks on a thread, paced to wall time × ``speed``."""
-        with self._lock:
-            if self._running or self.config.lockstep:
-                return
-            self._running = True
-            self._runner = threading.Thread(
-                target=self._realtime_loop, name=f"sim-{self.vehicle_id}", daemon=True
-            )
-            self._runner.start()
+        """Run ticks on a thread, paced to wall time × ``speed`` (:mod:`.realtime`); a
+        lockstep vehicle ignores it."""
+        if not self.config.lockstep:
+            self._realtime.start()
 
     def stop_realtime(self) -> None:
-        with self._lock:
-            self._running = False
-            runner = self._runner
-            self._runner = None
-        if runner is not None and runner is not threading.current_thread():
-            runner.join(timeout=2.0)
+        self._realtime.stop()
 
-    def _realtime_loop(self) -> None:
-        speed = self.config.speed
-        t0 = time.perf_counter()
-        sim0 = self.now_ms
-        while self._running:
-            if self.now_ms < sim0:  # rebooted: the clock started again from zero
-                t0, sim0 = time.perf_counter(), self.now_ms
-            target = sim0 + int((time.perf_counter() - t0) * 1000.0 * speed)
-            behind = target - self.now_ms
-            if behind > 100:  # could not keep up: re-anchor, count it, never burst
-                self.realtime_overruns += 1
-                t0 = time.perf_counter()
-                sim0 = self.now_ms
-                behind = 10
-            if behind > 0:
-                with self._lock:
-                    self._run_ticks(behind)
-            time.sleep(0.001)
+    @property
+    def realtime_overruns(self) -> int:
+        """Times the real-time pace fell behind and re-anchored."""
+        return self._realtime.overruns
 
     # -- the 1 kHz stabilizer tick -------------------------------------------------------
     def _motors_off(self) -> None:

@@ -30,15 +30,11 @@ measurement models (``mm_flow.c``, ``mm_tof.c``) but a cheaper structure:
 
 Runs at 100 Hz (predict with the mean of ten 1 kHz IMU samples). Hot-path methods use
 plain floats and ``math`` and allocate only small tuples/lists.
-
-Size: just over 500 lines, most of them this contract; the per-axis filter and the
-attitude arithmetic already live in ``axis_filter`` and ``attitude``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from groundstation.sim.estimator.attitude import (
     calibrate_gyro,
@@ -54,6 +50,7 @@ from groundstation.sim.estimator.axis_filter import (
     kf_predict,
     kf_velocity_update,
 )
+from groundstation.sim.estimator.output import EstimatorOutput
 from groundstation.sim.sensors import (
     FLOW_MODEL_MIN_HEIGHT_M,
     FLOW_NPIX,
@@ -65,7 +62,7 @@ from groundstation.sim.sensors import (
     range_noise_std_m,
 )
 
-__all__ = ["EstimatorOutput", "OnboardEstimator"]
+__all__ = ["OnboardEstimator"]
 
 Vec3 = tuple[float, float, float]
 
@@ -96,36 +93,6 @@ _FLOW_RECENT_S = 0.5
 """Flow older than this no longer vouches for the velocity (and its derivative)."""
 _FLOW_TILT_MAX_ACC_MPS2 = 2.0
 """Largest velocity correction rate the velocity-aided tilt correction will act on."""
-
-
-@dataclass(slots=True)
-class EstimatorOutput:
-    """Snapshot of the estimate, as the firmware's ``stateEstimate`` log group sees it.
-
-    Position m and velocity m/s in the world frame, acceleration in g without gravity
-    (world frame), Euler angles in right-handed radians (ZYX: yaw, pitch, roll; positive
-    pitch is nose down), the body->world quaternion, and position variances in m^2.
-    """
-
-    x: float
-    y: float
-    z: float
-    vx: float
-    vy: float
-    vz: float
-    ax: float
-    ay: float
-    az: float
-    roll: float
-    pitch: float
-    yaw: float
-    qx: float
-    qy: float
-    qz: float
-    qw: float
-    var_px: float
-    var_py: float
-    var_pz: float
 
 
 class OnboardEstimator:
