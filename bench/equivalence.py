@@ -12,9 +12,11 @@ is identical, 1 otherwise.
 
 ``capture`` (what each side runs) flies the seeds in the tree the script is run from and
 writes one JSON line per flight: mission, seed, verdict, and the SHA-256 of each topic's
-messages (payload bytes and log time relative to the first message). It uses only
-``groundstation.mission.loader.load`` and ``groundstation.flight.session.FlightSession`` /
-``FlightOptions``, the entry points both sides of a refactor keep.
+messages (log time relative to the first message, and the payload: a JSON payload by its
+values, so that a change of JSON encoder alone is no difference; other payloads by their
+bytes). It uses only ``groundstation.mission.loader.load`` and
+``groundstation.flight.session.FlightSession`` / ``FlightOptions``, the entry points both
+sides of a refactor keep.
 """
 
 from __future__ import annotations
@@ -35,6 +37,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 TOPICS = ("/cf/setpoint", "/mission/event")
 DEFAULT_MISSIONS = "perch_fixed,perch_pose_change,hover"
+
+
+def _canonical(data: bytes) -> bytes:
+    """A JSON payload as its values (sorted keys, no spaces), so that an encoder that writes
+    the same values with other whitespace or key order compares equal; other bytes as they
+    are."""
+    try:
+        return json.dumps(json.loads(data), sort_keys=True, separators=(",", ":")).encode()
+    except ValueError:
+        return data
 
 
 def _fly_one(job: tuple[str, str, int]) -> dict[str, object]:
@@ -60,11 +72,12 @@ def _fly_one(job: tuple[str, str, int]) -> dict[str, object]:
                 t0 = message.log_time if t0 is None else t0
                 rel = message.log_time - t0
                 digests[channel.topic].update(rel.to_bytes(8, "little", signed=True))
-                digests[channel.topic].update(message.data)
+                data = _canonical(message.data)
+                digests[channel.topic].update(data)
                 counts[channel.topic] += 1
                 # Keep a short running record so a difference can be located afterwards.
                 first[channel.topic].append(
-                    hashlib.sha256(rel.to_bytes(8, "little", signed=True) + message.data)
+                    hashlib.sha256(rel.to_bytes(8, "little", signed=True) + data)
                     .hexdigest()[:12]
                 )
     return {
