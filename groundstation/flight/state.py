@@ -9,7 +9,9 @@ here, through :mod:`groundstation.link.conventions`, once.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from collections.abc import Iterable
+from dataclasses import dataclass
+from operator import itemgetter
 
 import numpy as np
 
@@ -89,8 +91,10 @@ class Measured:
         executor reads that)."""
         tel = self.telemetry
         if tel is not None:
-            tel = replace(tel, pos_m=pos, vel_mps=vel)
-        return replace(self, telemetry=tel, pos_m=pos, vel_mps=vel)
+            tel = Telemetry(tel.t_s, pos, vel, tel.rpy_rad, tel.front_range_m, tel.acc_g,
+                            tel.battery_v)
+        return Measured(tel, pos, vel, self.rpy_rad, self.rates_radps, self.finite,
+                        self.complete, self.rate_loop)
 
     def vehicle_state(self, t_s: float, contact: bool) -> VehicleState:
         front = self.telemetry.front_range_m if self.telemetry is not None else None
@@ -103,34 +107,53 @@ class Measured:
 
 
 _NAN3 = np.full(3, math.nan)
+_state_of = itemgetter(*STATE_VARIABLES)
+_gyro_of = itemgetter(*GYRO)
+_acc_of = itemgetter(*ACC)
+_rate_loop_of = itemgetter(*RATE_LOOP)
+
+
+def _logged(v: dict[str, float], of: itemgetter) -> tuple[float, ...] | None:
+    """The values ``of`` picks from ``v``, or None if any has not arrived."""
+    try:
+        return of(v)
+    except KeyError:
+        return None
+
+
+def _all_finite(xs: Iterable[float]) -> bool:
+    return all(map(math.isfinite, xs))
 
 
 def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
     v = snap.values
-    if not snap.has(*STATE_VARIABLES):
+    state = _logged(v, _state_of)
+    if state is None:
         return Measured(None, _NAN3, _NAN3, _NAN3, np.zeros(3), False, False)
-    pos = np.array([v[n] for n in POS], dtype=float)
-    vel = np.array([v[n] for n in VEL], dtype=float)
-    rpy = np.array(rpy_from_firmware_deg(*(v[n] for n in ATT)), dtype=float)
-    rates = (np.array(body_rates_from_firmware_dps(*(v[n] for n in GYRO)), dtype=float)
-             if snap.has(*GYRO) else np.zeros(3))
-    acc = tuple(v[n] for n in ACC) if snap.has(*ACC) else None
-    finite = bool(np.isfinite(pos).all() and np.isfinite(vel).all() and np.isfinite(rpy).all())
-    if not np.isfinite(rates).all():
-        rates = np.zeros(3)
+    pos = np.array(state[0:3], dtype=float)
+    vel = np.array(state[3:6], dtype=float)
+    rpy = rpy_from_firmware_deg(*state[6:9])
+    finite = _all_finite(state[0:6]) and _all_finite(rpy)
+    gyro = _logged(v, _gyro_of)
+    rates = body_rates_from_firmware_dps(*gyro) if gyro is not None else None
+    acc = _logged(v, _acc_of)
     battery = v.get(VBAT)
     tel = Telemetry(
-        t_s=t_s, pos_m=pos, vel_mps=vel, rpy_rad=rpy, front_range_m=range_m(v.get(FRONT)),
-        acc_g=acc if acc is not None and all(math.isfinite(a) for a in acc) else None,
+        t_s=t_s, pos_m=pos, vel_mps=vel, rpy_rad=np.array(rpy, dtype=float),
+        front_range_m=range_m(v.get(FRONT)),
+        acc_g=acc if acc is not None and _all_finite(acc) else None,
         battery_v=battery if battery is not None and math.isfinite(battery) else None,
     )
-    return Measured(tel if finite else None, pos, vel, rpy, rates, finite, True,
-                    _rate_loop(v) if snap.has(*RATE_LOOP) else None)
+    loop = _logged(v, _rate_loop_of)
+    return Measured(tel if finite else None, pos, vel, tel.rpy_rad,
+                    np.array(rates, dtype=float) if rates is not None and _all_finite(rates)
+                    else np.zeros(3),
+                    finite, True, _rate_loop(*loop) if loop is not None else None)
 
 
-def _rate_loop(v: dict[str, float]) -> RateLoopState | None:
-    roll_i, pitch_i = rate_integrals_from_firmware(v[RATE_LOOP[0]], v[RATE_LOOP[1]])
-    yaw = math.radians(v[RATE_LOOP[2]])
+def _rate_loop(roll_out_i: float, pitch_out_i: float, yaw_deg: float) -> RateLoopState | None:
+    roll_i, pitch_i = rate_integrals_from_firmware(roll_out_i, pitch_out_i)
+    yaw = math.radians(yaw_deg)
     if not (math.isfinite(roll_i) and math.isfinite(pitch_i) and math.isfinite(yaw)):
         return None
     return RateLoopState(roll_i, pitch_i, yaw)

@@ -26,8 +26,11 @@ window has filled, the whole estimated speed).
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import repeat
+from operator import mul, sub
 
 DETECTION_EVENTS = ("contact", "contact_lost", "perched")
 
@@ -94,17 +97,19 @@ def world_x_accel_g(rpy_rad: Sequence[float], acc_g: Sequence[float]) -> float:
     return (cp * ct) * fx + (cp * st * sf - sp * cf) * fy + (cp * st * cf + sp * sf) * fz
 
 
-def _slope(points: Sequence[tuple[float, float]]) -> float | None:
-    """Least-squares slope of (t, value) points; None for fewer than two distinct times."""
-    n = len(points)
+def _slope(ts: Sequence[float], vs: Sequence[float]) -> float | None:
+    """Least-squares slope of the points (``ts[k]``, ``vs[k]``); None for fewer than two
+    distinct times. Two passes (means, then centred sums), each a left-to-right ``sum``."""
+    n = len(ts)
     if n < 2:
         return None
-    mt = sum(p[0] for p in points) / n
-    mv = sum(p[1] for p in points) / n
-    den = sum((p[0] - mt) ** 2 for p in points)
+    mt = sum(ts) / n
+    mv = sum(vs) / n
+    dts = list(map(sub, ts, repeat(mt)))
+    den = sum(map(pow, dts, repeat(2)))
     if den <= 0.0:
         return None
-    return sum((p[0] - mt) * (p[1] - mv) for p in points) / den
+    return sum(map(mul, dts, map(sub, vs, repeat(mv)))) / den
 
 
 def tilt_rad(roll_rad: float, pitch_rad: float) -> float:
@@ -129,9 +134,16 @@ class ContactDetector:
         self.conditions_since_s: float | None = None
         """When all perched conditions started to hold together (None = not holding)."""
         self.perched_since_s: float | None = None
-        self._wall_hist: list[tuple[float, float | None, float, float]] = []
-        """(t, horizontal front range or None, pitch, height estimate) over the last
-        ``still_window_s``."""
+        self._hist_t: deque[float] = deque()
+        """The sample times over the last ``still_window_s`` (oldest first) ..."""
+        self._hist_pitch: deque[float] = deque()
+        """... the pitch at each ..."""
+        self._hist_z: deque[float] = deque()
+        """... the height estimate at each ..."""
+        self._ranged: deque[tuple[int, float, float]] = deque()
+        """... and (sample number, t, horizontal front range) of those with a reading."""
+        self._samples = 0
+        """Samples noted so far (numbers the window's entries)."""
         self.climb_rate_mps: float | None = None
         """Vertical speed as the height estimate's slope over the window: on the wall the
         estimator's own vz wanders by ±0.05 m/s (the down ranger sees the floor through a
@@ -145,21 +157,30 @@ class ContactDetector:
         t = float(tel.t_s)
         pitch = float(tel.rpy_rad[1])
         r = tel.front_range_m
-        h = r * math.cos(pitch) if r is not None and math.isfinite(r) and r > 0.0 else None
-        hist = self._wall_hist
-        z = float(tel.pos_m[2])
-        hist.append((t, h, pitch, z))
-        while hist and t - hist[0][0] > cfg.still_window_s + 1e-9:
-            hist.pop(0)
-        span = t - hist[0][0]
+        ts, pitches, zs, ranged = self._hist_t, self._hist_pitch, self._hist_z, self._ranged
+        ts.append(t)
+        pitches.append(pitch)
+        zs.append(float(tel.pos_m[2]))
+        if r is not None and math.isfinite(r) and r > 0.0:
+            ranged.append((self._samples, t, r * math.cos(pitch)))
+        self._samples += 1
+        while ts and t - ts[0] > cfg.still_window_s + 1e-9:
+            ts.popleft()
+            pitches.popleft()
+            zs.popleft()
+        first = self._samples - len(ts)
+        while ranged and ranged[0][0] < first:
+            ranged.popleft()
+        span = t - ts[0]
         if span < 0.6 * cfg.still_window_s:
             self.wall_speed_mps = self.pitch_rate_radps = self.climb_rate_mps = None
             return
-        self.pitch_rate_radps = (pitch - hist[0][2]) / span
-        self.climb_rate_mps = _slope([(tk, zk) for tk, _, _, zk in hist])
-        ranged = [(tk, hk) for tk, hk, _, _ in hist if hk is not None]
-        if len(ranged) >= 2 and ranged[-1][0] - ranged[0][0] >= 0.3 * cfg.still_window_s:
-            self.wall_speed_mps = (ranged[-1][1] - ranged[0][1]) / (ranged[-1][0] - ranged[0][0])
+        self.pitch_rate_radps = (pitch - pitches[0]) / span
+        self.climb_rate_mps = _slope(ts, zs)
+        if len(ranged) >= 2 and ranged[-1][1] - ranged[0][1] >= 0.3 * cfg.still_window_s:
+            _, t0, h0 = ranged[0]
+            _, t1, h1 = ranged[-1]
+            self.wall_speed_mps = (h1 - h0) / (t1 - t0)
         else:
             self.wall_speed_mps = None
 
