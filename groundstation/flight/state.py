@@ -68,8 +68,8 @@ class Measured:
         """The same view with ``correction_m`` added to the position (and
         ``vel_correction_mps`` to the velocity; ``still_xy``: no horizontal velocity): the
         flight's range aiding near the wall and its re-anchoring after it."""
-        dv = vel_correction_mps is not None and bool(vel_correction_mps.any())
-        if not correction_m.any() and not still_xy and not dv:
+        dv = vel_correction_mps is not None and bool(np.count_nonzero(vel_correction_mps))
+        if not np.count_nonzero(correction_m) and not still_xy and not dv:
             return self
         pos = self.pos_m + correction_m
         vel = self.vel_mps + vel_correction_mps if dv else self.vel_mps.copy()

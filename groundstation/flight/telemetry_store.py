@@ -17,6 +17,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 CF_TIME_WRAP_MS = 1 << 24
+_NO_NAMES: frozenset[str] = frozenset()
 
 
 class CfTimeMap:
@@ -71,7 +72,7 @@ class TelemetrySnapshot:
     taken_ns: int
     cf_offset_ns: int | None = None
     blocks_of: dict[str, str] = field(default_factory=dict)
-    """Variable → the block that carries it."""
+    """Variable → the block that carries it (shared between snapshots: read only)."""
 
     def get(self, name: str, default: float | None = None) -> float | None:
         return self.values.get(name, default)
@@ -103,6 +104,10 @@ class TelemetryStore:
         self._values: dict[str, float] = {}
         self._stamps: dict[str, BlockStamp] = {}
         self._blocks_of: dict[str, str] = {}
+        """Variable → the block that carries it; replaced, never changed in place, so that a
+        snapshot can share it."""
+        self._names_of: dict[str, frozenset[str]] = {}
+        """Block → the variables it has carried."""
         self._seq = 0
         self._overrides: dict[str, float] = {}
         self.time_map = CfTimeMap()
@@ -125,16 +130,22 @@ class TelemetryStore:
         with self._lock:
             cf_ms = self.time_map.observe(raw_cf_ms, rx)
             self._values.update(values)
-            for name in values:
-                self._blocks_of[name] = block
+            if not values.keys() <= self._names_of.get(block, _NO_NAMES):
+                self._note_names(block, values)
             prev = self._stamps.get(block)
             self._stamps[block] = BlockStamp(cf_ms, rx, (prev.count if prev else 0) + 1)
             self._seq += 1
             if self.trigger in values:
                 self.trigger_rx_ns = rx
-                self.fresh.set()
+                if not self.fresh.is_set():  # set() notifies under a lock even when set
+                    self.fresh.set()
         for fn in self._listeners:
             fn(block, cf_ms, rx, values)
+
+    def _note_names(self, block: str, values: Mapping[str, float]) -> None:
+        """``block`` carries names it has not carried before (its first sample, mostly)."""
+        self._names_of[block] = self._names_of.get(block, _NO_NAMES).union(values)
+        self._blocks_of = {**self._blocks_of, **dict.fromkeys(values, block)}
 
     def inject(self, name: str, value: float | None) -> None:
         """Fault injection: every snapshot reads ``value`` for ``name`` (e.g. a NaN) until it
@@ -152,5 +163,5 @@ class TelemetryStore:
                 values.update(self._overrides)
             return TelemetrySnapshot(
                 values, dict(self._stamps), self._seq, self._now_ns(),
-                self.time_map.offset_ns, dict(self._blocks_of),
+                self.time_map.offset_ns, self._blocks_of,
             )

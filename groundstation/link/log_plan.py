@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 from cflib.crazyflie.log import LogConfig
@@ -140,12 +141,20 @@ class Block:
         return [(p.need, p.fetch_as if p.scale == 1.0 and p.kind != "fp16" else "float")
                 for p in self.items]
 
+    @cached_property
+    def _decoding(self) -> tuple[tuple[str, str, float], ...]:
+        """``(toc_name, need_name, scale)`` per item, in packet order (:meth:`decode` runs
+        on cflib's receive thread for every packet)."""
+        return tuple((p.toc_name, p.need, p.scale) for p in self.items)
+
     def decode(self, data: Mapping[str, Any]) -> dict[str, Any]:
-        """This block's cflib sample ``{toc_name: raw}`` → ``{need_name: value}``."""
+        """This block's cflib sample ``{toc_name: raw}`` → ``{need_name: value}``
+        (:meth:`Packed.decode` of each item)."""
         out: dict[str, Any] = {}
-        for p in self.items:
-            if p.toc_name in data:
-                out[p.need] = p.decode(data[p.toc_name])
+        for toc_name, need, scale in self._decoding:
+            if toc_name in data:
+                raw = data[toc_name]
+                out[need] = raw if scale == 1.0 else raw * scale
         return out
 
 

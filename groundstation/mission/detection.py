@@ -144,10 +144,10 @@ class ContactDetector:
         """... and (sample number, t, horizontal front range) of those with a reading."""
         self._samples = 0
         """Samples noted so far (numbers the window's entries)."""
-        self.climb_rate_mps: float | None = None
-        """Vertical speed as the height estimate's slope over the window: on the wall the
-        estimator's own vz wanders by ±0.05 m/s (the down ranger sees the floor through a
-        tilted cone), which would end a steady perch every few seconds."""
+        self._window_filled = False
+        """The window spans enough time for the rates below."""
+        self._climb: tuple[int, float | None] | None = None
+        """:attr:`climb_rate_mps` and the sample count it was computed at."""
         self.wall_speed_mps: float | None = None
         """Closing speed from the front range over the window (None: not enough readings)."""
         self.pitch_rate_radps: float | None = None
@@ -172,17 +172,28 @@ class ContactDetector:
         while ranged and ranged[0][0] < first:
             ranged.popleft()
         span = t - ts[0]
-        if span < 0.6 * cfg.still_window_s:
-            self.wall_speed_mps = self.pitch_rate_radps = self.climb_rate_mps = None
+        self._window_filled = span >= 0.6 * cfg.still_window_s
+        if not self._window_filled:
+            self.wall_speed_mps = self.pitch_rate_radps = None
             return
         self.pitch_rate_radps = (pitch - pitches[0]) / span
-        self.climb_rate_mps = _slope(ts, zs)
         if len(ranged) >= 2 and ranged[-1][1] - ranged[0][1] >= 0.3 * cfg.still_window_s:
             _, t0, h0 = ranged[0]
             _, t1, h1 = ranged[-1]
             self.wall_speed_mps = (h1 - h0) / (t1 - t0)
         else:
             self.wall_speed_mps = None
+
+    @property
+    def climb_rate_mps(self) -> float | None:
+        """Vertical speed as the height estimate's slope over the window (None until it has
+        filled): on the wall the estimator's own vz wanders by ±0.05 m/s (the down ranger
+        sees the floor through a tilted cone), which would end a steady perch every few
+        seconds. Computed when read (only a tilted contact needs it), once per sample."""
+        if self._climb is None or self._climb[0] != self._samples:
+            climb = _slope(self._hist_t, self._hist_z) if self._window_filled else None
+            self._climb = (self._samples, climb)
+        return self._climb[1]
 
     def _still(self, tel: Telemetry) -> bool:
         cfg = self.config

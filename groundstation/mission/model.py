@@ -379,8 +379,9 @@ class Geofence(Record):
     z_m: Side = Field((0.0, 2.5), description="[min, max] z, m")
 
     def contains(self, p: tuple[float, float, float] | list[float]) -> bool:
-        return all(lo <= v <= hi for v, (lo, hi) in zip(p, (self.x_m, self.y_m, self.z_m),
-                                                        strict=True))
+        x, y, z = p
+        (x0, x1), (y0, y1), (z0, z1) = self.x_m, self.y_m, self.z_m
+        return x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1
 
 
 class LinkLoss(Record):

@@ -52,7 +52,7 @@ class CorrectionContext:
         ref = last_out.reference if last_out is not None else None
         return cls(
             has_reference=last_out is not None,
-            stage=Stage(ref.stage) if ref is not None else Stage.NONE,
+            stage=ref.stage if ref is not None else Stage.NONE,
             phase=ref.phase if ref is not None else "",
             free_flight=executor is not None and executor.phase == MissionPhase.FREE,
             touch_x_m=executor.touch_x_m if executor is not None else None,

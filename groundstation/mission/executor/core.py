@@ -45,6 +45,9 @@ from groundstation.mission.model import GUARD_KEYS, Guard, Mission, Step
 from groundstation.mission.phases import MissionPhase
 from groundstation.mission.references import RefSample, Segment
 
+_MISSION_PHASE = {p.value: p for p in MissionPhase}
+"""A reference phase's mission phase, by value (read every tick: no enum call)."""
+
 
 class MissionExecutor:
     """Walks ``mission.steps`` in order (see the module docstring).
@@ -94,7 +97,7 @@ class MissionExecutor:
     @property
     def phase(self) -> MissionPhase:
         """``ground`` unless airborne, else the reference phase."""
-        return MissionPhase(self.track.phase) if self.track.airborne else MissionPhase.GROUND
+        return _MISSION_PHASE[self.track.phase] if self.track.airborne else MissionPhase.GROUND
 
     @property
     def mode(self) -> Mode:
