@@ -225,7 +225,7 @@ class FailsafeMonitor:
             if self._cond("low_battery", low, t_s, cfg.low_battery_hold_s):
                 found["low_battery"] = (f"battery {vb:.2f} V below "
                                         f"{self.mission.safety.min_battery_v:.2f} V")
-            p = tuple(float(a) for a in tel.pos_m)
+            p = tuple(map(float, tel.pos_m))
             fence = self.mission.safety.geofence
             # the estimate reads a few cm below a floor-level bound while landed
             lifted = (p[0], p[1], p[2] + FLOOR_MARGIN_M if p[2] < fence.z_m[0] else p[2])

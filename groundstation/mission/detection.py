@@ -195,10 +195,10 @@ class ContactDetector:
             self._climb = (self._samples, climb)
         return self._climb[1]
 
-    def _still(self, tel: Telemetry) -> bool:
+    def _still(self, tel: Telemetry, tilt: float) -> bool:
+        """Still enough to be perched; ``tilt`` is :func:`tilt_rad` of ``tel``'s attitude."""
         cfg = self.config
-        roll, pitch = float(tel.rpy_rad[0]), float(tel.rpy_rad[1])
-        if self.contact and tilt_rad(roll, pitch) > cfg.still_tilt_rad \
+        if self.contact and tilt > cfg.still_tilt_rad \
                 and self.wall_speed_mps is not None and self.pitch_rate_radps is not None \
                 and self.climb_rate_mps is not None:
             # the height estimate (the down ranger's cone) stays usable, as a slope over the
@@ -227,6 +227,7 @@ class ContactDetector:
         """The perched conditions that fail now (empty = all hold); for messages and tests."""
         cfg = self.config
         roll, pitch = float(tel.rpy_rad[0]), float(tel.rpy_rad[1])
+        tilt = tilt_rad(roll, pitch)
         failing = []
         if not self.contact:
             failing.append("no contact")
@@ -234,9 +235,9 @@ class ContactDetector:
             failing.append("|θ-θd|")
         if not abs(roll) < cfg.perched_roll_tol_rad:
             failing.append("|φ|")
-        if not self._still(tel):
+        if not self._still(tel, tilt):
             failing.append("|v|")
-        if not tilt_rad(roll, pitch) < cfg.max_tilt_rad:
+        if not tilt < cfg.max_tilt_rad:
             failing.append("tilt")
         return failing
 

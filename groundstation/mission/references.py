@@ -187,15 +187,10 @@ class Segment:
         return np.array([q.end_value()[0] for q in self.axes[:3]])
 
     def sample(self, t_s: float) -> RefSample:
-        vals = [q.sample(t_s) for q in self.axes]
-        return RefSample(
-            pos_m=np.array([vals[0][0], vals[1][0], vals[2][0]]),
-            vel_mps=np.array([vals[0][1], vals[1][1], vals[2][1]]),
-            acc_mps2=np.array([vals[0][2], vals[1][2], vals[2][2]]),
-            theta_rad=vals[3][0],
-            theta_rate_radps=vals[3][1],
-            theta_acc_radps2=vals[3][2],
-        )
+        qx, qy, qz, qt = self.axes
+        (px, vx, ax), (py, vy, ay), (pz, vz, az) = qx.sample(t_s), qy.sample(t_s), qz.sample(t_s)
+        return RefSample(np.array([px, py, pz]), np.array([vx, vy, vz]),
+                         np.array([ax, ay, az]), *qt.sample(t_s))
 
     # -- builders: all start from a RefSample, so chained segments are continuous --------
 
