@@ -20,6 +20,8 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from controllers.stages import Phase
 from groundstation.flight.state import Measured
 from groundstation.mission.model import Mission
@@ -225,7 +227,7 @@ class FailsafeMonitor:
             if self._cond("low_battery", low, t_s, cfg.low_battery_hold_s):
                 found["low_battery"] = (f"battery {vb:.2f} V below "
                                         f"{self.mission.safety.min_battery_v:.2f} V")
-            p = tuple(map(float, tel.pos_m))
+            p = tuple(np.asarray(tel.pos_m, dtype=float).tolist())
             fence = self.mission.safety.geofence
             # the estimate reads a few cm below a floor-level bound while landed
             lifted = (p[0], p[1], p[2] + FLOOR_MARGIN_M if p[2] < fence.z_m[0] else p[2])

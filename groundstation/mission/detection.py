@@ -106,7 +106,7 @@ def _slope(ts: Sequence[float], vs: Sequence[float]) -> float | None:
     mt = sum(ts) / n
     mv = sum(vs) / n
     dts = list(map(sub, ts, repeat(mt)))
-    den = sum(map(pow, dts, repeat(2)))
+    den = sum(map(math.pow, dts, repeat(2.0)))  # math.pow(d, 2.0) is d ** 2 (libm pow)
     if den <= 0.0:
         return None
     return sum(map(mul, dts, map(sub, vs, repeat(mv)))) / den
