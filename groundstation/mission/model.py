@@ -379,8 +379,7 @@ class Geofence(Record):
     z_m: Side = Field((0.0, 2.5), description="[min, max] z, m")
 
     def contains(self, p: tuple[float, float, float] | list[float]) -> bool:
-        x, y, z = p
-        (x0, x1), (y0, y1), (z0, z1) = self.x_m, self.y_m, self.z_m
+        (x, y, z), ((x0, x1), (y0, y1), (z0, z1)) = p, (self.x_m, self.y_m, self.z_m)
         return x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1
 
 

@@ -31,3 +31,16 @@ def test_snapshot_is_a_copy_with_ages_on_the_given_clock():
     assert snap.age_of_ms("stateEstimate.x") == 30.0
     assert snap.age_of_ms("nothing") == float("inf")
     assert store.snapshot().stamps["state"].count == 2
+
+
+def test_the_variable_to_block_map_follows_new_names_and_old_snapshots_keep_theirs():
+    store = TelemetryStore(lambda: 0)
+    store.on_block("state", 100, {"stateEstimate.x": 1.0})
+    first = store.snapshot()
+    store.on_block("state", 110, {"stateEstimate.x": 2.0, "stateEstimate.y": 0.5})
+    store.on_block("power", 110, {"pm.vbat": 3.9})
+    snap = store.snapshot()
+    assert first.blocks_of == {"stateEstimate.x": "state"}
+    assert snap.blocks_of == {"stateEstimate.x": "state", "stateEstimate.y": "state",
+                              "pm.vbat": "power"}
+    assert snap.age_of_ms("pm.vbat") == 0.0

@@ -107,3 +107,18 @@ def test_hold_at_rest_is_constant():
     np.testing.assert_allclose(later.pos_m, (1.0, 2.0, 3.0))
     assert later.theta_rad == 0.7
     assert seg.finished(0.0)
+
+
+def test_the_track_samples_a_segment_once_per_instant():
+    from groundstation.mission.executor.track import Track
+    from groundstation.mission.references import RefSample, Segment
+
+    track = Track(RefSample.at_rest((0.0, 0.0, 1.0)), lambda *a: None)
+    track.segment = Segment.to_pose(track.start, 0.0, (1.0, 0.0, 1.0), 0.0, 2.0)
+    s = track.current(0.5)
+    assert track.current(0.5) is s
+    assert track.current(0.6) is not s
+    again = track.current(0.5)
+    assert again is not s and (again.pos_m == s.pos_m).all()
+    track.segment = Segment.hold(again, 0.5)
+    assert track.current(0.5) is not again

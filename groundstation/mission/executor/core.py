@@ -165,8 +165,7 @@ class MissionExecutor:
                 break
 
         track.advance(t)
-        s = track.segment.sample(t)
-        return self._output(s, events, action)
+        return self._output(track.current(t), events, action)
 
     def _tick_step(self, t: float, tel: Telemetry | None) -> str | None:
         """None: keep going; "ok": the step is complete; other text: the step failed (why)."""

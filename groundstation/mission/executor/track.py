@@ -85,6 +85,8 @@ class Track:
         """The latest telemetry seen (a stage built later plans from it)."""
         self.contact = WallContact()
         self._emit = emit
+        self._sampled: tuple[Segment, float, RefSample] | None = None
+        """The latest :meth:`current`: its (immutable) segment, instant and sample."""
 
     @property
     def wall_stage(self) -> Stage:
@@ -100,8 +102,17 @@ class Track:
         self._emit(t, event, detail)
 
     def current(self, t: float) -> RefSample:
-        assert self.segment is not None
-        return self.segment.sample(t)
+        """The segment's sample at ``t``; asked again for the same segment and instant (the
+        step logics and the executor's output, in one tick) the same sample, computed once,
+        so read-only."""
+        seg = self.segment
+        assert seg is not None
+        last = self._sampled
+        if last is not None and last[0] is seg and last[1] == t:
+            return last[2]
+        s = seg.sample(t)
+        self._sampled = (seg, t, s)
+        return s
 
     @staticmethod
     def stop_s(s: RefSample) -> float:

@@ -1,0 +1,50 @@
+"""The detector's still window, kept as it streams, gives what the window's definition gives:
+the same numbers, to the bit, as a direct computation over the samples of the last
+``still_window_s`` (the flights depend on them being exactly these)."""
+
+from __future__ import annotations
+
+import math
+import random
+
+from groundstation.mission.detection import ContactDetector, DetectionConfig, Telemetry
+
+
+def _direct(samples: list[tuple[float, float | None, float, float]], cfg: DetectionConfig,
+            ) -> tuple[float | None, float | None, float | None]:
+    """(pitch rate, climb rate, wall speed) from the kept samples (t, h, pitch, z), by the
+    definition: the two-pass least-squares slope, the end-to-end rates."""
+    t = samples[-1][0]
+    span = t - samples[0][0]
+    if span < 0.6 * cfg.still_window_s:
+        return None, None, None
+    pitch_rate = (samples[-1][2] - samples[0][2]) / span
+    n = len(samples)
+    mt = sum(s[0] for s in samples) / n
+    mz = sum(s[3] for s in samples) / n
+    den = sum((s[0] - mt) ** 2 for s in samples)
+    climb = sum((s[0] - mt) * (s[3] - mz) for s in samples) / den if den > 0.0 else None
+    ranged = [(s[0], s[1]) for s in samples if s[1] is not None]
+    wall = None
+    if len(ranged) >= 2 and ranged[-1][0] - ranged[0][0] >= 0.3 * cfg.still_window_s:
+        wall = (ranged[-1][1] - ranged[0][1]) / (ranged[-1][0] - ranged[0][0])
+    return pitch_rate, climb, wall
+
+
+def test_the_streaming_window_matches_the_direct_computation_bit_for_bit():
+    rng = random.Random(7)
+    cfg = DetectionConfig()
+    d = ContactDetector(cfg)
+    kept: list[tuple[float, float | None, float, float]] = []
+    t = 0.0
+    for _ in range(400):
+        t += rng.choice((0.01, 0.01, 0.02, 0.0))  # repeated and skipped ticks too
+        r = rng.choice((None, rng.uniform(0.05, 0.3), math.nan, 0.0))
+        pitch = rng.uniform(-0.1, 1.1)
+        z = 1.0 + rng.gauss(0.0, 0.01)
+        d.update(Telemetry(t, (1.0, 0.0, z), (0.0, 0.0, 0.0), (0.0, pitch, 0.0), r), 1.0)
+        h = r * math.cos(pitch) if r is not None and math.isfinite(r) and r > 0.0 else None
+        kept.append((t, h, pitch, z))
+        while t - kept[0][0] > cfg.still_window_s + 1e-9:
+            kept.pop(0)
+        assert (d.pitch_rate_radps, d.climb_rate_mps, d.wall_speed_mps) == _direct(kept, cfg)
