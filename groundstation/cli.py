@@ -9,9 +9,13 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from groundstation import __version__
 from groundstation.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+
+if TYPE_CHECKING:
+    from groundstation.flight.process import FlightProcess
 
 
 def _cmd_sim(args: argparse.Namespace) -> int:
@@ -190,9 +194,37 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_fly(args: argparse.Namespace) -> int:
-    import json
+    """Start the flight process first, then check the mission here while it imports the
+    flight stack (the longest part of the start-up: cflib, the controllers and, on sim://,
+    the simulator and numba); say so in one line once the mission is valid; then follow the
+    flight. The child checks the mission again itself and never flies one that fails."""
+    from groundstation.flight.process import FlightProcess
 
-    from groundstation.flight.headless import format_summary, run_headless
+    options = {
+        "uri": args.uri, "controller": args.controller, "shadow": args.shadow,
+        "speed": args.speed, "seed": args.seed, "log_dir": str(args.log_dir),
+        "record": not args.no_record,
+    }
+    try:
+        text = Path(args.mission).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        text = None  # the check below says what is wrong with it
+    proc = FlightProcess(args.mission, options, mission_text=text).start() if text else None
+    mission_name = None
+    try:
+        mission_name = _fly_check(args)
+    finally:
+        if mission_name is None and proc is not None:  # not to be flown: stop it unheard
+            proc.kill()
+            proc.process.join(1.0)
+            proc.close()
+    if mission_name is None or proc is None:
+        return EXIT_BAD_INPUT
+    return _fly_follow(args, proc, options, mission_name)
+
+
+def _fly_check(args: argparse.Namespace) -> str | None:
+    """The mission's name, or None (the problems printed) if it must not be flown."""
     from groundstation.flight.uri import parse_speed
     from groundstation.mission.loader import check
 
@@ -201,20 +233,29 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         for problem in problems:
             print(problem, file=sys.stderr)
         print(f"{args.mission}: {len(problems)} problem(s); not flown", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return None
     try:
         parse_speed(args.speed)
     except ValueError as exc:
         print(f"groundstation fly: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    options = {
-        "uri": args.uri, "controller": args.controller, "shadow": args.shadow,
-        "speed": args.speed, "seed": args.seed, "log_dir": str(args.log_dir),
-        "record": not args.no_record,
-    }
+        return None
+    return mission.name
+
+
+def _fly_follow(args: argparse.Namespace, proc: FlightProcess, options: dict[str, object],
+                mission_name: str) -> int:
+    import json
+
+    from groundstation.flight.uri import resolve_uri
+
     # with --json, stdout is the JSON alone (for jq and scripts); the progress goes to stderr
-    result = run_headless(args.mission, options, out=sys.stderr if args.json else sys.stdout,
-                          live=None if not args.quiet else False)
+    out = sys.stderr if args.json else sys.stdout
+    print(f"mission {mission_name} on {resolve_uri(args.uri)}: connecting…", file=out,
+          flush=True)
+    from groundstation.flight.headless import format_summary, run_headless
+
+    result = run_headless(args.mission, options, out=out,
+                          live=None if not args.quiet else False, proc=proc)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2, default=str))
     else:
@@ -381,9 +422,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser(
         "evaluate",
         help="Monte Carlo: randomised lockstep flights per controller, success rates and RMSE",
+        # a description is printed as written (only help= strings are %-formatted): one %
         description="Fly MISSION --runs times per controller on sim:// in lockstep through "
-        "cflib, over randomised scenarios (mass ±25 %%, thrust map ±15 %%, drag ×0.5–2, gusts "
-        "≤ 0.5 m/s, wall μ 0.45–1.0, sensor noise ×0.5–2, loss 0–10 %%, latency 0–20 ms), the "
+        "cflib, over randomised scenarios (mass ±25 %, thrust map ±15 %, drag ×0.5–2, gusts "
+        "≤ 0.5 m/s, wall μ 0.45–1.0, sensor noise ×0.5–2, loss 0–10 %, latency 0–20 ms), the "
         "same scenarios for every controller; print the table and write it (Markdown, JSON), "
         "a figure and the failed runs' recordings to --out.",
     )
@@ -401,7 +443,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--cluster", default=None, metavar="ADDRESS",
                     help="a Dask distributed scheduler (tcp://HOST:8786) instead of the local "
                     "pool; needs the 'evaluate' extra")
-    ev.add_argument("--quiet", action="store_true", help="no progress line")
+    ev.add_argument("--quiet", action="store_true",
+                    help="no progress: neither the bar nor a line per run")
     ev.set_defaults(func=_cmd_evaluate)
     return parser
 

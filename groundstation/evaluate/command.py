@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any, TypedDict
 
 from groundstation.evaluate import report, results, runner
+from groundstation.evaluate.progress import EvaluateProgress
 from groundstation.evaluate.scenarios import RANGES, sample
 
 CONTROLLERS = ("chnn", "fl", "pid")
@@ -27,9 +28,10 @@ class Evaluation(TypedDict):
 def evaluate(mission: str | Path, controllers: list[str], runs: int, seed: int = 0,
              jobs: int | None = None, out: str | Path | None = None, cluster: Any = None,
              record: str = "failures", progress: runner.Progress | None = None,
-             command: str = "") -> Evaluation:
+             command: str = "", started: runner.Started | None = None) -> Evaluation:
     """The API behind the command: sample ``runs`` scenarios from ``seed``, fly each with
-    every controller, reduce, and write the report to ``out`` if given."""
+    every controller, reduce, and write the report to ``out`` if given. ``progress`` and
+    ``started``: see :func:`runner.run_tasks`."""
     from groundstation.mission import loader
 
     loader.load(mission)  # bad input fails here, once, not in every worker
@@ -40,7 +42,8 @@ def evaluate(mission: str | Path, controllers: list[str], runs: int, seed: int =
                               record=record if out_dir else "none")
     workers = 1 if cluster is not None else min(jobs or os.cpu_count() or 1, max(1, len(tasks)))
     t0 = time.perf_counter()
-    run_list = runner.run_tasks(tasks, jobs=workers, cluster=cluster, progress=progress)
+    run_list = runner.run_tasks(tasks, jobs=workers, cluster=cluster, progress=progress,
+                                started=started)
     wall = time.perf_counter() - t0
     stats = results.aggregate(run_list)
     paired: dict[str, results.PairedRatio] = {}
@@ -70,15 +73,6 @@ def main(args: Any) -> int:
         return 2
     from groundstation.mission.loader import MissionError
 
-    done = [0]
-    total = args.runs * len(controllers)
-
-    def progress(r: runner.RunSummary) -> None:
-        done[0] += 1
-        if not args.quiet:
-            print(f"\r{done[0]}/{total} runs ({r['controller']} s{r['index']}: "
-                  f"{r['failure']})".ljust(60), end="", file=sys.stderr, flush=True)
-
     parts = [str(args.mission), "--controllers", ",".join(controllers), "--runs",
              str(args.runs), "--seed", str(args.seed)]
     if args.jobs:
@@ -86,18 +80,21 @@ def main(args: Any) -> int:
     if args.out:
         parts += ["--out", str(args.out)]
     command = "groundstation evaluate " + " ".join(shlex.quote(a) for a in parts)
+    display = EvaluateProgress(sys.stderr, quiet=args.quiet)
     try:
         res = evaluate(args.mission, controllers, args.runs, seed=args.seed, jobs=args.jobs,
                        out=args.out, cluster=args.cluster, record=args.record,
-                       progress=progress, command=command)
+                       progress=display.finished, started=display.started, command=command)
     except MissionError as exc:
+        display.close()
         print(str(exc), file=sys.stderr)
         return 2
     except (OSError, ValueError, RuntimeError) as exc:
+        display.close()
         print(f"groundstation evaluate: {exc}", file=sys.stderr)
         return 2
-    if not args.quiet:
-        print(file=sys.stderr)
+    finally:
+        display.close()
     print(report.markdown(res["controllers"], res["meta"]))
     for kind, path in res["files"].items():
         print(f"{kind}: {path}")

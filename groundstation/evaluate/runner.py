@@ -4,6 +4,11 @@ independent tasks on a local process pool or a Dask distributed scheduler.
 A task (:class:`Task`) and its result (:class:`RunSummary`) are JSON-able dicts (typed as
 :class:`typing.TypedDict`), so that either engine can ship them. A run that raises is a
 result with failure mode ``error``, never a lost task.
+
+Every worker process is warmed once when it starts (:func:`warm_up`: the flight stack, cflib's
+drivers, the simulator and its compiled kernels), by the pool's initializer or by a Dask worker
+plugin, so that its first run costs what the others do; the workers' own log lines (an
+e-stop's critical line, cflib's errors) are swallowed, the run's summary says what happened.
 """
 
 from __future__ import annotations
@@ -81,6 +86,32 @@ class RunSummary(TypedDict, total=False):
 
 
 Progress = Callable[[RunSummary], None]
+Started = Callable[[int, str], None]
+"""Told once before the first run: the number of tasks and the workers, e.g. ``2 local
+processes`` or ``4 Dask threads on 2 workers``."""
+
+QUIET_LOGGERS = ("groundstation", "cflib")
+"""Loggers whose records a worker does not print (each gets a ``NullHandler``, so Python's
+last-resort handler stays silent; a handler the caller configured still gets them)."""
+
+
+def warm_up() -> None:
+    """Import and initialise in this process what every run needs, once: the flight session,
+    cflib's drivers with the ``sim://`` one, the simulator (whose import loads its compiled
+    kernels), the criteria and the mission loader; and silence the run's log lines."""
+    import cflib.crtp
+
+    import groundstation.criteria.tracking
+    import groundstation.evaluate.failure_modes
+    import groundstation.flight.session
+    import groundstation.mission.loader
+    import groundstation.sim  # noqa: F401  (registers sim:// and warms its kernels)
+
+    cflib.crtp.init_drivers()
+    for name in QUIET_LOGGERS:
+        logger = logging.getLogger(name)
+        if not any(isinstance(h, logging.NullHandler) for h in logger.handlers):
+            logger.addHandler(logging.NullHandler())
 
 
 def make_tasks(mission_path: str | Path, controllers: Iterable[str], scenarios: list[Scenario],
@@ -152,17 +183,24 @@ def run_task(task: Task) -> RunSummary:
 
 
 def _pool_run(tasks: list[Task], jobs: int, progress: Progress | None,
-              ) -> list[RunSummary]:
+              started: Started | None) -> list[RunSummary]:
     results: list[RunSummary | None] = [None] * len(tasks)
     if jobs <= 1:
+        warm_up()
+        if started:
+            started(len(tasks), "1 process (this one)")
         for i, t in enumerate(tasks):
             results[i] = run_task(t)
             if progress:
                 progress(results[i])  # type: ignore[arg-type]
         return results  # type: ignore[return-value]
-    # spawn: each worker imports the simulator afresh (no forked cflib/numba threads)
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+    # spawn: each worker imports the simulator afresh (no forked cflib/numba threads), once,
+    # in its initializer; the pool then reuses it for every task it is given
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
+                             initializer=warm_up) as pool:
         futures = {pool.submit(run_task, t): i for i, t in enumerate(tasks)}
+        if started:
+            started(len(tasks), f"{jobs} local processes")
         for f in as_completed(futures):
             results[futures[f]] = f.result()
             if progress:
@@ -171,10 +209,12 @@ def _pool_run(tasks: list[Task], jobs: int, progress: Progress | None,
 
 
 def _dask_run(tasks: list[Task], cluster: Any, progress: Progress | None,
-              ) -> list[RunSummary]:
+              started: Started | None) -> list[RunSummary]:
     try:
         from dask.distributed import Client
         from dask.distributed import as_completed as dask_completed
+
+        from groundstation.evaluate.dask_warm import WarmWorkers
     except ImportError:
         raise RuntimeError(
             "--cluster needs dask.distributed, an optional extra: "
@@ -182,8 +222,13 @@ def _dask_run(tasks: list[Task], cluster: Any, progress: Progress | None,
     own = not hasattr(cluster, "submit")
     client = Client(cluster) if own else cluster
     try:
+        client.register_plugin(WarmWorkers(), name=WarmWorkers.name)  # also later workers
         futures = client.map(run_task, tasks, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
+        if started:
+            threads = client.nthreads()
+            started(len(tasks), f"{sum(threads.values())} Dask threads on {len(threads)} "
+                    f"workers")
         results: list[RunSummary | None] = [None] * len(tasks)
         for f in dask_completed(futures):
             results[index[f.key]] = f.result()
@@ -196,11 +241,13 @@ def _dask_run(tasks: list[Task], cluster: Any, progress: Progress | None,
 
 
 def run_tasks(tasks: list[Task], jobs: int | None = None, cluster: Any = None,
-              progress: Progress | None = None) -> list[RunSummary]:
+              progress: Progress | None = None, started: Started | None = None,
+              ) -> list[RunSummary]:
     """Run every task; results in task order. ``cluster``: a Dask scheduler address (or a
     ``Client`` / ``LocalCluster``); otherwise a local pool of ``jobs`` processes (default:
-    all cores; 1 = in this process)."""
+    all cores; 1 = in this process). ``progress`` is called with each run as it finishes,
+    ``started`` once before (the task count and the workers)."""
     if cluster is not None:
-        return _dask_run(tasks, cluster, progress)
+        return _dask_run(tasks, cluster, progress, started)
     jobs = jobs or os.cpu_count() or 1
-    return _pool_run(tasks, min(jobs, max(1, len(tasks))), progress)
+    return _pool_run(tasks, min(jobs, max(1, len(tasks))), progress, started)

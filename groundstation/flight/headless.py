@@ -93,10 +93,13 @@ def format_summary(r: FlightResult) -> str:
 
 
 def run_headless(mission_path: str, options: dict[str, Any], out: TextIO = sys.stdout,
-                 live: bool | None = None) -> FlightResult:
-    """Fly with a progress display; returns the result (the caller prints the summary)."""
+                 live: bool | None = None, proc: FlightProcess | None = None) -> FlightResult:
+    """Fly with a progress display; returns the result (the caller prints the summary).
+    ``proc``: the flight's process if the caller started it already (``groundstation fly``
+    does, so that it imports the flight stack while the mission is checked); it is closed
+    here either way."""
     live = out.isatty() if live is None else live
-    proc = FlightProcess(mission_path, options)
+    proc = proc or FlightProcess(mission_path, options)
     interrupts = 0
 
     def on_sigint(_sig: int, _frame: Any) -> None:
@@ -113,7 +116,8 @@ def run_headless(mission_path: str, options: dict[str, Any], out: TextIO = sys.s
     last_state = ""
     last_step = ""
     try:
-        proc.start()
+        if proc.process.pid is None:
+            proc.start()
         while True:
             result = proc.poll_result(REFRESH_S)
             _, st = proc.status()

@@ -1,0 +1,137 @@
+"""How much faster is ``groundstation evaluate`` than at a base commit, with the same verdicts?
+
+    uv run python bench/evaluate_speed.py [--base b7bbb0d | --base-tree DIR]
+        [--mission missions/perch_fixed.yaml] [--runs 20] [--jobs 2] [--seed 0]
+        [--repeats 1] [--no-out]
+
+Runs ``groundstation evaluate MISSION --runs R --jobs J --seed S --quiet --out DIR`` (all
+three controllers: R scenarios × 3 runs) at the base and in this working tree, in this one
+invocation, alternately (base, tree, base, tree … for ``--repeats``), each in its own tree
+with its own environment, and prints both walls (the evaluate process's, start to exit, and
+the ``wall_s`` it reports for the flying), their ratio, and whether the verdicts are
+identical: per run (controller, scenario index) the failure mode and ``ok``. Every run that
+differs is listed. Exit 0 when the verdicts are identical, 1 otherwise.
+
+``--out`` (the default) is evaluate's default use: the failed runs' recordings are kept
+(``--record failures``), so the recorder is on in every run; ``--no-out`` flies without
+recordings (evaluate without ``--out``; the verdicts then come from the printed table only,
+so they are not compared).
+
+``--base REV`` checks REV out into a temporary git worktree and syncs its environment with
+``uv sync --frozen`` (as ``bench/equivalence.py`` does); ``--base-tree DIR`` reuses a
+checked-out, synced tree instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_BASE = "b7bbb0d"
+"""The commit before the speed work (issue 20)."""
+
+
+def _sync(tree: Path) -> dict[str, str]:
+    env = dict(os.environ, UV_PROJECT_ENVIRONMENT=str(tree / ".venv"))
+    subprocess.run(["uv", "sync", "--frozen", "--quiet"], cwd=tree, env=env, check=True)
+    return env
+
+
+def evaluate_once(tree: Path, args: argparse.Namespace, out: Path | None,
+                  ) -> tuple[float, dict]:
+    """(wall seconds of the whole evaluate process, its evaluation.json or {})."""
+    cmd = [str(tree / ".venv" / "bin" / "python"), "-m", "groundstation", "evaluate",
+           args.mission, "--runs", str(args.runs), "--jobs", str(args.jobs), "--seed",
+           str(args.seed), "--quiet"]
+    if out is not None:
+        cmd += ["--out", str(out)]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, cwd=tree, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    data = json.loads((out / "evaluation.json").read_text()) if out is not None else {}
+    return wall, data
+
+
+def verdicts(data: dict) -> dict[tuple[str, int], tuple[str, bool]]:
+    return {(r["controller"], int(r["index"])): (str(r["failure"]), bool(r["ok"]))
+            for r in data.get("runs", [])}
+
+
+def compare(base: dict, head: dict) -> list[str]:
+    """One line per run whose verdict differs (or that one side lacks)."""
+    vb, vh = verdicts(base), verdicts(head)
+    lines = []
+    for key in sorted(set(vb) | set(vh)):
+        if vb.get(key) != vh.get(key):
+            lines.append(f"  {key[0]} s{key[1]}: base {vb.get(key)} -> tree {vh.get(key)}")
+    return lines
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--base", default=DEFAULT_BASE, help=f"base commit (default {DEFAULT_BASE})")
+    ap.add_argument("--base-tree", type=Path, help="a checked-out, synced base tree to reuse")
+    ap.add_argument("--mission", default="missions/perch_fixed.yaml")
+    ap.add_argument("--runs", type=int, default=20)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=1, help="base/tree pairs (default 1)")
+    ap.add_argument("--no-out", action="store_true", help="evaluate without --out")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        tmpdir = Path(tmp)
+        made = None
+        if args.base_tree:
+            base_tree = args.base_tree.resolve()
+        else:
+            base_tree = made = tmpdir / "base"
+            subprocess.run(["git", "worktree", "add", "--detach", "--quiet", str(made),
+                            args.base], cwd=ROOT, check=True)
+            _sync(made)
+        try:
+            walls: dict[str, list[float]] = {"base": [], "tree": []}
+            flying: dict[str, list[float]] = {"base": [], "tree": []}
+            data: dict[str, dict] = {}
+            for i in range(args.repeats):
+                for side, tree in (("base", base_tree), ("tree", ROOT)):
+                    out = None if args.no_out else tmpdir / f"{side}{i}"
+                    wall, data[side] = evaluate_once(tree, args, out)
+                    walls[side].append(wall)
+                    if data[side]:
+                        flying[side].append(float(data[side]["meta"]["wall_s"]))
+                    print(f"{side} {i + 1}/{args.repeats}: {wall:.1f} s", file=sys.stderr)
+        finally:
+            if made is not None:
+                subprocess.run(["git", "worktree", "remove", "--force", str(made)], cwd=ROOT,
+                               check=False)
+    b, h = statistics.median(walls["base"]), statistics.median(walls["tree"])
+    tasks = args.runs * 3
+    print(f"evaluate {args.mission} --runs {args.runs} --jobs {args.jobs} --seed {args.seed}"
+          f" ({tasks} runs), {'no recording' if args.no_out else '--out (record failures)'}; "
+          f"medians of {args.repeats}")
+    print(f"  base {base_tree}: {b:6.1f} s wall" + (
+        f" (flying {statistics.median(flying['base']):.1f} s)" if flying["base"] else ""))
+    print(f"  tree {ROOT}: {h:6.1f} s wall" + (
+        f" (flying {statistics.median(flying['tree']):.1f} s)" if flying["tree"] else ""))
+    print(f"  speed-up: {b / h:.2f}x")
+    if args.no_out:
+        print("  verdicts: not compared (--no-out)")
+        return 0
+    diff = compare(data["base"], data["tree"])
+    n = len(verdicts(data["base"]))
+    print(f"  verdicts (failure mode, ok): {n - len(diff)}/{n} identical")
+    for line in diff:
+        print(line)
+    return 1 if diff else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
