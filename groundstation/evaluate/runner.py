@@ -32,11 +32,13 @@ RECORD_MODES = ("none", "failures", "all")
 
 
 class Task(TypedDict, total=False):
-    """One flight to fly: the mission file, the controller, the scenario
-    (:meth:`Scenario.to_dict`), where to record (None: nowhere) and which recordings to
-    keep (one of :data:`RECORD_MODES`); ``max_duration_s`` optional."""
+    """One flight to fly: the mission file and its text (a worker on another machine needs
+    no copy of the file), the controller, the scenario (:meth:`Scenario.to_dict`), where to
+    record (None: nowhere) and which recordings to keep (one of :data:`RECORD_MODES`);
+    ``mission_text`` (None or absent: the file is read) and ``max_duration_s`` optional."""
 
     mission: str
+    mission_text: str | None
     controller: str
     scenario: dict[str, Any]
     log_dir: str | None
@@ -120,15 +122,44 @@ def make_tasks(mission_path: str | Path, controllers: Iterable[str], scenarios: 
     run side by side, so a partial evaluation stays paired."""
     if record not in RECORD_MODES:
         raise ValueError(f"record must be one of {', '.join(RECORD_MODES)}, got {record!r}")
+    try:
+        text: str | None = Path(mission_path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        text = None  # each run then reads the file, and reports what is wrong with it
     tasks: list[Task] = []
     for sc in scenarios:
         for c in controllers:
             log_dir = None
             if record != "none" and runs_dir is not None:
                 log_dir = str(Path(runs_dir) / f"{sc.index:04d}_{c}")
-            tasks.append({"mission": str(mission_path), "controller": c,
-                          "scenario": sc.to_dict(), "log_dir": log_dir, "record": record})
+            tasks.append({"mission": str(mission_path), "mission_text": text,
+                          "controller": c, "scenario": sc.to_dict(), "log_dir": log_dir,
+                          "record": record})
     return tasks
+
+
+MISSIONS_KEPT = 4
+"""Checked missions a worker keeps (an evaluation flies one): checking one costs tens of
+milliseconds of every run otherwise. A :class:`Mission` is frozen, so runs can share it."""
+_missions: dict[tuple[str, str | None], Any] = {}
+
+
+def _mission(path: str, text: str | None) -> Any:
+    """The checked mission of ``path`` (from ``text`` if given), once per worker."""
+    from groundstation.mission import loader
+
+    key = (path, text)
+    if key not in _missions:
+        if text is None:
+            mission = loader.load(path)
+        else:
+            mission, problems = loader.check_text(text, path)
+            if mission is None:
+                raise loader.MissionError(problems)
+        if len(_missions) >= MISSIONS_KEPT:
+            _missions.clear()
+        _missions[key] = mission
+    return _missions[key]
 
 
 def run_task(task: Task) -> RunSummary:
@@ -136,7 +167,6 @@ def run_task(task: Task) -> RunSummary:
     from groundstation.criteria.tracking import trace_figures
     from groundstation.evaluate.failure_modes import classify
     from groundstation.flight.session import FlightOptions, FlightSession
-    from groundstation.mission import loader
 
     logging.getLogger("groundstation").setLevel(logging.ERROR)
     sc = Scenario.from_dict(task["scenario"])
@@ -147,7 +177,7 @@ def run_task(task: Task) -> RunSummary:
                                "index": sc.index}
     t0 = time.perf_counter()
     try:
-        mission = loader.load(task["mission"])
+        mission = _mission(task["mission"], task.get("mission_text"))
         uri = sc.uri(mission.vehicle.mass_kg)
         opts = FlightOptions(uri=uri, controller=controller, speed="max", seed=sc.sim_seed,
                              log_dir=log_dir or "logs", record=bool(log_dir),

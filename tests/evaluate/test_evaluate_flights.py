@@ -55,15 +55,48 @@ def test_plus_25_percent_mass_chnn_altitude_rmse_below_fl():
     assert rmse["chnn"] <= 0.6 * rmse["fl"]  # the issue's target ratio, on this case
 
 
-def test_dask_local_cluster_runs_the_same_tasks():
+def _warm() -> bool:
+    import sys
+
+    return "groundstation.sim" in sys.modules and "groundstation.flight.session" in sys.modules
+
+
+def test_dask_local_two_worker_cluster_runs_the_same_tasks_on_warm_workers(capsys):
+    """Two worker processes, as on two machines: the tasks come back in order, each worker
+    was warmed by the plugin, and the command line's ``--cluster ADDRESS`` path works."""
     distributed = pytest.importorskip("dask.distributed")
     tasks = make_tasks(HOVER, ["chnn"], sample(2, seed=5))
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
-        got = run_tasks(tasks, cluster=cluster)
+    told = []
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        got = run_tasks(tasks, cluster=client, started=lambda n, w: told.append((n, w)))
+        warm = client.run(_warm)
+        code = main(["evaluate", HOVER, "--controllers", "fl", "--runs", "1", "--cluster",
+                     cluster.scheduler_address])
+    assert told == [(2, "2 Dask threads on 2 workers")]
+    assert len(warm) == 2 and all(warm.values()), warm
     assert [r["index"] for r in got] == [0, 1]
     for r in got:
         assert "error" not in r, r.get("error")
         assert r["failure"] and r["metrics"]
     assert [r["scenario"] for r in got] == [t["scenario"] for t in tasks]
     assert got[0]["uri"] != got[1]["uri"]
+    assert code == 0
+    captured = capsys.readouterr()
+    assert "| fl |" in captured.out
+    assert "on 2 workers" in captured.err and "\x1b" not in captured.err  # plain: not a tty
+
+
+def test_a_warm_worker_flies_a_task_as_a_fresh_one_does():
+    """The worker keeps the checked mission and its imports between runs: the second run of
+    a task must repeat the first (the lockstep flight is deterministic), and a task that
+    carries no mission text reads the file."""
+    (task,) = make_tasks(HOVER, ["fl"], sample(1, seed=7))
+    first, second = run_task(task), run_task(task)
+    from_file = run_task({k: v for k, v in task.items() if k != "mission_text"})  # type: ignore[misc]
+    for r in (first, second, from_file):
+        assert "error" not in r, r.get("error")
+    keys = ("ok", "failure", "duration_s", "metrics", "truth", "loop", "steps")
+    assert {k: second[k] for k in keys} == {k: first[k] for k in keys}
+    assert {k: from_file[k] for k in keys} == {k: first[k] for k in keys}
