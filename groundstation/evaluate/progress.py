@@ -20,7 +20,7 @@ with the workers."""
 
 
 def run_line(done: int, total: int, run: RunSummary) -> str:
-    """``  7/60  chnn  s3   tumble_cut   11.2 s flown  1.4 s wall``: which run, its failure
+    """``  7/60  chnn  s3   tumble cut   11.2 s flown  1.4 s wall``: which run, its failure
     mode (``ok`` for a run that met everything), its simulated and its wall duration."""
     width = len(str(total))
     flown = run.get("duration_s")
