@@ -212,6 +212,28 @@ def run_task(task: Task) -> RunSummary:
     return summary
 
 
+WARM_MODULES = ("groundstation.evaluate.runner", "groundstation.flight.session",
+                "groundstation.sim", "groundstation.criteria.tracking",
+                "groundstation.mission.loader")
+"""What the fork server imports once for all the pool's workers (:func:`warm_up` finds it
+there): the flight stack, and the simulator, whose import loads its compiled kernels."""
+
+
+def _pool_context() -> Any:
+    """The pool's start method: a fork server that has imported :data:`WARM_MODULES` (one
+    import of the flight stack and the simulator for all the workers, each forked from it in
+    milliseconds; the server is single-threaded and has opened no link, so a fork copies no
+    cflib or numba thread), or ``spawn`` where there is no fork server (each worker then
+    imports everything itself, in its initializer)."""
+    import multiprocessing as mp
+
+    if "forkserver" not in mp.get_all_start_methods():
+        return get_context("spawn")
+    ctx = get_context("forkserver")
+    ctx.set_forkserver_preload(list(WARM_MODULES))
+    return ctx
+
+
 def _pool_run(tasks: list[Task], jobs: int, progress: Progress | None,
               started: Started | None) -> list[RunSummary]:
     results: list[RunSummary | None] = [None] * len(tasks)
@@ -224,9 +246,7 @@ def _pool_run(tasks: list[Task], jobs: int, progress: Progress | None,
             if progress:
                 progress(results[i])  # type: ignore[arg-type]
         return results  # type: ignore[return-value]
-    # spawn: each worker imports the simulator afresh (no forked cflib/numba threads), once,
-    # in its initializer; the pool then reuses it for every task it is given
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=_pool_context(),
                              initializer=warm_up) as pool:
         futures = {pool.submit(run_task, t): i for i, t in enumerate(tasks)}
         if started:
