@@ -54,7 +54,9 @@ def evaluate_once(tree: Path, args: argparse.Namespace, out: Path | None,
     if out is not None:
         cmd += ["--out", str(out)]
     t0 = time.perf_counter()
-    subprocess.run(cmd, cwd=tree, check=True, stdout=subprocess.DEVNULL)
+    # stderr too: the base's workers print every e-stop there
+    subprocess.run(cmd, cwd=tree, check=True, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     data = json.loads((out / "evaluation.json").read_text()) if out is not None else {}
     return wall, data
@@ -107,7 +109,9 @@ def main() -> int:
                     walls[side].append(wall)
                     if data[side]:
                         flying[side].append(float(data[side]["meta"]["wall_s"]))
-                    print(f"{side} {i + 1}/{args.repeats}: {wall:.1f} s", file=sys.stderr)
+                    load = os.getloadavg()[0]  # this machine may be shared: say how busy
+                    print(f"{side} {i + 1}/{args.repeats}: {wall:.1f} s (load average "
+                          f"{load:.1f} at the end)", file=sys.stderr)
         finally:
             if made is not None:
                 subprocess.run(["git", "worktree", "remove", "--force", str(made)], cwd=ROOT,
