@@ -8,7 +8,9 @@ run alternately), three figures, the median of ``--runs`` runs each:
 - **bare**: wall time of ``python -c pass`` with the tree's interpreter, the floor;
 - **first line, radio**: from starting ``python -m groundstation fly missions/hover.yaml
   --uri radio://0/80/2M/E7E7E7E7E7 --no-record`` to the first line it prints (stdout or
-  stderr; no Crazyradio is needed: without one the flight fails to connect);
+  stderr; no Crazyradio is needed: without one the flight fails to connect), and the CPU
+  time the command (not its flight process) had used by then: on a shared machine the wall
+  time stretches with the load, the CPU time much less;
 - **first setpoint, sim://**: from starting ``fly missions/hover.yaml`` on ``sim://`` (real
   time, recording on, into a temporary directory) to the log time of the recording's first
   ``/cf/setpoint`` (the recording's log times are epoch nanoseconds, so they compare with
@@ -47,8 +49,19 @@ def bare(tree: Path) -> float:
     return time.perf_counter() - t0
 
 
-def first_line(tree: Path) -> tuple[float, str]:
-    """Seconds to the first line of a radio flight without a radio, and that line."""
+TICK_S = 1.0 / os.sysconf("SC_CLK_TCK")
+
+
+def cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) process ``pid`` has used so far (Linux /proc), a figure
+    that a busy machine does not inflate as it does wall times."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) * TICK_S
+
+
+def first_line(tree: Path) -> tuple[float, float, str]:
+    """Seconds to the first line of a radio flight without a radio, the CPU seconds the
+    command had used by then, and that line."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(
         [_python(tree), "-m", "groundstation", "fly", MISSION, "--uri", RADIO_URI,
@@ -59,8 +72,9 @@ def first_line(tree: Path) -> tuple[float, str]:
     assert proc.stdout is not None
     line = proc.stdout.readline()
     dt = time.perf_counter() - t0
+    cpu = cpu_s(proc.pid)
     proc.communicate(timeout=60)
-    return dt, line.strip()
+    return dt, cpu, line.strip()
 
 
 def _first_setpoint_ns(log_dir: Path) -> int:
@@ -108,13 +122,14 @@ def main() -> int:
     for tree in trees:
         first_setpoint(tree)  # warm the caches
     rows: dict[Path, dict[str, list[float]]] = {
-        t: {"bare": [], "line": [], "setpoint": []} for t in trees}
+        t: {"bare": [], "line": [], "line_cpu": [], "setpoint": []} for t in trees}
     lines: dict[Path, str] = {}
     for _ in range(args.runs):
         for tree in trees:
             rows[tree]["bare"].append(bare(tree))
-            dt, lines[tree] = first_line(tree)
+            dt, cpu, lines[tree] = first_line(tree)
             rows[tree]["line"].append(dt)
+            rows[tree]["line_cpu"].append(cpu)
             rows[tree]["setpoint"].append(first_setpoint(tree))
     print(f"medians of {args.runs} runs (seconds); min-max in brackets")
     for tree in trees:
@@ -126,7 +141,9 @@ def main() -> int:
         print(f"{tree}:")
         print(f"  python -c pass                  {fmt(r['bare'])}")
         print(f"  fly {RADIO_URI}: first line {fmt(r['line'])}  {lines[tree][:70]!r}")
+        print(f"    CPU of the command by then    {fmt(r['line_cpu'])}")
         print(f"  fly sim://: first setpoint      {fmt(r['setpoint'])}")
+    print(f"load average now {os.getloadavg()[0]:.1f} ({os.cpu_count()} cores)")
     return 0
 
 
