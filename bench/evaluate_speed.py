@@ -10,7 +10,9 @@ invocation, alternately (base, tree, base, tree … for ``--repeats``), each in 
 with its own environment, and prints both walls (the evaluate process's, start to exit, and
 the ``wall_s`` it reports for the flying), their ratio, and whether the verdicts are
 identical: per run (controller, scenario index) the failure mode and ``ok``. Every run that
-differs is listed. Exit 0 when the verdicts are identical, 1 otherwise.
+differs is listed. Exit 0 when the verdicts are identical, 1 otherwise. Beside the walls, the
+CPU seconds of the evaluate process and every process it started (read from /proc): on a
+machine that others share, the walls stretch with their load, the CPU seconds much less.
 
 ``--out`` (the default) is evaluate's default use: the failed runs' recordings are kept
 (``--record failures``), so the recorder is on in every run; ``--no-out`` flies without
@@ -45,9 +47,41 @@ def _sync(tree: Path) -> dict[str, str]:
     return env
 
 
+TICK_S = 1.0 / os.sysconf("SC_CLK_TCK")
+CPU_POLL_S = 0.25
+"""How often the process tree's CPU times are read (a process's last quarter second is
+missed: noise against minutes)."""
+
+
+def _tree_cpu(root: int, seen: dict[int, float]) -> None:
+    """Update ``seen`` (pid → CPU seconds used) with ``root`` and its descendants, from
+    Linux's /proc."""
+    parents: dict[int, int] = {}
+    cpu: dict[int, float] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        pid = int(entry.name)
+        parents[pid] = int(fields[1])
+        cpu[pid] = (int(fields[11]) + int(fields[12])) * TICK_S
+    for pid, used in cpu.items():
+        p = pid
+        while p > 1 and p != root:
+            p = parents.get(p, 0)
+        if p == root:
+            seen[pid] = max(seen.get(pid, 0.0), used)
+
+
 def evaluate_once(tree: Path, args: argparse.Namespace, out: Path | None,
-                  ) -> tuple[float, dict]:
-    """(wall seconds of the whole evaluate process, its evaluation.json or {})."""
+                  ) -> tuple[float, float, dict]:
+    """(wall seconds of the whole evaluate process, the CPU seconds of it and every process
+    it started, its evaluation.json or {}). The CPU figure is what a busy machine stretches
+    least: the walls of two trees measured minutes apart under other loads are not
+    comparable, their CPU seconds nearly are."""
     cmd = [str(tree / ".venv" / "bin" / "python"), "-m", "groundstation", "evaluate",
            args.mission, "--runs", str(args.runs), "--jobs", str(args.jobs), "--seed",
            str(args.seed), "--quiet"]
@@ -55,11 +89,17 @@ def evaluate_once(tree: Path, args: argparse.Namespace, out: Path | None,
         cmd += ["--out", str(out)]
     t0 = time.perf_counter()
     # stderr too: the base's workers print every e-stop there
-    subprocess.run(cmd, cwd=tree, check=True, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(cmd, cwd=tree, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    seen: dict[int, float] = {}
+    while proc.poll() is None:
+        _tree_cpu(proc.pid, seen)
+        time.sleep(CPU_POLL_S)
     wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise subprocess.CalledProcessError(proc.returncode, cmd)
     data = json.loads((out / "evaluation.json").read_text()) if out is not None else {}
-    return wall, data
+    return wall, sum(seen.values()), data
 
 
 def verdicts(data: dict) -> dict[tuple[str, int], tuple[str, bool]]:
@@ -100,18 +140,20 @@ def main() -> int:
             _sync(made)
         try:
             walls: dict[str, list[float]] = {"base": [], "tree": []}
+            cpus: dict[str, list[float]] = {"base": [], "tree": []}
             flying: dict[str, list[float]] = {"base": [], "tree": []}
             data: dict[str, dict] = {}
             for i in range(args.repeats):
                 for side, tree in (("base", base_tree), ("tree", ROOT)):
                     out = None if args.no_out else tmpdir / f"{side}{i}"
-                    wall, data[side] = evaluate_once(tree, args, out)
+                    wall, cpu, data[side] = evaluate_once(tree, args, out)
                     walls[side].append(wall)
+                    cpus[side].append(cpu)
                     if data[side]:
                         flying[side].append(float(data[side]["meta"]["wall_s"]))
                     load = os.getloadavg()[0]  # this machine may be shared: say how busy
-                    print(f"{side} {i + 1}/{args.repeats}: {wall:.1f} s (load average "
-                          f"{load:.1f} at the end)", file=sys.stderr)
+                    print(f"{side} {i + 1}/{args.repeats}: {wall:.1f} s wall, {cpu:.1f} s CPU"
+                          f" (load average {load:.1f} at the end)", file=sys.stderr)
         finally:
             if made is not None:
                 subprocess.run(["git", "worktree", "remove", "--force", str(made)], cwd=ROOT,
@@ -125,7 +167,9 @@ def main() -> int:
         f" (flying {statistics.median(flying['base']):.1f} s)" if flying["base"] else ""))
     print(f"  tree {ROOT}: {h:6.1f} s wall" + (
         f" (flying {statistics.median(flying['tree']):.1f} s)" if flying["tree"] else ""))
-    print(f"  speed-up: {b / h:.2f}x")
+    cb, ch = statistics.median(cpus["base"]), statistics.median(cpus["tree"])
+    print(f"  speed-up: {b / h:.2f}x wall; CPU seconds (the command and all its processes) "
+          f"{cb:.1f} -> {ch:.1f}, {cb / ch:.2f}x")
     if args.no_out:
         print("  verdicts: not compared (--no-out)")
         return 0
