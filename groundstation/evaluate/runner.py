@@ -4,6 +4,11 @@ independent tasks on a local process pool or a Dask distributed scheduler.
 A task (:class:`Task`) and its result (:class:`RunSummary`) are JSON-able dicts (typed as
 :class:`typing.TypedDict`), so that either engine can ship them. A run that raises is a
 result with failure mode ``error``, never a lost task.
+
+Every worker process is warmed once when it starts (:func:`warm_up`: the flight stack, cflib's
+drivers, the simulator and its compiled kernels), by the pool's initializer or by a Dask worker
+plugin, so that its first run costs what the others do; the workers' own log lines (an
+e-stop's critical line, cflib's errors) are swallowed, the run's summary says what happened.
 """
 
 from __future__ import annotations
@@ -27,11 +32,13 @@ RECORD_MODES = ("none", "failures", "all")
 
 
 class Task(TypedDict, total=False):
-    """One flight to fly: the mission file, the controller, the scenario
-    (:meth:`Scenario.to_dict`), where to record (None: nowhere) and which recordings to
-    keep (one of :data:`RECORD_MODES`); ``max_duration_s`` optional."""
+    """One flight to fly: the mission file and its text (a worker on another machine needs
+    no copy of the file), the controller, the scenario (:meth:`Scenario.to_dict`), where to
+    record (None: nowhere) and which recordings to keep (one of :data:`RECORD_MODES`);
+    ``mission_text`` (None or absent: the file is read) and ``max_duration_s`` optional."""
 
     mission: str
+    mission_text: str | None
     controller: str
     scenario: dict[str, Any]
     log_dir: str | None
@@ -81,6 +88,32 @@ class RunSummary(TypedDict, total=False):
 
 
 Progress = Callable[[RunSummary], None]
+Started = Callable[[int, str], None]
+"""Told once before the first run: the number of tasks and the workers, e.g. ``2 local
+processes`` or ``4 Dask threads on 2 workers``."""
+
+QUIET_LOGGERS = ("groundstation", "cflib")
+"""Loggers whose records a worker does not print (each gets a ``NullHandler``, so Python's
+last-resort handler stays silent; a handler the caller configured still gets them)."""
+
+
+def warm_up() -> None:
+    """Import and initialise in this process what every run needs, once: the flight session,
+    cflib's drivers with the ``sim://`` one, the simulator (whose import loads its compiled
+    kernels), the criteria and the mission loader; and silence the run's log lines."""
+    import cflib.crtp
+
+    import groundstation.criteria.tracking
+    import groundstation.evaluate.failure_modes
+    import groundstation.flight.session
+    import groundstation.mission.loader
+    import groundstation.sim  # noqa: F401  (registers sim:// and warms its kernels)
+
+    cflib.crtp.init_drivers()
+    for name in QUIET_LOGGERS:
+        logger = logging.getLogger(name)
+        if not any(isinstance(h, logging.NullHandler) for h in logger.handlers):
+            logger.addHandler(logging.NullHandler())
 
 
 def make_tasks(mission_path: str | Path, controllers: Iterable[str], scenarios: list[Scenario],
@@ -89,15 +122,44 @@ def make_tasks(mission_path: str | Path, controllers: Iterable[str], scenarios: 
     run side by side, so a partial evaluation stays paired."""
     if record not in RECORD_MODES:
         raise ValueError(f"record must be one of {', '.join(RECORD_MODES)}, got {record!r}")
+    try:
+        text: str | None = Path(mission_path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        text = None  # each run then reads the file, and reports what is wrong with it
     tasks: list[Task] = []
     for sc in scenarios:
         for c in controllers:
             log_dir = None
             if record != "none" and runs_dir is not None:
                 log_dir = str(Path(runs_dir) / f"{sc.index:04d}_{c}")
-            tasks.append({"mission": str(mission_path), "controller": c,
-                          "scenario": sc.to_dict(), "log_dir": log_dir, "record": record})
+            tasks.append({"mission": str(mission_path), "mission_text": text,
+                          "controller": c, "scenario": sc.to_dict(), "log_dir": log_dir,
+                          "record": record})
     return tasks
+
+
+MISSIONS_KEPT = 4
+"""Checked missions a worker keeps (an evaluation flies one): checking one costs tens of
+milliseconds of every run otherwise. A :class:`Mission` is frozen, so runs can share it."""
+_missions: dict[tuple[str, str | None], Any] = {}
+
+
+def _mission(path: str, text: str | None) -> Any:
+    """The checked mission of ``path`` (from ``text`` if given), once per worker."""
+    from groundstation.mission import loader
+
+    key = (path, text)
+    if key not in _missions:
+        if text is None:
+            mission = loader.load(path)
+        else:
+            mission, problems = loader.check_text(text, path)
+            if mission is None:
+                raise loader.MissionError(problems)
+        if len(_missions) >= MISSIONS_KEPT:
+            _missions.clear()
+        _missions[key] = mission
+    return _missions[key]
 
 
 def run_task(task: Task) -> RunSummary:
@@ -105,7 +167,6 @@ def run_task(task: Task) -> RunSummary:
     from groundstation.criteria.tracking import trace_figures
     from groundstation.evaluate.failure_modes import classify
     from groundstation.flight.session import FlightOptions, FlightSession
-    from groundstation.mission import loader
 
     logging.getLogger("groundstation").setLevel(logging.ERROR)
     sc = Scenario.from_dict(task["scenario"])
@@ -116,7 +177,7 @@ def run_task(task: Task) -> RunSummary:
                                "index": sc.index}
     t0 = time.perf_counter()
     try:
-        mission = loader.load(task["mission"])
+        mission = _mission(task["mission"], task.get("mission_text"))
         uri = sc.uri(mission.vehicle.mass_kg)
         opts = FlightOptions(uri=uri, controller=controller, speed="max", seed=sc.sim_seed,
                              log_dir=log_dir or "logs", record=bool(log_dir),
@@ -151,18 +212,45 @@ def run_task(task: Task) -> RunSummary:
     return summary
 
 
+WARM_MODULES = ("groundstation.evaluate.runner", "groundstation.flight.session",
+                "groundstation.sim", "groundstation.criteria.tracking",
+                "groundstation.mission.loader")
+"""What the fork server imports once for all the pool's workers (:func:`warm_up` finds it
+there): the flight stack, and the simulator, whose import loads its compiled kernels."""
+
+
+def _pool_context() -> Any:
+    """The pool's start method: a fork server that has imported :data:`WARM_MODULES` (one
+    import of the flight stack and the simulator for all the workers, each forked from it in
+    milliseconds; the server is single-threaded and has opened no link, so a fork copies no
+    cflib or numba thread), or ``spawn`` where there is no fork server (each worker then
+    imports everything itself, in its initializer)."""
+    import multiprocessing as mp
+
+    if "forkserver" not in mp.get_all_start_methods():
+        return get_context("spawn")
+    ctx = get_context("forkserver")
+    ctx.set_forkserver_preload(list(WARM_MODULES))
+    return ctx
+
+
 def _pool_run(tasks: list[Task], jobs: int, progress: Progress | None,
-              ) -> list[RunSummary]:
+              started: Started | None) -> list[RunSummary]:
     results: list[RunSummary | None] = [None] * len(tasks)
     if jobs <= 1:
+        warm_up()
+        if started:
+            started(len(tasks), "1 process (this one)")
         for i, t in enumerate(tasks):
             results[i] = run_task(t)
             if progress:
                 progress(results[i])  # type: ignore[arg-type]
         return results  # type: ignore[return-value]
-    # spawn: each worker imports the simulator afresh (no forked cflib/numba threads)
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=_pool_context(),
+                             initializer=warm_up) as pool:
         futures = {pool.submit(run_task, t): i for i, t in enumerate(tasks)}
+        if started:
+            started(len(tasks), f"{jobs} local processes")
         for f in as_completed(futures):
             results[futures[f]] = f.result()
             if progress:
@@ -171,10 +259,12 @@ def _pool_run(tasks: list[Task], jobs: int, progress: Progress | None,
 
 
 def _dask_run(tasks: list[Task], cluster: Any, progress: Progress | None,
-              ) -> list[RunSummary]:
+              started: Started | None) -> list[RunSummary]:
     try:
         from dask.distributed import Client
         from dask.distributed import as_completed as dask_completed
+
+        from groundstation.evaluate.dask_warm import WarmWorkers
     except ImportError:
         raise RuntimeError(
             "--cluster needs dask.distributed, an optional extra: "
@@ -182,8 +272,13 @@ def _dask_run(tasks: list[Task], cluster: Any, progress: Progress | None,
     own = not hasattr(cluster, "submit")
     client = Client(cluster) if own else cluster
     try:
+        client.register_plugin(WarmWorkers(), name=WarmWorkers.name)  # also later workers
         futures = client.map(run_task, tasks, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
+        if started:
+            threads = client.nthreads()
+            started(len(tasks), f"{sum(threads.values())} Dask threads on {len(threads)} "
+                    f"workers")
         results: list[RunSummary | None] = [None] * len(tasks)
         for f in dask_completed(futures):
             results[index[f.key]] = f.result()
@@ -196,11 +291,13 @@ def _dask_run(tasks: list[Task], cluster: Any, progress: Progress | None,
 
 
 def run_tasks(tasks: list[Task], jobs: int | None = None, cluster: Any = None,
-              progress: Progress | None = None) -> list[RunSummary]:
+              progress: Progress | None = None, started: Started | None = None,
+              ) -> list[RunSummary]:
     """Run every task; results in task order. ``cluster``: a Dask scheduler address (or a
     ``Client`` / ``LocalCluster``); otherwise a local pool of ``jobs`` processes (default:
-    all cores; 1 = in this process)."""
+    all cores; 1 = in this process). ``progress`` is called with each run as it finishes,
+    ``started`` once before (the task count and the workers)."""
     if cluster is not None:
-        return _dask_run(tasks, cluster, progress)
+        return _dask_run(tasks, cluster, progress, started)
     jobs = jobs or os.cpu_count() or 1
-    return _pool_run(tasks, min(jobs, max(1, len(tasks))), progress)
+    return _pool_run(tasks, min(jobs, max(1, len(tasks))), progress, started)
