@@ -8,7 +8,9 @@ applied here, once, when reading the estimator's right-handed angles.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from functools import partial
+from operator import attrgetter
 from typing import TYPE_CHECKING
 
 from groundstation.sim import inner_loop as il
@@ -38,65 +40,70 @@ FIRMWARE_REVISION0 = 0x5A1E0012
 
 
 def build_log_vars(v: SimVehicle) -> list[LogVar]:
-    e = lambda: v.est  # noqa: E731 - tiny accessor, keeps the table readable
+    def est(name: str) -> Callable[[], float]:
+        """The reader of one field of the latest estimate (C calls only: read at 100 Hz)."""
+        return partial(attrgetter(f"est.{name}"), v)
+
     L = LogVar
     out: list[LogVar] = []
     for axis in "xyz":
-        out.append(L("stateEstimate", axis, LOG_FLOAT, lambda a=axis: getattr(e(), a), "m"))
+        out.append(L("stateEstimate", axis, LOG_FLOAT, est(axis), "m"))
     for axis in ("vx", "vy", "vz"):
-        out.append(L("stateEstimate", axis, LOG_FLOAT, lambda a=axis: getattr(e(), a), "m/s"))
+        out.append(L("stateEstimate", axis, LOG_FLOAT, est(axis), "m/s"))
     for axis in ("ax", "ay", "az"):
-        out.append(L("stateEstimate", axis, LOG_FLOAT, lambda a=axis: getattr(e(), a), "g"))
+        out.append(L("stateEstimate", axis, LOG_FLOAT, est(axis), "g"))
     out += [
-        L("stateEstimate", "roll", LOG_FLOAT, lambda: e().roll * DEG, "deg"),
-        L("stateEstimate", "pitch", LOG_FLOAT, lambda: -e().pitch * DEG, "deg, legacy: >0 nose up"),
-        L("stateEstimate", "yaw", LOG_FLOAT, lambda: e().yaw * DEG, "deg"),
+        L("stateEstimate", "roll", LOG_FLOAT, lambda: v.est.roll * DEG, "deg"),
+        L("stateEstimate", "pitch", LOG_FLOAT, lambda: -v.est.pitch * DEG,
+          "deg, legacy: >0 nose up"),
+        L("stateEstimate", "yaw", LOG_FLOAT, lambda: v.est.yaw * DEG, "deg"),
     ]
     for c in ("qx", "qy", "qz", "qw"):
-        out.append(L("stateEstimate", c, LOG_FLOAT, lambda a=c: getattr(e(), a)))
+        out.append(L("stateEstimate", c, LOG_FLOAT, est(c)))
     for axis in "xyz":
         out.append(
-            L("stateEstimateZ", axis, LOG_INT16, lambda a=axis: getattr(e(), a) * 1000, "mm")
+            L("stateEstimateZ", axis, LOG_INT16, lambda a=axis: getattr(v.est, a) * 1000, "mm")
         )
     for axis in ("vx", "vy", "vz"):
         out.append(
-            L("stateEstimateZ", axis, LOG_INT16, lambda a=axis: getattr(e(), a) * 1000, "mm/s")
+            L("stateEstimateZ", axis, LOG_INT16, lambda a=axis: getattr(v.est, a) * 1000, "mm/s")
         )
     for axis in ("ax", "ay", "az"):
         out.append(
-            L("stateEstimateZ", axis, LOG_INT16, lambda a=axis: getattr(e(), a) * 9810.0, "mm/s^2")
+            L("stateEstimateZ", axis, LOG_INT16, lambda a=axis: getattr(v.est, a) * 9810.0,
+              "mm/s^2")
         )
     out += [
         L(
             "stateEstimateZ",
             "quat",
             LOG_UINT32,
-            lambda: compress_quaternion(e().qx, e().qy, e().qz, e().qw),
+            lambda: compress_quaternion(v.est.qx, v.est.qy, v.est.qz, v.est.qw),
         ),
         L(
             "stateEstimateZ",
             "rateRoll",
             LOG_INT16,
-            lambda: math.radians(v.gyro_dps[0]) * 1000,
+            lambda: math.radians(v._imu.item(il.IMU_GYRO)) * 1000,
             "mrad/s",
         ),
         L(
             "stateEstimateZ",
             "ratePitch",
             LOG_INT16,
-            lambda: -math.radians(v.gyro_dps[1]) * 1000,
+            lambda: -math.radians(v._imu.item(il.IMU_GYRO + 1)) * 1000,
             "mrad/s",
         ),
         L(
             "stateEstimateZ",
             "rateYaw",
             LOG_INT16,
-            lambda: math.radians(v.gyro_dps[2]) * 1000,
+            lambda: math.radians(v._imu.item(il.IMU_GYRO + 2)) * 1000,
             "mrad/s",
         ),
-        L("stabilizer", "roll", LOG_FLOAT, lambda: e().roll * DEG, "deg"),
-        L("stabilizer", "pitch", LOG_FLOAT, lambda: -e().pitch * DEG, "deg, legacy: >0 nose up"),
-        L("stabilizer", "yaw", LOG_FLOAT, lambda: e().yaw * DEG, "deg"),
+        L("stabilizer", "roll", LOG_FLOAT, lambda: v.est.roll * DEG, "deg"),
+        L("stabilizer", "pitch", LOG_FLOAT, lambda: -v.est.pitch * DEG, "deg, legacy: >0 nose up"),
+        L("stabilizer", "yaw", LOG_FLOAT, lambda: v.est.yaw * DEG, "deg"),
         L("stabilizer", "thrust", LOG_FLOAT, lambda: v.controller.out_thrust),
         L("stabilizer", "rtStab", LOG_UINT32, lambda: 1000),
         L("stabilizer", "intToOut", LOG_UINT32, lambda: 0),
@@ -115,9 +122,9 @@ def build_log_vars(v: SimVehicle) -> list[LogVar]:
         L("motion", "outlierCount", LOG_UINT8, lambda: v.flow_outliers & 0xFF),
     ]
     for i, axis in enumerate("xyz"):
-        out.append(L("acc", axis, LOG_FLOAT, lambda i=i: v.acc_g[i], "g"))
+        out.append(L("acc", axis, LOG_FLOAT, lambda i=i: v._imu.item(il.IMU_ACC + i), "g"))
     for i, axis in enumerate("xyz"):
-        out.append(L("gyro", axis, LOG_FLOAT, lambda i=i: v.gyro_dps[i], "deg/s"))
+        out.append(L("gyro", axis, LOG_FLOAT, lambda i=i: v._imu.item(il.IMU_GYRO + i), "deg/s"))
     out += [
         L("pm", "vbat", LOG_FLOAT, lambda: v.battery.vbat_v, "V"),
         L("pm", "vbatMV", LOG_UINT16, lambda: v.battery.vbat_v * 1000, "mV"),
@@ -129,12 +136,12 @@ def build_log_vars(v: SimVehicle) -> list[LogVar]:
         L("sys", "isTumbled", LOG_UINT8, lambda: int(v.supervisor.tumbled)),
         L("radio", "rssi", LOG_UINT8, lambda: v.rssi_dbm),
         L("radio", "isConnected", LOG_UINT8, lambda: int(v.link_connected)),
-        L("kalman", "varPX", LOG_FLOAT, lambda: e().var_px, "m^2"),
-        L("kalman", "varPY", LOG_FLOAT, lambda: e().var_py, "m^2"),
-        L("kalman", "varPZ", LOG_FLOAT, lambda: e().var_pz, "m^2"),
-        L("kalman", "stateX", LOG_FLOAT, lambda: e().x, "m"),
-        L("kalman", "stateY", LOG_FLOAT, lambda: e().y, "m"),
-        L("kalman", "stateZ", LOG_FLOAT, lambda: e().z, "m"),
+        L("kalman", "varPX", LOG_FLOAT, est("var_px"), "m^2"),
+        L("kalman", "varPY", LOG_FLOAT, est("var_py"), "m^2"),
+        L("kalman", "varPZ", LOG_FLOAT, est("var_pz"), "m^2"),
+        L("kalman", "stateX", LOG_FLOAT, est("x"), "m"),
+        L("kalman", "stateY", LOG_FLOAT, est("y"), "m"),
+        L("kalman", "stateZ", LOG_FLOAT, est("z"), "m"),
     ]
     sp = lambda: v.active_setpoint  # noqa: E731
     for field, unit in (

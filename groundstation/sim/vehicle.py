@@ -372,23 +372,25 @@ class SimVehicle:
         if dl is None:
             return
         self.counters.down_packets += 1
-        self._stats_window[2] += 1
-        if self._blacked_out() or (
-            self.faults.downlink_loss
-            and self._link.draw(2, header(port, ch), data, self.now_ms) < self.faults.downlink_loss
+        window = self._stats_window
+        window[2] += 1
+        f = self.faults
+        hdr = header(port, ch)
+        now = self.now_ms
+        if now / 1000.0 < f.blackout_until_s or (
+            f.downlink_loss and self._link.draw(2, hdr, data, now) < f.downlink_loss
         ):
             self.counters.down_lost += 1
-            self._stats_window[3] += 1
+            window[3] += 1
             return
-        delay = self._link.delay_ms(3, header(port, ch), data, self.now_ms)
+        delay = self._link.delay_ms(3, hdr, data, now) if f.latency_ms or f.jitter_ms else 0
         if delay:
-            hdr = header(port, ch)
-            release = max(self.now_ms + delay, self._down_last_release.get(hdr, 0))
+            release = max(now + delay, self._down_last_release.get(hdr, 0))
             self._down_last_release[hdr] = release
             self._seq += 1
             heapq.heappush(self._down_delayed, (release, self._seq, hdr, data))
             return
-        dl.put(header(port, ch), data)
+        dl.put(hdr, data)
 
     def console_print(self, text: str) -> None:
         """Print on the Crazyflie's console (CRTP port 0, in 30-byte packets, as the firmware's

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from groundstation.sim.crtp.toc import LOG_TYPES, LogToc
+from groundstation.sim.crtp.toc import LOG_TYPES, LogToc, LogVar
 
 ENOENT, E2BIG, ENOEXEC, ENOMEM, EEXIST = 2, 7, 8, 12, 17
 MAX_BLOCKS = 16
@@ -15,6 +16,34 @@ MAX_BLOCK_BYTES = 26
 
 CMD_CREATE_V1, CMD_APPEND_V1, CMD_DELETE, CMD_START, CMD_STOP, CMD_RESET = 0, 1, 2, 3, 4, 5
 CMD_CREATE_V2, CMD_APPEND_V2, CMD_START_V2 = 6, 7, 8
+FIRST_FLOAT_TYPE = 7
+"""Log types from here on (float, FP16) are packed from floats; below, from wrapped ints."""
+_PACK_CODE = {1: "B", 2: "H", 3: "I", 4: "B", 5: "H", 6: "I", 7: "f", 8: "e"}
+"""struct code per log type; integers are packed unsigned after masking to their width, the
+same bytes as the firmware's two's complement (out-of-range values wrap, as in C)."""
+
+
+class BlockPacker:
+    """One block's data packet: id, 24-bit timestamp, then each variable read and packed in
+    the type the host asked for, with one ``struct`` call for the whole block."""
+
+    def __init__(self, block_id: int, ops: list[tuple[int, int]], variables: list[LogVar]
+                 ) -> None:
+        self._block_id = block_id
+        self._reads: list[Callable[[], float]] = [variables[i].read for i, _ in ops]
+        self._ints = [(k, (1 << (8 * LOG_TYPES[t][1])) - 1)
+                      for k, (_, t) in enumerate(ops) if t < FIRST_FLOAT_TYPE]
+        self._struct = struct.Struct("<B3s" + "".join(_PACK_CODE[t] for _, t in ops))
+
+    def pack(self, ts: bytes) -> bytes:
+        """The packet for the 3-byte little-endian timestamp ``ts``; a non-finite value in an
+        integer slot is sent as 0."""
+        values = [read() for read in self._reads]
+        isfinite = math.isfinite
+        for k, mask in self._ints:
+            x = values[k]
+            values[k] = int(x) & mask if isfinite(x) else 0
+        return self._struct.pack(self._block_id, ts, *values)
 
 
 @dataclass
@@ -24,6 +53,8 @@ class LogBlock:
     period_ms: int = 0
     next_due_ms: int = 0
     running: bool = False
+    packer: BlockPacker | None = None
+    """Built at the first data packet after the ops change."""
 
     def size(self) -> int:
         return sum(LOG_TYPES[t][1] for _, t in self.ops)
@@ -68,6 +99,7 @@ class LogService:
         if self._ops_in_use() + len(new_ops) > MAX_OPS:
             return ENOMEM
         block.ops.extend(new_ops)
+        block.packer = None
         return 0
 
     def control(self, data: bytes, now_ms: int) -> bytes | None:
@@ -141,21 +173,13 @@ class LogService:
             return []
         out = []
         ts = (now_ms & 0xFFFFFF).to_bytes(3, "little")
-        read = self.toc.vars
         for block in self.blocks.values():
             if not block.running or block.next_due_ms > now_ms:
                 continue
-            payload = bytearray([block.block_id])
-            payload += ts
-            for var_id, req_type in block.ops:
-                value = read[var_id].read()
-                fmt, size = LOG_TYPES[req_type]
-                if req_type >= 7:
-                    payload += struct.pack(fmt, float(value))
-                else:
-                    iv = int(value) if math.isfinite(value) else 0
-                    payload += (iv & ((1 << (8 * size)) - 1)).to_bytes(size, "little")
-            out.append(bytes(payload))
+            packer = block.packer
+            if packer is None:
+                packer = block.packer = BlockPacker(block.block_id, block.ops, self.toc.vars)
+            out.append(packer.pack(ts))
             if block.period_ms:
                 block.next_due_ms += block.period_ms
                 if block.next_due_ms <= now_ms:  # fell behind: do not burst
