@@ -455,16 +455,23 @@ class SimVehicle:
         delayed link packets) run here at their exact tick."""
         end = self.now_ms + n
         ph = self.physics
+        log = self.log
+        run = il.run_ticks
+        noise_per_tick = il.NOISE_PER_TICK
         while self.now_ms < end:
             t = self.now_ms + 1
             up = self._up_delayed
-            if t % 10 == 0 or t % 25 == 0 or (up and up[0][0] <= t):
+            t10 = t % 10
+            t25 = t % 25
+            if t10 == 0 or t25 == 0 or (up and up[0][0] <= t):
                 loops.events_before_physics(self, t)
             # the last tick u of this run: no event before physics in (t, u], none after in [t, u)
-            u = min(end, t + 9 - t % 10, t + 24 - t % 25)
+            u = min(end, t + 9 - t10, t + 24 - t25)
             if up:
                 u = min(u, max(up[0][0] - 1, t))
-            u = min(u, max(int(min(self.log.next_due_ms, 1e15)), t))
+            due = log.next_due_ms
+            if due < u:
+                u = max(int(due), t)
             down = self._down_delayed
             if down:
                 u = min(u, max(down[0][0], t))
@@ -476,18 +483,20 @@ class SimVehicle:
                 else:
                     u = t
             count = u - t + 1
-            if self._noise_at[0] + il.NOISE_PER_TICK * count > len(self._noise):
+            noise_at = self._noise_at
+            if noise_at.item(0) + noise_per_tick * count > self._noise.size:
                 self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
-                self._noise_at[0] = 0
+                noise_at[0] = 0
             g = ph.gust
-            il.run_ticks(
+            ctl = self.controller
+            run(
                 count, t, ph.s, ph.p, ph.contacts, ph.anchors, g[0], g[1], g[2],
-                self.controller.ctl, self.controller.gains, self._sp, self._att, self._imu,
-                self._noise, self._noise_at, self._mot,
+                ctl.ctl, ctl.gains, self._sp, self._att, self._imu,
+                self._noise, noise_at, self._mot,
             )
             self.now_ms = u
-            if u >= self.log.next_due_ms:
-                for payload in self.log.due(u):
+            if u >= log.next_due_ms:
+                for payload in log.due(u):
                     self._stream(PORT_LOG, 2, payload)
             if down and down[0][0] <= u and self.downlink is not None:
                 dl = self.downlink
