@@ -375,8 +375,7 @@ class SimVehicle:
         window = self._stats_window
         window[2] += 1
         f = self.faults
-        hdr = header(port, ch)
-        now = self.now_ms
+        hdr, now = header(port, ch), self.now_ms
         if now / 1000.0 < f.blackout_until_s or (
             f.downlink_loss and self._link.draw(2, hdr, data, now) < f.downlink_loss
         ):
@@ -456,13 +455,10 @@ class SimVehicle:
         end = self.now_ms + n
         ph = self.physics
         log = self.log
-        run = il.run_ticks
-        noise_per_tick = il.NOISE_PER_TICK
         while self.now_ms < end:
             t = self.now_ms + 1
             up = self._up_delayed
-            t10 = t % 10
-            t25 = t % 25
+            t10, t25 = t % 10, t % 25
             if t10 == 0 or t25 == 0 or (up and up[0][0] <= t):
                 loops.events_before_physics(self, t)
             # the last tick u of this run: no event before physics in (t, u], none after in [t, u)
@@ -484,16 +480,14 @@ class SimVehicle:
                     u = t
             count = u - t + 1
             noise_at = self._noise_at
-            if noise_at.item(0) + noise_per_tick * count > self._noise.size:
+            if noise_at.item(0) + il.NOISE_PER_TICK * count > self._noise.size:
                 self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
                 noise_at[0] = 0
             g = ph.gust
             ctl = self.controller
-            run(
-                count, t, ph.s, ph.p, ph.contacts, ph.anchors, g[0], g[1], g[2],
-                ctl.ctl, ctl.gains, self._sp, self._att, self._imu,
-                self._noise, noise_at, self._mot,
-            )
+            il.run_ticks(count, t, ph.s, ph.p, ph.contacts, ph.anchors, g[0], g[1], g[2],
+                         ctl.ctl, ctl.gains, self._sp, self._att, self._imu, self._noise,
+                         noise_at, self._mot)
             self.now_ms = u
             if u >= log.next_due_ms:
                 for payload in log.due(u):
