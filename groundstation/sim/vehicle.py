@@ -372,23 +372,24 @@ class SimVehicle:
         if dl is None:
             return
         self.counters.down_packets += 1
-        self._stats_window[2] += 1
-        if self._blacked_out() or (
-            self.faults.downlink_loss
-            and self._link.draw(2, header(port, ch), data, self.now_ms) < self.faults.downlink_loss
+        window = self._stats_window
+        window[2] += 1
+        f = self.faults
+        hdr, now = header(port, ch), self.now_ms
+        if now / 1000.0 < f.blackout_until_s or (
+            f.downlink_loss and self._link.draw(2, hdr, data, now) < f.downlink_loss
         ):
             self.counters.down_lost += 1
-            self._stats_window[3] += 1
+            window[3] += 1
             return
-        delay = self._link.delay_ms(3, header(port, ch), data, self.now_ms)
+        delay = self._link.delay_ms(3, hdr, data, now) if f.latency_ms or f.jitter_ms else 0
         if delay:
-            hdr = header(port, ch)
-            release = max(self.now_ms + delay, self._down_last_release.get(hdr, 0))
+            release = max(now + delay, self._down_last_release.get(hdr, 0))
             self._down_last_release[hdr] = release
             self._seq += 1
             heapq.heappush(self._down_delayed, (release, self._seq, hdr, data))
             return
-        dl.put(header(port, ch), data)
+        dl.put(hdr, data)
 
     def console_print(self, text: str) -> None:
         """Print on the Crazyflie's console (CRTP port 0, in 30-byte packets, as the firmware's
@@ -453,16 +454,20 @@ class SimVehicle:
         delayed link packets) run here at their exact tick."""
         end = self.now_ms + n
         ph = self.physics
+        log = self.log
         while self.now_ms < end:
             t = self.now_ms + 1
             up = self._up_delayed
-            if t % 10 == 0 or t % 25 == 0 or (up and up[0][0] <= t):
+            t10, t25 = t % 10, t % 25
+            if t10 == 0 or t25 == 0 or (up and up[0][0] <= t):
                 loops.events_before_physics(self, t)
             # the last tick u of this run: no event before physics in (t, u], none after in [t, u)
-            u = min(end, t + 9 - t % 10, t + 24 - t % 25)
+            u = min(end, t + 9 - t10, t + 24 - t25)
             if up:
                 u = min(u, max(up[0][0] - 1, t))
-            u = min(u, max(int(min(self.log.next_due_ms, 1e15)), t))
+            due = log.next_due_ms
+            if due < u:
+                u = max(int(due), t)
             down = self._down_delayed
             if down:
                 u = min(u, max(down[0][0], t))
@@ -474,18 +479,18 @@ class SimVehicle:
                 else:
                     u = t
             count = u - t + 1
-            if self._noise_at[0] + il.NOISE_PER_TICK * count > len(self._noise):
+            noise_at = self._noise_at
+            if noise_at.item(0) + il.NOISE_PER_TICK * count > self._noise.size:
                 self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
-                self._noise_at[0] = 0
+                noise_at[0] = 0
             g = ph.gust
-            il.run_ticks(
-                count, t, ph.s, ph.p, ph.contacts, ph.anchors, g[0], g[1], g[2],
-                self.controller.ctl, self.controller.gains, self._sp, self._att, self._imu,
-                self._noise, self._noise_at, self._mot,
-            )
+            ctl = self.controller
+            il.run_ticks(count, t, ph.s, ph.p, ph.contacts, ph.anchors, g[0], g[1], g[2],
+                         ctl.ctl, ctl.gains, self._sp, self._att, self._imu, self._noise,
+                         noise_at, self._mot)
             self.now_ms = u
-            if u >= self.log.next_due_ms:
-                for payload in self.log.due(u):
+            if u >= log.next_due_ms:
+                for payload in log.due(u):
                     self._stream(PORT_LOG, 2, payload)
             if down and down[0][0] <= u and self.downlink is not None:
                 dl = self.downlink
