@@ -120,6 +120,7 @@ def run_task(task: Task) -> RunSummary:
         uri = sc.uri(mission.vehicle.mass_kg)
         opts = FlightOptions(uri=uri, controller=controller, speed="max", seed=sc.sim_seed,
                              log_dir=log_dir or "logs", record=bool(log_dir),
+                             keep_recording=_failed if record == "failures" else None,
                              max_duration_s=task.get("max_duration_s"))
         session = FlightSession(mission, opts)
         r = session.run()
@@ -149,6 +150,12 @@ def run_task(task: Task) -> RunSummary:
         shutil.rmtree(log_dir, ignore_errors=True)
         summary["log_path"] = None
     return summary
+
+
+def _failed(result: Any) -> bool:
+    """``--record failures``: keep a flight's recording when it did not succeed (the runner's
+    verdict ``ok`` is the flight's, :func:`~groundstation.evaluate.failure_modes.classify`)."""
+    return not result.ok
 
 
 def _pool_run(tasks: list[Task], jobs: int, progress: Progress | None,

@@ -27,6 +27,10 @@ class FlightOptions:
     seed: int | None = None
     log_dir: str | Path = "logs"
     record: bool = True
+    keep_recording: Callable[[Any], bool] | None = None
+    """Decides from the flight's result whether its recording is kept (None: always). With it
+    the recorder defers encoding (``Recorder(defer=True)``): a recording that is not kept costs
+    little and leaves no file; one that is, is complete."""
     connect_timeout_s: float = 10.0
     connect_attempts: int = 3
     toc_cache_dir: str | None = None

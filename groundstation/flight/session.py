@@ -293,7 +293,8 @@ class FlightSession:
                     "seed": "" if opts.seed is None else str(opts.seed)}
             self.status.log_path = self.recording.start_recorder(
                 Recorder(opts.log_dir, self.mission.name, flight_info=info,
-                         mission_text=self.mission.text, timebase=ClockTimeBase(self.clock)),
+                         mission_text=self.mission.text, timebase=ClockTimeBase(self.clock),
+                         defer=opts.keep_recording is not None),
                 self.plan, store, self.link.param_values(), cf)
         self.link.start_log_blocks(self.plan, store.on_block)
         if not wait_for(self.clock, lambda: store.snapshot().has(*STATE_VARIABLES),
@@ -442,9 +443,11 @@ class FlightSession:
                                                     else "completed")
             self.recording.event({"event": "flight_end", "detail": self._result.reason,
                                   "phase": MissionPhase.GROUND})
-            path = rec.close(reason)
-            self._result.log_path = str(path) if path else str(rec.part_path)
-            self.status.log_path = self._result.log_path
+            keep = self.options.keep_recording
+            kept = keep is None or keep(self._result)
+            path = rec.close(reason, keep=kept)
+            self._result.log_path = str(path) if path else (str(rec.part_path) if kept else None)
+            self.status.log_path = self._result.log_path or ""
             self.recording.recorder = None
         if self.simulated and self.options.vehicle_id is None:
             forget_sim_vehicle(self.uri)

@@ -30,7 +30,7 @@ from groundstation.geometry import quaternion_xyzw_from_euler
 from groundstation.link.log_plan import LogPlan
 from groundstation.mission.executor import EventKind, ExecutorOutput
 from groundstation.recording import Recorder
-from groundstation.recording.foxglove_messages import frame_transform, pose_in_frame
+from groundstation.recording.foxglove_messages import BODY, WORLD
 
 log = logging.getLogger("groundstation.flight")
 
@@ -111,7 +111,7 @@ class FlightRecording:
         if rec is not None:
             tb = rec.timebase
             at = tb.log_ns(rx_ns) if isinstance(tb, ClockTimeBase) else None
-            rec.record_log_block(block, cf_ms, dict(values), at)
+            rec.record_log_block(block, cf_ms, values, at)  # a fresh dict per sample
 
     def console(self, text: str) -> None:
         """cflib's incoming thread: hand the text to the recorder's queue, nothing more."""
@@ -133,37 +133,60 @@ class FlightRecording:
     def tick(self, t_s: float, m: Measured, out: ExecutorOutput, sp: Setpoint, sent: bool,
              controller: Controller, truth: Callable[[], Any],
              link_stats: dict[str, float]) -> None:
-        """One tick's records, all stamped with the same instant; ``truth()`` is the
-        simulator's ground truth (None on hardware)."""
+        """One tick's records, all stamped with the same instant and queued as one batch;
+        ``truth()`` is the simulator's ground truth (None on hardware). The pose and the
+        transform share their position, orientation and time objects (never changed once
+        built, so sharing them is safe and saves building them twice)."""
         rec = self.recorder
         if rec is None:
             return
         now = rec.timebase.now_ns()
         ref = out.reference
+        batch: list[tuple[str, dict[str, Any]]] = []
         if sent:
-            rec.record("/cf/setpoint", setpoint_payload(sp, self.controller_kind), now)
+            batch.append(("/cf/setpoint", setpoint_payload(sp, self.controller_kind)))
         rs = out.sample
-        rec.record("/reference", {
+        rx, ry, rz = ref.pos_m.tolist()
+        vx, vy, vz = ref.vel_mps.tolist()
+        ax, ay, az = ref.acc_mps2.tolist()
+        batch.append(("/reference", {
             "phase": ref.phase, "theta_d_rad": float(ref.theta_d_rad),
-            "r": _xyz(ref.pos_m, yaw=ref.yaw_rad), "r_dot": _xyz(ref.vel_mps),
-            "r_ddot": _xyz(ref.acc_mps2), "step": out.step_name, "activity": out.activity,
+            "r": {"x": rx, "y": ry, "z": rz, "yaw": float(ref.yaw_rad)},
+            "r_dot": {"x": vx, "y": vy, "z": vz}, "r_ddot": {"x": ax, "y": ay, "z": az},
+            "step": out.step_name, "activity": out.activity,
             "theta_dot_rad": float(getattr(rs, "theta_dot_radps", 0.0) or 0.0),
-        }, now)
-        rec.record("/controller/state", controller.internals(), now)
+        }))
+        batch.append(("/controller/state", controller.internals()))
+        sec, nsec = divmod(now, 1_000_000_000)
         if m.finite and m.complete:
-            q = quaternion_xyzw_from_euler(*(float(a) for a in m.rpy_rad))
-            rec.record("/cf/pose", pose_in_frame(now, *m.pos_m.tolist(), q), now)
-            rec.record("/tf", frame_transform(now, *m.pos_m.tolist(), q), now)
+            roll, pitch, yaw = m.rpy_rad.tolist()
+            qx, qy, qz, qw = quaternion_xyzw_from_euler(roll, pitch, yaw)
+            x, y, z = m.pos_m.tolist()
+            _pose_and_transform(batch, {"sec": sec, "nsec": nsec}, {"x": x, "y": y, "z": z},
+                                {"x": qx, "y": qy, "z": qz, "w": qw})
         tr = truth()
         if tr is not None:
-            rec.record("/sim/truth", truth_payload(tr), now)
-            tq = (tr.qx, tr.qy, tr.qz, tr.qw)
-            rec.record("/sim/truth_pose", pose_in_frame(now, tr.x_m, tr.y_m, tr.z_m, tq), now)
+            batch.append(("/sim/truth", truth_payload(tr)))
+            batch.append(("/sim/truth_pose", {
+                "timestamp": {"sec": sec, "nsec": nsec}, "frame_id": WORLD,
+                "pose": {"position": {"x": tr.x_m, "y": tr.y_m, "z": tr.z_m},
+                         "orientation": {"x": tr.qx, "y": tr.qy, "z": tr.qz, "w": tr.qw}}}))
         if t_s - self._last_link_record_s >= LINK_STATS_PERIOD_S:
             self._last_link_record_s = t_s
             payload: dict[str, Any] = {k: float(v) for k, v in link_stats.items()}
             payload["connected"] = bool(link_stats.get("connected", 1.0))
-            rec.record("/link/quality", payload, now)
+            batch.append(("/link/quality", payload))
+        rec.record_batch(now, batch)
+
+
+def _pose_and_transform(batch: list[tuple[str, dict[str, Any]]], stamp: dict[str, int],
+                        position: dict[str, float], orientation: dict[str, float]) -> None:
+    """``/cf/pose`` (``foxglove.PoseInFrame``) and ``/tf`` (``foxglove.FrameTransform`` world →
+    cf) of one measured pose, as :mod:`~groundstation.recording.foxglove_messages` builds them."""
+    batch.append(("/cf/pose", {"timestamp": stamp, "frame_id": WORLD,
+                               "pose": {"position": position, "orientation": orientation}}))
+    batch.append(("/tf", {"timestamp": stamp, "parent_frame_id": WORLD, "child_frame_id": BODY,
+                          "translation": position, "rotation": orientation}))
 
 
 class StatusPublisher:
@@ -249,13 +272,6 @@ def lateness_ms(timings: Sequence[TickTiming]) -> np.ndarray:
     if not timings:
         return np.zeros(1)
     return np.array([(t.start_ns - t.scheduled_ns) / 1e6 for t in timings])
-
-
-def _xyz(v: np.ndarray, yaw: float | None = None) -> dict[str, float]:
-    d = {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
-    if yaw is not None:
-        d["yaw"] = float(yaw)
-    return d
 
 
 def _reading(snap: Any, name: str) -> float:

@@ -12,28 +12,29 @@ the queue, so the flight itself never notices.
 from __future__ import annotations
 
 import contextlib
-import logging
 import os
 import threading
 import time
 import uuid
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import orjson
-from mcap.writer import CompressionType, IndexType, Writer
 
 from groundstation import __version__
 from groundstation.recording import naming
 from groundstation.recording.flight_metadata import flight_metadata
+from groundstation.recording.log_handler import LOG_LEVELS
+from groundstation.recording.mcap_writer import FastWriter
 from groundstation.recording.schemas import (
     SCHEMAS,
     TOPICS,
+    LogNesting,
     Schema,
     log_block_schema,
-    nest_log_values,
 )
 from groundstation.recording.timebase import TimeBase, stamp
 
@@ -42,7 +43,11 @@ FLUSH_PERIOD_S = 1.0
 FSYNC_PERIOD_S = 2.0
 STATS_PERIOD_S = 1.0
 WRITER_WAKE_S = 0.01
-LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
+DEFER_LIMIT = 20_000
+"""Queue items a deferring recorder holds unencoded: a lockstep tick queues about four (its
+batch, the loop timing, the log blocks), so this is about 50 s of flight at 100 Hz and some
+50 MB (2.4 kB an item measured on a perch flight, most of it the controller's internals). A
+typical evaluation run fits; a longer flight is written in bursts of this many."""
 
 
 @dataclass
@@ -66,10 +71,16 @@ class RecorderStats:
 
 
 _STOP = object()
+_MESSAGE_KINDS = ("msg", "batch", "block")
+"""Queue items that carry messages (a batch carries several)."""
 
 
 class Recorder:
-    """Records one flight into ``<log_dir>/<UTC>_<mission>.mcap``."""
+    """Records one flight into ``<log_dir>/<UTC>_<mission>.mcap``.
+
+    Size: a few over the house's 25 methods: the producers' face (records, batches, log
+    blocks, log lines, console text, e-stops, metadata, attachments, the critical flush, the
+    close) is one object any thread holds, and the writer thread's side is its private half."""
 
     def __init__(
         self,
@@ -82,7 +93,13 @@ class Recorder:
         timebase: TimeBase | None = None,
         flush_period_s: float = FLUSH_PERIOD_S,
         fsync_period_s: float = FSYNC_PERIOD_S,
+        defer: bool = False,
+        defer_limit: int = DEFER_LIMIT,
     ) -> None:
+        """``defer``: hold the messages unencoded (up to ``defer_limit`` queue items, then
+        write them all and hold again) until ``close(keep=…)`` says whether the recording
+        is wanted; for runs that can be flown again (lockstep evaluations): a crash loses
+        what is held, a critical event writes it and ends the deferral."""
         self.log_dir = Path(log_dir)
         self.mission_name = mission_name
         self.timebase = timebase or TimeBase()
@@ -105,6 +122,11 @@ class Recorder:
         self._closed = False
         self._end_reason = ""
         self._console_buffer = ""
+        self._nesting = LogNesting()
+        self._defer = defer
+        self._defer_limit = defer_limit
+        self._held: list[Any] = []
+        self._keep = True
 
     # -- producer side (any thread) -------------------------------------------------------
     def start(self) -> Path:
@@ -113,20 +135,10 @@ class Recorder:
         stem = naming.flight_stem(self.mission_name, self.timebase.wall0_ns)
         self.part_path = naming.unique_part_path(self.log_dir, stem)
         self._file = open(self.part_path, "wb")  # noqa: SIM115 - owned by the writer thread
-        self._writer = Writer(
-            self._file,
-            chunk_size=CHUNK_SIZE,
-            compression=CompressionType.ZSTD,
-            index_types=IndexType.ALL,
-            use_statistics=True,
-            repeat_schemas=True,
-            repeat_channels=True,
-            enable_crcs=True,
-        )
+        self._writer = FastWriter(self._file, chunk_size=CHUNK_SIZE)
         self._writer.start(profile="", library=f"groundstation/{__version__} mcap-python")
         self._schema_ids: dict[str, int] = {}
-        self._channel_ids: dict[str, int] = {}
-        self._sequence: dict[str, int] = {}
+        self._channels: dict[str, list[int]] = {}  # topic -> [channel id, last sequence]
         for topic, schema_name in self._topics.items():
             self._register(topic, schema_name)
         self._writer.add_metadata("flight", flight_metadata(
@@ -162,13 +174,32 @@ class Recorder:
         t = self.timebase.now_ns() if log_time_ns is None else log_time_ns
         return self._put(("msg", topic, t, payload))
 
+    def record_batch(self, log_time_ns: int, messages: list[tuple[str, dict[str, Any]]]) -> bool:
+        """Queue several messages stamped with one instant as one queue item (a control tick's
+        records); never blocks. False (each message counted as dropped) when the queue is
+        full. The payloads must not change afterwards: the writer encodes them later."""
+        topics = self._topics
+        for topic, _ in messages:
+            if topic not in topics:
+                raise ValueError(f"recorder: unknown topic {topic!r}; declare it first")
+        if self._put(("batch", log_time_ns, messages)):
+            return True
+        with self._count_lock:
+            self.stats.dropped += len(messages) - 1  # _put counted one
+        return False
+
     def record_log_block(
-        self, block: str, t_cf_ms: int, values: dict[str, float], log_time_ns: int | None = None
+        self, block: str, t_cf_ms: int, values: Mapping[str, float],
+        log_time_ns: int | None = None,
     ) -> bool:
-        """A log-block sample as cflib delivers it (``{"stateEstimate.x": …}``)."""
-        payload: dict[str, Any] = {"t_cf_ms": int(t_cf_ms)}
-        payload.update(nest_log_values(values))
-        return self.record(f"/cf/log/{block}", payload, log_time_ns)
+        """A log-block sample as cflib delivers it (``{"stateEstimate.x": …}``); queued as it
+        is and nested (``{"stateEstimate": {"x": …}}``) by the writer, so ``values`` must not
+        change afterwards (a decoded sample is a fresh dict)."""
+        topic = f"/cf/log/{block}"
+        if topic not in self._topics:
+            raise ValueError(f"recorder: unknown topic {topic!r}; declare it first")
+        t = self.timebase.now_ns() if log_time_ns is None else log_time_ns
+        return self._put(("block", topic, t, int(t_cf_ms), values))
 
     def log(self, topic: str, level: str, message: str, name: str = "groundstation",
             log_time_ns: int | None = None) -> bool:
@@ -213,13 +244,17 @@ class Recorder:
         """After an e-stop, failsafe or abort: flush and fsync now, not within a second."""
         self._put(("critical",))
 
-    def close(self, reason: str = "completed", timeout_s: float = 10.0) -> Path | None:
+    def close(self, reason: str = "completed", timeout_s: float = 10.0,
+              keep: bool = True) -> Path | None:
         """Drain, write ``flight_end``, finish, rename to .mcap. Returns the final path, or
-        None if the file could not be finished (the .part stays for ``recover``)."""
+        None if the file could not be finished (the .part stays for ``recover``).
+        ``keep=False``: the recording is not wanted: nothing more is encoded, the file is
+        deleted, None is returned."""
         if self._closed or self._thread is None:
             return self.final_path
         self._closed = True
         self._end_reason = reason
+        self._keep = keep
         self._queue.append(_STOP)  # after everything already queued
         self._thread.join(timeout=timeout_s)
         return self.final_path
@@ -241,15 +276,14 @@ class Recorder:
 
     # -- writer thread ----------------------------------------------------------------------
     def _register(self, topic: str, schema_name: str) -> None:
-        if topic in self._channel_ids:
+        if topic in self._channels:
             return
         sid = self._schema_ids.get(schema_name)
         if sid is None:
             schema = self._schemas[schema_name]
             sid = self._writer.register_schema(schema_name, "jsonschema", orjson.dumps(schema))
             self._schema_ids[schema_name] = sid
-        self._channel_ids[topic] = self._writer.register_channel(topic, "json", sid)
-        self._sequence[topic] = 0
+        self._channels[topic] = [self._writer.register_channel(topic, "json", sid), 0]
 
     def _run(self) -> None:
         next_flush = time.monotonic() + self._flush_period_s
@@ -265,7 +299,10 @@ class Recorder:
                 if item is _STOP:
                     self._finish()
                     return
-                self._handle(item)
+                if self._defer:
+                    self._hold(item)
+                else:
+                    self._handle(item)
                 if item[0] == "critical":
                     break  # an e-stop reaches the disk before anything queued after it
             now = time.monotonic()
@@ -279,24 +316,40 @@ class Recorder:
                 next_fsync = now + self._fsync_period_s
                 self._fsync()
 
+    def _hold(self, item: tuple) -> None:
+        """Deferred: keep ``item`` for later; a critical event writes everything held (it is
+        a recording that will be kept) and ends the deferral, so does reaching the limit
+        (memory stays bounded)."""
+        held = self._held
+        held.append(item)
+        if item[0] == "critical":
+            self._defer = False
+        if not self._defer or len(held) >= self._defer_limit:
+            self._write_held()
+
+    def _write_held(self) -> None:
+        held, self._held = self._held, []
+        for item in held:
+            self._handle(item)
+
     def _handle(self, item: tuple) -> None:
         kind = item[0]
         if self.stats.error:
-            if kind == "msg":
-                self._count_drop()
+            if kind in _MESSAGE_KINDS:
+                self._count_drop(len(item[2]) if kind == "batch" else 1)
             return
         try:
-            if kind == "msg":
-                _, topic, t, payload = item
-                data = orjson.dumps(payload)
-                if topic not in self._channel_ids:  # its "register" item met a full queue
-                    self._register(topic, self._topics[topic])
-                seq = self._sequence[topic] + 1
-                self._sequence[topic] = seq
-                self._writer.add_message(self._channel_ids[topic], t, data, t, seq)
-                self.stats.written += 1
-                self.stats.bytes_written += len(data)
-                self.stats.per_topic[topic] = self.stats.per_topic.get(topic, 0) + 1
+            if kind == "batch":
+                _, t, messages = item
+                for topic, payload in messages:
+                    self._write(topic, t, payload)
+            elif kind == "msg":
+                self._write(item[1], item[2], item[3])
+            elif kind == "block":
+                _, topic, t, cf_ms, values = item
+                payload: dict[str, Any] = {"t_cf_ms": cf_ms}
+                payload.update(self._nesting.nest(values))
+                self._write(topic, t, payload)
             elif kind == "register":
                 self._register(item[1], item[2])
             elif kind == "meta":
@@ -307,15 +360,31 @@ class Recorder:
             elif kind == "critical":
                 self._flush()
                 self._fsync()
-        except TypeError:  # a payload orjson cannot encode: that message only is lost
-            self._count_drop()
-            self.stats.unencodable += 1
         except Exception as exc:  # disk full, removed, or a bug: stop writing, keep draining
             self._fail(exc)
 
-    def _count_drop(self) -> None:
+    def _write(self, topic: str, t: int, payload: Any) -> None:
+        """Encode and add one message; a payload orjson cannot encode is that message lost."""
+        try:
+            data = orjson.dumps(payload)
+        except TypeError:
+            self._count_drop()
+            self.stats.unencodable += 1
+            return
+        channel = self._channels.get(topic)
+        if channel is None:  # its "register" item met a full queue
+            self._register(topic, self._topics[topic])
+            channel = self._channels[topic]
+        seq = channel[1] = channel[1] + 1
+        self._writer.add_message(channel[0], t, data, t, seq)
+        s = self.stats
+        s.written += 1
+        s.bytes_written += len(data)
+        s.per_topic[topic] = seq  # the sequence counts the topic's messages written
+
+    def _count_drop(self, n: int = 1) -> None:
         with self._count_lock:  # producers on several threads: no lost counts
-            self.stats.dropped += 1
+            self.stats.dropped += n
 
     def _fail(self, exc: BaseException) -> None:
         if not self.stats.error:
@@ -326,7 +395,7 @@ class Recorder:
         if self.stats.error:
             return
         s = self.stats
-        self._handle((
+        (self._hold if self._defer else self._handle)((
             "msg", "/gs/recorder", self.timebase.now_ns(),
             {"queue_depth": len(self._queue), "written": s.written, "dropped": s.dropped,
              "bytes": s.bytes_written, "last_flush_ms": s.last_flush_ms,
@@ -367,10 +436,14 @@ class Recorder:
     def _finish(self) -> None:
         # everything still queued behind the stop marker was put before close(): drain it
         q = self._queue
+        if not self._keep:
+            self._discard()
+            return
         while q:
             item = q.popleft()
             if item is not _STOP:
-                self._handle(item)
+                self._held.append(item)
+        self._write_held()
         if self.stats.error:
             with contextlib.suppress(OSError, ValueError):
                 self._file.close()
@@ -398,29 +471,15 @@ class Recorder:
                 self._file.close()
 
 
-class RecorderLogHandler(logging.Handler):
-    """Ground-station Python logging to ``/log`` (DEBUG→1 … CRITICAL→5)."""
-
-    LEVELS: ClassVar[dict[int, str]] = {
-        logging.DEBUG: "debug", logging.INFO: "info", logging.WARNING: "warning",
-        logging.ERROR: "error", logging.CRITICAL: "fatal",
-    }
-
-    def __init__(self, recorder: Recorder, level: int = logging.INFO) -> None:
-        super().__init__(level)
-        self.recorder = recorder
-
-    def emit(self, record: logging.LogRecord) -> None:
-        try:
-            t = self.recorder.timebase.now_ns()  # handlers run synchronously: now is when
-            level = LOG_LEVELS[self.LEVELS.get(record.levelno, "info")]
-            self.recorder.record("/log", {
-                "timestamp": stamp(t), "level": level, "message": record.getMessage(),
-                "name": record.name, "file": record.pathname, "line": max(0, record.lineno or 0),
-            }, t)
-        except Exception:  # logging must never raise into the caller
-            self.handleError(record)
-
+    def _discard(self) -> None:
+        """Not kept: drop what is queued and held, delete the file."""
+        self._queue.clear()
+        self._held = []
+        with contextlib.suppress(OSError, ValueError):
+            self._file.close()
+        if self.part_path is not None:
+            with contextlib.suppress(OSError):
+                self.part_path.unlink()
 
 
 def _fsync_dir(directory: Path) -> None:

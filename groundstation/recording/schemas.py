@@ -8,6 +8,7 @@ paths split on it); times are ``{sec, nsec}`` objects.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 Schema = dict[str, Any]
@@ -260,7 +261,29 @@ def log_block_schema(block: str, variables: list[tuple[str, str]]) -> Schema:
     return _obj(f"cf.log.{block}", props)
 
 
-def nest_log_values(values: dict[str, float]) -> dict[str, dict[str, float]]:
+class LogNesting:
+    """:func:`nest_log_values` with each name's split remembered (a flight has a few dozen
+    log variables and nests every sample of them)."""
+
+    def __init__(self) -> None:
+        self._split: dict[str, tuple[str, str]] = {}
+
+    def nest(self, values: Mapping[str, float]) -> dict[str, dict[str, float]]:
+        out: dict[str, dict[str, float]] = {}
+        split = self._split
+        for full_name, value in values.items():
+            parts = split.get(full_name)
+            if parts is None:
+                group, _, name = full_name.partition(".")
+                parts = split[full_name] = (group, name)
+            group_values = out.get(parts[0])
+            if group_values is None:
+                group_values = out[parts[0]] = {}
+            group_values[parts[1]] = value
+        return out
+
+
+def nest_log_values(values: Mapping[str, float]) -> dict[str, dict[str, float]]:
     """``{"stateEstimate.x": 1}`` → ``{"stateEstimate": {"x": 1}}``."""
     out: dict[str, dict[str, float]] = {}
     for full_name, value in values.items():
