@@ -5,8 +5,9 @@ The file it writes is the one ``mcap.writer.Writer`` writes with ``chunk_size``,
 (docs/recording.md, the file): schemas and channels inside the chunk they were registered in,
 each chunk followed by its message indexes, the summary at the end. Only the message path is
 its own: ``mcap``'s builds a ``Message`` object, a ``MessageIndex`` entry and five separate
-``struct`` writes per message, about 8 µs, most of a recording's cost; here one
-``struct.pack`` of the record header into a ``bytearray`` and one index append, below 1 µs.
+``struct`` writes per message (3.7 µs, chunking and zstd included, on the project's 2-core
+box); here one ``struct.pack`` of the record header into a ``bytearray`` and one index
+append (0.9 µs).
 The rare records (header, schemas, channels, chunks, indexes, metadata, attachments, summary,
 footer) are ``mcap.records``' own, written by its ``RecordBuilder``.
 """

@@ -18,21 +18,18 @@ import time
 import uuid
 from collections import deque
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import orjson
-
 from groundstation import __version__
 from groundstation.recording import naming
+from groundstation.recording.encoder import ChannelEncoder, RecorderStats
 from groundstation.recording.flight_metadata import flight_metadata
 from groundstation.recording.log_handler import LOG_LEVELS
 from groundstation.recording.mcap_writer import FastWriter
 from groundstation.recording.schemas import (
     SCHEMAS,
     TOPICS,
-    LogNesting,
     Schema,
     log_block_schema,
 )
@@ -48,26 +45,6 @@ DEFER_LIMIT = 20_000
 batch, the loop timing, the log blocks), so this is about 50 s of flight at 100 Hz and some
 50 MB (2.4 kB an item measured on a perch flight, most of it the controller's internals). A
 typical evaluation run fits; a longer flight is written in bursts of this many."""
-
-
-@dataclass
-class RecorderStats:
-    """Counters the writer thread keeps; read them from any thread."""
-
-    written: int = 0
-    """Handed to the MCAP writer (a failed flush can still lose the last chunk of them)."""
-    dropped: int = 0
-    """Queue full, or not writable after a disk error."""
-    bytes_written: int = 0
-    flushes: int = 0
-    fsyncs: int = 0
-    last_flush_ms: float = 0.0
-    last_fsync_ms: float = 0.0
-    flush_ms: list[float] = field(default_factory=list)
-    fsync_ms: list[float] = field(default_factory=list)
-    error: str = ""
-    unencodable: int = 0
-    per_topic: dict[str, int] = field(default_factory=dict)
 
 
 _STOP = object()
@@ -122,7 +99,6 @@ class Recorder:
         self._closed = False
         self._end_reason = ""
         self._console_buffer = ""
-        self._nesting = LogNesting()
         self._defer = defer
         self._defer_limit = defer_limit
         self._held: list[Any] = []
@@ -137,10 +113,10 @@ class Recorder:
         self._file = open(self.part_path, "wb")  # noqa: SIM115 - owned by the writer thread
         self._writer = FastWriter(self._file, chunk_size=CHUNK_SIZE)
         self._writer.start(profile="", library=f"groundstation/{__version__} mcap-python")
-        self._schema_ids: dict[str, int] = {}
-        self._channels: dict[str, list[int]] = {}  # topic -> [channel id, last sequence]
+        self._encoder = ChannelEncoder(self._writer, self._topics, self._schemas, self.stats,
+                                       self._count_drop)
         for topic, schema_name in self._topics.items():
-            self._register(topic, schema_name)
+            self._encoder.register(topic, schema_name)
         self._writer.add_metadata("flight", flight_metadata(
             self.flight_id, self.mission_name, self.timebase, self._mission_text,
             self._flight_info))
@@ -275,16 +251,6 @@ class Recorder:
         return True
 
     # -- writer thread ----------------------------------------------------------------------
-    def _register(self, topic: str, schema_name: str) -> None:
-        if topic in self._channels:
-            return
-        sid = self._schema_ids.get(schema_name)
-        if sid is None:
-            schema = self._schemas[schema_name]
-            sid = self._writer.register_schema(schema_name, "jsonschema", orjson.dumps(schema))
-            self._schema_ids[schema_name] = sid
-        self._channels[topic] = [self._writer.register_channel(topic, "json", sid), 0]
-
     def _run(self) -> None:
         next_flush = time.monotonic() + self._flush_period_s
         next_fsync = time.monotonic() + self._fsync_period_s
@@ -339,19 +305,17 @@ class Recorder:
                 self._count_drop(len(item[2]) if kind == "batch" else 1)
             return
         try:
+            encoder = self._encoder
             if kind == "batch":
                 _, t, messages = item
                 for topic, payload in messages:
-                    self._write(topic, t, payload)
+                    encoder.write(topic, t, payload)
             elif kind == "msg":
-                self._write(item[1], item[2], item[3])
+                encoder.write(item[1], item[2], item[3])
             elif kind == "block":
-                _, topic, t, cf_ms, values = item
-                payload: dict[str, Any] = {"t_cf_ms": cf_ms}
-                payload.update(self._nesting.nest(values))
-                self._write(topic, t, payload)
+                encoder.write_block(item[1], item[2], item[3], item[4])
             elif kind == "register":
-                self._register(item[1], item[2])
+                encoder.register(item[1], item[2])
             elif kind == "meta":
                 self._writer.add_metadata(item[1], item[2])
             elif kind == "attach":
@@ -362,25 +326,6 @@ class Recorder:
                 self._fsync()
         except Exception as exc:  # disk full, removed, or a bug: stop writing, keep draining
             self._fail(exc)
-
-    def _write(self, topic: str, t: int, payload: Any) -> None:
-        """Encode and add one message; a payload orjson cannot encode is that message lost."""
-        try:
-            data = orjson.dumps(payload)
-        except TypeError:
-            self._count_drop()
-            self.stats.unencodable += 1
-            return
-        channel = self._channels.get(topic)
-        if channel is None:  # its "register" item met a full queue
-            self._register(topic, self._topics[topic])
-            channel = self._channels[topic]
-        seq = channel[1] = channel[1] + 1
-        self._writer.add_message(channel[0], t, data, t, seq)
-        s = self.stats
-        s.written += 1
-        s.bytes_written += len(data)
-        s.per_topic[topic] = seq  # the sequence counts the topic's messages written
 
     def _count_drop(self, n: int = 1) -> None:
         with self._count_lock:  # producers on several threads: no lost counts

@@ -1,0 +1,86 @@
+"""The recorder's writer-thread message path: each payload JSON-encoded (orjson) and added to
+the MCAP writer on its topic's channel, registered on first use, numbered from 1; and the
+counters the writer keeps (docs/recording.md, the writer)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import orjson
+
+from groundstation.recording.mcap_writer import FastWriter
+from groundstation.recording.schemas import LogNesting, Schema
+
+
+@dataclass
+class RecorderStats:
+    """Counters the writer thread keeps; read them from any thread."""
+
+    written: int = 0
+    """Handed to the MCAP writer (a failed flush can still lose the last chunk of them)."""
+    dropped: int = 0
+    """Queue full, or not writable after a disk error."""
+    bytes_written: int = 0
+    flushes: int = 0
+    fsyncs: int = 0
+    last_flush_ms: float = 0.0
+    last_fsync_ms: float = 0.0
+    flush_ms: list[float] = field(default_factory=list)
+    fsync_ms: list[float] = field(default_factory=list)
+    error: str = ""
+    unencodable: int = 0
+    per_topic: dict[str, int] = field(default_factory=dict)
+
+
+class ChannelEncoder:
+    """Writes messages into ``writer`` (the writer thread's only); ``topics`` (topic → schema
+    name) and ``schemas`` are the recorder's, which may grow while it runs; ``count_drop``
+    counts a lost message."""
+
+    def __init__(self, writer: FastWriter, topics: dict[str, str], schemas: dict[str, Schema],
+                 stats: RecorderStats, count_drop: Callable[[], None]) -> None:
+        self._writer = writer
+        self._topics = topics
+        self._schemas = schemas
+        self._stats = stats
+        self._count_drop = count_drop
+        self._schema_ids: dict[str, int] = {}
+        self._channels: dict[str, list[int]] = {}  # topic -> [channel id, last sequence]
+        self._nesting = LogNesting()
+
+    def register(self, topic: str, schema_name: str) -> None:
+        if topic in self._channels:
+            return
+        sid = self._schema_ids.get(schema_name)
+        if sid is None:
+            schema = self._schemas[schema_name]
+            sid = self._writer.register_schema(schema_name, "jsonschema", orjson.dumps(schema))
+            self._schema_ids[schema_name] = sid
+        self._channels[topic] = [self._writer.register_channel(topic, "json", sid), 0]
+
+    def write(self, topic: str, t: int, payload: Any) -> None:
+        """Encode and add one message; a payload orjson cannot encode is that message lost."""
+        try:
+            data = orjson.dumps(payload)
+        except TypeError:
+            self._count_drop()
+            self._stats.unencodable += 1
+            return
+        channel = self._channels.get(topic)
+        if channel is None:  # its "register" item met a full queue
+            self.register(topic, self._topics[topic])
+            channel = self._channels[topic]
+        seq = channel[1] = channel[1] + 1
+        self._writer.add_message(channel[0], t, data, t, seq)
+        s = self._stats
+        s.written += 1
+        s.bytes_written += len(data)
+        s.per_topic[topic] = seq  # the sequence counts the topic's messages written
+
+    def write_block(self, topic: str, t: int, cf_ms: int, values: Mapping[str, float]) -> None:
+        """A log-block sample: ``{"t_cf_ms": …, "<group>": {"<name>": …}}``."""
+        payload: dict[str, Any] = {"t_cf_ms": cf_ms}
+        payload.update(self._nesting.nest(values))
+        self.write(topic, t, payload)
