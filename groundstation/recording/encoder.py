@@ -60,14 +60,42 @@ class ChannelEncoder:
             self._schema_ids[schema_name] = sid
         self._channels[topic] = [self._writer.register_channel(topic, "json", sid), 0]
 
-    def write(self, topic: str, t: int, payload: Any) -> None:
-        """Encode and add one message; a payload orjson cannot encode is that message lost."""
+    def encode(self, payload: Any) -> bytes | None:
+        """``payload`` as JSON; None (the message counted lost) if orjson cannot encode it."""
         try:
-            data = orjson.dumps(payload)
+            return orjson.dumps(payload)
         except TypeError:
             self._count_drop()
             self._stats.unencodable += 1
-            return
+            return None
+
+    def encode_item(self, item: tuple) -> list[tuple[str, int, bytes]]:
+        """A queue item's messages (``msg``, ``batch``, ``block``) as (topic, log time, JSON):
+        what a deferring recorder holds (bytes: compact, and no work for the garbage
+        collector, which would walk held payload dicts again at every full collection)."""
+        kind = item[0]
+        if kind == "batch":
+            t = item[1]
+            pairs = [(topic, t, payload) for topic, payload in item[2]]
+        elif kind == "msg":
+            pairs = [(item[1], item[2], item[3])]
+        else:
+            pairs = [(item[1], item[2], self.block_payload(item[3], item[4]))]
+        out = []
+        for topic, t, payload in pairs:
+            data = self.encode(payload)
+            if data is not None:
+                out.append((topic, t, data))
+        return out
+
+    def write(self, topic: str, t: int, payload: Any) -> None:
+        """Encode and add one message; a payload orjson cannot encode is that message lost."""
+        data = self.encode(payload)
+        if data is not None:
+            self.add(topic, t, data)
+
+    def add(self, topic: str, t: int, data: bytes) -> None:
+        """Add one encoded message on ``topic``'s channel (registered now if it is not)."""
         channel = self._channels.get(topic)
         if channel is None:  # its "register" item met a full queue
             self.register(topic, self._topics[topic])
@@ -79,8 +107,8 @@ class ChannelEncoder:
         s.bytes_written += len(data)
         s.per_topic[topic] = seq  # the sequence counts the topic's messages written
 
-    def write_block(self, topic: str, t: int, cf_ms: int, values: Mapping[str, float]) -> None:
-        """A log-block sample: ``{"t_cf_ms": …, "<group>": {"<name>": …}}``."""
+    def block_payload(self, cf_ms: int, values: Mapping[str, float]) -> dict[str, Any]:
+        """A log-block sample's payload: ``{"t_cf_ms": …, "<group>": {"<name>": …}}``."""
         payload: dict[str, Any] = {"t_cf_ms": cf_ms}
         payload.update(self._nesting.nest(values))
-        self.write(topic, t, payload)
+        return payload

@@ -41,15 +41,16 @@ FSYNC_PERIOD_S = 2.0
 STATS_PERIOD_S = 1.0
 WRITER_WAKE_S = 0.01
 DEFER_LIMIT = 20_000
-"""Queue items a deferring recorder holds unencoded: a lockstep tick queues about four (its
-batch, the loop timing, the log blocks), so this is about 50 s of flight at 100 Hz and some
-50 MB (2.4 kB an item measured on a perch flight, most of it the controller's internals). A
-typical evaluation run fits; a longer flight is written in bursts of this many."""
+"""Queue items a deferring recorder holds: a lockstep tick queues about four (its batch, the
+loop timing, the log blocks) of about ten messages, 3.3 kB of JSON, so this is about 50 s of
+flight at 100 Hz and some 20 MB. A typical evaluation run fits; a longer flight is written in
+bursts of this many."""
 
 
 _STOP = object()
-_MESSAGE_KINDS = ("msg", "batch", "block")
-"""Queue items that carry messages (a batch carries several)."""
+_MESSAGE_KINDS = ("msg", "batch", "block", "encoded")
+"""Queue items that carry messages (a batch and a deferring recorder's encoded item
+several)."""
 
 
 class Recorder:
@@ -73,10 +74,11 @@ class Recorder:
         defer: bool = False,
         defer_limit: int = DEFER_LIMIT,
     ) -> None:
-        """``defer``: hold the messages unencoded (up to ``defer_limit`` queue items, then
-        write them all and hold again) until ``close(keep=…)`` says whether the recording
-        is wanted; for runs that can be flown again (lockstep evaluations): a crash loses
-        what is held, a critical event writes it and ends the deferral."""
+        """``defer``: hold the messages, JSON-encoded but not written (up to ``defer_limit``
+        queue items, then write them all and hold again), until ``close(keep=…)`` says
+        whether the recording is wanted; for runs that can be flown again (lockstep
+        evaluations): a crash loses what is held, a critical event writes it and ends the
+        deferral."""
         self.log_dir = Path(log_dir)
         self.mission_name = mission_name
         self.timebase = timebase or TimeBase()
@@ -283,10 +285,17 @@ class Recorder:
                 self._fsync()
 
     def _hold(self, item: tuple) -> None:
-        """Deferred: keep ``item`` for later; a critical event writes everything held (it is
-        a recording that will be kept) and ends the deferral, so does reaching the limit
-        (memory stays bounded)."""
+        """Deferred: keep ``item`` for later, its messages as JSON (chunking, compression and
+        the disk wait for the keep); a critical event writes everything held (a recording
+        that will be kept) and ends the deferral; reaching the limit writes it too (memory
+        stays bounded)."""
         held = self._held
+        if item[0] in _MESSAGE_KINDS and not self.stats.error:
+            try:
+                item = ("encoded", self._encoder.encode_item(item))
+            except Exception as exc:  # a bug: stop writing, keep draining (as _handle)
+                self._fail(exc)
+                return
         held.append(item)
         if item[0] == "critical":
             self._defer = False
@@ -302,7 +311,8 @@ class Recorder:
         kind = item[0]
         if self.stats.error:
             if kind in _MESSAGE_KINDS:
-                self._count_drop(len(item[2]) if kind == "batch" else 1)
+                self._count_drop(len(item[2]) if kind == "batch" else
+                                 len(item[1]) if kind == "encoded" else 1)
             return
         try:
             encoder = self._encoder
@@ -313,7 +323,10 @@ class Recorder:
             elif kind == "msg":
                 encoder.write(item[1], item[2], item[3])
             elif kind == "block":
-                encoder.write_block(item[1], item[2], item[3], item[4])
+                encoder.write(item[1], item[2], encoder.block_payload(item[3], item[4]))
+            elif kind == "encoded":
+                for topic, t, data in item[1]:
+                    encoder.add(topic, t, data)
             elif kind == "register":
                 encoder.register(item[1], item[2])
             elif kind == "meta":
