@@ -40,11 +40,11 @@ FLUSH_PERIOD_S = 1.0
 FSYNC_PERIOD_S = 2.0
 STATS_PERIOD_S = 1.0
 WRITER_WAKE_S = 0.01
-DEFER_LIMIT = 20_000
+DEFER_LIMIT = 40_000
 """Queue items a deferring recorder holds: a lockstep tick queues about four (its batch, the
-loop timing, the log blocks) of about ten messages, 3.3 kB of JSON, so this is about 50 s of
-flight at 100 Hz and some 20 MB. A typical evaluation run fits; a longer flight is written in
-bursts of this many."""
+loop timing, the log blocks) of about ten messages, 3.3 kB of JSON and 1 kB of Python
+objects, so this is about 100 s of flight at 100 Hz and some 45 MB. An evaluation run (a
+perch flight is about 50 s) fits; a longer flight is written in bursts of this many."""
 
 
 _STOP = object()
