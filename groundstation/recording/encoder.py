@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import orjson
+from mcap.writer import Writer
 
-from groundstation.recording.mcap_writer import FastWriter
 from groundstation.recording.schemas import LogNesting, Schema
 
 
@@ -39,7 +39,7 @@ class ChannelEncoder:
     name) and ``schemas`` are the recorder's, which may grow while it runs; ``count_drop``
     counts a lost message."""
 
-    def __init__(self, writer: FastWriter, topics: dict[str, str], schemas: dict[str, Schema],
+    def __init__(self, writer: Writer, topics: dict[str, str], schemas: dict[str, Schema],
                  stats: RecorderStats, count_drop: Callable[[], None]) -> None:
         self._writer = writer
         self._topics = topics

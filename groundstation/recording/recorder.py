@@ -21,12 +21,13 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from mcap.writer import CompressionType, IndexType, Writer
+
 from groundstation import __version__
 from groundstation.recording import naming
 from groundstation.recording.encoder import ChannelEncoder, RecorderStats
 from groundstation.recording.flight_metadata import flight_metadata
 from groundstation.recording.log_handler import LOG_LEVELS
-from groundstation.recording.mcap_writer import FastWriter
 from groundstation.recording.schemas import (
     SCHEMAS,
     TOPICS,
@@ -113,7 +114,16 @@ class Recorder:
         stem = naming.flight_stem(self.mission_name, self.timebase.wall0_ns)
         self.part_path = naming.unique_part_path(self.log_dir, stem)
         self._file = open(self.part_path, "wb")  # noqa: SIM115 - owned by the writer thread
-        self._writer = FastWriter(self._file, chunk_size=CHUNK_SIZE)
+        self._writer = Writer(
+            self._file,
+            chunk_size=CHUNK_SIZE,
+            compression=CompressionType.ZSTD,
+            index_types=IndexType.ALL,
+            use_statistics=True,
+            repeat_schemas=True,
+            repeat_channels=True,
+            enable_crcs=True,
+        )
         self._writer.start(profile="", library=f"groundstation/{__version__} mcap-python")
         self._encoder = ChannelEncoder(self._writer, self._topics, self._schemas, self.stats,
                                        self._count_drop)

@@ -4,18 +4,10 @@ is bounded, a critical event is on disk at once; every message index points at i
 
 from __future__ import annotations
 
-import io
-import struct
 import time
 from pathlib import Path
 
-import zstandard
-from mcap.reader import NonSeekingReader, make_reader
-from mcap.records import Chunk, ChunkIndex, MessageIndex
-from mcap.stream_reader import StreamReader
-
 from groundstation.recording import FlightLog, Recorder
-from groundstation.recording.mcap_writer import FastWriter
 from tests.recording.util import declare_log_blocks, emit, prefix_counts, read_raw, sequence_gaps
 
 N = 3000
@@ -87,57 +79,3 @@ def test_a_live_recording_not_kept_is_deleted(tmp_path: Path):
     _fill(rec, 100)
     assert rec.close("completed", keep=False) is None
     assert list(tmp_path.iterdir()) == []
-
-
-def _writer_file(n_channels: int = 3, n: int = 5000) -> bytes:
-    out = io.BytesIO()
-    w = FastWriter(out, chunk_size=16 * 1024)
-    w.start(library="test")
-    sid = w.register_schema("s", "jsonschema", b"{}")
-    cids = [w.register_channel(f"/t{i}", "json", sid) for i in range(n_channels)]
-    for k in range(n):
-        w.add_message(cids[k % n_channels], 1000 + 7 * k, b'{"k":%d}' % k, 1000 + 7 * k, k)
-        if k == n // 2:
-            w.add_metadata("mid", {"k": str(k)})
-            w.flush()
-    w.add_attachment(5, 5, "a.txt", "text/plain", b"hello")
-    w.finish()
-    return out.getvalue()
-
-
-def test_the_fast_writer_file_reads_with_and_without_its_summary():
-    data = _writer_file()
-    seeking = [(c.topic, m.log_time, m.data) for _, c, m in
-               make_reader(io.BytesIO(data)).iter_messages()]
-    streamed = [(c.topic, m.log_time, m.data) for _, c, m in
-                NonSeekingReader(io.BytesIO(data)).iter_messages()]
-    assert len(seeking) == 5000 and seeking == streamed
-    list(StreamReader(io.BytesIO(data), validate_crcs=True).records)  # chunk and summary CRCs
-    summary = make_reader(io.BytesIO(data)).get_summary()
-    assert summary is not None and summary.statistics is not None
-    assert summary.statistics.message_count == 5000
-    assert sum(summary.statistics.channel_message_counts.values()) == 5000
-    assert summary.statistics.chunk_count == len(summary.chunk_indexes)
-    assert len(summary.attachment_indexes) == 1 and len(summary.metadata_indexes) == 1
-
-
-def test_every_message_index_points_at_its_message():
-    data = _writer_file()
-    summary = make_reader(io.BytesIO(data)).get_summary()
-    assert summary is not None
-    checked = 0
-    for ci in summary.chunk_indexes:
-        assert isinstance(ci, ChunkIndex)
-        chunk = next(iter(StreamReader(io.BytesIO(data[ci.chunk_start_offset:
-                                                       ci.chunk_start_offset + ci.chunk_length]),
-                                       skip_magic=True, emit_chunks=True).records))
-        assert isinstance(chunk, Chunk)
-        raw = zstandard.ZstdDecompressor().decompress(chunk.data, ci.uncompressed_size)
-        for cid, offset in ci.message_index_offsets.items():
-            index = next(iter(StreamReader(io.BytesIO(data[offset:]), skip_magic=True).records))
-            assert isinstance(index, MessageIndex) and index.channel_id == cid
-            for log_time, at in index.records:
-                opcode, _, channel, _, t = struct.unpack_from("<BQHIQ", raw, at)
-                assert (opcode, channel, t) == (0x05, cid, log_time)
-                checked += 1
-    assert checked == 5000
