@@ -9,8 +9,8 @@ What the App owns, and why here rather than on a screen:
 - **the flight handle** and the **frame tick**: one timer reads the published state (shared
   memory, never blocking the flight), sends the UI heartbeat, drains the flight's replies and
   hands the derived views to whichever screen is showing. The UI pulls at its own rate; no
-  queue can grow (the Memray pattern). Numbers refresh at ``FRAME_HZ``, plots at
-  ``PLOT_HZ``, the event log in batches at ``LOG_HZ``;
+  queue can grow (the Memray pattern). Which parts of the screen a frame redraws, and how
+  often, is :mod:`groundstation.tui.redraw`'s (each part at most 5 Hz, spread over the frames);
 - **quitting**: refused while flying unless confirmed, and a confirmed quit lands first.
 
 The flight handle comes from ``flight_factory`` (a :class:`FlightProcess` by default), and
@@ -33,17 +33,13 @@ from groundstation.mission.model import Mission
 from groundstation.tui.format import ENDED_STATES, FLYING_STATES
 from groundstation.tui.keys import APP_BINDINGS
 from groundstation.tui.monitor import FlightMonitor
+from groundstation.tui.redraw import FRAME_HZ, due
 from groundstation.tui.screens.connect import ConnectScreen
 from groundstation.tui.screens.crazyflie import CrazyflieScreen
 from groundstation.tui.screens.flight import FlightScreen
 from groundstation.tui.screens.modals import ConfirmModal
 from groundstation.tui.screens.review import ReviewScreen
 
-FRAME_HZ = 15.0
-PLOT_EVERY = 3
-"""Frames between plot redraws (5 Hz at 15 Hz)."""
-LOG_EVERY = 4
-"""Frames between event-log batches (about 4 Hz)."""
 QUIT_TIMEOUT_S = 60.0
 """A quit waiting for the landing gives up after this long (the flight's own failsafes
 still apply once the pipe closes)."""
@@ -94,7 +90,7 @@ class GroundStationApp(App[int]):
                  flight_factory: FlightFactory | None = None,
                  clock: Callable[[], float] = time.monotonic, frame_hz: float = FRAME_HZ,
                  keymap: dict[str, str] | None = None, missions_dir: str | Path = "missions",
-                 cursor_blink: bool = True) -> None:
+                 cursor_blink: bool = True, staggered: bool | None = None) -> None:
         super().__init__()
         from multiprocessing import resource_tracker
 
@@ -114,6 +110,9 @@ class GroundStationApp(App[int]):
         self.frame_hz = frame_hz
         self.cursor_blink = cursor_blink
         """Off in snapshot tests: a blinking cursor makes screenshots differ."""
+        self.staggered = frame_hz > 0 if staggered is None else staggered
+        """Redraw the flight screen's parts on their own frames (:func:`redraw.due`); by
+        default only with a frame timer (a test stepping frames by hand sees every part)."""
         self._keymap = keymap or {}
         self.flight: FlightHandle | None = None
         self.mission: Mission | None = None
@@ -234,8 +233,7 @@ class GroundStationApp(App[int]):
                     self.monitor.note(f"recording: {result.log_path}")
         screen = self.screen
         if isinstance(screen, FlightScreen) and self.monitor is not None:
-            screen.show(self.monitor, self.result, plots=self._frame % PLOT_EVERY == 0,
-                        log=self._frame % LOG_EVERY == 0 or self.frame_hz <= 0)
+            screen.show(self.monitor, self.result, due(self._frame, self.staggered))
         if self._quit_requested_at is not None:
             if self.flight is None or self.result is not None or not self.flight.alive:
                 self.exit(0 if self.result is None or self.result.ok else 1)

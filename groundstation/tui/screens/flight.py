@@ -6,10 +6,15 @@ current one's progress; the controller per channel; loop health; three traces (z
 against their references); the event log, written in batches. The large e-stop button calls
 the App's e-stop action, the same one the priority keys call.
 
-The App's frame tick calls :meth:`FlightScreen.show`; the screen never reads the flight itself.
+The App's frame tick calls :meth:`FlightScreen.show` with the parts due on that frame
+(:mod:`groundstation.tui.redraw`); a due panel is redrawn only if what it shows changed (its
+:func:`signature`). The screen never reads the flight itself.
 """
 
 from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable, Hashable
 
 from rich.table import Table
 from rich.text import Text
@@ -23,19 +28,35 @@ from groundstation.flight.status import FlightResult, FlightState, FlightStatus
 from groundstation.tui import format as fmt
 from groundstation.tui.keys import ESTOP_KEYS, FLIGHT_BINDINGS
 from groundstation.tui.monitor import FlightMonitor
+from groundstation.tui.redraw import Due, due
 from groundstation.tui.screens.modals import ConfirmModal
 from groundstation.tui.widgets.plot import TracePlot
 
 LOG_LINES = 500
+EVERY_PART = due(0, staggered=False)
 
 
-def _kv(rows: list[tuple[str, str | Text]]) -> Table:
+Rows = list[tuple[str | Text, ...]]
+"""A panel's content as rows of cells, before it becomes a Rich table."""
+
+
+def _kv(rows: Rows) -> Table:
     t = Table.grid(padding=(0, 1))
     t.add_column(style="dim", no_wrap=True)
     t.add_column(no_wrap=True)
     for k, v in rows:
         t.add_row(k, v)
     return t
+
+
+def signature(content: str | Text | Rows) -> Hashable:
+    """What a panel shows, comparable: equal signatures draw the same cells (text, style and
+    spans), so the panel need not be redrawn."""
+    if isinstance(content, str):
+        return content
+    if isinstance(content, Text):
+        return content.plain, str(content.style), tuple(content.spans)
+    return tuple(signature(cell) for row in content for cell in row)
 
 
 def header_text(app_uri: str, mission: str, st: FlightStatus | None,
@@ -57,7 +78,7 @@ def header_text(app_uri: str, mission: str, st: FlightStatus | None,
     return text
 
 
-def health_table(st: FlightStatus, min_battery_v: float, rate_hz: float) -> Table:
+def health_rows(st: FlightStatus, min_battery_v: float, rate_hz: float) -> Rows:
     loss = fmt.link_loss_pct(st)
     link = Text(f"{fmt.num(st.link_quality_pct, '.0f', 3, 0.0)} % ok, loss "
                 f"{fmt.num(loss, '.0f', 3)} %",
@@ -78,17 +99,17 @@ def health_table(st: FlightStatus, min_battery_v: float, rate_hz: float) -> Tabl
     loop = Text(f"{rate_hz:5.1f} Hz p99 {lp99:5.2f} ms ovr {st.overruns:3d}",
                 style="red" if st.overruns else ("yellow" if lp99 > 2 else "green"))
     rec = Text(f"dropped {st.recorder_dropped}", style="red" if st.recorder_dropped else "green")
-    return _kv([("link", link), ("", lat), ("battery", bat), ("sup", sup),
-                ("loop", loop), ("recorder", rec)])
+    return [("link", link), ("", lat), ("battery", bat), ("sup", sup),
+            ("loop", loop), ("recorder", rec)]
 
 
-def telemetry_table(st: FlightStatus) -> Table:
+def telemetry_rows(st: FlightStatus) -> Rows:
     x, y, z = st.pos_m
     vx, vy, vz = st.vel_mps
     rr, pp, yy = (fmt.deg(a) for a in st.rpy_rad)
     wall = fmt.num(st.front_range_m, ".3f", 6)
     contact = ("PERCHED" if st.perched else ("contact" if st.contact else "")).ljust(7)
-    return _kv([
+    return [
         ("pos m", f"{x:+6.2f} {y:+6.2f} {z:+6.2f}"),
         ("ref m", f"{st.ref_m[0]:+6.2f} {st.ref_m[1]:+6.2f} {st.ref_m[2]:+6.2f}"),
         ("vel m/s", f"{vx:+6.2f} {vy:+6.2f} {vz:+6.2f}"),
@@ -97,17 +118,22 @@ def telemetry_table(st: FlightStatus) -> Table:
         ("wall m", f"{wall}  {contact}"),
         ("flow", f"squal {fmt.num(st.flow_squal, '.0f', 3)}"),
         ("thrust", f"{st.setpoint[3]:6.0f}  (r {st.setpoint[0]:+5.1f} p {st.setpoint[1]:+5.1f})"),
-    ])
+    ]
 
 
-def controller_table(st: FlightStatus) -> Table:
+def controller_cells(st: FlightStatus) -> Rows:
+    return [(axis, f"{e:+7.3f}", f"{big_e:+7.3f}", f"{w:6.3f}",
+             Text("SAT", style="bold yellow") if sat else Text("·", style="dim"),
+             Text("FRZ", style="cyan") if frozen else Text("·", style="dim"))
+            for axis, e, big_e, w, sat, frozen in fmt.controller_rows(st)]
+
+
+def controller_table(rows: Rows) -> Table:
     t = Table(box=None, padding=(0, 1), show_edge=False, header_style="dim")
     for col in ("ch", "e m", "E", "‖Ŵ‖", "sat", "frz"):
         t.add_column(col, justify="right", no_wrap=True)
-    for axis, e, big_e, w, sat, frozen in fmt.controller_rows(st):
-        t.add_row(axis, f"{e:+7.3f}", f"{big_e:+7.3f}", f"{w:6.3f}",
-                  Text("SAT", style="bold yellow") if sat else Text("·", style="dim"),
-                  Text("FRZ", style="cyan") if frozen else Text("·", style="dim"))
+    for row in rows:
+        t.add_row(*row)
     return t
 
 
@@ -130,6 +156,12 @@ class FlightScreen(Screen[None]):
     """See the module docstring."""
 
     BINDINGS = FLIGHT_BINDINGS
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.redraws: Counter[str] = Counter()
+        """Redraws per panel (and ``plots`` for the three traces at once) since mounting:
+        the redraw budget's measure (tests/tui/test_redraw_budget.py)."""
 
     def compose(self) -> ComposeResult:
         yield Static(id="flight-header")
@@ -156,40 +188,64 @@ class FlightScreen(Screen[None]):
         self.query_one("#controller").border_title = "controller"
         self.query_one("#events").border_title = "events"
         self._widgets = {w.id: w for w in self.query("Static, TracePlot, Log") if w.id}
+        self._shown: dict[str, Hashable] = {}
+        """Per panel, the signature of what it shows now."""
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         if event.button.id == "estop-button":
             self.app.action_estop("button")  # type: ignore[attr-defined]
 
     # -- drawing (called by the App's frame tick) ----------------------------------------------
-    def show(self, monitor: FlightMonitor, result: FlightResult | None, *, plots: bool = True,
-             log: bool = True) -> None:
-        w = getattr(self, "_widgets", None)
-        if not w:
+    def show(self, monitor: FlightMonitor, result: FlightResult | None,
+             due: Due = EVERY_PART) -> None:
+        """Redraw the parts ``due`` names whose content changed since they were last drawn."""
+        if not getattr(self, "_widgets", None):
             return
-        app = self.app
         st = monitor.status
         mission = monitor.mission
-        w["flight-header"].update(header_text(getattr(app, "flight_uri", ""),
-                                              mission.name if mission else "?", st, result),
-                                  layout=False)
-        if st is not None:
+        if due.header:
+            self._put("flight-header", header_text(getattr(self.app, "flight_uri", ""),
+                                                   mission.name if mission else "?", st,
+                                                   result))
+        if st is not None and due.left:
             min_v = mission.safety.min_battery_v if mission else 3.2
-            w["health"].update(health_table(st, min_v, monitor.loop_rate_hz), layout=False)
-            w["telemetry"].update(telemetry_table(st), layout=False)
-            w["controller"].update(controller_table(st), layout=False)
-        w["steps"].update(steps_text(monitor), layout=False)
-        if plots:
-            s = monitor.series
-            t = s["t"]
-            w["plot-z"].set_data(t, [(s["z"], "bold green"), (s["z_ref"], "bright_black")], 0.1)
-            w["plot-x"].set_data(t, [(s["x"], "bold cyan"), (s["x_ref"], "bright_black")], 0.1)
-            w["plot-pitch"].set_data(t, [(s["pitch"], "bold magenta"),
-                                         (s["pitch_ref"], "bright_black")], 5.0)
-        if log:
+            self._put("health", health_rows(st, min_v, monitor.loop_rate_hz), _kv)
+            self._put("telemetry", telemetry_rows(st), _kv)
+        if due.right:
+            if st is not None:
+                self._put("controller", controller_cells(st), controller_table)
+            self._put("steps", steps_text(monitor))
+        if due.plots:
+            self._plot(monitor)
+        if due.log:
             lines = monitor.drain_events()
             if lines:
-                w["events"].write_lines(lines)
+                self._widgets["events"].write_lines(lines)
+                self.redraws["events"] += 1
+
+    def _put(self, wid: str, content: str | Text | Rows,
+             build: Callable[[Rows], Table] | None = None) -> None:
+        key = signature(content)
+        if self._shown.get(wid) == key:
+            return
+        self._shown[wid] = key
+        shown = build(content) if build is not None else content  # type: ignore[arg-type]
+        self._widgets[wid].update(shown, layout=False)
+        self.redraws[wid] += 1
+
+    def _plot(self, monitor: FlightMonitor) -> None:
+        s = monitor.series
+        t = s["t"]
+        key = (len(t), t[0], t[-1]) if t else ()
+        if self._shown.get("plots") == key:
+            return
+        self._shown["plots"] = key
+        w = self._widgets
+        w["plot-z"].set_data(t, [(s["z"], "bold green"), (s["z_ref"], "bright_black")], 0.1)
+        w["plot-x"].set_data(t, [(s["x"], "bold cyan"), (s["x_ref"], "bright_black")], 0.1)
+        w["plot-pitch"].set_data(t, [(s["pitch"], "bold magenta"),
+                                     (s["pitch_ref"], "bright_black")], 5.0)
+        self.redraws["plots"] += 1
 
     # -- keys ----------------------------------------------------------------------------
     def action_start(self) -> None:
