@@ -5,7 +5,9 @@ What the App owns, and why here rather than on a screen:
 - **the emergency stop** (``action_estop``): an App-level priority binding on non-printable
   keys (``f12``, ``ctrl+e``) that calls ``FlightProcess.estop()`` directly, before anything
   else; it works whatever screen, modal or palette is on top, and needs no worker, no timer
-  and no screen to be alive (docs/tui.md, the emergency stop from a key press);
+  and no screen to be alive (docs/tui.md, the emergency stop from a key press). The key
+  itself stops the motors earlier still, as the App receives it (``post_message``, in the
+  thread that read it), so the stop never waits for the event loop to finish a redraw;
 - **the flight handle** and the **frame tick**: one timer reads the published state (shared
   memory, never blocking the flight), sends the UI heartbeat, drains the flight's replies and
   hands the derived views to whichever screen is showing. The UI pulls at its own rate; no
@@ -24,14 +26,16 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, Protocol
 
+from textual import events
 from textual.app import App, SystemCommand
+from textual.message import Message
 from textual.screen import Screen
 
 from groundstation.flight.operator import OperatorCommand
 from groundstation.flight.status import FlightResult, FlightState, FlightStatus
 from groundstation.mission.model import Mission
 from groundstation.tui.format import ENDED_STATES, FLYING_STATES
-from groundstation.tui.keys import APP_BINDINGS
+from groundstation.tui.keys import APP_BINDINGS, ESTOP_KEYS
 from groundstation.tui.monitor import FlightMonitor
 from groundstation.tui.redraw import FRAME_HZ, due
 from groundstation.tui.screens.connect import ConnectScreen
@@ -139,11 +143,32 @@ class GroundStationApp(App[int]):
         self._close_flight()
 
     # -- the emergency stop --------------------------------------------------------------
-    def action_estop(self, source: str = "key") -> None:
-        """The motors stop: the inter-process event first, everything else after."""
+    def post_message(self, message: Message) -> bool:
+        """Every event reaches the App here, from the terminal driver's input thread too: an
+        e-stop key stops the motors right here, before it is queued behind whatever the event
+        loop is drawing; the binding then runs :meth:`action_estop` (the feedback) as usual."""
+        if isinstance(message, events.Key) and message.key in self.estop_keys:
+            self.estop_now("key")
+        return super().post_message(message)
+
+    @property
+    def estop_keys(self) -> frozenset[str]:
+        """The keys bound to the e-stop now (a keymap may have remapped them)."""
+        keys = getattr(self, "_keymap", {}).get("estop", ESTOP_KEYS)
+        return frozenset(k.strip() for k in keys.split(","))
+
+    def estop_now(self, source: str) -> None:
+        """The motors' part of the e-stop, safe from any thread and repeatable: the flight's
+        inter-process event (:meth:`FlightProcess.estop`)."""
         flight = self.flight
         if flight is not None:
             flight.estop(f"operator ({source})", "ui")
+
+    def action_estop(self, source: str = "key") -> None:
+        """The motors stop: the inter-process event first (again, if the key's fast path in
+        :meth:`post_message` already set it), everything else after."""
+        self.estop_now(source)
+        flight = self.flight
         self.estops_sent += 1
         if flight is None:
             self.notify("No flight to stop.", severity="warning")
