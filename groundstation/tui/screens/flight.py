@@ -1,10 +1,11 @@
 """The flight screen: is everything healthy, where is the mission, and one key to stop.
 
-Panels (each a fixed-size ``Static`` updated with ``layout=False``, so a refresh re-renders
-only that panel): link, battery, supervisor; live telemetry; the mission's steps with the
-current one's progress; the controller per channel; loop health; three traces (z, x, pitch
-against their references); the event log, written in batches. The large e-stop button calls
-the App's e-stop action, the same one the priority keys call.
+Panels (each a fixed-size :class:`Panel` updated with ``layout=False``, so a refresh
+re-renders only that panel, and only its lines that changed): link, battery, supervisor; live
+telemetry; the mission's steps with the current one's progress; the controller per channel;
+loop health; three traces (z, x, pitch against their references); the event log, written in
+batches. The large e-stop button calls the App's e-stop action, the same one the priority
+keys call.
 
 The App's frame tick calls :meth:`FlightScreen.show` with the parts due on that frame
 (:mod:`groundstation.tui.redraw`); a due panel is redrawn only if what it shows changed (its
@@ -21,7 +22,7 @@ from rich.text import Text
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
-from textual.widgets import Button, Footer, Log, Static
+from textual.widgets import Button, Footer, Log
 
 from groundstation.flight.operator import OperatorCommand
 from groundstation.flight.status import FlightResult, FlightState, FlightStatus
@@ -30,6 +31,7 @@ from groundstation.tui.keys import ESTOP_KEYS, FLIGHT_BINDINGS
 from groundstation.tui.monitor import FlightMonitor
 from groundstation.tui.redraw import Due, due
 from groundstation.tui.screens.modals import ConfirmModal
+from groundstation.tui.widgets.panel import Panel
 from groundstation.tui.widgets.plot import TracePlot
 
 LOG_LINES = 500
@@ -164,11 +166,11 @@ class FlightScreen(Screen[None]):
         the redraw budget's measure (tests/tui/test_redraw_budget.py)."""
 
     def compose(self) -> ComposeResult:
-        yield Static(id="flight-header")
+        yield Panel(id="flight-header")
         with Horizontal(id="flight-top"):
             with Vertical(id="flight-left"):
-                yield Static(id="health", classes="panel")
-                yield Static(id="telemetry", classes="panel")
+                yield Panel(id="health", classes="panel")
+                yield Panel(id="telemetry", classes="panel")
             with Vertical(id="flight-mid"):
                 yield TracePlot("z (m) vs reference", id="plot-z")
                 yield TracePlot("x (m) vs reference", id="plot-x")
@@ -176,8 +178,8 @@ class FlightScreen(Screen[None]):
             with Vertical(id="flight-right"):
                 yield Button(f"EMERGENCY STOP\n{ESTOP_KEYS.replace(',', ' / ').upper()}",
                              variant="error", id="estop-button")
-                yield Static(id="steps", classes="panel")
-                yield Static(id="controller", classes="panel")
+                yield Panel(id="steps", classes="panel")
+                yield Panel(id="controller", classes="panel")
         yield Log(max_lines=LOG_LINES, id="events", auto_scroll=True)
         yield Footer()
 
@@ -187,9 +189,9 @@ class FlightScreen(Screen[None]):
         self.query_one("#steps").border_title = "mission"
         self.query_one("#controller").border_title = "controller"
         self.query_one("#events").border_title = "events"
-        self._widgets = {w.id: w for w in self.query("Static, TracePlot, Log") if w.id}
+        self._widgets = {w.id: w for w in self.query("Panel, TracePlot, Log") if w.id}
         self._shown: dict[str, Hashable] = {}
-        """Per panel, the signature of what it shows now."""
+        """The traces' data as last drawn (first time, length, last time)."""
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         if event.button.id == "estop-button":
@@ -209,12 +211,12 @@ class FlightScreen(Screen[None]):
                                                    result))
         if st is not None and due.left:
             min_v = mission.safety.min_battery_v if mission else 3.2
-            self._put("health", health_rows(st, min_v, monitor.loop_rate_hz), _kv)
-            self._put("telemetry", telemetry_rows(st), _kv)
+            self._put("health", health_rows(st, min_v, monitor.loop_rate_hz), _kv, True)
+            self._put("telemetry", telemetry_rows(st), _kv, True)
         if due.right:
             if st is not None:
                 self._put("controller", controller_cells(st), controller_table)
-            self._put("steps", steps_text(monitor))
+            self._put("steps", steps_text(monitor), line_by_line=True)
         if due.plots:
             self._plot(monitor)
         if due.log:
@@ -223,15 +225,17 @@ class FlightScreen(Screen[None]):
                 self._widgets["events"].write_lines(lines)
                 self.redraws["events"] += 1
 
-    def _put(self, wid: str, content: str | Text | Rows,
-             build: Callable[[Rows], Table] | None = None) -> None:
-        key = signature(content)
-        if self._shown.get(wid) == key:
-            return
-        self._shown[wid] = key
+    def _put(self, wid: str, content: Text | Rows,
+             build: Callable[[Rows], Table] | None = None, line_by_line: bool = False) -> None:
+        if isinstance(content, Text):
+            lines = [signature(line) for line in content.split("\n")] if line_by_line \
+                else [signature(content)]
+        else:
+            lines = [signature([row]) for row in content] if line_by_line \
+                else [signature(content)]
         shown = build(content) if build is not None else content  # type: ignore[arg-type]
-        self._widgets[wid].update(shown, layout=False)
-        self.redraws[wid] += 1
+        if self._widgets[wid].show(shown, lines, line_by_line):
+            self.redraws[wid] += 1
 
     def _plot(self, monitor: FlightMonitor) -> None:
         s = monitor.series
