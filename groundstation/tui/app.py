@@ -5,12 +5,14 @@ What the App owns, and why here rather than on a screen:
 - **the emergency stop** (``action_estop``): an App-level priority binding on non-printable
   keys (``f12``, ``ctrl+e``) that calls ``FlightProcess.estop()`` directly, before anything
   else; it works whatever screen, modal or palette is on top, and needs no worker, no timer
-  and no screen to be alive (docs/tui.md, the emergency stop from a key press);
+  and no screen to be alive (docs/tui.md, the emergency stop from a key press). The key
+  itself stops the motors earlier still, as the App receives it (``post_message``, in the
+  thread that read it), so the stop never waits for the event loop to finish a redraw;
 - **the flight handle** and the **frame tick**: one timer reads the published state (shared
   memory, never blocking the flight), sends the UI heartbeat, drains the flight's replies and
   hands the derived views to whichever screen is showing. The UI pulls at its own rate; no
-  queue can grow (the Memray pattern). Numbers refresh at ``FRAME_HZ``, plots at
-  ``PLOT_HZ``, the event log in batches at ``LOG_HZ``;
+  queue can grow (the Memray pattern). Which parts of the screen a frame redraws, and how
+  often, is :mod:`groundstation.tui.redraw`'s (each part at most 5 Hz, spread over the frames);
 - **quitting**: refused while flying unless confirmed, and a confirmed quit lands first.
 
 The flight handle comes from ``flight_factory`` (a :class:`FlightProcess` by default), and
@@ -24,26 +26,24 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, Protocol
 
+from textual import events
 from textual.app import App, SystemCommand
+from textual.message import Message
 from textual.screen import Screen
 
 from groundstation.flight.operator import OperatorCommand
 from groundstation.flight.status import FlightResult, FlightState, FlightStatus
 from groundstation.mission.model import Mission
 from groundstation.tui.format import ENDED_STATES, FLYING_STATES
-from groundstation.tui.keys import APP_BINDINGS
+from groundstation.tui.keys import APP_BINDINGS, ESTOP_KEYS
 from groundstation.tui.monitor import FlightMonitor
+from groundstation.tui.redraw import FRAME_HZ, due
 from groundstation.tui.screens.connect import ConnectScreen
 from groundstation.tui.screens.crazyflie import CrazyflieScreen
 from groundstation.tui.screens.flight import FlightScreen
 from groundstation.tui.screens.modals import ConfirmModal
 from groundstation.tui.screens.review import ReviewScreen
 
-FRAME_HZ = 15.0
-PLOT_EVERY = 3
-"""Frames between plot redraws (5 Hz at 15 Hz)."""
-LOG_EVERY = 4
-"""Frames between event-log batches (about 4 Hz)."""
 QUIT_TIMEOUT_S = 60.0
 """A quit waiting for the landing gives up after this long (the flight's own failsafes
 still apply once the pipe closes)."""
@@ -94,7 +94,7 @@ class GroundStationApp(App[int]):
                  flight_factory: FlightFactory | None = None,
                  clock: Callable[[], float] = time.monotonic, frame_hz: float = FRAME_HZ,
                  keymap: dict[str, str] | None = None, missions_dir: str | Path = "missions",
-                 cursor_blink: bool = True) -> None:
+                 cursor_blink: bool = True, staggered: bool | None = None) -> None:
         super().__init__()
         from multiprocessing import resource_tracker
 
@@ -114,6 +114,9 @@ class GroundStationApp(App[int]):
         self.frame_hz = frame_hz
         self.cursor_blink = cursor_blink
         """Off in snapshot tests: a blinking cursor makes screenshots differ."""
+        self.staggered = frame_hz > 0 if staggered is None else staggered
+        """Redraw the flight screen's parts on their own frames (:func:`redraw.due`); by
+        default only with a frame timer (a test stepping frames by hand sees every part)."""
         self._keymap = keymap or {}
         self.flight: FlightHandle | None = None
         self.mission: Mission | None = None
@@ -140,11 +143,32 @@ class GroundStationApp(App[int]):
         self._close_flight()
 
     # -- the emergency stop --------------------------------------------------------------
-    def action_estop(self, source: str = "key") -> None:
-        """The motors stop: the inter-process event first, everything else after."""
+    def post_message(self, message: Message) -> bool:
+        """Every event reaches the App here, from the terminal driver's input thread too: an
+        e-stop key stops the motors right here, before it is queued behind whatever the event
+        loop is drawing; the binding then runs :meth:`action_estop` (the feedback) as usual."""
+        if isinstance(message, events.Key) and message.key in self.estop_keys:
+            self.estop_now("key")
+        return super().post_message(message)
+
+    @property
+    def estop_keys(self) -> frozenset[str]:
+        """The keys bound to the e-stop now (a keymap may have remapped them)."""
+        keys = getattr(self, "_keymap", {}).get("estop", ESTOP_KEYS)
+        return frozenset(k.strip() for k in keys.split(","))
+
+    def estop_now(self, source: str) -> None:
+        """The motors' part of the e-stop, safe from any thread and repeatable: the flight's
+        inter-process event (:meth:`FlightProcess.estop`)."""
         flight = self.flight
         if flight is not None:
             flight.estop(f"operator ({source})", "ui")
+
+    def action_estop(self, source: str = "key") -> None:
+        """The motors stop: the inter-process event first (again, if the key's fast path in
+        :meth:`post_message` already set it), everything else after."""
+        self.estop_now(source)
+        flight = self.flight
         self.estops_sent += 1
         if flight is None:
             self.notify("No flight to stop.", severity="warning")
@@ -234,8 +258,7 @@ class GroundStationApp(App[int]):
                     self.monitor.note(f"recording: {result.log_path}")
         screen = self.screen
         if isinstance(screen, FlightScreen) and self.monitor is not None:
-            screen.show(self.monitor, self.result, plots=self._frame % PLOT_EVERY == 0,
-                        log=self._frame % LOG_EVERY == 0 or self.frame_hz <= 0)
+            screen.show(self.monitor, self.result, due(self._frame, self.staggered))
         if self._quit_requested_at is not None:
             if self.flight is None or self.result is not None or not self.flight.alive:
                 self.exit(0 if self.result is None or self.result.ok else 1)
