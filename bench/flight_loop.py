@@ -22,7 +22,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from groundstation.flight.session import FlightOptions, FlightSession  # noqa: E402
+from groundstation.flight.session import FlightOptions, FlightSession, TickTiming  # noqa: E402
 from groundstation.mission import loader  # noqa: E402
 
 
@@ -35,10 +35,11 @@ def mission_text(seconds: float) -> str:
 def run(seconds: float, pacing: str, log_dir: str) -> dict[str, float]:
     mission, problems = loader.check_text(mission_text(seconds), "bench-hover.yaml")
     assert mission is not None, problems
+    t: list[TickTiming] = []  # every tick's (the session keeps only the recent ones)
     session = FlightSession(mission, FlightOptions(speed=1, seed=1, log_dir=log_dir,
-                                                   pacing=pacing))
+                                                   pacing=pacing,
+                                                   on_tick=lambda s, _: t.append(s.timings[-1])))
     result = session.run()
-    t = session.timings
     # only the steady part: from the end of the takeoff to the start of the landing
     sel = [x for x in t if 3.0 <= (x.scheduled_ns - t[0].scheduled_ns) / 1e9 <= seconds + 2.0]
     late = np.array([(x.start_ns - x.scheduled_ns) / 1e6 for x in sel])

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from groundstation.criteria.criterion import Criterion
+from groundstation.criteria.folded import extend_holds
 from groundstation.criteria.outcome import StepOutcome
 from groundstation.criteria.trace import FlightTrace
 from groundstation.mission.model import Mission, StepKind
@@ -114,18 +115,10 @@ def perch_step_index(mission: Mission) -> int | None:
 def perch_holds(trace: FlightTrace) -> dict[int, float]:
     """Per step index, the longest continuous run of the perched detection (s), measured
     from the run's first tick; a run that crosses into the next step counts there too."""
-    holds: dict[int, float] = {}
-    t = trace.t_s.tolist()
-    steps = trace.step.tolist()
-    run_start: float | None = None
-    for k, p in enumerate(trace.perched.tolist()):
-        s = steps[k]
-        if p and run_start is None:
-            run_start = t[k]
-        if run_start is not None:
-            holds[s] = max(holds.get(s, 0.0), t[k] - run_start)
-        if not p:
-            run_start = None
+    folded = trace.folded
+    holds = dict(folded.holds) if folded is not None else {}
+    extend_holds(trace.t_s.tolist(), trace.step.tolist(), trace.perched.tolist(), holds,
+                 folded.run_start if folded is not None else None)
     return holds
 
 
@@ -146,9 +139,10 @@ def step_criteria(mission: Mission, trace: FlightTrace, i: int, holds: Mapping[i
     :func:`perch_holds`; ``touch_y_m``: where the executor saw the touch (y, m)."""
     step = mission.steps[i]
     rows = np.flatnonzero(trace.step == i)
-    if rows.size == 0:
+    folded = trace.folded.last_pos if trace.folded is not None else {}
+    if rows.size == 0 and i not in folded:
         return {}
-    pos = trace.pos[rows]
+    pos = trace.pos[rows] if rows.size else folded[i][None, :]
     crit: StepCriteria = {}
     if step.kind == StepKind.TAKEOFF and step.height_m is not None:
         err = abs(float(pos[-1, 2]) - step.height_m)
@@ -163,7 +157,7 @@ def step_criteria(mission: Mission, trace: FlightTrace, i: int, holds: Mapping[i
         need = step.hold_s or 0.0
         crit[Criterion.PERCHED_HOLD] = CriterionResult.judge(hold >= need - HOLD_SLACK_S, hold,
                                                              need, "s")
-        run = _last_run(trace.perched[rows])
+        run = _last_run(trace.perched[rows]) if rows.size else None
         if run is not None:
             sel = rows[run]
             theta_d = step.theta_d_rad if step.theta_d_rad is not None else DEFAULT_THETA_D_RAD

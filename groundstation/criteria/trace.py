@@ -1,10 +1,11 @@
 """The flight's per-tick trace: what the end-of-flight criteria are computed on.
 
 The flight appends one row per control tick (100 Hz) and the criteria read whole columns at
-the end. An append keeps the row's tuple (a few µs, no numpy call); the columns are numpy
-structured arrays with named fields (:data:`TICK_DTYPE`, :data:`TRUTH_DTYPE`), built from
-the rows appended since they were last read. Memory: about 90 bytes a tick in the arrays
-(the truth about 90 more); the pending tuples cost a few times that until read.
+the end. An append keeps the row's tuple (a few µs, no numpy call); every
+:data:`BATCH_TICKS` rows are written into numpy structured arrays with named fields
+(:data:`TICK_DTYPE`, :data:`TRUTH_DTYPE`). Memory is bounded whatever the flight's length:
+the arrays hold a window of the last :data:`WINDOW_TICKS` ticks, reserved when the trace is
+made, and older ticks are folded into running totals (:mod:`groundstation.criteria.folded`).
 
 Frames and units are the project's (docs/frames.md): world frame, metres, radians, θ > 0
 nose down; the thrust is the command sent (0-65535).
@@ -12,11 +13,14 @@ nose down; the thrust is the command sent (0-65535).
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from groundstation.mission.phases import MissionPhase
+
+if TYPE_CHECKING:
+    from groundstation.criteria.folded import Folded
 
 PHASES: tuple[MissionPhase, ...] = tuple(MissionPhase)
 """A tick's phase is stored as its index in this tuple (a phase not in it: ``len(PHASES)``,
@@ -47,6 +51,10 @@ TRUTH_DTYPE = np.dtype([
     ("contact", "?"), ("sliding", "?"), ("on_floor", "?"),
 ])
 """One control tick of the simulator's ground truth (``sim://`` only)."""
+
+
+CONTACT_N = 0.05
+"""The wall's normal force (N) above which the bumper is pressed on the wall."""
 
 
 class _Measured(Protocol):
@@ -91,42 +99,45 @@ class _Truth(Protocol):
     on_floor: bool
 
 
-class _Rows:
-    """Rows of one dtype: ``append`` keeps the tuple (a list append: well under a µs, the
-    cost that matters at 100 Hz), ``view`` turns the rows appended since the last view into
-    the structured array once."""
-
-    __slots__ = ("_array", "_dtype", "_pending")
-
-    def __init__(self, dtype: np.dtype) -> None:
-        self._dtype = dtype
-        self._array = np.zeros(0, dtype)
-        self._pending: list[tuple[object, ...]] = []
-
-    def append(self, row: tuple[object, ...]) -> None:
-        self._pending.append(row)
-
-    def __len__(self) -> int:
-        return len(self._array) + len(self._pending)
-
-    def view(self) -> np.ndarray:
-        if self._pending:
-            self._array = np.concatenate([self._array, np.array(self._pending, self._dtype)])
-            self._pending = []
-        return self._array
+WINDOW_TICKS = 30_000
+"""The ticks the trace keeps row by row: 5 min at 100 Hz (about 5.4 MB with the truth,
+reserved when the trace is made). Every figure of a flight up to this long is computed on
+all its rows; beyond, the oldest ticks are folded into :class:`~groundstation.criteria.
+folded.Folded` (see there for what stays exact)."""
+FOLD_TICKS = 6_000
+"""When the window is full, its oldest minute (at 100 Hz) is folded and the rest moved down:
+a few ms once a minute, well inside a tick's period."""
+BATCH_TICKS = 100
+"""Appended tuples are written into the arrays this many at a time (a fraction of a ms)."""
 
 
 class FlightTrace:
     """The per-tick trace of one flight: the ground station's view of every tick
     (:data:`TICK_DTYPE`) and, on ``sim://``, the simulator's truth (:data:`TRUTH_DTYPE`).
 
+    Memory is bounded: the last :data:`WINDOW_TICKS` ticks are kept row by row in arrays
+    reserved (and touched) when the trace is made; older ticks leave the window in blocks of
+    :data:`FOLD_TICKS` and are kept as the running totals of :attr:`folded` (None while
+    nothing has left). The columns below are the window's.
+
     The truth has a row for every tick the vehicle gave one (all of them on ``sim://``, none
     on hardware); the criteria that join the two assume they align row for row.
     """
 
-    def __init__(self) -> None:
-        self._ticks = _Rows(TICK_DTYPE)
-        self._truth = _Rows(TRUTH_DTYPE)
+    def __init__(self, window_ticks: int = WINDOW_TICKS, fold_ticks: int = FOLD_TICKS) -> None:
+        if not 0 < fold_ticks <= window_ticks:
+            raise ValueError("need 0 < fold_ticks <= window_ticks")
+        self._fold = fold_ticks
+        self._ticks = _reserve(TICK_DTYPE, window_ticks)
+        self._truth = _reserve(TRUTH_DTYPE, window_ticks)
+        self._has_truth = np.zeros(window_ticks, bool)
+        self._n = 0
+        """Rows of the window written."""
+        self._pending: list[tuple[tuple[object, ...], tuple[object, ...] | None]] = []
+        self._truth_rows = 0
+        """Ticks traced with a truth, in all."""
+        self.folded: Folded | None = None
+        """The totals of the ticks that left the window (None: none has)."""
 
     def add(self, t_s: float, m: _Measured, out: _Output, sp: _Setpoint, detector: _Detector,
             truth: _Truth | None) -> None:
@@ -136,36 +147,89 @@ class FlightTrace:
         says so, else the reference's."""
         phase = MissionPhase.GROUND if out.phase == MissionPhase.GROUND else out.reference.phase
         p, r = m.pos_m, out.reference.pos_m
-        self._ticks.append((
-            t_s, int(out.step_index), _PHASE_CODE.get(phase, _UNKNOWN_PHASE),
-            (float(p[0]), float(p[1]), float(p[2])), (float(r[0]), float(r[1]), float(r[2])),
-            float(m.rpy_rad[1]), float(out.reference.theta_d_rad), bool(detector.perched),
-            int(sp.thrust)))
+        row = (t_s, int(out.step_index), _PHASE_CODE.get(phase, _UNKNOWN_PHASE),
+               (float(p[0]), float(p[1]), float(p[2])), (float(r[0]), float(r[1]), float(r[2])),
+               float(m.rpy_rad[1]), float(out.reference.theta_d_rad), bool(detector.perched),
+               int(sp.thrust))
+        true_row = None
         if truth is not None:
-            self._truth.append((
+            self._truth_rows += 1
+            true_row = (
                 truth.x_m, truth.y_m, truth.z_m, truth.vx_mps, truth.vy_mps, truth.vz_mps,
                 truth.roll_rad, truth.pitch_rad, truth.yaw_rad, truth.wall_normal_n,
                 truth.wall_friction_n, bool(truth.wall_contact), bool(truth.wall_sliding),
-                bool(truth.on_floor)))
+                bool(truth.on_floor))
+        self._pending.append((row, true_row))
+        if len(self._pending) >= BATCH_TICKS:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Write the pending rows into the window, folding its oldest block when full."""
+        pending, self._pending = self._pending, []
+        i = 0
+        while i < len(pending):
+            if self._n == len(self._ticks):
+                self._fold_oldest()
+            k = min(len(pending) - i, len(self._ticks) - self._n)
+            part = pending[i:i + k]
+            lo, hi = self._n, self._n + k
+            self._ticks[lo:hi] = np.array([r for r, _ in part], TICK_DTYPE)
+            has = np.fromiter((tr is not None for _, tr in part), bool, k)
+            self._has_truth[lo:hi] = has
+            if has.all():
+                self._truth[lo:hi] = np.array([tr for _, tr in part], TRUTH_DTYPE)
+            else:
+                self._truth[lo:hi] = np.zeros(k, TRUTH_DTYPE)
+                for j, (_, tr) in enumerate(part):
+                    if tr is not None:
+                        self._truth[lo + j] = tr
+            self._n = hi
+            i += k
+
+    def _fold_oldest(self) -> None:
+        f = self._fold
+        if self.folded is None:
+            from groundstation.criteria.folded import Folded  # it imports this module
+            self.folded = Folded()
+        ok = self._has_truth[:f]
+        self.folded.add(self._ticks[:f], self._truth[:f] if ok.all() else None)
+        n = self._n
+        self._ticks[:n - f] = self._ticks[f:n]
+        self._truth[:n - f] = self._truth[f:n]
+        self._has_truth[:n - f] = self._has_truth[f:n]
+        self._n = n - f
 
     def __len__(self) -> int:
-        """Ticks traced."""
-        return len(self._ticks)
+        """Ticks traced, in all (the window's and the folded)."""
+        folded = self.folded.ticks if self.folded is not None else 0
+        return folded + self._n + len(self._pending)
+
+    @property
+    def complete(self) -> bool:
+        """Every tick is still in the window (every figure is computed on all the rows)."""
+        return self.folded is None
 
     @property
     def ticks(self) -> np.ndarray:
-        """The ticks so far, a structured array of :data:`TICK_DTYPE` (a view)."""
-        return self._ticks.view()
+        """The window's ticks, a structured array of :data:`TICK_DTYPE` (a view)."""
+        if self._pending:
+            self._flush()
+        return self._ticks[:self._n]
 
     @property
     def truth(self) -> np.ndarray:
-        """The truth so far, a structured array of :data:`TRUTH_DTYPE` (a view; empty on
-        hardware)."""
-        return self._truth.view()
+        """The window's truth, a structured array of :data:`TRUTH_DTYPE` (a view when every
+        tick had one; empty on hardware)."""
+        if self._pending:
+            self._flush()
+        if not self._truth_rows:
+            return self._truth[:0]
+        has = self._has_truth[:self._n]
+        return self._truth[:self._n] if has.all() else self._truth[:self._n][has]
 
     @property
     def has_truth(self) -> bool:
-        return len(self._truth) > 0
+        return self._truth_rows > 0
 
     # -- named columns of the ticks (views) ---------------------------------------------
     @property
@@ -210,6 +274,13 @@ class FlightTrace:
     @property
     def thrust(self) -> np.ndarray:
         return self.ticks["thrust"]
+
+
+def _reserve(dtype: np.dtype, n: int) -> np.ndarray:
+    """``n`` zeroed rows of ``dtype``, their pages touched now (not during the flight)."""
+    a = np.zeros(n, dtype)
+    a.view(np.uint8).fill(0)
+    return a
 
 
 def truth_position(truth: np.ndarray) -> np.ndarray:

@@ -10,12 +10,13 @@ the command is within 0.5 % of the mission's ``vehicle.thrust_cap_cmd``.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
-from groundstation.criteria.trace import FlightTrace, tilt_deg, truth_position
-from groundstation.criteria.truth import CONTACT_N
+from groundstation.criteria.folded import Folded, StepSums
+from groundstation.criteria.trace import CONTACT_N, FlightTrace, tilt_deg, truth_position
 from groundstation.mission.model import Mission, StepKind
 from groundstation.mission.phases import MissionPhase
 
@@ -33,10 +34,34 @@ def rmse(d: np.ndarray) -> float | None:
     return float(math.sqrt(float(np.mean(np.sum(d * d, axis=1)))))
 
 
+def _rmse_with(d: np.ndarray, sq: float, n: int) -> float | None:
+    """:func:`rmse` of ``d`` with folded squares ``sq`` over ``n`` more ticks."""
+    if n == 0:
+        return rmse(d)
+    total = float(np.sum(d * d)) + sq
+    return float(math.sqrt(total / (n + (d.shape[0] if d.size else 0))))
+
+
+def _folded_sums(folded: Folded | None, steps: Iterable[int] | None = None) -> StepSums:
+    """The folded free-phase sums over ``steps`` (every step: None)."""
+    out = StepSums()
+    if folded is None:
+        return out
+    for s, acc in folded.free.items():
+        if steps is None or s in steps:
+            out.sq += acc.sq
+            out.sq_z += acc.sq_z
+            out.truth_sq += acc.truth_sq
+            out.truth_sq_z += acc.truth_sq_z
+            out.n += acc.n
+    return out
+
+
 def free_rmse_m(trace: FlightTrace) -> float | None:
     """The flight's tracking RMSE: estimate against reference over the free phase."""
     free = trace.in_phase(MissionPhase.FREE)
-    return rmse(trace.pos[free] - trace.ref[free])
+    f = _folded_sums(trace.folded)
+    return _rmse_with(trace.pos[free] - trace.ref[free], f.sq, f.n)
 
 
 @dataclass(frozen=True, slots=True)
@@ -101,7 +126,8 @@ class TraceFigures:
 
 
 def trace_figures(mission: Mission, trace: FlightTrace) -> TraceFigures | None:
-    """The figures of a flight (None for an empty trace)."""
+    """The figures of a flight (None for an empty trace); a flight longer than the trace's
+    window combines them with its folded totals (:mod:`groundstation.criteria.folded`)."""
     if not len(trace):
         return None
     pos, ref = trace.pos, trace.ref
@@ -110,33 +136,63 @@ def trace_figures(mission: Mission, trace: FlightTrace) -> TraceFigures | None:
     free = trace.in_phase(MissionPhase.FREE)
     perch = trace.in_phase(MissionPhase.PERCH)
     approach = free & (kind == StepKind.APPROACH)
+    folded = trace.folded
+    fa = _folded_sums(folded)
+    fp = _folded_sums(folded, {i for i, k in enumerate(kinds) if k == StepKind.APPROACH})
     truth_tracking = perch_truth = None
     tr = trace.truth
-    if trace.has_truth and len(tr) == len(pos):
+    if trace.has_truth and len(tr) == len(pos) and (folded is None or folded.all_truth):
         tpos = truth_position(tr)
+        tilt = float(tilt_deg(tr["roll"], tr["pitch"]).max()) if len(tr) else -np.inf
         truth_tracking = TruthTracking(
-            rmse_free_m=rmse(tpos[free] - ref[free]),
-            rmse_z_m=rmse(tpos[free, 2] - ref[free, 2]),
-            rmse_approach_m=rmse(tpos[approach] - ref[approach]),
-            max_tilt_deg=float(tilt_deg(tr["roll"], tr["pitch"]).max()))
-        if perch.any():
-            z = tr["z"][perch]
-            perch_truth = PerchTruthFigures(
-                max_pitch_rad=float(tr["pitch"][perch].max()),
-                contact_fraction=float(np.mean(tr["normal_n"][perch] > CONTACT_N)),
-                sliding_fraction=float(np.mean(tr["sliding"][perch])),
-                z_drop_m=float(z[0] - z.min()))
+            rmse_free_m=_rmse_with(tpos[free] - ref[free], fa.truth_sq, fa.n),
+            rmse_z_m=_rmse_with(tpos[free, 2] - ref[free, 2], fa.truth_sq_z, fa.n),
+            rmse_approach_m=_rmse_with(tpos[approach] - ref[approach], fp.truth_sq, fp.n),
+            max_tilt_deg=max(tilt, folded.max_tilt_deg) if folded is not None else tilt)
+        perch_truth = _perch_truth(tr, perch, folded)
     thrust = trace.thrust
     cap = getattr(mission.vehicle, "thrust_cap_cmd", None) or DEFAULT_THRUST_CAP
     flying = ~trace.in_phase(MissionPhase.GROUND)
+    if folded is None:
+        cap_fraction = float(np.mean(thrust[flying] >= AT_CAP * cap)) if flying.any() else 0.0
+        perch_cap = float(np.mean(thrust[perch] >= AT_CAP * cap)) if perch.any() else None
+    else:
+        n_flying = int(folded.flying_thrust.sum()) + int(flying.sum())
+        n_perch = folded.perch_ticks + int(perch.sum())
+        at_cap = folded.at_cap(AT_CAP * cap) + int(np.sum(thrust[flying] >= AT_CAP * cap))
+        perch_at = (folded.at_cap(AT_CAP * cap, perch=True)
+                    + int(np.sum(thrust[perch] >= AT_CAP * cap)))
+        cap_fraction = at_cap / n_flying if n_flying else 0.0
+        perch_cap = perch_at / n_perch if n_perch else None
     return TraceFigures(
-        rmse_free_m=rmse(pos[free] - ref[free]),
-        rmse_z_m=rmse(pos[free, 2] - ref[free, 2]),
-        rmse_approach_m=rmse(pos[approach] - ref[approach]),
-        rmse_approach_z_m=rmse(pos[approach, 2] - ref[approach, 2]),
-        thrust_cap_fraction=(float(np.mean(thrust[flying] >= AT_CAP * cap))
-                             if flying.any() else 0.0),
-        truth=truth_tracking, perch_truth=perch_truth,
-        perch_thrust_cap_fraction=(float(np.mean(thrust[perch] >= AT_CAP * cap))
-                                   if perch.any() else None),
+        rmse_free_m=_rmse_with(pos[free] - ref[free], fa.sq, fa.n),
+        rmse_z_m=_rmse_with(pos[free, 2] - ref[free, 2], fa.sq_z, fa.n),
+        rmse_approach_m=_rmse_with(pos[approach] - ref[approach], fp.sq, fp.n),
+        rmse_approach_z_m=_rmse_with(pos[approach, 2] - ref[approach, 2], fp.sq_z, fp.n),
+        thrust_cap_fraction=cap_fraction,
+        truth=truth_tracking, perch_truth=perch_truth, perch_thrust_cap_fraction=perch_cap,
     )
+
+
+def _perch_truth(tr: np.ndarray, perch: np.ndarray, folded: Folded | None
+                 ) -> PerchTruthFigures | None:
+    """The truth over the perch phase: the window's ticks and the folded ones."""
+    if folded is None or folded.perch_ticks == 0:
+        if not perch.any():
+            return None
+        z = tr["z"][perch]
+        return PerchTruthFigures(
+            max_pitch_rad=float(tr["pitch"][perch].max()),
+            contact_fraction=float(np.mean(tr["normal_n"][perch] > CONTACT_N)),
+            sliding_fraction=float(np.mean(tr["sliding"][perch])),
+            z_drop_m=float(z[0] - z.min()))
+    tp = tr[perch]
+    n = folded.perch_ticks + len(tp)
+    z_first = folded.perch_first_z if folded.perch_first_z is not None else float(tp["z"][0])
+    z_min = min(folded.perch_min_z, float(tp["z"].min()) if len(tp) else np.inf)
+    return PerchTruthFigures(
+        max_pitch_rad=max(folded.perch_max_pitch,
+                          float(tp["pitch"].max()) if len(tp) else -np.inf),
+        contact_fraction=(folded.perch_contact + int(np.sum(tp["normal_n"] > CONTACT_N))) / n,
+        sliding_fraction=(folded.perch_sliding + int(np.sum(tp["sliding"]))) / n,
+        z_drop_m=float(z_first - z_min))

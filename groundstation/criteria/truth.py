@@ -26,7 +26,7 @@ from groundstation.criteria.steps import (
     perch_step_index,
     perch_target,
 )
-from groundstation.criteria.trace import FlightTrace, tilt_deg
+from groundstation.criteria.trace import CONTACT_N, FlightTrace, tilt_deg
 from groundstation.mission.model import Mission
 from groundstation.mission.phases import MissionPhase
 
@@ -35,8 +35,6 @@ TRUTH_CONTACT_GAP_S = 0.05
 """Contact losses up to this long are bridged."""
 TRUTH_POS_TOL_M = 0.05
 THRUST_CAP = 60000
-CONTACT_N = 0.05
-"""The normal force (N) above which the bumper is pressed on the wall."""
 ATTITUDE_TOL_RAD = 0.1
 STILL_MPS = 0.05
 MAX_TILT_DEG = 60.0

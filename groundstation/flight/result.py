@@ -8,13 +8,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from groundstation.errors import EXIT_FAILED
 from groundstation.flight.safety import Failsafe
 from groundstation.flight.status import FlightResult
 from groundstation.flight.summary import FlightTrace, summarise
-from groundstation.flight.telemetry_out import TickTiming, lateness_ms
+from groundstation.flight.timings import TickTimings
 from groundstation.mission.model import Mission
 
 
@@ -29,7 +27,7 @@ class FlightRecord:
     events: list[dict[str, Any]]
     executor: Any
     vehicle: Any
-    timings: Sequence[TickTiming]
+    timings: TickTimings
     overruns: int
     skipped_ticks: int
     loop_counters: dict[str, int]
@@ -53,12 +51,10 @@ def error_result(mission: Mission, uri: str, controller_kind: str, reason: str, 
 
 def flight_result(r: FlightRecord) -> FlightResult:
     """The result of a flown (or at least prepared) flight."""
-    lat = lateness_ms(r.timings)
+    p50, p99, top = r.timings.lateness_ms()
     loop = {
         "ticks": len(r.timings), "overruns": r.overruns, "skipped_ticks": r.skipped_ticks,
-        "lateness_p50_ms": float(np.percentile(lat, 50)),
-        "lateness_p99_ms": float(np.percentile(lat, 99)),
-        "lateness_max_ms": float(lat.max()),
+        "lateness_p50_ms": p50, "lateness_p99_ms": p99, "lateness_max_ms": top,
         **r.loop_counters,
     }
     link: dict[str, Any] = {"uri": r.uri, **{k: float(v) for k, v in r.link_stats.items()}}

@@ -64,6 +64,7 @@ from groundstation.flight.telemetry_out import (
 )
 from groundstation.flight.telemetry_store import TelemetryStore
 from groundstation.flight.tick import TickParts, TickPipeline
+from groundstation.flight.timings import TickTimings
 from groundstation.flight.transmission import Transmitter
 from groundstation.link import log_plan as plans
 from groundstation.link import preflight as preflight_checks
@@ -173,7 +174,8 @@ class FlightSession:
         self.tick: TickPipeline | None = None
         self.trace = FlightTrace()
         self.preflight_lines: list[str] = []
-        self.timings: list[TickTiming] = []
+        self.timings = TickTimings()
+        """The ticks' timings: all counted, the recent kept (bounded memory)."""
         # the e-stop path: nothing in it waits on the loop, the UI or the recorder
         status = self.reporter.publisher.status
         self.emergency = EmergencyStop(

@@ -1,0 +1,141 @@
+"""Soak: a long real-time hover on the in-process fake, recording on; does the flight
+process's memory stay flat?
+
+Flies ``missions/hover.yaml`` with its hover stretched to ``--minutes`` (the fake's battery
+made to last: the simulator has no capacity setting, so this process gives its cells 100×
+the charge) through the whole stack in this process, at real time, recording to a temporary
+directory. Every minute of mission time it prints the process's resident memory (RSS), the
+garbage collector's pauses (count, total, longest, via ``gc.callbacks``) and the loop's
+overruns: all of them, and those the process caused itself (the tick before was longer than
+the period, or a collection of ≥ ``GC_BLAME_MS`` ran just before), the rest being the
+machine's (other processes on the cores).
+
+Acceptance (issue 20): RSS grows ≤ 5 MB from minute 1 to the last minute, 0 overruns from
+the process. Exit 0 when both hold. ``--minutes 0.5`` is the short mode the test suite uses.
+
+    uv run python bench/soak.py --minutes 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from groundstation.flight.session import FlightOptions, FlightSession  # noqa: E402
+from groundstation.mission import loader  # noqa: E402
+from groundstation.sim.sensors import battery  # noqa: E402
+
+BATTERY_FACTOR = 100.0
+"""The fake's cell: 100 × 250 mAh lasts days of hover (the real one: about 7 min)."""
+GROWTH_LIMIT_MB = 5.0
+GC_BLAME_MS = 5.0
+"""A collection this long just before a late tick is the process's own doing."""
+SHARED_MACHINE_FAILSAFES = {"link_timeout_s": 2.0, "overrun_limit": 1_000_000}
+"""Without ``--strict``: a soak measures memory, and on a machine shared with other work the
+fake's telemetry can be late by more than the 0.1 s link-loss limit (the flight would land
+early); its lateness and overruns are still counted and reported."""
+PAGE = os.sysconf("SC_PAGE_SIZE")
+
+
+def rss_mb() -> float:
+    """This process's resident set, MB (from /proc: no allocation worth the name)."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * PAGE / 1e6
+
+
+class GcPauses:
+    """The collector's pauses, timed by ``gc.callbacks``."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.total_ms = 0.0
+        self.max_ms = 0.0
+        self.last_end_ns = 0
+        self.last_ms = 0.0
+        self._t0 = 0
+
+    def __call__(self, phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter_ns()
+            return
+        now = time.perf_counter_ns()
+        ms = (now - self._t0) / 1e6
+        self.count += 1
+        self.total_ms += ms
+        self.max_ms = max(self.max_ms, ms)
+        self.last_end_ns, self.last_ms = now, ms
+
+
+def mission_text(minutes: float) -> str:
+    text = (ROOT / "missions" / "hover.yaml").read_text()
+    hover = "  - hover:\n      duration_s: "
+    return text.replace(hover + "5", f"{hover}{minutes * 60 + 1:g}")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--minutes", type=float, default=30.0)
+    ap.add_argument("--every-s", type=float, default=60.0, help="sampling interval, s")
+    ap.add_argument("--strict", action="store_true",
+                    help="the mission's own link-loss and overrun failsafes")
+    args = ap.parse_args()
+    cap = battery.Battery.__init__.__defaults__
+    assert cap is not None
+    battery.Battery.__init__.__defaults__ = (cap[0] * BATTERY_FACTOR, *cap[1:])
+    mission, problems = loader.check_text(mission_text(args.minutes), "soak.yaml")
+    assert mission is not None, problems
+    pauses = GcPauses()
+    gc.callbacks.append(pauses)
+    rows: list[tuple[float, float]] = []
+    own = {"overruns": 0, "seen": 0}
+    period_ns = round(1e9 / mission.loop_rate_hz)
+
+    def on_tick(s: FlightSession, t_s: float) -> None:
+        if not own["seen"]:  # the flight's own pauses only (not the collection before it)
+            own["seen"] = 1
+            pauses.count, pauses.total_ms, pauses.max_ms = 0, 0.0, 0.0
+        timings = s.timings
+        if len(timings) >= 2 and timings[-1].overrun:
+            prev = timings[-2]
+            gc_near = (pauses.last_ms >= GC_BLAME_MS
+                       and time.perf_counter_ns() - pauses.last_end_ns < 2 * period_ns)
+            if prev.compute_ns + prev.send_ns > period_ns or gc_near:
+                own["overruns"] += 1
+        if t_s >= (len(rows) + 1) * args.every_s:
+            rows.append((t_s, rss_mb()))
+            print(f"{t_s / 60:6.1f} min  RSS {rows[-1][1]:7.1f} MB  gc {pauses.count:5d} "
+                  f"pauses, {pauses.total_ms:7.1f} ms total, max {pauses.max_ms:5.1f} ms  "
+                  f"overruns {s.overruns} (own {own['overruns']})", flush=True)
+
+    print(f"# soak: {args.minutes:g} min real-time hover on sim://, recording on, "
+          f"pid {os.getpid()}", flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        failsafe = {} if args.strict else SHARED_MACHINE_FAILSAFES
+        session = FlightSession(mission, FlightOptions(speed=1, seed=1, log_dir=tmp,
+                                                       on_tick=on_tick, failsafe=failsafe))
+        result = session.run()
+    print(f"result: {result.reason}; {result.loop.get('ticks')} ticks, lateness p50 "
+          f"{result.loop.get('lateness_p50_ms', 0):.2f} / p99 "
+          f"{result.loop.get('lateness_p99_ms', 0):.2f} / max "
+          f"{result.loop.get('lateness_max_ms', 0):.2f} ms, {session.overruns} overruns "
+          f"({own['overruns']} the process's own)")
+    if len(rows) < 2:
+        print("too short for a growth figure (needs two samples)")
+        return 0 if result.ok else 1
+    growth = rows[-1][1] - rows[0][1]
+    print(f"RSS growth {rows[0][0] / 60:.1f} → {rows[-1][0] / 60:.1f} min: {growth:+.1f} MB "
+          f"(limit {GROWTH_LIMIT_MB:g})")
+    ok = result.ok and growth <= GROWTH_LIMIT_MB and own["overruns"] == 0
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
