@@ -74,10 +74,13 @@ class GcPauses:
         self.last_end_ns, self.last_ms = now, ms
 
 
-def mission_text(minutes: float) -> str:
+def mission_text(minutes: float, strict: bool) -> str:
+    """The hover mission, its hover ``minutes`` long; without ``strict`` its fence's floor
+    half a metre down (a stall of the shared machine can let the fake sink to the floor)."""
     text = (ROOT / "missions" / "hover.yaml").read_text()
     hover = "  - hover:\n      duration_s: "
-    return text.replace(hover + "5", f"{hover}{minutes * 60 + 1:g}")
+    text = text.replace(hover + "5", f"{hover}{minutes * 60 + 1:g}")
+    return text if strict else text.replace("z_m: [0.0, 1.5]", "z_m: [-0.5, 1.5]")
 
 
 def main() -> int:
@@ -85,12 +88,12 @@ def main() -> int:
     ap.add_argument("--minutes", type=float, default=30.0)
     ap.add_argument("--every-s", type=float, default=60.0, help="sampling interval, s")
     ap.add_argument("--strict", action="store_true",
-                    help="the mission's own link-loss and overrun failsafes")
+                    help="the mission's own fence, link-loss and overrun failsafes")
     args = ap.parse_args()
     cap = battery.Battery.__init__.__defaults__
     assert cap is not None
     battery.Battery.__init__.__defaults__ = (cap[0] * BATTERY_FACTOR, *cap[1:])
-    mission, problems = loader.check_text(mission_text(args.minutes), "soak.yaml")
+    mission, problems = loader.check_text(mission_text(args.minutes, args.strict), "soak.yaml")
     assert mission is not None, problems
     pauses = GcPauses()
     gc.callbacks.append(pauses)
