@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from groundstation.criteria.trace import CONTACT_N, PHASES, tilt_deg, truth_position
+from groundstation.criteria.columns import CONTACT_N, PHASES, tilt_deg, truth_position
 from groundstation.mission.phases import MissionPhase
 
 THRUST_BINS = 65536
@@ -92,7 +92,7 @@ class Folded:
         step = ticks["step"]
         self.run_start = extend_holds(ticks["t_s"].tolist(), step.tolist(), perched.tolist(),
                                       self.holds, self.run_start)
-        for s in np.unique(step).tolist():
+        for s in set(step.tolist()):
             self.last_pos[s] = ticks["pos"][np.flatnonzero(step == s)[-1]].copy()
         phase = ticks["phase"]
         free = phase == PHASES.index(MissionPhase.FREE)
@@ -100,7 +100,7 @@ class Folded:
         flying = phase != PHASES.index(MissionPhase.GROUND)
         d = ticks["pos"] - ticks["ref"]
         td = truth_position(truth) - ticks["ref"] if truth is not None else None
-        for s in np.unique(step[free]).tolist():
+        for s in set(step[free].tolist()):
             sel = free & (step == s)
             acc = self.free.setdefault(s, StepSums())
             acc.sq += float(np.sum(d[sel] * d[sel]))

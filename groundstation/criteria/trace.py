@@ -13,18 +13,14 @@ nose down; the thrust is the command sent (0-65535).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 
+from groundstation.criteria.columns import PHASES
+from groundstation.criteria.folded import Folded
 from groundstation.mission.phases import MissionPhase
 
-if TYPE_CHECKING:
-    from groundstation.criteria.folded import Folded
-
-PHASES: tuple[MissionPhase, ...] = tuple(MissionPhase)
-"""A tick's phase is stored as its index in this tuple (a phase not in it: ``len(PHASES)``,
-read back as "")."""
 _PHASE_CODE = {p: i for i, p in enumerate(PHASES)}
 _UNKNOWN_PHASE = len(PHASES)
 _PHASE_TEXT = np.asarray([*(p.value for p in PHASES), ""])
@@ -51,10 +47,6 @@ TRUTH_DTYPE = np.dtype([
     ("contact", "?"), ("sliding", "?"), ("on_floor", "?"),
 ])
 """One control tick of the simulator's ground truth (``sim://`` only)."""
-
-
-CONTACT_N = 0.05
-"""The wall's normal force (N) above which the bumper is pressed on the wall."""
 
 
 class _Measured(Protocol):
@@ -189,14 +181,13 @@ class FlightTrace:
     def _fold_oldest(self) -> None:
         f = self._fold
         if self.folded is None:
-            from groundstation.criteria.folded import Folded  # it imports this module
             self.folded = Folded()
         ok = self._has_truth[:f]
         self.folded.add(self._ticks[:f], self._truth[:f] if ok.all() else None)
         n = self._n
-        self._ticks[:n - f] = self._ticks[f:n]
-        self._truth[:n - f] = self._truth[f:n]
-        self._has_truth[:n - f] = self._has_truth[f:n]
+        for a in (self._ticks, self._truth, self._has_truth):  # as bytes: one memmove each
+            raw, size = a.view(np.uint8), a.itemsize
+            raw[:(n - f) * size] = raw[f * size:n * size]
         self._n = n - f
 
     def __len__(self) -> int:
@@ -281,14 +272,3 @@ def _reserve(dtype: np.dtype, n: int) -> np.ndarray:
     a = np.zeros(n, dtype)
     a.view(np.uint8).fill(0)
     return a
-
-
-def truth_position(truth: np.ndarray) -> np.ndarray:
-    """(n, 3) true position (x, y, z), m, of a :data:`TRUTH_DTYPE` array."""
-    return np.stack([truth["x"], truth["y"], truth["z"]], axis=1) if len(truth) else \
-        np.zeros((0, 3))
-
-
-def tilt_deg(roll_rad: np.ndarray, pitch_rad: np.ndarray) -> np.ndarray:
-    """The tilt: the angle between the body's z axis and the world's, in degrees."""
-    return np.degrees(np.arccos(np.clip(np.cos(roll_rad) * np.cos(pitch_rad), -1, 1)))

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from groundstation.criteria.columns import CONTACT_N, tilt_deg, truth_position
 from groundstation.criteria.folded import Folded, StepSums
-from groundstation.criteria.trace import CONTACT_N, FlightTrace, tilt_deg, truth_position
+from groundstation.criteria.trace import FlightTrace
 from groundstation.mission.model import Mission, StepKind
 from groundstation.mission.phases import MissionPhase
 

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from groundstation.criteria.columns import CONTACT_N, tilt_deg
 from groundstation.criteria.criterion import TruthCondition
 from groundstation.criteria.steps import (
     DEFAULT_THETA_D_RAD,
@@ -26,7 +27,7 @@ from groundstation.criteria.steps import (
     perch_step_index,
     perch_target,
 )
-from groundstation.criteria.trace import CONTACT_N, FlightTrace, tilt_deg
+from groundstation.criteria.trace import FlightTrace
 from groundstation.mission.model import Mission
 from groundstation.mission.phases import MissionPhase
 
