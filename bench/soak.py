@@ -6,9 +6,9 @@ made to last: the simulator has no capacity setting, so this process gives its c
 the charge) through the whole stack in this process, at real time, recording to a temporary
 directory. Every minute of mission time it prints the process's resident memory (RSS), the
 garbage collector's pauses (count, total, longest, via ``gc.callbacks``) and the loop's
-overruns: all of them, and those the process caused itself (the tick before was longer than
-the period, or a collection of ≥ ``GC_BLAME_MS`` ran just before), the rest being the
-machine's (other processes on the cores).
+overruns: all of them, and those the process caused itself (the control loop's thread used
+more than a period of CPU since the tick before, or a collection of ≥ ``GC_BLAME_MS`` ran
+just before), the rest being the machine's (the loop waiting for a core).
 
 Acceptance (issue 20): RSS grows ≤ 5 MB from minute 1 to the last minute, 0 overruns from
 the process. Exit 0 when both hold. ``--minutes 0.5`` is the short mode the test suite uses.
@@ -98,19 +98,19 @@ def main() -> int:
     pauses = GcPauses()
     gc.callbacks.append(pauses)
     rows: list[tuple[float, float]] = []
-    own = {"overruns": 0, "seen": 0}
+    own = {"overruns": 0, "seen": 0, "cpu_ns": 0}
     period_ns = round(1e9 / mission.loop_rate_hz)
 
     def on_tick(s: FlightSession, t_s: float) -> None:
         if not own["seen"]:  # the flight's own pauses only (not the collection before it)
-            own["seen"] = 1
+            own["seen"], own["cpu_ns"] = 1, time.thread_time_ns()
             pauses.count, pauses.total_ms, pauses.max_ms = 0, 0.0, 0.0
-        timings = s.timings
-        if len(timings) >= 2 and timings[-1].overrun:
-            prev = timings[-2]
+        cpu_ns = time.thread_time_ns()  # the control loop's thread: on_tick runs in it
+        busy_ns, own["cpu_ns"] = cpu_ns - own["cpu_ns"], cpu_ns
+        if s.timings[-1].overrun:
             gc_near = (pauses.last_ms >= GC_BLAME_MS
                        and time.perf_counter_ns() - pauses.last_end_ns < 2 * period_ns)
-            if prev.compute_ns + prev.send_ns > period_ns or gc_near:
+            if busy_ns > period_ns or gc_near:
                 own["overruns"] += 1
         if t_s >= (len(rows) + 1) * args.every_s:
             rows.append((t_s, rss_mb()))
