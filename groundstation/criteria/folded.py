@@ -27,7 +27,14 @@ from groundstation.criteria.columns import CONTACT_N, PHASES, tilt_deg, truth_po
 from groundstation.mission.phases import MissionPhase
 
 THRUST_BINS = 65536
-"""Thrust commands are 16-bit: one bin per command value."""
+"""Thrust commands are 16-bit: one bin per command value (256 kB a histogram)."""
+
+
+def _bins() -> np.ndarray:
+    """A thrust histogram, its pages touched now (not in the flight's first fold)."""
+    a = np.zeros(THRUST_BINS, np.int32)
+    a.fill(0)
+    return a
 
 
 def extend_holds(t: list[float], steps: list[int], perched: list[bool],
@@ -74,8 +81,8 @@ class Folded:
     """Per step index, the estimate at its last folded tick."""
     free: dict[int, StepSums] = field(default_factory=dict)
     max_tilt_deg: float = -np.inf
-    flying_thrust: np.ndarray = field(default_factory=lambda: np.zeros(THRUST_BINS, np.int64))
-    perch_thrust: np.ndarray = field(default_factory=lambda: np.zeros(THRUST_BINS, np.int64))
+    flying_thrust: np.ndarray = field(default_factory=_bins)
+    perch_thrust: np.ndarray = field(default_factory=_bins)
     perch_ticks: int = 0
     perch_contact: int = 0
     perch_sliding: int = 0
@@ -110,8 +117,9 @@ class Folded:
                 acc.truth_sq += float(np.sum(td[sel] * td[sel]))
                 acc.truth_sq_z += float(np.sum(td[sel, 2] * td[sel, 2]))
         thrust = np.clip(ticks["thrust"], 0, THRUST_BINS - 1)
-        self.flying_thrust += np.bincount(thrust[flying], minlength=THRUST_BINS)
-        self.perch_thrust += np.bincount(thrust[perch], minlength=THRUST_BINS)
+        for hist, sel in ((self.flying_thrust, flying), (self.perch_thrust, perch)):
+            np.add(hist, np.bincount(thrust[sel], minlength=THRUST_BINS), out=hist,
+                   casting="unsafe")
         self.perch_ticks += int(perch.sum())
         if truth is None:
             return

@@ -130,6 +130,8 @@ class FlightTrace:
         """Ticks traced with a truth, in all."""
         self.folded: Folded | None = None
         """The totals of the ticks that left the window (None: none has)."""
+        self._spare: Folded | None = Folded()
+        """The folded totals to be, reserved with the rest."""
 
     def add(self, t_s: float, m: _Measured, out: _Output, sp: _Setpoint, detector: _Detector,
             truth: _Truth | None) -> None:
@@ -181,13 +183,17 @@ class FlightTrace:
     def _fold_oldest(self) -> None:
         f = self._fold
         if self.folded is None:
-            self.folded = Folded()
+            self.folded, self._spare = self._spare, None
         ok = self._has_truth[:f]
         self.folded.add(self._ticks[:f], self._truth[:f] if ok.all() else None)
         n = self._n
-        for a in (self._ticks, self._truth, self._has_truth):  # as bytes: one memmove each
+        for a in (self._ticks, self._truth, self._has_truth):
+            # as bytes, a block of f rows at a time: no copy overlaps its source, so numpy
+            # needs no temporary (a one-off 5 MB that the heap would then keep)
             raw, size = a.view(np.uint8), a.itemsize
-            raw[:(n - f) * size] = raw[f * size:n * size]
+            for lo in range(0, n - f, f):
+                hi = min(lo + f, n - f)
+                raw[lo * size:hi * size] = raw[(lo + f) * size:(hi + f) * size]
         self._n = n - f
 
     def __len__(self) -> int:

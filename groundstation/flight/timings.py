@@ -24,7 +24,8 @@ EXACT_TICKS = 30_000
 HIST_BIN_NS = 10_000
 """The histogram's bin, 10 µs."""
 HIST_BINS = 100_000
-"""Bins up to 1 s of lateness; later ticks count in the last bin."""
+"""Bins up to 1 s of lateness (800 kB, reserved with the timings); later ticks count in the
+last bin."""
 
 
 class TickTimings(Sequence[TickTiming]):
@@ -35,7 +36,9 @@ class TickTimings(Sequence[TickTiming]):
         self._recent: deque[TickTiming] = deque(maxlen=RECENT_TIMINGS)
         self._n = 0
         self._exact = np.zeros(EXACT_TICKS, np.int64)
-        self._hist: np.ndarray | None = None
+        self._hist = np.zeros(HIST_BINS, np.int64)
+        self._hist.fill(0)  # its pages touched now, not when the flight reaches EXACT_TICKS
+        self._binned = False
         self._max_ns: int | None = None
 
     def append(self, t: TickTiming) -> None:
@@ -43,9 +46,9 @@ class TickTimings(Sequence[TickTiming]):
         if self._n < EXACT_TICKS:
             self._exact[self._n] = late
         else:
-            if self._hist is None:  # the exact series is full: from now on, bins
-                self._hist = np.zeros(HIST_BINS, np.int64)
-                np.add.at(self._hist, _bins(self._exact), 1)
+            if not self._binned:  # the exact series is full: from now on, bins
+                self._binned = True
+                self._hist += np.bincount(_bins(self._exact), minlength=HIST_BINS)
             self._hist[_bins(np.asarray([late]))[0]] += 1
         self._max_ns = late if self._max_ns is None or late > self._max_ns else self._max_ns
         self._n += 1
@@ -73,7 +76,7 @@ class TickTimings(Sequence[TickTiming]):
         if self._n == 0:
             return 0.0, 0.0, 0.0
         top = float(self._max_ns) / 1e6 if self._max_ns is not None else 0.0
-        if self._hist is None:
+        if not self._binned:
             lat = self._exact[:self._n] / 1e6
             return float(np.percentile(lat, 50)), float(np.percentile(lat, 99)), top
         cum = np.cumsum(self._hist)
