@@ -38,10 +38,10 @@ BATTERY_FACTOR = 100.0
 GROWTH_LIMIT_MB = 5.0
 GC_BLAME_MS = 5.0
 """A collection this long just before a late tick is the process's own doing."""
-SHARED_MACHINE_FAILSAFES = {"link_timeout_s": 2.0, "overrun_limit": 1_000_000}
+SHARED_MACHINE_FAILSAFES = {"link_timeout_s": 5.0, "overrun_limit": 1_000_000}
 """Without ``--strict``: a soak measures memory, and on a machine shared with other work the
-fake's telemetry can be late by more than the 0.1 s link-loss limit (the flight would land
-early); its lateness and overruns are still counted and reported."""
+fake's telemetry can be late by more than the 0.1 s link-loss limit (stalls of 2 s seen; the
+flight would land early); its lateness and overruns are still counted and reported."""
 PAGE = os.sysconf("SC_PAGE_SIZE")
 
 
