@@ -207,10 +207,16 @@ def _cmd_fly(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"groundstation fly: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    # issue 22: a bad URI, missing hardware, and the confirmation for a real Crazyflie
+    from groundstation.flight.confirm import gate
+
+    refused = gate(args.uri, mission.name, speed=args.speed, yes=args.yes)
+    if refused is not None:
+        return refused
     options = {
         "uri": args.uri, "controller": args.controller, "shadow": args.shadow,
         "speed": args.speed, "seed": args.seed, "log_dir": str(args.log_dir),
-        "record": not args.no_record,
+        "record": not args.no_record, "reboot": args.reboot, "verbose": args.verbose,
     }
     # with --json, stdout is the JSON alone (for jq and scripts); the progress goes to stderr
     result = run_headless(args.mission, options, out=sys.stderr if args.json else sys.stdout,
@@ -220,6 +226,13 @@ def _cmd_fly(args: argparse.Namespace) -> int:
     else:
         print(format_summary(result))
     return int(result.exit_code)
+
+
+def _cmd_reboot(args: argparse.Namespace) -> int:
+    from groundstation.flight.recovery import reboot_command
+    from groundstation.flight.uri import resolve_uri
+
+    return reboot_command(resolve_uri(args.uri), verbose=args.verbose)
 
 
 def _cmd_tui(args: argparse.Namespace) -> int:
@@ -324,7 +337,25 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--json", action="store_true", help="print the result as JSON")
     fly.add_argument("--quiet", action="store_true",
                      help="no live progress line: one line per step change")
+    # issue 22 (hardware): consent, recovery between flights, cflib's log
+    fly.add_argument("--yes", action="store_true",
+                     help="fly a real Crazyflie (not sim://) without asking (scripts)")
+    fly.add_argument("--reboot", action="store_true",
+                     help="recover a locked or crashed Crazyflie before the preflight (crash "
+                     "recovery or a reboot): fly again without a power cycle")
+    fly.add_argument("--verbose", action="store_true", help="show cflib's log")
     fly.set_defaults(func=_cmd_fly)
+    reb = sub.add_parser(
+        "reboot",
+        help="recover a locked or crashed Crazyflie: crash recovery or a reboot, then a check",
+        description="Connect, then recover: a crash recovery when the supervisor reports a "
+        "crash, else a reboot (the fake's sim.reboot, or an STM power cycle over the "
+        "Crazyradio with cflib's PowerSwitch); reconnect and check the supervisor, the decks "
+        "and the battery.",
+    )
+    reb.add_argument("--uri", help="cflib URI (default: $CFLIB_URI, else sim://)")
+    reb.add_argument("--verbose", action="store_true", help="show cflib's log")
+    reb.set_defaults(func=_cmd_reboot)
     tui = sub.add_parser(
         "tui",
         help="the operator console (also: groundstation, at a terminal)",

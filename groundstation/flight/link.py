@@ -20,6 +20,7 @@ from cflib.crazyflie import Crazyflie
 
 from groundstation.errors import FlightError
 from groundstation.link import toc_cache
+from groundstation.link.errors import check_uri, classify, probe_hardware, quiet_cflib
 
 log = logging.getLogger("groundstation.flight")
 
@@ -64,8 +65,11 @@ class Link:
     """One flight's connection to one Crazyflie; :attr:`cf` is None until :meth:`open`."""
 
     def __init__(self, uri: str, *, simulated: bool, connect_timeout_s: float,
-                 connect_attempts: int, toc_cache_dir: str | None) -> None:
+                 connect_attempts: int, toc_cache_dir: str | None,
+                 verbose: bool = False) -> None:
         self.uri = uri
+        self.verbose = verbose
+        """Show cflib's own log (``--verbose``); else it stays quiet (:func:`quiet_cflib`)."""
         self.simulated = simulated
         self.connect_timeout_s = connect_timeout_s
         self.connect_attempts = connect_attempts
@@ -85,7 +89,12 @@ class Link:
 
     def open(self) -> Crazyflie:
         """Connect, ``connect_attempts`` times at most, each within ``connect_timeout_s``;
-        FlightError if none succeeds."""
+        FlightError with the one-line cause and fix (:mod:`groundstation.link.errors`) if none
+        succeeds, at once when retrying cannot help (a bad URI, no dongle, no permission)."""
+        quiet_cflib(self.verbose)
+        problem = check_uri(self.uri) or probe_hardware(self.uri)
+        if problem is not None:
+            raise FlightError(problem.line(), problem.exit_code)
         cache = toc_cache.cache_dir(self.simulated, self.toc_cache_dir)
         if cache is None:
             toc_cache.quiet_uncached_warning()
@@ -110,15 +119,17 @@ class Link:
                 self.cf = cf
                 self._watch(cf)
                 return cf
-            last_error = failed[0] if failed else (
-                f"no answer within {self.connect_timeout_s:g} s")
+            problem = classify(self.uri, failed[0] if failed else (
+                f"no answer within {self.connect_timeout_s:g} s"))
             try:
                 cf.close_link()
             except Exception as exc:  # cflib's drivers raise anything from a half-open link
                 log.debug("closing the failed link: %r", exc)
+            if not problem.retry:
+                raise FlightError(problem.line(), problem.exit_code)
+            last_error = problem.line()
             log.warning("connect attempt %d to %s failed: %s", attempt, self.uri, last_error)
-        raise FlightError(f"cannot connect to {self.uri}: {last_error} "
-                          f"({self.connect_attempts} attempts)")
+        raise FlightError(f"cannot connect: {last_error} ({self.connect_attempts} attempts)")
 
     def _watch(self, cf: Crazyflie) -> None:
         cf.connection_lost.add_callback(self._on_connection_lost)

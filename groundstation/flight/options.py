@@ -37,6 +37,11 @@ class FlightOptions:
     ui_heartbeat: bool = False
     """Apply the UI-loss failsafe when heartbeats stop."""
     require_decks: bool = True
+    reboot: bool = False
+    """Recover a locked or crashed Crazyflie on connecting, before the preflight (crash
+    recovery or a reboot: :mod:`groundstation.flight.recovery`)."""
+    verbose: bool = False
+    """Show cflib's own log (else quiet: the failures arrive as one-line reasons)."""
     failsafe: dict[str, float] = field(default_factory=dict)
     """Overrides of :class:`FailsafeConfig` fields."""
     max_duration_s: float | None = None

@@ -153,7 +153,7 @@ class FlightSession:
         self.link = Link(self.uri, simulated=self.simulated,
                          connect_timeout_s=opts.connect_timeout_s,
                          connect_attempts=opts.connect_attempts,
-                         toc_cache_dir=opts.toc_cache_dir)
+                         toc_cache_dir=opts.toc_cache_dir, verbose=opts.verbose)
         self.recording = FlightRecording(self.controller_kind)
         self.reporter = FlightReporter(self.recording, StatusPublisher(status_sink),
                                        lambda: self.executor.phase if self.executor else "")
@@ -273,6 +273,11 @@ class FlightSession:
             if self.speed is None:
                 self.clock = VirtualClock(self.vehicle.advance)
         self.link.open()
+        if self.options.reboot:  # issue 22: fly again without a power cycle
+            from groundstation.flight.recovery import recover
+
+            done = recover(self.link, log=self.reporter.log)
+            self.reporter.log("warning" if done.action != "none" else "info", done.line())
 
     def prepare(self) -> None:
         """Plan and start the log blocks, start the recorder, run the preflight."""
