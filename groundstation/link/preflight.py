@@ -23,6 +23,7 @@ from typing import Any
 from cflib.crazyflie.log import LogConfig
 
 from controllers.types import VehicleModel
+from groundstation.link.firmware import check_firmware, read_firmware
 from groundstation.link.log_plan import (
     DEFAULT_BUDGET_PACKETS_PER_S,
     FLIGHT_NEEDS,
@@ -41,6 +42,9 @@ REQUIRED_DECKS: dict[str, str] = {
     "deck.bcMultiranger": "Multi-ranger deck",
 }
 """Deck params (``deck.bc<Name>`` = 1 when the deck was detected at boot) the flight needs."""
+
+DECK_FIX = ("seat the deck firmly on its pins (Flow deck under, Multi-ranger on top), then "
+            "restart the Crazyflie: decks are detected at boot")
 
 TUMBLE_LIMIT_DEG = math.degrees(TUMBLE_LIMIT_RAD)
 """The firmware supervisor's tumble angle, 60° (docs/perch-physics.md, the tumble rule): a perch
@@ -106,7 +110,7 @@ def check_decks(values: Mapping[str, Any], required: Mapping[str, str] = REQUIRE
         if not present:
             missing.append(f"{label} not detected ({name} = {raw})")
     if missing:
-        return Check("decks", False, "; ".join(missing))
+        return Check("decks", False, "; ".join(missing) + f"; {DECK_FIX}")
     return Check("decks", True, ", ".join(required.values()) + " detected")
 
 
@@ -345,6 +349,12 @@ def preflight(
                 checks.append(check_decks(values))
             except TimeoutError as exc:
                 checks.append(Check("decks", False, str(exc)))
+
+    if connected:  # the firmware facts the flight relies on (groundstation.link.firmware)
+        info = read_firmware(cf)
+        report.readings["firmware"] = info.text()
+        ok, message = check_firmware(info, any(s.kind == StepKind.PERCH for s in mission.steps))
+        checks.append(Check("firmware", ok, message))
 
     # telemetry: the flight's variables in the TOC, packed within the budget
     lookup = toc_lookup(cf)

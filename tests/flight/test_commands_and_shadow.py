@@ -83,7 +83,7 @@ def test_a_ui_starts_a_flight_process_and_follows_its_published_state(tmp_path):
     assert seq1 > seq0 + 500 and st.state == "done"
 
 
-def test_no_crazyflie_at_the_uri_fails_cleanly_after_the_retries(tmp_path):
+def test_no_crazyflie_at_the_uri_fails_cleanly_without_a_useless_retry(tmp_path):
     from groundstation.flight.session import FlightOptions, FlightSession
     from groundstation.mission import loader
     from tests.conftest import free_udp_port
@@ -94,8 +94,9 @@ def test_no_crazyflie_at_the_uri_fails_cleanly_after_the_retries(tmp_path):
     result = FlightSession(loader.load(MISSIONS / "hover.yaml"), opts).run()
     assert time.monotonic() - t0 < 10
     assert result.exit_code == 1
-    assert result.reason.startswith("cannot connect to udp://127.0.0.1:")
-    assert "2 attempts" in result.reason
+    # loopback refuses at once (no server on the port): a retry cannot help (issue 22)
+    assert result.reason.startswith("nothing listens at udp://127.0.0.1:"), result.reason
+    assert "groundstation sim" in result.reason and "attempts" not in result.reason
     assert not list(tmp_path.iterdir())  # no flight, no recording
 
 

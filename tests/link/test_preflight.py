@@ -12,6 +12,7 @@ import pytest
 import groundstation.sim as gsim
 from groundstation.link.log_plan import FLIGHT_NEEDS, Need, plan_logs, toc_lookup
 from groundstation.link.preflight import (
+    DECK_FIX,
     check_battery,
     check_decks,
     check_mission,
@@ -24,7 +25,7 @@ from groundstation.sim import registry
 from tests.conftest import connected, unique_uri
 
 MISSIONS = Path(__file__).resolve().parents[2] / "missions"
-NAMES = ["decks", "telemetry", "log budget", "battery", "supervisor", "hover thrust",
+NAMES = ["decks", "firmware", "telemetry", "log budget", "battery", "supervisor", "hover thrust",
          "perch tilt", "setpoint watchdog", "geofence"]
 
 
@@ -87,7 +88,7 @@ def test_a_missing_deck_fails_preflight_with_one_line(lockstep, hover):
         v.advance(0.01)
     report = preflight(scf.cf, hover, pump=lambda: v.advance(0.01))
     assert _failures(report) == [
-        "FAIL decks: Multi-ranger deck not detected (deck.bcMultiranger = 0)"]
+        "FAIL decks: Multi-ranger deck not detected (deck.bcMultiranger = 0); " + DECK_FIX]
 
 
 def test_deck_check_from_param_values():
@@ -95,7 +96,8 @@ def test_deck_check_from_param_values():
     both = check_decks({"deck.bcFlow2": "0", "deck.bcMultiranger": None})
     assert not both.ok
     assert both.line() == ("FAIL decks: Flow deck v2 not detected (deck.bcFlow2 = 0); "
-                           "Multi-ranger deck unknown (deck.bcMultiranger not in the param TOC)")
+                           "Multi-ranger deck unknown (deck.bcMultiranger not in the param TOC); "
+                           + DECK_FIX)
 
 
 def test_decks_are_skipped_when_not_required(lockstep, hover):
