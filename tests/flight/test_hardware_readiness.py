@@ -288,3 +288,26 @@ def test_three_flights_back_to_back_on_one_udp_fake_with_reboot(tmp_path):
     finally:
         server._stop.set()
         thread.join(5)
+
+
+# -- groundstation reboot --------------------------------------------------------------------
+def test_reboot_command_unlocks_a_udp_fake_and_checks_it_afresh(udp_fake):
+    server, uri = udp_fake
+    server.vehicle._emergency_stop("test: a flight's watchdog latched")
+    p = _gs("reboot", "--uri", uri)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "reboot (sim.reboot): supervisor 0x" in p.stdout and "(locked) -> " in p.stdout
+    assert "ok   supervisor" in p.stdout and "ok   decks" in p.stdout and "battery" in p.stdout
+    assert server.vehicle.supervisor.state != SupervisorState.LOCKED
+
+
+def test_reboot_command_errors_in_one_line():
+    bad = _gs("reboot", "--uri", "foo://bar")
+    assert bad.returncode == EXIT_BAD_INPUT and "unknown URI scheme" in bad.stderr
+    sim = _gs("reboot", "--uri", "sim://")
+    assert sim.returncode == 0 and "nothing to reboot" in sim.stdout
+    radio = _gs("reboot", "--uri", RADIO)
+    if link_errors.probe_hardware(RADIO) is None:
+        pytest.skip("a Crazyradio is plugged in here")
+    assert radio.returncode == EXIT_FAILED and "Traceback" not in radio.stderr
+    assert radio.stderr.strip().count("\n") == 0 and "no Crazyradio found" in radio.stderr
