@@ -40,7 +40,11 @@ def gate(cli_uri: str | None, mission_name: str, *, speed: str, yes: bool,
         return refuse(problem.line(), problem.exit_code)
     if uri_rules.is_sim(uri):
         return None
-    if uri_rules.parse_speed(speed) is None:
+    try:
+        lockstep = uri_rules.parse_speed(speed) is None
+    except ValueError as exc:
+        return refuse(str(exc), EXIT_BAD_INPUT)
+    if lockstep:
         return refuse(f"--speed max (lockstep) needs the simulator (sim://); {uri} flies in "
                       "real time: drop --speed", EXIT_BAD_INPUT)
     problem = probe_hardware(uri)

@@ -65,6 +65,10 @@ def test_at_a_terminal_it_asks_naming_the_uri_and_the_mission(monkeypatch):
                 err=io.StringIO()) == EXIT_FAILED
 
 
+def test_a_bad_speed_is_bad_input_for_the_gate_too():
+    assert gate(RADIO, "hover", speed="fast", yes=True, err=io.StringIO()) == EXIT_BAD_INPUT
+
+
 def test_lockstep_on_hardware_is_bad_input_in_one_line():
     err = io.StringIO()
     assert gate(RADIO, "hover", speed="max", yes=True, err=err) == EXIT_BAD_INPUT
