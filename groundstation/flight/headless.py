@@ -84,6 +84,10 @@ def format_summary(r: FlightResult) -> str:
     if r.link.get("downlink_packets_per_s"):
         lines.append(f"  telemetry: {r.link.get('log_blocks', 0)} log blocks, "
                      f"{r.link['downlink_packets_per_s']:.0f} packets/s")
+    firmware = next((ln.split(": ", 1)[1] for ln in r.preflight
+                     if ln.startswith("ok   firmware: ")), None)
+    if firmware:  # issue 22: the firmware the flight ran on
+        lines.append(f"  firmware: {firmware}")
     for line in r.preflight:
         if not line.startswith("ok"):
             lines.append(f"  preflight: {line}")
