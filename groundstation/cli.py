@@ -194,25 +194,37 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_fly(args: argparse.Namespace) -> int:
-    """Start the flight process first, then check the mission here while it imports the
-    flight stack (the longest part of the start-up: cflib, the controllers and, on sim://,
-    the simulator and numba); say so in one line once the mission is valid; then follow the
-    flight. The child checks the mission again itself and never flies one that fails."""
+    """On ``sim://``, start the flight process first and check the mission here while it
+    imports the flight stack (the longest part of the start-up: cflib, the controllers, the
+    simulator and numba). On any other URI, check the mission and pass the gate
+    (:func:`~groundstation.flight.confirm.gate`: the URI, the hardware, the operator's yes)
+    before a flight process exists, since that process connects and arms on its own. Then say
+    so in one line and follow the flight. The child checks the mission again itself and never
+    flies one that fails."""
     from groundstation.flight.process import FlightProcess
+    from groundstation.flight.uri import is_sim, resolve_uri
 
     options = {
         "uri": args.uri, "controller": args.controller, "shadow": args.shadow,
         "speed": args.speed, "seed": args.seed, "log_dir": str(args.log_dir),
-        "record": not args.no_record,
+        "record": not args.no_record, "reboot": args.reboot, "verbose": args.verbose,
     }
     try:
         text = Path(args.mission).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):
         text = None  # the check below says what is wrong with it
-    proc = FlightProcess(args.mission, options, mission_text=text).start() if text else None
+    early = text is not None and is_sim(resolve_uri(args.uri))
+    proc = FlightProcess(args.mission, options, mission_text=text).start() if early else None
     mission_name = None
     try:
         mission_name = _fly_check(args)
+        if mission_name is not None and not early:
+            from groundstation.flight.confirm import gate
+
+            refused = gate(args.uri, mission_name, speed=args.speed, yes=args.yes)
+            if refused is not None:
+                return refused
+            proc = FlightProcess(args.mission, options, mission_text=text).start()
     finally:
         if mission_name is None and proc is not None:  # not to be flown: stop it unheard
             proc.kill()
@@ -261,6 +273,13 @@ def _fly_follow(args: argparse.Namespace, proc: FlightProcess, options: dict[str
     else:
         print(format_summary(result))
     return int(result.exit_code)
+
+
+def _cmd_reboot(args: argparse.Namespace) -> int:
+    from groundstation.flight.recovery import reboot_command
+    from groundstation.flight.uri import resolve_uri
+
+    return reboot_command(resolve_uri(args.uri), verbose=args.verbose)
 
 
 def _cmd_tui(args: argparse.Namespace) -> int:
@@ -365,7 +384,25 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--json", action="store_true", help="print the result as JSON")
     fly.add_argument("--quiet", action="store_true",
                      help="no live progress line: one line per step change")
+    # issue 22 (hardware): consent, recovery between flights, cflib's log
+    fly.add_argument("--yes", action="store_true",
+                     help="fly a real Crazyflie (not sim://) without asking (scripts)")
+    fly.add_argument("--reboot", action="store_true",
+                     help="recover a locked or crashed Crazyflie before the preflight (crash "
+                     "recovery or a reboot): fly again without a power cycle")
+    fly.add_argument("--verbose", action="store_true", help="show cflib's log")
     fly.set_defaults(func=_cmd_fly)
+    reb = sub.add_parser(
+        "reboot",
+        help="recover a locked or crashed Crazyflie: crash recovery or a reboot, then a check",
+        description="Connect, then recover: a crash recovery when the supervisor reports a "
+        "crash, else a reboot (the fake's sim.reboot, or an STM power cycle over the "
+        "Crazyradio with cflib's PowerSwitch); reconnect and check the supervisor, the decks "
+        "and the battery.",
+    )
+    reb.add_argument("--uri", help="cflib URI (default: $CFLIB_URI, else sim://)")
+    reb.add_argument("--verbose", action="store_true", help="show cflib's log")
+    reb.set_defaults(func=_cmd_reboot)
     tui = sub.add_parser(
         "tui",
         help="the operator console (also: groundstation, at a terminal)",
