@@ -279,6 +279,10 @@ def test_flights_back_to_back_on_one_udp_fake_with_reboot(tmp_path):
             watcher = threading.Thread(target=watch, daemon=True)
             watcher.start()
             mission = with_link_margin(MISSIONS / f"{name}.yaml", tmp_path)
+            short = mission.read_text(encoding="utf-8").replace(
+                "  - hover:\n      duration_s: 5\n", "  - hover:\n      duration_s: 1\n")
+            assert "duration_s: 1\n" in short  # a 1 s hover: the recovery is the point here
+            mission.write_text(short, encoding="utf-8")
             p = _gs("fly", str(mission), "--uri", f"udp://{host}:{port}", "--yes", "--quiet",
                     "--no-record", *(["--reboot"] if i else []), timeout=300)
             done.set()

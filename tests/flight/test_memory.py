@@ -76,7 +76,7 @@ def test_the_timings_count_every_tick_and_keep_the_recent():
 
 def test_the_soak_bench_runs_in_its_short_mode():
     bench = Path(__file__).resolve().parents[2] / "bench" / "soak.py"
-    run = subprocess.run([sys.executable, str(bench), "--minutes", "0.1", "--every-s", "2"],
+    run = subprocess.run([sys.executable, str(bench), "--minutes", "0.05", "--every-s", "1"],
                          capture_output=True, text=True, timeout=120, check=False)
     rows = [line for line in run.stdout.splitlines() if " RSS " in line]
     assert len(rows) >= 2, run.stdout + run.stderr
