@@ -292,7 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--json", action="store_true", help="print the result as JSON")
     fly.add_argument("--quiet", action="store_true",
                      help="no live progress line: one line per step change")
-    # issue 22 (hardware): consent, recovery between flights, cflib's log
+    # a real Crazyflie: consent, recovery between flights, cflib's log
     fly.add_argument("--yes", action="store_true",
                      help="fly a real Crazyflie (not sim://) without asking (scripts)")
     fly.add_argument("--reboot", action="store_true",

@@ -86,7 +86,7 @@ def format_summary(r: FlightResult) -> str:
                      f"{r.link['downlink_packets_per_s']:.0f} packets/s")
     firmware = next((ln.split(": ", 1)[1] for ln in r.preflight
                      if ln.startswith("ok   firmware: ")), None)
-    if firmware:  # issue 22: the firmware the flight ran on
+    if firmware:  # the firmware the flight ran on
         lines.append(f"  firmware: {firmware}")
     for line in r.preflight:
         if not line.startswith("ok"):

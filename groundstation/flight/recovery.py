@@ -19,17 +19,17 @@ reboot`` checks the supervisor, the decks and the battery).
 
 from __future__ import annotations
 
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
+from cflib.crtp.crtpstack import CRTPPort
 
 from groundstation.errors import EXIT_FAILED, FlightError
 from groundstation.link.errors import scheme
 from groundstation.link.preflight import SUPERVISOR_BAD_BITS
+from groundstation.link.request import request
 
 BIT_TUMBLED, BIT_LOCKED, BIT_CRASHED = 0x0020, 0x0040, 0x0080
 """The supervisor's bits (cflib's ``Supervisor.STATES``; SUPERVISOR_BAD_BITS in the preflight)."""
@@ -83,28 +83,13 @@ def read_supervisor(cf: Any) -> int | None:
     firmware older than protocol 12."""
     if cf.platform.get_protocol_version() < SUPERVISOR_MIN_PROTOCOL:
         return None
-    got = threading.Event()
-    value: list[int] = []
+    def answer(data: bytes) -> int | None:
+        if len(data) >= 3 and data[0] == CMD_GET_STATE_BITFIELD | 0x80:
+            return int.from_bytes(data[1:3], "little")
+        return None
 
-    def on_packet(pk: CRTPPacket) -> None:
-        data = bytes(pk.data)
-        if pk.channel == SUPERVISOR_CH_INFO and len(data) >= 3 \
-                and data[0] == CMD_GET_STATE_BITFIELD | 0x80:
-            value.append(int.from_bytes(data[1:3], "little"))
-            got.set()
-
-    cf.add_port_callback(CRTPPort.SUPERVISOR, on_packet)
-    try:
-        for _ in range(REQUEST_ATTEMPTS):
-            pk = CRTPPacket()
-            pk.set_header(CRTPPort.SUPERVISOR, SUPERVISOR_CH_INFO)
-            pk.data = bytes([CMD_GET_STATE_BITFIELD])
-            cf.send_packet(pk)
-            if got.wait(REPLY_TIMEOUT_S):
-                break
-    finally:
-        cf.remove_port_callback(CRTPPort.SUPERVISOR, on_packet)
-    return value[-1] if value else None
+    return request(cf, CRTPPort.SUPERVISOR, SUPERVISOR_CH_INFO, bytes([CMD_GET_STATE_BITFIELD]),
+                   answer, attempts=REQUEST_ATTEMPTS, timeout_s=REPLY_TIMEOUT_S)
 
 
 def _settle(cf: Any, clear: int) -> int | None:

@@ -275,7 +275,7 @@ class FlightSession:
             if self.speed is None:
                 self.clock = VirtualClock(self.vehicle.advance)
         self.link.open()
-        if self.options.reboot:  # issue 22: fly again without a power cycle
+        if self.options.reboot:  # fly again without a power cycle
             from groundstation.flight.recovery import recover
 
             done = recover(self.link, log=self.reporter.log)

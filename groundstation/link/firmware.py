@@ -19,11 +19,12 @@ fetch itself.
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 from typing import Any
 
-from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
+from cflib.crtp.crtpstack import CRTPPort
+
+from groundstation.link.request import request
 
 PLATFORM_CH_VERSION = 1
 CMD_FIRMWARE_TAG, CMD_DEVICE_TYPE = 1, 2
@@ -53,27 +54,14 @@ class FirmwareInfo:
 
 
 def _platform_text(cf: Any, command: int) -> str | None:
-    got = threading.Event()
-    text: list[str] = []
+    def answer(data: bytes) -> str | None:
+        if data[:1] != bytes([command]):
+            return None
+        return data[1:].split(b"\0", 1)[0].decode("ascii", "replace").strip()
 
-    def on_packet(pk: CRTPPacket) -> None:
-        data = bytes(pk.data)
-        if pk.channel == PLATFORM_CH_VERSION and data[:1] == bytes([command]):
-            text.append(data[1:].split(b"\0", 1)[0].decode("ascii", "replace").strip())
-            got.set()
-
-    cf.add_port_callback(CRTPPort.PLATFORM, on_packet)
-    try:
-        for _ in range(2):
-            pk = CRTPPacket()
-            pk.set_header(CRTPPort.PLATFORM, PLATFORM_CH_VERSION)
-            pk.data = bytes([command])
-            cf.send_packet(pk)
-            if got.wait(REPLY_TIMEOUT_S):
-                break
-    finally:
-        cf.remove_port_callback(CRTPPort.PLATFORM, on_packet)
-    return text[0] if text and text[0] else None
+    text = request(cf, CRTPPort.PLATFORM, PLATFORM_CH_VERSION, bytes([command]), answer,
+                   attempts=2, timeout_s=REPLY_TIMEOUT_S)
+    return text or None
 
 
 def read_firmware(cf: Any) -> FirmwareInfo:
