@@ -21,6 +21,8 @@ def test_fly_hover_at_max_speed_exits_0_with_a_summary_and_a_log(tmp_path):
     assert p.stdout.splitlines()[-1].startswith("log: ")
     assert "OK: mission complete" in p.stdout
     assert "loop:" in p.stdout and "telemetry: 3 log blocks" in p.stdout
+    # the firmware the flight ran on, as the fake reports it
+    assert "  firmware: 2025.02 on Crazyflie 2.1, CRTP protocol 12" in p.stdout.splitlines()
     assert list(tmp_path.glob("*.mcap"))
 
 

@@ -321,10 +321,3 @@ def test_reboot_command_errors_in_one_line():
         pytest.skip("a Crazyradio is plugged in here")
     assert radio.returncode == EXIT_FAILED and "Traceback" not in radio.stderr
     assert radio.stderr.strip().count("\n") == 0 and "no Crazyradio found" in radio.stderr
-
-
-# -- the firmware in the summary ---------------------------------------------------------------
-def test_the_summary_names_the_firmware_the_flight_ran_on():
-    p = _gs("fly", str(HOVER), "--speed", "max", "--quiet", "--no-record")
-    assert p.returncode == 0, p.stdout + p.stderr
-    assert "  firmware: 2025.02 on Crazyflie 2.1, CRTP protocol 12" in p.stdout.splitlines()

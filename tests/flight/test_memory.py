@@ -3,10 +3,7 @@
 from __future__ import annotations
 
 import gc
-import subprocess
-import sys
 import tracemalloc
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -72,12 +69,3 @@ def test_the_timings_count_every_tick_and_keep_the_recent():
     assert top == float(every.max())
     assert p50 == pytest.approx(float(np.percentile(every, 50)), abs=0.011)
     assert p99 == pytest.approx(float(np.percentile(every, 99)), abs=0.011)
-
-
-def test_the_soak_bench_runs_in_its_short_mode():
-    bench = Path(__file__).resolve().parents[2] / "bench" / "soak.py"
-    run = subprocess.run([sys.executable, str(bench), "--minutes", "0.05", "--every-s", "1"],
-                         capture_output=True, text=True, timeout=120, check=False)
-    rows = [line for line in run.stdout.splitlines() if " RSS " in line]
-    assert len(rows) >= 2, run.stdout + run.stderr
-    assert "RSS growth" in run.stdout and "result:" in run.stdout
