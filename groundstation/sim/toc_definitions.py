@@ -162,17 +162,17 @@ def build_log_vars(v: SimVehicle) -> list[LogVar]:
         L("ctrltarget", "yaw", LOG_FLOAT, lambda: sp().yaw_rate_dps, "deg/s"),
         L("ctrltarget", "thrust", LOG_FLOAT, lambda: sp().thrust),
     ]
-    # controller_pid.c's desired attitude and attitude_pid_controller.c's rate-PID integrals
-    ctl = v.controller
+    # controller_pid.c's desired attitude and attitude_pid_controller.c's rate-PID integrals;
+    # read through the vehicle each time: a reboot builds a new controller
     out += [
-        L("controller", "roll", LOG_FLOAT, lambda: ctl.roll_des, "deg"),
-        L("controller", "pitch", LOG_FLOAT, lambda: ctl.pitch_des, "deg, legacy"),
-        L("controller", "yaw", LOG_FLOAT, lambda: ctl.yaw_des, "deg"),
+        L("controller", "roll", LOG_FLOAT, lambda: v.controller.roll_des, "deg"),
+        L("controller", "pitch", LOG_FLOAT, lambda: v.controller.pitch_des, "deg, legacy"),
+        L("controller", "yaw", LOG_FLOAT, lambda: v.controller.yaw_des, "deg"),
     ]
     for axis, pid in (("roll", il.PID_ROLL_RATE), ("pitch", il.PID_PITCH_RATE),
                       ("yaw", il.PID_YAW_RATE)):
         out.append(L("pid_rate", f"{axis}_outI", LOG_FLOAT,
-                     lambda p=pid: ctl.rate_integral_out(p), "mixer units"))
+                     lambda p=pid: v.controller.rate_integral_out(p), "mixer units"))
     for i in range(4):
         out.append(L("motor", f"m{i + 1}", LOG_UINT32, lambda i=i: v.motor_cmd[i]))
     out += [

@@ -45,6 +45,19 @@ def test_locked_vehicle_ignores_setpoints_until_reboot(lockstep):
     assert v.truth().z_m > 0.2
 
 
+def test_the_controller_log_variables_read_the_controller_after_a_reboot(lockstep):
+    scf, v = lockstep
+    toc = v.log.toc
+    read = {n: toc.vars[toc.by_name[n]].read for n in ("controller.roll", "pid_rate.roll_outI")}
+    old = v.controller
+    set_param_sync(scf, "sim.reboot", 1)
+    v.advance(0.05)
+    assert v.controller is not old  # a reboot builds the firmware's controller afresh
+    old.roll_des = 12.5  # only the discarded controller says so
+    assert read["controller.roll"]() == v.controller.roll_des != 12.5
+    assert read["pid_rate.roll_outI"]() == v.controller.rate_integral_out(3)  # PID_ROLL_RATE
+
+
 def test_emergency_stop_cuts_the_motors_at_the_next_physics_step(lockstep):
     scf, v = lockstep
     fly_up_rpyt(scf, v, 1.0)
