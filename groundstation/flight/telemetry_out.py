@@ -131,11 +131,11 @@ class FlightRecording:
             else -1.0, "overrun": t.overrun, "overruns": overruns})
 
     def tick(self, t_s: float, m: Measured, out: ExecutorOutput, sp: Setpoint, sent: bool,
-             controller: Controller, truth: Callable[[], Any],
+             controller: Controller, truth: Any,
              link_stats: dict[str, float]) -> None:
         """One tick's records, all stamped with the same instant and queued as one batch;
-        ``truth()`` is the simulator's ground truth (None on hardware). The pose and the
-        transform share their position, orientation and time objects (never changed once
+        ``truth`` is this tick's ground truth from the simulator (None on hardware). The pose
+        and the transform share their position, orientation and time objects (never changed once
         built, so sharing them is safe and saves building them twice)."""
         rec = self.recorder
         if rec is None:
@@ -164,13 +164,13 @@ class FlightRecording:
             x, y, z = m.pos_m.tolist()
             _pose_and_transform(batch, {"sec": sec, "nsec": nsec}, {"x": x, "y": y, "z": z},
                                 {"x": qx, "y": qy, "z": qz, "w": qw})
-        tr = truth()
-        if tr is not None:
-            batch.append(("/sim/truth", truth_payload(tr)))
+        if truth is not None:
+            batch.append(("/sim/truth", truth_payload(truth)))
             batch.append(("/sim/truth_pose", {
                 "timestamp": {"sec": sec, "nsec": nsec}, "frame_id": WORLD,
-                "pose": {"position": {"x": tr.x_m, "y": tr.y_m, "z": tr.z_m},
-                         "orientation": {"x": tr.qx, "y": tr.qy, "z": tr.qz, "w": tr.qw}}}))
+                "pose": {"position": {"x": truth.x_m, "y": truth.y_m, "z": truth.z_m},
+                         "orientation": {"x": truth.qx, "y": truth.qy, "z": truth.qz,
+                                         "w": truth.qw}}}))
         if t_s - self._last_link_record_s >= LINK_STATS_PERIOD_S:
             self._last_link_record_s = t_s
             payload: dict[str, Any] = {k: float(v) for k, v in link_stats.items()}

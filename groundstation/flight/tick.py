@@ -156,8 +156,9 @@ class TickPipeline:
             shadow_cmd = self.control(p.shadow, m, out, t_s, dt_s, contact)
             recording.shadow(Setpoint(*shadow_cmd.as_setpoint(), shadow_cmd.flags,
                                       shadow_cmd.rate_mode), p.shadow.internals())
-        recording.tick(t_s, m, out, sp, sent, p.controller, p.truth, p.link_stats)
-        p.trace.add(t_s, m, out, sp, ex.detector, p.truth())
+        truth = p.truth()  # once a tick: the recording and the trace share it
+        recording.tick(t_s, m, out, sp, sent, p.controller, truth, p.link_stats)
+        p.trace.add(t_s, m, out, sp, ex.detector, truth)
         p.reporter.publisher.tick(t_s, m, out, sp, snap, age_ms, executor=ex,
                                   held=commands.held, timings=host.timings,
                                   overruns=host.overruns, recorder=recording.recorder,

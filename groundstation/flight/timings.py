@@ -49,7 +49,7 @@ class TickTimings(Sequence[TickTiming]):
             if not self._binned:  # the exact series is full: from now on, bins
                 self._binned = True
                 self._hist += np.bincount(_bins(self._exact), minlength=HIST_BINS)
-            self._hist[_bins(np.asarray([late]))[0]] += 1
+            self._hist[min(max(late // HIST_BIN_NS, 0), HIST_BINS - 1)] += 1  # as _bins
         self._max_ns = late if self._max_ns is None or late > self._max_ns else self._max_ns
         self._n += 1
         self._recent.append(t)

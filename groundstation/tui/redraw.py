@@ -4,8 +4,8 @@ spread over the frames so that no frame is a full-screen redraw.
 The frame tick runs at ``FRAME_HZ`` (the status read, the heartbeat, the replies). Each part
 of the screen is due on some frames only, and a due part is redrawn only if what it shows
 changed (``FlightScreen.show``). The numbers panels and the traces each refresh at 5 Hz, on
-different frames: a redraw of a tall panel costs Textual about 0.1 ms per line whatever its
-content, so one frame draws at most a third of the screen and a key press never waits behind
+different frames: a redraw of a tall panel costs Textual in proportion to its lines, whatever
+they hold, so one frame draws at most a third of the screen and a key press never waits behind
 more than that (the e-stop is handled between frames). The header (the flight's state and
 clock) is due every frame: a state change shows within one frame.
 """

@@ -2,7 +2,7 @@
 that changed.
 
 Textual redraws a refreshed widget line by line (its styles, border and padding, then the
-screen's compositing of every widget on that screen line), about 0.1 ms a line whatever the
+screen's compositing of every widget on that screen line), at a cost per line whatever the
 line holds. A tall panel whose numbers fill a third of it, refreshed whole, pays for the
 blank two thirds and for the rows that did not change.
 """
