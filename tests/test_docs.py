@@ -53,7 +53,8 @@ def _lines(rel: Path) -> list[tuple[int, str]]:
 def test_the_design_documents_exist_and_are_indexed():
     index = (ROOT / "docs" / "README.md").read_text(encoding="utf-8")
     for name in ("architecture", "frames", "perch-physics", "fake-crazyflie", "recording",
-                 "tui"):
+                 "tui", "hardware", "flight", "perch", "review", "evaluate", "simulator",
+                 "scripting", "benchmarks"):
         assert (ROOT / "docs" / f"{name}.md").is_file(), name
         assert f"({name}.md)" in index, f"docs/README.md does not link {name}.md"
 
@@ -99,3 +100,56 @@ def test_code_and_missions_cite_no_section_numbers():
         if "§" in line
     ]
     assert numbered == []
+
+
+README_MAX_BYTES = 15 * 1024
+"""The README is the user's manual, one sitting long; the rest lives in docs/."""
+ANY_LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+"""A Markdown link or image, ``[text](target)``: the target, with its ``#anchor`` if any."""
+HEADING = re.compile(r"^#{1,6}\s+(.+?)\s*#*\s*$")
+
+
+def _anchor(heading: str) -> str:
+    """GitHub's anchor for a heading: lower case, punctuation dropped, spaces to hyphens."""
+    text = re.sub(r"[`*_]|\[([^\]]*)\]\([^)]*\)", r"\1", heading).strip().lower()
+    return re.sub(r"[^\w\- ]", "", text).replace(" ", "-")
+
+
+def _anchors(path: Path) -> set[str]:
+    out, fenced = set(), False
+    for _, line in _lines(path.relative_to(ROOT)):
+        if line.startswith("```"):
+            fenced = not fenced
+        elif not fenced and (m := HEADING.match(line)):
+            out.add(_anchor(m.group(1)))
+    return out
+
+
+def test_the_readme_is_a_manual_not_a_log():
+    size = (ROOT / "README.md").stat().st_size
+    assert size <= README_MAX_BYTES, f"README.md is {size} B, over {README_MAX_BYTES} B: move detail to docs/"
+
+
+def test_every_relative_link_and_anchor_resolves():
+    broken = []
+    for rel in _files():
+        if rel.suffix != ".md" or rel in HISTORY:
+            continue
+        for n, line in _lines(rel):
+            for m in ANY_LINK.finditer(line):
+                target = m.group(1)
+                if re.match(r"[a-z][a-z0-9+.-]*:", target):  # https:, mailto:
+                    continue
+                name, _, anchor = target.partition("#")
+                path = ((ROOT / rel).parent / name).resolve() if name else ROOT / rel
+                if not path.exists():
+                    broken.append(f"{rel}:{n}: {target}: no such file")
+                elif anchor and path.suffix == ".md" and anchor not in _anchors(path):
+                    broken.append(f"{rel}:{n}: {target}: no heading #{anchor} in {name or rel}")
+    assert broken == []
+
+
+def test_the_anchor_rule_is_githubs():
+    assert _anchor("The perch in the summary: measured, and true") == \
+        "the-perch-in-the-summary-measured-and-true"
+    assert _anchor("`groundstation fly`: fly a mission") == "groundstation-fly-fly-a-mission"
