@@ -127,7 +127,8 @@ def _anchors(path: Path) -> set[str]:
 
 def test_the_readme_is_a_manual_not_a_log():
     size = (ROOT / "README.md").stat().st_size
-    assert size <= README_MAX_BYTES, f"README.md is {size} B, over {README_MAX_BYTES} B: move detail to docs/"
+    assert size <= README_MAX_BYTES, (f"README.md is {size} B, over {README_MAX_BYTES} B: "
+                                      "move the detail to docs/")
 
 
 def test_every_relative_link_and_anchor_resolves():

@@ -31,6 +31,10 @@ NOT_LINKED = {"logs", ".git", ".venv", "__pycache__", ".pytest_cache", ".ruff_ca
 UV_RUN = 'uv() { if [ "$1" = run ]; then shift; "$@"; else command uv "$@"; fi; }\n'
 """``uv run X`` is X, from the environment on PATH (this test's)."""
 TIMEOUT_S = 240
+"""One command's limit. The flights take about 17 s of an idle 2-core machine together, and
+three times that under load, past the suite's 120 s per test: the tests that share them
+carry their own limit."""
+SHARED_FLIGHTS_TIMEOUT_S = 400
 
 
 @dataclass(frozen=True)
@@ -99,12 +103,14 @@ def test_no_runnable_command_flies_hardware():
             if HARDWARE.search(c.line)] == []
 
 
+@pytest.mark.timeout(SHARED_FLIGHTS_TIMEOUT_S)
 def test_every_runnable_command_exits_as_documented(ran: list[Ran]):
     wrong = [f"{r.command.line!r}: exit {r.code}, expected {r.command.expected}\n"
              f"{r.output[-2000:]}" for r in ran if r.code != r.command.expected]
     assert wrong == []
 
 
+@pytest.mark.timeout(SHARED_FLIGHTS_TIMEOUT_S)
 def test_the_flights_recorded_into_the_scratch_logs(ran: list[Ran], scratch: Path):
     flown = [r for r in ran if " fly " in f" {r.command.line} "]
     assert flown, "the README's runnable blocks fly nothing"
