@@ -93,13 +93,7 @@ def _cmd_recover(args: argparse.Namespace) -> int:
             print(f"groundstation recover: {exc}", file=sys.stderr)
             status = EXIT_BAD_INPUT
             continue
-        kept = "source kept" if args.keep else "source moved to corrupt/"
-        complete = result.stopped_because == "end of file"
-        scan = "complete" if complete else f"scan stopped at {result.stopped_because}"
-        print(
-            f"{result.source} -> {result.output}: {result.messages} messages on "
-            f"{result.channels} channels ({scan}); {kept}"
-        )
+        print(result.line())
     return status
 
 
@@ -228,8 +222,7 @@ def offer_recovery(log_dir: Path, interactive: bool | None = None) -> None:
         return
     for part in leftovers:
         try:
-            result = recover(part)
-            print(f"recovered {result.messages} messages into {result.output}")
+            print(recover(part).line())
         except ValueError as exc:
             print(f"could not recover {part}: {exc}", file=sys.stderr)
 

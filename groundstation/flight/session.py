@@ -302,7 +302,7 @@ class FlightSession:
                 Recorder(opts.log_dir, self.mission.name, flight_info=info,
                          mission_text=self.mission.text, timebase=ClockTimeBase(self.clock),
                          defer=opts.keep_recording is not None),
-                self.plan, store, self.link.param_values(), cf)
+                self.plan, store, self.link.param_values(), cf, self.mission)
         self.link.start_log_blocks(self.plan, store.on_block)
         if not wait_for(self.clock, lambda: store.snapshot().has(*STATE_VARIABLES),
                         STATE_TELEMETRY_TIMEOUT_S):
@@ -317,6 +317,7 @@ class FlightSession:
             cf, self.mission, self.plan, require_decks=self.options.require_decks,
             battery_v=snap.get("pm.vbat"), position_m=tuple(float(a) for a in m.pos_m),
             supervisor_info=snap.get("supervisor.info"))
+        self.recording.firmware(report.firmware)
         self.preflight_lines = report.lines()
         for line in self.preflight_lines:
             rep.log("info" if line.startswith("ok") else "error", f"preflight: {line}")

@@ -30,12 +30,16 @@ from groundstation.geometry import quaternion_xyzw_from_euler
 from groundstation.link.log_plan import LogPlan
 from groundstation.mission.executor import EventKind, ExecutorOutput
 from groundstation.recording import Recorder
+from groundstation.recording import scene as scenes
 from groundstation.recording.foxglove_messages import BODY, WORLD
 
 log = logging.getLogger("groundstation.flight")
 
 LINK_STATS_PERIOD_S = 1.0
 """Mission time between ``/link/quality`` records (cflib updates them about that often)."""
+SCENE_PERIOD_S = 1.0
+"""Mission time between repeats of ``/scene`` (Foxglove shows the last scene before the
+playback position, so a seek or a clip keeps the wall); it is rebuilt when the step changes."""
 LATENESS_STATS_EVERY = 25
 """Ticks between refreshes of the published lateness percentiles (a quarter second at 100 Hz:
 sorting the window every tick would cost more than the UI can show)."""
@@ -68,20 +72,52 @@ class FlightRecording:
         self.recorder: Recorder | None = None
         self.controller_kind = controller_kind
         self._last_link_record_s = -1e9
+        self._mission: Any = None
+        self._scene_start: tuple[float, float, float] | None = None
+        self._scene_step = -2
+        self._scene_bytes = b""
+        self._last_scene_s = -1e9
 
     def start_recorder(self, rec: Recorder, plan: LogPlan, store: TelemetryStore,
-                       params: dict[str, Any], cf: Any) -> str:
-        """Start ``rec`` and record into it from now on: the log blocks' layouts, the
-        telemetry (the store's listener), the parameters' values, the Crazyflie's console
-        text line by line on ``/cf/console``. Returns the ``.part`` path being written."""
+                       params: dict[str, Any], cf: Any, mission: Any = None) -> str:
+        """Start ``rec`` and record into it from now on: the log plan (its content topics,
+        :mod:`~groundstation.recording.topics`), the telemetry (the store's listener), the
+        parameters' values, the Crazyflie's console text line by line on ``/cf/console``, and
+        ``mission``'s scene on ``/scene`` (a ``groundstation.mission.model.Mission``; None:
+        no scene). Returns the ``.part`` path being written."""
         self.recorder = rec
+        self._mission = mission
         rec.start()
-        for block in plan.blocks:
-            rec.add_log_block(block.name, block.record_variables())
+        rec.add_log_plan([(b.name, b.period_ms, b.record_variables()) for b in plan.blocks])
         store.add_listener(self.sample)
         rec.param_snapshot(params)
         cf.console.receivedChar.add_callback(self.console)
+        if mission is not None:
+            self._scene(None, -1, rec.timebase.now_ns())
         return str(rec.part_path)
+
+    def firmware(self, info: Any) -> None:
+        """The firmware the preflight read (a ``groundstation.link.firmware.FirmwareInfo``) as
+        the metadata ``firmware``: its release, platform and CRTP protocol as text."""
+        if self.recorder is not None and info is not None:
+            self.recorder.add_metadata("firmware", firmware_metadata(info))
+
+    def _scene(self, t_s: float | None, step_index: int, now: int) -> None:
+        """Write ``/scene``: rebuilt when the step or the known start changed, else the last
+        one again (at most every :data:`SCENE_PERIOD_S` of mission time)."""
+        rec = self.recorder
+        if rec is None or self._mission is None:
+            return
+        if step_index != self._scene_step or not self._scene_bytes:
+            self._scene_step = step_index
+            spec = scenes.scene_spec(self._mission, self._scene_start, _wall_x_m(rec,
+                                                                                 self._mission))
+            self._scene_bytes = scenes.encode_scene(spec, now, step_index)
+        elif t_s is not None and t_s - self._last_scene_s < SCENE_PERIOD_S:
+            return
+        if t_s is not None:
+            self._last_scene_s = t_s
+        rec.record_encoded("/scene", self._scene_bytes, now)
 
     def record(self, topic: str, payload: dict[str, Any]) -> None:
         if self.recorder is not None:
@@ -158,11 +194,21 @@ class FlightRecording:
         }))
         batch.append(("/controller/state", controller.internals()))
         sec, nsec = divmod(now, 1_000_000_000)
+        stamp = {"sec": sec, "nsec": nsec}
+        qx, qy, qz, qw = quaternion_xyzw_from_euler(0.0, float(ref.theta_d_rad),
+                                                    float(ref.yaw_rad))
+        batch.append(("/cf/setpoint_pose", {
+            "timestamp": stamp, "frame_id": WORLD,
+            "pose": {"position": {"x": rx, "y": ry, "z": rz},
+                     "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}}))
         if m.finite and m.complete:
             roll, pitch, yaw = m.rpy_rad.tolist()
             qx, qy, qz, qw = quaternion_xyzw_from_euler(roll, pitch, yaw)
             x, y, z = m.pos_m.tolist()
-            _pose_and_transform(batch, {"sec": sec, "nsec": nsec}, {"x": x, "y": y, "z": z},
+            if self._scene_start is None and self._mission is not None:
+                self._scene_start = (x, y, z)
+                self._scene_step = -2  # rebuild: the take-off point is known now
+            _pose_and_transform(batch, stamp, {"x": x, "y": y, "z": z},
                                 {"x": qx, "y": qy, "z": qz, "w": qw})
         if truth is not None:
             batch.append(("/sim/truth", truth_payload(truth)))
@@ -177,6 +223,34 @@ class FlightRecording:
             payload["connected"] = bool(link_stats.get("connected", 1.0))
             batch.append(("/link/quality", payload))
         rec.record_batch(now, batch)
+        if self._mission is not None:
+            self._scene(t_s, out.step_index, now)
+
+
+def _wall_x_m(rec: Recorder, mission: Any) -> float | None:
+    """The wall the flight flies to: a ``sim://`` URI's ``wall_x`` (what the simulator has),
+    else the mission's ``world.wall_x_m``."""
+    uri = rec.flight_info.get("uri", "")
+    if uri.startswith("sim://"):
+        from urllib.parse import parse_qsl, urlsplit
+
+        wall = dict(parse_qsl(urlsplit(uri).query)).get("wall_x")
+        if wall is not None:
+            try:
+                return None if wall == "none" else float(wall)
+            except ValueError:
+                pass
+    w = mission.world.wall_x_m
+    return None if w is None else float(w)
+
+
+def firmware_metadata(info: Any) -> dict[str, str]:
+    """The metadata ``firmware`` of a ``FirmwareInfo``: every value text ("unknown" where the
+    Crazyflie did not say)."""
+    return {"release": info.release or "unknown", "platform": info.device or "unknown",
+            "protocol": str(info.protocol) if info.protocol >= 0 else "unknown",
+            "rate_mode": "yes" if info.rate_mode else "no",
+            "tumble_switch": "yes" if info.tumble_switch else "no", "text": info.text()}
 
 
 def _pose_and_transform(batch: list[tuple[str, dict[str, Any]]], stamp: dict[str, int],

@@ -23,7 +23,7 @@ from typing import Any
 from cflib.crazyflie.log import LogConfig
 
 from controllers.types import VehicleModel
-from groundstation.link.firmware import check_firmware, read_firmware
+from groundstation.link.firmware import FirmwareInfo, check_firmware, read_firmware
 from groundstation.link.log_plan import (
     DEFAULT_BUDGET_PACKETS_PER_S,
     FLIGHT_NEEDS,
@@ -78,6 +78,8 @@ class PreflightReport:
     """The telemetry plan (None when planning failed)."""
     readings: dict[str, Any] = field(default_factory=dict)
     """What was read from the vehicle (``pm.vbat``, ``supervisor.info``, position, decks)."""
+    firmware: FirmwareInfo | None = None
+    """The firmware's facts (None: not connected)."""
 
     @property
     def ok(self) -> bool:
@@ -351,7 +353,7 @@ def preflight(
                 checks.append(Check("decks", False, str(exc)))
 
     if connected:  # the firmware facts the flight relies on (groundstation.link.firmware)
-        info = read_firmware(cf)
+        info = report.firmware = read_firmware(cf)
         report.readings["firmware"] = info.text()
         ok, message = check_firmware(info, any(s.kind == StepKind.PERCH for s in mission.steps))
         checks.append(Check("firmware", ok, message))

@@ -1,5 +1,6 @@
 """The recorder's writer-thread message path: each payload JSON-encoded (orjson) and added to
-the MCAP writer on its topic's channel, registered on first use, numbered from 1; and the
+the MCAP writer on its topic's channel, registered on first use, numbered from 1; a log-block
+sample split into its content topics first (:mod:`~groundstation.recording.topics`); and the
 counters the writer keeps (docs/recording.md, the writer)."""
 
 from __future__ import annotations
@@ -11,7 +12,8 @@ from typing import Any
 import orjson
 from mcap.writer import Writer
 
-from groundstation.recording.schemas import LogNesting, Schema
+from groundstation.recording.schemas import BinarySchema, Schema
+from groundstation.recording.topics import Splitter
 
 
 @dataclass
@@ -35,11 +37,12 @@ class RecorderStats:
 
 
 class ChannelEncoder:
-    """Writes messages into ``writer`` (the writer thread's only); ``topics`` (topic → schema
-    name) and ``schemas`` are the recorder's, which may grow while it runs; ``count_drop``
-    counts a lost message."""
+    """Writes messages into ``writer`` (the writer thread's only), registering each topic's
+    schema and channel with its first message; ``topics`` (topic → schema name) and ``schemas``
+    are the recorder's, which may grow while it runs; ``count_drop`` counts a lost message."""
 
-    def __init__(self, writer: Writer, topics: dict[str, str], schemas: dict[str, Schema],
+    def __init__(self, writer: Writer, topics: dict[str, str],
+                 schemas: dict[str, Schema | BinarySchema],
                  stats: RecorderStats, count_drop: Callable[[], None]) -> None:
         self._writer = writer
         self._topics = topics
@@ -48,17 +51,22 @@ class ChannelEncoder:
         self._count_drop = count_drop
         self._schema_ids: dict[str, int] = {}
         self._channels: dict[str, list[int]] = {}  # topic -> [channel id, last sequence]
-        self._nesting = LogNesting()
+        self._splitter = Splitter()
 
     def register(self, topic: str, schema_name: str) -> None:
         if topic in self._channels:
             return
+        schema = self._schemas[schema_name]
+        message_encoding = "json"
         sid = self._schema_ids.get(schema_name)
-        if sid is None:
-            schema = self._schemas[schema_name]
+        if isinstance(schema, BinarySchema):
+            name, message_encoding, data = schema.load()
+            if sid is None:
+                sid = self._writer.register_schema(name, message_encoding, data)
+        elif sid is None:
             sid = self._writer.register_schema(schema_name, "jsonschema", orjson.dumps(schema))
-            self._schema_ids[schema_name] = sid
-        self._channels[topic] = [self._writer.register_channel(topic, "json", sid), 0]
+        self._schema_ids[schema_name] = sid
+        self._channels[topic] = [self._writer.register_channel(topic, message_encoding, sid), 0]
 
     def encode(self, payload: Any) -> bytes | None:
         """``payload`` as JSON; None (the message counted lost) if orjson cannot encode it."""
@@ -70,17 +78,22 @@ class ChannelEncoder:
             return None
 
     def encode_item(self, item: tuple) -> list[tuple[str, int, bytes]]:
-        """A queue item's messages (``msg``, ``batch``, ``block``) as (topic, log time, JSON):
+        """A queue item's messages (``msg``, ``batch``, ``block``, ``encoded``) as (topic, log
+        time, bytes), JSON-encoded unless they are already:
         what a deferring recorder holds (bytes: compact, and no work for the garbage
         collector, which would walk held payload dicts again at every full collection)."""
         kind = item[0]
+        if kind == "encoded":
+            return item[1]
         if kind == "batch":
             t = item[1]
             pairs = [(topic, t, payload) for topic, payload in item[2]]
         elif kind == "msg":
             pairs = [(item[1], item[2], item[3])]
         else:
-            pairs = [(item[1], item[2], self.block_payload(item[3], item[4]))]
+            t = item[2]
+            pairs = [(topic, t, payload) for topic, payload in self.block_messages(item[3],
+                                                                                    item[4])]
         out = []
         for topic, t, payload in pairs:
             data = self.encode(payload)
@@ -97,8 +110,12 @@ class ChannelEncoder:
     def add(self, topic: str, t: int, data: bytes) -> None:
         """Add one encoded message on ``topic``'s channel (registered now if it is not)."""
         channel = self._channels.get(topic)
-        if channel is None:  # its "register" item met a full queue
-            self.register(topic, self._topics[topic])
+        if channel is None:  # the topic's first message
+            schema_name = self._topics.get(topic)
+            if schema_name is None:  # a log variable no block declared
+                self._count_drop()
+                return
+            self.register(topic, schema_name)
             channel = self._channels[topic]
         seq = channel[1] = channel[1] + 1
         self._writer.add_message(channel[0], t, data, t, seq)
@@ -107,8 +124,8 @@ class ChannelEncoder:
         s.bytes_written += len(data)
         s.per_topic[topic] = seq  # the sequence counts the topic's messages written
 
-    def block_payload(self, cf_ms: int, values: Mapping[str, float]) -> dict[str, Any]:
-        """A log-block sample's payload: ``{"t_cf_ms": …, "<group>": {"<name>": …}}``."""
-        payload: dict[str, Any] = {"t_cf_ms": cf_ms}
-        payload.update(self._nesting.nest(values))
-        return payload
+    def block_messages(self, cf_ms: int, values: Mapping[str, float]
+                       ) -> list[tuple[str, dict[str, Any]]]:
+        """A log-block sample's messages, one per content topic it carries:
+        ``(topic, {"t_cf_ms": …, "<group>": {"<name>": …}})``."""
+        return self._splitter.split(cf_ms, values)

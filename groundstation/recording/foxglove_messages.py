@@ -1,5 +1,6 @@
-"""Builders for the Foxglove well-known messages the recorder writes (field names and
-required fields as Foxglove publishes them; docs/recording.md, the topics)."""
+"""Builders for the Foxglove well-known messages the recorder writes as JSON (field names and
+required fields as Foxglove publishes them; docs/recording.md, the topics). The scene is
+protobuf, built by :mod:`~groundstation.recording.scene`."""
 
 from __future__ import annotations
 
@@ -36,46 +37,3 @@ def frame_transform(
         "translation": {"x": x, "y": y, "z": z},
         "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
     }
-
-
-def _entity(t_ns: int, entity_id: str, **primitives: list[dict[str, Any]]) -> dict[str, Any]:
-    entity: dict[str, Any] = {
-        "timestamp": stamp(t_ns), "frame_id": WORLD, "id": entity_id,
-        "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": False, "metadata": [],
-    }
-    for kind in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts",
-                 "models"):
-        entity[kind] = primitives.get(kind, [])
-    return entity
-
-
-def scene(
-    t_ns: int,
-    wall_x_m: float | None,
-    path: list[tuple[float, float, float]] = (),  # type: ignore[assignment]
-    wall_size_m: tuple[float, float] = (4.0, 3.0),
-) -> dict[str, Any]:
-    """``foxglove.SceneUpdate`` with the wall (a thin cube) and the planned path (a line
-    strip with a sphere per waypoint). Re-send it about once a second: entities sent once do
-    not reappear after a seek in Foxglove."""
-    identity = (0.0, 0.0, 0.0, 1.0)
-    entities = []
-    if wall_x_m is not None:
-        width, height = wall_size_m
-        entities.append(_entity(t_ns, "wall", cubes=[{
-            "pose": _pose(wall_x_m + 0.01, 0.0, height / 2, identity),
-            "size": {"x": 0.02, "y": width, "z": height},
-            "color": {"r": 0.6, "g": 0.6, "b": 0.65, "a": 0.6},
-        }]))
-    if path:
-        points = [{"x": x, "y": y, "z": z} for x, y, z in path]
-        entities.append(_entity(
-            t_ns, "path",
-            lines=[{"type": 0, "pose": _pose(0.0, 0.0, 0.0, identity), "thickness": 0.01,
-                    "scale_invariant": False, "points": points,
-                    "color": {"r": 0.1, "g": 0.6, "b": 1.0, "a": 1.0}, "colors": [],
-                    "indices": []}],
-            spheres=[{"pose": _pose(x, y, z, identity), "size": {"x": 0.04, "y": 0.04, "z": 0.04},
-                      "color": {"r": 1.0, "g": 0.5, "b": 0.0, "a": 1.0}} for x, y, z in path],
-        ))
-    return {"deletions": [], "entities": entities}

@@ -21,9 +21,13 @@ class PartialRecordingError(ValueError):
 
 @dataclass(frozen=True)
 class Sample:
+    """One message: ``data`` decoded from JSON; a channel in another encoding (``/scene`` is
+    protobuf) gives ``data`` {} and its bytes in ``raw``."""
+
     topic: str
     log_time_ns: int
     data: dict[str, Any]
+    raw: bytes = b""
 
 
 def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
@@ -99,7 +103,10 @@ class FlightLog:
         for _schema, channel, message in self._reader.iter_messages(
             topics=topics, starting_at=start_ns, ending_before=end_ns, log_time_order=True
         ):
-            yield Sample(channel.topic, message.log_time, orjson.loads(message.data))
+            if channel.message_encoding == "json":
+                yield Sample(channel.topic, message.log_time, orjson.loads(message.data))
+            else:
+                yield Sample(channel.topic, message.log_time, {}, bytes(message.data))
 
     def columns(self, topic: str) -> dict[str, np.ndarray]:
         """Every numeric field of a topic as an array (nested keys joined with '.'), plus

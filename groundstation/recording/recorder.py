@@ -25,15 +25,11 @@ from mcap.writer import CompressionType, IndexType, Writer
 
 from groundstation import __version__
 from groundstation.recording import naming
+from groundstation.recording import topics as content
 from groundstation.recording.encoder import ChannelEncoder, RecorderStats
 from groundstation.recording.flight_metadata import flight_metadata
 from groundstation.recording.log_handler import LOG_LEVELS
-from groundstation.recording.schemas import (
-    SCHEMAS,
-    TOPICS,
-    Schema,
-    log_block_schema,
-)
+from groundstation.recording.schemas import SCHEMAS, TOPICS, BinarySchema, Schema
 from groundstation.recording.timebase import TimeBase, stamp
 
 CHUNK_SIZE = 1024 * 1024
@@ -93,7 +89,8 @@ class Recorder:
         self._fsync_period_s = fsync_period_s
         self.stats = RecorderStats()
         self._topics: dict[str, str] = dict(TOPICS)  # topic -> schema name
-        self._schemas: dict[str, Schema] = dict(SCHEMAS)
+        self._schemas: dict[str, Schema | BinarySchema] = dict(SCHEMAS)
+        self._blocks: dict[str, tuple[str, ...]] = {}  # log block -> its content topics
         self._lock = threading.Lock()
         self._count_lock = threading.Lock()
         self._thread: threading.Thread | None = None
@@ -106,6 +103,11 @@ class Recorder:
         self._defer_limit = defer_limit
         self._held: list[Any] = []
         self._keep = True
+
+    @property
+    def flight_info(self) -> dict[str, str]:
+        """What the flight added to the ``flight`` metadata (URI, controller, seed …)."""
+        return {str(k): str(v) for k, v in self._flight_info.items()}
 
     # -- producer side (any thread) -------------------------------------------------------
     def start(self) -> Path:
@@ -127,8 +129,6 @@ class Recorder:
         self._writer.start(profile="", library=f"groundstation/{__version__} mcap-python")
         self._encoder = ChannelEncoder(self._writer, self._topics, self._schemas, self.stats,
                                        self._count_drop)
-        for topic, schema_name in self._topics.items():
-            self._encoder.register(topic, schema_name)
         self._writer.add_metadata("flight", flight_metadata(
             self.flight_id, self.mission_name, self.timebase, self._mission_text,
             self._flight_info))
@@ -137,23 +137,56 @@ class Recorder:
             self._writer.add_attachment(
                 now, now, "mission.yaml", "application/yaml", self._mission_text.encode()
             )
-        # schemas and channels live in the chunk, which only reaches the disk once it holds a
-        # message: write a first self-report so that they and the metadata are on disk at once
+        # a channel is registered with its first message (a file declares only channels that
+        # carry messages); write a first self-report so that the metadata is on disk at once
         self._write_stats()
         self._writer.flush()
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
         self._thread.start()
         return self.part_path
 
-    def add_log_block(self, block: str, variables: list[tuple[str, str]]) -> str:
-        """Declare a telemetry log block; returns its topic ``/cf/log/<block>``."""
-        topic = f"/cf/log/{block}"
-        schema = log_block_schema(block, variables)
+    def add_log_block(self, block: str, variables: list[tuple[str, str]]) -> list[str]:
+        """Declare a telemetry log block (``variables``: (``group.name``, cflib C type) of its
+        decoded sample); returns the content topics its samples are written on
+        (:mod:`~groundstation.recording.topics`: named by content, never by the block). A
+        topic already declared keeps its schema, which lets a group carry more variables."""
+        topics = self._declare(variables)
         with self._lock:
-            self._schemas[schema["title"]] = schema
-            self._topics[topic] = schema["title"]
-        self._put(("register", topic, schema["title"]))
-        return topic
+            self._blocks[block] = tuple(topics)
+        return topics
+
+    def add_log_plan(self, blocks: list[tuple[str, int, list[tuple[str, str]]]]) -> list[str]:
+        """Declare a flight's log plan: each (block, period ms, variables) as
+        :meth:`add_log_block`, the content topics' schemas listing every variable of the plan,
+        and the plan itself as the metadata ``log_plan`` (block → its period and variables:
+        how the telemetry travelled, which the topic names do not say)."""
+        topics = self._declare([v for _, _, variables in blocks for v in variables])
+        for block, _, variables in blocks:
+            self.add_log_block(block, variables)
+        self.add_metadata("log_plan", {
+            block: f"{period} ms: " + ", ".join(name for name, _ in variables)
+            for block, period, variables in blocks})
+        return topics
+
+    def _declare(self, variables: list[tuple[str, str]]) -> list[str]:
+        by_topic: dict[str, list[tuple[str, str]]] = {}
+        for name, ctype in variables:
+            by_topic.setdefault(content.topic_of(name), []).append((name, ctype))
+        with self._lock:
+            for topic, group_vars in by_topic.items():
+                if topic not in self._topics:
+                    schema = content.content_schema(topic, group_vars)
+                    self._schemas[schema["title"]] = schema
+                    self._topics[topic] = schema["title"]
+        return list(by_topic)
+
+    def record_encoded(self, topic: str, data: bytes, log_time_ns: int | None = None) -> bool:
+        """Queue one message already encoded in its channel's encoding (``/scene``: protobuf);
+        never blocks."""
+        if topic not in self._topics:
+            raise ValueError(f"recorder: unknown topic {topic!r}; declare it first")
+        t = self.timebase.now_ns() if log_time_ns is None else log_time_ns
+        return self._put(("encoded", [(topic, t, bytes(data))]))
 
     def record(self, topic: str, payload: dict[str, Any], log_time_ns: int | None = None) -> bool:
         """Queue one message; never blocks. False when it had to be dropped."""
@@ -180,14 +213,13 @@ class Recorder:
         self, block: str, t_cf_ms: int, values: Mapping[str, float],
         log_time_ns: int | None = None,
     ) -> bool:
-        """A log-block sample as cflib delivers it (``{"stateEstimate.x": …}``); queued as it
-        is and nested (``{"stateEstimate": {"x": …}}``) by the writer, so ``values`` must not
-        change afterwards (a decoded sample is a fresh dict)."""
-        topic = f"/cf/log/{block}"
-        if topic not in self._topics:
-            raise ValueError(f"recorder: unknown topic {topic!r}; declare it first")
+        """A log-block sample as the plan decodes it (``{"stateEstimate.x": …}``); queued as it
+        is, split into its content topics and nested (``{"stateEstimate": {"x": …}}``) by the
+        writer, so ``values`` must not change afterwards (a decoded sample is a fresh dict)."""
+        if block not in self._blocks:
+            raise ValueError(f"recorder: unknown log block {block!r}; declare it first")
         t = self.timebase.now_ns() if log_time_ns is None else log_time_ns
-        return self._put(("block", topic, t, int(t_cf_ms), values))
+        return self._put(("block", block, t, int(t_cf_ms), values))
 
     def log(self, topic: str, level: str, message: str, name: str = "groundstation",
             log_time_ns: int | None = None) -> bool:
@@ -322,7 +354,7 @@ class Recorder:
         if self.stats.error:
             if kind in _MESSAGE_KINDS:
                 self._count_drop(len(item[2]) if kind == "batch" else
-                                 len(item[1]) if kind == "encoded" else 1)
+                                 len(item[1]) if kind == "encoded" else 1)  # a block: one
             return
         try:
             encoder = self._encoder
@@ -333,12 +365,12 @@ class Recorder:
             elif kind == "msg":
                 encoder.write(item[1], item[2], item[3])
             elif kind == "block":
-                encoder.write(item[1], item[2], encoder.block_payload(item[3], item[4]))
+                t = item[2]
+                for topic, payload in encoder.block_messages(item[3], item[4]):
+                    encoder.write(topic, t, payload)
             elif kind == "encoded":
                 for topic, t, data in item[1]:
                     encoder.add(topic, t, data)
-            elif kind == "register":
-                encoder.register(item[1], item[2])
             elif kind == "meta":
                 self._writer.add_metadata(item[1], item[2])
             elif kind == "attach":

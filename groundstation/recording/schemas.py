@@ -2,14 +2,18 @@
 
 Foxglove's well-known types keep their published names and fields (``foxglove.PoseInFrame`` …;
 docs/recording.md, the topics) so that the 3D, Log and State panels recognise them; our own
-types use the ``gs.`` and ``cf.`` namespaces. No JSON key contains a ``.`` (Foxglove message
-paths split on it); times are ``{sec, nsec}`` objects.
+types use the ``gs.`` and ``cf.`` namespaces. ``/scene`` alone is protobuf, with the schema
+from Foxglove's SDK (:mod:`~groundstation.recording.scene`). No JSON key contains a ``.``
+(Foxglove message paths split on it); times are ``{sec, nsec}`` objects.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
+
+from groundstation.recording.scene import schema as scene_schema
 
 Schema = dict[str, Any]
 
@@ -22,15 +26,6 @@ TIME: Schema = {
     "title": "time",
     "properties": {
         "sec": {"type": "integer", "minimum": 0},
-        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
-    },
-    "required": ["sec", "nsec"],
-}
-DURATION: Schema = {
-    "type": "object",
-    "title": "duration",
-    "properties": {
-        "sec": {"type": "integer"},
         "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
     },
     "required": ["sec", "nsec"],
@@ -50,12 +45,8 @@ def _array(items: Schema) -> Schema:
 
 
 VECTOR3 = _obj("foxglove.Vector3", {"x": NUM, "y": NUM, "z": NUM})
-POINT3 = _obj("foxglove.Point3", {"x": NUM, "y": NUM, "z": NUM})
 QUATERNION = _obj("foxglove.Quaternion", {"x": NUM, "y": NUM, "z": NUM, "w": NUM})
 POSE = _obj("foxglove.Pose", {"position": VECTOR3, "orientation": QUATERNION})
-COLOR = _obj("foxglove.Color", {"r": NUM, "g": NUM, "b": NUM, "a": NUM})
-KEY_VALUE = _obj("foxglove.KeyValuePair", {"key": STR, "value": STR})
-_ANY_PRIMITIVE: Schema = {"type": "object"}
 
 FOXGLOVE: dict[str, Schema] = {
     "foxglove.PoseInFrame": _obj(
@@ -80,58 +71,6 @@ FOXGLOVE: dict[str, Schema] = {
             "name": STR,
             "file": STR,
             "line": {"type": "integer", "minimum": 0},
-        },
-    ),
-    "foxglove.SceneUpdate": _obj(
-        "foxglove.SceneUpdate",
-        {
-            "deletions": _array(
-                _obj(
-                    "foxglove.SceneEntityDeletion",
-                    {"timestamp": TIME, "type": {"type": "integer", "enum": [0, 1]}, "id": STR},
-                )
-            ),
-            "entities": _array(
-                _obj(
-                    "foxglove.SceneEntity",
-                    {
-                        "timestamp": TIME,
-                        "frame_id": STR,
-                        "id": STR,
-                        "lifetime": DURATION,
-                        "frame_locked": BOOL,
-                        "metadata": _array(KEY_VALUE),
-                        "arrows": _array(_ANY_PRIMITIVE),
-                        "cubes": _array(
-                            _obj("foxglove.CubePrimitive",
-                                 {"pose": POSE, "size": VECTOR3, "color": COLOR})
-                        ),
-                        "spheres": _array(
-                            _obj("foxglove.SpherePrimitive",
-                                 {"pose": POSE, "size": VECTOR3, "color": COLOR})
-                        ),
-                        "cylinders": _array(_ANY_PRIMITIVE),
-                        "lines": _array(
-                            _obj(
-                                "foxglove.LinePrimitive",
-                                {
-                                    "type": {"type": "integer", "enum": [0, 1, 2]},
-                                    "pose": POSE,
-                                    "thickness": NUM,
-                                    "scale_invariant": BOOL,
-                                    "points": _array(POINT3),
-                                    "color": COLOR,
-                                    "colors": _array(COLOR),
-                                    "indices": _array(INT),
-                                },
-                            )
-                        ),
-                        "triangles": _array(_ANY_PRIMITIVE),
-                        "texts": _array(_ANY_PRIMITIVE),
-                        "models": _array(_ANY_PRIMITIVE),
-                    },
-                )
-            ),
         },
     ),
 }
@@ -216,7 +155,18 @@ GS: dict[str, Schema] = {
     ),
 }
 
-SCHEMAS: dict[str, Schema] = {**FOXGLOVE, **GS}
+@dataclass(frozen=True)
+class BinarySchema:
+    """A schema in another encoding than JSON: the channel's messages are bytes already
+    encoded (``record_encoded``); ``load`` gives the schema's (name, encoding, data), called
+    only when the channel is registered (the ``/scene`` schema comes from Foxglove's SDK,
+    whose import costs some 45 ms)."""
+
+    load: Callable[[], tuple[str, str, bytes]]
+
+
+SCHEMAS: dict[str, Schema | BinarySchema] = {
+    **FOXGLOVE, **GS, "foxglove.SceneUpdate": BinarySchema(scene_schema)}
 
 TOPICS: dict[str, str] = {
     "/cf/pose": "foxglove.PoseInFrame",
@@ -239,54 +189,5 @@ TOPICS: dict[str, str] = {
     "/shadow/setpoint": "gs.Setpoint",
     "/shadow/state": "gs.ControllerState",
 }
-"""The standard channels of every recording; ``/cf/log/<block>`` come with the log blocks."""
-
-
-def log_block_schema(block: str, variables: list[tuple[str, str]]) -> Schema:
-    """``cf.log.<block>``: the firmware time plus the variables nested by group
-    (``{"t_cf_ms": …, "stateEstimate": {"x": …}}``), so no key holds a dot.
-
-    ``variables`` are (``group.name``, cflib C type) pairs.
-    """
-    groups: dict[str, dict[str, Schema]] = {}
-    for full_name, ctype in variables:
-        group, _, name = full_name.partition(".")
-        if not group or not name or "." in name:
-            raise ValueError(f"log variable {full_name!r} is not group.name")
-        kind = NUM if ctype in ("float", "FP16") else INT
-        groups.setdefault(group, {})[name] = kind
-    props: dict[str, Schema] = {"t_cf_ms": {"type": "integer", "minimum": 0}}
-    for group, fields in groups.items():
-        props[group] = _obj(None, fields)
-    return _obj(f"cf.log.{block}", props)
-
-
-class LogNesting:
-    """:func:`nest_log_values` with each name's split remembered (a flight has a few dozen
-    log variables and nests every sample of them)."""
-
-    def __init__(self) -> None:
-        self._split: dict[str, tuple[str, str]] = {}
-
-    def nest(self, values: Mapping[str, float]) -> dict[str, dict[str, float]]:
-        out: dict[str, dict[str, float]] = {}
-        split = self._split
-        for full_name, value in values.items():
-            parts = split.get(full_name)
-            if parts is None:
-                group, _, name = full_name.partition(".")
-                parts = split[full_name] = (group, name)
-            group_values = out.get(parts[0])
-            if group_values is None:
-                group_values = out[parts[0]] = {}
-            group_values[parts[1]] = value
-        return out
-
-
-def nest_log_values(values: Mapping[str, float]) -> dict[str, dict[str, float]]:
-    """``{"stateEstimate.x": 1}`` → ``{"stateEstimate": {"x": 1}}``."""
-    out: dict[str, dict[str, float]] = {}
-    for full_name, value in values.items():
-        group, _, name = full_name.partition(".")
-        out.setdefault(group, {})[name] = value
-    return out
+"""The standard channels of every recording; the telemetry's content topics (``/cf/estimate`` …,
+:mod:`~groundstation.recording.topics`) come with the log plan."""

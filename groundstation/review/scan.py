@@ -8,7 +8,8 @@ message's offset, and each topic's messages in the chunk are decoded by a single
 topics (mission events, e-stops) cost almost nothing. Memory stays at one chunk (1 MiB).
 
 Batches come in file order, which is the recorder's arrival order: per topic that is time
-order. Files without chunk or message indexes fall back to the mcap reader.
+order. Files without chunk or message indexes fall back to the mcap reader. Channels not in
+JSON (``/scene`` is protobuf) are never decoded: a batch is always JSON's dicts.
 """
 
 from __future__ import annotations
@@ -82,7 +83,9 @@ def iter_batches(log: FlightLog, topics: Iterable[str]) -> Iterator[Batch]:
 
 def _iter(log: FlightLog, wanted: set[str]) -> Iterator[Batch]:
     summary = log.summary
-    ids = {cid: ch.topic for cid, ch in summary.channels.items() if ch.topic in wanted}
+    # JSON channels only: the others (``/scene``, protobuf) have nothing to tabulate
+    ids = {cid: ch.topic for cid, ch in summary.channels.items()
+           if ch.topic in wanted and ch.message_encoding == "json"}
     if not ids:
         return
     chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
@@ -124,6 +127,8 @@ def _fallback(log: FlightLog, wanted: set[str], batch: int = 4096) -> Iterator[B
     reader = log._reader
     for _schema, channel, message in reader.iter_messages(topics=list(wanted),
                                                           log_time_order=False):
+        if channel.message_encoding != "json":
+            continue
         times, parts = pending.setdefault(channel.topic, ([], []))
         times.append(message.log_time)
         parts.append(message.data)
