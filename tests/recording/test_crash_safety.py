@@ -162,7 +162,7 @@ def test_a_killed_recording_is_recovered_up_to_the_last_flush(tmp_path: Path, mo
     assert meta["recovery"] == {
         "source": part.name, "messages_kept": str(result.messages),
         "channels_kept": str(result.channels), "stopped_because": result.stopped_because,
-        "tool": meta["recovery"]["tool"],
+        "chunks_lost": "0", "tool": meta["recovery"]["tool"],
     }, why
     assert meta["flight"]["mission"] == "crash test" and "flight_end" not in meta, why
     assert attachments["mission.yaml"] == MISSION_TEXT.encode(), why

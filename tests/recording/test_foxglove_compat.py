@@ -16,13 +16,17 @@ from google.protobuf.descriptor import Descriptor, FieldDescriptor
 
 from groundstation.recording import FlightLog, Recorder
 from groundstation.recording.schemas import SCHEMAS, TOPICS
-from tests.recording.util import RECORDER_TOPIC, declare_log_blocks, emit, read_raw
-
-FOXGLOVE_NAMES = (
-    "PoseInFrame", "FrameTransform", "Log", "SceneUpdate", "SceneEntity", "CubePrimitive",
-    "SpherePrimitive", "LinePrimitive", "Color", "Pose", "Vector3", "Quaternion", "Point3",
-    "KeyValuePair", "SceneEntityDeletion",
+from tests.recording.util import (
+    BLOCK_TOPICS,
+    RECORDER_TOPIC,
+    declare_log_blocks,
+    emit,
+    read_raw,
 )
+
+FOXGLOVE_NAMES = ("PoseInFrame", "FrameTransform", "Log", "Pose", "Vector3", "Quaternion")
+"""The well-known types written as JSON; ``foxglove.SceneUpdate`` is protobuf, its schema
+Foxglove's SDK's own (checked against the published one below)."""
 PLACEHOLDER: dict[str, Any] = {"type": "object"}
 """Primitive kinds we never draw (arrows, cylinders, triangles, texts, models): their arrays
 are always empty, so their items are left as any object."""
@@ -56,7 +60,8 @@ def titled(schema: Any, found: dict[str, list[Any]] | None = None) -> dict[str, 
     return found
 
 
-ALL_TITLED = titled(SCHEMAS)
+JSON_SCHEMAS = {k: v for k, v in SCHEMAS.items() if isinstance(v, dict)}
+ALL_TITLED = titled(JSON_SCHEMAS)
 
 
 def mismatches(schema: dict[str, Any], desc: Descriptor, where: str) -> list[str]:
@@ -120,7 +125,23 @@ def test_every_listed_foxglove_type_is_defined_once_and_used():
     used = {name for name in TOPICS.values() if name.startswith("foxglove.")}
     assert used == {"foxglove.PoseInFrame", "foxglove.FrameTransform", "foxglove.Log",
                     "foxglove.SceneUpdate"}
-    assert all(SCHEMAS[name]["title"] == name for name in used)
+    assert all(JSON_SCHEMAS[name]["title"] == name for name in used - {"foxglove.SceneUpdate"})
+
+
+def test_the_scene_schema_is_the_published_scene_update():
+    """The SDK's FileDescriptorSet declares the same SceneUpdate as foxglove_schemas_protobuf."""
+    from google.protobuf import descriptor_pb2
+
+    from groundstation.recording.scene import schema
+
+    name, encoding, data = schema()
+    assert (name, encoding) == ("foxglove.SceneUpdate", "protobuf")
+    files = {f.name: f for f in descriptor_pb2.FileDescriptorSet.FromString(data).file}
+    ours = next(m for f in files.values() for m in f.message_type if m.name == "SceneUpdate")
+    published = descriptor_pb2.DescriptorProto()
+    descriptor("SceneUpdate").CopyToProto(published)
+    assert [(f.name, f.number, f.type_name.lstrip(".")) for f in ours.field] == [
+        (f.name, f.number, f.type_name.lstrip(".")) for f in published.field]
 
 
 @pytest.mark.parametrize("name", FOXGLOVE_NAMES)
@@ -147,7 +168,7 @@ def test_timestamps_in_every_schema_are_sec_nsec_objects():
                 if isinstance(schema.get(key), dict):
                     walk(schema[key], f"{where}[{key}]")
 
-    for name, schema in SCHEMAS.items():
+    for name, schema in JSON_SCHEMAS.items():
         walk(schema, name)
     assert problems == []
 
@@ -176,8 +197,7 @@ def test_plotjuggler_every_channel_has_a_schema_and_statistics_are_present(small
         assert ch.schema_id in summary.schemas, ch.topic
         assert counts.get(cid, 0) > 0, ch.topic
     with FlightLog(small_recording) as log:
-        assert set(log.topics()) == set(TOPICS) | {f"/cf/log/{b}" for b in
-                                                     ("state", "attitude", "battery")}
+        assert set(log.topics()) == set(TOPICS) | set(BLOCK_TOPICS)
         assert log.message_counts()[RECORDER_TOPIC] >= 1
 
 
@@ -185,6 +205,9 @@ def test_schema_record_names_are_the_schema_titles(small_recording):
     """Foxglove recognises its types by the schema record's name (= the JSON ``title``)."""
     summary, _ = read_raw(small_recording)
     for schema in summary.schemas.values():
+        if schema.encoding == "protobuf":
+            assert schema.name == "foxglove.SceneUpdate"
+            continue
         assert schema.encoding == "jsonschema"
         assert orjson.loads(schema.data)["title"] == schema.name
 

@@ -22,6 +22,7 @@ from groundstation.recording.recorder import RecorderStats
 from groundstation.recording.schemas import TOPICS
 from groundstation.recording.timebase import stamp
 from tests.recording.util import (
+    BLOCK_SCHEMAS,
     BLOCK_TOPICS,
     MISSION_NAME,
     MISSION_TEXT,
@@ -100,15 +101,18 @@ def test_summary_message_counts_equal_what_was_sent(flight: Flight):
     assert Counter(m.topic for m in flight.messages) == expected
 
 
-def test_every_channel_has_a_jsonschema_schema_and_json_encoding(flight: Flight):
+def test_every_channel_has_a_jsonschema_schema_and_json_encoding_but_the_scene(flight: Flight):
     s = flight.summary
     assert len(s.channels) == len(TOPICS) + len(BLOCK_TOPICS)
     with FlightLog(flight.path) as log:
-        assert log.topics() == {**TOPICS, **{t: f"cf.log.{b}" for t, b in BLOCK_TOPICS.items()}}
+        assert log.topics() == {**TOPICS, **BLOCK_SCHEMAS}
     for ch in s.channels.values():
-        assert ch.message_encoding == "json", ch.topic
         assert ch.schema_id != 0 and ch.schema_id in s.schemas, ch.topic
-        assert s.schemas[ch.schema_id].encoding == "jsonschema", ch.topic
+        schema = s.schemas[ch.schema_id]
+        if ch.topic == "/scene":  # Foxglove's SDK's own schema
+            assert (ch.message_encoding, schema.encoding) == ("protobuf", "protobuf")
+        else:
+            assert (ch.message_encoding, schema.encoding) == ("json", "jsonschema"), ch.topic
 
 
 def test_every_message_validates_against_its_channel_schema(flight: Flight):
@@ -117,13 +121,14 @@ def test_every_message_validates_against_its_channel_schema(flight: Flight):
 
 
 def test_no_json_key_contains_a_dot(flight: Flight):
-    offenders = [(m.topic, k) for m in flight.messages for k in dotted_keys(m.data)]
+    offenders = [(m.topic, k) for m in flight.messages if m.topic != "/scene"
+                 for k in dotted_keys(m.data)]
     assert offenders[:5] == []
 
 
 def test_foxglove_timestamps_are_sec_nsec_objects_at_the_log_time(flight: Flight):
     bad = [(m.topic, b) for m in flight.messages if m.schema_name.startswith("foxglove.")
-           for b in bad_time_fields(m.data)]
+           and m.topic != "/scene" for b in bad_time_fields(m.data)]
     assert bad[:5] == []
     stamped = [m for m in flight.messages if m.schema_name.startswith("foxglove.")
                and m.topic != "/scene"]
@@ -149,21 +154,22 @@ def test_sequence_numbers_count_1_to_n_per_channel(flight: Flight):
 
 def test_log_blocks_are_nested_by_group_and_read_back_as_columns(flight: Flight):
     with FlightLog(flight.path) as log:
-        state = log.columns("/cf/log/state")
-        att = log.columns("/cf/log/attitude")
-        batt = log.columns("/cf/log/battery")
+        state = log.columns("/cf/estimate")
+        rangers = log.columns("/cf/rangers")
+        batt = log.columns("/cf/battery")
     assert set(state) == {"log_time_ns", "t_cf_ms"} | {
         f"stateEstimate.{n}" for n in ("x", "y", "z", "vx", "vy", "vz")}
-    assert {"stabilizer.roll", "range.zrange", "range.front"} <= set(att)
-    assert set(batt) == {"log_time_ns", "t_cf_ms", "pm.vbat", "pm.state", "supervisor.info"}
+    assert set(rangers) == {"log_time_ns", "t_cf_ms"} | {
+        f"range.{n}" for n in ("front", "back", "up", "left", "right")}
+    assert set(batt) == {"log_time_ns", "t_cf_ms", "pm.vbat", "pm.state", "pm.batteryLevel"}
     assert len(state["stateEstimate.x"]) == 6000 and len(batt["pm.vbat"]) == 600
     assert np.all(np.diff(state["log_time_ns"]) == 10_000_000)  # 100 Hz, 10 ms apart
     assert np.all(np.diff(state["t_cf_ms"]) == 10)
     k = (state["t_cf_ms"] - 12_000).astype(int)  # the mix's t_cf_ms is 12000 + k
     np.testing.assert_allclose(state["stateEstimate.x"], 1.2 * np.sin(0.3 * k / 1000.0))
-    first = next(m for m in flight.messages if m.topic == "/cf/log/attitude").data
-    assert set(first) == {"t_cf_ms", "stabilizer", "range"}
-    assert set(first["range"]) == {"front", "back", "up", "left", "right", "zrange"}
+    first = next(m for m in flight.messages if m.topic == "/cf/rangers").data
+    assert set(first) == {"t_cf_ms", "range"}
+    assert set(first["range"]) == {"front", "back", "up", "left", "right"}
 
 
 def test_time_window_query_returns_exactly_the_window(flight: Flight):
@@ -257,7 +263,7 @@ def test_a_log_block_declared_while_the_queue_is_full_is_still_recorded(tmp_path
             break
     else:
         pytest.fail("the queue never filled")
-    topic = rec.add_log_block("battery", [("pm.vbat", "float"), ("pm.state", "int8_t")])
+    [topic] = rec.add_log_block("battery", [("pm.vbat", "float"), ("pm.state", "int8_t")])
     gate.set()
     deadline = time.monotonic() + 10.0
     for i in range(50):
@@ -268,5 +274,5 @@ def test_a_log_block_declared_while_the_queue_is_full_is_still_recorded(tmp_path
     final = rec.close("completed")
     assert final is not None, f"not finished: {rec.stats.error!r}"
     with FlightLog(final) as log:
-        assert log.topics()[topic] == "cf.log.battery"
+        assert log.topics()[topic] == "cf.Battery"
         assert log.message_counts()[topic] == 50

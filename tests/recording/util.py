@@ -15,26 +15,29 @@ import orjson
 from mcap.reader import make_reader
 
 from groundstation.recording import foxglove_messages as fm
+from groundstation.recording import scene
 from groundstation.recording.recorder import Recorder
 from groundstation.recording.schemas import TOPICS
 
 ROOT = Path(__file__).resolve().parents[2]
 
-# Three Crazyflie log blocks (≤ 26 bytes each, as the firmware allows) covering five groups.
+# Three Crazyflie log blocks (≤ 26 bytes each, as the firmware allows), one content topic each
+# (the flight's own plan, which splits blocks over topics, is tests/recording/test_flight_recording.py)
 LOG_BLOCKS: dict[str, list[tuple[str, str]]] = {
     "state": [(f"stateEstimate.{n}", "float") for n in ("x", "y", "z", "vx", "vy", "vz")],
-    "attitude": [(f"stabilizer.{n}", "float") for n in ("roll", "pitch", "yaw")]
-    + [(f"range.{n}", "uint16_t") for n in ("front", "back", "up", "left", "right", "zrange")],
-    "battery": [("pm.vbat", "float"), ("pm.state", "int8_t"), ("supervisor.info", "uint16_t")],
+    "rangers": [(f"range.{n}", "uint16_t") for n in ("front", "back", "up", "left", "right")],
+    "battery": [("pm.vbat", "float"), ("pm.state", "int8_t"), ("pm.batteryLevel", "uint8_t")],
 }
-BLOCK_TOPICS = {f"/cf/log/{b}": b for b in LOG_BLOCKS}
+BLOCK_TOPICS = {"/cf/estimate": "state", "/cf/rangers": "rangers", "/cf/battery": "battery"}
+BLOCK_SCHEMAS = {"/cf/estimate": "cf.Estimate", "/cf/rangers": "cf.Rangers",
+                 "/cf/battery": "cf.Battery"}
 
 RECORDER_TOPIC = "/gs/recorder"
 """Written by the recorder itself (its 1 Hz self-report); producers do not use it."""
 
 # Messages per second of each topic; they add up to exactly 1000.
 RATES: dict[str, int] = {
-    "/cf/log/state": 100, "/cf/log/attitude": 100, "/cf/log/battery": 10,
+    "/cf/estimate": 100, "/cf/rangers": 100, "/cf/battery": 10,
     "/cf/pose": 100, "/tf": 100, "/cf/setpoint": 100, "/cf/setpoint_pose": 100,
     "/controller/state": 100, "/reference": 100, "/loop/timing": 100,
     "/sim/truth": 50, "/sim/truth_pose": 17, "/link/quality": 10, "/log": 5, "/cf/console": 2,
@@ -94,21 +97,19 @@ def emit(rec: Recorder, k: int, t_ns: int) -> bool:
     vx, vy, vz = 0.36 * math.cos(0.3 * t), -0.12 * math.sin(0.3 * t), 0.1 * math.cos(t)
     yaw = 0.2 * math.sin(0.1 * t)
     t_cf_ms = 12_000 + k
-    if topic == "/cf/log/state":
+    if topic == "/cf/estimate":
         return rec.record_log_block("state", t_cf_ms, {
             "stateEstimate.x": x, "stateEstimate.y": y, "stateEstimate.z": z,
             "stateEstimate.vx": vx, "stateEstimate.vy": vy, "stateEstimate.vz": vz,
         }, t_ns)
-    if topic == "/cf/log/attitude":
-        return rec.record_log_block("attitude", t_cf_ms, {
-            "stabilizer.roll": 1.5 * math.sin(t), "stabilizer.pitch": -2.0 * math.cos(t),
-            "stabilizer.yaw": math.degrees(yaw),
+    if topic == "/cf/rangers":
+        return rec.record_log_block("rangers", t_cf_ms, {
             "range.front": int(1500 - 1000 * x), "range.back": 2000, "range.up": 65535,
-            "range.left": 800, "range.right": 900, "range.zrange": int(1000 * z),
+            "range.left": 800, "range.right": 900,
         }, t_ns)
-    if topic == "/cf/log/battery":
+    if topic == "/cf/battery":
         return rec.record_log_block("battery", t_cf_ms, {
-            "pm.vbat": 4.1 - 0.0001 * t, "pm.state": 0, "supervisor.info": 0x001E,
+            "pm.vbat": 4.1 - 0.0001 * t, "pm.state": 0, "pm.batteryLevel": 87,
         }, t_ns)
     if topic in ("/cf/pose", "/sim/truth_pose"):
         return rec.record(topic, fm.pose_in_frame(t_ns, x, y, z, _q_yaw(yaw)), t_ns)
@@ -170,16 +171,20 @@ def emit(rec: Recorder, k: int, t_ns: int) -> bool:
         return rec.record(topic, {"reason": "watchdog test", "source": "watchdog",
                                   "latency_ms": 2.5}, t_ns)
     if topic == "/scene":
-        return rec.record(
-            topic, fm.scene(t_ns, 1.5, [(0.0, 0.0, 1.0), (1.0, 0.0, 1.0), (1.45, 0.0, 1.2)]),
-            t_ns,
-        )
+        return rec.record_encoded(topic, scene.encode_scene(SCENE, t_ns, k % 3), t_ns)
     raise AssertionError(f"no payload for {topic}")
+
+
+SCENE = scene.SceneSpec(1.5, ((-1.0, 2.0), (-1.5, 1.5), (0.0, 2.5)), (
+    scene.SceneTarget(0, "takeoff", (0.0, 0.0, 1.0)),
+    scene.SceneTarget(1, "approach", (1.0, 0.0, 1.0)),
+    scene.SceneTarget(2, "perch", (1.45, 0.0, 1.2))))
 
 
 def declare_log_blocks(rec: Recorder) -> None:
     for block, variables in LOG_BLOCKS.items():
-        assert rec.add_log_block(block, variables) == f"/cf/log/{block}"
+        assert rec.add_log_block(block, variables) == [
+            t for t, b in BLOCK_TOPICS.items() if b == block]
 
 
 # -- reading a file back -----------------------------------------------------------------------
@@ -201,23 +206,42 @@ def read_raw(path: str | Path) -> tuple[Any, list[RawMessage]]:
         summary = reader.get_summary()
         out = [
             RawMessage(ch.topic, schema.name if schema else "", ch.schema_id, m.log_time,
-                       m.publish_time, m.sequence, orjson.loads(m.data))
+                       m.publish_time, m.sequence,
+                       orjson.loads(m.data) if ch.message_encoding == "json" else bytes(m.data))
             for schema, ch, m in reader.iter_messages(log_time_order=False)
         ]
     return summary, out
 
 
 def validation_errors(summary: Any, messages: list[RawMessage], limit: int = 5) -> list[str]:
-    """Messages that do not validate against their channel's schema (as stored in the file)."""
+    """Messages that do not validate against their channel's schema (as stored in the file):
+    JSON against its JSON Schema, protobuf (``/scene``) by decoding it with Foxglove's
+    published message class of the schema's name."""
+    import importlib
+
     from jsonschema import Draft202012Validator
 
-    validators = {}
+    validators: dict[int, Any] = {}
+    protobuf: dict[int, Any] = {}
     for sid, schema in summary.schemas.items():
+        if schema.encoding == "protobuf":
+            name = schema.name.removeprefix("foxglove.")
+            module = importlib.import_module(f"foxglove_schemas_protobuf.{name}_pb2")
+            protobuf[sid] = getattr(module, name)
+            continue
         doc = orjson.loads(schema.data)
         Draft202012Validator.check_schema(doc)
         validators[sid] = Draft202012Validator(doc)
     errors: list[str] = []
     for m in messages:
+        if m.schema_id in protobuf:
+            try:
+                msg = protobuf[m.schema_id].FromString(m.data)
+                if msg.SerializeToString() != m.data and not msg.ListFields():
+                    errors.append(f"{m.topic} seq {m.sequence}: empty protobuf message")
+            except Exception as exc:
+                errors.append(f"{m.topic} seq {m.sequence}: protobuf: {exc}")
+            continue
         v = validators.get(m.schema_id)
         if v is None:
             errors.append(f"{m.topic}: schema id {m.schema_id} not in the file")
