@@ -22,7 +22,7 @@ from groundstation.recording.schemas import TOPICS
 ROOT = Path(__file__).resolve().parents[2]
 
 # Three Crazyflie log blocks (≤ 26 bytes each, as the firmware allows), one content topic each
-# (the flight's own plan, which splits blocks over topics, is tests/recording/test_flight_recording.py)
+# (the flight's own plan, which splits blocks over topics: test_flight_recording.py)
 LOG_BLOCKS: dict[str, list[tuple[str, str]]] = {
     "state": [(f"stateEstimate.{n}", "float") for n in ("x", "y", "z", "vx", "vy", "vz")],
     "rangers": [(f"range.{n}", "uint16_t") for n in ("front", "back", "up", "left", "right")],
