@@ -51,7 +51,7 @@ def test_every_tick_is_recorded_with_its_timing_and_the_flight_ends_cleanly(perc
     assert counts["/sim/truth"] >= ticks - 1
     assert counts["/cf/setpoint"] >= result.loop["setpoints_sent"]
     assert counts["/mission/event"] >= len(result.steps) * 2
-    assert any(t.startswith("/cf/log/") for t in counts)
+    assert counts["/cf/estimate"] >= ticks - 1
     assert result.loop["overruns"] == 0
 
 

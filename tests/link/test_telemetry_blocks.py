@@ -17,8 +17,10 @@ def test_a_log_plan_is_recorded_through_the_same_recorder_api(lockstep, tmp_path
     rec = Recorder(tmp_path, "plan")
     rec.start()
     configs = []
+    block_topics = {}
     for block, (lc, decode) in zip(plan.blocks, plan.log_configs(), strict=True):
-        rec.add_log_block(block.name, block.record_variables())  # decoded: need names, SI-ish
+        # decoded: need names, SI-ish; written on the topics of their content
+        block_topics[block.name] = rec.add_log_block(block.name, block.record_variables())
         lc.data_received_cb.add_callback(
             lambda ts, data, conf, decode=decode: rec.record_log_block(conf.name, ts, decode(data))
         )
@@ -36,11 +38,11 @@ def test_a_log_plan_is_recorded_through_the_same_recorder_api(lockstep, tmp_path
         schemas = {ch.topic: orjson.loads(log.summary.schemas[ch.schema_id].data)
                    for ch in log.summary.channels.values()}
         for block in plan.blocks:
-            topic = f"/cf/log/{block.name}"
-            assert counts[topic] >= 1000 // block.period_ms - 2, topic
-            samples = list(log.messages(topic))
-            for sample in samples:
-                jsonschema.validate(sample.data, schemas[topic])
-        first = next(iter(log.messages("/cf/log/p10_0"))).data
+            for topic in block_topics[block.name]:
+                assert counts[topic] >= 1000 // block.period_ms - 2, topic
+                samples = list(log.messages(topic))
+                for sample in samples:
+                    jsonschema.validate(sample.data, schemas[topic])
+        first = next(iter(log.messages("/cf/estimate"))).data
         assert set(first["stateEstimate"]) >= {"x", "y", "z", "roll", "pitch", "yaw"}
         assert abs(first["stateEstimate"]["z"]) < 0.1  # metres, not millimetres

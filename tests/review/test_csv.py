@@ -6,6 +6,7 @@ import csv
 
 import pytest
 
+from groundstation.recording import topics
 from groundstation.review import open_recording
 from groundstation.review.csv_export import export_csv, file_name
 
@@ -14,7 +15,7 @@ def test_csv_round_trips(hover_log, tmp_path):
     with open_recording(hover_log) as log:
         files = export_csv(log, tmp_path)
         ref = list(log.messages("/reference"))
-        blocks = [t for t in log.topics() if t.startswith("/cf/log/")]
+        blocks = [topics.ESTIMATE]
         block = list(log.messages(blocks[0]))
     assert len(files) == sum(1 for n in open_recording(hover_log).message_counts().values() if n)
     with open(tmp_path / file_name("/reference")) as f:

@@ -9,6 +9,8 @@ from typing import Any
 
 import pytest
 
+from groundstation.link.log_plan import FLIGHT_NEEDS
+from groundstation.recording import topics as content
 from groundstation.recording.schemas import SCHEMAS, TOPICS
 
 LAYOUT = Path(__file__).resolve().parents[2] / "docs" / "foxglove-layout.json"
@@ -56,6 +58,9 @@ def test_the_layout_tree_shows_every_panel_once() -> None:
 @pytest.mark.parametrize("path", _paths())
 def test_every_path_is_a_recorded_topic_and_field(path: str) -> None:
     topic, _, rest = path.partition(".")
+    if topic in content.CONTENT_TOPICS:  # telemetry: a flight variable of that content
+        assert rest in {n.name for n in FLIGHT_NEEDS} and content.topic_of(rest) == topic, path
+        return
     assert topic in TOPICS, f"{topic} is not a recorded topic (schemas.TOPICS)"
     if rest:
         assert _field_exists(SCHEMAS[TOPICS[topic]], rest.split(".")), f"{path}: no such field"
