@@ -54,6 +54,9 @@ class NullRecorder:
             log_time_ns: int | None = None) -> bool:
         return True
 
+    def record_encoded(self, topic: str, data: bytes, log_time_ns: int | None = None) -> bool:
+        return True
+
 
 def pct(values: list[float], q: float) -> float:
     """Nearest-rank percentile, q in 0..100."""

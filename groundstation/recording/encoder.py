@@ -13,7 +13,7 @@ import orjson
 from mcap.writer import Writer
 
 from groundstation.recording.schemas import BinarySchema, Schema
-from groundstation.recording.topics import Splitter
+from groundstation.recording.topics import Route, Splitter, split_routed
 
 
 @dataclass
@@ -43,7 +43,8 @@ class ChannelEncoder:
 
     def __init__(self, writer: Writer, topics: dict[str, str],
                  schemas: dict[str, Schema | BinarySchema],
-                 stats: RecorderStats, count_drop: Callable[[], None]) -> None:
+                 stats: RecorderStats, count_drop: Callable[[], None],
+                 routes: dict[str, tuple[Route, int]] | None = None) -> None:
         self._writer = writer
         self._topics = topics
         self._schemas = schemas
@@ -52,6 +53,10 @@ class ChannelEncoder:
         self._schema_ids: dict[str, int] = {}
         self._channels: dict[str, list[int]] = {}  # topic -> [channel id, last sequence]
         self._splitter = Splitter()
+        self._routes = {} if routes is None else routes
+        self._feeders: dict[str, frozenset[str]] = {}  # topic -> the blocks that carry it
+        self._feeders_of = -1  # len(routes) when _feeders was computed
+        self._pending: dict[str, tuple[int, dict[str, Any], set[str]]] = {}
 
     def register(self, topic: str, schema_name: str) -> None:
         if topic in self._channels:
@@ -91,9 +96,7 @@ class ChannelEncoder:
         elif kind == "msg":
             pairs = [(item[1], item[2], item[3])]
         else:
-            t = item[2]
-            pairs = [(topic, t, payload) for topic, payload in self.block_messages(item[3],
-                                                                                    item[4])]
+            pairs = self.block_messages(item[1], item[2], item[3], item[4])
         out = []
         for topic, t, payload in pairs:
             data = self.encode(payload)
@@ -124,8 +127,55 @@ class ChannelEncoder:
         s.bytes_written += len(data)
         s.per_topic[topic] = seq  # the sequence counts the topic's messages written
 
-    def block_messages(self, cf_ms: int, values: Mapping[str, float]
-                       ) -> list[tuple[str, dict[str, Any]]]:
-        """A log-block sample's messages, one per content topic it carries:
-        ``(topic, {"t_cf_ms": …, "<group>": {"<name>": …}})``."""
-        return self._splitter.split(cf_ms, values)
+    def block_messages(self, block: str, t: int, cf_ms: int, values: Mapping[str, float]
+                       ) -> list[tuple[str, int, dict[str, Any]]]:
+        """The messages a log-block sample completes: ``(topic, log time, {"t_cf_ms": …,
+        "<group>": {"<name>": …}})``, one per content topic. A topic that several blocks
+        carry is merged: its message goes out when each of its blocks has brought its part
+        (stamped with the last part's times), or, should a block come again first (the others
+        lost or slower), with the parts it has."""
+        r = self._routes.get(block)
+        if r is not None and len(values) == r[1]:
+            parts = split_routed(r[0], cf_ms, values)
+        else:
+            parts = self._splitter.split(cf_ms, values)
+        if self._feeders_of != len(self._routes):
+            self._feeders_of = len(self._routes)
+            feeders: dict[str, set[str]] = {}
+            for name, (route, _) in list(self._routes.items()):
+                for topic, _groups in route:
+                    feeders.setdefault(topic, set()).add(name)
+            self._feeders = {k: frozenset(v) for k, v in feeders.items()}
+        out = []
+        pending = self._pending
+        for topic, payload in parts:
+            feeders_of_topic = self._feeders.get(topic)
+            if feeders_of_topic is None or len(feeders_of_topic) == 1:
+                out.append((topic, t, payload))
+                continue
+            held = pending.pop(topic, None)
+            if held is not None and block in held[2]:
+                out.append((topic, held[0], held[1]))  # a part came again: what it had
+                held = None
+            if held is None:
+                held = (t, payload, {block})
+            else:
+                merged = held[1]
+                for key, value in payload.items():
+                    if key == "t_cf_ms":
+                        merged[key] = value
+                    else:
+                        merged.setdefault(key, {}).update(value)
+                held[2].add(block)
+                held = (t, merged, held[2])
+            if held[2] >= feeders_of_topic:
+                out.append((topic, held[0], held[1]))
+            else:
+                pending[topic] = held
+        return out
+
+    def take_pending(self) -> list[tuple[str, int, dict[str, Any]]]:
+        """The merged messages still waiting for a part (at the end of the recording)."""
+        out = [(topic, t, payload) for topic, (t, payload, _) in self._pending.items()]
+        self._pending.clear()
+        return out

@@ -21,12 +21,13 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from mcap.writer import CompressionType, IndexType, Writer
+from mcap.writer import CompressionType, IndexType
 
 from groundstation import __version__
 from groundstation.recording import naming
 from groundstation.recording import topics as content
 from groundstation.recording.encoder import ChannelEncoder, RecorderStats
+from groundstation.recording.fast_writer import FastWriter
 from groundstation.recording.flight_metadata import flight_metadata
 from groundstation.recording.log_handler import LOG_LEVELS
 from groundstation.recording.schemas import SCHEMAS, TOPICS, BinarySchema, Schema
@@ -91,6 +92,8 @@ class Recorder:
         self._topics: dict[str, str] = dict(TOPICS)  # topic -> schema name
         self._schemas: dict[str, Schema | BinarySchema] = dict(SCHEMAS)
         self._blocks: dict[str, tuple[str, ...]] = {}  # log block -> its content topics
+        # log block -> how its samples split, and how many variables they carry
+        self._routes: dict[str, tuple[content.Route, int]] = {}
         self._lock = threading.Lock()
         self._count_lock = threading.Lock()
         self._thread: threading.Thread | None = None
@@ -116,7 +119,7 @@ class Recorder:
         stem = naming.flight_stem(self.mission_name, self.timebase.wall0_ns)
         self.part_path = naming.unique_part_path(self.log_dir, stem)
         self._file = open(self.part_path, "wb")  # noqa: SIM115 - owned by the writer thread
-        self._writer = Writer(
+        self._writer = FastWriter(
             self._file,
             chunk_size=CHUNK_SIZE,
             compression=CompressionType.ZSTD,
@@ -128,7 +131,7 @@ class Recorder:
         )
         self._writer.start(profile="", library=f"groundstation/{__version__} mcap-python")
         self._encoder = ChannelEncoder(self._writer, self._topics, self._schemas, self.stats,
-                                       self._count_drop)
+                                       self._count_drop, self._routes)
         self._writer.add_metadata("flight", flight_metadata(
             self.flight_id, self.mission_name, self.timebase, self._mission_text,
             self._flight_info))
@@ -152,6 +155,8 @@ class Recorder:
         topic already declared keeps its schema, which lets a group carry more variables."""
         topics = self._declare(variables)
         with self._lock:
+            self._routes[block] = (content.route(name for name, _ in variables),
+                                   len({name for name, _ in variables}))
             self._blocks[block] = tuple(topics)
         return topics
 
@@ -365,8 +370,8 @@ class Recorder:
             elif kind == "msg":
                 encoder.write(item[1], item[2], item[3])
             elif kind == "block":
-                t = item[2]
-                for topic, payload in encoder.block_messages(item[3], item[4]):
+                for topic, t, payload in encoder.block_messages(item[1], item[2], item[3],
+                                                                 item[4]):
                     encoder.write(topic, t, payload)
             elif kind == "encoded":
                 for topic, t, data in item[1]:
@@ -444,6 +449,12 @@ class Recorder:
             if item is not _STOP:
                 self._held.append(item)
         self._write_held()
+        if not self.stats.error:
+            try:
+                for topic, t, payload in self._encoder.take_pending():
+                    self._encoder.write(topic, t, payload)
+            except Exception as exc:  # as _handle: a disk error or a bug
+                self._fail(exc)
         if self.stats.error:
             with contextlib.suppress(OSError, ValueError):
                 self._file.close()

@@ -130,6 +130,33 @@ def content_schema(topic: str, variables: Iterable[tuple[str, str]]) -> dict[str
     return schema
 
 
+Route = tuple[tuple[str, tuple[tuple[str, tuple[tuple[str, str], ...]], ...]], ...]
+"""A block's routing: per content topic, per group, the (``group.name``, ``name``) pairs."""
+
+
+def route(variables: Iterable[str]) -> Route:
+    """How a block of ``variables`` (firmware names, packet order) splits into topics."""
+    topics: dict[str, dict[str, list[tuple[str, str]]]] = {}
+    for full_name in variables:
+        group, _, name = full_name.partition(".")
+        topics.setdefault(topic_of(full_name), {}).setdefault(group, []).append(
+            (full_name, name))
+    return tuple((topic, tuple((g, tuple(pairs)) for g, pairs in groups.items()))
+                 for topic, groups in topics.items())
+
+
+def split_routed(r: Route, t_cf_ms: int, values: Any) -> list[tuple[str, dict[str, Any]]]:
+    """:meth:`Splitter.split` of a sample of a block routed by :func:`route` (a third of the
+    cost: no lookup per name); a variable missing from ``values`` is left out."""
+    out = []
+    for topic, groups in r:
+        payload: dict[str, Any] = {"t_cf_ms": t_cf_ms}
+        for group, pairs in groups:
+            payload[group] = {name: values[full] for full, name in pairs if full in values}
+        out.append((topic, payload))
+    return out
+
+
 class Splitter:
     """A decoded block sample ``{"stateEstimate.x": …}`` → one payload per content topic
     (each name's topic and split remembered: a flight has a few dozen variables and splits

@@ -141,3 +141,29 @@ def test_a_protobuf_channel_reads_back_as_bytes(flown):
     assert sample.data == {} and sample.raw
     assert orjson.loads(orjson.dumps(est.data))["stateEstimate"]["z"] >= 0.0
     importlib.import_module("foxglove_schemas_protobuf.SceneUpdate_pb2")
+
+
+def test_a_topic_carried_by_two_blocks_is_one_message_per_sample(raw):
+    """The flight's plan sends gyro in one 10 ms block and acc in another: /cf/imu has one
+    message a tick with both."""
+    _, messages = raw
+    imu = [m.data for m in messages if m.topic == content.IMU]
+    est = [m for m in messages if m.topic == content.ESTIMATE]
+    assert abs(len(imu) - len(est)) <= 2
+    assert all(set(d) == {"t_cf_ms", "gyro", "acc"} for d in imu[1:-1])
+
+
+def test_a_lost_part_sends_what_the_topic_has(tmp_path: Path):
+    rec = Recorder(tmp_path, "parts")
+    rec.start()
+    rec.add_log_block("a", [("gyro.x", "float")])
+    rec.add_log_block("b", [("acc.x", "float")])
+    rec.record_log_block("a", 10, {"gyro.x": 1.0})
+    rec.record_log_block("b", 10, {"acc.x": 2.0})  # complete: one message
+    rec.record_log_block("a", 20, {"gyro.x": 3.0})  # its partner lost…
+    rec.record_log_block("a", 30, {"gyro.x": 4.0})  # …so the part goes alone
+    path = rec.close()  # and the last one at the end
+    with FlightLog(path) as log:
+        got = [s.data for s in log.messages(content.IMU)]
+    assert got == [{"t_cf_ms": 10, "gyro": {"x": 1.0}, "acc": {"x": 2.0}},
+                   {"t_cf_ms": 20, "gyro": {"x": 3.0}}, {"t_cf_ms": 30, "gyro": {"x": 4.0}}]

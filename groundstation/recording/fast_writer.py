@@ -1,0 +1,58 @@
+"""``mcap``'s ``Writer`` with a leaner ``add_message`` (the recorder's hot path).
+
+The stock ``add_message`` builds a ``Message`` record object and writes it field by field
+(six ``struct.pack`` calls, a seek back for the length): about two thirds of the recorder's
+cost per message. :class:`FastWriter` writes the same bytes with one ``struct.pack`` and keeps
+the same statistics, chunk message indexes and chunk boundaries, so the file is byte for byte
+the stock writer's (``tests/recording/test_fast_writer.py`` checks it). It reaches into the
+writer's private state, so it is tied to the pinned ``mcap`` release; any other version (or
+an unchunked writer) takes the stock path.
+"""
+
+from __future__ import annotations
+
+import struct
+from importlib import metadata
+
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
+from mcap.writer import Writer
+
+MCAP_VERSION = "1.6.0"
+"""The ``mcap`` release whose private state :meth:`FastWriter.add_message` knows."""
+_FAST = metadata.version("mcap") == MCAP_VERSION
+_MESSAGE = struct.Struct("<BQHIQQ")
+"""Opcode, record length; channel id, sequence, log time, publish time (then the data)."""
+_MESSAGE_FIELDS = 2 + 4 + 8 + 8
+
+
+class FastWriter(Writer):
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
+                    sequence: int = 0) -> None:
+        chunk = self._Writer__chunk_builder if _FAST else None  # type: ignore[attr-defined]
+        if chunk is None:
+            super().add_message(channel_id, log_time, data, publish_time, sequence)
+            return
+        stats = self._Writer__statistics  # type: ignore[attr-defined]
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+            chunk.message_start_time = log_time
+        if log_time > chunk.message_end_time:
+            chunk.message_end_time = log_time
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
+                                                                     records=[])
+        buf = chunk.record_writer._buffer
+        index.records.append((log_time, buf.tell()))
+        chunk.num_messages += 1
+        buf.write(_MESSAGE.pack(Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel_id,
+                                sequence, log_time, publish_time))
+        buf.write(data)
+        if buf.tell() > self._Writer__chunk_size:  # type: ignore[attr-defined]
+            self._Writer__finalize_chunk()  # type: ignore[attr-defined]

@@ -1,0 +1,37 @@
+"""The recorder's FastWriter writes exactly the stock mcap Writer's bytes."""
+
+from __future__ import annotations
+
+import io
+import random
+
+from mcap.writer import CompressionType, IndexType, Writer
+
+from groundstation.recording import fast_writer
+from groundstation.recording.fast_writer import FastWriter
+
+
+def _write(cls: type[Writer]) -> bytes:
+    rng = random.Random(7)
+    out = io.BytesIO()
+    w = cls(out, chunk_size=4096, compression=CompressionType.ZSTD, index_types=IndexType.ALL,
+            use_statistics=True, repeat_schemas=True, repeat_channels=True, enable_crcs=True)
+    w.start(profile="", library="test")
+    sid = w.register_schema("s", "jsonschema", b"{}")
+    channels = [w.register_channel(f"/t{i}", "json", sid) for i in range(4)]
+    t = 1_000_000_000
+    for k in range(3000):
+        t += rng.choice((0, 1000, 2_000_000))  # equal, close and far apart times
+        cid = rng.choice(channels)
+        w.add_message(cid, t - rng.choice((0, 0, 5000)), b'{"k": %d}' % k * rng.randint(1, 9),
+                      t, k)
+        if k == 1500:
+            w.add_metadata("m", {"a": "b"})
+            w.flush()
+    w.finish()
+    return out.getvalue()
+
+
+def test_the_fast_path_is_byte_identical_to_the_stock_writer():
+    assert fast_writer._FAST  # the pinned mcap: the fast path is the one tested
+    assert _write(FastWriter) == _write(Writer)
