@@ -222,7 +222,8 @@ def offer_recovery(log_dir: Path, interactive: bool | None = None) -> None:
         return
     for part in leftovers:
         try:
-            print(recover(part).line())
+            result = recover(part)
+            print(f"recovered {result.messages} messages into {result.output}")
         except ValueError as exc:
             print(f"could not recover {part}: {exc}", file=sys.stderr)
 
