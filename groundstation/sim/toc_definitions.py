@@ -29,8 +29,10 @@ from groundstation.sim.crtp.toc import (
     LogVar,
     ParamVar,
 )
+from groundstation.sim.decks import deck_params
 from groundstation.sim.encoding import compress_quaternion
 from groundstation.sim.firmware import param_hooks as hooks
+from groundstation.sim.toc_client import build_client_log_vars, build_client_params
 
 if TYPE_CHECKING:
     from groundstation.sim.vehicle import SimVehicle
@@ -181,7 +183,7 @@ def build_log_vars(v: SimVehicle) -> list[LogVar]:
         L("sim", "truthZ", LOG_FLOAT, lambda: v.physics.pz, "m (ground truth, sim only)"),
         L("sim", "wallNormal", LOG_FLOAT, lambda: v.physics.wall_normal, "N"),
     ]
-    return out
+    return [*out, *build_client_log_vars(v)]
 
 
 def build_params(v: SimVehicle) -> list[ParamVar]:
@@ -189,11 +191,7 @@ def build_params(v: SimVehicle) -> list[ParamVar]:
     f = v.faults
     scene_set = v.set_scene_value
     return [
-        P("deck", "bcFlow", P_UINT8, 0, readonly=True),
-        P("deck", "bcFlow2", P_UINT8, 1, readonly=True),
-        P("deck", "bcZRanger", P_UINT8, 0, readonly=True),
-        P("deck", "bcZRanger2", P_UINT8, 1, readonly=True),
-        P("deck", "bcMultiranger", P_UINT8, 1, readonly=True),
+        *deck_params(),
         P("motion", "disable", P_UINT8, 0, on_set=lambda x: setattr(v, "flow_disabled", bool(x))),
         P("motion", "adaptive", P_UINT8, 0),
         P("multiranger", "filterMask", P_UINT16, 0),
@@ -411,4 +409,5 @@ def build_params(v: SimVehicle) -> list[ParamVar]:
             core=False,
             on_set=lambda x: setattr(f, "motor_fraction", min(1.0, max(0.0, x))),
         ),
+        *build_client_params(v),
     ]

@@ -51,3 +51,29 @@ def reboot(v: SimVehicle, value: float) -> None:
     if value:
         v.params.toc.params[v._param_index["sim.reboot"]].value = 0
         v.reboot()
+
+
+def task_dump(v: SimVehicle, value: float) -> None:
+    """``system.taskDump``: the firmware prints its FreeRTOS task list; the fake has none."""
+    if value:
+        v._console("SYS: task dump: the simulated firmware runs no FreeRTOS tasks\n")
+
+
+def assert_info(v: SimVehicle, value: float) -> None:
+    """``system.assertInfo``: the firmware prints the last assert kept across a reset."""
+    if value:
+        v._console("SYS: No assert information found\n")
+
+
+def storage_stats(v: SimVehicle, value: float) -> None:
+    """``system.storageStats``: the firmware prints its EEPROM storage's use."""
+    if value:
+        v._console("STORAGE: the simulated firmware keeps no persistent storage\n")
+
+
+def health_test(v: SimVehicle, test: str, value: float) -> None:
+    """``health.startPropTest`` / ``health.startBatTest``: the firmware spins the motors and
+    measures; the fake does not simulate the tests (``health.motorPass``, ``batteryPass``
+    stay 0, as before a test on hardware)."""
+    if value:
+        v._console(f"HEALTH: the {test} test is not simulated\n")
