@@ -23,6 +23,7 @@ from groundstation.sim.crtp.toc import (
     LOG_UINT8,
     P_FLOAT,
     P_UINT8,
+    P_UINT16,
     P_UINT32,
     LogVar,
     ParamVar,
@@ -36,9 +37,9 @@ if TYPE_CHECKING:
 
 SEA_LEVEL_HPA = 1013.25
 BARO_TEMP_C = 25.0
-LEDRING_EFFECTS = 18
-"""``ring.neffect``: the index of ledring12.c's last effect (0 "Off" … 18 "Lighthouse
-quality")."""
+NO_DECK_NEFFECT = 0
+"""``ring.neffect``, ``sound.neffect``: the drivers count their effects when their deck
+initialises; with no LED ring and no buzzer attached they stay 0."""
 LEDRING_DEFAULT_EFFECT = 6
 """``CONFIG_DECK_LEDRING_DEFAULT_EFFECT``: "Double spinner"."""
 
@@ -167,7 +168,7 @@ def build_client_params(v: SimVehicle) -> list[ParamVar]:
         P("imu_tests", "LPS25H", P_UINT8, 0, readonly=True, core=False),
         # ledring12.c: compiled in, kept with no ring attached (deck.bcLedRing = 0)
         P("ring", "effect", P_UINT8, LEDRING_DEFAULT_EFFECT),
-        P("ring", "neffect", P_UINT32, LEDRING_EFFECTS, readonly=True),
+        P("ring", "neffect", P_UINT32, NO_DECK_NEFFECT, readonly=True),
         P("ring", "solidRed", P_UINT8, 20),
         P("ring", "solidGreen", P_UINT8, 20),
         P("ring", "solidBlue", P_UINT8, 20),
@@ -176,6 +177,11 @@ def build_client_params(v: SimVehicle) -> list[ParamVar]:
         P("ring", "fullCharge", P_FLOAT, 4.2),
         P("ring", "fadeColor", P_UINT32, 0),
         P("ring", "fadeTime", P_FLOAT, 0.5),
+        # sound_cf2.c (the buzzer deck's): kept with no buzzer attached (deck.bcBuzzer = 0)
+        P("sound", "effect", P_UINT8, 0),
+        P("sound", "neffect", P_UINT32, NO_DECK_NEFFECT, readonly=True),
+        P("sound", "freq", P_UINT16, 0),
+        P("sound", "ratio", P_UINT8, 0),
         P("led", "bitmask", P_UINT8, 0, core=False),
         # the console tab's buttons: each write prints the firmware's answer on the console
         P("system", "highlight", P_UINT8, 0),

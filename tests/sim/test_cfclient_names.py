@@ -1,0 +1,145 @@
+"""The names clients read, over real cflib in lockstep: cfclient's tabs and bundled log
+configurations, cflib's examples; what the values follow; what a write changes."""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+
+import cfclient
+import pytest
+from cflib.crazyflie.log import LogConfig
+from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
+
+import groundstation.sim as gsim
+from groundstation.sim import inner_loop as il
+from groundstation.sim import registry
+from groundstation.sim.decks import DECK_DRIVERS, MOUNTED
+from tests.conftest import connected, fly_up_rpyt, set_param_sync, unique_uri
+
+CFCLIENT_PARAMS = {
+    # the flight tab, its assisted modes, "Take off", the About box
+    "deck.bcFlow", "deck.bcFlow2", "deck.bcZRanger", "deck.bcZRanger2", "deck.bcLighthouse4",
+    "deck.bcLoco", "deck.bcDWM1000", "commander.enHighLevel", "flightmode.althold",
+    "imu_sensors.BMP3XX", "firmware.revision0", "firmware.revision1", "firmware.modified",
+    # the LED-ring tab, the console tab's buttons
+    "deck.bcLedRing", "ring.effect", "ring.neffect", "ring.headlightEnable", "system.taskDump",
+    "system.assertInfo", "system.storageStats", "health.startPropTest", "health.startBatTest",
+    # the tuning tab's sliders
+    *(f"{g}.{a}_{k}" for g in ("pid_rate", "pid_attitude") for a in ("roll", "pitch", "yaw")
+      for k in ("kp", "ki", "kd")),
+    *(f"posCtlPid.{a}{k}" for a in "xyz" for k in ("Kp", "Ki", "Kd")), "posCtlPid.thrustBase",
+    *(f"velCtlPid.v{a}{k}" for a in "xyz" for k in ("Kp", "Ki", "Kd")),
+}
+CFCLIENT_LOGS = {"pm.vbat", "pm.state", "stabilizer.thrust", "motor.m1", "motor.m4",
+                 "sys.canfly", "supervisor.info", "stateEstimate.x", "stateEstimate.yaw"}
+CFLIB_EXAMPLES = {"stabilizer.roll", "stabilizer.pitch", "stabilizer.yaw", "kalman.varPX",
+                  "kalman.varPY", "kalman.varPZ", "range.front", "range.zrange",
+                  "motion.deltaX", "acc.z", "gyro.z", "baro.asl", "stateEstimate.vz"}
+
+
+def _bundled_log_config_names() -> set[str]:
+    """Every variable of cfclient's bundled log configurations (it adds them all on connect
+    and drops a configuration with a name missing from the TOC)."""
+    root = Path(cfclient.module_path) / "configs" / "log"
+    names = set()
+    for path in root.rglob("*.json"):
+        block = json.loads(path.read_text())["logconfig"]["logblock"]
+        names |= {var["name"] for var in block["variables"]}
+    return names
+
+
+@pytest.fixture(scope="module")
+def link() -> Iterator[tuple[SyncCrazyflie, gsim.SimVehicle]]:
+    uri = unique_uri("speed=lockstep&seed=4")
+    with connected(uri) as scf:
+        scf.wait_for_params()
+        yield scf, gsim.get_vehicle(uri)
+    registry.remove(uri)
+
+
+def _log_names(scf: SyncCrazyflie) -> set[str]:
+    return {f"{g}.{n}" for g, names in scf.cf.log.toc.toc.items() for n in names}
+
+
+def test_the_deck_group_lists_every_driver_of_the_build(link):
+    scf, _ = link
+    decks = {k: int(v) for k, v in scf.cf.param.values["deck"].items()}
+    assert decks == {d.param: int(d.param in MOUNTED) for d in DECK_DRIVERS}
+    assert all(scf.cf.param.toc.get_element("deck", d).access == 1 for d in decks)  # read-only
+
+
+def test_what_cfclient_and_cflib_examples_read_is_there(link):
+    scf, _ = link
+    params = {f"{g}.{n}" for g, names in scf.cf.param.toc.toc.items() for n in names}
+    assert CFCLIENT_PARAMS - params == set()
+    wanted = CFCLIENT_LOGS | CFLIB_EXAMPLES | _bundled_log_config_names()
+    assert len(wanted) > 40
+    assert wanted - _log_names(scf) == set()
+
+
+def _read(scf: SyncCrazyflie, v: gsim.SimVehicle, names: list[str]) -> dict[str, float]:
+    got: dict[str, float] = {}
+    done = threading.Event()
+    lc = LogConfig("names", 10)
+    for n in names:
+        lc.add_variable(n)
+
+    def cb(_ts, data, _lc):
+        got.update(data)
+        done.set()
+
+    lc.data_received_cb.add_callback(cb)
+    scf.cf.log.add_config(lc)
+    lc.start()
+    for _ in range(100):  # cflib starts the block once the create is acknowledged
+        v.advance(0.01)
+        if done.wait(0.01):
+            break
+    assert done.is_set()
+    lc.stop()
+    lc.delete()
+    return got
+
+
+def test_the_client_logs_follow_the_vehicle(link):
+    scf, v = link
+    fly_up_rpyt(scf, v, 0.5)
+    scf.cf.commander.send_position_setpoint(0.0, 0.0, 0.5, 0.0)
+    v.advance(0.2)
+    got = _read(scf, v, ["posCtl.targetZ", "baro.asl", "controller.cmd_thrust",
+                         "controller.rollRate", "controller.actuatorThrust"])
+    ctl = v.controller
+    assert got["posCtl.targetZ"] == pytest.approx(0.5)
+    assert got["baro.asl"] == pytest.approx(v.truth().z_m, abs=0.02)
+    assert got["controller.cmd_thrust"] == pytest.approx(ctl.out_thrust, rel=0.2)
+    assert got["controller.actuatorThrust"] > 20000
+    assert abs(got["controller.rollRate"]) < 100
+    scf.cf.commander.send_stop_setpoint()
+
+
+def test_a_gain_written_by_a_client_reaches_the_controller_and_a_reboot_restores_it(link):
+    scf, v = link
+    default = il.DEFAULT_GAINS[il.PID_ROLL_RATE][0]
+    assert float(scf.cf.param.get_value("pid_rate.roll_kp")) == default
+    set_param_sync(scf, "pid_rate.roll_kp", 200.0)
+    set_param_sync(scf, "posCtlPid.zKp", 1.5)
+    assert v.controller.gains[il.PID_ROLL_RATE, 0] == 200.0
+    assert v.controller.pid_z.kp == 1.5
+    v.set_param("sim.reboot", 1)
+    v.advance(0.01)
+    assert v.controller.gains[il.PID_ROLL_RATE, 0] == default
+    assert float(scf.cf.param.get_value("pid_rate.roll_kp")) == default
+
+
+def test_the_console_buttons_answer_on_the_console(link):
+    scf, v = link
+    lines: list[str] = []
+    scf.cf.console.receivedChar.add_callback(lines.append)
+    for name in ("system.taskDump", "health.startPropTest"):
+        set_param_sync(scf, name, 1)
+    v.advance(0.05)
+    text = "".join(lines)
+    assert "task dump" in text and "propeller test is not simulated" in text
