@@ -130,7 +130,8 @@ def build_client_log_vars(v: SimVehicle) -> list[LogVar]:
 
 def _gain_params(v: SimVehicle) -> list[ParamVar]:
     """``pid_attitude``, ``pid_rate`` (the compiled inner loop's gain rows), ``posCtlPid``
-    and ``velCtlPid`` (the position loop's PIDs): read from and written to the controller."""
+    and ``velCtlPid`` (the position loop's PIDs): read from and written to the controller;
+    persistent, as the firmware's."""
 
     def set_row(row: int, col: int, x: float) -> None:
         v.controller.gains[row, col] = x
@@ -144,15 +145,20 @@ def _gain_params(v: SimVehicle) -> list[ParamVar]:
             for col, k in enumerate(("kp", "ki", "kd")):
                 out.append(ParamVar(group, f"{axis}_{k}", P_FLOAT,
                                     float(il.DEFAULT_GAINS[first + i][col]), core=False,
-                                    on_set=partial(set_row, first + i, col)))
+                                    persistent=True, on_set=partial(set_row, first + i, col)))
     for group, prefix, axes in (("posCtlPid", "", "xyz"), ("velCtlPid", "v", "xyz")):
         for axis in axes:
             pid = getattr(v.controller, f"pid_{prefix}{axis}")
             for k in ("Kp", "Ki", "Kd"):
                 attr = k.lower()
                 out.append(ParamVar(group, f"{prefix}{axis}{k}", P_FLOAT, float(getattr(pid, attr)),
-                                    core=False, on_set=partial(set_pid, f"pid_{prefix}{axis}",
-                                                               attr)))
+                                    core=False, persistent=True,
+                                    on_set=partial(set_pid, f"pid_{prefix}{axis}", attr)))
+    # the velocity feed-forward gains: kept, and 0 is all the fake's PIDs can do
+    out += [ParamVar("velCtlPid", f"v{axis}KFF", P_FLOAT, 0.0, core=False, persistent=True,
+                     on_set=partial(hooks.not_simulated, v, f"velCtlPid.v{axis}KFF",
+                                    "the simulated velocity PID has no feed-forward"))
+            for axis in "xyz"]
     return out
 
 
@@ -167,7 +173,7 @@ def build_client_params(v: SimVehicle) -> list[ParamVar]:
         P("imu_tests", "AK8963", P_UINT8, 0, readonly=True, core=False),
         P("imu_tests", "LPS25H", P_UINT8, 0, readonly=True, core=False),
         # ledring12.c: compiled in, kept with no ring attached (deck.bcLedRing = 0)
-        P("ring", "effect", P_UINT8, LEDRING_DEFAULT_EFFECT),
+        P("ring", "effect", P_UINT8, LEDRING_DEFAULT_EFFECT, persistent=True),
         P("ring", "neffect", P_UINT32, NO_DECK_NEFFECT, readonly=True),
         P("ring", "solidRed", P_UINT8, 20),
         P("ring", "solidGreen", P_UINT8, 20),

@@ -104,6 +104,17 @@ def drive(uri: str) -> dict[str, Any]:
     ui._about_dialog.show()
     wait(lambda: False, 0.2)
     ui._about_dialog.hide()
+    # the console tab's buttons, then the tuning tab's "Store" and "Clear stored" (the
+    # persistent params), each answered on the console or by the param service
+    console = ui.loaded_tab_toolboxes["Console"]
+    for button in ("_dumpSystemLoadButton", "_dumpAssertInformation", "_propellerTestButton",
+                   "_batteryTestButton", "_storageStatsButton"):
+        getattr(console, button).click()
+    tuning = ui.loaded_tab_toolboxes["Tuning"]
+    tuning.store_button.click()
+    tuning.clear_stored_button.click()
+    wait(lambda: "battery test" in console.console.toPlainText(), 2.0)
+    report["console"] = console.console.toPlainText()
 
     flight = ui.loaded_tab_toolboxes["Flight Control"]
     ui.tab_widget.setCurrentWidget(flight)
@@ -180,6 +191,12 @@ def test_cfclient_connects_and_its_tabs_raise_nothing(run):
     assert [line for line in own if not line.split(" ", 1)[1].startswith(OFFLINE)] == []
     assert {"Flight Control", "Parameters", "Lighthouse Positioning", "LED Ring",
             "Loco Positioning", "Tuning"} <= set(run["tabs"])
+
+
+def test_cfclient_console_buttons_get_the_fakes_answers(run):
+    for answer in ("task dump", "No assert information", "propeller test is not simulated",
+                   "battery test is not simulated", "persistent params stored"):
+        assert answer in run["console"], run["console"]
 
 
 def test_cfclient_sees_the_whole_deck_group_and_the_client_names(run):

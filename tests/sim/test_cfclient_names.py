@@ -31,7 +31,8 @@ CFCLIENT_PARAMS = {
     *(f"{g}.{a}_{k}" for g in ("pid_rate", "pid_attitude") for a in ("roll", "pitch", "yaw")
       for k in ("kp", "ki", "kd")),
     *(f"posCtlPid.{a}{k}" for a in "xyz" for k in ("Kp", "Ki", "Kd")), "posCtlPid.thrustBase",
-    *(f"velCtlPid.v{a}{k}" for a in "xyz" for k in ("Kp", "Ki", "Kd")),
+    *(f"velCtlPid.v{a}{k}" for a in "xyz" for k in ("Kp", "Ki", "Kd")), "velCtlPid.vxKFF",
+    "velCtlPid.vyKFF",
 }
 CFCLIENT_LOGS = {"pm.vbat", "pm.state", "stabilizer.thrust", "motor.m1", "motor.m4",
                  "sys.canfly", "supervisor.info", "stateEstimate.x", "stateEstimate.yaw"}
@@ -75,6 +76,9 @@ def test_what_cfclient_and_cflib_examples_read_is_there(link):
     scf, _ = link
     params = {f"{g}.{n}" for g, names in scf.cf.param.toc.toc.items() for n in names}
     assert CFCLIENT_PARAMS - params == set()
+    tuning = [n for n in CFCLIENT_PARAMS if n.startswith(("pid_", "posCtlPid.", "velCtlPid."))]
+    toc = scf.cf.param.toc
+    assert [n for n in tuning if not toc.get_element_by_complete_name(n).is_persistent()] == []
     wanted = CFCLIENT_LOGS | CFLIB_EXAMPLES | _bundled_log_config_names()
     assert len(wanted) > 40
     assert wanted - _log_names(scf) == set()
@@ -138,8 +142,40 @@ def test_the_console_buttons_answer_on_the_console(link):
     scf, v = link
     lines: list[str] = []
     scf.cf.console.receivedChar.add_callback(lines.append)
-    for name in ("system.taskDump", "health.startPropTest"):
+    for name in ("system.taskDump", "health.startPropTest", "velCtlPid.vxKFF"):
         set_param_sync(scf, name, 1)
     v.advance(0.05)
     text = "".join(lines)
     assert "task dump" in text and "propeller test is not simulated" in text
+    assert "velCtlPid.vxKFF = 1 is kept but has no effect" in text
+
+
+def _sync(call, name: str):
+    """Run one of cflib's persistent-param calls and wait for its callback's value."""
+    got: list = []
+    done = threading.Event()
+    call(name, lambda _name, value: (got.append(value), done.set()))
+    assert done.wait(2.0), f"no answer for {name}"
+    return got[0]
+
+
+def test_persistent_params_store_survive_a_reboot_and_clear(link):
+    scf, v = link
+    param = scf.cf.param
+    name = "pid_attitude.roll_kp"
+    default = il.DEFAULT_GAINS[il.PID_ROLL][0]
+    assert param.toc.get_element_by_complete_name(name).is_persistent()
+    assert not param.toc.get_element_by_complete_name("stabilizer.estimator").is_persistent()
+    set_param_sync(scf, name, 7.5)
+    assert _sync(param.persistent_store, name) is True
+    state = _sync(param.persistent_get_state, name)
+    assert (state.is_stored, state.default_value, state.stored_value) == (True, default, 7.5)
+    v.set_param("sim.reboot", 1)  # the stored value is the value at boot
+    v.advance(0.01)
+    assert v.controller.gains[il.PID_ROLL, 0] == 7.5
+    assert float(param.get_value(name)) == 7.5
+    assert _sync(param.persistent_clear, name) is True
+    assert _sync(param.persistent_get_state, name).is_stored is False
+    v.set_param("sim.reboot", 1)
+    v.advance(0.01)
+    assert v.controller.gains[il.PID_ROLL, 0] == default

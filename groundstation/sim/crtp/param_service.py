@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import struct
 
-from groundstation.sim.crtp.toc import PARAM_TYPES, ParamToc
+from groundstation.sim.crtp.toc import EXTENDED_PERSISTENT, PARAM_TYPES, ParamToc, ParamVar
 
 ENOENT, EACCES, EINVAL = 2, 13, 22
 
@@ -91,14 +91,11 @@ class ParamService:
         index = data[1] | (data[2] << 8)
         lo, hi = data[1], data[2]
         known = index < len(self.toc.params)
-        if cmd == 7:  # GET_EXTENDED_TYPE_V2: none of ours is extended
-            return bytes([7, lo, hi, ENOENT]), None
-        if cmd == 2:
-            return bytes([2, lo, hi, 2]), None
-        if cmd in (3, 5):  # PERSISTENT_STORE / CLEAR
+        persistent = known and self.toc.params[index].persistent
+        if cmd in (2, 3, 4, 5, 7) and not persistent:
             return bytes([cmd, lo, hi, ENOENT]), None
-        if cmd == 4:
-            return bytes([4, lo, hi, 2]), None
+        if cmd in (2, 3, 4, 5, 7):
+            return self._persistent(cmd, self.toc.params[index], bytes([cmd, lo, hi])), None
         if cmd == 8:
             if not known or self.toc.params[index].readonly:
                 return bytes([8, lo, hi, ENOENT]), None
@@ -108,6 +105,25 @@ class ParamService:
                 return bytes([6, lo, hi, 2]), None
             return bytes([6, lo, hi]) + self.toc.params[index].pack_default(), None
         return None, None
+
+    @staticmethod
+    def _persistent(cmd: int, p: ParamVar, head: bytes) -> bytes:
+        """param_logic.c's extended-type and persistent-storage commands, on a persistent
+        param: the type (V1: the flags alone; V2: status then flags), store the current value,
+        its state (stored or not, the default, the stored value), clear it."""
+        if cmd == 2:
+            return head + bytes([EXTENDED_PERSISTENT])
+        if cmd == 7:
+            return head + bytes([0, EXTENDED_PERSISTENT])
+        if cmd == 3:
+            p.stored = p.value
+            return head + bytes([0])
+        if cmd == 5:
+            p.stored = None
+            return head + bytes([0])
+        if p.stored is None:
+            return head + bytes([0]) + p.pack_default()
+        return head + bytes([1]) + p.pack_default() + p.pack_stored()
 
     def value_updated(self, index: int) -> bytes:
         """MISC VALUE_UPDATED push: the vehicle changed a param by itself."""

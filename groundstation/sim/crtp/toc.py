@@ -41,8 +41,11 @@ PARAM_TYPES: dict[int, tuple[str, int]] = {
 P_UINT8, P_UINT16, P_UINT32 = 0x08, 0x09, 0x0A
 P_INT8, P_INT16, P_INT32 = 0x00, 0x01, 0x02
 P_FLOAT = 0x06
+PARAM_EXTENDED = 0x10
+"""In a TOC entry's type byte: ask GET_EXTENDED_TYPE for more flags (persistent)."""
 PARAM_CORE = 0x20
 PARAM_RONLY = 0x40
+EXTENDED_PERSISTENT = 0x01
 
 
 @dataclass
@@ -70,6 +73,11 @@ class ParamVar:
     """Called with the new value after a host write (or a VALUE_UPDATED-worthy sim change)."""
     doc: str = ""
     default: float | None = None
+    persistent: bool = False
+    """The firmware keeps it in EEPROM on request (PARAM_PERSISTENT): stored, it is the
+    value at boot."""
+    stored: float | None = None
+    """The value stored by PERSISTENT_STORE (the simulated EEPROM), None if none."""
 
     def __post_init__(self) -> None:
         if self.default is None:
@@ -80,7 +88,13 @@ class ParamVar:
         return f"{self.group}.{self.name}"
 
     def pack_default(self) -> bytes:
-        saved, self.value = self.value, self.default
+        return self._pack_other(self.default)
+
+    def pack_stored(self) -> bytes:
+        return self._pack_other(self.stored)
+
+    def _pack_other(self, value: float | None) -> bytes:
+        saved, self.value = self.value, value  # type: ignore[assignment]
         try:
             return self.pack()
         finally:
@@ -90,6 +104,7 @@ class ParamVar:
     def type_byte(self) -> int:
         return (
             self.type_code
+            | (PARAM_EXTENDED if self.persistent else 0)
             | (PARAM_CORE if self.core else 0)
             | (PARAM_RONLY if self.readonly else 0)
         )

@@ -47,10 +47,15 @@ def controller_select(v: SimVehicle, value: float) -> None:
 
 
 def reboot(v: SimVehicle, value: float) -> None:
-    """``sim.reboot``: a simulated power cycle."""
+    """``sim.reboot``: a simulated power cycle; the params stored in the simulated EEPROM
+    (``persistent_store``) come back with their stored values, as the firmware loads them at
+    boot."""
     if value:
         v.params.toc.params[v._param_index["sim.reboot"]].value = 0
         v.reboot()
+        for p in v.params.toc.params:
+            if p.stored is not None and p.stored != p.value:
+                v.set_param(p.full_name, p.stored)
 
 
 def task_dump(v: SimVehicle, value: float) -> None:
@@ -66,9 +71,11 @@ def assert_info(v: SimVehicle, value: float) -> None:
 
 
 def storage_stats(v: SimVehicle, value: float) -> None:
-    """``system.storageStats``: the firmware prints its EEPROM storage's use."""
+    """``system.storageStats``: the firmware prints its EEPROM storage's use; the fake, how
+    many params its simulated EEPROM holds (lost when the simulator exits)."""
     if value:
-        v._console("STORAGE: the simulated firmware keeps no persistent storage\n")
+        n = sum(p.stored is not None for p in v.params.toc.params)
+        v._console(f"STORAGE: {n} persistent params stored (simulated, in memory)\n")
 
 
 def health_test(v: SimVehicle, test: str, value: float) -> None:
@@ -77,3 +84,10 @@ def health_test(v: SimVehicle, test: str, value: float) -> None:
     stay 0, as before a test on hardware)."""
     if value:
         v._console(f"HEALTH: the {test} test is not simulated\n")
+
+
+def not_simulated(v: SimVehicle, name: str, why: str, value: float) -> None:
+    """A param the fake keeps and reads back but cannot honour: a non-zero write is said on
+    the console, so that a tuning session does not believe it changed the flight."""
+    if value:
+        v._console(f"SIM: {name} = {value:g} is kept but has no effect: {why}\n")
