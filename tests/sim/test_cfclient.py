@@ -23,6 +23,7 @@ from typing import Any
 
 import pytest
 
+IMPORTED_AT = time.perf_counter()
 CONNECT_TIMEOUT_S = 10.0
 FLY_TIMEOUT_S = 6.0
 RUN_TIMEOUT_S = 60.0
@@ -30,8 +31,10 @@ OWN_LOGGERS = ("cflib", "cfclient")
 OFFLINE = ("cfclient.ui.dialogs.bootloader: Failed to make web request",
            "cfclient.ui.dialogs.bootloader: Failed to parse firmware-releases")
 """What the offline bootloader dialog logs; every other warning of cflib or cfclient fails."""
-QT_FAILURES = ("qt.qpa.plugin", "platform plugin", "libEGL", "libGL", "libxkbcommon",
-               "No module named 'PyQt6'")
+QT_FAILURES = ("no Qt platform plugin could be initialized", "Could not find the Qt platform",
+               "No module named 'PyQt6'", "ImportError: lib")
+"""How a process that cannot start Qt dies: no platform plugin, no PyQt6, a missing system
+library (libEGL, libGL, libxkbcommon…). Only these skip the tests."""
 
 
 # -- the driver (runs in its own process) -----------------------------------------------
@@ -67,6 +70,7 @@ def drive(uri: str) -> dict[str, Any]:
     bootloader.urlopen = offline
 
     t0 = time.perf_counter()
+    report["events"]["imports"] = round(t0 - IMPORTED_AT, 3)
     app = QApplication([sys.argv[0]])
     mark = lambda name: report["events"].setdefault(name, round(time.perf_counter() - t0, 3))  # noqa: E731
 
@@ -86,6 +90,10 @@ def drive(uri: str) -> dict[str, Any]:
     # the start-up scan of the interfaces runs in a thread; then choose the fake's URI and
     # press Connect as a user does
     wait(lambda: ui.uiState == UIState.DISCONNECTED, 5.0)
+    if sys.stdin.readline().strip() != "go":  # the fake is serving
+        report["error"] = "no go from the test"
+        return report
+    mark("go")
     ui._connectivity_manager.set_interfaces([uri], 0)
     ui._connect()
     if not wait(lambda: ui.uiState == UIState.CONNECTED and ui.cf.param.is_updated,
@@ -141,7 +149,9 @@ def drive(uri: str) -> dict[str, Any]:
 
 
 def _main() -> None:
+    t0 = time.perf_counter()
     report = drive(sys.argv[1])
+    report["events"]["total"] = round(time.perf_counter() - t0, 3)
     print("CFCLIENT-REPORT " + json.dumps(report), flush=True)
     os._exit(0)  # cflib's and cfclient's threads are not daemons in every version
 
@@ -153,34 +163,39 @@ def run(tmp_path_factory) -> dict[str, Any]:
 
     home = tmp_path_factory.mktemp("cfclient-home")
     port = free_udp_port()
+    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "HOME": str(home),
+           "XDG_CONFIG_HOME": str(home / ".config"), "XDG_CACHE_HOME": str(home / ".cache")}
+    # both start at once (each takes seconds to load); the client connects on "go"
     sim = subprocess.Popen(
         [sys.executable, "-m", "groundstation", "sim", "--port", str(port), "--seed", "3"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
+    client = subprocess.Popen(
+        [sys.executable, __file__, f"udp://127.0.0.1:{port}"], env=env, text=True,
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        cwd=Path(__file__).resolve().parents[2],
+    )
     try:
         line = sim.stdout.readline() if sim.stdout else ""
         assert "udp://127.0.0.1" in line, (line, sim.stderr.read() if sim.stderr else "")
-        env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "HOME": str(home),
-               "XDG_CONFIG_HOME": str(home / ".config"), "XDG_CACHE_HOME": str(home / ".cache")}
-        t0 = time.perf_counter()
-        proc = subprocess.run(
-            [sys.executable, __file__, f"udp://127.0.0.1:{port}"],
-            env=env, capture_output=True, text=True, timeout=RUN_TIMEOUT_S,
-            cwd=Path(__file__).resolve().parents[2],
-        )
-        wall_s = time.perf_counter() - t0
+        try:
+            stdout, stderr = client.communicate("go\n", timeout=RUN_TIMEOUT_S)
+        except BrokenPipeError:  # it ended before reading "go"
+            stdout, stderr = client.communicate(timeout=RUN_TIMEOUT_S)
     finally:
+        client.kill()
         sim.terminate()
         sim.wait(timeout=10)
-    out = [ln for ln in proc.stdout.splitlines() if ln.startswith("CFCLIENT-REPORT ")]
+    out = [ln for ln in stdout.splitlines() if ln.startswith("CFCLIENT-REPORT ")]
     if not out:
-        if any(s in proc.stderr for s in QT_FAILURES):
-            pytest.skip(f"Qt cannot start here: {proc.stderr.strip().splitlines()[-1]}")
-        raise AssertionError(f"the cfclient driver failed (exit {proc.returncode}):\n"
-                             f"{proc.stderr[-3000:]}")
+        why = [ln for ln in stderr.splitlines() if any(s in ln for s in QT_FAILURES)]
+        if why:
+            pytest.skip(f"Qt cannot start here: {why[0].strip()}")
+        raise AssertionError(f"the cfclient driver failed (exit {client.returncode}):\n"
+                             f"{stderr[-3000:]}")
     report = json.loads(out[-1].removeprefix("CFCLIENT-REPORT "))
-    report["wall_s"] = wall_s
     report["home"] = str(home)
+    print("cfclient run, s:", report["events"])  # shown with -s: where the time goes
     return report
 
 
