@@ -107,7 +107,7 @@ def build_log_vars(v: SimVehicle) -> list[LogVar]:
         L("stabilizer", "pitch", LOG_FLOAT, lambda: -v.est.pitch * DEG, "deg, legacy: >0 nose up"),
         L("stabilizer", "yaw", LOG_FLOAT, lambda: v.est.yaw * DEG, "deg"),
         L("stabilizer", "thrust", LOG_FLOAT, lambda: v.controller.out_thrust),
-        L("stabilizer", "rtStab", LOG_UINT32, lambda: 1000),
+        L("stabilizer", "rtStab", LOG_FLOAT, lambda: 1000.0, "Hz"),
         L("stabilizer", "intToOut", LOG_UINT32, lambda: 0),
     ]
     # Multi-ranger + Flow deck rangers, in the firmware's TOC order
@@ -176,7 +176,7 @@ def build_log_vars(v: SimVehicle) -> list[LogVar]:
         out.append(L("pid_rate", f"{axis}_outI", LOG_FLOAT,
                      lambda p=pid: v.controller.rate_integral_out(p), "mixer units"))
     for i in range(4):
-        out.append(L("motor", f"m{i + 1}", LOG_UINT32, lambda i=i: v.motor_cmd[i]))
+        out.append(L("motor", f"m{i + 1}", LOG_UINT16, lambda i=i: v.motor_cmd[i]))
     out += [
         L("sim", "truthX", LOG_FLOAT, lambda: v.physics.px, "m (ground truth, sim only)"),
         L("sim", "truthY", LOG_FLOAT, lambda: v.physics.py, "m (ground truth, sim only)"),
