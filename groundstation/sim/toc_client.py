@@ -184,7 +184,7 @@ def build_client_params(v: SimVehicle) -> list[ParamVar]:
         P("ring", "fadeColor", P_UINT32, 0),
         P("ring", "fadeTime", P_FLOAT, 0.5),
         # sound_cf2.c (the buzzer deck's): kept with no buzzer attached (deck.bcBuzzer = 0)
-        P("sound", "effect", P_UINT8, 0),
+        P("sound", "effect", P_UINT8, 0, persistent=True),
         P("sound", "neffect", P_UINT32, NO_DECK_NEFFECT, readonly=True),
         P("sound", "freq", P_UINT16, 0),
         P("sound", "ratio", P_UINT8, 0),

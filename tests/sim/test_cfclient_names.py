@@ -61,6 +61,43 @@ def link() -> Iterator[tuple[SyncCrazyflie, gsim.SimVehicle]]:
     registry.remove(uri)
 
 
+LOG_TYPE_NAMES = {1: "LOG_UINT8", 2: "LOG_UINT16", 3: "LOG_UINT32", 4: "LOG_INT8",
+                  5: "LOG_INT16", 6: "LOG_INT32", 7: "LOG_FLOAT", 8: "LOG_FP16"}
+PARAM_TYPE_NAMES = {0x08: "PARAM_UINT8", 0x09: "PARAM_UINT16", 0x0A: "PARAM_UINT32",
+                    0x00: "PARAM_INT8", 0x01: "PARAM_INT16", 0x02: "PARAM_INT32",
+                    0x06: "PARAM_FLOAT"}
+NOT_IN_THE_DOCUMENTATION = {"sound.ratio"}
+"""In the 2025 firmware's sound_cf2.c, gone from the later firmware cfclient documents."""
+
+
+def test_every_name_has_the_firmwares_type_and_flags(link):
+    """Against the firmware's log and param documentation that cfclient ships (its
+    parameter tab shows it): every entry outside ``sim`` exists with the same type, and the
+    params with the same read-only, persistent and core flags."""
+    _, v = link
+    doc = json.loads((Path(cfclient.module_path) / "resources" / "log_param_doc.json").read_text())
+
+    def entry(kind: str, group: str, name: str) -> dict | None:
+        return doc[kind].get(group, {}).get("variables", {}).get(name)
+
+    wrong = []
+    for var in v.log.toc.vars:
+        e = entry("logs", var.group, var.name)
+        if var.group != "sim" and (e is None or e["type"] != LOG_TYPE_NAMES[var.type_code]):
+            wrong.append((var.full_name, LOG_TYPE_NAMES[var.type_code], e and e["type"]))
+    for p in v.params.toc.params:
+        if p.group == "sim" or p.full_name in NOT_IN_THE_DOCUMENTATION:
+            continue
+        e = entry("params", p.group, p.name)
+        flags = [PARAM_TYPE_NAMES[p.type_code]] + ["PARAM_RONLY"] * p.readonly + [
+            "PARAM_PERSISTENT"] * p.persistent
+        if e is None or sorted(flags) != sorted(f.strip() for f in e["type"].split(",")):
+            wrong.append((p.full_name, flags, e and e["type"]))
+        elif e["core"] != p.core:
+            wrong.append((p.full_name, "core" if p.core else "not core", e["core"]))
+    assert wrong == []
+
+
 def _log_names(scf: SyncCrazyflie) -> set[str]:
     return {f"{g}.{n}" for g, names in scf.cf.log.toc.toc.items() for n in names}
 
