@@ -13,11 +13,13 @@ from __future__ import annotations
 import json
 import logging
 import os
+import shutil
 import subprocess
 import sys
 import threading
 import time
 import traceback
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -158,7 +160,7 @@ def _main() -> None:
 
 # -- the tests ----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def run(tmp_path_factory) -> dict[str, Any]:
+def run(tmp_path_factory) -> Iterator[dict[str, Any]]:
     from tests.conftest import free_udp_port  # not at the top: the driver process skips it
 
     home = tmp_path_factory.mktemp("cfclient-home")
@@ -196,7 +198,8 @@ def run(tmp_path_factory) -> dict[str, Any]:
     report = json.loads(out[-1].removeprefix("CFCLIENT-REPORT "))
     report["home"] = str(home)
     print("cfclient run, s:", report["events"])  # shown with -s: where the time goes
-    return report
+    yield report
+    shutil.rmtree(home, ignore_errors=True)  # the client's config, log configs, TOC cache
 
 
 def test_cfclient_connects_and_its_tabs_raise_nothing(run):
