@@ -3,9 +3,10 @@
 One run, shared by the tests: a `groundstation sim` process serves the fake over udp://; a
 second process (this file run as a script, ``drive``) starts cfclient's main window as
 ``cfclient.gui`` does, connects it to the fake as the Connect button does, shows every tab
-and the About box, clicks the flight tab's "Take off" and then "Land", and prints what it
-saw as one JSON line. The client's config and TOC cache go to a temporary HOME. Skipped only
-where Qt cannot start (no PyQt6, or no offscreen platform plugin).
+and the About box, presses the console tab's buttons and the tuning tab's "Store" and "Clear
+stored", clicks the flight tab's "Take off" and then "Land", and prints what it saw as one
+JSON line. The client's config and TOC cache go to a temporary HOME, removed afterwards.
+Skipped only where Qt cannot start (no PyQt6, no platform plugin, a missing system library).
 """
 
 from __future__ import annotations
