@@ -29,8 +29,10 @@ from groundstation.sim.crtp.toc import (
     LogVar,
     ParamVar,
 )
+from groundstation.sim.decks import deck_params
 from groundstation.sim.encoding import compress_quaternion
 from groundstation.sim.firmware import param_hooks as hooks
+from groundstation.sim.toc_client import build_client_log_vars, build_client_params
 
 if TYPE_CHECKING:
     from groundstation.sim.vehicle import SimVehicle
@@ -105,7 +107,7 @@ def build_log_vars(v: SimVehicle) -> list[LogVar]:
         L("stabilizer", "pitch", LOG_FLOAT, lambda: -v.est.pitch * DEG, "deg, legacy: >0 nose up"),
         L("stabilizer", "yaw", LOG_FLOAT, lambda: v.est.yaw * DEG, "deg"),
         L("stabilizer", "thrust", LOG_FLOAT, lambda: v.controller.out_thrust),
-        L("stabilizer", "rtStab", LOG_UINT32, lambda: 1000),
+        L("stabilizer", "rtStab", LOG_FLOAT, lambda: 1000.0, "Hz"),
         L("stabilizer", "intToOut", LOG_UINT32, lambda: 0),
     ]
     # Multi-ranger + Flow deck rangers, in the firmware's TOC order
@@ -174,14 +176,14 @@ def build_log_vars(v: SimVehicle) -> list[LogVar]:
         out.append(L("pid_rate", f"{axis}_outI", LOG_FLOAT,
                      lambda p=pid: v.controller.rate_integral_out(p), "mixer units"))
     for i in range(4):
-        out.append(L("motor", f"m{i + 1}", LOG_UINT32, lambda i=i: v.motor_cmd[i]))
+        out.append(L("motor", f"m{i + 1}", LOG_UINT16, lambda i=i: v.motor_cmd[i]))
     out += [
         L("sim", "truthX", LOG_FLOAT, lambda: v.physics.px, "m (ground truth, sim only)"),
         L("sim", "truthY", LOG_FLOAT, lambda: v.physics.py, "m (ground truth, sim only)"),
         L("sim", "truthZ", LOG_FLOAT, lambda: v.physics.pz, "m (ground truth, sim only)"),
         L("sim", "wallNormal", LOG_FLOAT, lambda: v.physics.wall_normal, "N"),
     ]
-    return out
+    return [*out, *build_client_log_vars(v)]
 
 
 def build_params(v: SimVehicle) -> list[ParamVar]:
@@ -189,14 +191,11 @@ def build_params(v: SimVehicle) -> list[ParamVar]:
     f = v.faults
     scene_set = v.set_scene_value
     return [
-        P("deck", "bcFlow", P_UINT8, 0, readonly=True),
-        P("deck", "bcFlow2", P_UINT8, 1, readonly=True),
-        P("deck", "bcZRanger", P_UINT8, 0, readonly=True),
-        P("deck", "bcZRanger2", P_UINT8, 1, readonly=True),
-        P("deck", "bcMultiranger", P_UINT8, 1, readonly=True),
-        P("motion", "disable", P_UINT8, 0, on_set=lambda x: setattr(v, "flow_disabled", bool(x))),
-        P("motion", "adaptive", P_UINT8, 0),
-        P("multiranger", "filterMask", P_UINT16, 0),
+        *deck_params(),
+        P("motion", "disable", P_UINT8, 0, core=False,
+          on_set=lambda x: setattr(v, "flow_disabled", bool(x))),
+        P("motion", "adaptive", P_UINT8, 0, core=False),
+        P("multiranger", "filterMask", P_UINT16, 0, core=False),
         P("kalman", "resetEstimation", P_UINT8, 0, on_set=partial(hooks.reset_estimation, v)),
         P("kalman", "initialX", P_FLOAT, 0.0),
         P("kalman", "initialY", P_FLOAT, 0.0),
@@ -226,6 +225,7 @@ def build_params(v: SimVehicle) -> list[ParamVar]:
             "yawMode",
             P_UINT8,
             2,
+            core=False,
             on_set=lambda x: setattr(v.modes, "yaw_mode", int(x)),
         ),
         P(
@@ -249,18 +249,20 @@ def build_params(v: SimVehicle) -> list[ParamVar]:
             0,
             on_set=lambda x: setattr(v.modes, "stab_mode_yaw", int(x)),
         ),
-        P("posCtlPid", "thrustBase", P_UINT16, 36000,
+        P("posCtlPid", "thrustBase", P_UINT16, 36000, persistent=True, core=False,
           on_set=lambda x: setattr(v.controller, "thrust_base", float(x))),
         P("hlCommander", "vtoff", P_FLOAT, 0.5),
         P("hlCommander", "vland", P_FLOAT, 0.2),
         P("hlCommander", "groupmask", P_UINT8, 0),
-        P("pm", "lowVoltage", P_FLOAT, 3.2, core=False),
-        P("pm", "criticalLowVoltage", P_FLOAT, 3.0, core=False),
+        P("pm", "lowVoltage", P_FLOAT, 3.2, persistent=True),
+        P("pm", "criticalLowVoltage", P_FLOAT, 3.0, persistent=True),
         P(
             "supervisor",
             "tmblChckEn",
             P_UINT8,
             1,
+            persistent=True,
+            core=False,
             on_set=lambda x: setattr(v.supervisor, "tumble_check_enabled", bool(x)),
         ),
         P("firmware", "revision0", P_UINT32, FIRMWARE_REVISION0, readonly=True),
@@ -271,7 +273,7 @@ def build_params(v: SimVehicle) -> list[ParamVar]:
         P("cpu", "id1", P_UINT32, 0x30345118, readonly=True),
         P("cpu", "id2", P_UINT32, 0x36383233, readonly=True),
         P("system", "selftestPassed", P_INT8, 1, readonly=True),
-        P("crtpsrv", "echoDelay", P_UINT16, 0),
+        P("crtpsrv", "echoDelay", P_UINT16, 0, core=False),
         # the simulator's own settings: world and faults, changeable by a test or operator
         P(
             "sim",
@@ -411,4 +413,5 @@ def build_params(v: SimVehicle) -> list[ParamVar]:
             core=False,
             on_set=lambda x: setattr(f, "motor_fraction", min(1.0, max(0.0, x))),
         ),
+        *build_client_params(v),
     ]
