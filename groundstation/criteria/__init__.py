@@ -10,11 +10,24 @@
 - :mod:`~groundstation.criteria.truth`: the perch check on the simulator's ground truth.
 - :mod:`~groundstation.criteria.tracking`: tracking RMSE and thrust figures.
 
-The flight's summary, the recording's review and the evaluation read them from here.
+- :mod:`~groundstation.criteria.display`: the criteria and figures in a pilot's units.
+
+The flight's summary, the recording's review and the evaluation read them from here. The
+names and their display import no numpy (a summary printed by the parent of a flight
+process needs no more); :class:`FlightTrace` is imported when first asked for.
 """
 
-from groundstation.criteria.criterion import Criterion, TruthCondition
-from groundstation.criteria.outcome import StepOutcome
-from groundstation.criteria.trace import FlightTrace
+from typing import Any
 
-__all__ = ["Criterion", "FlightTrace", "StepOutcome", "TruthCondition"]
+from groundstation.criteria.criterion import Criterion, Op, TruthCondition, Unit
+from groundstation.criteria.outcome import StepOutcome
+
+__all__ = ["Criterion", "FlightTrace", "Op", "StepOutcome", "TruthCondition", "Unit"]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "FlightTrace":
+        from groundstation.criteria.trace import FlightTrace
+
+        return FlightTrace
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

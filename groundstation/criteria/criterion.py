@@ -1,5 +1,6 @@
-"""The names of the success criteria: the ground station's per step, and the conditions of
-the simulator-truth perch check.
+"""The names of the success criteria (the ground station's per step, and the conditions of
+the simulator-truth perch check), and the vocabulary of a criterion's record: the direction
+of its rule (:class:`Op`) and the unit of its value and limit (:class:`Unit`).
 
 They are :class:`enum.StrEnum`, so a member equals, prints and serialises as its text: the
 flight's result, its JSON, the review's reading of a recorded reason and the evaluation's
@@ -11,9 +12,44 @@ from __future__ import annotations
 from enum import StrEnum
 
 
+class Op(StrEnum):
+    """Which way a criterion's rule points: it holds when ``value OP limit``."""
+
+    LE = "≤"
+    GE = "≥"
+    LT = "<"
+    GT = ">"
+    EQ = "="
+
+    def holds(self, value: float, limit: float, slack: float = 0.0) -> bool:
+        """``value OP limit``, ``slack`` (≥ 0, in the value's unit) allowed in the rule's
+        favour: ``value ≥ limit − slack``, ``value ≤ limit + slack``, ``|value − limit| ≤
+        slack``."""
+        if self is Op.LE:
+            return value <= limit + slack
+        if self is Op.LT:
+            return value < limit + slack
+        if self is Op.GE:
+            return value >= limit - slack
+        if self is Op.GT:
+            return value > limit - slack
+        return abs(value - limit) <= slack
+
+
+class Unit(StrEnum):
+    """The SI unit a criterion's value and limit are recorded in (the summaries show them in
+    a pilot's units: :mod:`groundstation.criteria.display`)."""
+
+    M = "m"
+    S = "s"
+    RAD = "rad"
+
+
 class Criterion(StrEnum):
     """A success criterion of one mission step, judged on what the ground station measured
     (the estimate, the rangers, the perched detection); see :mod:`groundstation.criteria.steps`.
+    The member's text is the key in the flight's result and reason; :attr:`label` is what a
+    summary calls it.
     """
 
     HEIGHT = "height"
@@ -28,6 +64,21 @@ class Criterion(StrEnum):
     """perch: (y, z) against the approach target, y where it touched, z while perched (m)."""
     LANDED = "landed"
     """land: z at the step's end (m)."""
+
+    @property
+    def label(self) -> str:
+        """The criterion as a summary names it: what its value measures."""
+        return _LABELS[self]
+
+
+_LABELS = {
+    Criterion.HEIGHT: "height error",
+    Criterion.POSITION: "position error",
+    Criterion.PERCHED_HOLD: "held",
+    Criterion.THETA: "θ error",
+    Criterion.POSITION_YZ: "perch (y, z) error",
+    Criterion.LANDED: "landed height",
+}
 
 
 class TruthCondition(StrEnum):

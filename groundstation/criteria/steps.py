@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from groundstation.criteria.criterion import Criterion
+from groundstation.criteria.criterion import Criterion, Op, Unit
 from groundstation.criteria.folded import extend_holds
 from groundstation.criteria.outcome import StepOutcome
 from groundstation.criteria.trace import FlightTrace
@@ -50,22 +50,27 @@ on ``: STEP (CRITERION, ...); STEP (OUTCOME)`` for each step that is not ok."""
 
 @dataclass(frozen=True, slots=True)
 class CriterionResult:
-    """One criterion's verdict: ``value`` (rounded to 4 decimals) against ``limit``, in
-    ``unit``."""
+    """One criterion's verdict: it holds when ``value op limit`` (``slack`` allowed in the
+    rule's favour); ``value`` (rounded to 4 decimals), ``limit`` and ``slack`` in ``unit``."""
 
     ok: bool
     value: float
     limit: float
-    unit: str = ""
+    unit: Unit
+    op: Op
+    slack: float = 0.0
 
     @classmethod
-    def judge(cls, ok: bool, value: float, limit: float, unit: str = "") -> CriterionResult:
-        return cls(bool(ok), round(value, 4) if isinstance(value, float) else value, limit,
-                   unit)
+    def judge(cls, op: Op, value: float, limit: float, unit: Unit,
+              slack: float = 0.0) -> CriterionResult:
+        """The verdict of ``value op limit`` (judged on the unrounded value)."""
+        return cls(op.holds(value, limit, slack), round(value, 4), limit, unit, op, slack)
 
     def as_dict(self) -> dict[str, Any]:
-        """``{"ok", "value", "limit", "unit"}``: the form a flight's result carries."""
-        return {"ok": self.ok, "value": self.value, "limit": self.limit, "unit": self.unit}
+        """``{"ok", "value", "op", "limit", "unit", "slack"}`` (``op`` and ``unit`` as their
+        text): the form a flight's result and its JSON carry."""
+        return {"ok": self.ok, "value": self.value, "op": str(self.op), "limit": self.limit,
+                "unit": str(self.unit), "slack": self.slack}
 
 
 StepCriteria = dict[Criterion, CriterionResult]
@@ -146,33 +151,32 @@ def step_criteria(mission: Mission, trace: FlightTrace, i: int, holds: Mapping[i
     crit: StepCriteria = {}
     if step.kind == StepKind.TAKEOFF and step.height_m is not None:
         err = abs(float(pos[-1, 2]) - step.height_m)
-        crit[Criterion.HEIGHT] = CriterionResult.judge(err <= TAKEOFF_TOL_M, err,
-                                                       TAKEOFF_TOL_M, "m")
+        crit[Criterion.HEIGHT] = CriterionResult.judge(Op.LE, err, TAKEOFF_TOL_M, Unit.M)
     elif step.kind == StepKind.APPROACH and step.target_m is not None:
         err = float(np.linalg.norm(pos[-1] - np.asarray(step.target_m)))
-        crit[Criterion.POSITION] = CriterionResult.judge(err <= APPROACH_TOL_M * 2, err,
-                                                         APPROACH_TOL_M * 2, "m")
+        crit[Criterion.POSITION] = CriterionResult.judge(Op.LE, err, APPROACH_TOL_M * 2,
+                                                         Unit.M)
     elif step.kind == StepKind.PERCH:
         hold = holds.get(i, 0.0)
         need = step.hold_s or 0.0
-        crit[Criterion.PERCHED_HOLD] = CriterionResult.judge(hold >= need - HOLD_SLACK_S, hold,
-                                                             need, "s")
+        crit[Criterion.PERCHED_HOLD] = CriterionResult.judge(Op.GE, hold, need, Unit.S,
+                                                             HOLD_SLACK_S)
         run = _last_run(trace.perched[rows]) if rows.size else None
         if run is not None:
             sel = rows[run]
             theta_d = step.theta_d_rad if step.theta_d_rad is not None else DEFAULT_THETA_D_RAD
             th_err = float(np.max(np.abs(trace.pitch[sel] - theta_d)))
-            crit[Criterion.THETA] = CriterionResult.judge(th_err < PERCH_THETA_TOL_RAD, th_err,
-                                                          PERCH_THETA_TOL_RAD, "rad")
+            crit[Criterion.THETA] = CriterionResult.judge(Op.LT, th_err, PERCH_THETA_TOL_RAD,
+                                                          Unit.RAD)
             target = perch_target(mission, i)
             if target is not None:
                 held = trace.pos[sel]
                 y = touch_y_m if touch_y_m is not None else float(held[0, 1])
                 err = float(max(abs(y - target[0]), float(np.max(np.abs(held[:, 2] - target[1])))))
                 crit[Criterion.POSITION_YZ] = CriterionResult.judge(
-                    err <= PERCH_TARGET_TOL_M, err, PERCH_TARGET_TOL_M, "m")
+                    Op.LE, err, PERCH_TARGET_TOL_M, Unit.M)
     elif step.kind == StepKind.LAND:
         z = float(pos[-1, 2])
-        crit[Criterion.LANDED] = CriterionResult.judge(z < LANDED_Z_M + LANDED_SLACK_M, z,
-                                                       LANDED_Z_M + LANDED_SLACK_M, "m")
+        crit[Criterion.LANDED] = CriterionResult.judge(Op.LT, z, LANDED_Z_M + LANDED_SLACK_M,
+                                                       Unit.M)
     return crit

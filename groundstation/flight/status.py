@@ -97,7 +97,8 @@ class StepReport:
     start_s: float | None = None
     end_s: float | None = None
     criteria: dict[str, Any] = field(default_factory=dict)
-    """Each success criterion: {"ok": bool, "value": ..., "limit": ...}."""
+    """Each success criterion: ``CriterionResult.as_dict()`` ({"ok", "value", "op", "limit",
+    "unit", "slack"}; see :mod:`groundstation.criteria.steps`)."""
 
     @property
     def ok(self) -> bool:

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from groundstation.criteria import Criterion, FlightTrace, StepOutcome, TruthCondition
+from groundstation.criteria import Criterion, FlightTrace, Op, StepOutcome, TruthCondition, Unit
 from groundstation.criteria.steps import (
     perch_holds,
     perch_step_index,
@@ -107,8 +107,10 @@ def test_step_criteria_and_the_truth_check_of_a_held_perch():
     assert holds[i] == pytest.approx(2.99)
     crit = step_criteria(mission, tr, i, holds)
     assert crit[Criterion.THETA].ok and crit[Criterion.POSITION_YZ].ok
-    assert crit[Criterion.THETA].as_dict() == {"ok": True, "value": 0.0, "limit": 0.1,
-                                               "unit": "rad"}
+    assert crit[Criterion.THETA].as_dict() == {"ok": True, "value": 0.0, "op": "<",
+                                               "limit": 0.1, "unit": "rad", "slack": 0.0}
+    hold = crit[Criterion.PERCHED_HOLD]  # 2.99 s against the mission's 5 s: short
+    assert (hold.op, hold.unit, hold.limit, hold.ok) == (Op.GE, Unit.S, 5.0, False)
     check = truth_perch_check(mission, tr, vehicle=None)
     assert isinstance(check, TruthPerchCheck)
     assert check.perched and check.hold_s == pytest.approx(2.99)

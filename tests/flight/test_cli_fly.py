@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -32,6 +33,8 @@ def test_fly_json_gives_the_machine_readable_result(tmp_path):
     assert p.returncode == 0, p.stderr
     result = json.loads(p.stdout)  # stdout is the JSON alone; the progress is on stderr
     assert result["ok"] and [s["ok"] for s in result["steps"]] == [True, True, True]
+    crit = [c for s in result["steps"] for c in s["criteria"].values()]
+    assert crit and all(c["op"] in "≤≥<>=" and c["unit"] for c in crit)
 
 
 def test_a_bad_mission_is_not_flown_and_exits_2(tmp_path):
@@ -54,3 +57,77 @@ def test_the_scripting_api_flies_in_a_process_of_its_own(tmp_path):
     result = groundstation.fly(MISSIONS / "hover.yaml", speed="max", seed=2, log_dir=tmp_path)
     assert isinstance(result, groundstation.FlightResult)
     assert result.ok and result.log_path.endswith(".mcap")
+
+
+def _children(pid: int) -> list[int]:
+    out: list[int] = []
+    for task in os.listdir(f"/proc/{pid}/task"):  # any of its threads may have forked
+        with open(f"/proc/{pid}/task/{task}/children") as f:
+            out += [int(p) for p in f.read().split()]
+    return out
+
+
+def _flight_child(pid: int) -> int:
+    """The flight process among ``pid``'s children (multiprocessing's resource tracker is one
+    too)."""
+    for child in _children(pid):
+        with open(f"/proc/{child}/cmdline", "rb") as f:
+            cmdline = f.read()
+        if b"spawn_main" in cmdline and b"resource_tracker" not in cmdline:
+            return child
+    raise AssertionError(f"no flight process under {pid}: {_children(pid)}")
+
+
+def test_one_ctrl_c_delivered_twice_is_one_press_a_distinct_second_one_exits(tmp_path):
+    """As under ``uv run``: the press arrives twice (the terminal's, the launcher's) ~50 ms
+    apart: one e-stop, no exit. Once the e-stop is sent the flight process is frozen
+    (SIGSTOP), so that the runner is still waiting when the second, distinct press comes; it
+    then exits (and the flight process, let go, finishes its e-stop)."""
+    import contextlib
+    import signal
+    import time
+
+    long_hover = tmp_path / "long_hover.yaml"  # lockstep: no real-time failsafe under load
+    long_hover.write_text((MISSIONS / "hover.yaml").read_text().replace(
+        "  - hover:\n      duration_s: 5", "  - hover:\n      duration_s: 600"))
+    assert "duration_s: 600" in long_hover.read_text()
+    p = subprocess.Popen([sys.executable, "-m", "groundstation", "fly", str(long_hover),
+                          "--speed", "max", "--no-record", "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    assert p.stdout is not None
+    child = None
+    seen: list[str] = []
+    try:
+        for line in p.stdout:
+            seen.append(line)
+            if " flying " in line:
+                break
+        child = _flight_child(p.pid)
+        os.kill(p.pid, signal.SIGINT)
+        t_press = time.monotonic()
+        for line in p.stdout:
+            seen.append(line)
+            if line.startswith("EMERGENCY STOP sent"):
+                break
+        os.kill(child, signal.SIGSTOP)  # the e-stop is under way; its result must wait
+        time.sleep(max(0.0, 0.05 - (time.monotonic() - t_press)))
+        os.kill(p.pid, signal.SIGINT)  # the same press, delivered again
+        time.sleep(0.6)
+        assert p.poll() is None, "one press (delivered twice) must not exit"
+        os.kill(p.pid, signal.SIGINT)  # a distinct second press
+        for line in p.stdout:
+            seen.append(line)
+            if line.startswith("exiting"):
+                break
+        os.kill(child, signal.SIGCONT)
+        out = "".join(seen) + p.communicate(timeout=20)[0]
+    finally:
+        if child is not None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(child, signal.SIGCONT)
+        if p.poll() is None:
+            p.kill()
+    assert out.count("EMERGENCY STOP sent (Ctrl-C)") == 1, out
+    assert "exiting; the flight process was told to stop" in out
+    assert p.returncode == 1

@@ -1,0 +1,48 @@
+"""The end-of-flight text of the default perch flight: the criteria with their direction and
+a pilot's units, the ground station's verdict apart from the simulator's truth, and why they
+differ (the flight is the review's shared lockstep perch_fixed, seed 0)."""
+
+from __future__ import annotations
+
+import json
+
+from groundstation.criteria import truth
+from groundstation.criteria.display import criterion_text
+from groundstation.flight import summary_text
+from groundstation.flight.status import FlightResult
+from groundstation.flight.summary_text import format_summary
+
+
+def test_the_perch_flight_reads_as_measured_then_as_true(case1_result: FlightResult):
+    text = format_summary(case1_result)
+    lines = text.splitlines()
+    measured = next(i for i, ln in enumerate(lines) if ln.startswith("measured by the ground"))
+    true = next(i for i, ln in enumerate(lines) if ln.startswith("simulator's truth"))
+    assert measured < true and "decide the exit code, 0" in lines[measured]
+    assert "not in the exit code" in lines[true]
+    perch = next(ln for ln in lines if "4:perch" in ln)
+    assert "held " in perch and " ≥ 5 s ✓" in perch and "θ error " in perch and "°" in perch
+    assert "height error " in text and " cm ≤ 5 cm ✓" in text
+    assert " m ≤ " not in text and " rad" not in text  # cm, °, s throughout
+    # seed 0 perches on the wall off the target in y, unseen on board: the text says why
+    assert case1_result.ok and not case1_result.truth["perched"]
+    assert case1_result.truth["perched_but_y"]
+    assert lines[true + 1].startswith("  NOT perched: on the wall, everything but y held")
+    why = " ".join(ln.strip() for ln in lines[true + 2:true + 6])
+    assert why.startswith("why they differ: nothing on board measures y")
+    assert "flow deck" in why
+
+
+def test_the_json_criteria_carry_op_and_unit(case1_result: FlightResult):
+    d = json.loads(json.dumps(case1_result.to_dict(), default=str))
+    crit = {k: c for s in d["steps"] for k, c in s["criteria"].items()}
+    assert crit["perched_hold"]["op"] == "≥" and crit["perched_hold"]["unit"] == "s"
+    assert crit["height"]["op"] == "≤" and crit["theta"]["unit"] == "rad"
+    assert all({"ok", "value", "op", "limit", "unit"} <= set(c) for c in crit.values())
+    back = FlightResult.from_dict(d)  # and read back, as the flight's parent does
+    assert criterion_text("perched_hold", back.steps[3].criteria["perched_hold"]) == \
+        criterion_text("perched_hold", crit["perched_hold"])
+
+
+def test_the_text_knows_the_truth_checks_hold():
+    assert summary_text.TRUTH_HOLD_S == truth.TRUTH_HOLD_S
