@@ -84,6 +84,12 @@ def test_check_prints_the_plan_of_valid_missions_and_exits_0():
     proc = _run("check", "missions/hover.yaml", "missions/perch_fixed.yaml")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "mission perch_fixed" in proc.stdout and "expected flight time" in proc.stdout
+    lines = proc.stdout.splitlines()
+    # hover.yaml names no controller: check says which one fly will use
+    assert "controller chnn (the default), loop 100 Hz, transmission periodic" in lines
+    assert "vehicle (the controller's model): 32 g, arm 46 mm" in lines
+    world = [ln for ln in lines if ln.startswith("world (sim only): ")]
+    assert len(world) == 2 and not any("kg" in ln or " g," in ln for ln in world)
 
 
 def test_check_prints_every_problem_with_its_position_and_exits_2():

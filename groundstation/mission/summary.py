@@ -31,10 +31,15 @@ def step_time_s(step: Any) -> float | None:
     return step.duration_s
 
 
+DEFAULT_CONTROLLER = "chnn"
+"""The controller a mission without ``controller.type`` flies (the flight session's
+default; ``fly --controller`` overrides either)."""
+
+
 def summary(mission: Mission) -> str:
     """A one-screen plan: each step with its time and distance, the expected flight time."""
     w, t = mission.world, mission.transmission
-    ctype = mission.controller.get("type", "default") if mission.controller else "default"
+    ctype = (mission.controller or {}).get("type") or f"{DEFAULT_CONTROLLER} (the default)"
     lines = [f"mission {mission.name} ({mission.source})"]
     if mission.description:
         lines.append("  " + mission.description.strip().splitlines()[0])
@@ -43,8 +48,11 @@ def summary(mission: Mission) -> str:
     lines.append(f"controller {ctype}, loop {mission.loop_rate_hz:g} Hz, transmission {mode}")
     mu = friction_mu(w.friction)
     wall = f"wall at x = {w.wall_x_m:g} m" if w.wall_x_m is not None else "no wall"
+    v = mission.vehicle
+    lines.append(f"vehicle (the controller's model): {v.mass_kg * 1000:g} g, arm "
+                 f"{v.arm_m * 1000:g} mm")
     lines.append(f"world (sim only): {w.profile}, {wall}, friction {w.friction} (μ {mu:g}), "
-                 f"seed {w.seed}; vehicle {mission.vehicle.mass_kg:g} kg")
+                 f"seed {w.seed}")
     lines.append(f"{'#':>2}  {'step':<14}{'plan':<46}{'time':>8}{'dist':>8}")
     total, dist, unknown = 0.0, 0.0, False
     here = (0.0, 0.0, 0.0)

@@ -33,6 +33,9 @@ def test_fly_json_gives_the_machine_readable_result(tmp_path):
     assert p.returncode == 0, p.stderr
     result = json.loads(p.stdout)  # stdout is the JSON alone; the progress is on stderr
     assert result["ok"] and [s["ok"] for s in result["steps"]] == [True, True, True]
+    from groundstation.mission.summary import DEFAULT_CONTROLLER
+
+    assert result["controller"] == DEFAULT_CONTROLLER  # what `check` says it will be
     crit = [c for s in result["steps"] for c in s["criteria"].values()]
     assert crit and all(c["op"] in "≤≥<>=" and c["unit"] for c in crit)
 
