@@ -9,10 +9,14 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from groundstation import __version__
 from groundstation.cli_fly import cmd_fly, cmd_reboot
 from groundstation.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+
+if TYPE_CHECKING:
+    from groundstation.recording.reader import FlightLog
 
 
 def _cmd_sim(args: argparse.Namespace) -> int:
@@ -105,11 +109,13 @@ def _cmd_recover(args: argparse.Namespace) -> int:
 
 def _cmd_review(args: argparse.Namespace) -> int:
     """Summary + metrics of one recording, or the compare table of several; exit 2 on a bad
-    file (one line on stderr), else 0 for a flight that completed and held, 1 otherwise."""
+    file or output path (one line on stderr), else 0 for a flight that completed and held,
+    1 otherwise."""
     import json
 
     from groundstation.review import ReviewInputError, open_recording
     from groundstation.review.compare import compare, format_compare
+    from groundstation.review.outputs import OutputPathError
     from groundstation.review.summary import format_summary, review
 
     logs = []
@@ -118,19 +124,9 @@ def _cmd_review(args: argparse.Namespace) -> int:
             logs.append(open_recording(name))
         if len(logs) == 1:
             log = logs[0]
+            _check_outputs(args, log)  # before the work: a bad path costs nothing
             summary, metrics = review(log)
-            if args.csv:
-                from groundstation.review.csv_export import export_csv
-
-                written = export_csv(log, args.csv)
-                if not args.json:
-                    print(f"csv: {len(written)} files in {args.csv}")
-            if args.png:
-                from groundstation.review.figures import write_figure
-
-                png = write_figure(log, args.png)
-                if not args.json:
-                    print(f"figure: {png}")
+            _write_outputs(args, log)
             if args.json:
                 print(json.dumps({"summary": summary, "metrics": metrics}, indent=1))
             else:
@@ -142,12 +138,47 @@ def _cmd_review(args: argparse.Namespace) -> int:
         table = compare(logs)
         print(json.dumps(table, indent=1) if args.json else format_compare(table))
         return EXIT_OK
-    except ReviewInputError as exc:
+    except (ReviewInputError, OutputPathError) as exc:
         print(f"groundstation review: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     finally:
         for log in logs:
             log.close()
+
+
+def _check_outputs(args: argparse.Namespace, log: FlightLog) -> None:
+    from groundstation.review.outputs import check_csv_dir, check_png
+
+    if args.png:
+        check_png(args.png, force=args.force)
+    if args.csv:
+        from groundstation.review.csv_export import csv_names
+
+        check_csv_dir(args.csv, csv_names(log), force=args.force)
+
+
+def _write_outputs(args: argparse.Namespace, log: FlightLog) -> None:
+    """The CSVs and the figure (paths checked already); progress on stdout unless --json."""
+    from groundstation.review.outputs import write_error
+
+    if args.csv:
+        from groundstation.review.csv_export import export_csv
+
+        try:
+            written = export_csv(log, args.csv)
+        except OSError as exc:
+            raise write_error("--csv", args.csv, exc) from None
+        if not args.json:
+            print(f"csv: {len(written)} files in {args.csv}")
+    if args.png:
+        from groundstation.review.figures import write_figure
+
+        try:
+            png = write_figure(log, args.png)
+        except OSError as exc:
+            raise write_error("--png", args.png, exc) from None
+        if not args.json:
+            print(f"figure: {png}")
 
 
 def _cmd_rerun(args: argparse.Namespace) -> int:
@@ -343,12 +374,19 @@ def build_parser() -> argparse.ArgumentParser:
         "review",
         help="summary and metrics of a recording, or several side by side",
         description="Review recordings: one LOG prints its summary and metrics (exit 0 if the "
-        "mission completed and held, 1 if not); several print a comparison table. Bad or "
-        "unfinished files: one line on stderr, exit 2.",
+        "mission completed and held, 1 if not); several print a comparison table. Lengths "
+        "are in cm, angles in degrees, times in s. Bad or unfinished files, or an output "
+        "path that cannot be written (or exists, without --force): one line on stderr, "
+        "exit 2.",
     )
     rev.add_argument("logs", nargs="+", metavar="LOG.mcap")
-    rev.add_argument("--png", type=Path, metavar="FILE", help="write the multi-panel figure")
-    rev.add_argument("--csv", type=Path, metavar="DIR", help="write one CSV per topic")
+    rev.add_argument("--png", type=Path, metavar="FILE",
+                     help="write the six-panel figure (an existing FILE needs --force)")
+    rev.add_argument("--csv", type=Path, metavar="DIR",
+                     help="write one CSV per topic into DIR (created; CSVs already there need "
+                     "--force)")
+    rev.add_argument("--force", action="store_true",
+                     help="let --png and --csv overwrite existing files")
     rev.add_argument("--json", action="store_true", help="print JSON instead of text")
     rev.set_defaults(func=_cmd_review)
     rr = sub.add_parser(

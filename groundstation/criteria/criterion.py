@@ -76,7 +76,7 @@ _LABELS = {
     Criterion.POSITION: "position error",
     Criterion.PERCHED_HOLD: "held",
     Criterion.THETA: "θ error",
-    Criterion.POSITION_YZ: "perch (y, z) error",
+    Criterion.POSITION_YZ: "(y, z) error",
     Criterion.LANDED: "landed height",
 }
 

@@ -36,8 +36,15 @@ def file_name(topic: str) -> str:
     return re.sub(r"[^A-Za-z0-9_]+", "_", topic.strip("/")) + ".csv"
 
 
+def csv_names(log: FlightLog) -> list[str]:
+    """The file names :func:`export_csv` writes for ``log``: one per topic with messages."""
+    return [file_name(t) for t, n in log.message_counts().items() if n]
+
+
 def export_csv(log: FlightLog, out_dir: str | Path) -> list[Path]:
-    """Write one CSV per topic with messages; returns the files written."""
+    """Write one CSV per topic with messages into ``out_dir`` (created; files there of the
+    same names are replaced: the command line refuses them first without ``--force``);
+    returns the files written."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     topics = [t for t, n in log.message_counts().items() if n]

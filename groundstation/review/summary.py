@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
+from groundstation.criteria.display import label
 from groundstation.recording.reader import FlightLog
 from groundstation.review import accumulate
 from groundstation.review.events import Event, steps_from_events
@@ -307,7 +308,7 @@ def format_summary(s: RecordingSummary, metrics: Metrics | None = None) -> str:
     ]
     for st in s["steps"]:
         end = f"{st['end_s']:7.2f}" if st["end_s"] is not None else "      -"
-        crit = (" criteria failed: " + ", ".join(st["failed_criteria"])
+        crit = (" criteria failed: " + ", ".join(label(c) for c in st["failed_criteria"])
                 if st["failed_criteria"] else "")
         lines.append(f"  {'ok ' if st['ok'] else 'BAD'} {st['name']:<16} {st['start_s']:7.2f} → "
                      f"{end} s  {st['outcome']}{crit}")

@@ -33,3 +33,44 @@ def test_one_log_and_several(hover_log, case1_log, tmp_path):
     assert (tmp_path / "csv" / "reference.csv").exists()
     r = _run(str(hover_log), str(case1_log))
     assert r.returncode == 0 and "rmse free z" in r.stdout
+
+
+def _review(capsys, *args: str) -> tuple[int, str, str]:
+    from groundstation.cli import main
+
+    code = main(["review", *args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_output_paths_that_cannot_or_must_not_be_written_are_one_line_exit_2(
+        hover_log, tmp_path, capsys):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    png = tmp_path / "old.png"
+    png.write_bytes(b"not a figure")
+    cases = {
+        ("--png", str(png)): "exists (--force overwrites it)",
+        ("--png", str(tmp_path)): "is a directory",
+        ("--png", str(afile / "x.png")): "is not a directory",
+        ("--csv", str(afile)): "is a file; --csv takes a directory",
+        ("--csv", str(afile / "sub")): "is not a directory",
+    }
+    for args, why in cases.items():
+        code, out, err = _review(capsys, str(hover_log), *args)
+        assert code == 2 and out == "", args
+        assert err.startswith(f"groundstation review: {args[0]} {args[1]}: ") and why in err
+        assert err.count("\n") == 1, err
+    assert png.read_bytes() == b"not a figure"  # refused, untouched
+
+
+def test_csv_refuses_to_overwrite_without_force(hover_log, tmp_path, capsys):
+    out_dir = tmp_path / "csv" / "deep"  # parents are made
+    code, out, _ = _review(capsys, str(hover_log), "--csv", str(out_dir))
+    assert code == 0 and out.startswith("csv: ")
+    before = (out_dir / "reference.csv").stat().st_mtime_ns
+    code, out, err = _review(capsys, str(hover_log), "--csv", str(out_dir))
+    assert code == 2 and "already holds" in err and "--force overwrites" in err
+    assert (out_dir / "reference.csv").stat().st_mtime_ns == before
+    code, out, _ = _review(capsys, str(hover_log), "--csv", str(out_dir), "--force")
+    assert code == 0 and out.startswith("csv: ")
