@@ -114,19 +114,35 @@ def _cmd_review(args: argparse.Namespace) -> int:
     import json
 
     from groundstation.review import ReviewInputError, open_recording
-    from groundstation.review.compare import compare, format_compare
     from groundstation.review.outputs import OutputPathError
-    from groundstation.review.summary import format_summary, review
 
     logs = []
+    figure = None
     try:
+        if args.png and len(args.logs) == 1:  # first: it draws beside all that follows
+            from groundstation.review.figure_job import FigureJob
+            from groundstation.review.outputs import check_png
+
+            check_png(args.png, force=args.force)
+            figure = FigureJob(args.png)
+        from groundstation.review.compare import compare, format_compare
+        from groundstation.review.summary import format_summary, review
+
         for name in args.logs:
             logs.append(open_recording(name))
         if len(logs) == 1:
             log = logs[0]
-            _check_outputs(args, log)  # before the work: a bad path costs nothing
+            if args.csv:  # before the work: a bad path costs nothing
+                from groundstation.review.csv_export import csv_names
+                from groundstation.review.outputs import check_csv_dir
+
+                check_csv_dir(args.csv, csv_names(log), force=args.force)
             summary, metrics = review(log)
-            _write_outputs(args, log)
+            _write_csv(args, log)
+            if figure is not None:
+                png, figure = figure.result(log), None
+                if not args.json:
+                    print(f"figure: {png}")
             if args.json:
                 print(json.dumps({"summary": summary, "metrics": metrics}, indent=1))
             else:
@@ -142,43 +158,25 @@ def _cmd_review(args: argparse.Namespace) -> int:
         print(f"groundstation review: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     finally:
+        if figure is not None:
+            figure.cancel()
         for log in logs:
             log.close()
 
 
-def _check_outputs(args: argparse.Namespace, log: FlightLog) -> None:
-    from groundstation.review.outputs import check_csv_dir, check_png
-
-    if args.png:
-        check_png(args.png, force=args.force)
-    if args.csv:
-        from groundstation.review.csv_export import csv_names
-
-        check_csv_dir(args.csv, csv_names(log), force=args.force)
-
-
-def _write_outputs(args: argparse.Namespace, log: FlightLog) -> None:
-    """The CSVs and the figure (paths checked already); progress on stdout unless --json."""
+def _write_csv(args: argparse.Namespace, log: FlightLog) -> None:
+    """The CSVs (their path checked already); a line on stdout unless --json."""
+    if not args.csv:
+        return
+    from groundstation.review.csv_export import export_csv
     from groundstation.review.outputs import write_error
 
-    if args.csv:
-        from groundstation.review.csv_export import export_csv
-
-        try:
-            written = export_csv(log, args.csv)
-        except OSError as exc:
-            raise write_error("--csv", args.csv, exc) from None
-        if not args.json:
-            print(f"csv: {len(written)} files in {args.csv}")
-    if args.png:
-        from groundstation.review.figures import write_figure
-
-        try:
-            png = write_figure(log, args.png)
-        except OSError as exc:
-            raise write_error("--png", args.png, exc) from None
-        if not args.json:
-            print(f"figure: {png}")
+    try:
+        written = export_csv(log, args.csv)
+    except OSError as exc:
+        raise write_error("--csv", args.csv, exc) from None
+    if not args.json:
+        print(f"csv: {len(written)} files in {args.csv}")
 
 
 def _cmd_rerun(args: argparse.Namespace) -> int:
@@ -198,6 +196,7 @@ def _cmd_rerun(args: argparse.Namespace) -> int:
         print(f"groundstation rerun: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
+        print(f"re-flown with {args.controller}: {new_path}")
         print(format_compare(compare(logs)))
     finally:
         for log in logs:

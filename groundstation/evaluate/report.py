@@ -63,6 +63,20 @@ def markdown(stats: Mapping[str, ControllerStats], meta: Mapping[str, Any]) -> s
     return "\n".join(lines)
 
 
+SUCCESS_COLOURS = {"mission_ok": "#2ca02c", "truth_perched": "#1f77b4",
+                   "truth_perched_but_y": "#9ecae1"}
+"""The success bars: the mission's verdict green (as an ``ok`` run below), the truth's blues."""
+MODE_COLOURS = {
+    FailureMode.OK: "#2ca02c", FailureMode.TUMBLE_CUT: "#d62728",
+    FailureMode.GEOFENCE: "#ff7f0e", FailureMode.WATCHDOG: "#8c564b",
+    FailureMode.SLIDE_DOWN: "#e377c2", FailureMode.BOUNCE_OFF: "#bcbd22",
+    FailureMode.THRUST_SATURATION: "#9467bd", FailureMode.TIMEOUT: "#7f7f7f",
+    FailureMode.CRITERIA: "#17becf", FailureMode.ERROR: "#000000", FailureMode.OTHER: "#c7c7c7",
+}
+"""One colour per outcome, none of them a success bar's blue: a colour means one thing in
+the figure (the default cycle gave "truth perched" and the second outcome the same)."""
+
+
 def figure(stats: Mapping[str, ControllerStats], runs: Sequence[RunSummary], path: Path) -> Path:
     import matplotlib
 
@@ -86,7 +100,8 @@ def figure(stats: Mapping[str, ControllerStats], runs: Sequence[RunSummary], pat
             # the rate and its interval are stored rounded: never a negative bar
             lo.append(max(0.0, 100 * ((r["rate"] or 0.0) - r["ci95"][0])))
             hi.append(max(0.0, 100 * (r["ci95"][1] - (r["rate"] or 0.0))))
-        ax[0, 0].bar(xs, ys, width, yerr=[lo, hi], capsize=3, label=label)
+        ax[0, 0].bar(xs, ys, width, yerr=[lo, hi], capsize=3, label=label,
+                     color=SUCCESS_COLOURS[k])
     ax[0, 0].set_xticks(range(len(ctl)), ctl)
     ax[0, 0].set_ylabel("success, % (95 % Wilson CI)")
     ax[0, 0].set_ylim(0, 105)
@@ -98,7 +113,8 @@ def figure(stats: Mapping[str, ControllerStats], runs: Sequence[RunSummary], pat
                  if r["controller"] == c and (r.get("metrics") or {}).get(key) is not None]
                 for c in ctl]
         if any(data):
-            a.boxplot([d or [float("nan")] for d in data])
+            a.boxplot([d or [float("nan")] for d in data],
+                      medianprops={"color": "#111111"})  # not an outcome's orange
             a.set_xticks(range(1, len(ctl) + 1), ctl)
         a.set_title(title)
         a.set_yscale("log")
@@ -107,7 +123,7 @@ def figure(stats: Mapping[str, ControllerStats], runs: Sequence[RunSummary], pat
     for mode in FailureMode:
         counts = [stats[c]["failure_modes"].get(mode, 0) for c in ctl]
         if any(counts):
-            ax[1, 1].bar(ctl, counts, bottom=bottom, label=mode)
+            ax[1, 1].bar(ctl, counts, bottom=bottom, label=mode, color=MODE_COLOURS[mode])
             bottom = [b + n for b, n in zip(bottom, counts, strict=True)]
     ax[1, 1].set_title("outcome of each run")
     ax[1, 1].legend(fontsize=7)

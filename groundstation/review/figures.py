@@ -16,7 +16,6 @@ once over the few topics needed, and long flights are decimated for drawing only
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,17 +26,16 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from groundstation.recording.reader import FlightLog
-from groundstation.review.recorded import flight_info, vehicle_model
+from groundstation.review.figure_data import FigureData, load_figure_data
 
-G = 9.81
 MAX_POINTS = 20_000
 """Samples drawn per line; more only make the PNG slower, not more readable."""
 
-TOPICS = ("/cf/pose", "/reference", "/controller/state", "/mission/event", "/safety/estop",
-          "/sim/truth")
-
 PANEL_TITLES = ("(a) x position", "(b) y position", "(c) z position", "(d) pitch",
                 "(e) position force", "(f) pitch torque")
+
+LEGEND_LOC = {"(c) z position": "lower center", "(e) position force": "lower right"}
+"""Each panel's legend corner where the lines seldom are (the default: upper right)."""
 
 PHASE_COLOURS = {"free": "#e6f0fa", "perch": "#fde2c4", "ground": "#ececec"}
 EVENT_STYLES: dict[str, tuple[str, str, str]] = {
@@ -49,146 +47,6 @@ EVENT_STYLES: dict[str, tuple[str, str, str]] = {
     "timeout": ("#ff7f0e", "--", "timeout"),
     "abort": ("#ff7f0e", "-", "abort"),
 }
-
-
-@dataclass
-class _Series:
-    """One time series being streamed in: host times (ns) and values."""
-
-    t_ns: list[int] = field(default_factory=list)
-    values: dict[str, list[float]] = field(default_factory=dict)
-
-    def add(self, t_ns: int, **values: float) -> None:
-        self.t_ns.append(t_ns)
-        for key, value in values.items():
-            self.values.setdefault(key, []).append(value)
-
-    def arrays(self, t0_ns: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        t = (np.asarray(self.t_ns, dtype=np.int64) - t0_ns) / 1e9
-        return t, {k: np.asarray(v, dtype=np.float64) for k, v in self.values.items()}
-
-
-@dataclass
-class FigureData:
-    """Everything the figure draws, in seconds of mission time."""
-
-    t0_ns: int
-    series: dict[str, tuple[np.ndarray, dict[str, np.ndarray]]]
-    phases: list[tuple[float, float, str]]
-    steps: list[tuple[float, str]]
-    events: list[tuple[float, str, str]]
-    """(t, kind, detail) for the kinds of :data:`EVENT_STYLES`."""
-    title: str
-    weight_n: float
-
-
-def _num(value: Any) -> float:
-    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) \
-        else math.nan
-
-
-def _pitch_from_quaternion(q: dict[str, Any]) -> float:
-    """The project's pitch (nose down > 0) of a Foxglove (x, y, z, w) quaternion, the inverse
-    of ``groundstation.geometry.quaternion_from_euler`` (Z-Y-X)."""
-    x, y, z, w = (_num(q.get(k)) for k in ("x", "y", "z", "w"))
-    s = 2.0 * (w * y - z * x)
-    return math.asin(max(-1.0, min(1.0, s)))
-
-
-def load_figure_data(log: FlightLog) -> FigureData:
-    """Stream the figure's topics once; t = 0 is the mission's first event (the first step's
-    start), else the first message."""
-    vehicle = vehicle_model(log)
-    jy = float(vehicle.inertia_kgm2[1])
-    arm_axis = float(vehicle.arm_m) / math.sqrt(2.0)
-    est, ref, ctl, truth = _Series(), _Series(), _Series(), _Series()
-    raw_events: list[tuple[int, dict[str, Any]]] = []
-    estops: list[tuple[int, str]] = []
-    first_ns: int | None = None
-    last_ns = 0
-    for sample in log.messages(list(TOPICS)):
-        t, d = sample.log_time_ns, sample.data
-        first_ns = t if first_ns is None else first_ns
-        last_ns = max(last_ns, t)
-        if sample.topic == "/cf/pose":
-            pose = d.get("pose", {})
-            p = pose.get("position", {})
-            est.add(t, x=_num(p.get("x")), y=_num(p.get("y")), z=_num(p.get("z")),
-                    pitch=_pitch_from_quaternion(pose.get("orientation", {})))
-        elif sample.topic == "/reference":
-            r = d.get("r", {})
-            ref.add(t, x=_num(r.get("x")), y=_num(r.get("y")), z=_num(r.get("z")),
-                    theta_d=_num(d.get("theta_d_rad", 0.0)))
-        elif sample.topic == "/controller/state":
-            theta = d.get("channels", {}).get("theta")
-            tau = jy * _num(theta.get("u")) if isinstance(theta, dict) else math.nan
-            couple = _num(d.get("pivot_couple_nm", 0.0))
-            if couple == couple and couple != 0.0:  # the rate-mode pivot law's couple
-                tau = couple
-            ctl.add(t, u1=_num(d.get("u1_n")), tau=tau)
-        elif sample.topic == "/sim/truth":
-            f = d.get("motor_thrust_n") or [math.nan] * 4
-            tau = arm_axis * (-f[0] + f[1] + f[2] - f[3]) if len(f) == 4 else math.nan
-            truth.add(t, x=_num(d.get("x_m")), y=_num(d.get("y_m")), z=_num(d.get("z_m")),
-                      pitch=_num(d.get("pitch_rad")), tau=_num(tau),
-                      thrust=_num(sum(f)) if len(f) == 4 else math.nan)
-        elif sample.topic == "/mission/event":
-            raw_events.append((t, d))
-        elif sample.topic == "/safety/estop":
-            estops.append((t, f"{d.get('source', '')}: {d.get('reason', '')}"))
-    t0 = next((t for t, _ in raw_events), first_ns or 0)
-    phases, steps, events = _timeline(raw_events, estops, t0, last_ns)
-    info = flight_info(log)
-    end = log.metadata().get("flight_end", {}).get("reason", "")
-    title = (f"{info.get('mission', log.path.stem)} · {info.get('controller', '?')} · "
-             f"{_short_uri(info.get('uri', ''))}"
-             + (f" · seed {info['seed']}" if info.get("seed") else "")
-             + (f" · {end}" if end else ""))
-    return FigureData(
-        t0_ns=t0,
-        series={"est": est.arrays(t0), "ref": ref.arrays(t0), "ctl": ctl.arrays(t0),
-                "truth": truth.arrays(t0)},
-        phases=phases, steps=steps, events=events, title=title,
-        weight_n=float(vehicle.mass_kg) * G,
-    )
-
-
-def _short_uri(uri: str) -> str:
-    """``sim://flight-123-abc?profile=paper&…`` → ``sim://?profile=paper&…`` (the vehicle id
-    is a per-process name, noise in a title)."""
-    if uri.startswith("sim://") and "?" in uri:
-        return "sim://?" + uri.split("?", 1)[1].replace("&speed=lockstep", "")
-    return uri
-
-
-def _timeline(raw: list[tuple[int, dict[str, Any]]], estops: list[tuple[int, str]],
-              t0: int, last_ns: int
-              ) -> tuple[list[tuple[float, float, str]], list[tuple[float, str]],
-                         list[tuple[float, str, str]]]:
-    """Phase spans (from each event's ``phase``), step starts and the marked events."""
-    def sec(t: int) -> float:
-        return (t - t0) / 1e9
-
-    phases: list[tuple[float, float, str]] = []
-    steps: list[tuple[float, str]] = []
-    events: list[tuple[float, str, str]] = []
-    current, since = "", t0
-    for t, d in raw:
-        phase = str(d.get("phase") or "")
-        if phase and phase != current:
-            if current:
-                phases.append((sec(since), sec(t), current))
-            current, since = phase, t
-        kind = str(d.get("event", ""))
-        if kind == "start" and d.get("step_name"):
-            steps.append((sec(t), str(d["step_name"])))
-        if kind in EVENT_STYLES:
-            events.append((sec(t), kind, str(d.get("detail", ""))))
-    if current:
-        phases.append((sec(since), sec(max(last_ns, since)), current))
-    events.extend((sec(t), "estop", why) for t, why in estops)
-    events.sort()
-    return phases, steps, events
 
 
 def _thin(t: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -219,7 +77,11 @@ def make_figure(log: FlightLog) -> Figure:
 
 
 def figure_from_data(data: FigureData) -> Figure:
-    fig = Figure(figsize=(13, 9.5), dpi=100, layout="constrained")
+    # fixed margins, not a layout engine: the constrained layout measured every tick label
+    # twice and cost about as much as drawing the figure
+    fig = Figure(figsize=(13, 9.5), dpi=100)
+    fig.subplots_adjust(left=0.065, right=0.985, top=0.925, bottom=0.105, hspace=0.22,
+                        wspace=0.17)
     axes = fig.subplots(3, 2, sharex=True)
     ax_x, ax_y, ax_z, ax_p, ax_f, ax_tau = axes.flat
     truth = {"color": "#7f7f7f", "lw": 0.8, "alpha": 0.8, "label": "truth (sim)"}
@@ -242,8 +104,8 @@ def figure_from_data(data: FigureData) -> Figure:
     for ax, title in zip(axes.flat, PANEL_TITLES, strict=True):
         ax.set_title(title, loc="left", fontsize=11)
         _decorate(ax, data)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="best", fontsize=8, framealpha=0.85)
+        if ax.get_legend_handles_labels()[0]:  # a fixed corner: "best" scans every point
+            ax.legend(loc=LEGEND_LOC.get(title, "upper right"), fontsize=8, framealpha=0.85)
     for ax in axes[-1]:
         ax.set_xlabel("mission time (s)")
     for t, name in data.steps:  # step names once, along the top panels
@@ -252,7 +114,7 @@ def figure_from_data(data: FigureData) -> Figure:
                         textcoords="offset points", fontsize=7, color="#606060",
                         va="top", rotation=90)
     fig.suptitle(data.title, fontsize=12)
-    fig.legend(handles=_timeline_legend(data), loc="outside lower center",
+    fig.legend(handles=_timeline_legend(data), loc="lower center", bbox_to_anchor=(0.5, 0.0),
                ncol=8, fontsize=9, frameon=False)
     return fig
 
@@ -270,8 +132,16 @@ def _timeline_legend(data: FigureData) -> list[Any]:
 
 def write_figure(log: FlightLog, path: str | Path) -> Path:
     """Draw the figure of ``log`` into the PNG ``path`` (parents created); returns the path."""
+    return save_figure(load_figure_data(log), path)
+
+
+def save_figure(data: FigureData, path: str | Path) -> Path:
+    """Draw ``data`` into the PNG ``path`` (parents created); returns the path."""
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig = make_figure(log)
-    fig.savefig(out, format="png")
+    figure_from_data(data).savefig(out, format="png")
     return out
+
+
+__all__ = ["PANEL_TITLES", "FigureData", "figure_from_data", "load_figure_data", "make_figure",
+           "save_figure", "write_figure"]

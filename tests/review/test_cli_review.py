@@ -26,11 +26,13 @@ def test_bad_inputs_exit_2_with_one_line(hover_log, tmp_path):
 
 
 def test_one_log_and_several(hover_log, case1_log, tmp_path):
-    r = _run(str(hover_log), "--json", "--csv", str(tmp_path / "csv"))
+    png = tmp_path / "fig" / "hover.png"  # drawn in a process of its own, beside the text
+    r = _run(str(hover_log), "--json", "--csv", str(tmp_path / "csv"), "--png", str(png))
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["summary"]["ok"] and "tracking" in out["metrics"]
     assert (tmp_path / "csv" / "reference.csv").exists()
+    assert png.read_bytes().startswith(b"\x89PNG\r\n\x1a\n") and png.stat().st_size > 50_000
     r = _run(str(hover_log), str(case1_log))
     assert r.returncode == 0 and "rmse free z" in r.stdout
 
