@@ -302,9 +302,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="fly a mission headless: live progress, Ctrl-C = emergency stop, a summary",
         description="Fly MISSION on a Crazyflie (default: the built-in simulated one, sim://) "
         "from its own process at the mission's loop rate, record it to --log-dir, print each "
-        "step's success criteria. Ctrl-C sends the emergency stop at once; a second Ctrl-C "
-        "exits. Exit 0 = completed and every criterion met, 1 = failed or aborted, 2 = bad "
-        "input.",
+        "step's success criteria (the ground station's, which decide the exit code) and, on "
+        "sim://, the simulator's truth beside them. Ctrl-C sends the emergency stop at once; "
+        "a second, distinct Ctrl-C exits (one press that arrives twice, as under `uv run`, "
+        "counts once). Exit 0 = completed and every criterion met, 1 = failed or aborted, "
+        "2 = bad input.",
     )
     fly.add_argument("mission", metavar="MISSION.yaml")
     fly.add_argument("--uri", help="cflib URI: sim://[?key=value...], udp://HOST:PORT, "
