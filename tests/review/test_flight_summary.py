@@ -46,3 +46,31 @@ def test_the_json_criteria_carry_op_and_unit(case1_result: FlightResult):
 
 def test_the_text_knows_the_truth_checks_hold():
     assert summary_text.TRUTH_HOLD_S == truth.TRUTH_HOLD_S
+
+
+def _perch_result(gs_ok: bool, truth_: dict) -> FlightResult:
+    from groundstation.criteria import Op, Unit
+    from groundstation.criteria.steps import CriterionResult
+    from groundstation.flight.status import StepReport
+
+    yz = CriterionResult.judge(Op.LE, 0.01 if gs_ok else 0.05, 0.03, Unit.M).as_dict()
+    step = StepReport(3, "4:perch", "perch", "complete", 10.0, 16.0, {"position_yz": yz})
+    return FlightResult(gs_ok, 0 if gs_ok else 1, "x", steps=[step], perched=True,
+                        perch_hold_s=5.0, perch_position_error_m=yz["value"], truth=truth_)
+
+
+def test_each_disagreement_gets_its_reason_and_agreement_none():
+    truth_ok = {"perched": True, "hold_s": 5.0, "theta_rad": 1.0, "y_error_m": 0.01,
+                "z_error_m": 0.0, "peak_normal_n": 0.3}
+    text = format_summary(_perch_result(False, truth_ok))
+    assert "why they differ: the vehicle did perch" in text and "(y, z) error" in text
+    assert "why they differ" not in format_summary(_perch_result(True, truth_ok))
+    slid = {"perched": False, "perched_but_y": False, "theta_rad": 0.9, "y_error_m": 0.0,
+            "z_error_m": -0.2, "peak_normal_n": 0.3,
+            "fraction_of_perch_phase": {"stick": 0.4, "contact N > 0.05 N": 0.9, "y ±0.05": 1.0}}
+    text = format_summary(_perch_result(True, slid))
+    assert "NOT perched: its conditions never held together for 2 s" in text
+    assert "neither the wall's force nor the slip" in " ".join(text.split())
+    assert "stick 40 %" in text and "y ±0.05" not in text
+    never = format_summary(_perch_result(False, {"perched": False, "reached": False}))
+    assert "the perch phase was never reached" in never and "why they differ" not in never
