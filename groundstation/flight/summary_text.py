@@ -29,9 +29,19 @@ TRUTH_HOLD_S = 2.0
 :data:`groundstation.criteria.truth.TRUTH_HOLD_S`, not imported: it brings numpy)."""
 
 
-def _step_line(s: StepReport) -> str:
-    crit = ", ".join(criterion_text(k, c) for k, c in s.criteria.items())
-    return f"  {'ok ' if s.ok else 'NO '} {s.name:<14} {s.outcome:<11} {crit}".rstrip()
+def _step_lines(s: StepReport) -> list[str]:
+    """The step's line; its criteria packed whole into lines up to :data:`WIDTH`."""
+    head = f"  {'ok ' if s.ok else 'NO '} {s.name:<14} {s.outcome:<11} "
+    lines, line = [], head
+    texts = [criterion_text(k, c) for k, c in s.criteria.items()]
+    for i, text in enumerate(texts):
+        text += "," if i < len(texts) - 1 else ""
+        if line.strip() and line != head and len(line) + len(text) > WIDTH:
+            lines.append(line.rstrip())
+            line = " " * len(head)
+        line += text + " "
+    lines.append(line.rstrip())
+    return lines
 
 
 def _perch_measured(r: FlightResult) -> str:
@@ -47,13 +57,15 @@ def _truth_lines(t: Mapping[str, Any]) -> list[str]:
     if not t.get("reached", True):
         return ["  the perch phase was never reached"]
     if t.get("perched"):
-        verdict = f"perched for {t.get('hold_s', 0):.1f} s"
+        verdict = f"perched (docs/perch-physics.md's check) for {t.get('hold_s', 0):.1f} s"
     elif t.get("perched_but_y"):
-        verdict = (f"NOT perched: on the wall, everything but y held for "
-                   f"{t.get('hold_but_y_s', 0):.1f} s")
+        verdict = (f"NOT perched (docs/perch-physics.md's check): on the wall, everything "
+                   f"but y held for {t.get('hold_but_y_s', 0):.1f} s")
     else:
-        verdict = f"NOT perched: its conditions never held together for {TRUTH_HOLD_S:g} s"
-    return [f"  {verdict}; at θ {DEG(t.get('theta_rad', 0.0))}, y "
+        verdict = (f"NOT perched (docs/perch-physics.md's check): its conditions never held "
+                   f"together for {TRUTH_HOLD_S:g} s")
+    return [f"  {verdict};",
+            f"    at θ {DEG(t.get('theta_rad', 0.0))}, y "
             f"{CM(t.get('y_error_m', 0.0), signed=True)}, z "
             f"{CM(t.get('z_error_m', 0.0), signed=True)} from the target, peak wall force "
             f"{t.get('peak_normal_n', 0):.2f} N"]
@@ -105,7 +117,8 @@ def format_summary(r: FlightResult) -> str:
     if r.steps:
         lines.append(f"measured by the ground station (its estimate and sensors; these "
                      f"criteria decide the exit code, {r.exit_code}):")
-        lines.extend(_step_line(s) for s in r.steps)
+        for s in r.steps:
+            lines.extend(_step_lines(s))
         if r.tracking_rmse_m is not None:
             lines.append(f"  tracking RMSE (free flight, estimate vs reference): "
                          f"{CM(r.tracking_rmse_m)}")
@@ -113,9 +126,8 @@ def format_summary(r: FlightResult) -> str:
             lines.append(_perch_measured(r))
     t = r.truth
     if t:
-        lines.append("simulator's truth (sim:// only; the perch check of "
-                     "docs/perch-physics.md on the true state, unseen on board; not in the "
-                     "exit code):")
+        lines.append("simulator's truth (sim:// only: the true state, unseen on board; not "
+                     "in the exit code):")
         lines.extend(_truth_lines(t))
         lines.extend(_why(r, t))
     if r.failsafes or r.estop or r.loop or r.preflight:

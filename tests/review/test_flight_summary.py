@@ -20,15 +20,19 @@ def test_the_perch_flight_reads_as_measured_then_as_true(case1_result: FlightRes
     true = next(i for i, ln in enumerate(lines) if ln.startswith("simulator's truth"))
     assert measured < true and "decide the exit code, 0" in lines[measured]
     assert "not in the exit code" in lines[true]
-    perch = next(ln for ln in lines if "4:perch" in ln)
+    at = next(i for i, ln in enumerate(lines) if "4:perch" in ln)
+    perch = " ".join(ln.strip() for ln in lines[at:at + 2])  # its criteria, whole, wrapped
+    assert lines[at + 1].startswith(" " * 30) and all(len(ln) <= 100 for ln in lines[measured:true])
     assert "held " in perch and " ≥ 5 s ✓" in perch and "θ error " in perch and "°" in perch
     assert "height error " in text and " cm ≤ 5 cm ✓" in text
     assert " m ≤ " not in text and " rad" not in text  # cm, °, s throughout
     # seed 0 perches on the wall off the target in y, unseen on board: the text says why
     assert case1_result.ok and not case1_result.truth["perched"]
     assert case1_result.truth["perched_but_y"]
-    assert lines[true + 1].startswith("  NOT perched: on the wall, everything but y held")
-    why = " ".join(ln.strip() for ln in lines[true + 2:true + 6])
+    assert lines[true + 1].startswith("  NOT perched (docs/perch-physics.md's check): on the "
+                                      "wall, everything but y held")
+    assert lines[true + 2].startswith("    at θ ") and " y −" in lines[true + 2]
+    why = " ".join(ln.strip() for ln in lines[true + 3:true + 7])
     assert why.startswith("why they differ: nothing on board measures y")
     assert "flow deck" in why
 
@@ -69,7 +73,7 @@ def test_each_disagreement_gets_its_reason_and_agreement_none():
             "z_error_m": -0.2, "peak_normal_n": 0.3,
             "fraction_of_perch_phase": {"stick": 0.4, "contact N > 0.05 N": 0.9, "y ±0.05": 1.0}}
     text = format_summary(_perch_result(True, slid))
-    assert "NOT perched: its conditions never held together for 2 s" in text
+    assert "its conditions never held together for 2 s" in text
     assert "neither the wall's force nor the slip" in " ".join(text.split())
     assert "stick 40 %" in text and "y ±0.05" not in text
     never = format_summary(_perch_result(False, {"perched": False, "reached": False}))
