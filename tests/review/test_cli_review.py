@@ -68,11 +68,15 @@ def test_output_paths_that_cannot_or_must_not_be_written_are_one_line_exit_2(
 
 def test_csv_refuses_to_overwrite_without_force(hover_log, tmp_path, capsys):
     out_dir = tmp_path / "csv" / "deep"  # parents are made
-    code, out, _ = _review(capsys, str(hover_log), "--csv", str(out_dir))
-    assert code == 0 and out.startswith("csv: ")
-    before = (out_dir / "reference.csv").stat().st_mtime_ns
+    out_dir.mkdir(parents=True)
+    (out_dir / "reference.csv").write_text("mine\n")
+    (out_dir / "notes.txt").write_text("kept\n")
     code, out, err = _review(capsys, str(hover_log), "--csv", str(out_dir))
-    assert code == 2 and "already holds" in err and "--force overwrites" in err
-    assert (out_dir / "reference.csv").stat().st_mtime_ns == before
+    assert code == 2 and out == ""
+    assert err == f"groundstation review: --csv {out_dir}: already holds reference.csv " \
+        "(--force overwrites)\n"
+    assert (out_dir / "reference.csv").read_text() == "mine\n"
     code, out, _ = _review(capsys, str(hover_log), "--csv", str(out_dir), "--force")
     assert code == 0 and out.startswith("csv: ")
+    assert (out_dir / "reference.csv").read_text().startswith("log_time_ns,t_s,")
+    assert (out_dir / "notes.txt").read_text() == "kept\n"

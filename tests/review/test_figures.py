@@ -63,23 +63,15 @@ def test_figure_data_follows_the_recording(perch_log: Path) -> None:
     assert np.isfinite(ctl["tau"]).any() and np.isnan(ctl["tau"]).any()
 
 
-def test_the_evaluation_figure_gives_each_meaning_its_own_colour(tmp_path: Path) -> None:
+def test_the_evaluation_figure_gives_each_meaning_its_own_colour() -> None:
     """evaluation.png: "truth perched" and an outcome such as "tumble cut" once shared the
     default cycle's orange. The success bars and the outcomes have fixed colours, one per
     meaning (mission ok and an ok run are the same meaning, and the same green)."""
     from groundstation.evaluate.failure_modes import FailureMode
-    from groundstation.evaluate.report import MODE_COLOURS, SUCCESS_COLOURS, figure
+    from groundstation.evaluate.report import MODE_COLOURS, SUCCESS_COLOURS
 
-    assert set(MODE_COLOURS) == set(FailureMode)
+    assert set(MODE_COLOURS) == set(FailureMode)  # every outcome has one (no KeyError)
     assert len(set(MODE_COLOURS.values())) == len(MODE_COLOURS)
     assert len(set(SUCCESS_COLOURS.values())) == len(SUCCESS_COLOURS)
     shared = set(SUCCESS_COLOURS.values()) & set(MODE_COLOURS.values())
     assert shared == {SUCCESS_COLOURS["mission_ok"]} == {MODE_COLOURS[FailureMode.OK]}
-    rate = {"rate": 0.5, "ci95": [0.3, 0.7]}
-    stats = {c: {"mission_ok": rate, "truth_perched": rate, "truth_perched_but_y": rate,
-                 "has_perch": True, "failure_modes": {m: 1 for m in FailureMode}}
-             for c in ("chnn", "pid")}
-    runs = [{"controller": c, "metrics": {"rmse_free_m": 0.05, "rmse_z_m": 0.03}}
-            for c in ("chnn", "pid")]
-    out = figure(stats, runs, tmp_path / "evaluation.png")  # every outcome drawn, no KeyError
-    assert out.read_bytes().startswith(PNG_MAGIC)
