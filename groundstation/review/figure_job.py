@@ -12,6 +12,7 @@ A write that fails is an :class:`~groundstation.review.outputs.OutputPathError` 
 from __future__ import annotations
 
 import multiprocessing as mp
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +45,8 @@ class FigureJob:
         self.png = png
         self._proc: Any = None
         if "fork" in mp.get_all_start_methods():
+            for stream in (sys.stdout, sys.stderr):  # the child must not repeat their buffers
+                stream.flush()
             ctx = mp.get_context("fork")
             self._conn, child_conn = ctx.Pipe()
             self._proc = ctx.Process(target=_child, args=(png, child_conn),
