@@ -9,10 +9,14 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from groundstation import __version__
 from groundstation.cli_fly import cmd_fly, cmd_reboot
 from groundstation.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+
+if TYPE_CHECKING:
+    from groundstation.recording.reader import FlightLog
 
 
 def _cmd_sim(args: argparse.Namespace) -> int:
@@ -99,30 +103,38 @@ def _cmd_recover(args: argparse.Namespace) -> int:
 
 def _cmd_review(args: argparse.Namespace) -> int:
     """Summary + metrics of one recording, or the compare table of several; exit 2 on a bad
-    file (one line on stderr), else 0 for a flight that completed and held, 1 otherwise."""
+    file or output path (one line on stderr), else 0 for a flight that completed and held,
+    1 otherwise."""
     import json
 
     from groundstation.review import ReviewInputError, open_recording
-    from groundstation.review.compare import compare, format_compare
-    from groundstation.review.summary import format_summary, review
+    from groundstation.review.outputs import OutputPathError
 
     logs = []
+    figure = None
     try:
+        if args.png and len(args.logs) == 1:  # first: it draws beside all that follows
+            from groundstation.review.figure_job import FigureJob
+            from groundstation.review.outputs import check_png
+
+            check_png(args.png, force=args.force)
+            figure = FigureJob(args.png)
+        from groundstation.review.compare import compare, format_compare
+        from groundstation.review.summary import format_summary, review
+
         for name in args.logs:
             logs.append(open_recording(name))
         if len(logs) == 1:
             log = logs[0]
+            if args.csv:  # before the work: a bad path costs nothing
+                from groundstation.review.csv_export import csv_names
+                from groundstation.review.outputs import check_csv_dir
+
+                check_csv_dir(args.csv, csv_names(log), force=args.force)
             summary, metrics = review(log)
-            if args.csv:
-                from groundstation.review.csv_export import export_csv
-
-                written = export_csv(log, args.csv)
-                if not args.json:
-                    print(f"csv: {len(written)} files in {args.csv}")
-            if args.png:
-                from groundstation.review.figures import write_figure
-
-                png = write_figure(log, args.png)
+            _write_csv(args, log)
+            if figure is not None:
+                png, figure = figure.result(log), None
                 if not args.json:
                     print(f"figure: {png}")
             if args.json:
@@ -136,12 +148,29 @@ def _cmd_review(args: argparse.Namespace) -> int:
         table = compare(logs)
         print(json.dumps(table, indent=1) if args.json else format_compare(table))
         return EXIT_OK
-    except ReviewInputError as exc:
+    except (ReviewInputError, OutputPathError) as exc:
         print(f"groundstation review: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     finally:
+        if figure is not None:
+            figure.cancel()
         for log in logs:
             log.close()
+
+
+def _write_csv(args: argparse.Namespace, log: FlightLog) -> None:
+    """The CSVs (their path checked already); a line on stdout unless --json."""
+    if not args.csv:
+        return
+    from groundstation.review.csv_export import export_csv
+    from groundstation.review.outputs import write_error
+
+    try:
+        written = export_csv(log, args.csv)
+    except OSError as exc:
+        raise write_error("--csv", args.csv, exc) from None
+    if not args.json:
+        print(f"csv: {len(written)} files in {args.csv}")
 
 
 def _cmd_rerun(args: argparse.Namespace) -> int:
@@ -161,6 +190,7 @@ def _cmd_rerun(args: argparse.Namespace) -> int:
         print(f"groundstation rerun: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
+        print(f"re-flown with {args.controller}: {new_path}")
         print(format_compare(compare(logs)))
     finally:
         for log in logs:
@@ -266,9 +296,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="fly a mission headless: live progress, Ctrl-C = emergency stop, a summary",
         description="Fly MISSION on a Crazyflie (default: the built-in simulated one, sim://) "
         "from its own process at the mission's loop rate, record it to --log-dir, print each "
-        "step's success criteria. Ctrl-C sends the emergency stop at once; a second Ctrl-C "
-        "exits. Exit 0 = completed and every criterion met, 1 = failed or aborted, 2 = bad "
-        "input.",
+        "step's success criteria (the ground station's, which decide the exit code) and, on "
+        "sim://, the simulator's truth beside them. Ctrl-C sends the emergency stop at once; "
+        "a second, distinct Ctrl-C exits (one press that arrives twice, as under `uv run`, "
+        "counts once). Exit 0 = completed and every criterion met, 1 = failed or aborted, "
+        "2 = bad input.",
     )
     fly.add_argument("mission", metavar="MISSION.yaml")
     fly.add_argument("--uri", help="cflib URI: sim://[?key=value...], udp://HOST:PORT, "
@@ -337,12 +369,19 @@ def build_parser() -> argparse.ArgumentParser:
         "review",
         help="summary and metrics of a recording, or several side by side",
         description="Review recordings: one LOG prints its summary and metrics (exit 0 if the "
-        "mission completed and held, 1 if not); several print a comparison table. Bad or "
-        "unfinished files: one line on stderr, exit 2.",
+        "mission completed and held, 1 if not); several print a comparison table. Lengths "
+        "are in cm, angles in degrees, times in s. Bad or unfinished files, or an output "
+        "path that cannot be written (or exists, without --force): one line on stderr, "
+        "exit 2.",
     )
     rev.add_argument("logs", nargs="+", metavar="LOG.mcap")
-    rev.add_argument("--png", type=Path, metavar="FILE", help="write the multi-panel figure")
-    rev.add_argument("--csv", type=Path, metavar="DIR", help="write one CSV per topic")
+    rev.add_argument("--png", type=Path, metavar="FILE",
+                     help="write the six-panel figure (an existing FILE needs --force)")
+    rev.add_argument("--csv", type=Path, metavar="DIR",
+                     help="write one CSV per topic into DIR (created; CSVs already there need "
+                     "--force)")
+    rev.add_argument("--force", action="store_true",
+                     help="let --png and --csv overwrite existing files")
     rev.add_argument("--json", action="store_true", help="print JSON instead of text")
     rev.set_defaults(func=_cmd_review)
     rr = sub.add_parser(
