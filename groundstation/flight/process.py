@@ -7,8 +7,10 @@ longest frame; in its own process it is late by about the scheduler's jitter.
 :class:`~groundstation.flight.session.FlightSession` in a ``spawn``-ed child and gives the
 parent three channels, none of which can block the flight:
 
-- **e-stop**: a ``multiprocessing.Event`` (plus the request time, for the latency figure) that
-  the child's e-stop thread sleeps on; setting it is the shortest path to the motors;
+- **e-stop**: a :class:`~groundstation.flight.process_event.ProcessEvent` (plus the request
+  time, for the latency figure) that the child's e-stop thread sleeps on; setting it is the
+  shortest path to the motors, and never blocks the parent, even when the child is frozen
+  or dead;
 - **commands**: a pipe (start, hold, resume, abort, heartbeat, operator keys); a closed pipe
   means the UI died, and the UI-loss failsafe follows;
 - **state**: :class:`~groundstation.flight.shared.SharedStatus`, read at any rate.
@@ -30,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from groundstation.flight.operator import OperatorCommand
+from groundstation.flight.process_event import ProcessEvent
 from groundstation.flight.shared import SharedStatus
 from groundstation.flight.status import FlightResult, FlightStatus
 
@@ -172,7 +175,7 @@ class FlightProcess:
         self.spec = FlightSpec(path, text, dict(options or {}),
                                str(stderr_path) if stderr_path is not None else None)
         self._ctx = mp.get_context(start_method)
-        self.estop_event = self._ctx.Event()
+        self.estop_event = ProcessEvent(self._ctx)
         self._estop_t = self._ctx.Value("q", 0, lock=False)
         self._estop_why = self._ctx.Array("c", ESTOP_WHY_BYTES, lock=False)
         """Why the e-stop came, written before the event is set: the flight's e-stop thread
