@@ -25,6 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
+from groundstation.sim import estimator_kernel as ek
 from groundstation.sim import physics_kernel as pk
 
 PID_ROLL, PID_PITCH, PID_YAW, PID_ROLL_RATE, PID_PITCH_RATE, PID_YAW_RATE = range(6)
@@ -234,3 +235,4 @@ def warm_up() -> None:
         new_gains(), np.zeros(N_SP), np.zeros(3), imu, np.zeros(8), np.zeros(1, np.int64),
         np.zeros(N_MOT),
     )
+    ek.warm_up()

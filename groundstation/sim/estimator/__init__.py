@@ -1,8 +1,7 @@
 """The fake's onboard state estimator (a small stand-in for the firmware's Kalman filter).
 
-``onboard`` holds the estimator, ``output`` its output record, ``attitude`` the quaternion
-arithmetic and the boot gyro calibration, ``axis_filter`` the per-axis position/velocity
-Kalman filter.
+``onboard`` holds the estimator (its model and interface), ``output`` its output record; its
+arithmetic is compiled in ``groundstation.sim.estimator_kernel``.
 """
 
 from groundstation.sim.estimator.onboard import OnboardEstimator

@@ -14,8 +14,10 @@ import math
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
+from groundstation.sim import estimator_kernel as ek
 from groundstation.sim import inner_loop as il
 from groundstation.sim.crtp import ports
+from groundstation.sim.estimator.output import EstimatorOutput
 from groundstation.sim.firmware import supervisor as sv
 from groundstation.sim.firmware.setpoint import (
     ABS,
@@ -65,15 +67,8 @@ def events_before_physics(v: SimVehicle, t: int) -> None:
 
 def loop_100hz(v: SimVehicle, t: int) -> None:
     ph = v.physics
-    imu = v._imu
-    sums = imu[il.IMU_GYRO_SUM : il.IMU_N + 1].tolist()
-    k = 1.0 / (sums[6] or 1.0)
-    gyro_mean = (sums[0] * k, sums[1] * k, sums[2] * k)
-    acc_mean = (sums[3] * k, sums[4] * k, sums[5] * k)
-    imu[il.IMU_GYRO_SUM : il.IMU_N + 1] = 0.0
-    est = v.estimator
-    est.predict(gyro_mean, acc_mean, 0.01)
-    # flow deck
+    # flow deck: the frame is measured first (it draws from the sensors' random stream, the
+    # estimator does not), then the estimator's predict and flow update run compiled
     st = ph.s[0:17].tolist()
     R = ph.rotation()
     height, wall_hit = down_ray_hits_m(st[0], st[1], st[2], R, v.scene.wall_x_m)
@@ -94,13 +89,12 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
         wall_hit,
     )
     v.flow = flow
-    if flow[3] == 0xB0:
-        if abs(flow[0]) >= 100 or abs(flow[1]) >= 100:
-            v.flow_outliers += 1
-        else:
-            est.update_flow(flow[0], flow[1], 0.01, gyro_mean)
-    v.est = est.output()
-    v._attitude_estimate_to_inner_loop()
+    e = v.estimator.e
+    if ek.step_100hz(e, v._imu, flow[0], flow[1], flow[3], v._att):
+        v.flow_outliers += 1
+    out = e[ek.E_OUT : ek.E_ACC_MEAN + 3].tolist()
+    v.est = EstimatorOutput(*out[: ek.N_OUT])
+    acc_mean = out[ek.E_ACC_MEAN - ek.E_OUT :]
     # battery and thrust limit
     f = v.faults
     bat = v.battery
@@ -137,14 +131,14 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
             v.active_setpoint = sp  # the goal's yaw moves: refresh the inner loop's copy
     sp = v.active_setpoint
     age = t - sp.timestamp_ms
-    acc = acc_mean
     sup = v.supervisor
     sup.update(
         t,
         age,
         max(v._mot[il.MOT_CMD : il.MOT_CMD + 4].tolist()),
-        acc[2],
-        math.sqrt(acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]),
+        acc_mean[2],
+        math.sqrt(acc_mean[0] * acc_mean[0] + acc_mean[1] * acc_mean[1]
+                  + acc_mean[2] * acc_mean[2]),
     )
     if sup.state != v._sup_state_seen:
         on_supervisor_change(v, v._sup_state_seen, sup.state)
