@@ -27,6 +27,7 @@ from numba import njit
 
 from groundstation.sim import estimator_kernel as ek
 from groundstation.sim import physics_kernel as pk
+from groundstation.sim import sensors_kernel as sk
 
 PID_ROLL, PID_PITCH, PID_YAW, PID_ROLL_RATE, PID_PITCH_RATE, PID_YAW_RATE = range(6)
 DEFAULT_GAINS = (
@@ -236,3 +237,4 @@ def warm_up() -> None:
         np.zeros(N_MOT),
     )
     ek.warm_up()
+    sk.warm_up()

@@ -61,6 +61,7 @@ from groundstation.sim.sensors import (
     MultiRanger,
     ZRanger,
 )
+from groundstation.sim.sensors.gauss_stream import GaussStream
 from groundstation.sim.toc_definitions import build_log_vars, build_params
 
 _log = logging.getLogger(__name__)
@@ -93,7 +94,8 @@ class SimVehicle:
         self.scene = self.config.scene
         self._lock = threading.RLock()
         seed = self.config.seed
-        self._rng_sensors = random.Random(seed * 7919 + 1)
+        self._rng_sensors = GaussStream(random.Random(seed * 7919 + 1))
+        """Every sensor's noise, in one seeded sequence (``sensors.gauss_stream``)."""
         self._link = LinkDraws(seed, self.faults)
         """Link faults draw from (seed, direction, sim time, packet): ``link_draws``."""
         self._rng_side = random.Random(seed * 7919 + 4)

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 from groundstation.sim import estimator_kernel as ek
 from groundstation.sim import inner_loop as il
+from groundstation.sim import sensors_kernel as sk
 from groundstation.sim.crtp import ports
 from groundstation.sim.estimator.output import EstimatorOutput
 from groundstation.sim.firmware import supervisor as sv
@@ -27,7 +28,6 @@ from groundstation.sim.firmware.setpoint import (
     PRIORITY_HIGHLEVEL,
     VELOCITY,
 )
-from groundstation.sim.sensors import down_ray_hits_m
 
 if TYPE_CHECKING:
     from groundstation.sim.vehicle import SimVehicle
@@ -67,27 +67,14 @@ def events_before_physics(v: SimVehicle, t: int) -> None:
 
 def loop_100hz(v: SimVehicle, t: int) -> None:
     ph = v.physics
-    # flow deck: the frame is measured first (it draws from the sensors' random stream, the
-    # estimator does not), then the estimator's predict and flow update run compiled
-    st = ph.s[0:17].tolist()
-    R = ph.rotation()
-    height, wall_hit = down_ray_hits_m(st[0], st[1], st[2], R, v.scene.wall_x_m)
-    vx, vy, vz = st[3], st[4], st[5]
-    v_body = (
-        R[0] * vx + R[3] * vy + R[6] * vz,
-        R[1] * vx + R[4] * vy + R[7] * vz,
-        R[2] * vx + R[5] * vy + R[8] * vz,
-    )
-    flow = v.flow_sensor.measure(
-        v_body,
-        (st[10], st[11], st[12]),
-        height,
-        R,
-        0.01,
-        v._rng_sensors,
-        v.faults.flow_dropout or v.flow_disabled,
-        wall_hit,
-    )
+    # the flow deck's frame and the battery (compiled, drawing from the sensors' stream),
+    # then the estimator's predict and flow update (compiled)
+    f = v.faults
+    bat = v.battery
+    stream = v._rng_sensors
+    stream.ensure(sk.DRAWS_100HZ)
+    flow = sk.sensors_100hz(ph.s, ph.p, v.flow_sensor.f, bat.b, stream.z, stream.at,
+                            f.flow_dropout or v.flow_disabled, f.battery_sag_v)
     v.flow = flow
     e = v.estimator.e
     if ek.step_100hz(e, v._imu, flow[0], flow[1], flow[3], v._att):
@@ -95,10 +82,7 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
     out = e[ek.E_OUT : ek.E_ACC_MEAN + 3].tolist()
     v.est = EstimatorOutput(*out[: ek.N_OUT])
     acc_mean = out[ek.E_ACC_MEAN - ek.E_OUT :]
-    # battery and thrust limit
-    f = v.faults
-    bat = v.battery
-    bat.step(st[13] + st[14] + st[15] + st[16], 0.01, f.battery_sag_v)
+    # thrust limit
     vbat = bat.vbat_v
     a0, a1, a2, a3 = v.profile.motor_cubic
     f_avail = (

@@ -5,6 +5,10 @@ from __future__ import annotations
 
 import random
 
+import numpy as np
+
+from groundstation.sim import sensors_kernel as sk
+
 PM_BATTERY = 0
 PM_LOW_POWER = 3
 PM_SHUTDOWN = 4
@@ -12,10 +16,8 @@ PM_LOW_VOLTAGE_V = 3.2
 PM_CRITICAL_V = 3.0
 _PM_TIMEOUT_S = 5.0
 
-_LIPO_TABLE_V = (3.00, 3.78, 3.83, 3.87, 3.89, 3.92, 3.96, 4.00, 4.04, 4.10)
+_LIPO_TABLE_V = sk.LIPO_TABLE_V
 """Firmware bat671723HS25C table: voltage at 0 %, 10 %, ..., 90 %."""
-_OCV_TABLE_V = (*_LIPO_TABLE_V, 4.20)
-"""OCV at SoC 0.0, 0.1, ..., 1.0: the firmware table extended with 4.2 V when full."""
 
 
 class Battery:
@@ -26,24 +28,15 @@ class Battery:
     firmware's thrust compensation and ``pm.vbat``-based tests see the loaded voltage.
     ``pm_state`` mirrors pm_stm32f4.c: low power after 5 s below the low threshold
     (recovers if the voltage comes back), shutdown after 5 s below critical (latched).
-    Called at 1 kHz.
+    Stepped at 100 Hz; the arithmetic is compiled (``sensors_kernel``), the fake's 100 Hz
+    loop steps it there together with the flow deck.
     """
 
-    __slots__ = (
-        "_capacity_as",
-        "_crit_since_s",
-        "_low_since_s",
-        "_noise_v",
-        "_resistance_ohm",
-        "_rng",
-        "_shutdown",
-        "_soc",
-        "_vbat_v",
-    )
+    __slots__ = ("_crit_since_s", "_low_since_s", "_rng", "_shutdown", "b")
 
-    IDLE_CURRENT_A = 0.05
-    BASE_CURRENT_A = 0.24
-    CURRENT_PER_THRUST_A_PER_N = 7.4
+    IDLE_CURRENT_A = sk.IDLE_CURRENT_A
+    BASE_CURRENT_A = sk.BASE_CURRENT_A
+    CURRENT_PER_THRUST_A_PER_N = sk.CURRENT_PER_THRUST_A_PER_N
 
     def __init__(
         self,
@@ -56,11 +49,15 @@ class Battery:
     ) -> None:
         """``noise_scale`` multiplies the voltage noise ``noise_v``; 1 = nominal."""
         self._rng = rng
-        self._capacity_as = capacity_ah * 3600.0
-        self._resistance_ohm = resistance_ohm
-        self._soc = min(max(soc, 0.0), 1.0)
-        self._noise_v = noise_v * noise_scale
-        self._vbat_v = self.ocv_v - resistance_ohm * self.IDLE_CURRENT_A
+        self.b = np.zeros(sk.N_B)
+        """The cell's state, updated in place by the compiled step (``sensors_kernel.B_*``):
+        state of charge, loaded voltage, capacity (A·s), resistance (Ω), noise (V)."""
+        b = self.b
+        b[sk.B_CAPACITY_AS] = capacity_ah * 3600.0
+        b[sk.B_RESISTANCE] = resistance_ohm
+        b[sk.B_SOC] = min(max(soc, 0.0), 1.0)
+        b[sk.B_NOISE_V] = noise_v * noise_scale
+        b[sk.B_VBAT] = self.ocv_v - resistance_ohm * self.IDLE_CURRENT_A
         self._low_since_s: float | None = None
         self._crit_since_s: float | None = None
         self._shutdown = False
@@ -68,44 +65,34 @@ class Battery:
     @property
     def soc(self) -> float:
         """State of charge, 0..1."""
-        return self._soc
+        return self.b.item(sk.B_SOC)
 
     @property
     def ocv_v(self) -> float:
         """Open-circuit voltage: piecewise linear over the firmware table, 4.2 V full."""
-        s10 = self._soc * 10.0
-        i = int(s10)
-        if i >= 10:
-            return _OCV_TABLE_V[10]
-        v0 = _OCV_TABLE_V[i]
-        return v0 + (_OCV_TABLE_V[i + 1] - v0) * (s10 - i)
+        return sk.ocv_v(self.b.item(sk.B_SOC))
+
+    @property
+    def _noise_v(self) -> float:
+        """The voltage noise's standard deviation (V), nominal times ``noise_scale``."""
+        return self.b.item(sk.B_NOISE_V)
 
     @property
     def vbat_v(self) -> float:
         """Loaded terminal voltage (``pm.vbat``), noise included, as of the last step."""
-        return self._vbat_v
+        return self.b.item(sk.B_VBAT)
 
     def step(self, total_thrust_n: float, dt_s: float, extra_sag_v: float = 0.0) -> None:
         """Drain the cell for dt at the current this thrust draws and resample vbat.
 
         ``extra_sag_v`` lets scenarios model a tired or cold cell without a new class.
         """
-        if total_thrust_n > 0.0:
-            current_a = self.BASE_CURRENT_A + self.CURRENT_PER_THRUST_A_PER_N * total_thrust_n
-        else:
-            current_a = self.IDLE_CURRENT_A
-        soc = self._soc - current_a * dt_s / self._capacity_as
-        self._soc = soc if soc > 0.0 else 0.0
-        self._vbat_v = (
-            self.ocv_v
-            - self._resistance_ohm * current_a
-            - extra_sag_v
-            + self._rng.gauss(0.0, self._noise_v)
-        )
+        sk.battery_step(self.b, float(total_thrust_n), float(dt_s), float(extra_sag_v),
+                        self._rng.gauss(0.0, 1.0))
 
     def level_percent(self) -> int:
         """``pm.batteryLevel``: pmBatteryChargeFromVoltage(vbat) * 10, on loaded voltage."""
-        v = self._vbat_v
+        v = self.b.item(sk.B_VBAT)
         if v < _LIPO_TABLE_V[0]:
             return 0
         if v > _LIPO_TABLE_V[9]:
@@ -124,7 +111,7 @@ class Battery:
         """
         if self._shutdown:
             return PM_SHUTDOWN
-        v = self._vbat_v
+        v = self.b.item(sk.B_VBAT)
         if self._low_since_s is None or v > low_voltage_v:
             self._low_since_s = now_s
         if self._crit_since_s is None or v > critical_v:

@@ -5,33 +5,32 @@ from __future__ import annotations
 import math
 import random
 
+import numpy as np
+
+from groundstation.sim import sensors_kernel as sk
 from groundstation.sim.sensors.conventions import Rotation, Vec3
+from groundstation.sim.sensors_kernel import (
+    FLOW_MIN_WORKING_DISTANCE_M,
+    FLOW_MODEL_MIN_HEIGHT_M,
+    FLOW_MOTION_VALID,
+    FLOW_NPIX,
+    FLOW_RES,
+    FLOW_STD_COUNTS,
+    FLOW_THETAPIX_RAD,
+    FLOW_WALL_MIN_M,
+)
 
-FLOW_NPIX = 35.0
-"""Pixels across the PMW3901 array."""
-FLOW_THETAPIX_RAD = 0.71674
-"""2*sin(42 deg / 2): the firmware's angular field-of-view constant."""
-FLOW_RES = 0.1
-"""Pixels per count: the sensor reports about 10 counts per pixel of motion."""
-FLOW_STD_COUNTS = 2.0
-"""flowStdFixed: the firmware's assumed noise, also used as the fake's true noise."""
-FLOW_MODEL_MIN_HEIGHT_M = 0.1
-"""The firmware clamps its height to >= 0.1 m in the flow model; the fake does the same."""
-FLOW_MIN_WORKING_DISTANCE_M = 0.08
-"""PMW3901 minimum working distance: closer than this the image is defocused."""
-FLOW_WALL_MIN_M = 0.08
-"""A wall this close along the camera axis fills the view with an untrackable blur."""
-FLOW_MOTION_VALID = 0xB0
-"""motion register value the flow deck driver requires before queueing a measurement."""
-_FLOW_MAX_TILT_COS = math.cos(math.radians(45.0))
-_FLOW_DEFOCUSED_STD_COUNTS = 0.25
-_FLOW_SQUAL_GOOD = 100.0
-_FLOW_SQUAL_DEFOCUSED = 15.0
-_FLOW_SQUAL_STD = 3.0
-
-_INT16_MIN = -32768
-_INT16_MAX = 32767
-
+__all__ = [
+    "FLOW_MIN_WORKING_DISTANCE_M",
+    "FLOW_MODEL_MIN_HEIGHT_M",
+    "FLOW_MOTION_VALID",
+    "FLOW_NPIX",
+    "FLOW_RES",
+    "FLOW_STD_COUNTS",
+    "FLOW_THETAPIX_RAD",
+    "FLOW_WALL_MIN_M",
+    "FlowSensor",
+]
 
 
 class FlowSensor:
@@ -53,17 +52,18 @@ class FlowSensor:
     Called at 100 Hz with dt = 0.01 s, like flowdeck_v1v2.c.
     """
 
-    __slots__ = ("_flow_std_counts", "_residual_x", "_residual_y")
+    __slots__ = ("f",)
 
     def __init__(self, noise_scale: float = 1.0) -> None:
-        self._flow_std_counts = FLOW_STD_COUNTS * noise_scale
-        self._residual_x = 0.0
-        self._residual_y = 0.0
-        """Sub-count motion not yet reported (counts): like a mouse sensor, the PMW3901
-        accumulates motion between reads and reports whole counts, so slow motion comes out
-        as an occasional count instead of none. Rounding each frame afresh would hide any
-        speed below half a count per frame (0.15 m/s at 1.5 m), a dead zone that the
-        onboard EKF and the host's position loop turn into a lateral limit cycle."""
+        self.f = np.zeros(sk.N_F)
+        """The state the compiled frame updates (``sensors_kernel.F_*``): the true noise
+        (counts) and the sub-count motion not yet reported (counts). Like a mouse sensor,
+        the PMW3901 accumulates motion between reads and reports whole counts, so slow
+        motion comes out as an occasional count instead of none. Rounding each frame afresh
+        would hide any speed below half a count per frame (0.15 m/s at 1.5 m), a dead zone
+        that the onboard EKF and the host's position loop turn into a lateral limit
+        cycle."""
+        self.f[sk.F_STD_COUNTS] = FLOW_STD_COUNTS * noise_scale
 
     def measure(
         self,
@@ -85,27 +85,13 @@ class FlowSensor:
         while landed instead of losing flow. Otherwise accpx/accpy = model + N(0, 2)
         counts, deltaX = -accpy, deltaY = -accpx, int16-clamped, squal ~ 100.
         """
-        r22 = R[8]
-        if dropout or r22 < _FLOW_MAX_TILT_COS or wall_hit_m < FLOW_WALL_MIN_M:
-            self._residual_x = self._residual_y = 0.0
+        if dropout or R[8] < sk.FLOW_MAX_TILT_COS or wall_hit_m < FLOW_WALL_MIN_M:
+            self.f[sk.F_RESIDUAL_X] = self.f[sk.F_RESIDUAL_Y] = 0.0
             return 0, 0, 0, 0
-        gauss = rng.gauss
-        if height_m < FLOW_MIN_WORKING_DISTANCE_M:
-            self._residual_x = self._residual_y = 0.0
-            delta_x = round(gauss(0.0, _FLOW_DEFOCUSED_STD_COUNTS))
-            delta_y = round(gauss(0.0, _FLOW_DEFOCUSED_STD_COUNTS))
-            squal = round(_FLOW_SQUAL_DEFOCUSED + gauss(0.0, _FLOW_SQUAL_STD))
-            return delta_x, delta_y, min(max(squal, 0), 255), FLOW_MOTION_VALID
-        h = height_m if height_m > FLOW_MODEL_MIN_HEIGHT_M else FLOW_MODEL_MIN_HEIGHT_M
-        gain = dt_s * FLOW_NPIX / (FLOW_THETAPIX_RAD * FLOW_RES)
-        std = self._flow_std_counts
-        px = gain * (v_body[0] / h - omega_body_rad_s[1]) + gauss(0.0, std) + self._residual_x
-        py = gain * (v_body[1] / h + omega_body_rad_s[0]) + gauss(0.0, std) + self._residual_y
-        accpx = round(px)
-        accpy = round(py)
-        self._residual_x = px - accpx
-        self._residual_y = py - accpy
-        delta_x = min(max(-accpy, _INT16_MIN), _INT16_MAX)
-        delta_y = min(max(-accpx, _INT16_MIN), _INT16_MAX)
-        squal = round(_FLOW_SQUAL_GOOD + gauss(0.0, _FLOW_SQUAL_STD))
-        return delta_x, delta_y, min(max(squal, 0), 255), FLOW_MOTION_VALID
+        g = rng.gauss
+        z1, z2, z3 = g(0.0, 1.0), g(0.0, 1.0), g(0.0, 1.0)
+        dx, dy, squal = sk.flow_drawn(
+            self.f, float(v_body[0]), float(v_body[1]), float(omega_body_rad_s[0]),
+            float(omega_body_rad_s[1]), float(height_m), float(dt_s), z1, z2, z3,
+        )
+        return dx, dy, squal, FLOW_MOTION_VALID
