@@ -65,12 +65,22 @@ _JIT = {"cache": True, "fastmath": False, "error_model": "numpy"}
 
 
 @njit(**_JIT)
-def fill_gauss(z, start, u):  # pragma: no cover - compiled
-    """``z[start:]`` from the uniforms ``u`` (two per pair), as ``random.Random.gauss``
-    makes its pairs: x2pi = u0·2π, g2rad = √(−2·ln(1 − u1)), then cos·g2rad, sin·g2rad."""
-    for k in range(u.size // 2):
-        x2pi = u[2 * k] * _TWOPI
-        g2rad = math.sqrt(-2.0 * math.log(1.0 - u[2 * k + 1]))
+def _uniform(w, i):  # pragma: no cover - compiled
+    """``random.Random.random()`` from its two 32-bit Mersenne Twister words ``w[i]``,
+    ``w[i + 1]``: (a·2²⁶ + b)·2⁻⁵³ with a = w[i] >> 5, b = w[i + 1] >> 6."""
+    a = w[i] >> 5
+    b = w[i + 1] >> 6
+    return (a * 67108864.0 + b) * (1.0 / 9007199254740992.0)
+
+
+@njit(**_JIT)
+def fill_gauss(z, start, w):  # pragma: no cover - compiled
+    """``z[start:]`` from the generator's 32-bit words ``w`` (four per pair), as
+    ``random.Random.gauss`` makes its pairs from two ``random()`` calls u0, u1:
+    x2pi = u0·2π, g2rad = √(−2·ln(1 − u1)), then cos(x2pi)·g2rad, sin(x2pi)·g2rad."""
+    for k in range(w.size // 4):
+        x2pi = _uniform(w, 4 * k) * _TWOPI
+        g2rad = math.sqrt(-2.0 * math.log(1.0 - _uniform(w, 4 * k + 2)))
         z[start + 2 * k] = math.cos(x2pi) * g2rad
         z[start + 2 * k + 1] = math.sin(x2pi) * g2rad
 
@@ -213,6 +223,6 @@ def warm_up() -> None:
     s[6] = 1.0
     s[2] = 0.5
     z = np.zeros(8)
-    fill_gauss(z, 0, np.full(8, 0.5))
+    fill_gauss(z, 0, np.arange(16, dtype=np.uint32))
     b = np.array([1.0, 4.0, 900.0, 0.18, 0.01])
     sensors_100hz(s, np.zeros(24), np.zeros(N_F), b, z, np.zeros(1, np.int64), False, 0.0)

@@ -4,9 +4,10 @@ Every sensor of the fake draws its noise as ``mu + z·sigma`` from one seeded
 ``random.Random`` (same seed, same numbers). ``gauss`` is pure Python and the compiled 100 Hz
 loop cannot call it, so this stream computes the same sequence of ``z`` ahead
 (``sensors_kernel.fill_gauss``: CPython's Box–Muller pairs from the generator's own
-``random()`` calls) and hands them out in order, to compiled consumers through ``z`` and the
-cursor ``at`` and to Python ones through ``gauss``. As long as every consumer draws from the
-stream (never from the generator itself), each gets exactly the number it got before.
+Mersenne Twister words, two per ``random()``) and hands them out in order, to compiled
+consumers through ``z`` and the cursor ``at`` and to Python ones through ``gauss``. As long
+as every consumer draws from the stream (never from the generator itself), each gets exactly
+the number it got before.
 """
 
 from __future__ import annotations
@@ -43,11 +44,14 @@ class GaussStream:
 
     def _refill(self) -> None:
         left = self.z[self.at.item(0) :]
-        r = self._rng.random
-        u = np.array([r() for _ in range(BLOCK)])
+        # the generator's next 32-bit words in the order random() would take them
+        # (getrandbits fills its integer from the least significant word up)
+        words = np.frombuffer(
+            self._rng.getrandbits(64 * BLOCK).to_bytes(8 * BLOCK, "little"), dtype="<u4"
+        )
         z = np.empty(left.size + BLOCK)
         z[: left.size] = left
-        sk.fill_gauss(z, left.size, u)
+        sk.fill_gauss(z, left.size, words)
         self.z = z
         self.at[0] = 0
 
