@@ -60,6 +60,17 @@ MOT_DIRECT = 16
 motor forces itself: the PID and the mixer here stand aside."""
 N_MOT = 17
 
+FW_S = 0
+FW_P = FW_S + pk.N_STATE
+FW_CTL = FW_P + pk.N_PARAM
+FW_SP = FW_CTL + N_CTL
+FW_ATT = FW_SP + N_SP
+FW_IMU = FW_ATT + 3
+FW_MOT = FW_IMU + N_IMU
+N_FW = FW_MOT + N_MOT
+"""``fw``: the physics state and parameters, ``ctl``, ``sp``, ``att``, ``imu`` and ``mot`` in
+one array, the vehicle's arrays being its slices (``run_ticks_fw``)."""
+
 NOISE_PER_TICK = 3
 """Upper bound of normal samples one tick consumes (6 per 500 Hz IMU sample)."""
 
@@ -179,7 +190,7 @@ def _motors(ctl, mot):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def run_ticks(
+def _ticks(
     n, t_first, s, p, contacts, anchors, gx, gy, gz, ctl, gains, sp, att, imu, noise,
     noise_at, mot,
 ):  # pragma: no cover - compiled
@@ -218,6 +229,28 @@ def run_ticks(
     noise_at[0] = j
 
 
+@njit(cache=True)
+def run_ticks(
+    n, t_first, s, p, contacts, anchors, gx, gy, gz, ctl, gains, sp, att, imu, noise,
+    noise_at, mot,
+):  # pragma: no cover - compiled
+    """Ticks ``t_first`` … ``t_first + n − 1`` (ms) on separate arrays (the layout above)."""
+    _ticks(n, t_first, s, p, contacts, anchors, gx, gy, gz, ctl, gains, sp, att, imu, noise,
+           noise_at, mot)
+
+
+@njit(cache=True)
+def run_ticks_fw(n, t_first, fw, contacts, anchors, gains, gx, gy, gz, noise, noise_at
+                 ):  # pragma: no cover - compiled
+    """``run_ticks`` with ``s``, ``p``, ``ctl``, ``sp``, ``att``, ``imu`` and ``mot`` as the
+    slices of one array ``fw`` (``FW_*``): the vehicle's tick hands over six arrays instead
+    of twelve (numba's call overhead grows with each array argument)."""
+    _ticks(n, t_first, fw[FW_S : FW_S + pk.N_STATE], fw[FW_P : FW_P + pk.N_PARAM], contacts,
+           anchors, gx, gy, gz, fw[FW_CTL : FW_CTL + N_CTL], gains, fw[FW_SP : FW_SP + N_SP],
+           fw[FW_ATT : FW_ATT + 3], fw[FW_IMU : FW_IMU + N_IMU], noise, noise_at,
+           fw[FW_MOT : FW_MOT + N_MOT])
+
+
 def new_gains() -> np.ndarray:
     return np.array(DEFAULT_GAINS, dtype=np.float64)
 
@@ -230,11 +263,10 @@ def warm_up() -> None:
     p[pk.PARAM_MASS] = 0.03
     p[pk.PARAM_JX] = p[pk.PARAM_JY] = p[pk.PARAM_JZ] = 1e-5
     p[pk.PARAM_TAU_UP] = p[pk.PARAM_TAU_DOWN] = 0.05
-    imu = np.zeros(N_IMU)
-    run_ticks(
-        2, 1, s, p, np.zeros((1, 3)), np.zeros((1, 4)), 0.0, 0.0, 0.0, np.zeros(N_CTL),
-        new_gains(), np.zeros(N_SP), np.zeros(3), imu, np.zeros(8), np.zeros(1, np.int64),
-        np.zeros(N_MOT),
-    )
+    fw = np.zeros(N_FW)
+    fw[FW_S : FW_S + pk.N_STATE] = s
+    fw[FW_P : FW_P + pk.N_PARAM] = p
+    run_ticks_fw(2, 1, fw, np.zeros((1, 3)), np.zeros((1, 4)), new_gains(), 0.0, 0.0, 0.0,
+                 np.zeros(8), np.zeros(1, np.int64))
     ek.warm_up()
     sk.warm_up()

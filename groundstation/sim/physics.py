@@ -82,14 +82,20 @@ class RigidBodyPhysics:
     wall_friction = array_field("s", 21, "total wall friction force (N)")
     t_s = array_field("s", 24, "simulated time (s)")
 
-    def __init__(self, profile: VehicleProfile, scene: Scene, rng: random.Random) -> None:
+    def __init__(
+        self, profile: VehicleProfile, scene: Scene, rng: random.Random,
+        s: np.ndarray | None = None, p: np.ndarray | None = None,
+    ) -> None:
+        """``s`` and ``p``: arrays of ``pk.N_STATE`` and ``pk.N_PARAM`` floats to hold the
+        state and the parameters (the vehicle passes slices of its own), else new ones."""
         self.profile = profile
         self.rng = rng
         self.contacts = np.array(
             [(c.x_m, c.y_m, c.z_m) for c in profile.contact_points] or [(0.06, 0.0, 0.0)],
             dtype=np.float64,
         )
-        self.p = np.zeros(pk.N_PARAM)
+        self.s = np.zeros(pk.N_STATE) if s is None else s
+        self.p = np.zeros(pk.N_PARAM) if p is None else p
         self.gust = [0.0, 0.0, 0.0]
         self.scene = scene
         self.reset(0.0, 0.0, 0.0)
@@ -126,8 +132,8 @@ class RigidBodyPhysics:
 
     def reset(self, x: float, y: float, yaw: float) -> None:
         """Put the vehicle at rest on the floor (as after a power cycle)."""
-        t = float(self.s[24]) if hasattr(self, "s") else 0.0
-        self.s = pk.new_state()
+        t = float(self.s[24])
+        self.s[:] = pk.new_state()  # in place: the array may be a slice of the vehicle's
         self.s[24] = t
         self.place(x, y, self.profile.landing_gear_height_m, 0.0, 0.0, yaw)
         self.s[19] = G_MPS2

@@ -117,7 +117,9 @@ class SimVehicle:
         cfg = self.config
         self.now_ms = 0
         self._frac_ms = 0.0
-        self.physics = RigidBodyPhysics(self.profile, self.scene, self._rng_sensors)
+        fw = self._fw = np.zeros(il.N_FW)  # the compiled tick's arrays, as slices of one
+        self.physics = RigidBodyPhysics(self.profile, self.scene, self._rng_sensors,
+                                        fw[il.FW_S : il.FW_P], fw[il.FW_P : il.FW_CTL])
         self.physics.reset(cfg.start.x_m, cfg.start.y_m, cfg.start.yaw_rad)
         noise = cfg.sensor_noise_scale
         self.imu = Imu(self._rng_sensors, noise_scale=noise)
@@ -128,21 +130,21 @@ class SimVehicle:
         self.estimator = OnboardEstimator()
         self.estimator.reset(cfg.start.x_m, cfg.start.y_m, 0.0, cfg.start.yaw_rad)
         self.est: EstimatorOutput = self.estimator.output()
-        self.controller = PidController()
+        self.controller = PidController(fw[il.FW_CTL : il.FW_SP])
         self.controller.reset(math.degrees(cfg.start.yaw_rad))
         self.planner = pl.Planner()
         self.supervisor = sv.Supervisor()
         self.rpyt = RpytDecoder(self.modes)
         self.priority = PRIORITY_DISABLE
-        self._sp = np.zeros(il.N_SP)
+        self._sp = fw[il.FW_SP : il.FW_ATT]
         # the high-level commander's two setpoints, updated in place at 100 Hz
         self._hl_null = null_setpoint(0, PRIORITY_HIGHLEVEL)
         self._hl_goal = Setpoint(
             mode_x=ABS, mode_y=ABS, mode_z=ABS, mode_yaw=ABS, priority=PRIORITY_HIGHLEVEL
         )
         self.active_setpoint = null_setpoint(0, PRIORITY_DISABLE)
-        self._att = np.zeros(3)
-        self._imu = np.zeros(il.N_IMU)
+        self._att = fw[il.FW_ATT : il.FW_IMU]
+        self._imu = fw[il.FW_IMU : il.FW_MOT]
         self._imu[il.IMU_ACC_BIAS : il.IMU_ACC_BIAS + 3] = self.imu.acc_bias_g
         self._imu[il.IMU_GYRO_BIAS : il.IMU_GYRO_BIAS + 3] = self.imu.gyro_bias_dps
         self._imu[il.IMU_ACC_STD] = self.imu.acc_noise_g
@@ -151,7 +153,7 @@ class SimVehicle:
         self._noise_rng = np.random.Generator(np.random.PCG64(self.config.seed * 7919 + 5))
         self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
         self._noise_at = np.zeros(1, dtype=np.int64)
-        self._mot = np.zeros(il.N_MOT)
+        self._mot = fw[il.FW_MOT : il.N_FW]
         k_thrust = self.profile.thrust_scale
         self._mot[il.MOT_N_PER_CMD] = self.profile.thrust_max_per_motor_n * k_thrust / 65535.0
         self._mot[il.MOT_F_MIN] = self.profile.thrust_min_per_motor_n * k_thrust
@@ -486,10 +488,8 @@ class SimVehicle:
                 self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
                 noise_at[0] = 0
             g = ph.gust
-            ctl = self.controller
-            il.run_ticks(count, t, ph.s, ph.p, ph.contacts, ph.anchors, g[0], g[1], g[2],
-                         ctl.ctl, ctl.gains, self._sp, self._att, self._imu, self._noise,
-                         noise_at, self._mot)
+            il.run_ticks_fw(count, t, self._fw, ph.contacts, ph.anchors, self.controller.gains,
+                            g[0], g[1], g[2], self._noise, noise_at)
             self.now_ms = u
             if u >= log.next_due_ms:
                 for payload in log.due(u):

@@ -46,8 +46,10 @@ class PidController:
     out_yaw = array_field("ctl", il.CTL_OUT_YAW, "yaw output to the mixer")
     out_thrust = array_field("ctl", il.CTL_OUT_THRUST, "thrust output to the mixer")
 
-    def __init__(self) -> None:
-        self.ctl = np.zeros(il.N_CTL)
+    def __init__(self, ctl: np.ndarray | None = None) -> None:
+        """``ctl``: an array of ``il.N_CTL`` zeros to hold the attitude-loop state (the
+        vehicle passes a slice of its own), else a new one."""
+        self.ctl = np.zeros(il.N_CTL) if ctl is None else ctl
         self.gains = il.new_gains()
         self.pid_x = Pid(2.0, 0.0, 0.0, 5000.0, XY_VEL_MAX * VEL_MAX_OVERHEAD)
         self.pid_y = Pid(2.0, 0.0, 0.0, 5000.0, XY_VEL_MAX * VEL_MAX_OVERHEAD)
