@@ -30,14 +30,16 @@ import numpy as np
 from numba import njit
 
 from groundstation.sim.sensors.conventions import GRAVITY_MPS2
-from groundstation.sim.sensors.flow import (
+from groundstation.sim.sensors_kernel import (
     FLOW_MODEL_MIN_HEIGHT_M,
     FLOW_NPIX,
     FLOW_RES,
     FLOW_STD_COUNTS,
     FLOW_THETAPIX_RAD,
+    RANGE_STD_A_M,
+    RANGE_STD_K,
+    RANGE_STD_POINT_M,
 )
-from groundstation.sim.sensors.rangers import _RANGE_STD_A_M, _RANGE_STD_K, _RANGE_STD_POINT_M
 
 E_Q = 0
 E_BIAS = 4
@@ -513,10 +515,10 @@ def update_tof(e, zrange_mm):  # pragma: no cover - compiled
     h = 1.0 / math.cos(cone) if cone > 0.0 else 1.0
     meas_m = zrange_mm * 0.001
     # sensors.rangers.range_noise_std_m
-    arg = _RANGE_STD_K * (meas_m - _RANGE_STD_POINT_M)
+    arg = RANGE_STD_K * (meas_m - RANGE_STD_POINT_M)
     if arg > 50.0:
         arg = 50.0
-    std_m = _RANGE_STD_A_M * (1.0 + math.exp(arg))
+    std_m = RANGE_STD_A_M * (1.0 + math.exp(arg))
     _kf_position_update(e, E_KZ, h, meas_m, std_m)
     _publish(e)
     return True

@@ -57,6 +57,14 @@ LIPO_TABLE_V = (3.00, 3.78, 3.83, 3.87, 3.89, 3.92, 3.96, 4.00, 4.04, 4.10)
 OCV_TABLE_V = (*LIPO_TABLE_V, 4.20)
 """OCV at SoC 0.0, 0.1, ..., 1.0: the firmware table extended with 4.2 V when full."""
 
+# the VL53L1x rangers (sensors.rangers)
+RANGE_MAX_M = 4.0  # long mode, dark: farther targets give no return
+ZRANGER_NO_TARGET_MM = 8190
+ZRANGER_CONE_HALF_RAD = math.radians(7.5)
+RANGE_STD_A_M = 0.0025
+RANGE_STD_POINT_M = 2.5
+RANGE_STD_K = math.log(0.2 / 0.0025) / 1.5
+
 DRAWS_100HZ = FLOW_DRAWS + 1
 """Most normal samples ``sensors_100hz`` takes from the stream."""
 
@@ -217,6 +225,71 @@ def sensors_100hz(s, p, f, b, z, at, dropout, extra_sag_v):  # pragma: no cover 
     return delta_x, delta_y, squal, motion
 
 
+# -- the down ranger (sensors.rangers.ZRanger.measure) -----------------------------------------
+@njit(**_JIT)
+def _range_noise_std_m(distance_m):  # pragma: no cover - compiled
+    """``sensors.rangers.range_noise_std_m``."""
+    arg = RANGE_STD_K * (distance_m - RANGE_STD_POINT_M)
+    if arg > 50.0:
+        arg = 50.0
+    return RANGE_STD_A_M * (1.0 + math.exp(arg))
+
+
+@njit(**_JIT)
+def _zranger_distance_m(x, zpos, r2, r5, r8, has_wall, wall_x):  # pragma: no cover
+    """``sensors.rangers.zranger_distance_m``: the floor by the cone model, the wall along
+    the axis ray, whichever is nearer."""
+    if zpos < 0.0:
+        return 0.0
+    floor = math.inf
+    if r8 > 0.0:
+        cone = math.acos(r8 if r8 < 1.0 else 1.0) - ZRANGER_CONE_HALF_RAD
+        floor = zpos / math.cos(cone) if cone > 0.0 else zpos
+    # raycast_m(x, 0, z, -r2, -r5, 1.0, wall_x): dz > 0, the wall only
+    wall = math.inf
+    if has_wall:
+        if x > wall_x:
+            wall = 0.0
+        elif -r2 > 0.0:
+            t = (wall_x - x) / -r2
+            if t < wall:
+                wall = t
+    return wall if wall < floor else floor
+
+
+@njit(**_JIT)
+def zranger_distance_m(x, zpos, r2, r5, r8, has_wall, wall_x):  # pragma: no cover
+    """Entry point of ``_zranger_distance_m`` for ``ZRanger.measure``."""
+    return _zranger_distance_m(x, zpos, r2, r5, r8, has_wall, wall_x)
+
+
+@njit(**_JIT)
+def zranger_reading_mm(d, noise_scale, z):  # pragma: no cover - compiled
+    """``range.zrange`` for a true distance within reach and its normal sample ``z``."""
+    reading_m = d + (0.0 + z * (_range_noise_std_m(d) * noise_scale))
+    if reading_m <= 0.0:
+        return 0
+    return int(np.rint(reading_m * 1000.0))
+
+
+@njit(**_JIT)
+def zrange_40hz(s, p, noise_scale, z, at, dropout):  # pragma: no cover - compiled
+    """The down ranger's reading (mm) for the physics state ``s`` and the scene of ``p``,
+    drawing at most one sample from ``z`` at ``at[0]``."""
+    if dropout:
+        return ZRANGER_NO_TARGET_MM
+    qw, qx, qy, qz = s[6], s[7], s[8], s[9]
+    r2 = 2 * (qx * qz + qw * qy)
+    r5 = 2 * (qy * qz - qw * qx)
+    r8 = 1 - 2 * (qx * qx + qy * qy)
+    d = _zranger_distance_m(s[0], s[2], r2, r5, r8, p[20] != 0.0, p[19])
+    if d > RANGE_MAX_M:
+        return ZRANGER_NO_TARGET_MM
+    j = at[0]
+    at[0] = j + 1
+    return zranger_reading_mm(d, noise_scale, z[j])
+
+
 def warm_up() -> None:
     """Load (or compile) the entry points the fake uses, see ``inner_loop.warm_up``."""
     s = np.zeros(25)
@@ -226,3 +299,4 @@ def warm_up() -> None:
     fill_gauss(z, 0, np.arange(16, dtype=np.uint32))
     b = np.array([1.0, 4.0, 900.0, 0.18, 0.01])
     sensors_100hz(s, np.zeros(24), np.zeros(N_F), b, z, np.zeros(1, np.int64), False, 0.0)
+    zrange_40hz(s, np.zeros(24), 1.0, z, np.zeros(1, np.int64), False)

@@ -178,7 +178,11 @@ def ranger_inputs(v: SimVehicle) -> tuple:
 
 
 def measure_zrange(v: SimVehicle) -> None:
-    z = v.zranger.measure(*ranger_inputs(v))
+    ph = v.physics
+    stream = v._rng_sensors
+    stream.ensure(1)
+    z = sk.zrange_40hz(ph.s, ph.p, v.zranger.noise_scale, stream.z, stream.at,
+                       v.faults.tof_dropout)
     v.zrange_mm = z
     if z < 5000:
         v.estimator.update_tof(z)

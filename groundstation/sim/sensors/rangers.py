@@ -10,20 +10,21 @@ from __future__ import annotations
 import math
 import random
 
+from groundstation.sim import sensors_kernel as sk
 from groundstation.sim.sensors.conventions import Rotation
 
 RANGE_MIN_M = 0.04
 """VL53L1x minimum range: closer targets give no valid reading."""
-RANGE_MAX_M = 4.0
+RANGE_MAX_M = sk.RANGE_MAX_M
 """VL53L1x maximum range (long mode, dark): farther targets give no return."""
 MULTIRANGER_INVALID_MM = 32767
 """What multiranger.c writes for any reading whose RangeStatus is not RANGE_VALID."""
-ZRANGER_NO_TARGET_MM = 8190
+ZRANGER_NO_TARGET_MM = sk.ZRANGER_NO_TARGET_MM
 """No-target code for the down ranger; cflib maps >= 8000 to None, the EKF drops >= 5000."""
 
-_RANGE_STD_A_M = 0.0025
-_RANGE_STD_POINT_M = 2.5
-_RANGE_STD_K = math.log(0.2 / 0.0025) / 1.5
+_RANGE_STD_A_M = sk.RANGE_STD_A_M
+_RANGE_STD_POINT_M = sk.RANGE_STD_POINT_M
+_RANGE_STD_K = sk.RANGE_STD_K
 
 
 def range_noise_std_m(distance_m: float) -> float:
@@ -144,7 +145,7 @@ def _ranger_mm(distance_m: float, rng: random.Random, noise_scale: float = 1.0) 
     return round(reading_m * 1000.0)
 
 
-ZRANGER_CONE_HALF_RAD = math.radians(7.5)
+ZRANGER_CONE_HALF_RAD = sk.ZRANGER_CONE_HALF_RAD
 """The part of the VL53L1x's 27° field of view whose nearest return wins (mm_tof.c's 7.5°)."""
 
 
@@ -170,7 +171,8 @@ class ZRanger:
     the EKF inverts exactly this, so a tilted vehicle (the perch: θ = 1 rad) keeps an
     unbiased height. The wall is ray-cast along −z_b (nose-up near it, the ray meets the
     wall first), and the nearer return wins. The noise is the VL53L1x curve times
-    ``noise_scale`` (1 = nominal). Called at 40 Hz.
+    ``noise_scale`` (1 = nominal). Called at 40 Hz; the arithmetic is compiled
+    (``sensors_kernel``), where the fake's loop runs it from the physics state.
     """
 
     __slots__ = ("_noise_scale",)
@@ -194,10 +196,13 @@ class ZRanger:
         """
         if dropout:
             return ZRANGER_NO_TARGET_MM
-        d = zranger_distance_m(x, z, R, wall_x)
+        d = sk.zranger_distance_m(float(x), float(z), float(R[2]), float(R[5]), float(R[8]),
+                                  wall_x is not None, 0.0 if wall_x is None else float(wall_x))
         if d > RANGE_MAX_M:
             return ZRANGER_NO_TARGET_MM
-        reading_m = d + rng.gauss(0.0, range_noise_std_m(d) * self._noise_scale)
-        if reading_m <= 0.0:
-            return 0
-        return round(reading_m * 1000.0)
+        return sk.zranger_reading_mm(d, self._noise_scale, rng.gauss(0.0, 1.0))
+
+    @property
+    def noise_scale(self) -> float:
+        """The VL53L1x noise curve's multiplier (1 = nominal)."""
+        return self._noise_scale
