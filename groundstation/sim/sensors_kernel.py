@@ -300,3 +300,4 @@ def warm_up() -> None:
     b = np.array([1.0, 4.0, 900.0, 0.18, 0.01])
     sensors_100hz(s, np.zeros(24), np.zeros(N_F), b, z, np.zeros(1, np.int64), False, 0.0)
     zrange_40hz(s, np.zeros(24), 1.0, z, np.zeros(1, np.int64), False)
+    ocv_v(1.0)  # Battery() calls it when a vehicle is built
