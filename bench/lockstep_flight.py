@@ -6,7 +6,8 @@
 calls ``vehicle.advance(0.01)``, which with ``sync=True`` returns only after cflib's receive
 thread has delivered every log packet. Four 100 Hz log blocks of up to 26 bytes each run
 during the flight. Printed: simulated seconds per wall second (median of the runs; target
-≥ 20×), log packets per block per simulated second (should be 100), and the same flight without
+≥ 20×), the CPU the fake's ``advance`` costs per step (this thread's CPU time inside it), log
+packets per block per simulated second (should be 100), and the same flight without
 log blocks (altitude from the sim-only ``vehicle.est``, the same onboard estimate the log
 would carry) as a comparison.
 
@@ -92,6 +93,9 @@ class FlightResult:
     connect_s: float
     packets: dict[str, int] = field(default_factory=dict)
     gaps: dict[str, int] = field(default_factory=dict)
+    advance_cpu_s: float = 0.0
+    """CPU time of this thread inside ``vehicle.advance``: the fake's ticks (physics,
+    firmware, sensors, log packing, link) and the hand-over wait's own overhead."""
     final_z_m: float = float("nan")
     z_rms_err_m: float = float("nan")
     downlink_overflow: int = 0
@@ -147,6 +151,8 @@ def fly(tag: str, sim_s: float, with_logs: bool) -> FlightResult:
             steps = round(sim_s / STEP_S)
             err2 = 0.0
             n_err = 0
+            advance_cpu = 0.0
+            thread_time = time.thread_time
             w0, c0 = time.perf_counter(), time.process_time()
             for k in range(steps):
                 t = k * STEP_S
@@ -159,7 +165,9 @@ def fly(tag: str, sim_s: float, with_logs: bool) -> FlightResult:
                 thrust = hover + KP_PER_M * (z_ref - z) - KD_PER_MPS * vz
                 thrust = int(min(60000.0, max(10001.0, thrust)))
                 commander.send_setpoint(0.0, 0.0, 0.0, thrust)
+                c_adv = thread_time()
                 v.advance(STEP_S)
+                advance_cpu += thread_time() - c_adv
                 if t >= CLIMB_S + 3.0:
                     err2 += (Z_REF_M - z) ** 2
                     n_err += 1
@@ -174,6 +182,7 @@ def fly(tag: str, sim_s: float, with_logs: bool) -> FlightResult:
                 sim_s=steps * STEP_S,
                 wall_s=wall,
                 cpu_s=cpu,
+                advance_cpu_s=advance_cpu,
                 connect_s=connect_s,
                 packets=counted,
                 gaps=dict(gaps),
@@ -197,8 +206,10 @@ def summarize(label: str, runs: list[FlightResult]) -> float:
     last = runs[-1]
     step_us = statistics.median(r.wall_s for r in runs) / (last.sim_s / STEP_S) * 1e6
     connect_ms = statistics.median(r.connect_s for r in runs) * 1000
+    fake_us = statistics.median(r.advance_cpu_s for r in runs) / (last.sim_s / STEP_S) * 1e6
     print(
-        f"  {'':<22} per 10 ms step {step_us:7.0f} us  connect {connect_ms:.0f} ms  "
+        f"  {'':<22} per 10 ms step {step_us:7.0f} us (the fake's CPU in advance() "
+        f"{fake_us:.0f} us)  connect {connect_ms:.0f} ms  "
         f"final truth z {last.final_z_m:.3f} m, z rms error {last.z_rms_err_m * 1000:.1f} mm"
     )
     return med

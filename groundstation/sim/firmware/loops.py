@@ -4,7 +4,12 @@ At 100 Hz: the estimator's prediction and the flow update, the battery and the m
 thrust limit, gusts, the commander (high-level planner or the host's setpoint), the
 supervisor and the position controller. At 40 Hz the down ranger, at 10 Hz the Multi-ranger
 and the link statistics. The 500 Hz attitude loop and the 1 kHz physics are compiled
-(``inner_loop``); the paper's onboard attitude laws, when selected, run here at 500 Hz.
+(``inner_loop``), and so are, inside the 100 Hz loop, the flow deck and the battery
+(``sensors_kernel.sensors_100hz``), the estimator's predict and flow update
+(``estimator_kernel.step_100hz``) and the down ranger (``sensors_kernel.zrange_40hz``): one
+call each on the state arrays the Python objects view. The commander, the supervisor, the
+position controller and the Multi-ranger stay Python; the paper's onboard attitude laws, when
+selected, run here at 500 Hz.
 """
 
 from __future__ import annotations
