@@ -337,6 +337,8 @@ def set_attitude(e, roll_rad, pitch_rad, yaw_rad):  # pragma: no cover - compile
 @njit(**_JIT)
 def _predict(e, g0, g1, g2, ax, ay, az, dt_s):  # pragma: no cover - compiled
     n2 = ax * ax + ay * ay + az * az
+    # horizontal acceleration actually achieved (prediction plus flow corrections since the
+    # last predict), low-passed: it gates the accelerometer's tilt correction below
     inv_dt = 1.0 / dt_s
     alpha = dt_s / (dt_s + _ACC_LIN_TAU_S)
     alx, aly = e[E_ACC_LIN], e[E_ACC_LIN + 1]
@@ -367,7 +369,8 @@ def _predict(e, g0, g1, g2, ax, ay, az, dt_s):  # pragma: no cover - compiled
         if e[E_ALIGN_PENDING] != 0.0 or (
             still and ux * e[E_ROT + 6] + uy * e[E_ROT + 7] + uz * e[E_ROT + 8] < _REALIGN_COS
         ):
-            # _align_to_gravity
+            # coarse alignment (the first sample after a reset, or a still drone > 20° off
+            # gravity): roll and pitch from the specific force, yaw kept
             e[E_ALIGN_PENDING] = 0.0
             roll = math.atan2(uy, uz)
             pitch = math.atan2(-ux, math.sqrt(uy * uy + uz * uz))
@@ -375,12 +378,16 @@ def _predict(e, g0, g1, g2, ax, ay, az, dt_s):  # pragma: no cover - compiled
             _refresh_attitude(e)
             e[E_ACC_LIN] = 0.0
             e[E_ACC_LIN + 1] = 0.0
+        # the correction fades out with the achieved horizontal acceleration (|acc| ≈ 1 g does
+        # not prove the drone unaccelerated); without recent flow that figure is dead
+        # reckoning, and a still drone gets the full correction
         if still and e[E_SINCE_FLOW_S] > _FLOW_RECENT_S:
             weight = 1.0
         else:
             alx, aly = e[E_ACC_LIN], e[E_ACC_LIN + 1]
             weight = 1.0 - math.sqrt(alx * alx + aly * aly) * e[E_INV_ACC_FADE]
         if weight > 0.0:
+            # Mahony: e = measured up × estimated up (third row of R), in body axes
             vx, vy, vz = e[E_ROT + 6], e[E_ROT + 7], e[E_ROT + 8]
             ex = (uy * vz - uz * vy) * weight
             ey = (uz * vx - ux * vz) * weight
@@ -393,6 +400,7 @@ def _predict(e, g0, g1, g2, ax, ay, az, dt_s):  # pragma: no cover - compiled
             wx += kp * ex
             wy += kp * ey
             wz += kp * ez
+    # exact quaternion increment for a constant body rate over dt: q <- q * dq
     rate = math.sqrt(wx * wx + wy * wy + wz * wz)
     half_angle = 0.5 * rate * dt_s
     if half_angle > 1e-9:
@@ -465,6 +473,7 @@ def _update_flow(e, delta_x, delta_y, dt_s, g0, g1):  # pragma: no cover - compi
     vz = e[E_KZ + V]
     vx0 = e[kx + V]
     vy0 = e[ky + V]
+    # body x: v_bx = r00·vx + r10·vy + r20·vz (the columns of R are the body axes)
     meas = (accpx * counts_to_rad + wy) * scale
     innovation = meas - (r00 * e[kx + V] + r10 * e[ky + V] + r20 * vz)
     inv_s = 1.0 / (r00 * r00 * e[kx + VV] + r10 * r10 * e[ky + VV] + var_meas)
@@ -478,6 +487,8 @@ def _update_flow(e, delta_x, delta_y, dt_s, g0, g1):  # pragma: no cover - compi
     e[E_SINCE_FLOW_S] = 0.0
     k_c = e[E_FLOW_TILT_GAIN]
     if k_c > 0.0:
+        # velocity-aided tilt correction: rotate the attitude (q <- dq * q, a small rotation
+        # about world x, y) against the velocity corrections, each clipped to 2 m/s² worth
         k = 0.5 * k_c / GRAVITY_MPS2
         lim = _FLOW_TILT_MAX_ACC_MPS2 * dt_s
         dvx = e[kx + V] - vx0
