@@ -11,6 +11,10 @@ multiply-add), and ``math``'s functions resolve to the same C library as CPython
 ``error_model="numpy"``: a division by zero gives inf/NaN instead of raising (the Python
 model would have raised; no flight reaches one).
 
+Caching: numba's on-disk cache is keyed to this file alone, and the constants imported from
+``sensors_kernel`` are compiled in as values: after changing one of them there, touch this
+file (or delete its ``__pycache__/*.nbi``) so that the kernels are rebuilt.
+
 Layout of ``e`` (float64):
   E_Q..+3 quaternion (w, x, y, z); E_BIAS..+2 gyro bias (rad/s); E_CALIB..+6 the boot
   calibration's running sums (count, 3 sums, 3 sums of squares; deg/s) and E_CALIB_ON (1
