@@ -68,6 +68,7 @@ _log = logging.getLogger(__name__)
 
 DEG = 180.0 / math.pi
 LOCKSTEP_DRAIN_TIMEOUT_S = 10.0
+_LOG_DATA_HEADER = header(PORT_LOG, 2)
 NOISE_BLOCK = 1 << 15
 """Standard normal samples drawn at a time for the IMU (numpy is fast in bulk)."""
 
@@ -395,6 +396,25 @@ class SimVehicle:
             return
         dl.put(hdr, data)
 
+    def _stream_log(self, payloads: list[bytes]) -> None:
+        """Log data packets, in order, as ``_stream`` sends each: the checks done once for
+        all when no downlink fault is active (the common case), else packet by packet."""
+        dl = self.downlink
+        if dl is None or not payloads:
+            return
+        f = self.faults
+        if (f.downlink_loss or f.latency_ms or f.jitter_ms
+                or self.now_ms / 1000.0 < f.blackout_until_s):
+            for data in payloads:
+                self._stream(PORT_LOG, 2, data)
+            return
+        n = len(payloads)
+        self.counters.down_packets += n
+        self._stats_window[2] += n
+        put = dl.put
+        for data in payloads:
+            put(_LOG_DATA_HEADER, data)
+
     def console_print(self, text: str) -> None:
         """Print on the Crazyflie's console (CRTP port 0, in 30-byte packets, as the firmware's
         consolePrintf does): for scenarios and tests."""
@@ -492,8 +512,7 @@ class SimVehicle:
                             g[0], g[1], g[2], self._noise, noise_at)
             self.now_ms = u
             if u >= log.next_due_ms:
-                for payload in log.due(u):
-                    self._stream(PORT_LOG, 2, payload)
+                self._stream_log(log.due(u))
             if down and down[0][0] <= u and self.downlink is not None:
                 dl = self.downlink
                 while down and down[0][0] <= u:
