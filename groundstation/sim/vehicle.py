@@ -61,12 +61,14 @@ from groundstation.sim.sensors import (
     MultiRanger,
     ZRanger,
 )
+from groundstation.sim.sensors.gauss_stream import GaussStream
 from groundstation.sim.toc_definitions import build_log_vars, build_params
 
 _log = logging.getLogger(__name__)
 
 DEG = 180.0 / math.pi
 LOCKSTEP_DRAIN_TIMEOUT_S = 10.0
+_LOG_DATA_HEADER = header(PORT_LOG, 2)
 NOISE_BLOCK = 1 << 15
 """Standard normal samples drawn at a time for the IMU (numpy is fast in bulk)."""
 
@@ -93,7 +95,8 @@ class SimVehicle:
         self.scene = self.config.scene
         self._lock = threading.RLock()
         seed = self.config.seed
-        self._rng_sensors = random.Random(seed * 7919 + 1)
+        self._rng_sensors = GaussStream(random.Random(seed * 7919 + 1))
+        """Every sensor's noise, in one seeded sequence (``sensors.gauss_stream``)."""
         self._link = LinkDraws(seed, self.faults)
         """Link faults draw from (seed, direction, sim time, packet): ``link_draws``."""
         self._rng_side = random.Random(seed * 7919 + 4)
@@ -115,7 +118,9 @@ class SimVehicle:
         cfg = self.config
         self.now_ms = 0
         self._frac_ms = 0.0
-        self.physics = RigidBodyPhysics(self.profile, self.scene, self._rng_sensors)
+        fw = self._fw = np.zeros(il.N_FW)  # the compiled tick's arrays, as slices of one
+        self.physics = RigidBodyPhysics(self.profile, self.scene, self._rng_sensors,
+                                        fw[il.FW_S : il.FW_P], fw[il.FW_P : il.FW_CTL])
         self.physics.reset(cfg.start.x_m, cfg.start.y_m, cfg.start.yaw_rad)
         noise = cfg.sensor_noise_scale
         self.imu = Imu(self._rng_sensors, noise_scale=noise)
@@ -126,21 +131,21 @@ class SimVehicle:
         self.estimator = OnboardEstimator()
         self.estimator.reset(cfg.start.x_m, cfg.start.y_m, 0.0, cfg.start.yaw_rad)
         self.est: EstimatorOutput = self.estimator.output()
-        self.controller = PidController()
+        self.controller = PidController(fw[il.FW_CTL : il.FW_SP])
         self.controller.reset(math.degrees(cfg.start.yaw_rad))
         self.planner = pl.Planner()
         self.supervisor = sv.Supervisor()
         self.rpyt = RpytDecoder(self.modes)
         self.priority = PRIORITY_DISABLE
-        self._sp = np.zeros(il.N_SP)
+        self._sp = fw[il.FW_SP : il.FW_ATT]
         # the high-level commander's two setpoints, updated in place at 100 Hz
         self._hl_null = null_setpoint(0, PRIORITY_HIGHLEVEL)
         self._hl_goal = Setpoint(
             mode_x=ABS, mode_y=ABS, mode_z=ABS, mode_yaw=ABS, priority=PRIORITY_HIGHLEVEL
         )
         self.active_setpoint = null_setpoint(0, PRIORITY_DISABLE)
-        self._att = np.zeros(3)
-        self._imu = np.zeros(il.N_IMU)
+        self._att = fw[il.FW_ATT : il.FW_IMU]
+        self._imu = fw[il.FW_IMU : il.FW_MOT]
         self._imu[il.IMU_ACC_BIAS : il.IMU_ACC_BIAS + 3] = self.imu.acc_bias_g
         self._imu[il.IMU_GYRO_BIAS : il.IMU_GYRO_BIAS + 3] = self.imu.gyro_bias_dps
         self._imu[il.IMU_ACC_STD] = self.imu.acc_noise_g
@@ -149,7 +154,7 @@ class SimVehicle:
         self._noise_rng = np.random.Generator(np.random.PCG64(self.config.seed * 7919 + 5))
         self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
         self._noise_at = np.zeros(1, dtype=np.int64)
-        self._mot = np.zeros(il.N_MOT)
+        self._mot = fw[il.FW_MOT : il.N_FW]
         k_thrust = self.profile.thrust_scale
         self._mot[il.MOT_N_PER_CMD] = self.profile.thrust_max_per_motor_n * k_thrust / 65535.0
         self._mot[il.MOT_F_MIN] = self.profile.thrust_min_per_motor_n * k_thrust
@@ -391,6 +396,25 @@ class SimVehicle:
             return
         dl.put(hdr, data)
 
+    def _stream_log(self, payloads: list[bytes]) -> None:
+        """Log data packets, in order, as ``_stream`` sends each: the checks done once for
+        all when no downlink fault is active (the common case), else packet by packet."""
+        dl = self.downlink
+        if dl is None or not payloads:
+            return
+        f = self.faults
+        if (f.downlink_loss or f.latency_ms or f.jitter_ms
+                or self.now_ms / 1000.0 < f.blackout_until_s):
+            for data in payloads:
+                self._stream(PORT_LOG, 2, data)
+            return
+        n = len(payloads)
+        self.counters.down_packets += n
+        self._stats_window[2] += n
+        put = dl.put
+        for data in payloads:
+            put(_LOG_DATA_HEADER, data)
+
     def console_print(self, text: str) -> None:
         """Print on the Crazyflie's console (CRTP port 0, in 30-byte packets, as the firmware's
         consolePrintf does): for scenarios and tests."""
@@ -484,14 +508,11 @@ class SimVehicle:
                 self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
                 noise_at[0] = 0
             g = ph.gust
-            ctl = self.controller
-            il.run_ticks(count, t, ph.s, ph.p, ph.contacts, ph.anchors, g[0], g[1], g[2],
-                         ctl.ctl, ctl.gains, self._sp, self._att, self._imu, self._noise,
-                         noise_at, self._mot)
+            il.run_ticks_fw(count, t, self._fw, ph.contacts, ph.anchors, self.controller.gains,
+                            g[0], g[1], g[2], self._noise, noise_at)
             self.now_ms = u
             if u >= log.next_due_ms:
-                for payload in log.due(u):
-                    self._stream(PORT_LOG, 2, payload)
+                self._stream_log(log.due(u))
             if down and down[0][0] <= u and self.downlink is not None:
                 dl = self.downlink
                 while down and down[0][0] <= u:

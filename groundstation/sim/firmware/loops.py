@@ -4,7 +4,12 @@ At 100 Hz: the estimator's prediction and the flow update, the battery and the m
 thrust limit, gusts, the commander (high-level planner or the host's setpoint), the
 supervisor and the position controller. At 40 Hz the down ranger, at 10 Hz the Multi-ranger
 and the link statistics. The 500 Hz attitude loop and the 1 kHz physics are compiled
-(``inner_loop``); the paper's onboard attitude laws, when selected, run here at 500 Hz.
+(``inner_loop``), and so are, inside the 100 Hz loop, the flow deck and the battery
+(``sensors_kernel.sensors_100hz``), the estimator's predict and flow update
+(``estimator_kernel.step_100hz``) and the down ranger (``sensors_kernel.zrange_40hz``): one
+call each on the state arrays the Python objects view. The commander, the supervisor, the
+position controller and the Multi-ranger stay Python; the paper's onboard attitude laws, when
+selected, run here at 500 Hz.
 """
 
 from __future__ import annotations
@@ -14,8 +19,11 @@ import math
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
+from groundstation.sim import estimator_kernel as ek
 from groundstation.sim import inner_loop as il
+from groundstation.sim import sensors_kernel as sk
 from groundstation.sim.crtp import ports
+from groundstation.sim.estimator.output import EstimatorOutput
 from groundstation.sim.firmware import supervisor as sv
 from groundstation.sim.firmware.setpoint import (
     ABS,
@@ -25,7 +33,6 @@ from groundstation.sim.firmware.setpoint import (
     PRIORITY_HIGHLEVEL,
     VELOCITY,
 )
-from groundstation.sim.sensors import down_ray_hits_m
 
 if TYPE_CHECKING:
     from groundstation.sim.vehicle import SimVehicle
@@ -65,46 +72,22 @@ def events_before_physics(v: SimVehicle, t: int) -> None:
 
 def loop_100hz(v: SimVehicle, t: int) -> None:
     ph = v.physics
-    imu = v._imu
-    sums = imu[il.IMU_GYRO_SUM : il.IMU_N + 1].tolist()
-    k = 1.0 / (sums[6] or 1.0)
-    gyro_mean = (sums[0] * k, sums[1] * k, sums[2] * k)
-    acc_mean = (sums[3] * k, sums[4] * k, sums[5] * k)
-    imu[il.IMU_GYRO_SUM : il.IMU_N + 1] = 0.0
-    est = v.estimator
-    est.predict(gyro_mean, acc_mean, 0.01)
-    # flow deck
-    st = ph.s[0:17].tolist()
-    R = ph.rotation()
-    height, wall_hit = down_ray_hits_m(st[0], st[1], st[2], R, v.scene.wall_x_m)
-    vx, vy, vz = st[3], st[4], st[5]
-    v_body = (
-        R[0] * vx + R[3] * vy + R[6] * vz,
-        R[1] * vx + R[4] * vy + R[7] * vz,
-        R[2] * vx + R[5] * vy + R[8] * vz,
-    )
-    flow = v.flow_sensor.measure(
-        v_body,
-        (st[10], st[11], st[12]),
-        height,
-        R,
-        0.01,
-        v._rng_sensors,
-        v.faults.flow_dropout or v.flow_disabled,
-        wall_hit,
-    )
-    v.flow = flow
-    if flow[3] == 0xB0:
-        if abs(flow[0]) >= 100 or abs(flow[1]) >= 100:
-            v.flow_outliers += 1
-        else:
-            est.update_flow(flow[0], flow[1], 0.01, gyro_mean)
-    v.est = est.output()
-    v._attitude_estimate_to_inner_loop()
-    # battery and thrust limit
+    # the flow deck's frame and the battery (compiled, drawing from the sensors' stream),
+    # then the estimator's predict and flow update (compiled)
     f = v.faults
     bat = v.battery
-    bat.step(st[13] + st[14] + st[15] + st[16], 0.01, f.battery_sag_v)
+    stream = v._rng_sensors
+    stream.ensure(sk.DRAWS_100HZ)
+    flow = sk.sensors_100hz(ph.s, ph.p, v.flow_sensor.f, bat.b, stream.z, stream.at,
+                            f.flow_dropout or v.flow_disabled, f.battery_sag_v)
+    v.flow = flow
+    e = v.estimator.e
+    if ek.step_100hz(e, v._imu, flow[0], flow[1], flow[3], v._att):
+        v.flow_outliers += 1
+    out = e[ek.E_OUT : ek.E_ACC_MEAN + 3].tolist()
+    v.est = EstimatorOutput(*out[: ek.N_OUT])
+    acc_mean = out[ek.E_ACC_MEAN - ek.E_OUT :]
+    # thrust limit
     vbat = bat.vbat_v
     a0, a1, a2, a3 = v.profile.motor_cubic
     f_avail = (
@@ -137,14 +120,14 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
             v.active_setpoint = sp  # the goal's yaw moves: refresh the inner loop's copy
     sp = v.active_setpoint
     age = t - sp.timestamp_ms
-    acc = acc_mean
     sup = v.supervisor
     sup.update(
         t,
         age,
         max(v._mot[il.MOT_CMD : il.MOT_CMD + 4].tolist()),
-        acc[2],
-        math.sqrt(acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]),
+        acc_mean[2],
+        math.sqrt(acc_mean[0] * acc_mean[0] + acc_mean[1] * acc_mean[1]
+                  + acc_mean[2] * acc_mean[2]),
     )
     if sup.state != v._sup_state_seen:
         on_supervisor_change(v, v._sup_state_seen, sup.state)
@@ -200,7 +183,11 @@ def ranger_inputs(v: SimVehicle) -> tuple:
 
 
 def measure_zrange(v: SimVehicle) -> None:
-    z = v.zranger.measure(*ranger_inputs(v))
+    ph = v.physics
+    stream = v._rng_sensors
+    stream.ensure(1)
+    z = sk.zrange_40hz(ph.s, ph.p, v.zranger.noise_scale, stream.z, stream.at,
+                       v.faults.tof_dropout)
     v.zrange_mm = z
     if z < 5000:
         v.estimator.update_tof(z)
