@@ -8,10 +8,18 @@
     ~1 s; round trips per second and p50/p99 RTT. Same client against a trivial Python UDP echo
     thread in this process as the baseline, and the ratio.
 
+    The server paces its downlink (8000 datagrams/s after a burst of 32, so that a client's
+    socket buffer is never outrun): the pipelined figure is capped there; the plain echo is not.
+(c) cflib's own link test (sys_test ``test_link``: ``bandwidth()`` and ``latency()``, 1000
+    echoes of 4 and of 28 bytes) through cflib's udp driver against a ``groundstation sim``
+    process, as a user runs it: echoes lost, in order or not, packets/s (cflib's USB test asks
+    > 1000 at 4 B and > 1500 at 28 B, none lost) and the ping-pong's min / median RTT.
+
 Everything stays on loopback; every loop is bounded by a count or a deadline. The machine is
 shared and noisy: figures are printed, never asserted.
 
     uv run python bench/link_echo.py [--round-trips 2000] [--udp-s 3] [--window 32]
+                                     [--cflib-count 1000]
 """
 
 from __future__ import annotations
@@ -20,10 +28,13 @@ import argparse
 import logging
 import socket
 import struct
+import subprocess
+import sys
 import threading
 import time
 from dataclasses import dataclass
 
+import cflib.crtp
 from cflib.crazyflie import Crazyflie
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 from cflib.crtp.crtpstack import CRTPPacket
@@ -223,6 +234,11 @@ def udp_runs(duration_s: float, window: int) -> dict[str, dict[str, UdpResult]]:
         overflow = srv.vehicle.downlink.dropped_overflow if srv.vehicle.downlink else 0
         ignored = srv.vehicle.counters.ignored
         overruns = srv.vehicle.realtime_overruns
+        session_line = (
+            f"  UdpSimServer: {srv.sessions} sessions, {srv.flushed} queued packets flushed, "
+            f"inbox peak {srv.inbox_peak}, kernel buffers rcv {srv.buffers.rcvbuf} / "
+            f"snd {srv.buffers.sndbuf} bytes"
+        )
     finally:
         srv.stop()
     plain = PlainEchoServer()
@@ -239,7 +255,97 @@ def udp_runs(duration_s: float, window: int) -> dict[str, dict[str, UdpResult]]:
         f"  UdpSimServer counters: downlink overflow drops {overflow}, ignored {ignored}, "
         f"real-time overruns {overruns}"
     )
+    print(session_line)
     return results
+
+
+# -- (c) cflib's link test over udp:// against `groundstation sim` ---------------------------
+@dataclass
+class CflibLinkResult:
+    size: int
+    sent: int
+    received: int
+    in_order: bool
+    rate: float
+    """Packets per second as cflib's ``bandwidth()`` computes it (first send to last reply)."""
+    rtt_min_ms: float
+    rtt_p50_ms: float
+    ping_lost: int
+
+
+def _echo_packet(i: int, size: int) -> CRTPPacket:
+    pk = CRTPPacket()
+    pk.set_header(PORT_LINK, ECHO_CHANNEL)
+    pk.data = struct.pack("<" + "I" * (size // 4), *[i] * (size // 4))  # cflib's build_data
+    return pk
+
+
+def _next_echo(link, deadline: float) -> int | None:
+    while (left := deadline - time.monotonic()) > 0:
+        pk = link.receive_packet(min(left, 0.5))
+        if pk is not None and pk.port == PORT_LINK and pk.channel == ECHO_CHANNEL:
+            return struct.unpack_from("<I", bytes(pk.data))[0]
+    return None
+
+
+def _close_in_background(link) -> None:
+    # cflib's close joins a receive thread that wakes only at its 1 s socket timeout
+    threading.Thread(target=link.close, daemon=True).start()
+
+
+def cflib_link_test(uri: str, size: int, count: int, timeout_s: float = 10.0) -> CflibLinkResult:
+    """cflib's ``bandwidth()`` then ``latency()`` on one URI, bounded by deadlines."""
+    link = cflib.crtp.get_link_driver(uri)
+    t0 = time.perf_counter()
+    for i in range(count):
+        link.send_packet(_echo_packet(i, size))
+    got: list[int] = []
+    deadline = time.monotonic() + timeout_s
+    while len(got) < count and (seq := _next_echo(link, deadline)) is not None:
+        got.append(seq)
+    rate = len(got) / (time.perf_counter() - t0)
+    _close_in_background(link)
+    link = cflib.crtp.get_link_driver(uri)
+    rtts: list[float] = []
+    lost = 0
+    for i in range(count):
+        t = time.perf_counter()
+        link.send_packet(_echo_packet(i, size))
+        if _next_echo(link, time.monotonic() + 1.0) != i:
+            lost += 1
+            continue
+        rtts.append((time.perf_counter() - t) * 1000.0)
+    _close_in_background(link)
+    return CflibLinkResult(size, count, len(got), got == list(range(len(got))), rate,
+                           min(rtts, default=float("nan")), pct(rtts, 50), lost)
+
+
+def start_sim_process(timeout_s: float = 60.0) -> tuple[subprocess.Popen[str], str]:
+    """A ``groundstation sim`` process on a free port; (process, its URI)."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind((HOST, 0))
+    port = s.getsockname()[1]
+    s.close()
+    proc = subprocess.Popen([sys.executable, "-m", "groundstation", "sim", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    line = proc.stdout.readline()
+    if "udp://" not in line:
+        proc.kill()
+        raise RuntimeError(f"groundstation sim did not start: {line!r}")
+    return proc, f"udp://{HOST}:{port}"
+
+
+def cflib_runs(count: int) -> tuple[list[CflibLinkResult], str]:
+    """(results for 4 and 28 bytes, the server's closing line)."""
+    cflib.crtp.init_drivers()
+    proc, uri = start_sim_process()
+    try:
+        results = [cflib_link_test(uri, size, count) for size in (4, 28)]
+    finally:
+        proc.terminate()
+        out, _ = proc.communicate(timeout=10)
+    return results, out.strip().splitlines()[-1] if out.strip() else ""
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -247,6 +353,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--round-trips", type=int, default=2000, help="sim:// ping-pong echoes")
     ap.add_argument("--udp-s", type=float, default=3.0, help="seconds of pipelined UDP echo")
     ap.add_argument("--window", type=int, default=32, help="UDP echoes in flight")
+    ap.add_argument("--cflib-count", type=int, default=1000,
+                    help="echoes per size in cflib's link test (c); 0 skips it")
     args = ap.parse_args(argv)
 
     print(f"== link_echo (a): {SIM_URI} echo through cflib, real time, ping-pong ==")
@@ -281,6 +389,23 @@ def main(argv: list[str] | None = None) -> None:
             f"  ratio sim / plain, {mode:<9}: throughput {ratio_rate:6.1%}, "
             f"p50 RTT {ratio_p50:5.1f}x"
         )
+
+    if args.cflib_count <= 0:
+        return
+    print()
+    print(
+        f"== link_echo (c): cflib's link test (sys_test bandwidth() and latency()), "
+        f"{args.cflib_count} echoes, udp:// to a `groundstation sim` process =="
+    )
+    cres, closing = cflib_runs(args.cflib_count)
+    for c in cres:
+        print(
+            f"  {c.size:2d} B burst: {c.received}/{c.sent} back, "
+            f"{'in order' if c.in_order else 'OUT OF ORDER'}, {c.rate:7.0f} packets/s  |  "
+            f"ping-pong: min {c.rtt_min_ms:.3f} ms, p50 {c.rtt_p50_ms:.3f} ms, "
+            f"{c.ping_lost} lost"
+        )
+    print(f"  server: {closing}")
 
 
 if __name__ == "__main__":

@@ -37,6 +37,8 @@ from dataclasses import dataclass
 from groundstation.sim.config import SimConfig
 from groundstation.sim.downlink import Downlink
 from groundstation.sim.udp_socket import (
+    DOWNLINK_BURST,
+    DOWNLINK_RATE_HZ,
     Pacer,
     drain,
     open_socket,
@@ -70,7 +72,12 @@ class ClientSession:
 
 
 class UdpSimServer:
-    def __init__(self, config: SimConfig, host: str = "127.0.0.1", port: int = 19850) -> None:
+    """The fake over UDP on (host, port); ``downlink_rate_hz`` and ``downlink_burst`` pace
+    what it sends (:class:`.udp_socket.Pacer`)."""
+
+    def __init__(self, config: SimConfig, host: str = "127.0.0.1", port: int = 19850,
+                 downlink_rate_hz: float = DOWNLINK_RATE_HZ,
+                 downlink_burst: int = DOWNLINK_BURST) -> None:
         self.sock, self.buffers = open_socket(host, port)
         self.vehicle = SimVehicle(config, vehicle_id=f"udp:{port}")
         self.address = self.sock.getsockname()
@@ -81,7 +88,7 @@ class UdpSimServer:
         self._inbox_cond = threading.Condition()
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
-        self.pacer = Pacer()
+        self.pacer = Pacer(downlink_rate_hz, downlink_burst)
         """Paces the downlink so that a client's socket buffer is not outrun."""
         self.datagrams_in = 0
         self.datagrams_out = 0

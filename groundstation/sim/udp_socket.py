@@ -92,15 +92,13 @@ def drain(sock: socket.socket, limit: int) -> list[tuple[bytes, tuple[str, int]]
 
 
 DOWNLINK_RATE_HZ = 8000.0
-"""Datagrams per second the server sends at most, sustained: well above what USB carries
-(cflib's USB link test asks > 1500/s), well below what a Python client drains."""
+"""Datagrams per second the server sends at most, sustained: five times what cflib's USB link
+test asks (1500/s), a quarter of the rate at which a cflib client in another process on this
+2-core box began to lose echoes (32 000/s)."""
 DOWNLINK_BURST = 32
-"""Datagrams the server may send back to back before the rate applies."""
-CLIENT_BUFFER_DATAGRAMS = 250
-"""What a client's socket holds at the Linux default buffer (208 KiB): cflib's udp driver
-leaves it there. The rate and burst above leave a client's reader
-(CLIENT_BUFFER_DATAGRAMS - DOWNLINK_BURST) / DOWNLINK_RATE_HZ ≈ 27 ms of stall before its
-kernel drops a datagram."""
+"""Datagrams the server may send back to back before the rate applies. cflib's udp driver
+leaves its socket's buffer at the system default (Linux: 208 KiB, about 250 small
+datagrams), so its reader may stall (250 - 32) / 8000 ≈ 27 ms before its kernel drops one."""
 
 
 class Pacer:
@@ -111,6 +109,9 @@ class Pacer:
     """
 
     def __init__(self, rate_hz: float = DOWNLINK_RATE_HZ, burst: int = DOWNLINK_BURST) -> None:
+        if not rate_hz > 0 or burst < 1:
+            raise ValueError(f"downlink pacing needs a rate > 0 and a burst >= 1, got "
+                             f"{rate_hz}/s and {burst}")
         self.rate_hz = rate_hz
         self.burst = float(burst)
         self._tokens = float(burst)
