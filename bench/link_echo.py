@@ -8,7 +8,7 @@
     ~1 s; round trips per second and p50/p99 RTT. Same client against a trivial Python UDP echo
     thread in this process as the baseline, and the ratio.
 
-    The server paces its downlink (8000 datagrams/s after a burst of 32, so that a client's
+    The server paces its downlink (5000 datagrams/s after a burst of 16, so that a client's
     socket buffer is never outrun): the pipelined figure is capped there; the plain echo is not.
 (c) cflib's own link test (sys_test ``test_link``: ``bandwidth()`` and ``latency()``, 1000
     echoes of 4 and of 28 bytes) through cflib's udp driver against a ``groundstation sim``

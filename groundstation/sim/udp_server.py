@@ -12,8 +12,8 @@ retries; UDP has none): only the fake's simulated stream faults drop a packet.
   is not handed on (the requests wait in it, their replies are not produced yet), so the
   downlink queue never reaches its overflow bound and no reply is dropped.
 - **Down**: one thread sends the downlink queue in order (echo replies come back in the
-  order sent), paced by a token bucket (:class:`.udp_socket.Pacer`: bursts of 32, then
-  8000 datagrams/s) so that the client's socket buffer, which cflib leaves at the system
+  order sent), paced by a token bucket (:class:`.udp_socket.Pacer`: bursts of 16, then
+  5000 datagrams/s) so that the client's socket buffer, which cflib leaves at the system
   default, is never outrun; a full socket buffer of our own is waited on, never dropped.
 - **Sessions**: one client at a time. A datagram from a new address, or the connect
   handshake of cflib's older udp driver (``FF 01 01 01``), starts a new session: the vehicle

@@ -61,20 +61,27 @@ def open_socket(host: str, port: int, want: int = BUFFER_BYTES) -> tuple[socket.
     return sock, SocketBuffers(rcv, snd, f1 or f2)
 
 
-def wait_readable(sock: socket.socket, timeout_s: float) -> bool:
+def _wait(sock: socket.socket, writable: bool, timeout_s: float) -> bool:
+    """True once ``sock`` is readable (or writable); poll, not select (no 1024-fd limit)."""
     try:
-        r, _, _ = select.select([sock], [], [], timeout_s)
-    except (OSError, ValueError):  # closed under us
+        if hasattr(select, "poll"):
+            p = select.poll()
+            p.register(sock, select.POLLOUT if writable else select.POLLIN)
+            return bool(p.poll(timeout_s * 1000.0))
+        r, w, _ = select.select([] if writable else [sock], [sock] if writable else [], [],
+                                timeout_s)
+        return bool(w if writable else r)
+    except (OSError, ValueError):  # closed under us: let the caller look at its stop flag
+        time.sleep(timeout_s)
         return False
-    return bool(r)
+
+
+def wait_readable(sock: socket.socket, timeout_s: float) -> bool:
+    return _wait(sock, False, timeout_s)
 
 
 def wait_writable(sock: socket.socket, timeout_s: float) -> bool:
-    try:
-        _, w, _ = select.select([], [sock], [], timeout_s)
-    except (OSError, ValueError):
-        return False
-    return bool(w)
+    return _wait(sock, True, timeout_s)
 
 
 def drain(sock: socket.socket, limit: int) -> list[tuple[bytes, tuple[str, int]]]:
@@ -91,14 +98,15 @@ def drain(sock: socket.socket, limit: int) -> list[tuple[bytes, tuple[str, int]]
     return out
 
 
-DOWNLINK_RATE_HZ = 8000.0
-"""Datagrams per second the server sends at most, sustained: five times what cflib's USB link
-test asks (1500/s), a quarter of the rate at which a cflib client in another process on this
-2-core box began to lose echoes (32 000/s)."""
-DOWNLINK_BURST = 32
+DOWNLINK_RATE_HZ = 5000.0
+"""Datagrams per second the server sends at most, sustained: over three times what cflib's
+USB link test asks (1500/s), a sixth of the rate at which a cflib client in another process
+on a loaded 2-core box began to lose echoes (32 000/s)."""
+DOWNLINK_BURST = 16
 """Datagrams the server may send back to back before the rate applies. cflib's udp driver
 leaves its socket's buffer at the system default (Linux: 208 KiB, about 250 small
-datagrams), so its reader may stall (250 - 32) / 8000 ≈ 27 ms before its kernel drops one."""
+datagrams), so its reader may stall (250 - 16) / 5000 ≈ 47 ms (a loaded machine's
+scheduling) before its kernel drops one."""
 
 
 class Pacer:

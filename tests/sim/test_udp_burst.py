@@ -135,7 +135,7 @@ def test_param_read_burst_answered_in_order(server):
 
 
 def test_a_new_client_never_receives_the_old_ones_queued_packets(server):
-    """Client A leaves 3000 echoes queued (the server paces them out over ~0.4 s); client B
+    """Client A leaves 3000 echoes queued (the server paces them out over ~0.6 s); client B
     connects at once from a new port and receives exactly its own 1000, in order."""
     flushed0, sessions0 = server.flushed, server.sessions
     a = cflib.crtp.get_link_driver(_uri(server))
