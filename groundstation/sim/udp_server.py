@@ -79,7 +79,11 @@ class UdpSimServer:
                  downlink_rate_hz: float = DOWNLINK_RATE_HZ,
                  downlink_burst: int = DOWNLINK_BURST) -> None:
         self.sock, self.buffers = open_socket(host, port)
-        self.vehicle = SimVehicle(config, vehicle_id=f"udp:{port}")
+        try:
+            self.vehicle = SimVehicle(config, vehicle_id=f"udp:{port}")
+        except BaseException:
+            self.sock.close()
+            raise
         self.address = self.sock.getsockname()
         self._session: ClientSession | None = None
         self._latest_sender: tuple[str, int] | None = None
@@ -87,6 +91,7 @@ class UdpSimServer:
         self._inbox: collections.deque[tuple[bytes, tuple[str, int]]] = collections.deque()
         self._inbox_cond = threading.Condition()
         self._stop = threading.Event()
+        self._has_session = threading.Event()
         self._threads: list[threading.Thread] = []
         self.pacer = Pacer(downlink_rate_hz, downlink_burst)
         """Paces the downlink so that a client's socket buffer is not outrun."""
@@ -203,6 +208,7 @@ class UdpSimServer:
         old = self._session
         session = ClientSession(addr, self.vehicle.attach_link())  # closes the old downlink
         self._session = session
+        self._has_session.set()
         self.sessions += 1
         if old is not None:
             self.flushed += len(old.downlink)
@@ -211,6 +217,7 @@ class UdpSimServer:
 
     def _end_session(self, session: ClientSession) -> None:
         self._session = None
+        self._has_session.clear()
         self.vehicle.detach_link(session.downlink)
         self.flushed += len(session.downlink)
         session.downlink.clear()
@@ -221,7 +228,7 @@ class UdpSimServer:
         while not self._stop.is_set():
             session = self._session
             if session is None:
-                self._stop.wait(0.01)
+                self._has_session.wait(POLL_S)
                 continue
             item = session.downlink.get(POLL_S)
             if item is None:

@@ -23,7 +23,7 @@ import pytest
 from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
 
 from groundstation.sim.config import parse_sim_uri
-from groundstation.sim.udp_server import CONNECT, UdpSimServer
+from groundstation.sim.udp_server import CONNECT, DISCONNECT, UdpSimServer
 
 COUNT = 1000
 ECHO, PARAM_READ = (CRTPPort.LINKCTRL, 0), (CRTPPort.PARAM, 1)
@@ -169,7 +169,8 @@ def _replies_now(link) -> list[bytes]:
 
 def test_the_connect_handshake_starts_a_new_session_on_the_same_address(server):
     """cflib's older udp driver (and CrazySim's clients) send FF 01 01 01 on connect: a client
-    reusing its address after a restart gets nothing queued before it."""
+    reusing its address after a restart gets nothing queued before it; FF 01 02 02 on close
+    ends its session."""
     flushed0 = server.flushed
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
@@ -186,6 +187,18 @@ def test_the_connect_handshake_starts_a_new_session_on_the_same_address(server):
             d = s.recv(64)
             if d[0] == 0xF0:
                 tags.append(struct.unpack_from("<I", d, 1)[0])
+        assert server.client == s.getsockname()
+        probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        probe.settimeout(2.0)
+        probe.sendto(b"\xff", server.address)  # cflib's scan from another port ...
+        assert probe.recv(8) == b"\xff"
+        probe.close()
+        assert server.client == s.getsockname()  # ... is answered and takes nothing over
+        s.send(DISCONNECT)  # ... and FF 01 02 02 on close: the link is free
+        deadline = time.monotonic() + 2.0
+        while server.client is not None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert server.client is None
     finally:
         s.close()
     first_b = next(k for k, t in enumerate(tags) if t & 0xF0000000 == TAG_B)
