@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import cflib.crtp
 
-from groundstation.sim import inner_loop
+from groundstation.sim import inner_loop, kernel_cache
 from groundstation.sim.config import SimConfig, from_mapping, parse_sim_uri
 from groundstation.sim.driver import SimDriver
 from groundstation.sim.registry import get_vehicle, vehicle_for_uri
@@ -22,6 +22,7 @@ def register() -> None:
 
 
 register()
+kernel_cache.invalidate_stale()  # before any kernel loads its cached code
 inner_loop.warm_up()
 
 __all__ = [
