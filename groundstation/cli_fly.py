@@ -93,6 +93,9 @@ def _fly_follow(args: argparse.Namespace, proc: FlightProcess, options: dict[str
         print(json.dumps(result.to_dict(), indent=2, default=str))
     else:
         print(format_summary(result))
+    from groundstation.flight.recovery_offer import offer_recovery
+
+    offer_recovery(result, resolve_uri(args.uri), out=out, verbose=args.verbose)
     return int(result.exit_code)
 
 

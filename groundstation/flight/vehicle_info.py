@@ -18,6 +18,7 @@ A request is ``(request_id, what, *args)``:
 | ``param_set`` | name, value | ``{"name", "value"}`` once the Crazyflie echoed it |
 | ``log_toc`` | | ``[{"name", "type"}, ...]`` |
 | ``console`` | | ``{"text": ...}``: everything so far, then pushed as it arrives |
+| ``firmware`` | | the release and platform, one line (``FirmwareInfo.text``) |
 """
 
 from __future__ import annotations
@@ -124,6 +125,10 @@ class VehicleInfo:
             return params_of(cf)
         if what == "log_toc":
             return log_toc_of(cf)
+        if what == "firmware":
+            from groundstation.link.firmware import read_firmware
+
+            return read_firmware(cf).text()
         if what == "param_set":
             name, value = str(args[0]), str(args[1])
             return {"name": name, "value": set_param(cf, name, value)}

@@ -13,7 +13,12 @@ What the App owns, and why here rather than on a screen:
   hands the derived views to whichever screen is showing. The UI pulls at its own rate; no
   queue can grow (the Memray pattern). Which parts of the screen a frame redraws, and how
   often, is :mod:`groundstation.tui.redraw`'s (each part at most 5 Hz, spread over the frames);
-- **quitting**: refused while flying unless confirmed, and a confirmed quit lands first.
+- **quitting**: refused while flying unless confirmed, and a confirmed quit lands first;
+- **the recovery** (``action_recover``, docs/tui.md, flying again): once a flight has ended
+  with the Crazyflie left locked or crashed (:func:`~groundstation.flight.recovery_offer.
+  needs_recovery`), a new flight process for the same mission and URI that recovers the
+  vehicle first (crash recovery or a reboot), then connects afresh and runs the preflight. It
+  is a flight like any other: the e-stop keys and button act on it from its first moment.
 
 The flight handle comes from ``flight_factory`` (a :class:`FlightProcess` by default), and
 time from ``clock``, so tests can run the real App on a stepped, deterministic source.
@@ -32,6 +37,7 @@ from textual.message import Message
 from textual.screen import Screen
 
 from groundstation.flight.operator import OperatorCommand
+from groundstation.flight.recovery_offer import needs_recovery
 from groundstation.flight.status import FlightResult, FlightState, FlightStatus
 from groundstation.mission.model import Mission
 from groundstation.tui.format import ENDED_STATES, FLYING_STATES
@@ -124,6 +130,13 @@ class GroundStationApp(App[int]):
         self.monitor: FlightMonitor | None = None
         self.result: FlightResult | None = None
         self.flight_screen: FlightScreen | None = None
+        self.firmware = ""
+        """The connected Crazyflie's firmware release and platform (the header shows it)."""
+        self.recovering = False
+        """The current flight process was started to recover the vehicle (until it has
+        connected: the recovery runs before the preflight)."""
+        self._last_flight: tuple[str, Mission, dict[str, Any]] | None = None
+        self._firmware_asked = False
         self._frame = 0
         self._quit_requested_at: float | None = None
         self._info_handlers: dict[int, Callable[[dict[str, Any]], None]] = {}
@@ -181,6 +194,9 @@ class GroundStationApp(App[int]):
     def begin_flight(self, mission_path: str, mission: Mission, options: dict[str, Any]) -> None:
         """Start the flight process (connect and preflight; no take-off) and show it."""
         self._close_flight()
+        self._last_flight = (mission_path, mission, dict(options))
+        self.recovering = bool(options.get("reboot"))
+        self.firmware, self._firmware_asked = "", False
         opts = {"auto_start": False, "log_dir": str(self.log_dir), **options}
         opts.setdefault("ui_heartbeat", str(opts.get("speed", "1")) not in ("max", "lockstep"))
         self.mission = mission
@@ -188,9 +204,33 @@ class GroundStationApp(App[int]):
         self.result = None
         self.monitor = FlightMonitor(mission)
         self.flight = self.flight_factory(mission_path, opts)
+        if self.recovering:
+            self.monitor.note("recovery: crash recovery or a reboot, then a fresh preflight")
         self.flight_screen = FlightScreen()
         self.push_screen(self.flight_screen)
         self.frame()
+
+    def recovery_reason(self) -> str | None:
+        """Why the ended flight left the vehicle needing a recovery, or None (still flying,
+        not connected yet, or nothing to recover)."""
+        return needs_recovery(self.result) if self._last_flight is not None else None
+
+    def action_recover(self) -> None:
+        """Recover the vehicle and connect again, for the same mission on the same URI: a
+        new flight process with the ``reboot`` option (``fly --reboot``'s path: the recovery
+        that fits, then the usual connect and preflight). Only once the flight has ended."""
+        if self._last_flight is None:
+            self.notify("Nothing to recover: connect first.", severity="warning")
+            return
+        if self.result is None:
+            state = self.flight_state()
+            hint = "land (a) or e-stop first" if state in FLYING_STATES else "end it first (n)"
+            self.notify(f"The flight is {state}: {hint}.", severity="warning")
+            return
+        path, mission, options = self._last_flight
+        while len(self.screen_stack) > 2:
+            self.pop_screen()
+        self.begin_flight(path, mission, {**options, "reboot": True})
 
     def send_command(self, name: str) -> None:
         """hold / resume / abort / start, logged in the console's event log."""
@@ -251,11 +291,21 @@ class GroundStationApp(App[int]):
             seq, st = flight.status()
             assert self.monitor is not None
             self.monitor.update(seq, st, self.clock())
+            if st is not None and st.state != FlightState.CONNECTING:
+                self.recovering = False
+            if not self._firmware_asked and st is not None and st.state == FlightState.READY:
+                self._firmware_asked = self.request_info("firmware", self._got_firmware)
             if result is not None:
                 self.result = result
+                self.recovering = False
                 self.monitor.note(f"flight ended: {result.reason}")
                 if result.log_path:
                     self.monitor.note(f"recording: {result.log_path}")
+                if not self.firmware:
+                    self.firmware = firmware_of(result.preflight)
+                why = needs_recovery(result)
+                if why is not None:
+                    self.monitor.note(f"{why}: recover with b (the recovery button)")
         screen = self.screen
         if isinstance(screen, FlightScreen) and self.monitor is not None:
             screen.show(self.monitor, self.result, due(self._frame, self.staggered))
@@ -264,6 +314,12 @@ class GroundStationApp(App[int]):
                 self.exit(0 if self.result is None or self.result.ok else 1)
             elif self.clock() - self._quit_requested_at > QUIT_TIMEOUT_S:
                 self.exit(1)
+
+    def _got_firmware(self, reply: dict[str, Any]) -> None:
+        if reply.get("ok") and reply.get("data"):
+            self.firmware = str(reply["data"])
+            if self.monitor is not None:
+                self.monitor.note(f"firmware: {self.firmware}")
 
     def _dispatch_info(self, reply: dict[str, Any]) -> None:
         if reply.get("what") == "console" and reply.get("id") == 0:
@@ -329,8 +385,18 @@ class GroundStationApp(App[int]):
                             lambda: self.send_command(OperatorCommand.RESUME))
         yield SystemCommand("Abort and land", "Land now; the mission counts as failed",
                             lambda: self.send_command(OperatorCommand.ABORT))
+        yield SystemCommand("Recover and reconnect",
+                            "After a flight: crash recovery or a reboot, then a new preflight (b)",
+                            self.action_recover)
         yield SystemCommand("Crazyflie", "Parameters, log TOC, console",
                             self.action_show_crazyflie)
         yield SystemCommand("Review", "Recordings in the log folder", self.action_show_review)
         yield SystemCommand("Quit", "Quit (lands first while flying)", self.action_request_quit)
         yield from super().get_system_commands(screen)
+
+
+def firmware_of(preflight: list[str]) -> str:
+    """The firmware text of a preflight's report (its ``firmware`` line), or ''."""
+    line = next((ln for ln in preflight if ln.startswith(("ok   firmware: ", "FAIL firmware: "))),
+                "")
+    return line.split(": ", 1)[1] if line else ""

@@ -33,6 +33,8 @@ FLIGHT_BINDINGS: list[Binding] = [
     Binding("r", "resume", "Resume", id="resume"),
     Binding("a", "abort", "Abort→land", id="abort"),
     Binding("n", "new_flight", "New flight", id="new-flight"),
+    Binding("b", "app.recover", "Recover", id="recover",
+            tooltip="After a flight: crash recovery or a reboot, reconnect, a fresh preflight"),
 ]
 
 CONNECT_BINDINGS: list[Binding] = [

@@ -5,7 +5,9 @@ re-renders only that panel, and only its lines that changed): link, battery, sup
 telemetry; the mission's steps with the current one's progress; the controller per channel;
 loop health; three traces (z, x, pitch against their references); the event log, written in
 batches. The large e-stop button calls the App's e-stop action, the same one the priority
-keys call.
+keys call. Once a flight has ended with the vehicle locked or crashed, a recovery button (and
+``b``) appears under it: the App's recovery (a new flight process that recovers the vehicle,
+then connects and runs the preflight). The header shows the connected firmware.
 
 The App's frame tick calls :meth:`FlightScreen.show` with the parts due on that frame
 (:mod:`groundstation.tui.redraw`); a due panel is redrawn only if what it shows changed (its
@@ -62,22 +64,38 @@ def signature(content: str | Text | Rows) -> Hashable:
 
 
 def header_text(app_uri: str, mission: str, st: FlightStatus | None,
-                result: FlightResult | None) -> Text:
+                result: FlightResult | None, firmware: str = "", recovering: bool = False,
+                recovery: str | None = None) -> Text:
+    """Two lines: the state, mission, clock, step, URI and firmware; then the result (with
+    the recovery's offer, ``recovery``: why it is needed) or the flight's latest message."""
     state = st.state if st is not None else FlightState.CONNECTING
     text = Text()
-    text.append(f" {state.upper():^10} ", style=fmt.STATE_STYLE.get(state, "bold"))
-    text.append(f"  mission {mission}  ", style="bold")
-    text.append(f"t {fmt.clock(st.t_s if st else 0.0)}  ")
+    if recovering and result is None and state == FlightState.CONNECTING:
+        text.append(f" {'RECOVERING':^10} ", style="bold yellow")
+    else:
+        text.append(f" {state.upper():^10} ", style=fmt.STATE_STYLE.get(state, "bold"))
+    text.append(f" {mission} ", style="bold")
+    text.append(f"t {fmt.clock(st.t_s if st else 0.0)} ")
     if st is not None and st.step_name:
-        text.append(f"step {st.step_name} ", style="bold")
-        text.append(f"{st.activity}  ", style="dim")
-    text.append(app_uri[:60], style="dim")
+        text.append(f"{st.step_name} ", style="bold")
+        text.append(f"{st.activity} ", style="dim")
+    text.append(f" {app_uri[:40]}", style="dim")
+    if firmware:
+        text.append(f"  fw {firmware_short(firmware)}", style="dim")
     if result is not None:
         text.append(f"\n {'OK' if result.ok else 'FAILED'}: {result.reason}",
                     style="green" if result.ok else "bold red")
+        if recovery is not None:
+            text.append("  b: recover", style="bold yellow")
     elif st is not None and st.message:
         text.append(f"\n {st.message[:110]}", style="italic")
     return text
+
+
+def firmware_short(text: str) -> str:
+    """``2025.02 on Crazyflie 2.1, CRTP protocol 12; warning…`` → ``2025.02 on Crazyflie
+    2.1`` (the release and platform; the full line is in the event log and the preflight)."""
+    return text.split(", CRTP", 1)[0].split(";", 1)[0]
 
 
 def health_rows(st: FlightStatus, min_battery_v: float, rate_hz: float) -> Rows:
@@ -178,6 +196,7 @@ class FlightScreen(Screen[None]):
             with Vertical(id="flight-right"):
                 yield Button(f"EMERGENCY STOP\n{ESTOP_KEYS.replace(',', ' / ').upper()}",
                              variant="error", id="estop-button")
+                yield Button("Recover + reconnect (b)", variant="warning", id="recover-button")
                 yield Panel(id="steps", classes="panel")
                 yield Panel(id="controller", classes="panel")
         yield Log(max_lines=LOG_LINES, id="events", auto_scroll=True)
@@ -189,13 +208,16 @@ class FlightScreen(Screen[None]):
         self.query_one("#steps").border_title = "mission"
         self.query_one("#controller").border_title = "controller"
         self.query_one("#events").border_title = "events"
-        self._widgets = {w.id: w for w in self.query("Panel, TracePlot, Log") if w.id}
+        self._widgets = {w.id: w for w in self.query("Panel, TracePlot, Log, Button") if w.id}
+        self._widgets["recover-button"].display = False
         self._shown: dict[str, Hashable] = {}
         """The traces' data as last drawn (first time, length, last time)."""
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         if event.button.id == "estop-button":
             self.app.action_estop("button")  # type: ignore[attr-defined]
+        elif event.button.id == "recover-button":
+            self.app.action_recover()  # type: ignore[attr-defined]
 
     # -- drawing (called by the App's frame tick) ----------------------------------------------
     def show(self, monitor: FlightMonitor, result: FlightResult | None,
@@ -205,10 +227,15 @@ class FlightScreen(Screen[None]):
             return
         st = monitor.status
         mission = monitor.mission
+        app = self.app
+        recovery = app.recovery_reason() if result is not None else None  # type: ignore[attr-defined]
         if due.header:
-            self._put("flight-header", header_text(getattr(self.app, "flight_uri", ""),
-                                                   mission.name if mission else "?", st,
-                                                   result))
+            self._put("flight-header", header_text(
+                getattr(app, "flight_uri", ""), mission.name if mission else "?", st, result,
+                getattr(app, "firmware", ""), getattr(app, "recovering", False), recovery))
+        button = self._widgets["recover-button"]
+        if button.display != (recovery is not None):
+            button.display = recovery is not None
         if st is not None and due.left:
             min_v = mission.safety.min_battery_v if mission else 3.2
             self._put("health", health_rows(st, min_v, monitor.loop_rate_hz), _kv, True)
