@@ -94,6 +94,10 @@ class GroundStationApp(App[int]):
     CSS_PATH = "app.tcss"
     TITLE = "groundstation"
     BINDINGS = APP_BINDINGS
+    HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (100, "-wide")]
+    VERTICAL_BREAKPOINTS = [(0, "-short"), (34, "-tall")]
+    """Screen classes by the terminal's size (app.tcss): down to 80×24 every screen shows its
+    controls (Connect, the mission list, the e-stop) without scrolling."""
 
     def __init__(self, mission: str | None = None, uri: str | None = None, *,
                  speed: str = "1", log_dir: str | Path | None = None,
@@ -305,7 +309,7 @@ class GroundStationApp(App[int]):
                     self.firmware = firmware_of(result.preflight)
                 why = needs_recovery(result)
                 if why is not None:
-                    self.monitor.note(f"{why}: recover with b (the recovery button)")
+                    self.monitor.note(f"{why}: b recovers it")
         screen = self.screen
         if isinstance(screen, FlightScreen) and self.monitor is not None:
             screen.show(self.monitor, self.result, due(self._frame, self.staggered))

@@ -9,9 +9,12 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import pytest
+
 from groundstation.flight.status import FlightResult, FlightStatus
 from groundstation.mission import loader
 from groundstation.tui.app import GroundStationApp
+from groundstation.tui.priority import start_fork_server
 from tests.conftest import with_link_margin
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -20,18 +23,30 @@ SIZE = (140, 44)
 FLIGHT_TIMEOUT_S = 45.0
 
 
+@pytest.fixture(scope="session", autouse=True)
+def fork_server() -> None:
+    """The console's flights are forked from the fork server that has the flight stack
+    imported, as under ``groundstation tui`` (groundstation.tui.priority); this process keeps
+    its own scheduling policy."""
+    start_fork_server()
+
+
 class SteppedSource:
     """A flight that moves only when the test says ``step()``: a synthetic hover (take off
     to 0.5 m in 2 s, hover, land), 20 frames a second of mission time, 5 loop ticks a frame.
     It records what the console sends, as the real flight process would receive it."""
 
     FRAME_S = 0.05
+    FIRMWARE = "2025.02 on Crazyflie 2.1, CRTP protocol 12"
+    """What the fake's platform port says (groundstation/sim/crtp/ports.py), as the flight
+    process's ``firmware`` answer has it."""
 
     def __init__(self) -> None:
         self.frame = 0
         self.commands: list[str] = []
         self.estops: list[tuple[str, str]] = []
         self.requests: list[tuple[str, tuple[Any, ...]]] = []
+        self._replies: list[dict[str, Any]] = []
         self.result: FlightResult | None = None
         self.closed = False
         self._status = FlightStatus(state="ready", message="ready: waiting for start",
@@ -92,10 +107,14 @@ class SteppedSource:
 
     def request_info(self, what: str, *args: Any) -> int:
         self.requests.append((what, args))
+        if what == "firmware":
+            self._replies.append({"id": len(self.requests), "what": what, "ok": True,
+                                  "data": self.FIRMWARE})
         return len(self.requests)
 
     def info_replies(self) -> list[dict[str, Any]]:
-        return []
+        out, self._replies = self._replies, []
+        return out
 
     def close(self) -> None:
         self.closed = True

@@ -1,5 +1,7 @@
-"""SVG snapshots of the connect, flight and review screens (140×44, cursor blink off), fed by
-a stepped source: no flight process, no clock, the same pixels every run.
+"""SVG snapshots of the connect, flight and review screens (140×44, cursor blink off), and of
+the connect and flight screens at 80×24 (the smallest terminal the console is laid out for:
+Connect, the mission list and the e-stop on screen without scrolling), fed by a stepped
+source: no flight process, no clock, the same pixels every run.
 
 Regenerate after a deliberate change with ``uv run pytest tests/tui/test_snapshots.py
 --snapshot-update`` and look at the SVGs before committing them."""
@@ -11,7 +13,10 @@ import pytest
 
 from groundstation.tui.recording_summary import RecordingSummary
 from groundstation.tui.screens.review import ReviewScreen
+from groundstation.flight.status import FlightResult
 from tests.tui.conftest import ROOT, SIZE, SteppedSource, begin_stepped_flight, stepped_app
+
+SMALL = (80, 24)
 
 
 @pytest.fixture
@@ -24,27 +29,65 @@ def test_connect_screen(snap_compare, in_repo):
     assert snap_compare(app, terminal_size=SIZE)
 
 
+async def _fly_to_mid_hover(pilot, app, source) -> None:
+    await pilot.pause()
+    begin_stepped_flight(app, source)
+    await pilot.pause()
+    for _ in range(10):
+        source.step()
+        app.frame()
+    app.flight_screen.action_start()
+    await pilot.pause()
+    await pilot.press("y")
+    for _ in range(90):  # 4.5 s of mission time: the hover step, a third through
+        source.step()
+        app.frame()
+    await pilot.pause()
+
+
 def test_flight_screen_mid_hover(snap_compare, in_repo):
     source = SteppedSource()
     app = stepped_app(source)
 
     async def run_before(pilot) -> None:
-        await pilot.pause()
-        begin_stepped_flight(app, source)
-        await pilot.pause()
-        for _ in range(10):
-            source.step()
-            app.frame()
-        app.flight_screen.action_start()
-        await pilot.pause()
-        await pilot.press("y")
-        for _ in range(90):  # 4.5 s of mission time: the hover step, a third through
-            source.step()
-            app.frame()
-        await pilot.pause()
+        await _fly_to_mid_hover(pilot, app, source)
 
     assert snap_compare(app, terminal_size=SIZE, run_before=run_before)
     assert source.commands == ["start"]
+    assert app.firmware == SteppedSource.FIRMWARE  # asked once the flight was ready
+
+
+def test_connect_screen_at_80x24(snap_compare, in_repo):
+    app = stepped_app(SteppedSource())
+
+    async def run_before(pilot) -> None:
+        await pilot.pause()
+        screen = app.screen.region
+        for wid in ("#connect", "#missions", "#uri", "#mission-path"):
+            assert screen.contains_region(app.screen.query_one(wid).region), wid
+        assert app.screen.query_one("#missions").option_count >= 3
+
+    assert snap_compare(app, terminal_size=SMALL, run_before=run_before)
+
+
+def test_flight_screen_at_80x24_after_an_estop_offers_the_recovery(snap_compare, in_repo):
+    source = SteppedSource()
+    app = stepped_app(source)
+
+    async def run_before(pilot) -> None:
+        await _fly_to_mid_hover(pilot, app, source)
+        source.result = FlightResult(
+            ok=False, exit_code=1, reason="emergency stop: operator (key)", mission="hover",
+            estop={"source": "ui", "reason": "operator (key)", "latency_ms": 3.1},
+            loop={"ticks": 455})
+        app.frame()
+        await pilot.pause()
+        screen = app.screen.region
+        for wid in ("#estop-button", "#recover-button", "#health", "#steps"):
+            assert screen.contains_region(app.screen.query_one(wid).region), wid
+
+    assert snap_compare(app, terminal_size=SMALL, run_before=run_before)
+    assert app.recovery_reason() == "the emergency stop locked the Crazyflie"
 
 
 def _summary() -> RecordingSummary:

@@ -65,13 +65,12 @@ class ConnectScreen(Screen[None]):
                 yield Input(self._uri, id="uri", placeholder="sim:// radio://0/80/2M/E7E7E7E7E7 "
                             "usb://0 udp://127.0.0.1:19850")
                 with Horizontal(classes="row"):
-                    yield Button("Scan (ctrl+s)", id="scan")
+                    yield Button("Scan ^s", id="scan")
                     yield Select([("real time", "1"), ("lockstep, as fast as possible", "max")],
                                  value=self._speed, allow_blank=False, id="speed")
-                    yield Select([("mission's ctl", ""), ("ChNN", "chnn"),
+                    yield Select([("mission ctl", ""), ("ChNN", "chnn"),
                                   ("FL + PD", "fl"), ("PID", "pid")], value="",
                                  allow_blank=False, id="controller")
-                yield Static("Press Scan to list what cflib finds.", id="scan-status")
                 yield OptionList(id="scan-results")
                 yield Label("Mission", classes="field-label")
                 yield Input(self._initial_mission or "", id="mission-path",
@@ -90,7 +89,7 @@ class ConnectScreen(Screen[None]):
     def on_mount(self) -> None:
         apply_cursor_blink(self)
         self.query_one("#validation").border_title = "validation"
-        self.query_one("#scan-results").border_title = "found"
+        self._scan_status("found: press Scan to list what cflib finds")
         self.query_one("#missions").border_title = f"missions in {self._missions_dir}/"
         if self._initial_mission:
             self.validate(self._initial_mission)
@@ -137,8 +136,13 @@ class ConnectScreen(Screen[None]):
         self.query_one("#uri", Input).value = str(event.option.id)
 
     # -- scanning ------------------------------------------------------------------------
+    def _scan_status(self, text: str) -> None:
+        """The scan's state, in the title of the list it fills (one line less on a small
+        terminal than a line of its own)."""
+        self.query_one("#scan-results").border_title = text
+
     def action_scan(self) -> None:
-        self.query_one("#scan-status", Static).update("scanning ...")
+        self._scan_status("scanning ...")
         self._scan()
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="scan")
@@ -155,8 +159,7 @@ class ConnectScreen(Screen[None]):
         results.clear_options()
         for uri, desc in found:
             results.add_option(Option(f"{uri}  {desc}", id=uri))
-        status = f"scan failed: {error}" if error else f"{len(found)} found"
-        self.query_one("#scan-status", Static).update(status)
+        self._scan_status(f"scan failed: {error}" if error else f"{len(found)} found")
 
     # -- connecting ----------------------------------------------------------------------
     @on(Button.Pressed, "#scan")

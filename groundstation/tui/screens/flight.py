@@ -69,7 +69,7 @@ def header_text(app_uri: str, mission: str, st: FlightStatus | None,
     """Two lines: the state, mission, clock, step, URI and firmware; then the result (with
     the recovery's offer, ``recovery``: why it is needed) or the flight's latest message."""
     state = st.state if st is not None else FlightState.CONNECTING
-    text = Text()
+    text = Text(no_wrap=True, overflow="ellipsis")  # two lines at any width
     if recovering and result is None and state == FlightState.CONNECTING:
         text.append(f" {'RECOVERING':^10} ", style="bold yellow")
     else:
@@ -103,8 +103,8 @@ def health_rows(st: FlightStatus, min_battery_v: float, rate_hz: float) -> Rows:
     link = Text(f"{fmt.num(st.link_quality_pct, '.0f', 3, 0.0)} % ok, loss "
                 f"{fmt.num(loss, '.0f', 3)} %",
                 style="red" if loss > 10 else ("yellow" if loss > 2 else "green"))
-    lat = Text(f"{fmt.num(st.link_latency_ms, '.1f', 5)} ms  RSSI "
-               f"{fmt.num(st.link_rssi, '.0f', 4, 0.0)}  age "
+    lat = Text(f"{fmt.num(st.link_latency_ms, '.1f', 5)} ms RSSI "
+               f"{fmt.num(st.link_rssi, '.0f', 4, 0.0)} age "
                f"{fmt.num(st.telemetry_age_ms, '.0f', 4)} ms")
     pct = fmt.battery_pct(st)
     bat = Text(f"{fmt.num(st.battery_v, '.2f', 5, 0.0)} V  {fmt.num(pct, '.0f', 3)} %",
@@ -119,8 +119,8 @@ def health_rows(st: FlightStatus, min_battery_v: float, rate_hz: float) -> Rows:
     loop = Text(f"{rate_hz:5.1f} Hz p99 {lp99:5.2f} ms ovr {st.overruns:3d}",
                 style="red" if st.overruns else ("yellow" if lp99 > 2 else "green"))
     rec = Text(f"dropped {st.recorder_dropped}", style="red" if st.recorder_dropped else "green")
-    return [("link", link), ("", lat), ("battery", bat), ("sup", sup),
-            ("loop", loop), ("recorder", rec)]
+    return [("link", link), ("", lat), ("batt", bat), ("sup", sup),
+            ("loop", loop), ("rec", rec)]
 
 
 def telemetry_rows(st: FlightStatus) -> Rows:
@@ -149,7 +149,7 @@ def controller_cells(st: FlightStatus) -> Rows:
 
 
 def controller_table(rows: Rows) -> Table:
-    t = Table(box=None, padding=(0, 1), show_edge=False, header_style="dim")
+    t = Table(box=None, padding=(0, 1), pad_edge=False, show_edge=False, header_style="dim")
     for col in ("ch", "e m", "E", "‖Ŵ‖", "sat", "frz"):
         t.add_column(col, justify="right", no_wrap=True)
     for row in rows:
