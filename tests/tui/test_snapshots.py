@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from groundstation.flight.status import FlightResult
 from groundstation.tui.recording_summary import RecordingSummary
 from groundstation.tui.screens.review import ReviewScreen
-from groundstation.flight.status import FlightResult
 from tests.tui.conftest import ROOT, SIZE, SteppedSource, begin_stepped_flight, stepped_app
 
 SMALL = (80, 24)
