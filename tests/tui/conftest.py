@@ -167,6 +167,12 @@ async def connect_and_take_off(pilot: Any, app: GroundStationApp, fly: bool = Tr
     await pilot.press("y")
     if not airborne:
         return
-    await wait_until(pilot, lambda: app.monitor is not None and app.monitor.status is not None
-                     and app.monitor.status.state == "flying"
-                     and app.monitor.status.pos_m[2] > 0.1, what="airborne")
+    try:
+        await wait_until(pilot, lambda: app.monitor is not None and app.monitor.status is not None
+                         and app.monitor.status.state == "flying"
+                         and app.monitor.status.pos_m[2] > 0.1, what="airborne")
+    except AssertionError as exc:
+        st = app.monitor.status if app.monitor is not None else None
+        seen = f"{st.state} at z {st.pos_m[2]:.2f} m: {st.message}" if st else "no status"
+        ended = f"; ended: {app.result.reason}" if app.result is not None else ""
+        raise AssertionError(f"{exc} ({seen}{ended})") from None

@@ -1,74 +1,84 @@
-"""Fly again without a power cycle, from the console: the real App at 80×24 against a fake
-Crazyflie over udp:// (the fake outlives each flight process, as a real drone does, so what a
-flight leaves behind, the next connection finds).
+"""Fly again without a power cycle, from the console: the real App at 80×24 against the fake
+Crazyflie of ``groundstation sim`` over udp:// (a process of its own that outlives each flight
+process, as a real drone does: what a flight leaves behind, the next connection finds).
 
-One real-time flight on one fake: connect (the header shows the firmware read after the
-preflight), take off, e-stop (the supervisor locks), click the recovery button (a new flight
-process reboots the fake, connects and runs the preflight), fly again, land by abort (the
-e-stop watchdog latches once the feeding stops), press ``b``: the vehicle is recovered again
-and the preflight passes."""
+One sequence, in real time: connect (the header shows the firmware read after the
+preflight), take off, e-stop (the recovery is offered); a new connection finds the vehicle
+locked (the preflight refuses; the recovery is offered); ``b`` recovers it and the preflight
+passes; fly again, land by abort (the recovery is offered: the e-stop watchdog latches).
+The key's rules (refused while flying, the e-stop untouched by it, the options it reconnects
+with) on the stepped source: no flight process."""
 
 from __future__ import annotations
 
-import threading
+from dataclasses import replace
 
 import pytest
 
-from groundstation.sim.config import from_mapping
-from groundstation.sim.firmware.supervisor import SupervisorState
-from groundstation.sim.udp_server import UdpSimServer
+from groundstation.flight.status import FlightResult
 from groundstation.tui.app import GroundStationApp
-from tests.conftest import free_udp_port, with_link_margin
-from tests.tui.conftest import HOVER, connect_and_take_off, wait_until
+from tests.conftest import with_link_margin
+from tests.tui.conftest import (
+    HOVER,
+    ROOT,
+    SteppedSource,
+    begin_stepped_flight,
+    connect_and_take_off,
+    wait_until,
+)
 
 pytestmark = [pytest.mark.asyncio, pytest.mark.timeout(120)]
 
 SMALL = (80, 24)
 
 
-@pytest.fixture
-def udp_fake():
-    server = UdpSimServer(from_mapping({"profile": "paper", "seed": 0, "wall_x": 1.06}),
-                          "127.0.0.1", free_udp_port())
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    host, port = server.address
-    try:
-        yield server, f"udp://{host}:{port}"
-    finally:
-        server._stop.set()
-        thread.join(5)
+def _events(app: GroundStationApp) -> list[str]:
+    return list(app.flight_screen.query_one("#events").lines)
 
 
 def _header(app: GroundStationApp) -> str:
     return str(app.flight_screen.query_one("#flight-header").render())
 
 
-async def test_recover_after_the_flight_and_fly_again(tmp_path, udp_fake):
-    server, uri = udp_fake
-    v = server.vehicle
-    app = GroundStationApp(str(with_link_margin(HOVER, tmp_path)), uri, log_dir=tmp_path)
+async def _offered(pilot, app: GroundStationApp, why: str) -> None:
+    """The ended flight offers the recovery, for ``why``: the button, the header, the log."""
+    assert app.recovery_reason() == why, (app.recovery_reason(), app.result.reason)
+    button = app.screen.query_one("#recover-button")
+    await wait_until(pilot, lambda: button.display, 5, "the recovery button")
+    assert app.screen.region.contains_region(button.region)  # on screen at 80×24
+    await wait_until(pilot, lambda: "b: recover" in _header(app), 5, "the header's offer")
+    await wait_until(pilot, lambda: any(f"{why}: b recovers it" in ln for ln in _events(app)),
+                     5, "the event log's line")
+
+
+async def test_recover_after_the_flight_and_fly_again(tmp_path, udp_sim):
+    app = GroundStationApp(str(with_link_margin(HOVER, tmp_path)), udp_sim, log_dir=tmp_path)
     async with app.run_test(size=SMALL) as pilot:
         await connect_and_take_off(pilot, app)
         await wait_until(pilot, lambda: app.firmware, 10, "the firmware")
         assert "on " in app.firmware and "CRTP protocol" in app.firmware, app.firmware
         await wait_until(pilot, lambda: " fw " in _header(app), 5, "the header's firmware")
-        button = app.screen.query_one("#recover-button")
-        assert not button.display  # flying: no recovery on offer
+        assert not app.screen.query_one("#recover-button").display  # flying: not offered
 
         await pilot.press("f12")  # the e-stop path is the usual one, recovery or not
         await wait_until(pilot, lambda: app.result is not None, what="the e-stop's result")
         assert app.result.reason.startswith("emergency stop"), app.result.reason
-        assert v.supervisor.state == SupervisorState.LOCKED
-        assert app.recovery_reason() == "the emergency stop locked the Crazyflie"
-        await wait_until(pilot, lambda: button.display, 5, "the recovery button")
-        assert "b: recover" in _header(app)
+        await _offered(pilot, app, "the emergency stop locked the Crazyflie")
+
+        await pilot.press("n")  # a new connection, without recovery, finds it locked
+        await pilot.pause()
+        await pilot.press("ctrl+g")
+        await wait_until(pilot, lambda: app.result is not None, 30, "the refusal")
+        assert "locked" in app.result.reason and "preflight" in app.result.reason, \
+            app.result.reason
+        await _offered(pilot, app, "the preflight found the Crazyflie locked")
 
         first = app.flight
-        await pilot.click("#recover-button")  # reachable at 80×24
-        assert app.flight is not first and app.recovering
+        await pilot.click("#recover-button")
+        assert app.flight is not first  # a new flight process, for the same mission and URI
         await wait_until(pilot, lambda: app.flight_state() == "ready", 30, "ready after it")
-        assert v.supervisor.state != SupervisorState.LOCKED
+        assert any("recovery: crash recovery or a reboot, then a fresh preflight" in line
+                   for line in _events(app)), _events(app)
         assert not app.screen.query_one("#recover-button").display
 
         await pilot.press("s")
@@ -78,13 +88,45 @@ async def test_recover_after_the_flight_and_fly_again(tmp_path, udp_fake):
         await pilot.press("a")  # land now: the flight ends on the ground, fed until then
         await wait_until(pilot, lambda: app.result is not None, what="the landing")
         assert app.result.estop is None, app.result.reason
-        assert app.recovery_reason() == ("the e-stop watchdog latched when the flight "
-                                         "stopped feeding it")
-        await wait_until(pilot, lambda: v.supervisor.state == SupervisorState.LOCKED, 5,
-                         "the watchdog's lock")
+        await _offered(pilot, app, "the e-stop watchdog latched when the flight stopped "
+                                   "feeding it")
+        await pilot.press("q")  # landed: quits at once
+        await wait_until(pilot, lambda: not app.is_running, 20, "the exit")
 
+
+async def test_the_recovery_key_waits_for_the_end_and_never_for_the_estop():
+    source, again = SteppedSource(), SteppedSource()
+    again._status = replace(again._status, state="connecting", message="connecting")
+    started: list[dict] = []
+
+    def factory(_path: str, options: dict) -> SteppedSource:
+        started.append(options)
+        return (source, again)[len(started) - 1]
+
+    app = GroundStationApp(str(HOVER.relative_to(ROOT)), "udp://127.0.0.1:19850", frame_hz=0,
+                           clock=source.now, flight_factory=factory, cursor_blink=False)
+    async with app.run_test(size=SMALL) as pilot:
+        await pilot.pause()
+        begin_stepped_flight(app, source)
+        await pilot.pause()
+        app.flight_screen.action_start()
+        await pilot.pause()
+        await pilot.press("y")
+        for _ in range(20):
+            source.step()
+            app.frame()
+        await pilot.press("b")  # flying: refused, nothing started
+        assert len(started) == 1 and app.recovery_reason() is None
+        await pilot.press("f12")
+        assert source.estops == [("operator (key)", "ui")] * 2  # the fast path, then the action
+        source.result = FlightResult(ok=False, exit_code=1, reason="emergency stop: operator",
+                                     estop={"source": "ui"}, loop={"ticks": 100})
+        app.frame()
         await pilot.press("b")
-        await wait_until(pilot, lambda: app.flight_state() == "ready", 30, "ready again")
-        assert v.supervisor.state != SupervisorState.LOCKED
-        await pilot.press("q")  # on the ground, connected: quits at once
-        await wait_until(pilot, lambda: app.result is not None or not app.is_running, 20)
+        await pilot.pause()
+        assert len(started) == 2 and started[1]["reboot"] is True
+        assert {k: v for k, v in started[1].items() if k != "reboot"} == \
+            {k: v for k, v in started[0].items() if k != "reboot"}
+        assert app.recovering and app.result is None
+        app.frame()
+        assert "RECOVERING" in str(app.flight_screen.query_one("#flight-header").render())
