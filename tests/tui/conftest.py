@@ -159,7 +159,7 @@ async def connect_and_take_off(pilot: Any, app: GroundStationApp, fly: bool = Tr
     lockstep flight may be over before the console samples it in the air)."""
     await pilot.pause()
     await pilot.press("ctrl+g")
-    await wait_until(pilot, lambda: app.flight_state() == "ready", what="ready")
+    await _wait_seeing(pilot, app, lambda: app.flight_state() == "ready", "ready")
     if not fly:
         return
     await pilot.press("s")
@@ -167,10 +167,16 @@ async def connect_and_take_off(pilot: Any, app: GroundStationApp, fly: bool = Tr
     await pilot.press("y")
     if not airborne:
         return
+    await _wait_seeing(pilot, app, lambda: app.monitor is not None
+                       and app.monitor.status is not None
+                       and app.monitor.status.state == "flying"
+                       and app.monitor.status.pos_m[2] > 0.1, "airborne")
+
+
+async def _wait_seeing(pilot: Any, app: GroundStationApp, cond: Any, what: str) -> None:
+    """:func:`wait_until`, whose timeout says what the console last saw of the flight."""
     try:
-        await wait_until(pilot, lambda: app.monitor is not None and app.monitor.status is not None
-                         and app.monitor.status.state == "flying"
-                         and app.monitor.status.pos_m[2] > 0.1, what="airborne")
+        await wait_until(pilot, cond, what=what)
     except AssertionError as exc:
         st = app.monitor.status if app.monitor is not None else None
         seen = f"{st.state} at z {st.pos_m[2]:.2f} m: {st.message}" if st else "no status"

@@ -11,13 +11,15 @@ with) on the stepped source: no flight process."""
 
 from __future__ import annotations
 
+import multiprocessing as mp
 from dataclasses import replace
 
 import pytest
 
 from groundstation.flight.status import FlightResult
 from groundstation.tui.app import GroundStationApp
-from tests.conftest import with_link_margin
+from groundstation.tui.priority import flight_start_method
+from tests.conftest import free_udp_port, with_link_margin
 from tests.tui.conftest import (
     HOVER,
     ROOT,
@@ -30,6 +32,32 @@ from tests.tui.conftest import (
 pytestmark = [pytest.mark.asyncio, pytest.mark.timeout(120)]
 
 SMALL = (80, 24)
+
+
+def _serve(port: int, bound: object) -> None:
+    from groundstation.sim.config import from_mapping
+    from groundstation.sim.udp_server import UdpSimServer
+
+    server = UdpSimServer(from_mapping({"seed": 2}), "127.0.0.1", port)
+    bound.set()  # type: ignore[attr-defined]
+    server.serve_forever()
+
+
+@pytest.fixture
+def udp_fake():
+    """``groundstation sim``'s server in a process of its own (forked from the fork server,
+    which has the simulator imported: ready in a fraction of a second); yields its URI."""
+    port = free_udp_port()
+    ctx = mp.get_context(flight_start_method())
+    bound = ctx.Event()
+    proc = ctx.Process(target=_serve, args=(port, bound), daemon=True)
+    proc.start()
+    assert bound.wait(60), "the fake's server did not start"
+    try:
+        yield f"udp://127.0.0.1:{port}"
+    finally:
+        proc.terminate()
+        proc.join(5)
 
 
 def _events(app: GroundStationApp) -> list[str]:
@@ -51,8 +79,8 @@ async def _offered(pilot, app: GroundStationApp, why: str) -> None:
                      5, "the event log's line")
 
 
-async def test_recover_after_the_flight_and_fly_again(tmp_path, udp_sim):
-    app = GroundStationApp(str(with_link_margin(HOVER, tmp_path)), udp_sim, log_dir=tmp_path)
+async def test_recover_after_the_flight_and_fly_again(tmp_path, udp_fake):
+    app = GroundStationApp(str(with_link_margin(HOVER, tmp_path)), udp_fake, log_dir=tmp_path)
     async with app.run_test(size=SMALL) as pilot:
         await connect_and_take_off(pilot, app)
         await wait_until(pilot, lambda: app.firmware, 10, "the firmware")
@@ -77,8 +105,9 @@ async def test_recover_after_the_flight_and_fly_again(tmp_path, udp_sim):
         await pilot.click("#recover-button")
         assert app.flight is not first  # a new flight process, for the same mission and URI
         await wait_until(pilot, lambda: app.flight_state() == "ready", 30, "ready after it")
-        assert any("recovery: crash recovery or a reboot, then a fresh preflight" in line
-                   for line in _events(app)), _events(app)
+        await wait_until(pilot, lambda: any(
+            "recovery: crash recovery or a reboot, then a fresh preflight" in line
+            for line in _events(app)), 5, "the recovery's line")
         assert not app.screen.query_one("#recover-button").display
 
         await pilot.press("s")
