@@ -185,6 +185,8 @@ class FlightSession:
             request_time_ns=estop_time_ns)
         self.estop_event = self.emergency.event
         self._done = threading.Event()
+        self._recovery_line = ""
+        """What ``--reboot``'s recovery did (:meth:`connect`), shown through the preflight."""
         self._finish_reason = ""
         self._result: FlightResult | None = None
 
@@ -279,6 +281,7 @@ class FlightSession:
             from groundstation.flight.recovery import recover
 
             done = recover(self.link, log=self.reporter.log)
+            self._recovery_line = done.line()
             self.reporter.log("warning" if done.action != "none" else "info", done.line())
 
     def prepare(self) -> None:
@@ -286,7 +289,10 @@ class FlightSession:
         cf = self.cf
         assert cf is not None
         rep = self.reporter
-        rep.set_state(FlightState.PREFLIGHT, "preflight")
+        # the recovery's outcome stays on the status line through the preflight (a console
+        # redraws at 5 Hz: the log line alone is overwritten before any frame shows it)
+        after = self._recovery_line
+        rep.set_state(FlightState.PREFLIGHT, f"preflight after {after}" if after else "preflight")
         self.store = store = TelemetryStore(self.clock.now_ns)
         try:
             self.plan = plans.plan_for_crazyflie(cf, plans.FLIGHT_NEEDS)
