@@ -11,9 +11,10 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import cflib.crtp
 import pytest
@@ -22,6 +23,10 @@ from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 
 import groundstation.sim as gsim
 from groundstation.sim import registry
+
+if TYPE_CHECKING:
+    from groundstation.flight.session import FlightSession
+    from groundstation.flight.status import FlightResult
 
 _ids = itertools.count()
 
@@ -79,6 +84,45 @@ def lockstep() -> Iterator[tuple[SyncCrazyflie, gsim.SimVehicle]]:
     with connected(uri) as scf:
         yield scf, gsim.get_vehicle(uri)
     registry.remove(uri)
+
+
+MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+
+
+def fly_lockstep(tmp_path: Path, mission: str = "perch_fixed.yaml", seed: int = 0,
+                 **options: Any) -> tuple[FlightResult, FlightSession]:
+    """One lockstep flight of a shipped mission through a fresh FlightSession (recorded into
+    ``tmp_path`` unless ``record=False``)."""
+    from groundstation.flight.session import FlightOptions, FlightSession
+    from groundstation.mission import loader
+
+    opts = FlightOptions(speed="max", seed=seed, log_dir=str(tmp_path), **options)
+    session = FlightSession(loader.load(MISSIONS / mission), opts)
+    return session.run(), session
+
+
+_SHARED_FLIGHTS: dict[tuple[Any, ...], tuple[FlightResult, FlightSession]] = {}
+
+
+@pytest.fixture(scope="session")
+def shared_flight(tmp_path_factory: pytest.TempPathFactory
+                  ) -> Callable[..., tuple[FlightResult, FlightSession]]:
+    """``shared_flight(mission, seed=0, **options)``: the lockstep flight of
+    :func:`fly_lockstep`, flown once per test session for each (mission, seed, options) and
+    handed to every test that asks for it. Lockstep flights are deterministic, so a test
+    gets the flight it would have flown itself; the result, the session and the recording
+    are shared: read them, never change them. Options must be hashable (no callbacks: a
+    flight with a hook is a test's own)."""
+
+    def get(mission: str = "perch_fixed.yaml", seed: int = 0,
+            **options: Any) -> tuple[FlightResult, FlightSession]:
+        key = (mission, seed, tuple(sorted(options.items())))
+        if key not in _SHARED_FLIGHTS:
+            directory = tmp_path_factory.mktemp(f"shared-{mission.split('.')[0]}-{seed}")
+            _SHARED_FLIGHTS[key] = fly_lockstep(directory, mission, seed, **options)
+        return _SHARED_FLIGHTS[key]
+
+    return get
 
 
 def free_udp_port() -> int:

@@ -58,8 +58,8 @@ def test_a_silent_ui_triggers_the_ui_loss_failsafe(tmp_path):
     assert ("ui_loss", "land") in causes
 
 
-def test_event_triggered_sending_skips_unchanged_setpoints(tmp_path):
-    result, _ = fly_lockstep(tmp_path, "perch_fixed.yaml", record=False)
+def test_event_triggered_sending_skips_unchanged_setpoints(perch_flight):
+    result, _ = perch_flight
     lp = result.loop
     assert 0 < lp["setpoints_sent"] < lp["ticks"] * 0.9
     assert lp["setpoints_skipped"] > 0

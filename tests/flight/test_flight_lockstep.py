@@ -70,8 +70,8 @@ def test_the_mission_never_sent_a_nan_or_out_of_range_setpoint(perch_flight):
 
 @pytest.mark.parametrize("mission", ["hover.yaml",
                                      "perch_pose_change.yaml"])
-def test_the_other_shipped_missions_succeed(tmp_path, mission):
-    result, _ = fly_lockstep(tmp_path, mission, seed=0, record=False)
+def test_the_other_shipped_missions_succeed(shared_flight, mission):
+    result, _ = shared_flight(mission, seed=0)
     assert result.ok, (result.reason, [(s.name, s.outcome, s.criteria) for s in result.steps])
 
 
@@ -80,23 +80,34 @@ def _no_stamp(d: dict) -> dict:
     return {k: v for k, v in d.items() if k != "timestamp"}
 
 
-def test_same_seed_same_recording_apart_from_wall_clock_fields(tmp_path):
-    a, _ = fly_lockstep(tmp_path / "a", "perch_fixed.yaml", seed=3)
-    b, _ = fly_lockstep(tmp_path / "b", "perch_fixed.yaml", seed=3)
+def _by_topic(log: FlightLog, topics: set[str] | None = None) -> dict[str, list]:
+    """Every message of ``log`` (of ``topics``) grouped by topic, in log-time order: one pass
+    over the file (a pass a topic decompresses every chunk again for each)."""
+    out: dict[str, list] = {}
+    for m in log.messages(sorted(topics) if topics is not None else None):
+        out.setdefault(m.topic, []).append(m)
+    return out
+
+
+def test_same_seed_same_recording_apart_from_wall_clock_fields(tmp_path, perch_flight):
+    """The session's perch_fixed flight (seed 0) and the same flown again in this test."""
+    a, _ = perch_flight
+    b, _ = fly_lockstep(tmp_path, "perch_fixed.yaml", seed=0)
     la, lb = FlightLog(a.log_path), FlightLog(b.log_path)
     wall_clock = {"/gs/recorder", "/log", "/link/quality"}
     """Recorder self-reports, log lines and cflib's link statistics are wall-clock driven."""
     topics = set(la.topics()) - wall_clock
     assert topics == set(lb.topics()) - wall_clock
-    t0a = min(m.log_time_ns for m in la.messages("/loop/timing"))
-    t0b = min(m.log_time_ns for m in lb.messages("/loop/timing"))
+    ga, gb = _by_topic(la, topics), _by_topic(lb, topics)
+    t0a = min(m.log_time_ns for m in ga["/loop/timing"])
+    t0b = min(m.log_time_ns for m in gb["/loop/timing"])
     for topic in sorted(topics):
         if topic == "/loop/timing":  # its compute times are wall-clock; its ticks are not
-            ma = [(m.log_time_ns - t0a, m.data["tick"]) for m in la.messages(topic)]
-            mb = [(m.log_time_ns - t0b, m.data["tick"]) for m in lb.messages(topic)]
+            ma = [(m.log_time_ns - t0a, m.data["tick"]) for m in ga.get(topic, [])]
+            mb = [(m.log_time_ns - t0b, m.data["tick"]) for m in gb.get(topic, [])]
         else:
-            ma = [(m.log_time_ns - t0a, _no_stamp(m.data)) for m in la.messages(topic)]
-            mb = [(m.log_time_ns - t0b, _no_stamp(m.data)) for m in lb.messages(topic)]
+            ma = [(m.log_time_ns - t0a, _no_stamp(m.data)) for m in ga.get(topic, [])]
+            mb = [(m.log_time_ns - t0b, _no_stamp(m.data)) for m in gb.get(topic, [])]
         assert ma == mb, topic
 
 
@@ -146,9 +157,11 @@ def test_a_slow_param_echo_under_load_does_not_change_a_lockstep_flight(tmp_path
     slow, _ = fly_lockstep(tmp_path, "perch_fixed.yaml", seed=0)
     base, _ = perch_flight
     la, lb = FlightLog(base.log_path), FlightLog(slow.log_path)
-    for topic in ("/cf/setpoint", "/mission/event"):
-        ma, mb = list(la.messages(topic)), list(lb.messages(topic))
+    topics = {"/cf/setpoint", "/mission/event"}
+    ga, gb = _by_topic(la, topics), _by_topic(lb, topics)
+    for topic in sorted(topics):
+        ma, mb = ga[topic], gb[topic]
         ra = [(m.log_time_ns - ma[0].log_time_ns, _no_stamp(m.data)) for m in ma]
         rb = [(m.log_time_ns - mb[0].log_time_ns, _no_stamp(m.data)) for m in mb]
         assert ra == rb, topic
-    assert any(m.data.get("event") == "stabilisation" for m in lb.messages("/mission/event"))
+    assert any(m.data.get("event") == "stabilisation" for m in gb["/mission/event"])

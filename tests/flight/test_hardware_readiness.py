@@ -280,8 +280,10 @@ def test_flights_back_to_back_on_one_udp_fake_with_reboot(tmp_path):
             watcher.start()
             mission = with_link_margin(MISSIONS / f"{name}.yaml", tmp_path)
             short = mission.read_text(encoding="utf-8").replace(
-                "  - hover:\n      duration_s: 5\n", "  - hover:\n      duration_s: 1\n")
-            assert "duration_s: 1\n" in short  # a 1 s hover: the recovery is the point here
+                "  - hover:\n      duration_s: 5\n", "  - hover:\n      duration_s: 1\n"
+            ).replace("  - land:\n      duration_s: 3\n", "  - land:\n      duration_s: 1.5\n")
+            # a 1 s hover and a 1.5 s descent: the recovery is the point here
+            assert "duration_s: 1\n" in short and "duration_s: 1.5\n" in short
             mission.write_text(short, encoding="utf-8")
             p = _gs("fly", str(mission), "--uri", f"udp://{host}:{port}", "--yes", "--quiet",
                     "--no-record", *(["--reboot"] if i else []), timeout=300)

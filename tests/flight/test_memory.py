@@ -16,6 +16,12 @@ from .conftest import MISSIONS
 
 PER_TICK_LIMIT_B = 60
 """Retained bytes a tick allowed between the two samples (it was over 1 kB a tick)."""
+FIRST_SAMPLE_S = 12.0
+"""Mission time of the first sample: after the bounded buffers are full (the recent tick
+timings keep 10 s, :data:`RECENT_TIMINGS`), so what still grows after it is retained per
+tick. Sampled earlier, their filling reads as 60-70 B a tick."""
+SECOND_SAMPLE_S = 2 * FIRST_SAMPLE_S
+"""12 s later: 1200 ticks, over which a few kB of allocator noise is a few B a tick."""
 
 
 def test_a_longer_lockstep_flight_retains_nothing_more(tmp_path):
@@ -23,13 +29,13 @@ def test_a_longer_lockstep_flight_retains_nothing_more(tmp_path):
 
     text = (MISSIONS / "hover.yaml").read_text()
     mission, problems = loader.check_text(
-        text.replace("  - hover:\n      duration_s: 5", "  - hover:\n      duration_s: 40"),
+        text.replace("  - hover:\n      duration_s: 5", "  - hover:\n      duration_s: 23"),
         "long-hover.yaml")
     assert mission is not None, problems
     samples: dict[float, int] = {}
 
     def on_tick(_session, t_s: float) -> None:
-        for at in (12.0, 36.0):  # N and 3N s of mission time
+        for at in (FIRST_SAMPLE_S, SECOND_SAMPLE_S):  # mission time; the hover ends at 25 s
             if at not in samples and t_s >= at:
                 gc.collect()
                 samples[at] = tracemalloc.get_traced_memory()[0]
@@ -42,7 +48,10 @@ def test_a_longer_lockstep_flight_retains_nothing_more(tmp_path):
     finally:
         tracemalloc.stop()
     assert result.ok, result.reason
-    per_tick = (samples[36.0] - samples[12.0]) / (24.0 * mission.loop_rate_hz)
+    per_tick = (samples[SECOND_SAMPLE_S] - samples[FIRST_SAMPLE_S]) \
+        / ((SECOND_SAMPLE_S - FIRST_SAMPLE_S) * mission.loop_rate_hz)
+    print(f"{per_tick:.1f} B a tick retained between {FIRST_SAMPLE_S:.0f} and "
+          f"{SECOND_SAMPLE_S:.0f} s")
     assert per_tick < PER_TICK_LIMIT_B, f"{per_tick:.0f} B a tick retained"
 
 

@@ -42,7 +42,9 @@ def udp_fake():
     thread.join(5)
 
 
-def _wait_flying(proc: FlightProcess, vehicle, min_t_s: float = 2.5, timeout_s: float = 40.0):
+def _wait_flying(proc: FlightProcess, vehicle, min_t_s: float = 1.5, timeout_s: float = 40.0):
+    """The flight's published state once it is flying, ``min_t_s`` into the mission and
+    above 0.3 m (climbing to the hover's 0.5 m)."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         _, st = proc.status()
@@ -123,7 +125,7 @@ def test_a_stalled_controller_does_not_delay_the_emergency_stop(tmp_path):
     stalled = threading.Event()
 
     def factory(kind, cfg, model):
-        return _Stalling(make_controller(kind, cfg, model), 3.0, stalled)
+        return _Stalling(make_controller(kind, cfg, model), 1.5, stalled)  # in the climb
 
     session = FlightSession(mission, FlightOptions(speed=1, log_dir=str(tmp_path),
                                                    controller_factory=factory))

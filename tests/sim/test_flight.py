@@ -79,17 +79,23 @@ def test_positive_yawrate_turns_clockwise(lockstep):
 
 
 def test_motion_commander_takes_off_moves_and_lands():
+    """Up and down at 0.5 m/s: MotionCommander's default 0.2 m/s costs 3 s more of the wall
+    clock, and either way the drone's velocity loop needs the 1.5 s after the climb."""
     uri = unique_uri("seed=4")  # real time: MotionCommander times moves by the wall clock
     with connected(uri) as scf:
         v = gsim.get_vehicle(uri)
-        with MotionCommander(scf, default_height=0.5) as mc:
+        mc = MotionCommander(scf, default_height=0.5)
+        mc.take_off(velocity=0.5)  # what `with MotionCommander(...)` does, at 0.5 m/s
+        try:
             time.sleep(1.5)  # the velocity loop's integrator lifts a 33 g drone off a 27 g base
             assert v.truth().z_m == pytest.approx(0.5, abs=0.1)
             x0 = v.truth().x_m
             mc.forward(0.5, velocity=0.5)
             assert v.truth().x_m - x0 == pytest.approx(0.5, abs=0.15)
             assert v.truth().z_m == pytest.approx(0.5, abs=0.1)
-        # land() ran on exit: descend, STOP, notify-stop; the drone drops the last centimetres
+        finally:
+            mc.land(velocity=0.5)  # as on leaving the `with`: descend, STOP, notify-stop
+        # the drone drops the last centimetres
         time.sleep(0.5)
         truth = v.truth()
         assert truth.on_floor and truth.z_m < 0.05
