@@ -133,9 +133,13 @@ def free_udp_port() -> int:
     return port
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def udp_sim() -> Iterator[str]:
-    """A `groundstation sim` process serving the fake over UDP; yields its URI."""
+    """A `groundstation sim` process serving the fake over UDP; yields its URI.
+
+    One process for the session (its start costs about 2 s: imports and numba's cache), so
+    one vehicle for every test that takes it: a test that changes the vehicle's state puts
+    it back (``sim.reboot``, as a power cycle) before it ends. Without a client it idles."""
     port = free_udp_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "groundstation", "sim", "--port", str(port), "--seed", "2"],

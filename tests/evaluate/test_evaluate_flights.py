@@ -15,9 +15,22 @@ ROOT = Path(__file__).resolve().parents[2]
 HOVER = str(ROOT / "missions" / "hover.yaml")
 
 
-def test_two_runs_two_controllers_through_the_cli(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def short_hover(tmp_path_factory: pytest.TempPathFactory) -> str:
+    """hover.yaml with a 1 s hover (6 s a flight, not 10): for the tests of the evaluation's
+    machinery (the CLI, the pools, the warm workers), where the flight's length is not the
+    point. The +25 % mass regression flies the shipped mission."""
+    text = Path(HOVER).read_text(encoding="utf-8")
+    short = text.replace("  - hover:\n      duration_s: 5\n", "  - hover:\n      duration_s: 1\n")
+    assert short != text
+    path = tmp_path_factory.mktemp("missions") / "hover.yaml"
+    path.write_text(short, encoding="utf-8")
+    return str(path)
+
+
+def test_two_runs_two_controllers_through_the_cli(tmp_path, capsys, short_hover):
     out = tmp_path / "ev"
-    code = main(["evaluate", HOVER, "--controllers", "chnn,fl", "--runs", "2", "--jobs", "2",
+    code = main(["evaluate", short_hover, "--controllers", "chnn,fl", "--runs", "2", "--jobs", "2",
                  "--seed", "3", "--out", str(out), "--record", "all", "--quiet"])
     assert code == 0
     text = capsys.readouterr().out
@@ -61,18 +74,19 @@ def _warm() -> bool:
     return "groundstation.sim" in sys.modules and "groundstation.flight.session" in sys.modules
 
 
-def test_dask_local_two_worker_cluster_runs_the_same_tasks_on_warm_workers(capsys):
+def test_dask_local_two_worker_cluster_runs_the_same_tasks_on_warm_workers(capsys,
+                                                                          short_hover):
     """Two worker processes, as on two machines: the tasks come back in order, each worker
     was warmed by the plugin, and the command line's ``--cluster ADDRESS`` path works."""
     distributed = pytest.importorskip("dask.distributed")
-    tasks = make_tasks(HOVER, ["chnn"], sample(2, seed=5))
+    tasks = make_tasks(short_hover, ["chnn"], sample(2, seed=5))
     told = []
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         got = run_tasks(tasks, cluster=client, started=lambda n, w: told.append((n, w)))
         warm = client.run(_warm)
-        code = main(["evaluate", HOVER, "--controllers", "fl", "--runs", "1", "--cluster",
+        code = main(["evaluate", short_hover, "--controllers", "fl", "--runs", "1", "--cluster",
                      cluster.scheduler_address])
     assert told == [(2, "2 Dask threads on 2 workers")]
     assert len(warm) == 2 and all(warm.values()), warm
@@ -88,11 +102,11 @@ def test_dask_local_two_worker_cluster_runs_the_same_tasks_on_warm_workers(capsy
     assert "on 2 workers" in captured.err and "\x1b" not in captured.err  # plain: not a tty
 
 
-def test_a_warm_worker_flies_a_task_as_a_fresh_one_does():
+def test_a_warm_worker_flies_a_task_as_a_fresh_one_does(short_hover):
     """The worker keeps the checked mission and its imports between runs: the second run of
     a task must repeat the first (the lockstep flight is deterministic), and a task that
     carries no mission text reads the file."""
-    (task,) = make_tasks(HOVER, ["fl"], sample(1, seed=7))
+    (task,) = make_tasks(short_hover, ["fl"], sample(1, seed=7))
     first, second = run_task(task), run_task(task)
     from_file = run_task({k: v for k, v in task.items() if k != "mission_text"})  # type: ignore[misc]
     for r in (first, second, from_file):

@@ -5,6 +5,7 @@ no Crazyradio), and the recovery that lets a locked or crashed vehicle fly again
 from __future__ import annotations
 
 import io
+import os
 import subprocess
 import sys
 import threading
@@ -97,23 +98,8 @@ def test_cflib_uri_without_a_terminal_exits_2_and_arms_nothing(udp_fake, tmp_pat
     assert server.vehicle.supervisor.state == SupervisorState.READY_TO_FLY
 
 
-def test_with_yes_it_connects_arms_and_takes_off(udp_fake, tmp_path):
-    server, uri = udp_fake
-    v = server.vehicle
-    env = {**__import__("os").environ, "CFLIB_URI": uri}
-    mission = with_link_margin(HOVER, tmp_path)
-    proc = subprocess.Popen([sys.executable, "-m", "groundstation", "fly", str(mission),
-                             "--yes", "--quiet", "--no-record"], env=env,
-                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 90
-        while v.truth().z_m < 0.05 and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.02)
-        assert v.truth().z_m >= 0.05, proc.communicate(timeout=30)
-    finally:
-        proc.terminate()
-        proc.communicate(timeout=30)
+# (with --yes it connects, arms and takes off: the first of the back-to-back flights below,
+# whose URI comes from $CFLIB_URI)
 
 
 # -- clear errors ----------------------------------------------------------------------------
@@ -250,7 +236,8 @@ def test_flights_back_to_back_on_one_udp_fake_with_reboot(tmp_path):
     """Hover, then hover again with `fly --reboot`, on one `groundstation sim`-style UDP fake:
     the second finds the fake locked, reboots it, connects and flies (the acceptance run adds
     a perch_fixed as a third flight; it takes 30 s more of real time, so the suite flies the
-    two hovers).
+    two hovers). The first takes its URI from $CFLIB_URI with --yes and no terminal: the
+    confirmation's way through for scripts, which connects, arms and takes off.
     Real time on a shared machine: the criteria may fail on telemetry gaps, so what is
     asserted is the recovery, the take-off and the end of each flight."""
     server = UdpSimServer(from_mapping({"profile": "paper", "seed": 0, "wall_x": 1.06}),
@@ -285,8 +272,11 @@ def test_flights_back_to_back_on_one_udp_fake_with_reboot(tmp_path):
             # a 1 s hover and a 1.5 s descent: the recovery is the point here
             assert "duration_s: 1\n" in short and "duration_s: 1.5\n" in short
             mission.write_text(short, encoding="utf-8")
-            p = _gs("fly", str(mission), "--uri", f"udp://{host}:{port}", "--yes", "--quiet",
-                    "--no-record", *(["--reboot"] if i else []), timeout=300)
+            uri = f"udp://{host}:{port}"
+            where = ["--uri", uri, "--reboot"] if i else []
+            env = {**os.environ, "CFLIB_URI": uri} if not i else None
+            p = _gs("fly", str(mission), *where, "--yes", "--quiet", "--no-record", env=env,
+                    timeout=300)
             done.set()
             watcher.join()
             out = p.stdout + p.stderr
