@@ -231,7 +231,7 @@ def test_three_flights_on_one_sim_vehicle_with_reboot_between_them(tmp_path):
         [(s.kind, s.outcome) for s in third.steps]
 
 
-@pytest.mark.timeout(600)
+@pytest.mark.timeout(300)  # two 6 s flights and two processes each; a hang fails in 5 min
 def test_flights_back_to_back_on_one_udp_fake_with_reboot(tmp_path):
     """Hover, then hover again with `fly --reboot`, on one `groundstation sim`-style UDP fake:
     the second finds the fake locked, reboots it, connects and flies (the acceptance run adds
@@ -276,7 +276,7 @@ def test_flights_back_to_back_on_one_udp_fake_with_reboot(tmp_path):
             where = ["--uri", uri, "--reboot"] if i else []
             env = {**os.environ, "CFLIB_URI": uri} if not i else None
             p = _gs("fly", str(mission), *where, "--yes", "--quiet", "--no-record", env=env,
-                    timeout=300)
+                    timeout=120)
             done.set()
             watcher.join()
             out = p.stdout + p.stderr
