@@ -36,6 +36,18 @@ def _gs(*args, env=None, timeout=120):
                           text=True, timeout=timeout, stdin=subprocess.DEVNULL, env=env)
 
 
+def _gs_together(*argvs: list[str]) -> list[subprocess.CompletedProcess]:
+    """``groundstation`` commands that do not interact, run at once (each its own process)."""
+    procs = [subprocess.Popen([sys.executable, "-m", "groundstation", *a], text=True,
+                              stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE) for a in argvs]
+    done = []
+    for proc in procs:
+        out, err = proc.communicate(timeout=120)
+        done.append(subprocess.CompletedProcess(proc.args, proc.returncode, out, err))
+    return done
+
+
 class _Tty(io.StringIO):
     def isatty(self) -> bool:
         return True
@@ -304,11 +316,10 @@ def test_reboot_command_unlocks_a_udp_fake_and_checks_it_afresh(udp_fake):
 
 
 def test_reboot_command_errors_in_one_line():
-    bad = _gs("reboot", "--uri", "foo://bar")
+    bad, sim, radio = _gs_together(["reboot", "--uri", "foo://bar"],
+                                   ["reboot", "--uri", "sim://"], ["reboot", "--uri", RADIO])
     assert bad.returncode == EXIT_BAD_INPUT and "unknown URI scheme" in bad.stderr
-    sim = _gs("reboot", "--uri", "sim://")
     assert sim.returncode == 0 and "nothing to reboot" in sim.stdout
-    radio = _gs("reboot", "--uri", RADIO)
     if link_errors.probe_hardware(RADIO) is None:
         pytest.skip("a Crazyradio is plugged in here")
     assert radio.returncode == EXIT_FAILED and "Traceback" not in radio.stderr
