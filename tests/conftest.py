@@ -133,13 +133,43 @@ def free_udp_port() -> int:
     return port
 
 
+_UDP_SIM: list[subprocess.Popen[str]] = []
+"""The session's `groundstation sim` process, while it runs (see :func:`udp_sim`)."""
+_LAST_UDP_SIM_TEST: list[str] = []
+"""The node id of the last test of the run that takes :func:`udp_sim`."""
+
+
+def _stop_udp_sim() -> None:
+    while _UDP_SIM:
+        proc = _UDP_SIM.pop()
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Note the last test that takes ``udp_sim`` (after -k/-m have deselected theirs)."""
+    users = [item.nodeid for item in items if "udp_sim" in getattr(item, "fixturenames", ())]
+    _LAST_UDP_SIM_TEST[:] = users[-1:]
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_teardown(item: pytest.Item, nextitem: pytest.Item | None) -> Iterator[None]:
+    """Stop the UDP fake once its last test has torn down: it takes about 8 % of a core
+    idling, which the rest of the session should not pay."""
+    yield
+    if _LAST_UDP_SIM_TEST and item.nodeid == _LAST_UDP_SIM_TEST[0]:
+        _stop_udp_sim()
+
+
 @pytest.fixture(scope="session")
 def udp_sim() -> Iterator[str]:
     """A `groundstation sim` process serving the fake over UDP; yields its URI.
 
-    One process for the session (its start costs about 2 s: imports and numba's cache), so
-    one vehicle for every test that takes it: a test that changes the vehicle's state puts
-    it back (``sim.reboot``, as a power cycle) before it ends. Without a client it idles."""
+    One process for the tests that take it, wherever they are (its start costs about 2 s:
+    imports and numba's cache), stopped after the last of them: one vehicle for all, so a
+    test that changes the vehicle's state puts it back (``sim.reboot``, as a power cycle)
+    before it ends."""
     port = free_udp_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "groundstation", "sim", "--port", str(port), "--seed", "2"],
@@ -147,14 +177,14 @@ def udp_sim() -> Iterator[str]:
         stderr=subprocess.PIPE,
         text=True,
     )
+    _UDP_SIM.append(proc)
     line = proc.stdout.readline() if proc.stdout else ""
     assert "udp://127.0.0.1" in line, (line, proc.stderr.read() if proc.stderr else "")
     time.sleep(0.1)
     try:
         yield f"udp://127.0.0.1:{port}"
     finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+        _stop_udp_sim()
 
 
 def fly_up_rpyt(scf: SyncCrazyflie, v: gsim.SimVehicle, height_m: float = 1.0) -> None:
