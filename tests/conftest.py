@@ -11,9 +11,10 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import cflib.crtp
 import pytest
@@ -22,6 +23,10 @@ from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 
 import groundstation.sim as gsim
 from groundstation.sim import registry
+
+if TYPE_CHECKING:
+    from groundstation.flight.session import FlightSession
+    from groundstation.flight.status import FlightResult
 
 _ids = itertools.count()
 
@@ -81,6 +86,45 @@ def lockstep() -> Iterator[tuple[SyncCrazyflie, gsim.SimVehicle]]:
     registry.remove(uri)
 
 
+MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+
+
+def fly_lockstep(tmp_path: Path, mission: str = "perch_fixed.yaml", seed: int = 0,
+                 **options: Any) -> tuple[FlightResult, FlightSession]:
+    """One lockstep flight of a shipped mission through a fresh FlightSession (recorded into
+    ``tmp_path`` unless ``record=False``)."""
+    from groundstation.flight.session import FlightOptions, FlightSession
+    from groundstation.mission import loader
+
+    opts = FlightOptions(speed="max", seed=seed, log_dir=str(tmp_path), **options)
+    session = FlightSession(loader.load(MISSIONS / mission), opts)
+    return session.run(), session
+
+
+_SHARED_FLIGHTS: dict[tuple[Any, ...], tuple[FlightResult, FlightSession]] = {}
+
+
+@pytest.fixture(scope="session")
+def shared_flight(tmp_path_factory: pytest.TempPathFactory
+                  ) -> Callable[..., tuple[FlightResult, FlightSession]]:
+    """``shared_flight(mission, seed=0, **options)``: the lockstep flight of
+    :func:`fly_lockstep`, flown once per test session for each (mission, seed, options) and
+    handed to every test that asks for it. Lockstep flights are deterministic, so a test
+    gets the flight it would have flown itself; the result, the session and the recording
+    are shared: read them, never change them. Options must be hashable (no callbacks: a
+    flight with a hook is a test's own)."""
+
+    def get(mission: str = "perch_fixed.yaml", seed: int = 0,
+            **options: Any) -> tuple[FlightResult, FlightSession]:
+        key = (mission, seed, tuple(sorted(options.items())))
+        if key not in _SHARED_FLIGHTS:
+            directory = tmp_path_factory.mktemp(f"shared-{mission.split('.')[0]}-{seed}")
+            _SHARED_FLIGHTS[key] = fly_lockstep(directory, mission, seed, **options)
+        return _SHARED_FLIGHTS[key]
+
+    return get
+
+
 def free_udp_port() -> int:
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.bind(("127.0.0.1", 0))
@@ -89,9 +133,43 @@ def free_udp_port() -> int:
     return port
 
 
-@pytest.fixture(scope="module")
+_UDP_SIM: list[subprocess.Popen[str]] = []
+"""The session's `groundstation sim` process, while it runs (see :func:`udp_sim`)."""
+_LAST_UDP_SIM_TEST: list[str] = []
+"""The node id of the last test of the run that takes :func:`udp_sim`."""
+
+
+def _stop_udp_sim() -> None:
+    while _UDP_SIM:
+        proc = _UDP_SIM.pop()
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Note the last test that takes ``udp_sim`` (after -k/-m have deselected theirs)."""
+    users = [item.nodeid for item in items if "udp_sim" in getattr(item, "fixturenames", ())]
+    _LAST_UDP_SIM_TEST[:] = users[-1:]
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_teardown(item: pytest.Item, nextitem: pytest.Item | None) -> Iterator[None]:
+    """Stop the UDP fake once its last test has torn down: it takes about 8 % of a core
+    idling, which the rest of the session should not pay."""
+    yield
+    if _LAST_UDP_SIM_TEST and item.nodeid == _LAST_UDP_SIM_TEST[0]:
+        _stop_udp_sim()
+
+
+@pytest.fixture(scope="session")
 def udp_sim() -> Iterator[str]:
-    """A `groundstation sim` process serving the fake over UDP; yields its URI."""
+    """A `groundstation sim` process serving the fake over UDP; yields its URI.
+
+    One process for the tests that take it, wherever they are (its start costs about 2 s:
+    imports and numba's cache), stopped after the last of them: one vehicle for all, so a
+    test that changes the vehicle's state puts it back (``sim.reboot``, as a power cycle)
+    before it ends."""
     port = free_udp_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "groundstation", "sim", "--port", str(port), "--seed", "2"],
@@ -99,14 +177,14 @@ def udp_sim() -> Iterator[str]:
         stderr=subprocess.PIPE,
         text=True,
     )
+    _UDP_SIM.append(proc)
     line = proc.stdout.readline() if proc.stdout else ""
     assert "udp://127.0.0.1" in line, (line, proc.stderr.read() if proc.stderr else "")
     time.sleep(0.1)
     try:
         yield f"udp://127.0.0.1:{port}"
     finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+        _stop_udp_sim()
 
 
 def fly_up_rpyt(scf: SyncCrazyflie, v: gsim.SimVehicle, height_m: float = 1.0) -> None:

@@ -5,6 +5,7 @@ no Crazyradio), and the recovery that lets a locked or crashed vehicle fly again
 from __future__ import annotations
 
 import io
+import os
 import subprocess
 import sys
 import threading
@@ -33,6 +34,18 @@ HOVER = MISSIONS / "hover.yaml"
 def _gs(*args, env=None, timeout=120):
     return subprocess.run([sys.executable, "-m", "groundstation", *args], capture_output=True,
                           text=True, timeout=timeout, stdin=subprocess.DEVNULL, env=env)
+
+
+def _gs_together(*argvs: list[str]) -> list[subprocess.CompletedProcess]:
+    """``groundstation`` commands that do not interact, run at once (each its own process)."""
+    procs = [subprocess.Popen([sys.executable, "-m", "groundstation", *a], text=True,
+                              stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE) for a in argvs]
+    done = []
+    for proc in procs:
+        out, err = proc.communicate(timeout=120)
+        done.append(subprocess.CompletedProcess(proc.args, proc.returncode, out, err))
+    return done
 
 
 class _Tty(io.StringIO):
@@ -97,23 +110,8 @@ def test_cflib_uri_without_a_terminal_exits_2_and_arms_nothing(udp_fake, tmp_pat
     assert server.vehicle.supervisor.state == SupervisorState.READY_TO_FLY
 
 
-def test_with_yes_it_connects_arms_and_takes_off(udp_fake, tmp_path):
-    server, uri = udp_fake
-    v = server.vehicle
-    env = {**__import__("os").environ, "CFLIB_URI": uri}
-    mission = with_link_margin(HOVER, tmp_path)
-    proc = subprocess.Popen([sys.executable, "-m", "groundstation", "fly", str(mission),
-                             "--yes", "--quiet", "--no-record"], env=env,
-                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 90
-        while v.truth().z_m < 0.05 and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.02)
-        assert v.truth().z_m >= 0.05, proc.communicate(timeout=30)
-    finally:
-        proc.terminate()
-        proc.communicate(timeout=30)
+# (with --yes it connects, arms and takes off: the first of the back-to-back flights below,
+# whose URI comes from $CFLIB_URI)
 
 
 # -- clear errors ----------------------------------------------------------------------------
@@ -245,12 +243,13 @@ def test_three_flights_on_one_sim_vehicle_with_reboot_between_them(tmp_path):
         [(s.kind, s.outcome) for s in third.steps]
 
 
-@pytest.mark.timeout(600)
+@pytest.mark.timeout(300)  # two 6 s flights and two processes each; a hang fails in 5 min
 def test_flights_back_to_back_on_one_udp_fake_with_reboot(tmp_path):
     """Hover, then hover again with `fly --reboot`, on one `groundstation sim`-style UDP fake:
     the second finds the fake locked, reboots it, connects and flies (the acceptance run adds
     a perch_fixed as a third flight; it takes 30 s more of real time, so the suite flies the
-    two hovers).
+    two hovers). The first takes its URI from $CFLIB_URI with --yes and no terminal: the
+    confirmation's way through for scripts, which connects, arms and takes off.
     Real time on a shared machine: the criteria may fail on telemetry gaps, so what is
     asserted is the recovery, the take-off and the end of each flight."""
     server = UdpSimServer(from_mapping({"profile": "paper", "seed": 0, "wall_x": 1.06}),
@@ -280,11 +279,16 @@ def test_flights_back_to_back_on_one_udp_fake_with_reboot(tmp_path):
             watcher.start()
             mission = with_link_margin(MISSIONS / f"{name}.yaml", tmp_path)
             short = mission.read_text(encoding="utf-8").replace(
-                "  - hover:\n      duration_s: 5\n", "  - hover:\n      duration_s: 1\n")
-            assert "duration_s: 1\n" in short  # a 1 s hover: the recovery is the point here
+                "  - hover:\n      duration_s: 5\n", "  - hover:\n      duration_s: 1\n"
+            ).replace("  - land:\n      duration_s: 3\n", "  - land:\n      duration_s: 1.5\n")
+            # a 1 s hover and a 1.5 s descent: the recovery is the point here
+            assert "duration_s: 1\n" in short and "duration_s: 1.5\n" in short
             mission.write_text(short, encoding="utf-8")
-            p = _gs("fly", str(mission), "--uri", f"udp://{host}:{port}", "--yes", "--quiet",
-                    "--no-record", *(["--reboot"] if i else []), timeout=300)
+            uri = f"udp://{host}:{port}"
+            where = ["--uri", uri, "--reboot"] if i else []
+            env = {**os.environ, "CFLIB_URI": uri} if not i else None
+            p = _gs("fly", str(mission), *where, "--yes", "--quiet", "--no-record", env=env,
+                    timeout=120)
             done.set()
             watcher.join()
             out = p.stdout + p.stderr
@@ -312,11 +316,10 @@ def test_reboot_command_unlocks_a_udp_fake_and_checks_it_afresh(udp_fake):
 
 
 def test_reboot_command_errors_in_one_line():
-    bad = _gs("reboot", "--uri", "foo://bar")
+    bad, sim, radio = _gs_together(["reboot", "--uri", "foo://bar"],
+                                   ["reboot", "--uri", "sim://"], ["reboot", "--uri", RADIO])
     assert bad.returncode == EXIT_BAD_INPUT and "unknown URI scheme" in bad.stderr
-    sim = _gs("reboot", "--uri", "sim://")
     assert sim.returncode == 0 and "nothing to reboot" in sim.stdout
-    radio = _gs("reboot", "--uri", RADIO)
     if link_errors.probe_hardware(RADIO) is None:
         pytest.skip("a Crazyradio is plugged in here")
     assert radio.returncode == EXIT_FAILED and "Traceback" not in radio.stderr
