@@ -7,6 +7,11 @@ critical event, fsyncs every two seconds, and at the end finishes the file and r
 ``.mcap.part`` to ``.mcap`` (docs/recording.md, the writer). If the disk fails (full, removed), the
 recorder says so in ``stats.error``, counts every later message as dropped and keeps draining
 the queue, so the flight itself never notices.
+
+Size: a little over 500 lines. The writer thread's life (queue, deferral, flush, fsync,
+finish or discard) is one state machine whose crash-safety rules (what is on disk when the
+process dies at any point) are read together; the encoding, the topics, the schemas and the
+MCAP message path are in their own modules.
 """
 
 from __future__ import annotations

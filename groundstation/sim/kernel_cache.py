@@ -3,7 +3,8 @@
 numba (``@njit(cache=True)``) keys a cached kernel on its own source file's modification time
 and size only. The fake's kernels call each other across files and compile in constants from
 other modules (``inner_loop`` → ``physics_kernel``, ``sensors_kernel``, ``estimator_kernel``;
-``estimator_kernel`` → ``sensors_kernel``, ``sensors.conventions``): an edit to one of those
+``estimator_kernel`` → ``estimator_state_kernel``, ``sensors_kernel``,
+``sensors.conventions``): an edit to one of those
 leaves the callers' cached machine code stale, and the fake would silently run the old
 formula. :func:`invalidate_stale` fingerprints every file in :data:`KERNEL_SOURCES` and, when
 the fingerprint differs from the one the cache was built with, removes the cached kernels of
@@ -25,6 +26,7 @@ KERNEL_SOURCES: tuple[str, ...] = (
     "inner_loop.py",
     "physics_kernel.py",
     "sensors_kernel.py",
+    "estimator_state_kernel.py",
     "estimator_kernel.py",
     "sensors/conventions.py",
 )

@@ -8,6 +8,11 @@ is done either by the caller (lockstep: ``advance``) or by a real-time runner th
 Request/reply traffic from the host is answered at once, inside ``host_packet``, so a
 lockstep client can connect without anyone advancing the clock; everything that depends on
 time (setpoints taking effect, log data, watchdogs) happens on ticks.
+
+Size: a little over 500 lines. The vehicle is the one object behind the lock that cflib's
+threads, the UDP server and the lockstep caller share: its packet paths and its tick scheduler
+read and write the same state under that lock, and stay in one file so that the lock's scope
+can be read in one place (the models it clocks live in their own modules).
 """
 
 from __future__ import annotations

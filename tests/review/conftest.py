@@ -1,30 +1,27 @@
-"""Recordings made by real lockstep flights on the fake, flown once per session."""
+"""Recordings made by real lockstep flights on the fake, flown once per session (the
+session's shared flights, tests/conftest.py: the flight another test asked for is reused)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
 from groundstation.flight.status import FlightResult
-from tests.flight.conftest import fly_lockstep
 
 
-def _fly_result(factory: pytest.TempPathFactory, mission: str) -> FlightResult:
-    result, _session = fly_lockstep(factory.mktemp(mission.split(".")[0]), mission, seed=0)
+def _fly_result(shared_flight: Callable, mission: str) -> FlightResult:
+    result, _session = shared_flight(mission, seed=0)
     assert result.log_path and result.log_path.endswith(".mcap")
     return result
 
 
-def _fly(factory: pytest.TempPathFactory, mission: str) -> Path:
-    return Path(_fly_result(factory, mission).log_path)
-
-
 @pytest.fixture(scope="session")
-def case1_result(tmp_path_factory: pytest.TempPathFactory) -> FlightResult:
+def case1_result(shared_flight: Callable) -> FlightResult:
     """The default perch flight (perch_fixed, seed 0): its result; its recording is
     :func:`case1_log`."""
-    return _fly_result(tmp_path_factory, "perch_fixed.yaml")
+    return _fly_result(shared_flight, "perch_fixed.yaml")
 
 
 @pytest.fixture(scope="session")
@@ -33,10 +30,10 @@ def case1_log(case1_result: FlightResult) -> Path:
 
 
 @pytest.fixture(scope="session")
-def case2_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return _fly(tmp_path_factory, "perch_pose_change.yaml")
+def case2_log(shared_flight: Callable) -> Path:
+    return Path(_fly_result(shared_flight, "perch_pose_change.yaml").log_path)
 
 
 @pytest.fixture(scope="session")
-def hover_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return _fly(tmp_path_factory, "hover.yaml")
+def hover_log(shared_flight: Callable) -> Path:
+    return Path(_fly_result(shared_flight, "hover.yaml").log_path)
