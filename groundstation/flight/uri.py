@@ -9,9 +9,11 @@ flight's ``--seed`` beats both, and ``--speed`` decides real time or lockstep.
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 from urllib.parse import parse_qsl, urlencode
 
-from groundstation.mission.model import World
+if TYPE_CHECKING:  # the annotations only: `fly` resolves its URI before pydantic is loaded
+    from groundstation.mission.model import World
 
 DEFAULT_URI = "sim://"
 SIM_SCHEME = "sim://"

@@ -11,6 +11,7 @@ import cflib.crtp
 from groundstation.sim import inner_loop, kernel_cache
 from groundstation.sim.config import SimConfig, from_mapping, parse_sim_uri
 from groundstation.sim.driver import SimDriver
+from groundstation.sim.numba_start import without_blas_probe
 from groundstation.sim.registry import get_vehicle, vehicle_for_uri
 from groundstation.sim.vehicle import SimVehicle
 
@@ -23,7 +24,8 @@ def register() -> None:
 
 register()
 kernel_cache.invalidate_stale()  # before any kernel loads its cached code
-inner_loop.warm_up()
+with without_blas_probe():  # the kernels need no BLAS; numba's probe costs 0.3 s
+    inner_loop.warm_up()
 
 __all__ = [
     "SimConfig",
