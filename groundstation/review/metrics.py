@@ -138,10 +138,13 @@ class ControllerAcc:
         self.cols: dict[str, list[list[float]]] = {}
 
     def feed(self, batch: Batch) -> None:
-        names: list[str] = []
-        for d in batch.data[:1]:
-            self.kind = str(d.get("controller", self.kind))
-            names = list(d.get("channels", {}))
+        if batch.data:
+            self.kind = str(batch.data[0].get("controller", self.kind))
+        # every record's channels, not the batch's first: a phased controller's channels
+        # change mid-batch, and batches follow the file's chunks, which follow the wall clock
+        names: dict[str, None] = {}
+        for d in batch.data:
+            names.update(dict.fromkeys(d.get("channels", ())))
         for name in names:
             if name not in self.cols:
                 # channels that appear late: NaN for the samples before

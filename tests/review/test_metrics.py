@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -77,3 +78,32 @@ def test_perch_controller_and_truth_match_the_raw_messages(case1_log):
     e = np.array([pose[k]["position"]["x"] - truth[k]["x_m"] for k in pose if k in truth])
     assert m["estimate_vs_truth"]["x"]["rmse"] == pytest.approx(
         math.sqrt(np.mean(e * e)), abs=1e-4)
+
+
+def test_controller_figures_do_not_depend_on_where_the_chunks_split() -> None:
+    """A phased controller's channels change mid-flight; the file's chunks (and so the
+    review's batches) follow the recorder's wall-clock flushes. Any split gives the same."""
+    from groundstation.review.metrics import ControllerAcc
+    from groundstation.review.scan import Batch
+
+    def rec(i: int) -> dict:
+        chans = {"x": {"w_norm": 1.0, "saturated": False, "frozen": i % 2 == 0}}
+        if 3 <= i < 8:  # the perch's θ channel, from the 4th sample to the 8th
+            chans["theta"] = {"w_norm": 0.5, "saturated": i == 5, "frozen": True}
+        return {"controller": "chnn", "channels": chans}
+
+    records = [rec(i) for i in range(10)]
+    times = np.arange(10, dtype=np.int64) * 10_000_000  # 10 ms apart
+
+    def figures(cuts: list[int]) -> dict:
+        acc = ControllerAcc()
+        bounds = [0, *cuts, 10]
+        for a, b in itertools.pairwise(bounds):
+            acc.feed(Batch("/controller/state", times[a:b], records[a:b]))
+        return acc.result()["channels"]
+
+    whole = figures([])
+    assert whole["theta"]["frozen_s"] == pytest.approx(0.05)
+    assert whole["theta"]["saturated_s"] == pytest.approx(0.01)
+    for cuts in ([2], [5], [1, 4, 9], [7]):
+        assert figures(cuts) == whole, cuts
