@@ -32,7 +32,7 @@ def flatten(value: Any, prefix: str = "", out: dict[str, Any] | None = None) -> 
 
 
 def file_name(topic: str) -> str:
-    """``/cf/log/p10_0`` → ``cf_log_p10_0.csv``."""
+    """``/cf/estimate`` → ``cf_estimate.csv``."""
     return re.sub(r"[^A-Za-z0-9_]+", "_", topic.strip("/")) + ".csv"
 
 
