@@ -479,7 +479,7 @@ class Recorder:
             assert self.part_path is not None
             final = naming.final_path_for(self.part_path)
             os.replace(self.part_path, final)
-            _fsync_dir(final.parent)
+            fsync_dir(final.parent)
             self.final_path = final
         except (OSError, ValueError) as exc:
             self._fail(exc)
@@ -498,8 +498,9 @@ class Recorder:
                 self.part_path.unlink()
 
 
-def _fsync_dir(directory: Path) -> None:
-    """Make the rename itself durable (a crash right after it must not undo it)."""
+def fsync_dir(directory: Path) -> None:
+    """Make a rename or a new file in ``directory`` durable (a crash right after it must not
+    undo it); a directory that cannot be opened or synced is left as it is."""
     try:
         fd = os.open(directory, os.O_RDONLY)
     except OSError:

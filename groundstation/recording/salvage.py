@@ -36,6 +36,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 
 from groundstation import __version__
 from groundstation.recording import naming
+from groundstation.recording.recorder import fsync_dir
 
 MAGIC = b"\x89MCAP0\r\n"
 _HEADER = struct.Struct("<BQ")
@@ -157,7 +158,7 @@ def _recover(src: Path, move_source: bool) -> RecoveryResult:
         tmp.unlink(missing_ok=True)
         raise
     os.replace(tmp, out)
-    _fsync_dir(out.parent)
+    fsync_dir(out.parent)
     result.output = out
     if move_source and src.name.endswith(naming.PART_SUFFIX):
         result.moved_to = _move_by_copy(src, src.parent / "corrupt")
@@ -329,7 +330,7 @@ def _move_by_copy(src: Path, folder: Path) -> Path:
     if not _same_bytes(src, dest):
         dest.unlink(missing_ok=True)
         raise ValueError(f"{src}: the copy into {folder}/ differs; the .part is left in place")
-    _fsync_dir(folder)
+    fsync_dir(folder)
     src.unlink()
     return dest
 
@@ -344,16 +345,3 @@ def _same_bytes(a: Path, b: Path, block: int = 1 << 20) -> bool:
                 return False
             if not x:
                 return True
-
-
-def _fsync_dir(directory: Path) -> None:
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
