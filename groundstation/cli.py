@@ -131,10 +131,15 @@ def _cmd_review(args: argparse.Namespace) -> int:
                 from groundstation.review.outputs import check_csv_dir
 
                 check_csv_dir(args.csv, csv_names(log), force=args.force)
-            summary, metrics = review(log)
+            extra = []
+            if figure is not None:  # the figure's series gathered in the review's own pass
+                from groundstation.review.figure_data import FigureAcc
+
+                extra.append(FigureAcc(log))
+            summary, metrics = review(log, *extra)
             _write_csv(args, log)
             if figure is not None:
-                png, figure = figure.result(log), None
+                png, figure = figure.result(log, extra[0].result()), None
                 if not args.json:
                     print(f"figure: {png}")
             if args.json:

@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from groundstation.recording.reader import FlightLog
-from groundstation.review.scan import iter_batches
+from groundstation.review import accumulate
+from groundstation.review.scan import Batch
 
 G = 9.81
 TOPICS = ("/cf/pose", "/reference", "/controller/state", "/mission/event", "/safety/estop",
@@ -69,27 +70,38 @@ def _pitch_from_quaternion(q: dict[str, Any]) -> float:
     return math.asin(max(-1.0, min(1.0, s)))
 
 
-def load_figure_data(log: FlightLog) -> FigureData:
-    """Stream the figure's topics once; t = 0 is the mission's first event (the first step's
-    start), else the first message."""
-    # here, not at the top: the mission's model (pydantic) is not needed to draw, and a
-    # process that only draws (review.figure_job) need not import it
-    from groundstation.review.recorded import flight_info, vehicle_model
+class FigureAcc:
+    """The figure's series and timeline as an accumulator (:mod:`groundstation.review.accumulate`):
+    fed in the same pass as the summary and the metrics, so ``review --png`` decompresses and
+    decodes every chunk once. :meth:`result` gives the :class:`FigureData`; t = 0 is the
+    mission's first event (the first step's start), else the first message."""
 
-    vehicle = vehicle_model(log)
-    jy = float(vehicle.inertia_kgm2[1])
-    arm_axis = float(vehicle.arm_m) / math.sqrt(2.0)
-    est, ref, ctl, truth = _Series(), _Series(), _Series(), _Series()
-    raw_events: list[tuple[int, dict[str, Any]]] = []
-    estops: list[tuple[int, str]] = []
-    first_ns: int | None = None
-    last_ns = 0
-    for batch in iter_batches(log, TOPICS):  # chunk by chunk, no merge of the topics
+    topics = TOPICS
+
+    def __init__(self, log: FlightLog) -> None:
+        # here, not at the top: the mission's model (pydantic) is not needed to draw, and a
+        # process that only draws (review.figure_job) need not import it
+        from groundstation.review.recorded import vehicle_model
+
+        self._log = log
+        self._vehicle = vehicle = vehicle_model(log)
+        self._jy = float(vehicle.inertia_kgm2[1])
+        self._arm_axis = float(vehicle.arm_m) / math.sqrt(2.0)
+        self._est, self._ref, self._ctl, self._truth = _Series(), _Series(), _Series(), _Series()
+        self._raw_events: list[tuple[int, dict[str, Any]]] = []
+        self._estops: list[tuple[int, str]] = []
+        self._first_ns: int | None = None
+        self._last_ns = 0
+        self._result: FigureData | None = None
+
+    def feed(self, batch: Batch) -> None:
         topic = batch.topic
         times = batch.times.tolist()
         if times:
-            first_ns = times[0] if first_ns is None else min(first_ns, times[0])
-            last_ns = max(last_ns, times[-1])
+            first = self._first_ns
+            self._first_ns = times[0] if first is None else min(first, times[0])
+            self._last_ns = max(self._last_ns, times[-1])
+        est, ref, ctl, truth = self._est, self._ref, self._ctl, self._truth
         for t, d in zip(times, batch.data, strict=True):
             if topic == "/cf/pose":
                 pose = d.get("pose", {})
@@ -102,38 +114,57 @@ def load_figure_data(log: FlightLog) -> FigureData:
                         theta_d=_num(d.get("theta_d_rad", 0.0)))
             elif topic == "/controller/state":
                 theta = d.get("channels", {}).get("theta")
-                tau = jy * _num(theta.get("u")) if isinstance(theta, dict) else math.nan
+                tau = self._jy * _num(theta.get("u")) if isinstance(theta, dict) else math.nan
                 couple = _num(d.get("pivot_couple_nm", 0.0))
                 if couple == couple and couple != 0.0:  # the rate-mode pivot law's couple
                     tau = couple
                 ctl.add(t, u1=_num(d.get("u1_n")), tau=tau)
             elif topic == "/sim/truth":
                 f = d.get("motor_thrust_n") or [math.nan] * 4
-                tau = arm_axis * (-f[0] + f[1] + f[2] - f[3]) if len(f) == 4 else math.nan
+                tau = (self._arm_axis * (-f[0] + f[1] + f[2] - f[3]) if len(f) == 4
+                       else math.nan)
                 truth.add(t, x=_num(d.get("x_m")), y=_num(d.get("y_m")), z=_num(d.get("z_m")),
                           pitch=_num(d.get("pitch_rad")), tau=_num(tau),
                           thrust=_num(sum(f)) if len(f) == 4 else math.nan)
             elif topic == "/mission/event":
-                raw_events.append((t, d))
+                self._raw_events.append((t, d))
             elif topic == "/safety/estop":
-                estops.append((t, f"{d.get('source', '')}: {d.get('reason', '')}"))
-    raw_events.sort(key=lambda e: e[0])
-    estops.sort()
-    t0 = next((t for t, _ in raw_events), first_ns or 0)
-    phases, steps, events = _timeline(raw_events, estops, t0, last_ns)
-    info = flight_info(log)
-    end = log.metadata().get("flight_end", {}).get("reason", "")
-    title = (f"{info.get('mission', log.path.stem)} · {info.get('controller', '?')} · "
-             f"{_short_uri(info.get('uri', ''))}"
-             + (f" · seed {info['seed']}" if info.get("seed") else "")
-             + (f" · {end}" if end else ""))
-    return FigureData(
-        t0_ns=t0,
-        series={"est": est.arrays(t0), "ref": ref.arrays(t0), "ctl": ctl.arrays(t0),
-                "truth": truth.arrays(t0)},
-        phases=phases, steps=steps, events=events, title=title,
-        weight_n=float(vehicle.mass_kg) * G,
-    )
+                self._estops.append((t, f"{d.get('source', '')}: {d.get('reason', '')}"))
+
+    def result(self) -> FigureData:
+        """The figure's data (built once: the pass and its reader may both ask)."""
+        if self._result is None:
+            self._result = self._build()
+        return self._result
+
+    def _build(self) -> FigureData:
+        from groundstation.review.recorded import flight_info
+
+        log = self._log
+        raw_events = sorted(self._raw_events, key=lambda e: e[0])
+        estops = sorted(self._estops)
+        t0 = next((t for t, _ in raw_events), self._first_ns or 0)
+        phases, steps, events = _timeline(raw_events, estops, t0, self._last_ns)
+        info = flight_info(log)
+        end = log.metadata().get("flight_end", {}).get("reason", "")
+        title = (f"{info.get('mission', log.path.stem)} · {info.get('controller', '?')} · "
+                 f"{_short_uri(info.get('uri', ''))}"
+                 + (f" · seed {info['seed']}" if info.get("seed") else "")
+                 + (f" · {end}" if end else ""))
+        return FigureData(
+            t0_ns=t0,
+            series={"est": self._est.arrays(t0), "ref": self._ref.arrays(t0),
+                    "ctl": self._ctl.arrays(t0), "truth": self._truth.arrays(t0)},
+            phases=phases, steps=steps, events=events, title=title,
+            weight_n=float(self._vehicle.mass_kg) * G,
+        )
+
+
+def load_figure_data(log: FlightLog) -> FigureData:
+    """The figure's data from its own pass over the recording (``review --png`` feeds a
+    :class:`FigureAcc` in the review's pass instead)."""
+    (data,) = accumulate.run(log, FigureAcc(log))
+    return data
 
 
 def _short_uri(uri: str) -> str:

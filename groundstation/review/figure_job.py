@@ -14,10 +14,13 @@ from __future__ import annotations
 import multiprocessing as mp
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from groundstation.recording.reader import FlightLog
 from groundstation.review.outputs import OutputPathError, write_error
+
+if TYPE_CHECKING:
+    from groundstation.review.figure_data import FigureData
 
 
 def _child(png: Path, conn: Any) -> None:
@@ -54,12 +57,14 @@ class FigureJob:
             self._proc.start()
             child_conn.close()
 
-    def result(self, log: FlightLog) -> Path:
-        """Draw ``log``'s figure; the PNG's path once written. Raises
-        :class:`OutputPathError` if it was not."""
-        from groundstation.review.figure_data import load_figure_data
+    def result(self, log: FlightLog, data: FigureData | None = None) -> Path:
+        """Draw ``log``'s figure (from ``data`` if the review's pass gathered it already, see
+        :class:`~groundstation.review.figure_data.FigureAcc`); the PNG's path once written.
+        Raises :class:`OutputPathError` if it was not."""
+        if data is None:
+            from groundstation.review.figure_data import load_figure_data
 
-        data = load_figure_data(log)
+            data = load_figure_data(log)
         if self._proc is None:
             from groundstation.review.figures import save_figure
 

@@ -278,13 +278,15 @@ def summarise(log: FlightLog) -> RecordingSummary:
     return _summary_from(log, acc, part)
 
 
-def review(log: FlightLog) -> tuple[RecordingSummary, Metrics]:
-    """Summary and metrics in one pass (every chunk decompressed once)."""
+def review(log: FlightLog, *extra: accumulate.Accumulator) -> tuple[RecordingSummary, Metrics]:
+    """Summary and metrics in one pass (every chunk decompressed once); ``extra``
+    accumulators (e.g. the figure's, :class:`~groundstation.review.figure_data.FigureAcc`)
+    are fed in the same pass: read their results with their own ``result()``."""
     from groundstation.review.metrics import MetricsAcc
 
     t0 = start_time_ns(log)
     acc, macc = SummaryAcc(t0), MetricsAcc(t0)
-    part, metrics = accumulate.run(log, acc, macc)
+    part, metrics, *_ = accumulate.run(log, acc, macc, *extra)
     return _summary_from(log, acc, part), metrics
 
 
