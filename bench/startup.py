@@ -17,7 +17,9 @@ run alternately), three figures, the median of ``--runs`` runs each:
   the wall clock read just before the process starts). The flight is stopped once the
   recording exists and its first setpoint has been read: a hover takes 10 s.
 
-One unmeasured sim:// run first warms the caches (numba's, the OS's).
+One unmeasured sim:// run first warms the caches (numba's, Python's bytecode, the OS's); the
+commands run with the user's environment, in which Python writes its bytecode caches
+(``PYTHONDONTWRITEBYTECODE`` is removed), as on a user's machine.
 """
 
 from __future__ import annotations
@@ -37,6 +39,15 @@ RADIO_URI = "radio://0/80/2M/E7E7E7E7E7"
 MISSION = "missions/hover.yaml"
 FLIGHT_END_WAIT_S = 30.0
 """How long a stopped sim:// flight may take to close its recording."""
+
+
+def _user_env() -> dict[str, str]:
+    """The environment of a user's shell: Python writes its bytecode caches. (A sandbox that
+    sets ``PYTHONDONTWRITEBYTECODE`` makes every start compile the project from source, which
+    no user's warm start does; the unmeasured first run writes the caches.)"""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
 
 
 def _python(tree: Path) -> str:
@@ -67,7 +78,7 @@ def first_line(tree: Path) -> tuple[float, float, str]:
         [_python(tree), "-m", "groundstation", "fly", MISSION, "--uri", RADIO_URI,
          "--no-record"],
         cwd=tree, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-        env=dict(os.environ, PYTHONUNBUFFERED="1"),
+        env=_user_env(),
     )
     assert proc.stdout is not None
     line = proc.stdout.readline()
@@ -97,7 +108,7 @@ def first_setpoint(tree: Path) -> float:
             [_python(tree), "-m", "groundstation", "fly", MISSION, "--uri", "sim://",
              "--log-dir", tmp],
             cwd=tree, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-            env=dict(os.environ, PYTHONUNBUFFERED="1"),
+            env=_user_env(),
         )
         assert proc.stdout is not None
         for line in proc.stdout:  # one line per state or step change when not at a terminal
