@@ -42,8 +42,8 @@ DEFAULT_BASE = "b7bbb0d"
 
 
 def _sync(tree: Path) -> dict[str, str]:
-    # both sides with bytecode compiled at install (this tree's pyproject asks for it; a base
-    # from before that would otherwise compile its imports from source on every start)
+    # both sides with bytecode compiled at install: where Python may not write its own caches
+    # (PYTHONDONTWRITEBYTECODE, as in this sandbox) every start would compile from source
     env = dict(os.environ, UV_PROJECT_ENVIRONMENT=str(tree / ".venv"), UV_COMPILE_BYTECODE="1")
     subprocess.run(["uv", "sync", "--frozen", "--quiet"], cwd=tree, env=env, check=True)
     return env
