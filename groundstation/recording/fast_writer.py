@@ -1,4 +1,5 @@
-"""``mcap``'s ``Writer`` with a leaner ``add_message`` (the recorder's hot path).
+"""``mcap``'s ``Writer`` with a leaner ``add_message`` (the recorder's hot path) and compact
+chunk indexes (the recorder's memory over a long flight).
 
 The stock ``add_message`` builds a ``Message`` record object and writes it field by field
 (six ``struct.pack`` calls, a seek back for the length): about two thirds of the recorder's
@@ -7,6 +8,12 @@ the same statistics, chunk message indexes and chunk boundaries, so the file is 
 the stock writer's (``tests/recording/test_fast_writer.py`` checks it). It reaches into the
 writer's private state, so it is tied to the pinned ``mcap`` release; any other version (or
 an unchunked writer) takes the stock path.
+
+The writer keeps every chunk's index until the file's summary is written: the recorder ends
+a chunk every second, so a 30-minute flight holds 1800, each a record object with a dict of
+the chunk's channels' message-index offsets (about 2.5 kB with a dozen channels: 4.5 MB,
+growing all flight long). After each chunk :class:`FastWriter` keeps its index as the bytes
+the summary will hold (about 300 B, :class:`PackedChunkIndex`); the summary is the same.
 """
 
 from __future__ import annotations
@@ -14,8 +21,9 @@ from __future__ import annotations
 import struct
 from importlib import metadata
 
+from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
-from mcap.records import MessageIndex
+from mcap.records import ChunkIndex, MessageIndex
 from mcap.writer import Writer
 
 MCAP_VERSION = "1.6.0"
@@ -26,7 +34,38 @@ _MESSAGE = struct.Struct("<BQHIQQ")
 _MESSAGE_FIELDS = 2 + 4 + 8 + 8
 
 
+class PackedChunkIndex:
+    """A finished chunk's index as its record's bytes; ``write`` puts them in the summary as
+    ``ChunkIndex.write`` would have."""
+
+    __slots__ = ("data",)
+
+    def __init__(self, index: ChunkIndex) -> None:
+        builder = RecordBuilder()
+        index.write(builder)
+        self.data = builder.end()
+
+    def write(self, stream: RecordBuilder) -> None:
+        stream.write(self.data)
+
+
 class FastWriter(Writer):
+    _packed = 0
+    """How many of the writer's chunk indexes are packed already."""
+
+    def _pack_indexes(self) -> None:
+        if not _FAST:
+            return
+        indexes = self._Writer__chunk_indices  # type: ignore[attr-defined]
+        for i in range(self._packed, len(indexes)):
+            if type(indexes[i]) is ChunkIndex:
+                indexes[i] = PackedChunkIndex(indexes[i])
+        self._packed = len(indexes)
+
+    def flush(self) -> None:
+        super().flush()
+        self._pack_indexes()
+
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
                     sequence: int = 0) -> None:
         chunk = self._Writer__chunk_builder if _FAST else None  # type: ignore[attr-defined]
@@ -56,3 +95,4 @@ class FastWriter(Writer):
         buf.write(data)
         if buf.tell() > self._Writer__chunk_size:  # type: ignore[attr-defined]
             self._Writer__finalize_chunk()  # type: ignore[attr-defined]
+            self._pack_indexes()

@@ -35,3 +35,20 @@ def _write(cls: type[Writer]) -> bytes:
 def test_the_fast_path_is_byte_identical_to_the_stock_writer():
     assert fast_writer._FAST  # the pinned mcap: the fast path is the one tested
     assert _write(FastWriter) == _write(Writer)
+
+
+def test_finished_chunks_keep_their_index_as_bytes_not_records():
+    out = io.BytesIO()
+    w = FastWriter(out, chunk_size=1024, compression=CompressionType.NONE)
+    w.start(profile="", library="test")
+    sid = w.register_schema("s", "jsonschema", b"{}")
+    channels = [w.register_channel(f"/t{i}", "json", sid) for i in range(12)]
+    for k in range(600):
+        w.add_message(channels[k % 12], 1000 + k, b'{"v": 1.0}', 1000 + k)
+        if k % 50 == 49:
+            w.flush()  # the recorder's once-a-second chunk
+    held = w._Writer__chunk_indices  # type: ignore[attr-defined]
+    assert len(held) > 12
+    assert all(type(i) is fast_writer.PackedChunkIndex for i in held)
+    assert sum(len(i.data) for i in held) / len(held) < 200  # 12 channels' offsets in bytes
+    w.finish()
