@@ -96,9 +96,9 @@ WINDOW_TICKS = 30_000
 reserved when the trace is made). Every figure of a flight up to this long is computed on
 all its rows; beyond, the oldest ticks are folded into :class:`~groundstation.criteria.
 folded.Folded` (see there for what stays exact)."""
-FOLD_TICKS = 6_000
-"""When the window is full, its oldest minute (at 100 Hz) is folded and the rest moved down:
-a few ms once a minute, well inside a tick's period."""
+FOLD_TICKS = 1_000
+"""When the window is full, its oldest 10 s (at 100 Hz) are folded and the rest moved down:
+under a millisecond every 10 s (a minute's block took about 3 ms, all in one tick)."""
 BATCH_TICKS = 100
 """Appended tuples are written into the arrays this many at a time (a fraction of a ms)."""
 
