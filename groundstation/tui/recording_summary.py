@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from groundstation.criteria.display import label
 from groundstation.recording import FlightLog
 from groundstation.review import ReviewInputError, open_recording
 from groundstation.review.format import format_metrics
@@ -108,7 +109,7 @@ def summarise_recording(path: str | Path) -> RecordingSummary:
     for st in summary["steps"]:
         out.phases.append(f"{st['start_s']:6.1f} s  {st['name']} start")
         if st["end_s"] is not None:
-            crit = (f" (criteria failed: {', '.join(st['failed_criteria'])})"
+            crit = (f" (criteria failed: {', '.join(label(c) for c in st['failed_criteria'])})"
                     if st["failed_criteria"] else "")
             out.phases.append(f"{st['end_s']:6.1f} s  {st['name']} {st['outcome']}{crit}")
     for ev in summary["events"]:
