@@ -8,10 +8,7 @@ directory. Every minute of mission time it prints the process's resident memory 
 garbage collector's pauses (count, total, longest, via ``gc.callbacks``) and the loop's
 overruns: all of them, and those the process caused itself (the control loop's thread used
 more than a period of CPU since the tick before, or a collection of ≥ ``GC_BLAME_MS`` ran
-just before), the rest being the machine's (the loop waiting for a core). On a virtual
-machine a thread's CPU clock runs on while the hypervisor has stolen its vCPU: CPU time that
-/proc/stat's steal figure accounts for is counted apart ("inside a host stall"), not as the
-process's own.
+just before), the rest being the machine's (the loop waiting for a core).
 
 Acceptance (issue 20): RSS grows ≤ 5 MB from minute 1 to the last minute, 0 overruns from
 the process. Exit 0 when both hold. ``--minutes 0.5`` is the short mode the test suite uses.
@@ -46,16 +43,6 @@ SHARED_MACHINE_FAILSAFES = {"link_timeout_s": 5.0, "overrun_limit": 1_000_000}
 fake's telemetry can be late by more than the 0.1 s link-loss limit (stalls of 2 s seen; the
 flight would land early); its lateness and overruns are still counted and reported."""
 PAGE = os.sysconf("SC_PAGE_SIZE")
-TICK_NS = 1e9 / os.sysconf("SC_CLK_TCK")
-
-
-def steal_ns() -> int:
-    """The time the hypervisor took the machine's CPUs away (all of them, since boot; the
-    8th figure of /proc/stat's ``cpu`` line). A virtual machine's thread CPU clock keeps
-    running while its vCPU is stolen, so a stall of the host looks like the loop's own CPU."""
-    with open("/proc/stat") as f:
-        fields = f.readline().split()
-    return int(int(fields[8]) * TICK_NS) if len(fields) > 8 else 0
 
 
 def rss_mb() -> float:
@@ -111,31 +98,25 @@ def main() -> int:
     pauses = GcPauses()
     gc.callbacks.append(pauses)
     rows: list[tuple[float, float]] = []
-    own = {"overruns": 0, "seen": 0, "cpu_ns": 0, "steal_ns": 0, "stolen": 0}
+    own = {"overruns": 0, "seen": 0, "cpu_ns": 0}
     period_ns = round(1e9 / mission.loop_rate_hz)
 
     def on_tick(s: FlightSession, t_s: float) -> None:
         if not own["seen"]:  # the flight's own pauses only (not the collection before it)
             own["seen"], own["cpu_ns"] = 1, time.thread_time_ns()
-            own["steal_ns"] = steal_ns()
             pauses.count, pauses.total_ms, pauses.max_ms = 0, 0.0, 0.0
         cpu_ns = time.thread_time_ns()  # the control loop's thread: on_tick runs in it
         busy_ns, own["cpu_ns"] = cpu_ns - own["cpu_ns"], cpu_ns
-        stolen_ns = steal_ns()
-        stolen_ns, own["steal_ns"] = stolen_ns - own["steal_ns"], stolen_ns
         if s.timings[-1].overrun:
             gc_near = (pauses.last_ms >= GC_BLAME_MS
                        and time.perf_counter_ns() - pauses.last_end_ns < 2 * period_ns)
-            if gc_near or busy_ns - stolen_ns > period_ns:
+            if busy_ns > period_ns or gc_near:
                 own["overruns"] += 1
-            elif busy_ns > period_ns:  # the CPU the thread "used" was the host's stall
-                own["stolen"] += 1
         if t_s >= (len(rows) + 1) * args.every_s:
             rows.append((t_s, rss_mb()))
             print(f"{t_s / 60:6.1f} min  RSS {rows[-1][1]:7.1f} MB  gc {pauses.count:5d} "
                   f"pauses, {pauses.total_ms:7.1f} ms total, max {pauses.max_ms:5.1f} ms  "
-                  f"overruns {s.overruns} (own {own['overruns']}, in host stalls "
-                  f"{own['stolen']})", flush=True)
+                  f"overruns {s.overruns} (own {own['overruns']})", flush=True)
 
     print(f"# soak: {args.minutes:g} min real-time hover on sim://, recording on, "
           f"pid {os.getpid()}", flush=True)
@@ -148,7 +129,7 @@ def main() -> int:
           f"{result.loop.get('lateness_p50_ms', 0):.2f} / p99 "
           f"{result.loop.get('lateness_p99_ms', 0):.2f} / max "
           f"{result.loop.get('lateness_max_ms', 0):.2f} ms, {session.overruns} overruns "
-          f"({own['overruns']} the process's own, {own['stolen']} inside a host stall)")
+          f"({own['overruns']} the process's own)")
     if len(rows) < 2:
         print("too short for a growth figure (needs two samples)")
         return 0 if result.ok else 1
