@@ -8,10 +8,6 @@ critical event, fsyncs every two seconds, and at the end finishes the file and r
 recorder says so in ``stats.error``, counts every later message as dropped and keeps draining
 the queue, so the flight itself never notices.
 
-Size: a little over 500 lines. The writer thread's life (queue, deferral, flush, fsync,
-finish or discard) is one state machine whose crash-safety rules (what is on disk when the
-process dies at any point) are read together; the encoding, the topics, the schemas and the
-MCAP message path are in their own modules.
 """
 
 from __future__ import annotations
@@ -31,6 +27,7 @@ from mcap.writer import CompressionType, IndexType
 from groundstation import __version__
 from groundstation.recording import naming
 from groundstation.recording import topics as content
+from groundstation.recording.durability import fsync_dir
 from groundstation.recording.encoder import ChannelEncoder, RecorderStats
 from groundstation.recording.fast_writer import FastWriter
 from groundstation.recording.flight_metadata import flight_metadata
@@ -496,18 +493,3 @@ class Recorder:
         if self.part_path is not None:
             with contextlib.suppress(OSError):
                 self.part_path.unlink()
-
-
-def fsync_dir(directory: Path) -> None:
-    """Make a rename or a new file in ``directory`` durable (a crash right after it must not
-    undo it); a directory that cannot be opened or synced is left as it is."""
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)

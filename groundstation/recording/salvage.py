@@ -36,7 +36,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 
 from groundstation import __version__
 from groundstation.recording import naming
-from groundstation.recording.recorder import fsync_dir
+from groundstation.recording.durability import fsync_dir
 
 MAGIC = b"\x89MCAP0\r\n"
 _HEADER = struct.Struct("<BQ")

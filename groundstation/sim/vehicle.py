@@ -9,10 +9,6 @@ Request/reply traffic from the host is answered at once, inside ``host_packet``,
 lockstep client can connect without anyone advancing the clock; everything that depends on
 time (setpoints taking effect, log data, watchdogs) happens on ticks.
 
-Size: a little over 500 lines. The vehicle is the one object behind the lock that cflib's
-threads, the UDP server and the lockstep caller share: its packet paths and its tick scheduler
-read and write the same state under that lock, and stay in one file so that the lock's scope
-can be read in one place (the models it clocks live in their own modules).
 """
 
 from __future__ import annotations
@@ -34,11 +30,8 @@ from groundstation.sim.crtp.log_service import LogService
 from groundstation.sim.crtp.param_service import ParamService
 from groundstation.sim.crtp.ports import (
     PORT_COMMANDER,
-    PORT_CONSOLE,
     PORT_GENERIC,
-    PORT_LOG,
     PORT_PARAM,
-    header,
 )
 from groundstation.sim.crtp.toc import LogToc, ParamToc
 from groundstation.sim.downlink import Downlink
@@ -68,16 +61,16 @@ from groundstation.sim.sensors import (
 )
 from groundstation.sim.sensors.gauss_stream import GaussStream
 from groundstation.sim.toc_definitions import build_log_vars, build_params
+from groundstation.sim.vehicle_downlink import DownlinkSender
 
 _log = logging.getLogger(__name__)
 
 DEG = 180.0 / math.pi
 LOCKSTEP_DRAIN_TIMEOUT_S = 10.0
-_LOG_DATA_HEADER = header(PORT_LOG, 2)
 NOISE_BLOCK = 1 << 15
 """Standard normal samples drawn at a time for the IMU (numpy is fast in bulk)."""
 
-class SimVehicle:
+class SimVehicle(DownlinkSender):
     """A simulated Crazyflie; thread-safe, all state changes under one lock.
 
     Size: it is the one object cflib's driver, the UDP server, the registry, the TOC bindings and
@@ -367,69 +360,11 @@ class SimVehicle:
         self._motors_off()
         self.planner.stop()
 
-    # -- link: vehicle -> host -----------------------------------------------------------
-    def _reply(self, port: int, ch: int, data: bytes) -> None:
-        """Request/reply traffic: reliable (link-layer retries), immediate."""
-        dl = self.downlink
-        if dl is None or self._blacked_out():
-            return
-        self.counters.down_packets += 1
-        dl.put(header(port, ch), data)
-
-    def _stream(self, port: int, ch: int, data: bytes) -> None:
-        """Stream traffic: subject to downlink loss and latency."""
-        dl = self.downlink
-        if dl is None:
-            return
-        self.counters.down_packets += 1
-        window = self._stats_window
-        window[2] += 1
-        f = self.faults
-        hdr, now = header(port, ch), self.now_ms
-        if now / 1000.0 < f.blackout_until_s or (
-            f.downlink_loss and self._link.draw(2, hdr, data, now) < f.downlink_loss
-        ):
-            self.counters.down_lost += 1
-            window[3] += 1
-            return
-        delay = self._link.delay_ms(3, hdr, data, now) if f.latency_ms or f.jitter_ms else 0
-        if delay:
-            release = max(now + delay, self._down_last_release.get(hdr, 0))
-            self._down_last_release[hdr] = release
-            self._seq += 1
-            heapq.heappush(self._down_delayed, (release, self._seq, hdr, data))
-            return
-        dl.put(hdr, data)
-
-    def _stream_log(self, payloads: list[bytes]) -> None:
-        """Log data packets, in order, as ``_stream`` sends each: the checks done once for
-        all when no downlink fault is active (the common case), else packet by packet."""
-        dl = self.downlink
-        if dl is None or not payloads:
-            return
-        f = self.faults
-        if (f.downlink_loss or f.latency_ms or f.jitter_ms
-                or self.now_ms / 1000.0 < f.blackout_until_s):
-            for data in payloads:
-                self._stream(PORT_LOG, 2, data)
-            return
-        n = len(payloads)
-        self.counters.down_packets += n
-        self._stats_window[2] += n
-        put = dl.put
-        for data in payloads:
-            put(_LOG_DATA_HEADER, data)
-
     def console_print(self, text: str) -> None:
         """Print on the Crazyflie's console (CRTP port 0, in 30-byte packets, as the firmware's
         consolePrintf does): for scenarios and tests."""
         with self._lock:
             self._console(text)
-
-    def _console(self, text: str) -> None:
-        raw = text.encode()
-        for i in range(0, len(raw), 30):
-            self._stream(PORT_CONSOLE, 0, raw[i : i + 30])
 
     # -- time ----------------------------------------------------------------------------
     def advance(self, seconds: float, sync: bool = True) -> None:
