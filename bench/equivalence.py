@@ -4,6 +4,11 @@ message, the setpoints sent (``/cf/setpoint``) and the mission events (``/missio
     uv run python bench/equivalence.py --base REV [--seeds 0-39]
         [--missions perch_fixed,perch_pose_change,hover] [--workers 2]
 
+A mission written ``perch_fixed~chnn`` flies ``groundstation evaluate``'s randomised
+scenario of index ``seed`` (evaluation seed 0: vehicle, wind, noise, link loss and latency)
+with that controller, as an evaluation's run does; e.g. ``--missions
+perch_fixed~chnn,perch_fixed~fl,perch_fixed~pid --seeds 0-9``.
+
 ``--base REV`` checks REV out into a temporary git worktree, syncs its environment with
 ``uv sync --frozen`` and flies the seeds there; then flies them in this working tree; then
 prints, per mission, how many flights are identical and, for the first difference of each
@@ -58,9 +63,17 @@ def _fly_one(job: tuple[str, str, int]) -> dict[str, object]:
     from groundstation.flight.session import FlightOptions, FlightSession
     from groundstation.mission import loader
 
-    mission = loader.load(str(Path(tree) / "missions" / f"{mission_name}.yaml"))
+    file_name, _, controller = mission_name.partition("~")
+    mission = loader.load(str(Path(tree) / "missions" / f"{file_name}.yaml"))
     with tempfile.TemporaryDirectory() as tmp:
-        opts = FlightOptions(speed="max", seed=seed, log_dir=tmp, record=True)
+        if controller:  # evaluate's randomised scenario ``seed`` (its seed 0), as it flies it
+            from groundstation.evaluate.scenarios import draw
+
+            sc = draw(0, seed)
+            opts = FlightOptions(uri=sc.uri(mission.vehicle.mass_kg), controller=controller,
+                                 speed="max", seed=sc.sim_seed, log_dir=tmp, record=True)
+        else:
+            opts = FlightOptions(speed="max", seed=seed, log_dir=tmp, record=True)
         result = FlightSession(mission, opts).run()
         (path,) = Path(tmp).glob("*.mcap")
         digests = {t: hashlib.sha256() for t in TOPICS}
