@@ -10,6 +10,15 @@ overruns: all of them, and those the process caused itself (the control loop's t
 more than a period of CPU since the tick before, or a collection of ≥ ``GC_BLAME_MS`` ran
 just before), the rest being the machine's (the loop waiting for a core).
 
+On a virtual machine a thread's CPU clock runs on while the hypervisor holds its virtual CPU
+(no hardware counter is exposed to count instructions instead), so "more than a period of
+CPU" alone blames the process for the machine's stalls. A canary process per CPU
+(:class:`MachineStalls`: it sleeps 1 ms at a time, pinned to its CPU, and reports every
+wake-up ``CANARY_STALL_MS`` late) tells them apart: an overrun whose interval holds a stall
+of the CPU the loop ran on is the machine's, and is printed apart. A burst of the process's
+own cannot hide behind a canary: the kernel runs a woken task within a scheduling slice
+(under 1 ms), far below the canary's threshold.
+
 Acceptance (issue 20): RSS grows ≤ 5 MB from minute 1 to the last minute, 0 overruns from
 the process. Exit 0 when both hold. ``--minutes 0.5`` is the short mode the test suite uses.
 
@@ -19,11 +28,15 @@ the process. Exit 0 when both hold. ``--minutes 0.5`` is the short mode the test
 from __future__ import annotations
 
 import argparse
+import ctypes
 import gc
 import os
+import subprocess
 import sys
 import tempfile
+import threading
 import time
+from collections import deque
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,6 +56,66 @@ SHARED_MACHINE_FAILSAFES = {"link_timeout_s": 5.0, "overrun_limit": 1_000_000}
 fake's telemetry can be late by more than the 0.1 s link-loss limit (stalls of 2 s seen; the
 flight would land early); its lateness and overruns are still counted and reported."""
 PAGE = os.sysconf("SC_PAGE_SIZE")
+CANARY_STALL_MS = 3.0
+"""A canary's wake-up this late means its CPU was taken from it (the kernel's own scheduling
+slice is under 1 ms: a busy neighbour in the guest cannot delay it this long)."""
+CANARY = r"""
+import os, sys, time
+os.sched_setaffinity(0, {int(sys.argv[1])})
+stall_ns = int(float(sys.argv[2]) * 1e6)
+due = time.perf_counter_ns() + 1_000_000
+while True:
+    time.sleep(max(0.0, (due - time.perf_counter_ns()) / 1e9))
+    now = time.perf_counter_ns()
+    if now - due >= stall_ns:
+        sys.stdout.write(f"{due} {now}\n")
+        sys.stdout.flush()
+    due = max(due + 1_000_000, now)
+"""
+
+
+class MachineStalls:
+    """The machine's stalls per CPU, from one canary process pinned to each CPU: each stall
+    is the interval (CLOCK_MONOTONIC ns, shared by every process) its canary should have run
+    in but did not."""
+
+    def __init__(self) -> None:
+        self.stalls: dict[int, deque[tuple[int, int]]] = {}
+        self.count = 0
+        """Stalls seen over the run, every CPU."""
+        self._procs: list[subprocess.Popen[str]] = []
+        for cpu in sorted(os.sched_getaffinity(0)):
+            proc = subprocess.Popen([sys.executable, "-c", CANARY, str(cpu),
+                                     str(CANARY_STALL_MS)], stdout=subprocess.PIPE, text=True)
+            self._procs.append(proc)
+            self.stalls[cpu] = deque(maxlen=4096)
+            threading.Thread(target=self._read, args=(proc, self.stalls[cpu]),
+                             daemon=True).start()
+
+    def _read(self, proc: subprocess.Popen[str], into: deque[tuple[int, int]]) -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            a, b = line.split()
+            into.append((int(a), int(b)))
+            self.count += 1
+
+    def covers(self, cpus: set[int], a_ns: int, b_ns: int) -> bool:
+        """Did the canary of any of ``cpus`` stall within [a_ns, b_ns]?"""
+        return any(s0 < b_ns and s1 > a_ns
+                   for cpu in cpus for s0, s1 in list(self.stalls.get(cpu, ())))
+
+    def close(self) -> None:
+        for proc in self._procs:
+            proc.kill()
+            proc.wait()
+
+
+_libc = ctypes.CDLL(None)
+
+
+def current_cpu() -> int:
+    """The CPU this thread runs on now (glibc's ``sched_getcpu``)."""
+    return int(_libc.sched_getcpu())
 
 
 def rss_mb() -> float:
@@ -98,8 +171,9 @@ def main() -> int:
     pauses = GcPauses()
     gc.callbacks.append(pauses)
     rows: list[tuple[float, float]] = []
-    own = {"overruns": 0, "seen": 0, "cpu_ns": 0}
+    own = {"overruns": 0, "seen": 0, "cpu_ns": 0, "stalled": 0, "prev_ns": 0, "cpu": -1}
     period_ns = round(1e9 / mission.loop_rate_hz)
+    machine = MachineStalls()
 
     def on_tick(s: FlightSession, t_s: float) -> None:
         if not own["seen"]:  # the flight's own pauses only (not the collection before it)
@@ -107,16 +181,25 @@ def main() -> int:
             pauses.count, pauses.total_ms, pauses.max_ms = 0, 0.0, 0.0
         cpu_ns = time.thread_time_ns()  # the control loop's thread: on_tick runs in it
         busy_ns, own["cpu_ns"] = cpu_ns - own["cpu_ns"], cpu_ns
+        now_ns, cpu = time.perf_counter_ns(), current_cpu()
+        prev_ns, prev_cpu = own["prev_ns"] or now_ns - period_ns, own["cpu"]
+        own["prev_ns"], own["cpu"] = now_ns, cpu
         if s.timings[-1].overrun:
             gc_near = (pauses.last_ms >= GC_BLAME_MS
-                       and time.perf_counter_ns() - pauses.last_end_ns < 2 * period_ns)
-            if busy_ns > period_ns or gc_near:
+                       and now_ns - pauses.last_end_ns < 2 * period_ns)
+            if gc_near:
                 own["overruns"] += 1
+            elif busy_ns > period_ns:
+                if machine.covers({cpu, prev_cpu}, prev_ns, now_ns):
+                    own["stalled"] += 1
+                else:
+                    own["overruns"] += 1
         if t_s >= (len(rows) + 1) * args.every_s:
             rows.append((t_s, rss_mb()))
             print(f"{t_s / 60:6.1f} min  RSS {rows[-1][1]:7.1f} MB  gc {pauses.count:5d} "
                   f"pauses, {pauses.total_ms:7.1f} ms total, max {pauses.max_ms:5.1f} ms  "
-                  f"overruns {s.overruns} (own {own['overruns']})", flush=True)
+                  f"overruns {s.overruns} (own {own['overruns']}, "
+                  f"busy in a stall {own['stalled']})", flush=True)
 
     print(f"# soak: {args.minutes:g} min real-time hover on sim://, recording on, "
           f"pid {os.getpid()}", flush=True)
@@ -124,12 +207,17 @@ def main() -> int:
         failsafe = {} if args.strict else SHARED_MACHINE_FAILSAFES
         session = FlightSession(mission, FlightOptions(speed=1, seed=1, log_dir=tmp,
                                                        on_tick=on_tick, failsafe=failsafe))
-        result = session.run()
+        try:
+            result = session.run()
+        finally:
+            machine.close()
     print(f"result: {result.reason}; {result.loop.get('ticks')} ticks, lateness p50 "
           f"{result.loop.get('lateness_p50_ms', 0):.2f} / p99 "
           f"{result.loop.get('lateness_p99_ms', 0):.2f} / max "
           f"{result.loop.get('lateness_max_ms', 0):.2f} ms, {session.overruns} overruns "
-          f"({own['overruns']} the process's own)")
+          f"({own['overruns']} the process's own; {own['stalled']} more used a period of "
+          f"CPU while a canary saw its CPU stall > {CANARY_STALL_MS:g} ms: the machine's; "
+          f"the canaries saw {machine.count} stalls)")
     if len(rows) < 2:
         print("too short for a growth figure (needs two samples)")
         return 0 if result.ok else 1
