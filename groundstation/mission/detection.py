@@ -123,6 +123,13 @@ class ContactDetector:
 
     def __init__(self, config: DetectionConfig | None = None) -> None:
         self.config = config or DetectionConfig()
+        cfg = self.config
+        self._keep_s = cfg.still_window_s + 1e-9
+        """A sample older than this (s) has left the still window."""
+        self._filled_s = 0.6 * cfg.still_window_s
+        """The window has filled once it spans this long (s)."""
+        self._ranged_span_s = 0.3 * cfg.still_window_s
+        """The wall speed needs readings spanning this long (s)."""
         self.reset()
 
     def reset(self) -> None:
@@ -153,7 +160,6 @@ class ContactDetector:
         self.pitch_rate_radps: float | None = None
 
     def _note_wall(self, tel: Telemetry) -> None:
-        cfg = self.config
         t = float(tel.t_s)
         pitch = float(tel.rpy_rad[1])
         r = tel.front_range_m
@@ -164,7 +170,8 @@ class ContactDetector:
         if r is not None and math.isfinite(r) and r > 0.0:
             ranged.append((self._samples, t, r * math.cos(pitch)))
         self._samples += 1
-        while ts and t - ts[0] > cfg.still_window_s + 1e-9:
+        keep_s = self._keep_s
+        while ts and t - ts[0] > keep_s:
             ts.popleft()
             pitches.popleft()
             zs.popleft()
@@ -172,12 +179,12 @@ class ContactDetector:
         while ranged and ranged[0][0] < first:
             ranged.popleft()
         span = t - ts[0]
-        self._window_filled = span >= 0.6 * cfg.still_window_s
+        self._window_filled = span >= self._filled_s
         if not self._window_filled:
             self.wall_speed_mps = self.pitch_rate_radps = None
             return
         self.pitch_rate_radps = (pitch - pitches[0]) / span
-        if len(ranged) >= 2 and ranged[-1][1] - ranged[0][1] >= 0.3 * cfg.still_window_s:
+        if len(ranged) >= 2 and ranged[-1][1] - ranged[0][1] >= self._ranged_span_s:
             _, t0, h0 = ranged[0]
             _, t1, h1 = ranged[-1]
             self.wall_speed_mps = (h1 - h0) / (t1 - t0)
@@ -206,7 +213,9 @@ class ContactDetector:
             return (abs(self.wall_speed_mps) < cfg.perched_speed_mps
                     and abs(self.pitch_rate_radps) < cfg.still_pitch_rate_radps
                     and abs(self.climb_rate_mps) < cfg.perched_speed_mps)
-        speed = math.sqrt(sum(float(v) ** 2 for v in tel.vel_mps))
+        vx, vy, vz = tel.vel_mps
+        # ``** 2`` (libm pow) in the order ``sum`` over the components adds them
+        speed = math.sqrt(float(vx) ** 2 + float(vy) ** 2 + float(vz) ** 2)
         return speed < cfg.perched_speed_mps
 
     def _evidence(self, tel: Telemetry) -> str | None:
@@ -241,6 +250,20 @@ class ContactDetector:
             failing.append("tilt")
         return failing
 
+    def _conditions_hold(self, tel: Telemetry, theta_d_rad: float) -> bool:
+        """All perched conditions hold now (:meth:`perched_conditions` would be empty): the
+        same tests, cheapest first, up to the first that fails (none has a side effect)."""
+        if not self.contact:
+            return False
+        cfg = self.config
+        rpy = tel.rpy_rad
+        roll, pitch = float(rpy[0]), float(rpy[1])
+        if not (abs(pitch - theta_d_rad) < cfg.perched_theta_tol_rad
+                and abs(roll) < cfg.perched_roll_tol_rad):
+            return False
+        tilt = tilt_rad(roll, pitch)
+        return tilt < cfg.max_tilt_rad and self._still(tel, tilt)
+
     def update(self, tel: Telemetry, theta_d_rad: float) -> list[DetectionEvent]:
         """Feed one sample; ``theta_d_rad`` is the pitch the vehicle should settle at (the goal
         of the current perch pose, not the ramp's instantaneous value)."""
@@ -261,7 +284,7 @@ class ContactDetector:
             gap = 0.0 if self.last_evidence_s is None else t - self.last_evidence_s
             events.append(DetectionEvent(t, "contact_lost", f"no evidence for {gap:.3f} s"))
 
-        if self.perched_conditions(tel, theta_d_rad):
+        if not self._conditions_hold(tel, theta_d_rad):
             self.conditions_since_s = None
             self.perched = False
             self.perched_since_s = None

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -66,11 +66,28 @@ def quintic_coeffs(
 @dataclass(frozen=True, slots=True)
 class Quintic:
     """One axis from ``t0_s`` over ``duration_s``; after the end it continues at its end
-    velocity with zero acceleration (so a cruise is a quintic that ends moving)."""
+    velocity with zero acceleration (so a cruise is a quintic that ends moving).
+
+    Sampled every tick: the derivatives' coefficients and the values at both ends are
+    computed once, when it is built (the same operations as at a sample, so the same
+    floats)."""
 
     t0_s: float
     duration_s: float
     coeffs: tuple[float, float, float, float, float, float]
+    _dcoeffs: tuple[float, float, float, float, float] = field(
+        init=False, repr=False, compare=False)
+    """(2c₂, 3c₃, 4c₄, 6c₃, 12c₄): the constant factors of ṗ's and p̈'s polynomials."""
+    _start: tuple[float, float, float] = field(init=False, repr=False, compare=False)
+    """(p, ṗ, p̈) at the start (τ = 0)."""
+    _end: tuple[float, float, float] = field(init=False, repr=False, compare=False)
+    """(p, ṗ, p̈) at the end (τ = ``duration_s``)."""
+
+    def __post_init__(self) -> None:
+        _, _, c2, c3, c4, _ = self.coeffs
+        object.__setattr__(self, "_dcoeffs", (2.0 * c2, 3.0 * c3, 4.0 * c4, 6.0 * c3, 12.0 * c4))
+        object.__setattr__(self, "_start", self._poly(0.0))
+        object.__setattr__(self, "_end", self._poly(self.duration_s))
 
     @classmethod
     def constant(cls, value: float, t0_s: float) -> Quintic:
@@ -92,33 +109,41 @@ class Quintic:
         return self.t0_s + self.duration_s
 
     def _poly(self, tau_s: float) -> tuple[float, float, float]:
+        """(p, ṗ, p̈) of the polynomial at ``tau_s`` after the start (Horner, from c₅ down;
+        the factors 5 and 20 of c₅ multiply τ first, as written)."""
         c0, c1, c2, c3, c4, c5 = self.coeffs
+        k2, k3, k4, k6, k12 = self._dcoeffs
         t = tau_s
         p = c0 + t * (c1 + t * (c2 + t * (c3 + t * (c4 + t * c5))))
-        v = c1 + t * (2.0 * c2 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)))
-        a = 2.0 * c2 + t * (6.0 * c3 + t * (12.0 * c4 + t * 20.0 * c5))
+        v = c1 + t * (k2 + t * (k3 + t * (k4 + t * 5.0 * c5)))
+        a = k2 + t * (k6 + t * (k12 + t * 20.0 * c5))
         return p, v, a
 
     def end_value(self) -> tuple[float, float, float]:
-        return self._poly(self.duration_s)
+        return self._end
 
     def sample(self, t_s: float) -> tuple[float, float, float]:
         """(p, ṗ, p̈) at ``t_s``; before the start the start values, after the end the end
         position moving on at the end velocity."""
         dt = t_s - self.t0_s
         if dt <= 0.0:
-            return self._poly(0.0)
-        if dt <= self.duration_s:
+            return self._start
+        d = self.duration_s
+        if dt <= d:
             return self._poly(dt)
-        p, v, _ = self._poly(self.duration_s)
-        return p + v * (dt - self.duration_s), v, 0.0
+        p, v, _ = self._end
+        return p + v * (dt - d), v, 0.0
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class RefSample:
     """The reference at one instant: position with two derivatives, and the pitch θ_d with
     two derivatives (θ̇, θ̈ are not sent — :class:`controllers.Reference` carries θ_d only —
-    but they keep θ continuous across segments and are recorded)."""
+    but they keep θ continuous across segments and are recorded).
+
+    Read-only once made (one is built every tick, and a frozen dataclass's checked
+    assignments cost twice a plain one's): the track hands the same sample to every reader
+    of a tick, and its arrays become the tick's :class:`controllers.Reference`'s."""
 
     pos_m: np.ndarray
     vel_mps: np.ndarray
@@ -165,22 +190,29 @@ class Segment:
     so that e.g. the perch's x drift can be slower than its pitch ramp."""
 
     axes: tuple[Quintic, Quintic, Quintic, Quintic]
+    _t0_s: float = field(init=False, repr=False, compare=False)
+    _end_s: float = field(init=False, repr=False, compare=False)
+    """The earliest start and the latest end of the axes (s), read every tick."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_t0_s", min(q.t0_s for q in self.axes))
+        object.__setattr__(self, "_end_s", max(q.end_s for q in self.axes))
 
     @property
     def t0_s(self) -> float:
-        return min(q.t0_s for q in self.axes)
+        return self._t0_s
 
     @property
     def end_s(self) -> float:
-        return max(q.end_s for q in self.axes)
+        return self._end_s
 
     def finished(self, t_s: float) -> bool:
-        return t_s >= self.end_s - 1e-12
+        return t_s >= self._end_s - 1e-12
 
     @property
     def theta_goal_rad(self) -> float:
         """θ at the end of the segment: what the perch detector compares the pitch with."""
-        return self.axes[3].end_value()[0]
+        return self.axes[3]._end[0]
 
     @property
     def pos_goal_m(self) -> np.ndarray:

@@ -109,7 +109,7 @@ class AlignPause:
     def tick(self, t: float, tel: Telemetry | None, s: RefSample,
              y_touch: float | None) -> None:
         """Once a tick without a touch: start, watch, or end the pause; in the closing after
-        it, gate on ``y_touch``."""
+        it, gate on ``y_touch`` (read only then: None will do in the other states)."""
         state = self.state
         if state is AlignState.DONE or tel is None:
             return

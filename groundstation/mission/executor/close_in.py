@@ -95,8 +95,16 @@ class CloseIn:
         self._range_hist: deque[tuple[float, float, float, float]] = deque()
         """(t, horizontal range, estimated x, raw range) of distinct front readings over the
         last ``CLOSE_IN_WINDOW_S``."""
-        self._y_hist: deque[tuple[float, float]] = deque()
-        """(t, estimated y) over the last ``TOUCH_Y_WINDOW_S``."""
+        self._y_t: deque[float] = deque()
+        self._y: deque[float] = deque()
+        """The times and the estimated y of the last ``TOUCH_Y_WINDOW_S``'s samples."""
+        self._readings = 0
+        """Front readings kept so far: the range window changes only when one is."""
+        self._bias: tuple[int, float | None] | None = None
+        """The closing-speed bias (true less estimated, m/s; None: no slope) and the
+        reading count it was computed at."""
+        self._limit_x_m = ctx.mission.safety.geofence.x_m[1] - GEOFENCE_MARGIN_M
+        """The close-in fails once the reference reaches this x (m)."""
         self._v = CLOSE_IN_SPEED_MPS
         """The reference's current cruise speed (the servo's output)."""
         self._press_since_s: float | None = None
@@ -126,16 +134,21 @@ class CloseIn:
     def window_y(self) -> float | None:
         """The estimate's mean y over the last ``TOUCH_Y_WINDOW_S`` (what the touch's y would
         be were this the touch), None before any sample."""
-        hist = self._y_hist
-        return sum(y for _, y in hist) / len(hist) if hist else None
+        ys = self._y
+        return sum(ys) / len(ys) if ys else None
 
     def tick(self, t: float, tel: Telemetry | None) -> Touched | Verdict:
         """Once a tick: the touch, or how the close-in goes on (failed at the geofence)."""
         track = self.ctx.track
-        if tel is not None and math.isfinite(float(tel.pos_m[1])):
-            self._y_hist.append((t, float(tel.pos_m[1])))
-            while self._y_hist and t - self._y_hist[0][0] > TOUCH_Y_WINDOW_S:
-                self._y_hist.popleft()
+        if tel is not None:
+            y = float(tel.pos_m[1])
+            if math.isfinite(y):
+                y_t, ys = self._y_t, self._y
+                y_t.append(t)
+                ys.append(y)
+                while y_t and t - y_t[0] > TOUCH_Y_WINDOW_S:
+                    y_t.popleft()
+                    ys.popleft()
         if tel is not None and tel.front_range_m is not None:
             r = tel.front_range_m
             if math.isfinite(r) and r > 0.0:
@@ -149,12 +162,13 @@ class CloseIn:
             # one verdict per contact: a rejected touch stays rejected until it has ended
             why = None if align.touch_rejected else align.gate(t, s, why, self.window_y())
         if why is None:
-            align.tick(t, tel, s, self.window_y())
+            # the pause reads the touch's y only while closing after it
+            align.tick(t, tel, s,
+                       self.window_y() if align.state is AlignState.CLOSING else None)
             self._servo_speed(t, s)
         if why is not None:
             return Touched(why, self.window_y())
-        limit = self.ctx.mission.safety.geofence.x_m[1] - GEOFENCE_MARGIN_M
-        if float(s.pos_m[0]) >= limit:
+        if float(s.pos_m[0]) >= self._limit_x_m:
             return failed("no wall touch before the geofence")
         return RUNNING
 
@@ -189,12 +203,27 @@ class CloseIn:
             return
         horizontal = r * math.cos(float(tel.rpy_rad[1]))
         hist.append((t, horizontal, float(tel.pos_m[0]), r))
+        self._readings += 1
         if horizontal > TOUCH_REACH_M + TOUCH_TOLERANCE_M:
             self._press_since_s = None
         elif self._press_since_s is None:
             self._press_since_s = t
         while hist and t - hist[0][0] > CLOSE_IN_WINDOW_S:
             hist.popleft()
+
+    @staticmethod
+    def _closing_bias(hist: deque[tuple[float, float, float, float]]) -> float | None:
+        """The true closing speed (the horizontal range's slope over the readings, negated)
+        less the estimate's (x̂'s slope over the same readings), m/s; None if the readings
+        share one time. Depends on the readings alone: computed once per new reading."""
+        ts = np.array([h[0] for h in hist])
+        ts = ts - ts.mean()
+        den = float(ts @ ts)
+        if den <= 0.0:
+            return None
+        v_true = -float(ts @ np.array([h[1] for h in hist])) / den
+        v_est = float(ts @ np.array([h[2] for h in hist])) / den
+        return v_true - v_est
 
     def _servo_speed(self, t: float, s: RefSample) -> None:
         """Make the *true* closing speed the close-in speed (or the pause's range hold): the
@@ -206,14 +235,11 @@ class CloseIn:
         hist = self._range_hist
         if len(hist) < 3 or hist[-1][0] - hist[0][0] < 0.15:
             return
-        ts = np.array([h[0] for h in hist])
-        ts = ts - ts.mean()
-        den = float(ts @ ts)
-        if den <= 0.0:
+        if self._bias is None or self._bias[0] != self._readings:
+            self._bias = (self._readings, self._closing_bias(hist))
+        bias = self._bias[1]
+        if bias is None:
             return
-        v_true = -float(ts @ np.array([h[1] for h in hist])) / den
-        v_est = float(ts @ np.array([h[2] for h in hist])) / den
-        bias = v_true - v_est
         v_c = self.align.target_speed_mps(CLOSE_IN_SPEED_MPS, hist[-1][1])
         b_max = CLOSE_IN_BIAS_MAX_MPS
         want = min(max(v_c - bias, v_c - b_max), v_c + b_max)

@@ -77,9 +77,20 @@ class MissionExecutor:
         self._held_at_s: float | None = None
         """When the operator's hold started (None: no hold to resume)."""
         self._step_i = -1
+        self._step: Step | None = None
+        """``mission.steps[_step_i]`` (None before the first step, or without steps)."""
+        self._step_name = ""
+        """The current step's name ("" without one), as every output and event says it."""
+        self._until: Guard | None = None
+        """The current step's ``until:`` guard (None: it has none)."""
+        self._timeout_s: float | None = None
+        """The current step's ``timeout_s`` less the 1 ns the comparison allows (None: no
+        timeout)."""
         self._step_t0_s = 0.0
         self._logic: StepLogic | None = None
         """The current step's logic."""
+        self._passes = 4 * max(1, len(mission.steps)) + 8
+        """The most step changes one tick may make (bounded: no livelock)."""
         self._fail_after_landing = False
         self.done = False
         self.failed = False
@@ -91,8 +102,7 @@ class MissionExecutor:
 
     @property
     def step(self) -> Step | None:
-        steps = self.mission.steps
-        return steps[self._step_i] if 0 <= self._step_i < len(steps) else None
+        return self._step
 
     @property
     def phase(self) -> MissionPhase:
@@ -128,28 +138,32 @@ class MissionExecutor:
     def update(self, t_s: float, telemetry: Telemetry | None) -> ExecutorOutput:
         """Advance to ``t_s`` (loop time, s) with the latest telemetry (None if none yet)."""
         t = float(t_s)
-        if self._last_t_s is not None and t < self._last_t_s:
-            t = self._last_t_s  # never run the reference backwards
+        last_t = self._last_t_s
+        if last_t is not None and t < last_t:
+            t = last_t  # never run the reference backwards
         self._last_t_s = t
         events = self._new_events()
         action: Action | None = None
         track = self.track
-        if track.segment is None:
-            track.segment = Segment.hold(track.start, t)
+        segment = track.segment
+        if segment is None:
+            segment = track.segment = Segment.hold(track.start, t)
 
         if telemetry is not None:
             track.last_tel = telemetry
-            for ev in self.detector.update(telemetry, track.segment.theta_goal_rad):
+            for ev in self.detector.update(telemetry, segment.theta_goal_rad):
                 self._emit(t, ev.event, ev.detail)
 
-        if self._step_i < 0 and self.mode is Mode.STEPS:
+        mode = self._mode
+        if self._step_i < 0 and mode.state is Mode.STEPS:
             self._start_step(0, t)
 
-        for _ in range(4 * max(1, len(self.mission.steps)) + 8):  # bounded: no livelock
-            if self.mode in (Mode.FINISHED, Mode.HELD):
+        for _ in range(self._passes):
+            state = mode.state
+            if state is Mode.FINISHED or state is Mode.HELD:
                 break
             track.advance(t)
-            if self.mode is Mode.LANDING:
+            if state is Mode.LANDING:
                 if track.stages_done(t) or self._touchdown.check(t, telemetry):
                     track.airborne = False
                     self._finish(t, self._fail_after_landing)
@@ -169,21 +183,24 @@ class MissionExecutor:
 
     def _tick_step(self, t: float, tel: Telemetry | None) -> str | None:
         """None: keep going; "ok": the step is complete; other text: the step failed (why)."""
-        step = self.step
         logic = self._logic
-        assert step is not None and logic is not None
-        elapsed = t - self._step_t0_s
+        assert logic is not None
         verdict = logic.tick(t, tel)
-        if verdict.status is Status.REPLANNED:
-            return None
-        if verdict.status is Status.COMPLETE:
+        status = verdict.status
+        if status is not Status.RUNNING:
+            if status is Status.REPLANNED:
+                return None
+            if status is Status.COMPLETE:
+                return "ok"
+            return verdict.why  # FAILED
+        until = self._until
+        if until is not None and self._guard_met(until, tel):
+            self._emit(t, EventKind.GUARD, _guard_text(until))
             return "ok"
-        if verdict.status is Status.FAILED:
-            return verdict.why
-        if not step.until.is_empty() and self._guard_met(step.until, tel):
-            self._emit(t, EventKind.GUARD, _guard_text(step.until))
-            return "ok"
-        if step.timeout_s is not None and elapsed >= step.timeout_s - 1e-9:
+        timeout = self._timeout_s
+        if timeout is not None and t - self._step_t0_s >= timeout:
+            step = self._step
+            assert step is not None
             return f"timeout after {step.timeout_s:g} s"
         return None
 
@@ -217,19 +234,19 @@ class MissionExecutor:
     def _output(self, s: RefSample, events: list[MissionEvent],
                 action: Action | None) -> ExecutorOutput:
         track = self.track
-        if track.phase == Phase.PERCH:
+        phase = track.phase
+        if phase == Phase.PERCH:
             stage = track.wall_stage
         else:
             stage = Stage.CLOSE_IN if self._closing_in_now() else Stage.NONE
         ref = Reference(
             pos_m=s.pos_m, vel_mps=s.vel_mps, acc_mps2=s.acc_mps2, yaw_rad=self.yaw_rad,
-            yaw_rate_radps=0.0, phase=track.phase, theta_d_rad=s.theta_rad, stage=stage,
+            yaw_rate_radps=0.0, phase=phase, theta_d_rad=s.theta_rad, stage=stage,
         )
-        step = self.step
         return ExecutorOutput(
-            reference=ref, phase=self.phase, step_index=max(self._step_i, 0),
-            step_name=step.name if step is not None else "", events=events, action=action,
-            done=self.done, failed=self.failed, activity=track.activity, sample=s,
+            ref, _MISSION_PHASE[phase] if track.airborne else MissionPhase.GROUND,
+            max(self._step_i, 0), self._step_name, events, action, self.done, self.failed,
+            track.activity, s,
         )
 
     def _closing_in_now(self) -> bool:
@@ -243,13 +260,24 @@ class MissionExecutor:
 
     # -- steps ------------------------------------------------------------------------------
 
+    def _set_step(self, i: int) -> None:
+        """Make ``mission.steps[i]`` the current step (what the outputs, the events and the
+        guards read of it)."""
+        steps = self.mission.steps
+        self._step_i = i
+        step = self._step = steps[i] if 0 <= i < len(steps) else None
+        self._step_name = step.name if step is not None else ""
+        self._until = None if step is None or step.until.is_empty() else step.until
+        self._timeout_s = None if step is None or step.timeout_s is None \
+            else step.timeout_s - 1e-9
+
     def _start_step(self, i: int, t: float) -> None:
         steps = self.mission.steps
         if i >= len(steps):
-            self._step_i = len(steps) - 1
+            self._set_step(len(steps) - 1)
             self._finish(t, False)
             return
-        self._step_i = i
+        self._set_step(i)
         self._step_t0_s = t
         step = steps[i]
         self._emit(t, EventKind.START, step.kind)
@@ -369,9 +397,8 @@ class MissionExecutor:
         return self._events
 
     def _emit(self, t: float, event: str, detail: str = "") -> None:
-        step = self.step
-        name = step.name if step is not None else ""
-        self._events.append(MissionEvent(t, max(self._step_i, 0), name, event, detail))
+        self._events.append(MissionEvent(t, max(self._step_i, 0), self._step_name, event,
+                                         detail))
 
 
 def _guard_text(g: Guard) -> str:

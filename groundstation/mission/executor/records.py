@@ -72,9 +72,10 @@ class MissionEvent:
     detail: str = ""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class ExecutorOutput:
-    """One tick of the executor."""
+    """One tick of the executor; read-only once made (one is built every tick, and a frozen
+    dataclass's checked assignments cost twice a plain one's)."""
 
     reference: Reference
     phase: MissionPhase
