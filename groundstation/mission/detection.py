@@ -159,16 +159,15 @@ class ContactDetector:
         """Closing speed from the front range over the window (None: not enough readings)."""
         self.pitch_rate_radps: float | None = None
 
-    def _note_wall(self, tel: Telemetry) -> None:
-        t = float(tel.t_s)
-        pitch = float(tel.rpy_rad[1])
-        r = tel.front_range_m
+    def _note_wall(self, t: float, pitch: float, z: float, horizontal: float | None) -> None:
+        """Add the sample at ``t`` (its pitch, height and horizontal front range, None
+        without a reading) to the still window and update the window's rates."""
         ts, pitches, zs, ranged = self._hist_t, self._hist_pitch, self._hist_z, self._ranged
         ts.append(t)
         pitches.append(pitch)
-        zs.append(float(tel.pos_m[2]))
-        if r is not None and math.isfinite(r) and r > 0.0:
-            ranged.append((self._samples, t, r * math.cos(pitch)))
+        zs.append(z)
+        if horizontal is not None:
+            ranged.append((self._samples, t, horizontal))
         self._samples += 1
         keep_s = self._keep_s
         while ts and t - ts[0] > keep_s:
@@ -218,14 +217,12 @@ class ContactDetector:
         speed = math.sqrt(float(vx) ** 2 + float(vy) ** 2 + float(vz) ** 2)
         return speed < cfg.perched_speed_mps
 
-    def _evidence(self, tel: Telemetry) -> str | None:
+    def _evidence(self, tel: Telemetry, pitch: float, horizontal: float | None) -> str | None:
+        """What says the vehicle touches the wall now (``pitch`` and ``horizontal``, the
+        front range's horizontal part, are ``tel``'s)."""
         cfg = self.config
-        pitch = float(tel.rpy_rad[1])
-        r = tel.front_range_m
-        if r is not None and math.isfinite(r) and r > 0.0:
-            horizontal = r * math.cos(pitch)
-            if 0.0 < horizontal < cfg.contact_distance_m:
-                return "range"
+        if horizontal is not None and 0.0 < horizontal < cfg.contact_distance_m:
+            return "range"
         if tel.acc_g is not None and pitch > cfg.spike_min_pitch_rad:
             ax = world_x_accel_g(tel.rpy_rad, tel.acc_g)
             if math.isfinite(ax) and ax < -cfg.spike_decel_g:
@@ -250,14 +247,14 @@ class ContactDetector:
             failing.append("tilt")
         return failing
 
-    def _conditions_hold(self, tel: Telemetry, theta_d_rad: float) -> bool:
+    def _conditions_hold(self, tel: Telemetry, pitch: float, theta_d_rad: float) -> bool:
         """All perched conditions hold now (:meth:`perched_conditions` would be empty): the
-        same tests, cheapest first, up to the first that fails (none has a side effect)."""
+        same tests, cheapest first, up to the first that fails (none has a side effect);
+        ``pitch`` is ``tel``'s."""
         if not self.contact:
             return False
         cfg = self.config
-        rpy = tel.rpy_rad
-        roll, pitch = float(rpy[0]), float(rpy[1])
+        roll = float(tel.rpy_rad[0])
         if not (abs(pitch - theta_d_rad) < cfg.perched_theta_tol_rad
                 and abs(roll) < cfg.perched_roll_tol_rad):
             return False
@@ -270,8 +267,12 @@ class ContactDetector:
         cfg = self.config
         t = float(tel.t_s)
         events: list[DetectionEvent] = []
-        self._note_wall(tel)
-        self.evidence = self._evidence(tel)
+        pitch = float(tel.rpy_rad[1])
+        r = tel.front_range_m
+        horizontal = r * math.cos(pitch) if r is not None and math.isfinite(r) and r > 0.0 \
+            else None
+        self._note_wall(t, pitch, float(tel.pos_m[2]), horizontal)
+        self.evidence = self._evidence(tel, pitch, horizontal)
         if self.evidence is not None:
             self.last_evidence_s = t
             if not self.contact:
@@ -284,7 +285,7 @@ class ContactDetector:
             gap = 0.0 if self.last_evidence_s is None else t - self.last_evidence_s
             events.append(DetectionEvent(t, "contact_lost", f"no evidence for {gap:.3f} s"))
 
-        if not self._conditions_hold(tel, theta_d_rad):
+        if not self._conditions_hold(tel, pitch, theta_d_rad):
             self.conditions_since_s = None
             self.perched = False
             self.perched_since_s = None

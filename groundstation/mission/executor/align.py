@@ -82,8 +82,10 @@ class AlignPause:
         """Time spent in this close-in's earlier pauses."""
         self.touch_rejected = False
         """The y gate turned the current contact down (cleared once its evidence ends)."""
-        self._y: deque[tuple[float, float, float]] = deque()
-        """(t, estimated y, estimated ẏ) over the pause's last ``ALIGN_WINDOW_S``."""
+        self._y_t: deque[float] = deque()
+        self._y: deque[float] = deque()
+        self._vy: deque[float] = deque()
+        """The times, estimated y and estimated ẏ over the pause's last ``ALIGN_WINDOW_S``."""
 
     @property
     def state(self) -> AlignState:
@@ -110,27 +112,31 @@ class AlignPause:
              y_touch: float | None) -> None:
         """Once a tick without a touch: start, watch, or end the pause; in the closing after
         it, gate on ``y_touch`` (read only then: None will do in the other states)."""
-        state = self.state
+        state = self._state.state
         if state is AlignState.DONE or tel is None:
             return
-        horizontal = horizontal_range_m(tel)
         if state is AlignState.APPROACHING:
+            horizontal = horizontal_range_m(tel)
             if horizontal is not None and horizontal <= ALIGN_RANGE_M:
                 self._pause(t, f"pausing at range {horizontal:.3f} m")
             return
         if state is AlignState.CLOSING:
-            self._gate_closing(t, s, horizontal, y_touch)
+            self._gate_closing(t, s, horizontal_range_m(tel), y_touch)
             return
         y, vy = float(tel.pos_m[1]), float(tel.vel_mps[1])
+        ts, ys, vys = self._y_t, self._y, self._vy
         if math.isfinite(y) and math.isfinite(vy):
-            self._y.append((t, y, vy))
-        while self._y and t - self._y[0][0] > ALIGN_WINDOW_S:
-            self._y.popleft()
+            ts.append(t)
+            ys.append(y)
+            vys.append(vy)
+        while ts and t - ts[0] > ALIGN_WINDOW_S:
+            ts.popleft()
+            ys.popleft()
+            vys.popleft()
         settled = False
-        hist = self._y
-        if hist and hist[-1][0] - hist[0][0] >= ALIGN_WINDOW_S - 0.02:
-            y_mean = sum(h[1] for h in hist) / len(hist)
-            vy_mean = sum(h[2] for h in hist) / len(hist)
+        if ts and ts[-1] - ts[0] >= ALIGN_WINDOW_S - 0.02:
+            y_mean = sum(ys) / len(ys)
+            vy_mean = sum(vys) / len(vys)
             settled = (abs(y_mean - float(s.pos_m[1])) <= ALIGN_TOL_M
                        and abs(vy_mean) <= ALIGN_SPEED_MPS)
         waited = t - (self._t_s if self._t_s is not None else t)
@@ -182,7 +188,9 @@ class AlignPause:
             self._paused_s += t - self._t_s
         self._state.to(AlignState.HOLD)
         self._t_s = t
+        self._y_t.clear()
         self._y.clear()
+        self._vy.clear()
         self.ctx.track.activity = "close-in align"
         self.ctx.track.emit(t, EventKind.ALIGN, why)
 

@@ -52,6 +52,11 @@ class ApproachStep(StepLogic):
         self._state = StateMachine("approach", initial, APPROACH_TRANSITIONS)
         self._arrived_ref_s: float | None = None
         """When the reference reached the target."""
+        target_m = ctx.step.target_m
+        self._target_m = None if target_m is None else [float(v) for v in target_m]
+        """The target (m), as the arrival compares the estimate with it."""
+        self._limit_x_m = ctx.mission.safety.geofence.x_m[1] - GEOFENCE_MARGIN_M
+        """The cruise stops short of this x (m)."""
 
     @property
     def state(self) -> ApproachState:
@@ -79,13 +84,13 @@ class ApproachStep(StepLogic):
         ctx.track.set_stages([PlannedStage("cruise", Phase.FREE, cruise)], t)
 
     def tick(self, t: float, tel: Telemetry | None) -> Verdict:
-        if self.state is ApproachState.TARGET:
+        if self._state.state is ApproachState.TARGET:
             return self._tick_arrival(t, tel)
         return self._tick_standoff(t, tel)
 
     def _tick_arrival(self, t: float, tel: Telemetry | None) -> Verdict:
         track = self.ctx.track
-        target_m = self.ctx.step.target_m
+        target_m = self._target_m
         if not track.stages_done(t):
             return RUNNING
         if self._arrived_ref_s is None:
@@ -95,7 +100,7 @@ class ApproachStep(StepLogic):
             return COMPLETE
         if tel is None or target_m is None:
             return RUNNING
-        err = math.dist([float(v) for v in tel.pos_m], [float(v) for v in target_m])
+        err = math.dist(list(map(float, tel.pos_m)), target_m)
         return COMPLETE if err <= ARRIVE_TOL_M else RUNNING
 
     def _tick_standoff(self, t: float, tel: Telemetry | None) -> Verdict:
@@ -119,8 +124,7 @@ class ApproachStep(StepLogic):
                     self._state.to(ApproachState.STOP)
                     track.activity = "stop"
                     return RUNNING
-            limit = self.ctx.mission.safety.geofence.x_m[1] - GEOFENCE_MARGIN_M
-            if float(s.pos_m[0]) + stop_dist >= limit:
+            if float(s.pos_m[0]) + stop_dist >= self._limit_x_m:
                 track.segment = Segment.stop(s, t, stop_T)
                 self._state.to(ApproachState.BLOCKED)
                 track.activity = "blocked"

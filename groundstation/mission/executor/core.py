@@ -142,7 +142,8 @@ class MissionExecutor:
         if last_t is not None and t < last_t:
             t = last_t  # never run the reference backwards
         self._last_t_s = t
-        events = self._new_events()
+        events: list[MissionEvent] = []
+        self._events = events
         action: Action | None = None
         track = self.track
         segment = track.segment
@@ -239,10 +240,10 @@ class MissionExecutor:
             stage = track.wall_stage
         else:
             stage = Stage.CLOSE_IN if self._closing_in_now() else Stage.NONE
-        ref = Reference(
-            pos_m=s.pos_m, vel_mps=s.vel_mps, acc_mps2=s.acc_mps2, yaw_rad=self.yaw_rad,
-            yaw_rate_radps=0.0, phase=phase, theta_d_rad=s.theta_rad, stage=stage,
-        )
+        # by position (a keyword call costs a third more, every tick): pos, vel, acc, yaw,
+        # yaw rate, phase, θ_d, stage
+        ref = Reference(s.pos_m, s.vel_mps, s.acc_mps2, self.yaw_rad, 0.0, phase, s.theta_rad,
+                        stage)
         return ExecutorOutput(
             ref, _MISSION_PHASE[phase] if track.airborne else MissionPhase.GROUND,
             max(self._step_i, 0), self._step_name, events, action, self.done, self.failed,
@@ -252,8 +253,8 @@ class MissionExecutor:
     def _closing_in_now(self) -> bool:
         """The perch's close-in is what the reference does now (not a landing or a hold that
         followed it)."""
-        return (self.mode is Mode.STEPS and self._perch_closing_in()
-                and self.track.activity.startswith(Stage.CLOSE_IN))
+        return (self.track.activity.startswith(Stage.CLOSE_IN)
+                and self._mode.state is Mode.STEPS and self._perch_closing_in())
 
     def _perch_closing_in(self) -> bool:
         return self._logic is not None and self._logic.closing_in
