@@ -48,3 +48,26 @@ def test_the_streaming_window_matches_the_direct_computation_bit_for_bit():
         while t - kept[0][0] > cfg.still_window_s + 1e-9:
             kept.pop(0)
         assert (d.pitch_rate_radps, d.climb_rate_mps, d.wall_speed_mps) == _direct(kept, cfg)
+
+
+def test_the_perched_test_stops_where_the_listed_conditions_say():
+    """The per-tick perched test (first failing condition ends it) and the list of failing
+    conditions agree on every sample: contact or not, level or pitched, still or not."""
+    rng = random.Random(11)
+    d = ContactDetector()
+    t = 0.0
+    seen = set()
+    for _ in range(600):
+        t += 0.01
+        pitch = rng.choice((0.0, 0.05, 0.95, 1.0, 1.05, 1.2))
+        roll = rng.choice((0.0, 0.02, 0.15))
+        v = rng.choice((0.0, 0.01, 0.2))
+        r = rng.choice((None, 0.09, 0.3, 2.0))
+        tel = Telemetry(t, (1.0, 0.0, 1.0 + rng.gauss(0.0, 0.002)), (v, 0.0, v / 3),
+                        (roll, pitch, 0.0), r)
+        d.update(tel, 1.0)
+        for theta_d in (0.0, 1.0):
+            holds = d._conditions_hold(tel, pitch, theta_d)
+            assert holds == (not d.perched_conditions(tel, theta_d))
+            seen.add((holds, d.contact))
+    assert seen == {(False, False), (False, True), (True, True)}  # every case was met

@@ -122,3 +122,35 @@ def test_the_track_samples_a_segment_once_per_instant():
     assert again is not s and (again.pos_m == s.pos_m).all()
     track.segment = Segment.hold(again, 0.5)
     assert track.current(0.5) is not again
+
+
+def _horner(c: tuple[float, ...], t: float) -> tuple[float, float, float]:
+    """(p, ṗ, p̈) of Σ cᵢ tⁱ, Horner from c₅ down, every factor applied as written."""
+    c0, c1, c2, c3, c4, c5 = c
+    return (c0 + t * (c1 + t * (c2 + t * (c3 + t * (c4 + t * c5)))),
+            c1 + t * (2.0 * c2 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5))),
+            2.0 * c2 + t * (6.0 * c3 + t * (12.0 * c4 + t * 20.0 * c5)))
+
+
+def test_a_quintic_samples_its_polynomial_to_the_bit():
+    """The factors and end values a quintic computes once, when built, give exactly what the
+    polynomial gives at each sample (the flights depend on these floats): before the start,
+    inside, at the end and after it."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        start = tuple(float(v) for v in rng.normal(size=3))
+        end = (float(rng.normal()), float(rng.normal()), 0.0)
+        t0, T = float(rng.uniform(0.0, 5.0)), float(rng.uniform(0.05, 3.0))
+        q = Quintic.between(t0, T, start, end)
+        for t in (t0 - 0.3, t0, *rng.uniform(t0, t0 + T, size=5), t0 + T, t0 + T + 0.7):
+            t = float(t)
+            dt = t - t0
+            if dt <= 0.0:
+                want = _horner(q.coeffs, 0.0)
+            elif dt <= T:
+                want = _horner(q.coeffs, dt)
+            else:
+                p, v, _ = _horner(q.coeffs, T)
+                want = (p + v * (dt - T), v, 0.0)
+            assert q.sample(t) == want
+        assert q.end_value() == _horner(q.coeffs, T)
