@@ -212,9 +212,9 @@ class ContactDetector:
             return (abs(self.wall_speed_mps) < cfg.perched_speed_mps
                     and abs(self.pitch_rate_radps) < cfg.still_pitch_rate_radps
                     and abs(self.climb_rate_mps) < cfg.perched_speed_mps)
-        vx, vy, vz = tel.vel_mps
-        # ``** 2`` (libm pow) in the order ``sum`` over the components adds them
-        speed = math.sqrt(float(vx) ** 2 + float(vy) ** 2 + float(vz) ** 2)
+        v = tel.vel_mps
+        # ``** 2`` (libm pow), added in the order ``sum`` over the components adds them
+        speed = math.sqrt(float(v[0]) ** 2 + float(v[1]) ** 2 + float(v[2]) ** 2)
         return speed < cfg.perched_speed_mps
 
     def _evidence(self, tel: Telemetry, pitch: float, horizontal: float | None) -> str | None:

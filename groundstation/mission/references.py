@@ -193,10 +193,12 @@ class Segment:
     _t0_s: float = field(init=False, repr=False, compare=False)
     _end_s: float = field(init=False, repr=False, compare=False)
     """The earliest start and the latest end of the axes (s), read every tick."""
+    _theta_goal_rad: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_t0_s", min(q.t0_s for q in self.axes))
         object.__setattr__(self, "_end_s", max(q.end_s for q in self.axes))
+        object.__setattr__(self, "_theta_goal_rad", self.axes[3].end_value()[0])
 
     @property
     def t0_s(self) -> float:
@@ -212,7 +214,7 @@ class Segment:
     @property
     def theta_goal_rad(self) -> float:
         """θ at the end of the segment: what the perch detector compares the pitch with."""
-        return self.axes[3]._end[0]
+        return self._theta_goal_rad
 
     @property
     def pos_goal_m(self) -> np.ndarray:
