@@ -104,6 +104,7 @@ class ChebyshevNetwork:
         "_fast",
         "_inv_scales",
         "_leak_mode",
+        "_n2",
         "_w",
         "adapt",
         "cross_terms",
@@ -168,8 +169,13 @@ class ChebyshevNetwork:
         self.w_max = float(w_max)
         self.dead_zone = float(dead_zone)
         self.adapt = bool(adapt)
-        self._beta = [0.0] * n
+        self._beta: list[float] | tuple[float, ...] = [0.0] * n
+        """β of the last valid evaluation: a tuple from the unrolled 7-term path, a list
+        from the generic one."""
         self._w = [0.0] * n
+        """Ŵ: replaced, never changed in place, so a copy handed out stays what it was."""
+        self._n2: float | None = 0.0
+        """‖Ŵ‖² as the weight law computed it for its projection test; None: not known."""
         if initial_weights is not None:
             self.set_weights(initial_weights)
         self.f_hat = 0.0
@@ -212,7 +218,11 @@ class ChebyshevNetwork:
 
     @property
     def w_norm(self) -> float:
-        return math.sqrt(sum(map(mul, self._w, self._w)))
+        """‖Ŵ‖, from the sum of squares the weight law kept (the same sum, left to right)."""
+        n2 = self._n2
+        if n2 is None:
+            n2 = self._n2 = sum(map(mul, self._w, self._w))
+        return math.sqrt(n2)
 
     @property
     def beta(self) -> np.ndarray:
@@ -226,10 +236,12 @@ class ChebyshevNetwork:
         if not all(_isfinite(x) for x in w):
             raise ValueError("weights must be finite")
         self._w = w
+        self._n2 = None
 
     def reset(self) -> None:
         """Ŵ = 0: the controller is plain FL again."""
         self._w = [0.0] * len(self._w)
+        self._n2 = 0.0
         self.f_hat = 0.0
         self.last_valid = False
         self.last_nonfinite = False
@@ -239,7 +251,7 @@ class ChebyshevNetwork:
     # ----------------------------------------------------------------------------- use
 
     def _expand(self, inputs: Sequence[float]) -> None:
-        beta = self._beta
+        beta = self._beta = [1.0] * len(self._w)
         order = self.order
         k = 1
         polys: list[list[float]] | None = [] if self.cross_terms else None
@@ -279,30 +291,28 @@ class ChebyshevNetwork:
             self.last_nonfinite = True
             self.f_hat = 0.0
             return 0.0
-        beta = self._beta
         if self._fast:
             # the default 7-term basis, unrolled: this is most of the controller's tick
             s = _tanh(e * self._inv_scales[0])
             t2 = 2.0 * s * s - 1.0
             t3 = 2.0 * s * t2 - s
-            beta[1] = s
-            beta[2] = t2
-            beta[3] = 1.0 if t3 > 1.0 else (-1.0 if t3 < -1.0 else t3)
+            a1, a2, a3 = s, t2, (1.0 if t3 > 1.0 else (-1.0 if t3 < -1.0 else t3))
             s = _tanh(e_dot * self._inv_scales[1])
             t2 = 2.0 * s * s - 1.0
             t3 = 2.0 * s * t2 - s
-            beta[4] = s
-            beta[5] = t2
-            beta[6] = 1.0 if t3 > 1.0 else (-1.0 if t3 < -1.0 else t3)
-            beta[0] = 1.0
+            b1, b2, b3 = s, t2, (1.0 if t3 > 1.0 else (-1.0 if t3 < -1.0 else t3))
+            self._beta = (1.0, a1, a2, a3, b1, b2, b3)
+            w0, w1, w2, w3, w4, w5, w6 = self._w
+            # Ŵᵀβ summed as sum() does: from 0, left to right (β0 = 1)
+            f = 0.0 + w0 + w1 * a1 + w2 * a2 + w3 * a3 + w4 * b1 + w5 * b2 + w6 * b3
         else:
             if self.n_inputs != 2:
                 raise ValueError("output(e, e_dot) needs a two-input network; use evaluate()")
-            beta[0] = 1.0
             self._expand((e, e_dot))
-        f = sum(map(mul, self._w, beta))
+            f = sum(map(mul, self._w, self._beta))
         if not _isfinite(f):  # cannot happen with finite weights; keep the promise anyway
             self._w = [0.0] * len(self._w)
+            self._n2 = 0.0
             f = 0.0
         self.last_valid = True
         self.last_nonfinite = False
@@ -318,7 +328,6 @@ class ChebyshevNetwork:
             self.last_nonfinite = True
             self.f_hat = 0.0
             return 0.0
-        self._beta[0] = 1.0
         self._expand(inputs)
         f = sum(map(mul, self._w, self._beta))
         self.last_valid = True
@@ -346,6 +355,7 @@ class ChebyshevNetwork:
         if dt_s != self._d_dt_for:
             self._d_dt = [d * dt_s for d in self._d]
             self._d_dt_for = dt_s
+        E = float(E)  # (a numpy scalar E would make the weights numpy scalars)
         mode = self._leak_mode
         if mode == 0:
             leak = self.kappa * abs(E)
@@ -353,12 +363,37 @@ class ChebyshevNetwork:
             leak = self.sigma
         else:
             leak = 0.0
-        terms = zip(self._w, self._d_dt, self._beta, strict=True)
-        if leak:
-            w = [wj - dj * (bj * E + leak * wj) for wj, dj, bj in terms]
+        if self._fast:
+            # the 7-term law unrolled: the same expressions as the generic comprehension
+            w0, w1, w2, w3, w4, w5, w6 = self._w
+            d0, d1, d2, d3, d4, d5, d6 = self._d_dt
+            b0, b1, b2, b3, b4, b5, b6 = self._beta
+            if leak:
+                w0 = w0 - d0 * (b0 * E + leak * w0)
+                w1 = w1 - d1 * (b1 * E + leak * w1)
+                w2 = w2 - d2 * (b2 * E + leak * w2)
+                w3 = w3 - d3 * (b3 * E + leak * w3)
+                w4 = w4 - d4 * (b4 * E + leak * w4)
+                w5 = w5 - d5 * (b5 * E + leak * w5)
+                w6 = w6 - d6 * (b6 * E + leak * w6)
+            else:
+                w0 = w0 - d0 * b0 * E
+                w1 = w1 - d1 * b1 * E
+                w2 = w2 - d2 * b2 * E
+                w3 = w3 - d3 * b3 * E
+                w4 = w4 - d4 * b4 * E
+                w5 = w5 - d5 * b5 * E
+                w6 = w6 - d6 * b6 * E
+            # squares are never −0, so this equals sum() from 0, left to right
+            n2 = w0 * w0 + w1 * w1 + w2 * w2 + w3 * w3 + w4 * w4 + w5 * w5 + w6 * w6
+            w = [w0, w1, w2, w3, w4, w5, w6]
         else:
-            w = [wj - dj * bj * E for wj, dj, bj in terms]
-        n2 = sum(map(mul, w, w))
+            terms = zip(self._w, self._d_dt, self._beta, strict=True)
+            if leak:
+                w = [wj - dj * (bj * E + leak * wj) for wj, dj, bj in terms]
+            else:
+                w = [wj - dj * bj * E for wj, dj, bj in terms]
+            n2 = sum(map(mul, w, w))
         if not _isfinite(n2):  # only an absurd (overflowing) E gets here: refuse the step
             return False
         w_max = self.w_max
@@ -366,6 +401,9 @@ class ChebyshevNetwork:
             k = w_max / math.sqrt(n2)
             w = [wj * k for wj in w]
             self.last_projected = True
+            self._n2 = None
+        else:
+            self._n2 = n2
         self._w = w
         self.last_updated = True
         return True

@@ -122,22 +122,24 @@ class ChannelLaw:
         return net.update(self.E, dt_s, frozen)
 
     def internals(self) -> dict[str, Any]:
-        """The channel record of ``Controller.internals()`` (plain, JSON-safe)."""
+        """The channel record of ``Controller.internals()`` (plain, JSON-safe).
+
+        f̂ and u are finite by construction (:meth:`control`, ``ChebyshevNetwork.output``),
+        the weights and their norm too (the weight law refuses a non-finite step); e, ė and E
+        are cleaned only if their sum is not finite.
+        """
+        e, e_dot, big_e = self.e, self.e_dot, self.E
+        if not _isfinite(e + e_dot + big_e):
+            e, e_dot, big_e = _clean(e), _clean(e_dot), _clean(big_e)
         net = self.network
-        if net is None:
-            weights: list[float] = []
-            w_norm = 0.0
-        else:
-            weights = [_clean(w) for w in net.weights_list]
-            w_norm = _clean(net.w_norm)
         return {
-            "e": _clean(self.e),
-            "e_dot": _clean(self.e_dot),
-            "E": _clean(self.E),
-            "f_hat": _clean(self.f_hat),
-            "w_norm": w_norm,
-            "weights": weights,
-            "u": _clean(self.u),
+            "e": float(e),
+            "e_dot": float(e_dot),
+            "E": float(big_e),
+            "f_hat": float(self.f_hat),
+            "w_norm": 0.0 if net is None else net.w_norm,
+            "weights": [] if net is None else net.weights_list,
+            "u": float(self.u),
             "saturated": bool(self.saturated),
             "frozen": bool(self.frozen),
         }

@@ -10,25 +10,47 @@ the 16-bit thrust only in :class:`Command`, which is in cflib ``send_setpoint`` 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from controllers.stages import Phase, Stage
 
 _EMPTY_FLAGS: frozenset[str] = frozenset()
+_NDARRAY = np.ndarray
+_FLOAT64 = np.dtype(float)
+_SHAPE3 = (3,)
 
 
 def _vec3(name: str, value: object) -> np.ndarray:
-    """A float 3-vector; NaN and inf are kept on purpose (the controllers must survive them)."""
+    """A float 3-vector; NaN and inf are kept on purpose (the controllers must survive them).
+
+    A float64 ndarray of shape (3,) is returned as it is (what ``np.asarray`` does with it),
+    without the call: the records below take one or more every tick.
+    """
+    if type(value) is _NDARRAY and value.dtype is _FLOAT64 and value.shape == _SHAPE3:
+        return value  # type: ignore[return-value]
     arr = np.asarray(value, dtype=float)
-    if arr.shape != (3,):
+    if arr.shape != _SHAPE3:
         raise ValueError(f"{name} must have shape (3,), got {arr.shape}")
     return arr
 
 
 def _zeros3() -> np.ndarray:
     return np.zeros(3)
+
+
+def _slot_setters(cls: type, names: tuple[str, ...]) -> tuple[Callable[[Any, Any], None], ...]:
+    """The slots' own ``__set__`` of a frozen slotted dataclass, for its ``__init__``.
+
+    A frozen dataclass's generated ``__init__`` assigns every field through
+    ``object.__setattr__``; setting the slot descriptors directly is the same assignment,
+    about twice as fast, for the records built every tick. After construction the class's
+    ``__setattr__`` refuses changes as before.
+    """
+    return tuple(cls.__dict__[n].__set__ for n in names)
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,7 +71,7 @@ class RateLoopState:
     yaw_setpoint_rad: float
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class VehicleState:
     """One estimate of the vehicle's state, as the control loop sees it.
 
@@ -72,14 +94,38 @@ class VehicleState:
     rate_loop: RateLoopState | None = None
     acc_z_g: float | None = None
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "pos_m", _vec3("pos_m", self.pos_m))
-        object.__setattr__(self, "vel_mps", _vec3("vel_mps", self.vel_mps))
-        object.__setattr__(self, "rpy_rad", _vec3("rpy_rad", self.rpy_rad))
-        object.__setattr__(self, "rates_radps", _vec3("rates_radps", self.rates_radps))
+    def __init__(
+        self,
+        t_s: float,
+        pos_m: np.ndarray,
+        vel_mps: np.ndarray,
+        rpy_rad: np.ndarray,
+        rates_radps: np.ndarray | None = None,
+        contact: bool = False,
+        front_range_m: float | None = None,
+        rate_loop: RateLoopState | None = None,
+        acc_z_g: float | None = None,
+    ) -> None:
+        """The vectors as float 3-vectors (:func:`_vec3`); ``rates_radps`` None: zeros."""
+        put_t, put_p, put_v, put_rpy, put_w, put_c, put_f, put_l, put_a = _STATE_SETTERS
+        put_t(self, t_s)
+        put_p(self, _vec3("pos_m", pos_m))
+        put_v(self, _vec3("vel_mps", vel_mps))
+        put_rpy(self, _vec3("rpy_rad", rpy_rad))
+        put_w(self, np.zeros(3) if rates_radps is None else _vec3("rates_radps", rates_radps))
+        put_c(self, contact)
+        put_f(self, front_range_m)
+        put_l(self, rate_loop)
+        put_a(self, acc_z_g)
 
 
-@dataclass(frozen=True, slots=True)
+_STATE_SETTERS = _slot_setters(VehicleState, (
+    "t_s", "pos_m", "vel_mps", "rpy_rad", "rates_radps", "contact", "front_range_m",
+    "rate_loop", "acc_z_g",
+))
+
+
+@dataclass(frozen=True, slots=True, init=False)
 class Reference:
     """What the mission executor wants now: position, its first two derivatives, and yaw.
 
@@ -98,21 +144,48 @@ class Reference:
     stage: Stage = Stage.NONE
     """The perch sub-stage; :attr:`Stage.NONE` outside the wall-contact stages."""
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "pos_m", _vec3("pos_m", self.pos_m))
-        object.__setattr__(self, "vel_mps", _vec3("vel_mps", self.vel_mps))
-        object.__setattr__(self, "acc_mps2", _vec3("acc_mps2", self.acc_mps2))
+    def __init__(
+        self,
+        pos_m: np.ndarray,
+        vel_mps: np.ndarray | None = None,
+        acc_mps2: np.ndarray | None = None,
+        yaw_rad: float = 0.0,
+        yaw_rate_radps: float = 0.0,
+        phase: Phase = Phase.FREE,
+        theta_d_rad: float = 0.0,
+        stage: Stage = Stage.NONE,
+    ) -> None:
+        """The vectors as float 3-vectors (None: zeros); ``phase`` and ``stage`` as members
+        (text is converted; ``ValueError`` names a bad one)."""
+        pos_m = _vec3("pos_m", pos_m)
+        vel_mps = np.zeros(3) if vel_mps is None else _vec3("vel_mps", vel_mps)
+        acc_mps2 = np.zeros(3) if acc_mps2 is None else _vec3("acc_mps2", acc_mps2)
         # the executor passes members (every tick): convert only what arrives as text
         try:
-            if type(self.phase) is not Phase:
-                object.__setattr__(self, "phase", Phase(self.phase))
-            if type(self.stage) is not Stage:
-                object.__setattr__(self, "stage", Stage(self.stage))
+            if type(phase) is not Phase:
+                phase = Phase(phase)
+            if type(stage) is not Stage:
+                stage = Stage(stage)
         except ValueError as exc:
             raise ValueError(f"Reference: {exc}") from None
+        put_p, put_v, put_a, put_y, put_yr, put_ph, put_th, put_st = _REFERENCE_SETTERS
+        put_p(self, pos_m)
+        put_v(self, vel_mps)
+        put_a(self, acc_mps2)
+        put_y(self, yaw_rad)
+        put_yr(self, yaw_rate_radps)
+        put_ph(self, phase)
+        put_th(self, theta_d_rad)
+        put_st(self, stage)
 
 
-@dataclass(frozen=True, slots=True)
+_REFERENCE_SETTERS = _slot_setters(Reference, (
+    "pos_m", "vel_mps", "acc_mps2", "yaw_rad", "yaw_rate_radps", "phase", "theta_d_rad",
+    "stage",
+))
+
+
+@dataclass(frozen=True, slots=True, init=False)
 class Command:
     """One RPYT setpoint in cflib ``Commander.send_setpoint`` units.
 
@@ -134,9 +207,31 @@ class Command:
     (``flightmode.stabModeRoll/Pitch`` = 0); the flight session switches the mode before the
     first such command and back before the next angle command."""
 
+    def __init__(
+        self,
+        roll_deg: float,
+        pitch_deg: float,
+        yawrate_dps: float,
+        thrust: int,
+        flags: frozenset[str] = _EMPTY_FLAGS,
+        rate_mode: bool = False,
+    ) -> None:
+        put_r, put_p, put_y, put_t, put_f, put_m = _COMMAND_SETTERS
+        put_r(self, roll_deg)
+        put_p(self, pitch_deg)
+        put_y(self, yawrate_dps)
+        put_t(self, thrust)
+        put_f(self, flags)
+        put_m(self, rate_mode)
+
     def as_setpoint(self) -> tuple[float, float, float, int]:
         """The argument tuple of ``send_setpoint(roll, pitch, yawrate, thrust)``."""
         return (self.roll_deg, self.pitch_deg, self.yawrate_dps, self.thrust)
+
+
+_COMMAND_SETTERS = _slot_setters(Command, (
+    "roll_deg", "pitch_deg", "yawrate_dps", "thrust", "flags", "rate_mode",
+))
 
 
 @dataclass(frozen=True, slots=True)
