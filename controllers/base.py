@@ -82,17 +82,44 @@ def inputs_finite(state: VehicleState, reference: Reference, dt_s: float) -> boo
     single ``isfinite`` tells; only sums beyond 1e308 of finite values would be rejected,
     which are not states anyway.
     """
+    return lists_finite(
+        state.pos_m.tolist(),
+        state.vel_mps.tolist(),
+        state.rpy_rad.tolist(),
+        reference.pos_m.tolist(),
+        reference.vel_mps.tolist(),
+        reference.acc_mps2.tolist(),
+        reference,
+        state.t_s,
+        dt_s,
+    )
+
+
+def lists_finite(
+    p: list[float],
+    v: list[float],
+    rpy: list[float],
+    rp: list[float],
+    rv: list[float],
+    ra: list[float],
+    reference: Reference,
+    t_s: float,
+    dt_s: float,
+) -> bool:
+    """:func:`inputs_finite` of the vectors a controller already took as lists (position,
+    velocity, attitude; the reference's position, velocity, acceleration), the same sum."""
+    # each vector's sum as sum() makes it (0 + x0 = x0 but for the sign of a zero)
     total = (
-        sum(state.pos_m.tolist())
-        + sum(state.vel_mps.tolist())
-        + sum(state.rpy_rad.tolist())
-        + sum(reference.pos_m.tolist())
-        + sum(reference.vel_mps.tolist())
-        + sum(reference.acc_mps2.tolist())
+        (p[0] + p[1] + p[2])
+        + (v[0] + v[1] + v[2])
+        + (rpy[0] + rpy[1] + rpy[2])
+        + (rp[0] + rp[1] + rp[2])
+        + (rv[0] + rv[1] + rv[2])
+        + (ra[0] + ra[1] + ra[2])
         + reference.yaw_rad
         + reference.yaw_rate_radps
         + reference.theta_d_rad
-        + state.t_s
+        + t_s
         + dt_s
     )
     return _isfinite(total) and dt_s >= 0.0
@@ -127,6 +154,8 @@ class OutputStage:
     """
 
     __slots__ = (
+        "_cap_cmd",
+        "_newtons_per_cmd",
         "last_phi",
         "last_theta",
         "last_thrust",
@@ -162,6 +191,8 @@ class OutputStage:
         self.max_rate_radps = math.radians(limits.max_tilt_rate_dps)
         self.yaw_kp = yaw.kp
         self.yaw_max_radps = math.radians(yaw.max_rate_dps)
+        self._newtons_per_cmd = self.model.newtons_per_cmd
+        self._cap_cmd = self.model.thrust_cap_cmd
         self.reset()
 
     def reset(self) -> None:
@@ -241,7 +272,13 @@ class OutputStage:
         self.last_phi = phi_rad
         self.last_theta = theta_rad
         self.last_u1 = u1_n
-        thrust = self.model.thrust_cmd(u1_n)
+        # VehicleModel.thrust_cmd, with the model's constants taken once
+        if not _isfinite(u1_n) or u1_n <= 0.0:
+            thrust = 0
+        else:
+            thrust = round(u1_n / self._newtons_per_cmd)
+            if self._cap_cmd < thrust:  # min(cap, thrust)
+                thrust = self._cap_cmd
         self.last_thrust = thrust
         return Command(
             _degrees(phi_rad),
@@ -273,11 +310,11 @@ class OutputStage:
 def internals_record(
     name: str, channels: dict[str, dict[str, Any]], u1_n: float, phi_rad: float, theta_rad: float
 ) -> dict[str, Any]:
-    """The top-level internals dict, with every float made JSON-safe."""
+    """The top-level internals dict, with every float made JSON-safe (:func:`clean`)."""
     return {
         "controller": name,
         "channels": channels,
-        "u1_n": clean(u1_n),
-        "phi_d_rad": clean(phi_rad),
-        "theta_d_rad": clean(theta_rad),
+        "u1_n": float(u1_n) if _isfinite(u1_n) else 0.0,
+        "phi_d_rad": float(phi_rad) if _isfinite(phi_rad) else 0.0,
+        "theta_d_rad": float(theta_rad) if _isfinite(theta_rad) else 0.0,
     }

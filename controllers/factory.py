@@ -12,13 +12,15 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from controllers.base import Controller, OutputStage, internals_record
+from controllers.base import Controller, OutputStage
 from controllers.config import KINDS, ControllerConfig, as_config
 from controllers.perch import PerchController
 from controllers.pid import PidController
 from controllers.stages import Phase
 from controllers.translational import TranslationalController
 from controllers.types import Command, Reference, VehicleModel, VehicleState
+
+_PERCH = Phase.PERCH
 
 
 class PhasedController:
@@ -57,7 +59,7 @@ class PhasedController:
         self.weight_n = None
 
     def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
-        ctrl = self.perch if reference.phase is Phase.PERCH else self.free
+        ctrl = self.perch if reference.phase is _PERCH else self.free
         if ctrl is not self._active:
             if ctrl is self.perch:
                 self.perch.enter(self.weight_n)
@@ -77,16 +79,14 @@ class PhasedController:
         if self.weight_n is None or not math.isfinite(dt_s) or dt_s < 0.0:
             self.weight_n = w
             return
-        a = min(1.0, dt_s / self.WEIGHT_TAU_S)
+        a = dt_s / self.WEIGHT_TAU_S
+        a = a if a < 1.0 else 1.0  # min(1, a)
         self.weight_n += a * (w - self.weight_n)
 
     def internals(self) -> dict[str, Any]:
-        inner = self._active.internals()
-        rec = internals_record(
-            self.name, inner["channels"], inner["u1_n"], inner["phi_d_rad"], inner["theta_d_rad"]
-        )
-        if "pivot_couple_nm" in inner:
-            rec["pivot_couple_nm"] = inner["pivot_couple_nm"]
+        """The active phase's record (a fresh dict each call), under this controller's name."""
+        rec = self._active.internals()
+        rec["controller"] = self.name
         return rec
 
 

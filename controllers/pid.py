@@ -36,9 +36,9 @@ from controllers.base import (
     FLAG_TILT,
     OutputStage,
     clean,
-    inputs_finite,
     internals_record,
     limit_tilt,
+    lists_finite,
 )
 from controllers.config import ControllerConfig, as_config
 from controllers.perch import MAX_TILT_DEG, MIN_COS_TILT, WINDOW_MARGIN, PitchRamp, friction_window
@@ -48,6 +48,9 @@ from controllers.types import Command, Reference, VehicleModel, VehicleState
 _cos = math.cos
 _sin = math.sin
 _radians = math.radians
+_isfinite = math.isfinite
+_PERCH = Phase.PERCH
+_FREE = Phase.FREE
 
 
 class PidAxis:
@@ -104,17 +107,23 @@ class PidAxis:
 
 def _record(e: float, e_dot: float, big_e: float, u: float, sat: bool, frozen: bool
             ) -> dict[str, Any]:
+    if not _isfinite(e + e_dot + big_e + u):  # one sum tells (see inputs_finite)
+        e, e_dot, big_e, u = clean(e), clean(e_dot), clean(big_e), clean(u)
     return {
-        "e": clean(e),
-        "e_dot": clean(e_dot),
-        "E": clean(big_e),
+        "e": float(e),
+        "e_dot": float(e_dot),
+        "E": float(big_e),
         "f_hat": 0.0,
         "w_norm": 0.0,
         "weights": [],
-        "u": clean(u),
+        "u": float(u),
         "saturated": bool(sat),
         "frozen": bool(frozen),
     }
+
+
+_NO_CHANNELS = {k: (0.0, 0.0, 0.0, 0.0, False, False) for k in ("x", "y", "z")}
+"""The channels before the first tick: the free-flight ones, zeros."""
 
 
 class PidController:
@@ -152,6 +161,7 @@ class PidController:
         )
         self._max_tilt = _radians(cfg.limits.max_tilt_deg)
         self._perch_max_tilt = _radians(MAX_TILT_DEG)
+        self._newtons_per_cmd = self.model.newtons_per_cmd
         self.ramp = PitchRamp()
         self._axes = (self.pos_x, self.pos_y, self.pos_z, self.vel_x, self.vel_y, self.vel_z)
         self.reset_channels()
@@ -176,20 +186,28 @@ class PidController:
         self.ramp.active = False
 
     def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
-        if not inputs_finite(state, reference, dt_s):
-            cmd = self.stage.safe(hold=reference.phase is Phase.PERCH)
+        vectors = (
+            state.pos_m.tolist(),
+            state.vel_mps.tolist(),
+            state.rpy_rad.tolist(),
+            reference.pos_m.tolist(),
+            reference.vel_mps.tolist(),
+            reference.acc_mps2.tolist(),
+        )
+        if not lists_finite(*vectors, reference, state.t_s, dt_s):
+            cmd = self.stage.safe(hold=reference.phase is _PERCH)
             self.u1_n = self.stage.last_u1
             return cmd
         if self.stage.last_phi is None:
-            roll, pitch, _ = state.rpy_rad.tolist()
+            roll, pitch, _ = vectors[2]
             self.stage.prime(roll, pitch)
-        if reference.phase is Phase.PERCH:
-            if self._phase is not Phase.PERCH:
+        if reference.phase is _PERCH:
+            if self._phase is not _PERCH:
                 self.ramp.active = False
-            self._phase = Phase.PERCH
-            return self._perch(state, reference, dt_s)
-        self._phase = Phase.FREE
-        return self._free(state, reference, dt_s)
+            self._phase = _PERCH
+            return self._perch(state, reference, dt_s, vectors)
+        self._phase = _FREE
+        return self._free(reference, dt_s, vectors)
 
     def _z_thrust_cmd(self, ez: float, z: float, vz_ref: float, vz: float, dt_s: float) -> float:
         vsp_z = self.pos_z.update(ez, z, dt_s)
@@ -199,14 +217,13 @@ class PidController:
         self._vsp_z_err = vsp_z - vz
         return raw * self.pid_cfg.thrust_scale + self.thrust_base_cmd
 
-    def _free(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
+    def _free(self, reference: Reference, dt_s: float,
+              vectors: tuple[list[float], ...]) -> Command:
+        """``vectors``: position, velocity, attitude, reference position, velocity and
+        acceleration as lists (what :meth:`update` checked)."""
         stage = self.stage
         pc = self.pid_cfg
-        x, y, z = state.pos_m.tolist()
-        vx, vy, vz = state.vel_mps.tolist()
-        rx, ry, rz = reference.pos_m.tolist()
-        rvx, rvy, rvz = reference.vel_mps.tolist()
-        _, _, yaw = state.rpy_rad.tolist()
+        (x, y, z), (vx, vy, vz), (_, _, yaw), (rx, ry, rz), (rvx, rvy, rvz), _ = vectors
         cy = _cos(yaw)
         sy = _sin(yaw)
         ex, ey = rx - x, ry - y
@@ -229,7 +246,9 @@ class PidController:
         if tilt_limited:
             flags.append(FLAG_TILT)
         yaw_rate = stage.yaw_rate(yaw, reference, flags)
-        cmd = stage.emit(phi, theta, yaw_rate, self.model.u1_from_cmd(thrust_cmd), dt_s, flags)
+        # (VehicleModel.u1_from_cmd with its constant taken once)
+        u1 = float(thrust_cmd) * self._newtons_per_cmd
+        cmd = stage.emit(phi, theta, yaw_rate, u1, dt_s, flags)
 
         xy_sat = tilt_limited or stage.rate_limited or stage.thrust_saturated
         z_sat = stage.thrust_saturated
@@ -240,8 +259,8 @@ class PidController:
             if z_sat:
                 self.pos_z.hold()
                 self.vel_z.hold()
-        self._store(stage, yaw)
-        ax, ay, az = self._delivered_acc(yaw)
+        self._store(stage)
+        ax, ay, az = self._delivered_acc(cy, sy)
         frz_xy = xy_sat and pc.anti_windup
         frz_z = z_sat and pc.anti_windup
         self._channels = {
@@ -251,14 +270,12 @@ class PidController:
         }
         return cmd
 
-    def _perch(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
+    def _perch(self, state: VehicleState, reference: Reference, dt_s: float,
+               vectors: tuple[list[float], ...]) -> Command:
+        """``vectors`` as for :meth:`_free`."""
         stage = self.stage
         perch = self.config.perch
-        x, _, z = state.pos_m.tolist()
-        vx, _, vz = state.vel_mps.tolist()
-        rx, _, rz = reference.pos_m.tolist()
-        rvx, _, rvz = reference.vel_mps.tolist()
-        roll, pitch, yaw = state.rpy_rad.tolist()
+        (x, _, z), (vx, _, vz), (roll, pitch, yaw), (rx, _, rz), (rvx, _, rvz), _ = vectors
         t = state.t_s
         start = stage.last_theta if stage.last_theta is not None else pitch
         th_d, th_d_dot, _ = self.ramp.track(t, reference.theta_d_rad, start,
@@ -270,14 +287,16 @@ class PidController:
         if cc < MIN_COS_TILT:
             cc = MIN_COS_TILT
             flags.append(FLAG_COS_FLOOR)
-        u1 = self.model.u1_from_cmd(thrust_cmd) / cc
+        u1 = float(thrust_cmd) * self._newtons_per_cmd / cc
         lo, hi = stage.u1_min, stage.u1_max
         contact = bool(state.contact)
         if contact:
             t_min, t_max = friction_window(self.model.mass_kg, self.model.g_mps2,
-                                           max(0.0, pitch), perch.mu)
-            lo = max(lo, t_min * (1.0 + WINDOW_MARGIN))
-            hi = min(hi, t_max * (1.0 - WINDOW_MARGIN))
+                                           pitch if pitch > 0.0 else 0.0, perch.mu)
+            t_lo = t_min * (1.0 + WINDOW_MARGIN)
+            lo = t_lo if t_lo > lo else lo  # max(lo, T_min·(1 + margin))
+            t_hi = t_max * (1.0 - WINDOW_MARGIN)
+            hi = t_hi if t_hi < hi else hi  # min(hi, T_max·(1 − margin))
             flags.append(FLAG_PERCH_WINDOW)
             if lo > hi:
                 lo = hi
@@ -290,8 +309,8 @@ class PidController:
         if z_sat and self.pid_cfg.anti_windup:
             self.pos_z.hold()
             self.vel_z.hold()
-        self._store(stage, yaw)
-        _, _, az = self._delivered_acc(yaw)
+        self._store(stage)
+        _, _, az = self._delivered_acc(_cos(yaw), _sin(yaw))
         pitch_rate = state.rates_radps.tolist()[1]
         self._channels = {
             "theta": (th_d - pitch, th_d_dot - pitch_rate, 0.0, 0.0, stage.rate_limited, False),
@@ -301,17 +320,17 @@ class PidController:
         }
         return cmd
 
-    def _store(self, stage: OutputStage, yaw: float) -> None:
+    def _store(self, stage: OutputStage) -> None:
         self.u1_n = stage.last_u1
         self.phi_d_rad = stage.last_phi if stage.last_phi is not None else 0.0
         self.theta_d_rad = stage.last_theta if stage.last_theta is not None else 0.0
 
-    def _delivered_acc(self, yaw: float) -> tuple[float, float, float]:
-        """The acceleration the commanded thrust vector gives (for the internals' ``u``)."""
+    def _delivered_acc(self, cy: float, sy: float) -> tuple[float, float, float]:
+        """The acceleration the commanded thrust vector gives (for the internals' ``u``), at
+        the yaw whose cosine and sine are ``cy``, ``sy``."""
         a = self.u1_n / self.model.mass_kg
         cphi, sphi = _cos(self.phi_d_rad), _sin(self.phi_d_rad)
         cth, sth = _cos(self.theta_d_rad), _sin(self.theta_d_rad)
-        cy, sy = _cos(yaw), _sin(yaw)
         return (
             a * (cphi * sth * cy + sphi * sy),
             a * (cphi * sth * sy - sphi * cy),
@@ -321,8 +340,5 @@ class PidController:
     def internals(self) -> dict[str, Any]:
         """Channel ``e``/``e_dot``: position and velocity errors; ``E``: the velocity loop's
         error; ``u``: the acceleration the command delivers; no weights."""
-        if self._channels:
-            channels = {k: _record(*v) for k, v in self._channels.items()}
-        else:
-            channels = {k: _record(0.0, 0.0, 0.0, 0.0, False, False) for k in ("x", "y", "z")}
+        channels = {k: _record(*v) for k, v in (self._channels or _NO_CHANNELS).items()}
         return internals_record(self.name, channels, self.u1_n, self.phi_d_rad, self.theta_d_rad)

@@ -31,7 +31,18 @@ class Stage(StrEnum):
       estimate is not trusted.
     - ``wall-settle``: level (or pressing) beside the wall while that estimate recovers.
     - ``wall-climb``: a retry's climb along the wall in angle mode, pressing it, z tracked.
+
+    Each member carries three constant facts as plain attributes, set once below the class
+    (the controllers, the executor and the estimation read them every tick).
     """
+
+    on_wall: bool
+    """The vehicle is held by the wall: the flow and height estimates are not trusted as
+    in free flight, and the free-flight failsafes that assume no contact do not apply."""
+    rate_mode: bool
+    """The firmware flies this stage in its RATE mode (pitch commanded as a rate)."""
+    angle_on_wall: bool
+    """On the wall, but back in the firmware's angle mode (leaving, settling, climbing)."""
 
     NONE = ""
     CLOSE_IN = "close-in"
@@ -41,23 +52,13 @@ class Stage(StrEnum):
     WALL_SETTLE = "wall-settle"
     WALL_CLIMB = "wall-climb"
 
-    @property
-    def on_wall(self) -> bool:
-        """The vehicle is held by the wall: the flow and height estimates are not trusted as
-        in free flight, and the free-flight failsafes that assume no contact do not apply."""
-        return self in _ON_WALL
-
-    @property
-    def rate_mode(self) -> bool:
-        """The firmware flies this stage in its RATE mode (pitch commanded as a rate)."""
-        return self in _RATE_MODE
-
-    @property
-    def angle_on_wall(self) -> bool:
-        """On the wall, but back in the firmware's angle mode (leaving, settling, climbing)."""
-        return self in _ANGLE_ON_WALL
-
 
 _RATE_MODE = frozenset({Stage.CONTACT_PITCH, Stage.CONTACT_HOLD})
 _ANGLE_ON_WALL = frozenset({Stage.WALL_LEAVE, Stage.WALL_SETTLE, Stage.WALL_CLIMB})
 _ON_WALL = _RATE_MODE | _ANGLE_ON_WALL
+
+for _stage in Stage:
+    _stage.rate_mode = _stage in _RATE_MODE
+    _stage.angle_on_wall = _stage in _ANGLE_ON_WALL
+    _stage.on_wall = _stage in _ON_WALL
+del _stage

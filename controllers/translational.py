@@ -34,8 +34,8 @@ from controllers.base import (
     FLAG_THRUST_MIN,
     FLAG_TILT,
     OutputStage,
-    inputs_finite,
     internals_record,
+    lists_finite,
 )
 from controllers.config import ControllerConfig, as_config
 from controllers.feedback_linearization import ChannelLaw
@@ -49,6 +49,7 @@ _cos = math.cos
 _sin = math.sin
 _isfinite = math.isfinite
 _HALF_PI = 0.5 * math.pi
+_CLOSE_IN = Stage.CLOSE_IN
 NOSE_UP_RAY_MARGIN = 0.6
 """Fraction of atan(wall distance / height) a nose-up pitch may use near a wall."""
 
@@ -96,14 +97,15 @@ class TranslationalController:
 
     def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
         stage = self.stage
-        if not inputs_finite(state, reference, dt_s):
-            return self._safe(dt_s)
         p = state.pos_m.tolist()
         v = state.vel_mps.tolist()
+        rpy = state.rpy_rad.tolist()
         rp = reference.pos_m.tolist()
         rv = reference.vel_mps.tolist()
         ra = reference.acc_mps2.tolist()
-        roll, pitch, yaw = state.rpy_rad.tolist()
+        if not lists_finite(p, v, rpy, rp, rv, ra, reference, state.t_s, dt_s):
+            return self._safe(dt_s)
+        roll, pitch, yaw = rpy
         if stage.last_phi is None:
             stage.prime(roll, pitch)
 
@@ -130,7 +132,9 @@ class TranslationalController:
         n = _sqrt(h2 + az * az)
         cy = _cos(yaw)
         sy = _sin(yaw)
-        phi = _asin(max(-1.0, min(1.0, (ux * sy - uy * cy) / n)))
+        q = (ux * sy - uy * cy) / n
+        q = q if q < 1.0 else 1.0  # max(−1, min(1, q)), NaN included
+        phi = _asin(q if q > -1.0 else -1.0)
         theta = _atan2(ux * cy + uy * sy, az)
         # Near a wall a nose-up pitch turns the down ranger's ray (−z_b) onto the wall, which
         # then reads as the floor and wrecks the height estimate: keep the ray on the floor,
@@ -139,9 +143,9 @@ class TranslationalController:
         theta_min = -_HALF_PI
         r = state.front_range_m
         if r is not None and _isfinite(r) and r > 0.0 and p[2] > 0.05:
-            ahead = r * _cos(state.rpy_rad[1])
+            ahead = r * _cos(pitch)
             theta_min = -NOSE_UP_RAY_MARGIN * _atan2(ahead, p[2])
-        elif reference.stage is Stage.CLOSE_IN:  # no wall distance: no nose-up at all
+        elif reference.stage is _CLOSE_IN:  # no wall distance: no nose-up at all
             theta_min = 0.0
         no_nose_up = theta < theta_min
         if no_nose_up:

@@ -304,8 +304,10 @@ class VehicleModel:
         """The battery-compensated map: round(65535·U1/(4·F_max)), within 0..cap."""
         if not math.isfinite(u1_n) or u1_n <= 0.0:
             return 0
-        return min(self.thrust_cap_cmd, round(u1_n / self.newtons_per_cmd))
+        # newtons_per_cmd, spelled out: the same value without the property's call
+        return min(self.thrust_cap_cmd,
+                   round(u1_n / (4.0 * self.thrust_max_per_motor_n / 65535.0)))
 
     def u1_from_cmd(self, cmd: float) -> float:
         """Inverse of :meth:`thrust_cmd` (without the cap)."""
-        return float(cmd) * self.newtons_per_cmd
+        return float(cmd) * (4.0 * self.thrust_max_per_motor_n / 65535.0)

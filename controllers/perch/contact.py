@@ -27,6 +27,7 @@ from controllers.stages import Stage
 from controllers.types import Command, Reference, VehicleModel, VehicleState
 
 _isfinite = math.isfinite
+_CONTACT_HOLD = Stage.CONTACT_HOLD
 
 
 class ContactLaw:
@@ -85,7 +86,7 @@ class ContactLaw:
         """
         stage = self.stage
         roll, pitch, yaw = state.rpy_rad.tolist()
-        q_dps = math.degrees(float(state.rates_radps[1]))
+        q_dps = math.degrees(state.rates_radps.tolist()[1])
         flags = [FLAG_RATE_MODE, FLAG_CONTACT_FREEZE]
         if not self.active:
             self._enter(state, roll, yaw)
@@ -100,7 +101,7 @@ class ContactLaw:
             q_cmd = 0.0
             thrust = int(stage.last_thrust)
         else:
-            hold = reference.stage is Stage.CONTACT_HOLD
+            hold = reference.stage is _CONTACT_HOLD
             q_radps = math.radians(q_dps)
             if hold:
                 self.pivot.track_tilt(state.acc_z_g, roll, pitch, q_radps, dt_s)

@@ -18,8 +18,8 @@ from controllers.base import (
     FLAG_CONTACT_FREEZE,
     FLAG_COS_FLOOR,
     OutputStage,
-    inputs_finite,
     internals_record,
+    lists_finite,
 )
 from controllers.config import ControllerConfig, as_config
 from controllers.feedback_linearization import ChannelLaw
@@ -50,6 +50,7 @@ SETTLE_THRUST_K = 1.08
 """``wall-settle`` (level beside the wall after pitching back): thrust = k·W/cos θ, open loop;
 above 1 it arrests the ≈ 0.3 m/s sink that pivoting back about the tip leaves."""
 
+_WALL_CLIMB = Stage.WALL_CLIMB
 _OPEN_LOOP_THRUST = {Stage.WALL_LEAVE: LEAVE_THRUST_K, Stage.WALL_SETTLE: SETTLE_THRUST_K}
 """The angle-mode stages on the wall that carry the weight open loop in z."""
 
@@ -143,20 +144,32 @@ class PerchController:
         if reference.stage.rate_mode:
             return self._rate_mode(state, reference, dt_s)
         self.contact.leave()
-        if not inputs_finite(state, reference, dt_s):
+        vectors = (
+            state.pos_m.tolist(),
+            state.vel_mps.tolist(),
+            state.rpy_rad.tolist(),
+            reference.pos_m.tolist(),
+            reference.vel_mps.tolist(),
+            reference.acc_mps2.tolist(),
+        )
+        if not lists_finite(*vectors, reference, state.t_s, dt_s):
             return self._safe(dt_s)
-        return self._angle_mode(state, reference, dt_s)
+        return self._angle_mode(state, reference, dt_s, vectors)
 
-    def _angle_mode(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
+    def _angle_mode(
+        self,
+        state: VehicleState,
+        reference: Reference,
+        dt_s: float,
+        vectors: tuple[list[float], ...],
+    ) -> Command:
         """The angle-mode command: the pitch ramp, the z law's thrust (in the friction window
-        while in contact), x recorded, the yaw law (followed on the wall)."""
+        while in contact), x recorded, the yaw law (followed on the wall). ``vectors``: the
+        state's position, velocity, attitude and the reference's position, velocity,
+        acceleration as lists (what :meth:`update` checked)."""
         stage = self.stage
-        p = state.pos_m.tolist()
-        v = state.vel_mps.tolist()
-        rp = reference.pos_m.tolist()
-        rv = reference.vel_mps.tolist()
-        ra = reference.acc_mps2.tolist()
-        roll, pitch, yaw = state.rpy_rad.tolist()
+        p, v, rpy, rp, rv, ra = vectors
+        roll, pitch, yaw = rpy
         rate_p, rate_q, rate_r = state.rates_radps.tolist()
         t = state.t_s
         if stage.last_phi is None:
@@ -186,7 +199,7 @@ class PerchController:
         m_eff = self._w_n / self._g
         # (a retry's climb along the wall presses it at a few degrees: the thrust carries
         # the weight there, and the window's floor, meant for 1 rad, would climb on its own)
-        if contact and reference.stage is not Stage.WALL_CLIMB:
+        if contact and reference.stage is not _WALL_CLIMB:
             u1, lo, hi, self.window_n = contact_thrust(m_eff, self._g, uz, cphi, pitch,
                                                        self.perch.mu, lo, hi, flags)
         else:
@@ -207,7 +220,7 @@ class PerchController:
             # (the down ranger sees the wall, then its filter takes ≈ 0.5 s to come back), so
             # the thrust carries the weight open loop, within the envelope; settling, a
             # little more, to arrest the sink that pivoting back about the tip left
-            u1 = k_open * m_eff * self._g / max(cc, MIN_COS_TILT)
+            u1 = k_open * m_eff * self._g / (MIN_COS_TILT if cc < MIN_COS_TILT else cc)
             lo, hi = stage.u1_min, stage.u1_max
 
         # x_p: recorded; the wall governs x
@@ -215,7 +228,8 @@ class PerchController:
         r = state.front_range_m
         if r is not None and _isfinite(r) and r > 0.0:
             x_wall = p[0] + r * ctheta * _cos(yaw)
-            x_target = min(x_target, x_wall - CONTACT_STANDOFF_M)
+            x_stop = x_wall - CONTACT_STANDOFF_M
+            x_target = x_stop if x_stop < x_target else x_target  # min(target, stop)
         ux = self.x.control(x_target - p[0], rv[0] - v[0], ra[0], -self._kx_m * v[0])
         st = _sin(pitch)
         self.u_xp_n = self._m * ux / st if abs(st) > 0.05 else 0.0

@@ -97,13 +97,15 @@ def braking_radps2(theta: float, err: float, q_radps: float) -> float:
     if not excess > 0.0:
         return 0.0
     ramp = excess / BRAKE_DEAD_RADPS
-    return a_b * min(1.0, ramp) + 2.0 * CONTACT_ZETA * CONTACT_WN * excess
+    ramp = ramp if ramp < 1.0 else 1.0  # min(1, ramp)
+    return a_b * ramp + 2.0 * CONTACT_ZETA * CONTACT_WN * excess
 
 
 class PivotLaw:
     """The moment law with its hold integral and the accelerometer's pitch correction."""
 
-    __slots__ = ("couple_per_unit", "model", "theta_int", "tilt_offset_rad")
+    __slots__ = ("cap_n", "couple_per_unit", "model", "theta_int", "tilt_offset_rad",
+                 "u_max_at_cap")
 
     def __init__(self, model: VehicleModel) -> None:
         self.model = model
@@ -112,6 +114,10 @@ class PivotLaw:
         )
         """Pitch couple (N m) per unit of the firmware's pitch output: its legacy mixer adds
         ±u/2 to each motor's 16-bit command, 4 motors at the per-axis lever arm/√2."""
+        self.cap_n = model.u1_from_cmd(model.thrust_cap_cmd)
+        """The collective thrust of the RPYT cap, N."""
+        self.u_max_at_cap = couple_limit(model.thrust_cap_cmd)
+        """The largest rate-loop output the mixer's headroom allows at the cap."""
         self.theta_int = 0.0
         """The integral of the pitch error in the hold, rad/s²."""
         self.tilt_offset_rad = 0.0
@@ -134,9 +140,12 @@ class PivotLaw:
         c_roll = _cos(roll)
         if c_roll < 0.5:
             return
-        cz = min(1.0, max(0.0, acc_z_g / c_roll))
+        cz = acc_z_g / c_roll
+        cz = cz if cz > 0.0 else 0.0
+        cz = cz if cz < 1.0 else 1.0  # min(1, max(0, cz))
         theta_acc = math.acos(cz)
-        a = min(1.0, dt_s / TILT_TAU_S)
+        a = dt_s / TILT_TAU_S
+        a = a if a < 1.0 else 1.0  # min(1, a)
         self.tilt_offset_rad += a * ((theta_acc - pitch) - self.tilt_offset_rad)
 
     def command(self, theta: float, q_radps: float, theta_d: float, weight_n: float,
@@ -166,24 +175,34 @@ class PivotLaw:
         err = theta - theta_d
         if hold_dt_s > 0.0 and abs(err) < CONTACT_KI_BAND_RAD:
             lim = CONTACT_KI_MAX
-            self.theta_int = min(lim, max(-lim, self.theta_int - CONTACT_KI * err * hold_dt_s))
+            i = self.theta_int - CONTACT_KI * err * hold_dt_s
+            i = i if i > -lim else -lim
+            self.theta_int = i if i < lim else lim  # min(lim, max(−lim, i))
         acc_d = -wn * wn * err - 2.0 * zeta * wn * q_radps + self.theta_int
         acc_d -= braking_radps2(theta, err, q_radps)
         m_d = w * (a * c + h * s) + inertia * acc_d
-        cap_n = model.u1_from_cmd(model.thrust_cap_cmd)
+        cap_n = self.cap_n
         # the least thrust that keeps the tip from sliding down: W/(cos θ + μ sin θ)
         den = c + CONTACT_MU * s
-        stick_n = min(cap_n, w / den) if den > 0.0 else cap_n
+        if den > 0.0:
+            stick_n = w / den
+            stick_n = stick_n if stick_n < cap_n else cap_n  # min(cap, W/den)
+        else:
+            stick_n = cap_n
         t_floor = stick_n if theta > FLOOR_FROM_RAD else 0.0
         k_tau = self.couple_per_unit
         # the couple first takes the PD's share (it turns the vehicle whether or not the tip
         # is on the wall: after a bounce only the couple does), the thrust the rest
-        u_max = couple_limit(model.thrust_cap_cmd)
+        u_max = self.u_max_at_cap
         u = inertia * acc_d / k_tau
         u = u_max if u > u_max else (-u_max if u < -u_max else u)
-        t_n = min(cap_n, max(t_floor, (m_d - k_tau * u) / a))
+        t_n = (m_d - k_tau * u) / a
+        t_n = t_n if t_n > t_floor else t_floor
+        t_n = t_n if t_n < cap_n else cap_n  # min(cap, max(floor, t))
         if theta < PUMP_BELOW_RAD and q_radps < -PUMP_RATE_RADPS:
-            t_n = min(t_n, max(PUMP_THRUST_K * w, stick_n))
+            pump = PUMP_THRUST_K * w
+            pump = stick_n if stick_n > pump else pump
+            t_n = pump if pump < t_n else t_n  # min(t, max(k·W, stick))
         thrust = model.thrust_cmd(t_n)
         t_n = model.u1_from_cmd(thrust)
         u_max = couple_limit(thrust)

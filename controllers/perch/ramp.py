@@ -50,7 +50,10 @@ class PitchRamp:
         the ramp has run its course the output is the target itself, never a restart that
         stalls.
         """
-        target = limit_rad if target_rad > limit_rad else max(-limit_rad, target_rad)
+        if target_rad > limit_rad:
+            target = limit_rad
+        else:  # max(−limit, target)
+            target = target_rad if target_rad > -limit_rad else -limit_rad
         if not self.active:
             if abs(target - start_rad) <= SMOOTH_STEP_RAD:
                 # the target starts where the pitch is: a reference that ramps θ_d itself is

@@ -40,7 +40,8 @@ RATE_ERROR_MAX_DPS = 200.0
 def couple_limit(thrust: int) -> float:
     """The largest rate-loop output (firmware units) that the mixer's headroom above this
     collective allows without lowering it (±u/2 per motor), within :data:`RATE_TORQUE_MAX`."""
-    return min(RATE_TORQUE_MAX, 2.0 * (65535 - thrust) - RATE_TORQUE_MARGIN)
+    u = 2.0 * (65535 - thrust) - RATE_TORQUE_MARGIN
+    return u if u < RATE_TORQUE_MAX else RATE_TORQUE_MAX  # min(max, u)
 
 
 class HostRateLoop:
@@ -80,7 +81,9 @@ class HostRateLoop:
         e_max = RATE_ERROR_MAX_DPS
         e = e_max if e > e_max else (-e_max if e < -e_max else e)
         lim = FW_PITCH_RATE_ILIMIT
-        self.i_hat = min(lim, max(-lim, self.i_hat + e * dt_s))
+        i = self.i_hat + e * dt_s
+        i = i if i > -lim else -lim
+        self.i_hat = i if i < lim else lim  # min(lim, max(−lim, i))
         return e
 
     def roll_unwind(self, dt_s: float) -> float:

@@ -69,7 +69,9 @@ class WallYaw:
         if not (_isfinite(yaw) and _isfinite(dt_s)) or dt_s < 0.0:
             return 0.0
         lim = self.stage.yaw_max_radps
-        rate = min(lim, max(-lim, YAW_FOLLOW_PER_S * wrap_pi(yaw - self.setpoint_rad)))
+        rate = YAW_FOLLOW_PER_S * wrap_pi(yaw - self.setpoint_rad)
+        rate = rate if rate > -lim else -lim
+        rate = rate if rate < lim else lim  # min(lim, max(−lim, rate))
         self.setpoint_rad = wrap_pi(self.setpoint_rad + rate * dt_s)
         return rate
 
@@ -91,4 +93,6 @@ def roll_hold(roll: float, entry_roll: float) -> float:
         return 0.0
     excess = off - band if off > 0.0 else off + band
     lim = ROLL_RATE_MAX_DPS
-    return min(lim, max(-lim, -ROLL_HOLD_PER_S * math.degrees(excess)))
+    rate = -ROLL_HOLD_PER_S * math.degrees(excess)
+    rate = rate if rate > -lim else -lim
+    return rate if rate < lim else lim  # min(lim, max(−lim, rate))

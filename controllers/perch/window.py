@@ -69,7 +69,7 @@ def contact_thrust(
     :data:`SHARE_FULL_RAD`. The bounds ``lo_n``, ``hi_n`` of the output stage are narrowed to
     the window, inside :data:`WINDOW_MARGIN`; ``flags`` gets what shaped the thrust.
     """
-    th_w = max(0.0, pitch_rad)
+    th_w = pitch_rad if pitch_rad > 0.0 else 0.0  # max(0, θ)
     a, b = SHARE_FROM_RAD, SHARE_FULL_RAD
     k = 0.0 if th_w <= a else (1.0 if th_w >= b else (th_w - a) / (b - a))
     k = k * k * (3.0 - 2.0 * k)
@@ -79,7 +79,8 @@ def contact_thrust(
         flags.append(FLAG_COS_FLOOR)
     u1 = mass_kg * (u_z + g_mps2) / den
     t_min, t_max = friction_window(mass_kg, g_mps2, th_w, mu)
-    lo = max(lo_n, t_min * (1.0 + WINDOW_MARGIN))
+    lo = t_min * (1.0 + WINDOW_MARGIN)
+    lo = lo if lo > lo_n else lo_n  # max(lo_n, T_min·(1 + margin))
     hi = hi_n
     flags.append(FLAG_PERCH_WINDOW)
     if lo > hi:
@@ -90,5 +91,5 @@ def contact_thrust(
         # the slide-up bound only where it is above the slide-down one: nearly level
         # (touching, before the pitch-up) the two meet at the weight, and clamping there
         # would leave no thrust to hold z
-        hi = min(hi, t_hi)
+        hi = t_hi if t_hi < hi else hi  # min(hi, t_hi)
     return u1, lo, hi, (t_min, t_max)
