@@ -29,6 +29,7 @@ from controllers.types import Command, Reference, VehicleModel, VehicleState
 _isfinite = math.isfinite
 _degrees = math.degrees
 _EMPTY: frozenset[str] = frozenset()
+_PI = math.pi
 _TWO_PI = 2.0 * math.pi
 _HALF_PI = 0.5 * math.pi
 
@@ -82,32 +83,29 @@ def inputs_finite(state: VehicleState, reference: Reference, dt_s: float) -> boo
     single ``isfinite`` tells; only sums beyond 1e308 of finite values would be rejected,
     which are not states anyway.
     """
-    return lists_finite(
+    return lists_finite(as_lists(state, reference), reference, state.t_s, dt_s)
+
+
+Vectors = tuple[list[float], list[float], list[float], list[float], list[float], list[float]]
+"""A tick's vectors as lists: the state's position, velocity and attitude, the reference's
+position, velocity and acceleration (what the laws read as plain floats)."""
+
+
+def as_lists(state: VehicleState, reference: Reference) -> Vectors:
+    """The :data:`Vectors` of ``state`` and ``reference``."""
+    return (
         state.pos_m.tolist(),
         state.vel_mps.tolist(),
         state.rpy_rad.tolist(),
         reference.pos_m.tolist(),
         reference.vel_mps.tolist(),
         reference.acc_mps2.tolist(),
-        reference,
-        state.t_s,
-        dt_s,
     )
 
 
-def lists_finite(
-    p: list[float],
-    v: list[float],
-    rpy: list[float],
-    rp: list[float],
-    rv: list[float],
-    ra: list[float],
-    reference: Reference,
-    t_s: float,
-    dt_s: float,
-) -> bool:
-    """:func:`inputs_finite` of the vectors a controller already took as lists (position,
-    velocity, attitude; the reference's position, velocity, acceleration), the same sum."""
+def lists_finite(vectors: Vectors, reference: Reference, t_s: float, dt_s: float) -> bool:
+    """:func:`inputs_finite` of the :data:`Vectors` a law already took, the same sum."""
+    p, v, rpy, rp, rv, ra = vectors
     # each vector's sum as sum() makes it (0 + x0 = x0 but for the sign of a zero)
     total = (
         (p[0] + p[1] + p[2])
@@ -211,7 +209,10 @@ class OutputStage:
 
     def yaw_rate(self, yaw_rad: float, reference: Reference, flags: list[str]) -> float:
         """ψ̇_d = ψ̇_ref + kp·wrap(ψ_ref − ψ), limited; CCW-positive rad/s."""
-        r = reference.yaw_rate_radps + self.yaw_kp * wrap_pi(reference.yaw_rad - yaw_rad)
+        # wrap_pi, spelled out
+        r = reference.yaw_rate_radps + self.yaw_kp * (
+            (reference.yaw_rad - yaw_rad + _PI) % _TWO_PI - _PI
+        )
         lim = self.yaw_max_radps
         if r > lim:
             flags.append(FLAG_YAW_RATE)
@@ -243,21 +244,22 @@ class OutputStage:
             self.thrust_saturated = True
             return self.safe(hold)
         rate = self.max_rate_radps
-        self.rate_limited = False
-        if rate > 0.0 and self.last_phi is not None:
+        limited = False
+        lp = self.last_phi
+        if rate > 0.0 and lp is not None:
             step = rate * dt_s
-            lp = self.last_phi
             lt = self.last_theta if self.last_theta is not None else 0.0
             if phi_rad > lp + step:
-                phi_rad, self.rate_limited = lp + step, True
+                phi_rad, limited = lp + step, True
             elif phi_rad < lp - step:
-                phi_rad, self.rate_limited = lp - step, True
+                phi_rad, limited = lp - step, True
             if theta_rad > lt + step:
-                theta_rad, self.rate_limited = lt + step, True
+                theta_rad, limited = lt + step, True
             elif theta_rad < lt - step:
-                theta_rad, self.rate_limited = lt - step, True
-            if self.rate_limited:
+                theta_rad, limited = lt - step, True
+            if limited:
                 flags.append(FLAG_RATE)
+        self.rate_limited = limited
         lo = self.u1_min if u1_lo is None else u1_lo
         hi = self.u1_max if u1_hi is None else u1_hi
         self.thrust_saturated = False

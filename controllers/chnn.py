@@ -224,6 +224,13 @@ class ChebyshevNetwork:
             n2 = self._n2 = sum(map(mul, self._w, self._w))
         return math.sqrt(n2)
 
+    def norm_and_weights(self) -> tuple[float, list[float]]:
+        """(‖Ŵ‖, a copy of Ŵ as a list): what the channel's internals record, in one call."""
+        n2 = self._n2
+        if n2 is None:
+            n2 = self._n2 = sum(map(mul, self._w, self._w))
+        return math.sqrt(n2), self._w[:]
+
     @property
     def beta(self) -> np.ndarray:
         """A copy of the β of the last valid evaluation."""

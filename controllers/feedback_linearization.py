@@ -132,13 +132,14 @@ class ChannelLaw:
         if not _isfinite(e + e_dot + big_e):
             e, e_dot, big_e = _clean(e), _clean(e_dot), _clean(big_e)
         net = self.network
+        w_norm, weights = (0.0, []) if net is None else net.norm_and_weights()
         return {
             "e": float(e),
             "e_dot": float(e_dot),
             "E": float(big_e),
             "f_hat": float(self.f_hat),
-            "w_norm": 0.0 if net is None else net.w_norm,
-            "weights": [] if net is None else net.weights_list,
+            "w_norm": w_norm,
+            "weights": weights,
             "u": float(self.u),
             "saturated": bool(self.saturated),
             "frozen": bool(self.frozen),

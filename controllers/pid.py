@@ -35,6 +35,8 @@ from controllers.base import (
     FLAG_PERCH_WINDOW,
     FLAG_TILT,
     OutputStage,
+    Vectors,
+    as_lists,
     clean,
     internals_record,
     limit_tilt,
@@ -186,15 +188,8 @@ class PidController:
         self.ramp.active = False
 
     def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
-        vectors = (
-            state.pos_m.tolist(),
-            state.vel_mps.tolist(),
-            state.rpy_rad.tolist(),
-            reference.pos_m.tolist(),
-            reference.vel_mps.tolist(),
-            reference.acc_mps2.tolist(),
-        )
-        if not lists_finite(*vectors, reference, state.t_s, dt_s):
+        vectors = as_lists(state, reference)
+        if not lists_finite(vectors, reference, state.t_s, dt_s):
             cmd = self.stage.safe(hold=reference.phase is _PERCH)
             self.u1_n = self.stage.last_u1
             return cmd
@@ -217,10 +212,8 @@ class PidController:
         self._vsp_z_err = vsp_z - vz
         return raw * self.pid_cfg.thrust_scale + self.thrust_base_cmd
 
-    def _free(self, reference: Reference, dt_s: float,
-              vectors: tuple[list[float], ...]) -> Command:
-        """``vectors``: position, velocity, attitude, reference position, velocity and
-        acceleration as lists (what :meth:`update` checked)."""
+    def _free(self, reference: Reference, dt_s: float, vectors: Vectors) -> Command:
+        """The free-flight cascade; ``vectors`` as :meth:`update` checked them."""
         stage = self.stage
         pc = self.pid_cfg
         (x, y, z), (vx, vy, vz), (_, _, yaw), (rx, ry, rz), (rvx, rvy, rvz), _ = vectors
@@ -271,8 +264,8 @@ class PidController:
         return cmd
 
     def _perch(self, state: VehicleState, reference: Reference, dt_s: float,
-               vectors: tuple[list[float], ...]) -> Command:
-        """``vectors`` as for :meth:`_free`."""
+               vectors: Vectors) -> Command:
+        """The perch law; ``vectors`` as :meth:`update` checked them."""
         stage = self.stage
         perch = self.config.perch
         (x, _, z), (vx, _, vz), (roll, pitch, yaw), (rx, _, rz), (rvx, _, rvz), _ = vectors

@@ -34,6 +34,7 @@ from controllers.base import (
     FLAG_THRUST_MIN,
     FLAG_TILT,
     OutputStage,
+    as_lists,
     internals_record,
     lists_finite,
 )
@@ -97,15 +98,10 @@ class TranslationalController:
 
     def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
         stage = self.stage
-        p = state.pos_m.tolist()
-        v = state.vel_mps.tolist()
-        rpy = state.rpy_rad.tolist()
-        rp = reference.pos_m.tolist()
-        rv = reference.vel_mps.tolist()
-        ra = reference.acc_mps2.tolist()
-        if not lists_finite(p, v, rpy, rp, rv, ra, reference, state.t_s, dt_s):
+        vectors = as_lists(state, reference)
+        if not lists_finite(vectors, reference, state.t_s, dt_s):
             return self._safe(dt_s)
-        roll, pitch, yaw = rpy
+        p, v, (roll, pitch, yaw), rp, rv, ra = vectors
         if stage.last_phi is None:
             stage.prime(roll, pitch)
 

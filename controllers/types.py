@@ -107,12 +107,25 @@ class VehicleState:
         acc_z_g: float | None = None,
     ) -> None:
         """The vectors as float 3-vectors (:func:`_vec3`); ``rates_radps`` None: zeros."""
+        # _vec3's pass-through of a float64 3-vector tested here, the call only otherwise
+        nd, f64, s3 = _NDARRAY, _FLOAT64, _SHAPE3
+        if not (type(pos_m) is nd and pos_m.dtype is f64 and pos_m.shape == s3):
+            pos_m = _vec3("pos_m", pos_m)
+        if not (type(vel_mps) is nd and vel_mps.dtype is f64 and vel_mps.shape == s3):
+            vel_mps = _vec3("vel_mps", vel_mps)
+        if not (type(rpy_rad) is nd and rpy_rad.dtype is f64 and rpy_rad.shape == s3):
+            rpy_rad = _vec3("rpy_rad", rpy_rad)
+        if rates_radps is None:
+            rates_radps = np.zeros(3)
+        elif not (type(rates_radps) is nd and rates_radps.dtype is f64
+                  and rates_radps.shape == s3):
+            rates_radps = _vec3("rates_radps", rates_radps)
         put_t, put_p, put_v, put_rpy, put_w, put_c, put_f, put_l, put_a = _STATE_SETTERS
         put_t(self, t_s)
-        put_p(self, _vec3("pos_m", pos_m))
-        put_v(self, _vec3("vel_mps", vel_mps))
-        put_rpy(self, _vec3("rpy_rad", rpy_rad))
-        put_w(self, np.zeros(3) if rates_radps is None else _vec3("rates_radps", rates_radps))
+        put_p(self, pos_m)
+        put_v(self, vel_mps)
+        put_rpy(self, rpy_rad)
+        put_w(self, rates_radps)
         put_c(self, contact)
         put_f(self, front_range_m)
         put_l(self, rate_loop)
@@ -157,9 +170,18 @@ class Reference:
     ) -> None:
         """The vectors as float 3-vectors (None: zeros); ``phase`` and ``stage`` as members
         (text is converted; ``ValueError`` names a bad one)."""
-        pos_m = _vec3("pos_m", pos_m)
-        vel_mps = np.zeros(3) if vel_mps is None else _vec3("vel_mps", vel_mps)
-        acc_mps2 = np.zeros(3) if acc_mps2 is None else _vec3("acc_mps2", acc_mps2)
+        # _vec3's pass-through of a float64 3-vector tested here, the call only otherwise
+        nd, f64, s3 = _NDARRAY, _FLOAT64, _SHAPE3
+        if not (type(pos_m) is nd and pos_m.dtype is f64 and pos_m.shape == s3):
+            pos_m = _vec3("pos_m", pos_m)
+        if vel_mps is None:
+            vel_mps = np.zeros(3)
+        elif not (type(vel_mps) is nd and vel_mps.dtype is f64 and vel_mps.shape == s3):
+            vel_mps = _vec3("vel_mps", vel_mps)
+        if acc_mps2 is None:
+            acc_mps2 = np.zeros(3)
+        elif not (type(acc_mps2) is nd and acc_mps2.dtype is f64 and acc_mps2.shape == s3):
+            acc_mps2 = _vec3("acc_mps2", acc_mps2)
         # the executor passes members (every tick): convert only what arrives as text
         try:
             if type(phase) is not Phase:

@@ -28,6 +28,10 @@ from controllers.types import Command, Reference, VehicleModel, VehicleState
 
 _isfinite = math.isfinite
 _CONTACT_HOLD = Stage.CONTACT_HOLD
+_RATE_FLAGS = frozenset((FLAG_RATE_MODE, FLAG_CONTACT_FREEZE))
+"""The flags of every rate-mode command."""
+_RATE_FLAGS_NONFINITE = _RATE_FLAGS | {FLAG_NONFINITE}
+"""... and of one from an unusable state."""
 
 
 class ContactLaw:
@@ -87,7 +91,6 @@ class ContactLaw:
         stage = self.stage
         roll, pitch, yaw = state.rpy_rad.tolist()
         q_dps = math.degrees(state.rates_radps.tolist()[1])
-        flags = [FLAG_RATE_MODE, FLAG_CONTACT_FREEZE]
         if not self.active:
             self._enter(state, roll, yaw)
         yaw_rate = self.wall_yaw.follow(yaw, dt_s)
@@ -97,10 +100,11 @@ class ContactLaw:
             q_dps = 0.0
         theta_d = reference.theta_d_rad if _isfinite(reference.theta_d_rad) else pitch
         if not ok:
-            flags.append(FLAG_NONFINITE)
+            flags = _RATE_FLAGS_NONFINITE
             q_cmd = 0.0
             thrust = int(stage.last_thrust)
         else:
+            flags = _RATE_FLAGS
             hold = reference.stage is _CONTACT_HOLD
             q_radps = math.radians(q_dps)
             if hold:
@@ -115,6 +119,6 @@ class ContactLaw:
         stage.last_u1 = self.model.u1_from_cmd(thrust)
         stage.rate_limited = False
         stage.thrust_saturated = False
-        cmd = Command(roll_rate_dps, q_cmd, -math.degrees(yaw_rate), int(thrust),
-                      frozenset(flags), rate_mode=True)
+        cmd = Command(roll_rate_dps, q_cmd, -math.degrees(yaw_rate), int(thrust), flags,
+                      rate_mode=True)
         return cmd, theta_d

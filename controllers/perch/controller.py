@@ -18,6 +18,8 @@ from controllers.base import (
     FLAG_CONTACT_FREEZE,
     FLAG_COS_FLOOR,
     OutputStage,
+    Vectors,
+    as_lists,
     internals_record,
     lists_finite,
 )
@@ -144,15 +146,8 @@ class PerchController:
         if reference.stage.rate_mode:
             return self._rate_mode(state, reference, dt_s)
         self.contact.leave()
-        vectors = (
-            state.pos_m.tolist(),
-            state.vel_mps.tolist(),
-            state.rpy_rad.tolist(),
-            reference.pos_m.tolist(),
-            reference.vel_mps.tolist(),
-            reference.acc_mps2.tolist(),
-        )
-        if not lists_finite(*vectors, reference, state.t_s, dt_s):
+        vectors = as_lists(state, reference)
+        if not lists_finite(vectors, reference, state.t_s, dt_s):
             return self._safe(dt_s)
         return self._angle_mode(state, reference, dt_s, vectors)
 
@@ -161,12 +156,11 @@ class PerchController:
         state: VehicleState,
         reference: Reference,
         dt_s: float,
-        vectors: tuple[list[float], ...],
+        vectors: Vectors,
     ) -> Command:
         """The angle-mode command: the pitch ramp, the z law's thrust (in the friction window
-        while in contact), x recorded, the yaw law (followed on the wall). ``vectors``: the
-        state's position, velocity, attitude and the reference's position, velocity,
-        acceleration as lists (what :meth:`update` checked)."""
+        while in contact), x recorded, the yaw law (followed on the wall); ``vectors`` as
+        :meth:`update` checked them."""
         stage = self.stage
         p, v, rpy, rp, rv, ra = vectors
         roll, pitch, yaw = rpy
