@@ -147,3 +147,41 @@ def test_per_term_learning_rates_are_accepted_and_checked() -> None:
     assert net.n_terms == 7
     with pytest.raises(ValueError, match="7 values"):
         ChebyshevNetwork((0.5, 1.0), learning_rate=[1.0, 2.0])
+
+
+@pytest.mark.parametrize("modification", ["e-mod", "sigma", "none"])
+def test_the_unrolled_7_term_law_equals_the_generic_one_bit_for_bit(modification: str) -> None:
+    # same expressions, same order: the weights and f̂ must be equal, not merely close
+    rng = np.random.default_rng(3)
+    fast = ChebyshevNetwork((0.5, 1.0), modification=modification, w_max=1.0, dead_zone=0.01)
+    slow = ChebyshevNetwork((0.5, 1.0), modification=modification, w_max=1.0, dead_zone=0.01)
+    slow._fast = False  # the generic expansion and comprehension
+    assert fast._fast
+    projected = 0
+    for k in range(3000):
+        e, e_dot = rng.normal(0.0, 0.5, 2)
+        big_e = float(rng.normal(0.0, 0.5 if k < 2000 else 5.0))  # later: projections
+        assert fast.output(e, e_dot) == slow.output(e, e_dot)
+        assert fast.update(big_e, 0.01) == slow.update(big_e, 0.01)
+        assert fast.last_projected == slow.last_projected
+        assert fast.weights_list == slow.weights_list
+        projected += fast.last_projected
+    assert projected > 0
+
+
+def test_the_kept_norm_equals_the_norm_of_the_weights() -> None:
+    rng = np.random.default_rng(4)
+    net = ChebyshevNetwork((0.5, 1.0), w_max=0.8, dead_zone=0.0, learning_rate=20.0)
+    projected = 0
+    for _ in range(2000):
+        net.output(*rng.normal(0.0, 0.5, 2))
+        net.update(float(rng.normal(0.0, 2.0)), 0.01)
+        projected += net.last_projected
+        expected = math.sqrt(sum(w * w for w in net.weights_list))
+        assert net.w_norm == expected
+        assert net.norm_and_weights() == (expected, net.weights_list)
+    assert projected > 0  # the path where the norm is recomputed was taken
+    net.set_weights([0.3] * 7)
+    assert net.w_norm == math.sqrt(sum([0.09] * 7))
+    net.reset()
+    assert net.w_norm == 0.0

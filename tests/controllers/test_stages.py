@@ -16,3 +16,11 @@ def test_members_are_recorded_as_their_text() -> None:
     assert orjson.dumps({"s": Stage.CONTACT_HOLD, "p": Phase.PERCH}) == (
         b'{"s":"contact-hold","p":"perch"}')
     assert Stage("wall-climb") is Stage.WALL_CLIMB
+
+
+def test_the_facts_are_the_groups_and_plain_attributes() -> None:
+    for s in Stage:
+        assert s.rate_mode is (s in {Stage.CONTACT_PITCH, Stage.CONTACT_HOLD})
+        assert s.angle_on_wall is (s in {Stage.WALL_LEAVE, Stage.WALL_SETTLE, Stage.WALL_CLIMB})
+        assert s.on_wall is (s.rate_mode or s.angle_on_wall)
+        assert Stage(str(s.value)).on_wall is s.on_wall
