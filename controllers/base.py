@@ -29,6 +29,7 @@ from controllers.types import Command, Reference, VehicleModel, VehicleState
 _isfinite = math.isfinite
 _degrees = math.degrees
 _EMPTY: frozenset[str] = frozenset()
+_PI = math.pi
 _TWO_PI = 2.0 * math.pi
 _HALF_PI = 0.5 * math.pi
 
@@ -82,17 +83,41 @@ def inputs_finite(state: VehicleState, reference: Reference, dt_s: float) -> boo
     single ``isfinite`` tells; only sums beyond 1e308 of finite values would be rejected,
     which are not states anyway.
     """
+    return lists_finite(as_lists(state, reference), reference, state.t_s, dt_s)
+
+
+Vectors = tuple[list[float], list[float], list[float], list[float], list[float], list[float]]
+"""A tick's vectors as lists: the state's position, velocity and attitude, the reference's
+position, velocity and acceleration (what the laws read as plain floats)."""
+
+
+def as_lists(state: VehicleState, reference: Reference) -> Vectors:
+    """The :data:`Vectors` of ``state`` and ``reference``."""
+    return (
+        state.pos_m.tolist(),
+        state.vel_mps.tolist(),
+        state.rpy_rad.tolist(),
+        reference.pos_m.tolist(),
+        reference.vel_mps.tolist(),
+        reference.acc_mps2.tolist(),
+    )
+
+
+def lists_finite(vectors: Vectors, reference: Reference, t_s: float, dt_s: float) -> bool:
+    """:func:`inputs_finite` of the :data:`Vectors` a law already took, the same sum."""
+    p, v, rpy, rp, rv, ra = vectors
+    # each vector's sum as sum() makes it (0 + x0 = x0 but for the sign of a zero)
     total = (
-        sum(state.pos_m.tolist())
-        + sum(state.vel_mps.tolist())
-        + sum(state.rpy_rad.tolist())
-        + sum(reference.pos_m.tolist())
-        + sum(reference.vel_mps.tolist())
-        + sum(reference.acc_mps2.tolist())
+        (p[0] + p[1] + p[2])
+        + (v[0] + v[1] + v[2])
+        + (rpy[0] + rpy[1] + rpy[2])
+        + (rp[0] + rp[1] + rp[2])
+        + (rv[0] + rv[1] + rv[2])
+        + (ra[0] + ra[1] + ra[2])
         + reference.yaw_rad
         + reference.yaw_rate_radps
         + reference.theta_d_rad
-        + state.t_s
+        + t_s
         + dt_s
     )
     return _isfinite(total) and dt_s >= 0.0
@@ -127,6 +152,8 @@ class OutputStage:
     """
 
     __slots__ = (
+        "_cap_cmd",
+        "_newtons_per_cmd",
         "last_phi",
         "last_theta",
         "last_thrust",
@@ -162,6 +189,8 @@ class OutputStage:
         self.max_rate_radps = math.radians(limits.max_tilt_rate_dps)
         self.yaw_kp = yaw.kp
         self.yaw_max_radps = math.radians(yaw.max_rate_dps)
+        self._newtons_per_cmd = self.model.newtons_per_cmd
+        self._cap_cmd = self.model.thrust_cap_cmd
         self.reset()
 
     def reset(self) -> None:
@@ -180,7 +209,10 @@ class OutputStage:
 
     def yaw_rate(self, yaw_rad: float, reference: Reference, flags: list[str]) -> float:
         """ψ̇_d = ψ̇_ref + kp·wrap(ψ_ref − ψ), limited; CCW-positive rad/s."""
-        r = reference.yaw_rate_radps + self.yaw_kp * wrap_pi(reference.yaw_rad - yaw_rad)
+        # wrap_pi, spelled out
+        r = reference.yaw_rate_radps + self.yaw_kp * (
+            (reference.yaw_rad - yaw_rad + _PI) % _TWO_PI - _PI
+        )
         lim = self.yaw_max_radps
         if r > lim:
             flags.append(FLAG_YAW_RATE)
@@ -212,21 +244,22 @@ class OutputStage:
             self.thrust_saturated = True
             return self.safe(hold)
         rate = self.max_rate_radps
-        self.rate_limited = False
-        if rate > 0.0 and self.last_phi is not None:
+        limited = False
+        lp = self.last_phi
+        if rate > 0.0 and lp is not None:
             step = rate * dt_s
-            lp = self.last_phi
             lt = self.last_theta if self.last_theta is not None else 0.0
             if phi_rad > lp + step:
-                phi_rad, self.rate_limited = lp + step, True
+                phi_rad, limited = lp + step, True
             elif phi_rad < lp - step:
-                phi_rad, self.rate_limited = lp - step, True
+                phi_rad, limited = lp - step, True
             if theta_rad > lt + step:
-                theta_rad, self.rate_limited = lt + step, True
+                theta_rad, limited = lt + step, True
             elif theta_rad < lt - step:
-                theta_rad, self.rate_limited = lt - step, True
-            if self.rate_limited:
+                theta_rad, limited = lt - step, True
+            if limited:
                 flags.append(FLAG_RATE)
+        self.rate_limited = limited
         lo = self.u1_min if u1_lo is None else u1_lo
         hi = self.u1_max if u1_hi is None else u1_hi
         self.thrust_saturated = False
@@ -241,7 +274,13 @@ class OutputStage:
         self.last_phi = phi_rad
         self.last_theta = theta_rad
         self.last_u1 = u1_n
-        thrust = self.model.thrust_cmd(u1_n)
+        # VehicleModel.thrust_cmd, with the model's constants taken once
+        if not _isfinite(u1_n) or u1_n <= 0.0:
+            thrust = 0
+        else:
+            thrust = round(u1_n / self._newtons_per_cmd)
+            if self._cap_cmd < thrust:  # min(cap, thrust)
+                thrust = self._cap_cmd
         self.last_thrust = thrust
         return Command(
             _degrees(phi_rad),
@@ -273,11 +312,11 @@ class OutputStage:
 def internals_record(
     name: str, channels: dict[str, dict[str, Any]], u1_n: float, phi_rad: float, theta_rad: float
 ) -> dict[str, Any]:
-    """The top-level internals dict, with every float made JSON-safe."""
+    """The top-level internals dict, with every float made JSON-safe (:func:`clean`)."""
     return {
         "controller": name,
         "channels": channels,
-        "u1_n": clean(u1_n),
-        "phi_d_rad": clean(phi_rad),
-        "theta_d_rad": clean(theta_rad),
+        "u1_n": float(u1_n) if _isfinite(u1_n) else 0.0,
+        "phi_d_rad": float(phi_rad) if _isfinite(phi_rad) else 0.0,
+        "theta_d_rad": float(theta_rad) if _isfinite(theta_rad) else 0.0,
     }
