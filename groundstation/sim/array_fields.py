@@ -13,7 +13,7 @@ def array_field(array_attr: str, index: int, doc: str) -> property:
     """A float property backed by ``getattr(self, array_attr)[index]``."""
 
     def get(self: Any) -> float:
-        return float(getattr(self, array_attr)[index])
+        return getattr(self, array_attr).item(index)
 
     def set_(self: Any, value: float) -> None:
         getattr(self, array_attr)[index] = value

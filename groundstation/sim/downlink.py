@@ -18,6 +18,9 @@ class Downlink:
         self._maxlen = maxlen
         self._cond = threading.Condition()
         self._waiting = False
+        self._sleepers = 0
+        """Threads inside ``_cond.wait`` (the consumer, the lockstep caller): nobody to wake
+        when 0."""
         self.dropped_overflow = 0
         self.closed = False
 
@@ -27,7 +30,8 @@ class Downlink:
                 self._q.popleft()
                 self.dropped_overflow += 1
             self._q.append((header, data))
-            self._cond.notify_all()
+            if self._sleepers:
+                self._cond.notify_all()
 
     def get(self, timeout: float | None) -> tuple[int, bytes] | None:
         """Next packet; ``timeout`` None blocks forever, 0 never blocks."""
@@ -38,13 +42,14 @@ class Downlink:
                 return None
             deadline = None if timeout is None else time.monotonic() + timeout
             self._waiting = True
-            self._cond.notify_all()
+            if self._sleepers:
+                self._cond.notify_all()
             try:
                 while not self._q and not self.closed:
                     remaining = None if deadline is None else deadline - time.monotonic()
                     if remaining is not None and remaining <= 0:
                         return None
-                    self._cond.wait(remaining)
+                    self._sleep(remaining)
                 if self._q:
                     return self._q.popleft()
                 return None
@@ -61,8 +66,16 @@ class Downlink:
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     return False
-                self._cond.wait(remaining)
+                self._sleep(remaining)
             return True
+
+    def _sleep(self, timeout: float | None) -> None:
+        """``_cond.wait``, counted in ``_sleepers`` (the lock is held)."""
+        self._sleepers += 1
+        try:
+            self._cond.wait(timeout)
+        finally:
+            self._sleepers -= 1
 
     def clear(self) -> None:
         with self._cond:

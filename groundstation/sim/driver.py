@@ -77,11 +77,12 @@ class SimDriver(CRTPDriver):
             v.pending_link_stats = None
             self._stats_cb(stats)
         f = v.faults
+        now_s = v.now_ms / 1000.0  # v.now_s
         if (
             not self._error_sent
             and self._error_cb is not None
-            and v.now_s < f.blackout_until_s
-            and f.blackout_until_s - v.now_s > 0
+            and now_s < f.blackout_until_s
+            and f.blackout_until_s - now_s > 0
             and v.now_ms - v._last_uplink_ms > BLACKOUT_LINK_ERROR_S * 1000
         ):
             self._error_sent = True

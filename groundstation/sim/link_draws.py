@@ -16,6 +16,12 @@ from dataclasses import dataclass
 
 from groundstation.sim.faults import Faults
 
+_KEY = struct.Struct("<qBqB")
+"""A draw's key before the packet's bytes: seed, direction, sim time (ms), header."""
+_FIRST = bytes(4)
+"""The count suffix of the first such packet in its millisecond (0, 4 bytes)."""
+_blake2b = hashlib.blake2b
+
 
 @dataclass
 class LinkCounters:
@@ -55,8 +61,8 @@ class LinkDraws:
         if self._draw_ms != now_ms:
             self._draw_ms = now_ms
             self._draw_seen.clear()
-        key = struct.pack("<qBqB", self._seed, direction, now_ms, hdr & 0xFF) + data
+        key = _KEY.pack(self._seed, direction, now_ms, hdr & 0xFF) + data
         n = self._draw_seen.get(key, 0)
         self._draw_seen[key] = n + 1
-        digest = hashlib.blake2b(key + n.to_bytes(4, "little"), digest_size=8).digest()
+        digest = _blake2b(key + (n.to_bytes(4, "little") if n else _FIRST), digest_size=8).digest()
         return int.from_bytes(digest, "little") / 18446744073709551616.0

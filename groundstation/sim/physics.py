@@ -33,7 +33,7 @@ from groundstation.sim.scene import Scene
 G_MPS2 = pk.G_MPS2
 
 
-@dataclass
+@dataclass(slots=True)
 class TruthState:
     """Ground truth, for tests and the recorder; never reaches the onboard estimator."""
 
@@ -188,17 +188,12 @@ class RigidBodyPhysics:
 
     def truth(self) -> TruthState:
         v = self.s.tolist()
-        roll, pitch, yaw = euler_from_quaternion(v[6], v[7], v[8], v[9])
-        return TruthState(
-            t_s=v[24], x_m=v[0], y_m=v[1], z_m=v[2],
-            vx_mps=v[3], vy_mps=v[4], vz_mps=v[5],
-            roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
-            qw=v[6], qx=v[7], qy=v[8], qz=v[9],
-            wx_radps=v[10], wy_radps=v[11], wz_radps=v[12],
-            motor_thrust_n=(v[13], v[14], v[15], v[16]),
-            wall_normal_n=v[20], wall_friction_n=v[21],
-            wall_contact=v[20] > 0.0, wall_sliding=v[22] != 0.0,
-            on_floor=v[23] != 0.0,
+        qw, qx, qy, qz = v[6], v[7], v[8], v[9]
+        roll, pitch, yaw = euler_from_quaternion(qw, qx, qy, qz)
+        return TruthState(  # positional, in the field order (built once a control tick)
+            v[24], v[0], v[1], v[2], v[3], v[4], v[5], roll, pitch, yaw, qw, qx, qy, qz,
+            v[10], v[11], v[12], (v[13], v[14], v[15], v[16]), v[20], v[21],
+            v[20] > 0.0, v[22] != 0.0, v[23] != 0.0,
         )
 
     def step(self, dt: float, fr1: float, fr2: float, fr3: float, fr4: float) -> None:

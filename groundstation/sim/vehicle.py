@@ -327,30 +327,29 @@ class SimVehicle(DownlinkSender):
         """One CRTP packet from the host (any thread)."""
         with self._lock:
             self.counters.up_packets += 1
-            self._stats_window[0] += 1
-            if self._blacked_out():
+            window = self._stats_window
+            window[0] += 1
+            now = self.now_ms
+            f = self.faults
+            if now / 1000.0 < f.blackout_until_s:  # _blacked_out()
                 self.counters.up_lost += 1
-                self._stats_window[1] += 1
+                window[1] += 1
                 return
-            self._last_uplink_ms = self.now_ms
+            self._last_uplink_ms = now
             if (hdr & 0xF3) == 0xF3:
                 return  # null packet
             port = (hdr >> 4) & 0x0F
             channel = hdr & 0x03
             data = bytes(data)
-            stream = port == PORT_COMMANDER or (port == PORT_GENERIC and channel == 0)
-            if stream:
-                f = self.faults
-                if f.uplink_loss and self._link.draw(0, hdr, data, self.now_ms) < f.uplink_loss:
+            if port == PORT_COMMANDER or (port == PORT_GENERIC and channel == 0):  # a stream
+                if f.uplink_loss and self._link.draw(0, hdr, data, now) < f.uplink_loss:
                     self.counters.up_lost += 1
-                    self._stats_window[1] += 1
+                    window[1] += 1
                     return
-                delay = self._link.delay_ms(1, hdr, data, self.now_ms)
+                delay = self._link.delay_ms(1, hdr, data, now) if f.latency_ms or f.jitter_ms else 0
                 if delay:
                     self._seq += 1
-                    heapq.heappush(
-                        self._up_delayed, (self.now_ms + delay, self._seq, port, channel, data)
-                    )
+                    heapq.heappush(self._up_delayed, (now + delay, self._seq, port, channel, data))
                     return
             ports.dispatch(self, port, channel, data)
 
@@ -415,16 +414,28 @@ class SimVehicle(DownlinkSender):
     def _run_ticks(self, n: int) -> None:
         """Run ``n`` 1 kHz ticks. Runs of ticks with nothing for Python to do go to the
         compiled inner loop in one call; events (100 Hz firmware loop, rangers, log data,
-        delayed link packets) run here at their exact tick."""
+        delayed link packets) run here at their exact tick.
+
+        What no event replaces (the state arrays, the controller's gains, the delay heaps,
+        the log service) is read once; only a reboot builds them anew, and a reboot comes
+        from a param write, which is answered in ``host_packet``, never inside a run."""
         end = self.now_ms + n
         ph = self.physics
         log = self.log
-        while self.now_ms < end:
-            t = self.now_ms + 1
-            up = self._up_delayed
+        fw = self._fw
+        contacts = ph.contacts
+        gains = self.controller.gains
+        noise_at = self._noise_at
+        up = self._up_delayed
+        down = self._down_delayed
+        run = il.run_ticks_fw
+        per_tick = il.NOISE_PER_TICK
+        events = loops.events_before_physics
+        t = self.now_ms + 1
+        while t <= end:
             t10, t25 = t % 10, t % 25
             if t10 == 0 or t25 == 0 or (up and up[0][0] <= t):
-                loops.events_before_physics(self, t)
+                events(self, t)
             # the last tick u of this run: no event before physics in (t, u], none after in [t, u)
             u = min(end, t + 9 - t10, t + 24 - t25)
             if up:
@@ -432,7 +443,6 @@ class SimVehicle(DownlinkSender):
             due = log.next_due_ms
             if due < u:
                 u = max(int(due), t)
-            down = self._down_delayed
             if down:
                 u = min(u, max(down[0][0], t))
             if self.onboard is not None:
@@ -443,13 +453,11 @@ class SimVehicle(DownlinkSender):
                 else:
                     u = t
             count = u - t + 1
-            noise_at = self._noise_at
-            if noise_at.item(0) + il.NOISE_PER_TICK * count > self._noise.size:
+            if noise_at.item(0) + per_tick * count > self._noise.size:
                 self._noise = self._noise_rng.standard_normal(NOISE_BLOCK)
                 noise_at[0] = 0
             g = ph.gust
-            il.run_ticks_fw(count, t, self._fw, ph.contacts, ph.anchors, self.controller.gains,
-                            g[0], g[1], g[2], self._noise, noise_at)
+            run(count, t, fw, contacts, ph.anchors, gains, g[0], g[1], g[2], self._noise, noise_at)
             self.now_ms = u
             if u >= log.next_due_ms:
                 self._stream_log(log.due(u))
@@ -458,4 +466,4 @@ class SimVehicle(DownlinkSender):
                 while down and down[0][0] <= u:
                     _, _, hdr, data = heapq.heappop(down)
                     dl.put(hdr, data)
-
+            t = u + 1

@@ -47,14 +47,16 @@ class DownlinkSender:
 
     def _stream(self, port: int, ch: int, data: bytes) -> None:
         """Stream traffic: subject to downlink loss and latency."""
-        dl = self.downlink
-        if dl is None:
-            return
+        if self.downlink is not None:
+            self._stream_packet(header(port, ch), data)
+
+    def _stream_packet(self, hdr: int, data: bytes) -> None:
+        """One stream packet with its CRTP header ``hdr``, a downlink attached."""
         self.counters.down_packets += 1
         window = self._stats_window
         window[2] += 1
         f = self.faults
-        hdr, now = header(port, ch), self.now_ms
+        now = self.now_ms
         if now / 1000.0 < f.blackout_until_s or (
             f.downlink_loss and self._link.draw(2, hdr, data, now) < f.downlink_loss
         ):
@@ -68,7 +70,7 @@ class DownlinkSender:
             self._seq += 1
             heapq.heappush(self._down_delayed, (release, self._seq, hdr, data))
             return
-        dl.put(hdr, data)
+        self.downlink.put(hdr, data)  # type: ignore[union-attr]
 
     def _stream_log(self, payloads: list[bytes]) -> None:
         """Log data packets, in order, as ``_stream`` sends each: the checks done once for
@@ -80,7 +82,7 @@ class DownlinkSender:
         if (f.downlink_loss or f.latency_ms or f.jitter_ms
                 or self.now_ms / 1000.0 < f.blackout_until_s):
             for data in payloads:
-                self._stream(PORT_LOG, 2, data)
+                self._stream_packet(_LOG_DATA_HEADER, data)
             return
         n = len(payloads)
         self.counters.down_packets += n

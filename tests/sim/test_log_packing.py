@@ -45,3 +45,35 @@ def test_a_mixed_block_is_one_packet_in_op_order() -> None:
     variables = [LogVar("g", str(i), t, lambda x=x: x) for i, (x, t) in enumerate(ops_values)]
     packer = BlockPacker(4, [(i, t) for i, (_, t) in enumerate(ops_values)], variables)
     assert packer.pack(ts) == reference(4, ts, ops_values)
+
+
+def test_the_schedule_sends_each_running_block_when_due_in_block_order() -> None:
+    """``LogService.due`` keeps its running blocks and their next due time incrementally;
+    each millisecond it must send what a scan of every block would: each running block
+    whose time has come, in creation order, a one-shot block (period 0) once."""
+    from groundstation.sim.crtp.log_service import LogService
+    from groundstation.sim.crtp.toc import LogToc
+
+    toc = LogToc([LogVar("g", str(i), 7, lambda i=i: float(i)) for i in range(4)])
+    log = LogService(toc)
+    # id, var, period (ms; 0 = once), start time (ms)
+    plan = [(5, 0, 10, 0), (2, 1, 30, 3), (7, 2, 0, 12), (9, 3, 20, 12)]
+    sent: list[tuple[int, int]] = []
+    expected: list[tuple[int, int]] = []
+    due_at: dict[int, int] = {}
+    for now in range(0, 100):
+        for bid, var, period, start in plan:
+            if now == start:
+                log.control(bytes([6, bid, 7, var, 0]), now)
+                log.control(bytes([8, bid]) + struct.pack("<H", period), now)
+                due_at[bid] = now + period if period else now
+        for bid, _, period, _ in plan:  # the reference: a scan in creation order
+            if bid in due_at and due_at[bid] <= now:
+                expected.append((now, bid))
+                due_at[bid] = due_at[bid] + period if period else 10**9
+        if now == 60:
+            log.control(bytes([4, 2]), now)  # stop block 2
+            due_at.pop(2)
+        sent += [(now, p[0]) for p in log.due(now)]
+    assert sent == expected
+    assert log.next_due_ms == min(due_at.values())

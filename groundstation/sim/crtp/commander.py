@@ -11,12 +11,15 @@ from __future__ import annotations
 import math
 import struct
 from dataclasses import dataclass
+from math import isfinite
 
 from groundstation.sim.firmware.setpoint import ABS, DISABLE, PRIORITY_CRTP, VELOCITY, Setpoint
 
 GENERIC_BODY_SIZES = {0: 0, 1: 16, 2: 16, 5: 16, 6: 28, 7: 16, 8: 16, 9: 16, 10: 16, 11: 15}
 """Payload size after the type byte, per generic setpoint type (crtp_commander_generic.c)."""
 
+_RPYT = struct.Struct("<fffH")
+"""An RPYT packet: roll, pitch, yaw rate (floats), thrust (uint16)."""
 MIN_THRUST = 1000
 MAX_THRUST = 60000
 
@@ -44,8 +47,8 @@ class RpytDecoder:
     def decode(self, data: bytes, now_ms: int) -> Setpoint | None:
         if len(data) != 14:
             return None
-        roll, pitch, yaw, thrust = struct.unpack_from("<fffH", data)
-        if not all(v == v and abs(v) != float("inf") for v in (roll, pitch, yaw)):
+        roll, pitch, yaw, thrust = _RPYT.unpack(data)
+        if not (isfinite(roll) and isfinite(pitch) and isfinite(yaw)):
             return None  # a NaN setpoint is dropped, as if lost
         m = self.modes
         if thrust == 0:

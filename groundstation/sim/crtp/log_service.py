@@ -6,6 +6,7 @@ import math
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from operator import call
 
 from groundstation.sim.crtp.toc import LOG_TYPES, LogToc, LogVar
 
@@ -25,20 +26,39 @@ same bytes as the firmware's two's complement (out-of-range values wrap, as in C
 
 class BlockPacker:
     """One block's data packet: id, 24-bit timestamp, then each variable read and packed in
-    the type the host asked for, with one ``struct`` call for the whole block."""
+    the type the host asked for, with one ``struct`` call for the whole block.
+
+    The common case runs in C: every reader called by ``map``, each value converted for its
+    slot (``int`` or ``float``) by ``map``, and the block packed with the requested widths
+    signed or unsigned as the type says. Only a value that this cannot pack as it stands (a
+    non-finite value in an integer slot, an integer out of its type's range) sends the packet
+    through the firmware's wrapping rules (:meth:`_pack_wrapped`), which give the same bytes
+    for every value the fast path accepts.
+    """
 
     def __init__(self, block_id: int, ops: list[tuple[int, int]], variables: list[LogVar]
                  ) -> None:
         self._block_id = block_id
-        self._reads: list[Callable[[], float]] = [variables[i].read for i, _ in ops]
+        self._reads: tuple[Callable[[], float], ...] = tuple(variables[i].read for i, _ in ops)
+        self._convs: tuple[type, ...] = tuple(float if t >= FIRST_FLOAT_TYPE else int
+                                              for _, t in ops)
         self._ints = [(k, (1 << (8 * LOG_TYPES[t][1])) - 1)
                       for k, (_, t) in enumerate(ops) if t < FIRST_FLOAT_TYPE]
         self._struct = struct.Struct("<B3s" + "".join(_PACK_CODE[t] for _, t in ops))
+        self._struct_typed = struct.Struct("<B3s" + "".join(LOG_TYPES[t][0][1] for _, t in ops))
 
     def pack(self, ts: bytes) -> bytes:
         """The packet for the 3-byte little-endian timestamp ``ts``; a non-finite value in an
-        integer slot is sent as 0."""
-        values = [read() for read in self._reads]
+        integer slot is sent as 0, an integer beyond its width wraps (two's complement)."""
+        values = list(map(call, self._reads))
+        try:
+            return self._struct_typed.pack(self._block_id, ts, *map(call, self._convs, values))
+        except (ValueError, OverflowError, struct.error):
+            return self._pack_wrapped(ts, values)
+
+    def _pack_wrapped(self, ts: bytes, values: list[float]) -> bytes:
+        """log.c's rules for any value: integers masked to their width after truncation,
+        a non-finite value in an integer slot as 0; then packed unsigned."""
         isfinite = math.isfinite
         for k, mask in self._ints:
             x = values[k]
@@ -64,7 +84,10 @@ class LogService:
     def __init__(self, toc: LogToc) -> None:
         self.toc = toc
         self.blocks: dict[int, LogBlock] = {}
+        self._running: list[LogBlock] = []
+        """The running blocks, in the order of ``blocks`` (the order their packets go out)."""
         self.next_due_ms = math.inf
+        """The earliest ``next_due_ms`` of the running blocks (inf: none)."""
 
     # -- channel 0: TOC --------------------------------------------------------------
     def toc_request(self, data: bytes) -> bytes | None:
@@ -108,8 +131,7 @@ class LogService:
         cmd = data[0]
         block_id = data[1] if len(data) > 1 else 0
         if cmd == CMD_RESET:
-            self.blocks.clear()
-            self.next_due_ms = math.inf
+            self.reset()
             return bytes([cmd, block_id, 0])
         if len(data) < 2:
             return None
@@ -152,8 +174,9 @@ class LogService:
         return bytes([cmd, block_id, result])
 
     def _recompute_due(self) -> None:
-        due = [b.next_due_ms for b in self.blocks.values() if b.running]
-        self.next_due_ms = min(due) if due else math.inf
+        """After a block changed: which run, and when the next is due."""
+        self._running = [b for b in self.blocks.values() if b.running]
+        self.next_due_ms = min((b.next_due_ms for b in self._running), default=math.inf)
 
     def reschedule(self, now_ms: int) -> None:
         """The clock restarted (a simulated reboot): running blocks continue from now."""
@@ -164,6 +187,7 @@ class LogService:
 
     def reset(self) -> None:
         self.blocks.clear()
+        self._running = []
         self.next_due_ms = math.inf
 
     # -- channel 2: data -------------------------------------------------------------
@@ -173,18 +197,27 @@ class LogService:
             return []
         out = []
         ts = (now_ms & 0xFFFFFF).to_bytes(3, "little")
-        for block in self.blocks.values():
-            if not block.running or block.next_due_ms > now_ms:
-                continue
-            packer = block.packer
-            if packer is None:
-                packer = block.packer = BlockPacker(block.block_id, block.ops, self.toc.vars)
-            out.append(packer.pack(ts))
-            if block.period_ms:
-                block.next_due_ms += block.period_ms
-                if block.next_due_ms <= now_ms:  # fell behind: do not burst
-                    block.next_due_ms = now_ms + block.period_ms
-            else:
-                block.running = False
-        self._recompute_due()
+        next_due = math.inf
+        stopped = False
+        for block in self._running:
+            due = block.next_due_ms
+            if due <= now_ms:
+                packer = block.packer
+                if packer is None:
+                    packer = block.packer = BlockPacker(block.block_id, block.ops, self.toc.vars)
+                out.append(packer.pack(ts))
+                period = block.period_ms
+                if not period:
+                    block.running = False
+                    stopped = True
+                    continue
+                due += period
+                if due <= now_ms:  # fell behind: do not burst
+                    due = now_ms + period
+                block.next_due_ms = due
+            if due < next_due:
+                next_due = due
+        if stopped:
+            self._running = [b for b in self._running if b.running]
+        self.next_due_ms = next_due
         return out

@@ -158,7 +158,7 @@ def on_generic(v: SimVehicle, ch: int, data: bytes) -> bool:
 
 def accept_crtp_setpoint(v: SimVehicle, sp: Setpoint) -> None:
     v.counters.setpoints += 1
-    if v.supervisor.state == sv.SupervisorState.LOCKED:
+    if v.supervisor.state == sv.LOCKED:
         return
     v.planner.stop()
     v.priority = PRIORITY_CRTP
@@ -221,7 +221,7 @@ def on_supervisor(v: SimVehicle, ch: int, data: bytes) -> bool:
         return False
     if ch == 1:
         if cmd == 0x01 and len(data) >= 2:
-            ok = v.supervisor.state != sv.SupervisorState.LOCKED
+            ok = v.supervisor.state != sv.LOCKED
             v._reply(PORT_SUPERVISOR, 1, bytes([0x81, int(ok), int(ok)]))
         elif cmd == 0x02:
             ok = v.supervisor.crash_recovery()

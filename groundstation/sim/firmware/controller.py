@@ -63,7 +63,7 @@ class PidController:
         """pid.c's ``outI`` of a rate PID (``il.PID_ROLL_RATE`` …): ki times its integral, in
         the mixer's units and the firmware's signs (legacy pitch); the ``pid_rate.*_outI``
         log variables."""
-        return float(self.gains[axis, 1] * self.ctl[2 * axis])
+        return self.gains.item(axis, 1) * self.ctl.item(2 * axis)
 
     def _position_pids(self) -> tuple[Pid, ...]:
         return (self.pid_x, self.pid_y, self.pid_z, self.pid_vx, self.pid_vy, self.pid_vz)

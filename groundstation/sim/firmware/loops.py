@@ -38,6 +38,12 @@ if TYPE_CHECKING:
     from groundstation.sim.vehicle import SimVehicle
 
 DEG = 180.0 / math.pi
+_EST_OUT = slice(ek.E_OUT, ek.E_ACC_MEAN + 3)
+"""The estimate's published record, then the mean acceleration (g, world) of the last
+predict."""
+_N_OUT = ek.N_OUT
+_ACC_MEAN = ek.E_ACC_MEAN - ek.E_OUT
+_MOT_CMD = slice(il.MOT_CMD, il.MOT_CMD + 4)
 
 
 def onboard_attitude(v: SimVehicle) -> None:
@@ -84,9 +90,9 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
     e = v.estimator.e
     if ek.step_100hz(e, v._imu, flow[0], flow[1], flow[3], v._att):
         v.flow_outliers += 1
-    out = e[ek.E_OUT : ek.E_ACC_MEAN + 3].tolist()
-    v.est = EstimatorOutput(*out[: ek.N_OUT])
-    acc_mean = out[ek.E_ACC_MEAN - ek.E_OUT :]
+    out = e[_EST_OUT].tolist()
+    v.est = EstimatorOutput(*out[:_N_OUT])
+    ax, ay, az = out[_ACC_MEAN:]
     # thrust limit
     vbat = bat.vbat_v
     a0, a1, a2, a3 = v.profile.motor_cubic
@@ -124,10 +130,9 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
     sup.update(
         t,
         age,
-        max(v._mot[il.MOT_CMD : il.MOT_CMD + 4].tolist()),
-        acc_mean[2],
-        math.sqrt(acc_mean[0] * acc_mean[0] + acc_mean[1] * acc_mean[1]
-                  + acc_mean[2] * acc_mean[2]),
+        max(v._mot[_MOT_CMD].tolist()),
+        az,
+        math.sqrt(ax * ax + ay * ay + az * az),
     )
     if sup.state != v._sup_state_seen:
         on_supervisor_change(v, v._sup_state_seen, sup.state)
@@ -148,8 +153,9 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
             yaw_rate_dps=0.0,
         )
         v.active_setpoint = sp
-    v._mot[il.MOT_ALLOWED] = 1.0 if sup.motors_allowed else 0.0
-    if sup.motors_allowed:
+    allowed = sup.motors_allowed
+    v._mot[il.MOT_ALLOWED] = 1.0 if allowed else 0.0
+    if allowed:
         e = v.est
         v.controller.position_update(sp, (e.x, e.y, e.z), (e.vx, e.vy, e.vz), e.yaw * DEG)
 
@@ -158,17 +164,17 @@ def on_supervisor_change(
     v: SimVehicle, old: sv.SupervisorState, new: sv.SupervisorState
 ) -> None:
     """What the firmware does and prints when the supervisor changes state."""
-    if new == sv.SupervisorState.LOCKED:
+    if new == sv.LOCKED:
         v._motors_off()
         v.planner.stop()
         v.priority = PRIORITY_DISABLE
         v.rpyt.thrust_locked = True
         v._console(f"SUP: locked: {v.supervisor.lock_reason}\n")
-    elif new == sv.SupervisorState.CRASHED:
+    elif new == sv.CRASHED:
         v._console("SUP: crashed (tumbled), motors stopped\n")
-    elif new == sv.SupervisorState.WARNING_LEVEL_OUT:
+    elif new == sv.WARNING_LEVEL_OUT:
         v._console("SUP: no setpoint for 0.5 s, levelling out\n")
-    elif new == sv.SupervisorState.LANDED:
+    elif new == sv.LANDED:
         v._console("SUP: landed\n")
 
 

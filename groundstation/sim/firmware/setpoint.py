@@ -10,7 +10,7 @@ DISABLE, ABS, VELOCITY = 0, 1, 2
 PRIORITY_DISABLE, PRIORITY_HIGHLEVEL, PRIORITY_CRTP = 0, 1, 2
 
 
-@dataclass
+@dataclass(slots=True)
 class Setpoint:
     """One setpoint. Attitude in degrees with the legacy pitch sign (> 0 nose up)."""
 

@@ -21,6 +21,12 @@ class SupervisorState(StrEnum):
     """Tumbled on the ground; crash recovery brings it back once upright."""
 
 
+READY_TO_FLY, FLYING = SupervisorState.READY_TO_FLY, SupervisorState.FLYING
+WARNING_LEVEL_OUT, LANDED = SupervisorState.WARNING_LEVEL_OUT, SupervisorState.LANDED
+LOCKED, CRASHED = SupervisorState.LOCKED, SupervisorState.CRASHED
+"""The states as module constants: the 100 Hz loop compares against them, and an enum
+member looked up on its class costs a descriptor call each time."""
+_NO_MOTORS = frozenset({LOCKED, CRASHED})
 
 BIT_CAN_BE_ARMED = 0x0001
 BIT_ARMED = 0x0002
@@ -44,8 +50,7 @@ ESTOP_WATCHDOG_MS = 1000
 FLYING_THRESHOLD_CMD = 1000.0
 
 
-_ARMED_STATES = frozenset({SupervisorState.READY_TO_FLY, SupervisorState.FLYING,
-                           SupervisorState.WARNING_LEVEL_OUT, SupervisorState.LANDED})
+_ARMED_STATES = frozenset({READY_TO_FLY, FLYING, WARNING_LEVEL_OUT, LANDED})
 """The states in which the firmware reports itself armed and able to fly."""
 
 
@@ -53,7 +58,7 @@ class Supervisor:
     """Tracks flying, the setpoint watchdog, tumble, e-stop; decides when motors must stop."""
 
     def __init__(self) -> None:
-        self.state: SupervisorState = SupervisorState.READY_TO_FLY
+        self.state: SupervisorState = READY_TO_FLY
         self.last_flying_ms = -(10**9)
         self.landed_since_ms = 0
         self.tilted_since_ms: int | None = None
@@ -73,24 +78,24 @@ class Supervisor:
         self.estop_watchdog_deadline_ms = now_ms + ESTOP_WATCHDOG_MS
 
     def crash_recovery(self) -> bool:
-        if self.state == SupervisorState.CRASHED and not self.tumbled:
-            self.state = SupervisorState.READY_TO_FLY
+        if self.state == CRASHED and not self.tumbled:
+            self.state = READY_TO_FLY
             return True
         return False
 
     def _lock(self, reason: str) -> None:
-        if self.state != SupervisorState.LOCKED:
-            self.state = SupervisorState.LOCKED
+        if self.state != LOCKED:
+            self.state = LOCKED
             self.lock_reason = reason
 
     # -- periodic update -----------------------------------------------------------------
     @property
     def motors_allowed(self) -> bool:
-        return self.state not in (SupervisorState.LOCKED, SupervisorState.CRASHED)
+        return self.state not in _NO_MOTORS
 
     @property
     def level_out(self) -> bool:
-        return self.state == SupervisorState.WARNING_LEVEL_OUT
+        return self.state == WARNING_LEVEL_OUT
 
     def update(
         self,
@@ -107,31 +112,31 @@ class Supervisor:
             self.last_flying_ms = now_ms
         is_flying = now_ms - self.last_flying_ms < IS_FLYING_HYSTERESIS_MS
         self._update_tumble(now_ms, acc_z_g, acc_norm_g)
-        if self.state == SupervisorState.LOCKED:
+        if self.state == LOCKED:
             return
-        if self.state == SupervisorState.CRASHED:
+        if self.state == CRASHED:
             return
         if self.tumbled and self.tumble_check_enabled:
-            self.state = SupervisorState.CRASHED
+            self.state = CRASHED
             return
-        if self.state in (SupervisorState.READY_TO_FLY, SupervisorState.LANDED):
+        if self.state in (READY_TO_FLY, LANDED):
             if is_flying:
-                self.state = SupervisorState.FLYING
-            elif (self.state == SupervisorState.LANDED
+                self.state = FLYING
+            elif (self.state == LANDED
                   and now_ms - self.landed_since_ms > LANDED_TIMEOUT_MS):
-                self.state = SupervisorState.READY_TO_FLY
+                self.state = READY_TO_FLY
             return
-        # SupervisorState.FLYING or SupervisorState.WARNING_LEVEL_OUT
+        # FLYING or WARNING_LEVEL_OUT
         if not is_flying:
-            self.state = SupervisorState.LANDED
+            self.state = LANDED
             self.landed_since_ms = now_ms
             return
         if setpoint_age_ms > WDT_SHUTDOWN_MS:
             self._lock("setpoint watchdog: no setpoint for 2 s")
         elif setpoint_age_ms > WDT_WARNING_MS:
-            self.state = SupervisorState.WARNING_LEVEL_OUT
+            self.state = WARNING_LEVEL_OUT
         else:
-            self.state = SupervisorState.FLYING
+            self.state = FLYING
 
     def _update_tumble(self, now_ms: int, acc_z_g: float, acc_norm_g: float) -> None:
         free_fall = acc_norm_g < 0.1
@@ -154,13 +159,13 @@ class Supervisor:
         s = self.state
         if s in _ARMED_STATES:
             bits |= BIT_ARMED | BIT_CAN_FLY
-        if s in (SupervisorState.FLYING, SupervisorState.WARNING_LEVEL_OUT):
+        if s in (FLYING, WARNING_LEVEL_OUT):
             bits |= BIT_FLYING
         if self.tumbled:
             bits |= BIT_TUMBLED
-        if s == SupervisorState.LOCKED:
+        if s == LOCKED:
             bits |= BIT_LOCKED
-        if s == SupervisorState.CRASHED:
+        if s == CRASHED:
             bits |= BIT_CRASHED
         if hl_active:
             bits |= BIT_HL_ACTIVE
