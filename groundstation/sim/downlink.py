@@ -16,7 +16,10 @@ class Downlink:
     def __init__(self, maxlen: int = 4096) -> None:
         self._q: deque[tuple[int, bytes]] = deque()
         self._maxlen = maxlen
-        self._cond = threading.Condition()
+        self._lock = threading.RLock()
+        """``_cond``'s lock, entered directly (a Condition's own ``__enter__`` and
+        ``__exit__`` are Python calls, on every packet of both threads)."""
+        self._cond = threading.Condition(self._lock)
         self._waiting = False
         self._sleepers = 0
         """Threads inside ``_cond.wait`` (the consumer, the lockstep caller): nobody to wake
@@ -25,7 +28,7 @@ class Downlink:
         self.closed = False
 
     def put(self, header: int, data: bytes) -> None:
-        with self._cond:
+        with self._lock:
             if len(self._q) >= self._maxlen:
                 self._q.popleft()
                 self.dropped_overflow += 1
@@ -35,7 +38,7 @@ class Downlink:
 
     def get(self, timeout: float | None) -> tuple[int, bytes] | None:
         """Next packet; ``timeout`` None blocks forever, 0 never blocks."""
-        with self._cond:
+        with self._lock:
             if self._q:
                 return self._q.popleft()
             if timeout == 0:
@@ -59,7 +62,7 @@ class Downlink:
     def wait_drained(self, timeout: float = 5.0) -> bool:
         """Block until the queue is empty and its consumer waits in ``get`` again."""
         deadline = time.monotonic() + timeout
-        with self._cond:
+        with self._lock:
             while self._q or not self._waiting:
                 if self.closed:
                     return True
@@ -78,11 +81,11 @@ class Downlink:
             self._sleepers -= 1
 
     def clear(self) -> None:
-        with self._cond:
+        with self._lock:
             self._q.clear()
 
     def close(self) -> None:
-        with self._cond:
+        with self._lock:
             self.closed = True
             self._cond.notify_all()
 
