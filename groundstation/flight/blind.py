@@ -39,7 +39,7 @@ class BlindPolicy:
     @staticmethod
     def is_blind(active: Mapping[str, Failsafe]) -> bool:
         """Whether a latched failsafe leaves the flight without a state."""
-        return any(cause in active for cause in BLIND_CAUSES)
+        return bool(active) and any(cause in active for cause in BLIND_CAUSES)
 
     def clear(self) -> None:
         self.since_s = None

@@ -88,10 +88,14 @@ class FlightCommands:
 
     # -- the control loop ------------------------------------------------------------------
     def drain(self) -> None:
-        """Apply every queued command, in order."""
+        """Apply every queued command, in order. Called every tick: without a command (the
+        usual tick) it is one look at the queue; the e-stop never comes this way."""
+        q = self._queue
+        if q.empty():
+            return
         while True:
             try:
-                cmd, arg = self._queue.get_nowait()
+                cmd, arg = q.get_nowait()
             except queue.Empty:
                 return
             t_s = self.mission_t_s()

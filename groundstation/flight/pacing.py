@@ -15,8 +15,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from groundstation.flight.clock import Clock
 
@@ -50,9 +49,9 @@ class _EventLike(Protocol):
     def wait(self, timeout: float | None = None) -> bool: ...
 
 
-@dataclass(frozen=True, slots=True)
-class Beat:
-    """One tick's timing as the pacer decided it (clock nanoseconds)."""
+class Beat(NamedTuple):
+    """One tick's timing as the pacer decided it (clock nanoseconds). A named tuple: one is
+    built every tick."""
 
     k: int
     """The tick's index (after skipping the ticks an overrun covered)."""
@@ -64,6 +63,11 @@ class Beat:
     """When it started."""
     overrun: bool
     """It started more than a period late."""
+
+
+_new = tuple.__new__
+"""``_new(Beat, (k, deadline_ns, due_ns, start_ns, overrun))``: a :class:`Beat` without the
+named tuple's keyword-capable ``__new__`` (a third of the cost, once a tick)."""
 
 
 class Pacer:
@@ -92,13 +96,15 @@ class Pacer:
         an overrun."""
         clock = self.clock
         period = self.period_ns
-        window = self.window_ns
         deadline = self.t0_ns + self.k * period
         due = deadline
-        if self.naive:
+        if not self.phase_locked:  # lockstep: the deadline alone (naive implies phase-locked)
+            clock.sleep_until_ns(deadline)
+        elif self.naive:
             if self.k:
                 time.sleep(period / 1e9)
-        elif self.phase_locked:
+        else:
+            window = self.window_ns
             store = self.store
             clock.sleep_until_ns(deadline - window)
             remaining = deadline - clock.now_ns()
@@ -118,18 +124,14 @@ class Pacer:
                                       min(PHASE_STEP_NS, err // PHASE_GAIN_DIVISOR))
             else:
                 clock.sleep_until_ns(deadline)
-        else:
-            clock.sleep_until_ns(deadline)
         start = clock.now_ns()
-        late = start - due
-        overrun = late > period and not self.naive
-        if overrun:
-            missed = late // period
+        if start - due > period and not self.naive:  # an overrun
+            missed = (start - due) // period
             self.overruns += 1
             self.skipped_ticks += int(missed)
             self.k += int(missed)
-            deadline = self.t0_ns + self.k * period
-        return Beat(self.k, deadline, due, start, overrun)
+            return _new(Beat, (self.k, self.t0_ns + self.k * period, due, start, True))
+        return _new(Beat, (self.k, deadline, due, start, False))
 
     def advance(self) -> None:
         """On to the next tick."""

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -34,9 +34,11 @@ CAUSES = ("link_loss", "low_battery", "geofence", "tumble", "nan", "overruns", "
 POLICIES = ("hold", "land", "cut")
 
 
-@dataclass(frozen=True, slots=True)
-class Setpoint:
-    """What goes to ``send_setpoint``: degrees, pitch > 0 nose down, yaw rate > 0 clockwise."""
+class Setpoint(NamedTuple):
+    """What goes to ``send_setpoint``: degrees, pitch > 0 nose down, yaw rate > 0 clockwise.
+
+    A named tuple, not a frozen dataclass: one is built every tick (the envelope's output),
+    and a tuple is built at a quarter of the cost; it is just as immutable."""
 
     roll_deg: float
     pitch_deg: float
@@ -51,6 +53,10 @@ class Setpoint:
 
 
 IDLE = Setpoint(0.0, 0.0, 0.0, 0)
+_new = tuple.__new__
+"""``_new(Setpoint, (roll, pitch, yaw rate, thrust, flags, rate_mode))``: every field given,
+without the named tuple's keyword-capable ``__new__`` (a third of the cost; the envelope
+builds one every tick)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,8 +73,22 @@ class EnvelopeLimits:
     """The RPYT thrust cap."""
 
 
+_REAL = (int, float)
+_isfinite = math.isfinite
+
+
 def _finite(*xs: float) -> bool:
-    return all(isinstance(x, (int, float)) and math.isfinite(x) for x in xs)
+    """Every value a finite Python number (ints and floats, their subclasses included)."""
+    return all(isinstance(x, _REAL) and _isfinite(x) for x in xs)
+
+
+_NO_FLAGS: frozenset[str] = frozenset()
+_NAN_GUARD = frozenset({"nan_guard"})
+_RATE_CLAMPED = frozenset({"rate_clamped"})
+_ANGLE_FLAG_NAMES = ("tilt_clamped", "rate_limited", "yaw_rate_clamped", "thrust_clamped")
+_ANGLE_FLAGS = tuple(frozenset(name for bit, name in enumerate(_ANGLE_FLAG_NAMES) if m >> bit & 1)
+                     for m in range(1 << len(_ANGLE_FLAG_NAMES)))
+"""Angle mode's flag sets by bit mask (bit i: ``_ANGLE_FLAG_NAMES[i]``), built once."""
 
 
 class SafetyEnvelope:
@@ -86,46 +106,65 @@ class SafetyEnvelope:
 
     def apply(self, roll_deg: float, pitch_deg: float, yawrate_dps: float, thrust: float,
               phase: str, dt_s: float, rate_mode: bool = False) -> Setpoint:
+        """The setpoint that may leave for this command (see the module docstring): every
+        value finite, angles (deg) or body rates (deg/s) and the yaw rate clamped, angles
+        rate-limited from :attr:`last` over ``dt_s`` (s), the thrust an int in 0..cap. The
+        clamps are ``min(max(x, lo), hi)`` written out (the same value, no calls)."""
         lim = self.limits
-        flags: set[str] = set()
-        if not _finite(roll_deg, pitch_deg, yawrate_dps, thrust):
+        last = self.last
+        isf = _isfinite
+        if not (isinstance(roll_deg, _REAL) and isf(roll_deg)
+                and isinstance(pitch_deg, _REAL) and isf(pitch_deg)
+                and isinstance(yawrate_dps, _REAL) and isf(yawrate_dps)
+                and isinstance(thrust, _REAL) and isf(thrust)):
             self.nan_guards += 1
-            if self.last.rate_mode:  # rates: hold still rather than repeat a rotation
-                sp = Setpoint(0.0, 0.0, 0.0, self.last.thrust, frozenset({"nan_guard"}), True)
+            if last.rate_mode:  # rates: hold still rather than repeat a rotation
+                sp = Setpoint(0.0, 0.0, 0.0, last.thrust, _NAN_GUARD, True)
             else:
-                sp = Setpoint(self.last.roll_deg, self.last.pitch_deg, 0.0, self.last.thrust,
-                              frozenset({"nan_guard"}))
+                sp = Setpoint(last.roll_deg, last.pitch_deg, 0.0, last.thrust, _NAN_GUARD)
             self.last = sp
             return sp
+        ymax = lim.max_yaw_rate_dps
+        y = -ymax if -ymax > yawrate_dps else yawrate_dps
+        y = ymax if ymax < y else y
+        t = 0.0 if thrust < 0.0 else thrust
+        tmax = float(lim.thrust_max)
+        t = round(tmax if tmax < t else t)
         if rate_mode:
             b = lim.max_body_rate_dps
-            r, p = min(max(roll_deg, -b), b), min(max(pitch_deg, -b), b)
-            if (r, p) != (roll_deg, pitch_deg):
-                flags.add("rate_clamped")
-            y = min(max(yawrate_dps, -lim.max_yaw_rate_dps), lim.max_yaw_rate_dps)
-            t = round(min(max(thrust, 0.0), float(lim.thrust_max)))
-            sp = Setpoint(float(r), float(p), float(y), t, frozenset(flags), True)
+            r = -b if -b > roll_deg else roll_deg
+            r = b if b < r else r
+            p = -b if -b > pitch_deg else pitch_deg
+            p = b if b < p else p
+            sp = _new(Setpoint, (float(r), float(p), float(y), t,
+                                 _RATE_CLAMPED if r != roll_deg or p != pitch_deg else _NO_FLAGS,
+                                 True))
             self.last = sp
             return sp
+        mask = 0
         tilt = lim.max_tilt_perch_deg if phase == Phase.PERCH else lim.max_tilt_free_deg
-        r = min(max(roll_deg, -tilt), tilt)
-        p = min(max(pitch_deg, -tilt), tilt)
-        if (r, p) != (roll_deg, pitch_deg):
-            flags.add("tilt_clamped")
-        step = lim.max_angle_rate_dps * max(dt_s, 0.0)
-        if step > 0.0 and not self.last.rate_mode:  # after rates there is no last angle
-            r2 = min(max(r, self.last.roll_deg - step), self.last.roll_deg + step)
-            p2 = min(max(p, self.last.pitch_deg - step), self.last.pitch_deg + step)
-            if (r2, p2) != (r, p):
-                flags.add("rate_limited")
+        r = -tilt if -tilt > roll_deg else roll_deg
+        r = tilt if tilt < r else r
+        p = -tilt if -tilt > pitch_deg else pitch_deg
+        p = tilt if tilt < p else p
+        if r != roll_deg or p != pitch_deg:
+            mask = 1  # tilt_clamped
+        step = lim.max_angle_rate_dps * (0.0 if dt_s < 0.0 else dt_s)
+        if step > 0.0 and not last.rate_mode:  # after rates there is no last angle
+            lo, hi = last.roll_deg - step, last.roll_deg + step
+            r2 = lo if lo > r else r
+            r2 = hi if hi < r2 else r2
+            lo, hi = last.pitch_deg - step, last.pitch_deg + step
+            p2 = lo if lo > p else p
+            p2 = hi if hi < p2 else p2
+            if r2 != r or p2 != p:
+                mask |= 2  # rate_limited
             r, p = r2, p2
-        y = min(max(yawrate_dps, -lim.max_yaw_rate_dps), lim.max_yaw_rate_dps)
         if y != yawrate_dps:
-            flags.add("yaw_rate_clamped")
-        t = round(min(max(thrust, 0.0), float(lim.thrust_max)))
+            mask |= 4  # yaw_rate_clamped
         if abs(t - thrust) >= 1.0:
-            flags.add("thrust_clamped")
-        sp = Setpoint(float(r), float(p), float(y), t, frozenset(flags))
+            mask |= 8  # thrust_clamped
+        sp = _new(Setpoint, (float(r), float(p), float(y), t, _ANGLE_FLAGS[mask], False))
         self.last = sp
         return sp
 
@@ -187,7 +226,25 @@ class Failsafe:
     t_s: float
 
 
+UPRIGHT_COS_MARGIN = 1e-6
+"""A tilt's cosine this far above the limit's is within the limit whatever the rounding of
+``degrees(acos(·))`` (1e-6 in the cosine is ≥ 5.7e-5°; the rounding is ~1e-13°)."""
+
+
+def upright_cos(limit_deg: float) -> float:
+    """A cosine above which a tilt is certainly below ``limit_deg`` (2.0, i.e. never, for a
+    limit too near 0° or 180° for the margin to hold): the tumble check needs ``acos``
+    only near or beyond the limit."""
+    if not 1.0 <= limit_deg <= 179.0:
+        return 2.0
+    return math.cos(math.radians(limit_deg)) + UPRIGHT_COS_MARGIN
+
+
 class FailsafeMonitor:
+    """The failsafe conditions of the module docstring, every one checked on every tick
+    (:meth:`check`); the mission's limits are read once, at construction (a mission is
+    frozen)."""
+
     def __init__(self, mission: Mission, config: FailsafeConfig | None = None) -> None:
         self.mission = mission
         self.config = config or FailsafeConfig.for_mission(mission)
@@ -196,6 +253,13 @@ class FailsafeMonitor:
         self.history: list[Failsafe] = []
         self._since: dict[str, float] = {}
         self._overruns: deque[float] = deque()
+        safety = mission.safety
+        self._min_battery_v = safety.min_battery_v
+        fence = safety.geofence
+        self._fence = (tuple(fence.x_m), tuple(fence.y_m), tuple(fence.z_m))
+        """The geofence's (min, max) per axis, m."""
+        self._upright_cos = {self.config.tumble_tilt_deg: upright_cos(self.config.tumble_tilt_deg)}
+        """Tumble limit (deg) → :func:`upright_cos` of it (the config may be replaced)."""
 
     def _cond(self, name: str, holds: bool, t_s: float, hold_s: float) -> bool:
         """True once ``holds`` has been true for ``hold_s``."""
@@ -210,54 +274,77 @@ class FailsafeMonitor:
 
     def check(self, t_s: float, phase: str, measured: Measured, state_age_s: float,
               ui_age_s: float | None, armed: bool) -> list[Failsafe]:
-        """New failsafes this tick (each cause at most once until it clears)."""
+        """New failsafes this tick (each cause at most once until it clears), in the order
+        of :data:`CAUSES`."""
         cfg = self.config
-        found: dict[str, str] = {}
+        cond = self._cond
+        found: list[tuple[str, str]] = []
         if state_age_s > cfg.link_timeout_s:
-            found["link_loss"] = f"no state telemetry for {state_age_s * 1000:.0f} ms"
-        if measured.complete and not measured.finite and self._cond("nan", True, t_s,
-                                                                     cfg.nan_hold_s):
-            found["nan"] = "non-finite state estimate"
+            found.append(("link_loss", f"no state telemetry for {state_age_s * 1000:.0f} ms"))
+        if measured.complete and not measured.finite and cond("nan", True, t_s, cfg.nan_hold_s):
+            found.append(("nan", "non-finite state estimate"))
         elif measured.finite:
             self._since.pop("nan", None)
         tel = measured.telemetry
         if tel is not None and armed:
             vb = tel.battery_v
-            low = vb is not None and vb < self.mission.safety.min_battery_v
-            if self._cond("low_battery", low, t_s, cfg.low_battery_hold_s):
-                found["low_battery"] = (f"battery {vb:.2f} V below "
-                                        f"{self.mission.safety.min_battery_v:.2f} V")
-            p = tuple(np.asarray(tel.pos_m, dtype=float).tolist())
-            fence = self.mission.safety.geofence
+            low = vb is not None and vb < self._min_battery_v
+            if cond("low_battery", low, t_s, cfg.low_battery_hold_s):
+                found.append(("low_battery", f"battery {vb:.2f} V below "
+                                             f"{self._min_battery_v:.2f} V"))
+            pos = tel.pos_m
+            x, y, z = pos.tolist() if type(pos) is np.ndarray else pos
+            x, y, z = float(x), float(y), float(z)
+            (x0, x1), (y0, y1), (z0, z1) = self._fence
             # the estimate reads a few cm below a floor-level bound while landed
-            lifted = (p[0], p[1], p[2] + FLOOR_MARGIN_M if p[2] < fence.z_m[0] else p[2])
+            lz = z + FLOOR_MARGIN_M if z < z0 else z
             if phase == MissionPhase.PERCH:
                 # on the wall the flow is blind (tilt > 45°) and x, y drift in the estimate
                 # while the wall holds them: only the height is checked
-                lifted = (fence.x_m[0], fence.y_m[0], lifted[2])
-            if not fence.contains(lifted):
-                found["geofence"] = "outside the geofence at ({:.2f}, {:.2f}, {:.2f}) m".format(*p)
-            roll, pitch = float(tel.rpy_rad[0]), float(tel.rpy_rad[1])
-            tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch)))))
-            if self._cond("tumble", tilt > cfg.tumble_tilt_deg, t_s, cfg.tumble_hold_s):
-                found["tumble"] = f"tilt {tilt:.0f}° beyond {cfg.tumble_tilt_deg:.0f}°"
-        while self._overruns and self._overruns[0] < t_s - cfg.overrun_window_s:
-            self._overruns.popleft()
-        if len(self._overruns) >= cfg.overrun_limit:
-            found["overruns"] = (f"{len(self._overruns)} loop overruns within "
-                                 f"{cfg.overrun_window_s:g} s")
+                inside = x0 <= x0 <= x1 and y0 <= y0 <= y1 and z0 <= lz <= z1
+            else:
+                inside = x0 <= x <= x1 and y0 <= y <= y1 and z0 <= lz <= z1
+            if not inside:
+                found.append(("geofence",
+                              f"outside the geofence at ({x:.2f}, {y:.2f}, {z:.2f}) m"))
+            rpy = tel.rpy_rad
+            roll, pitch = float(rpy[0]), float(rpy[1])
+            c = math.cos(roll) * math.cos(pitch)  # the cosine of the tilt
+            limit = cfg.tumble_tilt_deg
+            if c > self._upright_cos.get(limit, 2.0):  # clearly within the limit
+                tumbling, tilt = False, 0.0
+            else:
+                c = c if c < 1.0 else 1.0  # max(-1.0, min(1.0, c)) written out
+                tilt = math.degrees(math.acos(c if c > -1.0 else -1.0))
+                tumbling = tilt > limit
+            if cond("tumble", tumbling, t_s, cfg.tumble_hold_s):
+                found.append(("tumble", f"tilt {tilt:.0f}° beyond {limit:.0f}°"))
+        overruns = self._overruns
+        if overruns:
+            while overruns and overruns[0] < t_s - cfg.overrun_window_s:
+                overruns.popleft()
+            if len(overruns) >= cfg.overrun_limit:
+                found.append(("overruns", f"{len(overruns)} loop overruns within "
+                                          f"{cfg.overrun_window_s:g} s"))
         if ui_age_s is not None and ui_age_s > cfg.ui_timeout_s:
-            found["ui_loss"] = f"no UI heartbeat for {ui_age_s:.1f} s"
+            found.append(("ui_loss", f"no UI heartbeat for {ui_age_s:.1f} s"))
 
-        for cause in list(self.active):
-            if cause not in found:
-                del self.active[cause]
+        active = self.active
+        if not found:  # the usual tick: nothing holds, so nothing stays latched
+            if active:
+                active.clear()
+            return []
+        if active:
+            causes = {cause for cause, _ in found}
+            for cause in list(active):
+                if cause not in causes:
+                    del active[cause]
         new = []
-        for cause, detail in found.items():
-            if cause in self.active:
+        for cause, detail in found:
+            if cause in active:
                 continue
             fs = Failsafe(cause, cfg.policy(cause, phase), phase, detail, t_s)
-            self.active[cause] = fs
+            active[cause] = fs
             self.history.append(fs)
             new.append(fs)
         return new

@@ -390,11 +390,15 @@ class FlightSession:
                                    phase_locked=not isinstance(clock, VirtualClock),
                                    naive=self.options.pacing == "naive")
         max_s = self.options.max_duration_s
+        on_tick = self.options.on_tick
+        emergency = self.emergency  # its flag read straight: the e-stop never waits on this
+        failsafes, timings, recording = self.failsafes, self.timings, self.recording
+        done = self._done
         while True:
             beat = pacer.wait()
             if beat.overrun:
-                self.failsafes.note_overrun(commands.mission_t_s())
-            if self.estopped:
+                failsafes.note_overrun(commands.mission_t_s())
+            if emergency.fired:
                 self.finish("emergency stop", failed=True)
                 self.reporter.set_state(FlightState.ESTOPPED,
                                         self.status.message or "emergency stop")
@@ -414,16 +418,16 @@ class FlightSession:
             outcome = tick.run(t_s, dt_s, beat.k)
             end = clock.now_ns()
             sent_ns = outcome.sent_ns
-            timing = TickTiming(beat.k, beat.due_ns, beat.start_ns,
-                                (sent_ns or end) - beat.start_ns,
+            start = beat.start_ns
+            timing = TickTiming(beat.k, beat.due_ns, start, (sent_ns or end) - start,
                                 (end - sent_ns) if sent_ns else 0, outcome.telemetry_age_ms,
                                 beat.overrun)
-            self.timings.append(timing)
-            self.recording.timing(timing, self.overruns)
-            if self.options.on_tick is not None:
-                self.options.on_tick(self, t_s)
-            if self._done.is_set() or ex.done:
-                if not self.estopped:
+            timings.append(timing)
+            recording.timing(timing, pacer.overruns)
+            if on_tick is not None:
+                on_tick(self, t_s)
+            if done.is_set() or ex.done:
+                if not emergency.fired:
                     self._stop_tail()
                 return
             if max_s is not None and t_s > max_s and not commands.abort_requested:

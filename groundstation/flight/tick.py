@@ -27,7 +27,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 from cflib.crazyflie import Crazyflie
 
@@ -50,6 +50,7 @@ log = logging.getLogger("groundstation.flight")
 
 WATCHDOG_FEED_EVERY = 2
 """Ticks between emergency-stop watchdog keepalives (20 ms at 100 Hz; the firmware's is 1 s)."""
+_CUT = Action.CUT
 
 
 class TickHost(Protocol):
@@ -66,14 +67,20 @@ class TickHost(Protocol):
     def finish(self, reason: str, failed: bool) -> None: ...
 
 
-@dataclass(frozen=True, slots=True)
-class TickOutcome:
+class TickOutcome(NamedTuple):
+    """What the loop keeps of a tick (one a tick: a named tuple)."""
+
     sent: Setpoint | None
     """The setpoint sent, or None (none sent, or the tick ended early)."""
     telemetry_age_ms: float
     """The state sample's age at the start of the tick (inf without one)."""
     sent_ns: int
     """Clock time just after the send, or 0."""
+
+
+_new = tuple.__new__
+"""``_new(TickOutcome, (sent, telemetry_age_ms, sent_ns))``: without the named tuple's
+keyword-capable ``__new__`` (a third of the cost, once a tick)."""
 
 
 @dataclass(slots=True)
@@ -112,23 +119,29 @@ class TickPipeline:
         """Tick ``k`` at mission time ``t_s`` (s), ``dt_s`` the period."""
         p, host = self.p, self.host
         ex = p.executor
+        corrector = p.corrector
+        failsafes = p.failsafes
         snap = p.store.snapshot()
         age_ms = snap.age_of_ms("stateEstimate.x")
         ctx = CorrectionContext.of(ex, self.last_out)
-        m = p.corrector.correct(measure(snap, t_s), ctx)
+        m = corrector.correct(measure(snap, t_s), ctx)
         phase = ex.phase
         commands = p.commands
         ui_age = commands.ui_age_s()
-        for fs in p.failsafes.check(t_s, phase, p.corrector.fence_view(m, ctx), age_ms / 1e3,
-                                    ui_age, commands.armed):
+        new = failsafes.check(t_s, phase, corrector.fence_view(m, ctx), age_ms / 1e3, ui_age,
+                              commands.armed)
+        for fs in new:  # usually none
             commands.apply_failsafe(fs, t_s, self.last_out)
             if host.estopped:
                 return TickOutcome(None, age_ms, 0)
-        blind = p.blind.is_blind(p.failsafes.active)
+        blind_policy = p.blind
+        blind = blind_policy.is_blind(failsafes.active)
         out = ex.update(t_s, None if blind else m.telemetry)
         self.last_out = out
-        p.reporter.emit(out.events, out.phase)
-        if out.action == Action.CUT:
+        reporter = p.reporter
+        if out.events:
+            reporter.emit(out.events, out.phase)
+        if out.action == _CUT:
             host.trigger_estop(f"mission step {out.step_name}: on_failure cut", "mission")
             return TickOutcome(None, age_ms, 0)
         if out.done:
@@ -136,48 +149,53 @@ class TickPipeline:
             return TickOutcome(None, age_ms, 0)
         contact = ex.detector.contact
         stab = p.stabilisation
+        envelope = p.envelope
         if blind:  # no state: the controller would only learn from a stale one
-            cmd = p.blind.command(out.phase, t_s, p.envelope.last, stab.rate, p.failsafes.active)
+            cmd = blind_policy.command(out.phase, t_s, envelope.last, stab.rate, failsafes.active)
         else:
-            p.blind.clear()
+            blind_policy.clear()
             cmd = self.control(p.controller, m, out, t_s, dt_s, contact)
         if cmd.rate_mode != stab.rate and not stab.switch(cmd.rate_mode, m):
-            last = p.envelope.last  # not confirmed: keep what the firmware understands
+            last = envelope.last  # not confirmed: keep what the firmware understands
             cmd = Command(last.roll_deg, last.pitch_deg, 0.0, last.thrust,
                           frozenset({"mode_switch_failed"}), stab.rate)
-        sp = p.envelope.apply(cmd.roll_deg, cmd.pitch_deg, cmd.yawrate_dps, cmd.thrust,
-                              out.reference.phase, dt_s, cmd.rate_mode)
+        sp = envelope.apply(cmd.roll_deg, cmd.pitch_deg, cmd.yawrate_dps, cmd.thrust,
+                            out.reference.phase, dt_s, cmd.rate_mode)
         sent_ns = self._send(sp, t_s, k, force=blind or commands.held)
         if sent_ns is None:  # the e-stop thread fired during this tick: nothing more leaves
             return TickOutcome(None, age_ms, 0)
         sent = sent_ns > 0
-        recording = p.reporter.recording
-        if p.shadow is not None:  # after the send: it must not delay the real command
-            shadow_cmd = self.control(p.shadow, m, out, t_s, dt_s, contact)
+        recording = reporter.recording
+        shadow = p.shadow
+        if shadow is not None:  # after the send: it must not delay the real command
+            shadow_cmd = self.control(shadow, m, out, t_s, dt_s, contact)
             recording.shadow(Setpoint(*shadow_cmd.as_setpoint(), shadow_cmd.flags,
-                                      shadow_cmd.rate_mode), p.shadow.internals())
+                                      shadow_cmd.rate_mode), shadow.internals())
         truth = p.truth()  # once a tick: the recording and the trace share it
         recording.tick(t_s, m, out, sp, sent, p.controller, truth, p.link_stats)
         p.trace.add(t_s, m, out, sp, ex.detector, truth)
-        p.reporter.publisher.tick(t_s, m, out, sp, snap, age_ms, executor=ex,
-                                  held=commands.held, timings=host.timings,
-                                  overruns=host.overruns, recorder=recording.recorder,
-                                  link_stats=p.link_stats, ctl=p.controller)
-        return TickOutcome(sp if sent else None, age_ms, sent_ns)
+        reporter.publisher.tick(t_s, m, out, sp, snap, age_ms, executor=ex,
+                                held=commands.held, timings=host.timings,
+                                overruns=host.overruns, recorder=recording.recorder,
+                                link_stats=p.link_stats, ctl=p.controller)
+        return _new(TickOutcome, (sp if sent else None, age_ms, sent_ns))
 
     def _send(self, sp: Setpoint, t_s: float, k: int, *, force: bool) -> int | None:
         """Send ``sp`` if the transmission mode says so; feed the watchdog. Returns the clock
-        time just after the send (0: not sent), None if the e-stop has fired."""
-        p = self.p
+        time just after the send (0: not sent), None if the e-stop has fired. Both go through
+        cflib's own calls (``Commander.send_setpoint``,
+        ``Supervisor.send_emergency_stop_watchdog``)."""
         if self.host.estopped:
             return None
+        p = self.p
+        transmitter = p.transmitter
         sent_ns = 0
-        if p.transmitter.should_send(sp, t_s, force):
-            p.cf.commander.send_setpoint(*sp.as_tuple())
+        if transmitter.should_send(sp, t_s, force):
+            p.cf.commander.send_setpoint(sp.roll_deg, sp.pitch_deg, sp.yawrate_dps, sp.thrust)
             sent_ns = p.clock.now_ns()
-            p.transmitter.mark_sent(sp, t_s)
+            transmitter.mark_sent(sp, t_s)
         else:
-            p.transmitter.mark_skipped()
+            transmitter.mark_skipped()
         if k % WATCHDOG_FEED_EVERY == 0:
             p.cf.supervisor.send_emergency_stop_watchdog()
         return sent_ns

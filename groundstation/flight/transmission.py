@@ -15,17 +15,24 @@ THRUST_RANGE = 65535.0
 
 
 class Transmitter:
+    """The send-or-skip decision (module docstring) and its counters."""
+
     def __init__(self, config: Transmission) -> None:
         self.config = config
+        self._event = config.mode == "event"
+        """The config's mode, read once (a mission's records are frozen)."""
         self.last_sent: Setpoint | None = None
         self.last_sent_s = -1e9
         self.sent = 0
         self.skipped = 0
 
     def should_send(self, sp: Setpoint, t_s: float, force: bool = False) -> bool:
+        """Whether ``sp`` goes out at mission time ``t_s`` (s); ``force``: it does."""
+        if force or not self._event:
+            return True
         cfg = self.config
         last = self.last_sent
-        if force or cfg.mode != "event" or last is None:
+        if last is None:
             return True
         if t_s - self.last_sent_s >= cfg.max_interval_s - 1e-9:
             return True

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from groundstation.flight.safety import FailsafeMonitor
+from groundstation.flight.safety import FailsafeConfig, FailsafeMonitor, upright_cos
 from groundstation.flight.state import Measured
 from groundstation.mission import loader
 from groundstation.mission.detection import Telemetry
@@ -66,3 +68,27 @@ def test_repeated_overruns_land():
         mon.note_overrun(1.0 + 0.05 * k)
     [fs] = mon.check(1.5, "free", _measured((0, 0, 1)), 0.0, None, True)
     assert (fs.cause, fs.policy) == ("overruns", "land")
+
+
+def test_the_tumble_shortcut_agrees_with_the_exact_tilt_near_the_limit():
+    """Above :func:`upright_cos` the check skips ``acos``: it may only do so where the exact
+    tilt is within the limit, so the tumble decision is the same on every tick."""
+    limit = FailsafeConfig().tumble_tilt_deg
+    bound = upright_cos(limit)
+    edge = math.radians(limit)
+    for d in np.linspace(-1e-3, 1e-3, 4001):
+        for roll, pitch in ((edge + d, 0.0), (0.0, edge + d), ((edge + d) / 2, (edge + d) / 2)):
+            c = math.cos(roll) * math.cos(pitch)
+            exact = math.degrees(math.acos(max(-1.0, min(1.0, c)))) > limit
+            if c > bound:
+                assert not exact
+    assert upright_cos(0.0) == upright_cos(180.0) == 2.0  # no shortcut: always exact
+
+
+def test_a_tumble_is_found_however_the_shortcut_falls():
+    mon = FailsafeMonitor(MISSION)
+    just_over = math.radians(FailsafeConfig().tumble_tilt_deg) + 1e-7
+    tilted = _measured((0, 0, 1), rpy=(0.0, just_over, 0.0))
+    assert mon.check(1.0, "perch", tilted, 0.0, None, True) == []
+    [fs] = mon.check(1.31, "perch", tilted, 0.0, None, True)
+    assert fs.cause == "tumble"

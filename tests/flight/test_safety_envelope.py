@@ -54,3 +54,60 @@ def test_angle_steps_are_rate_limited():
     env = SafetyEnvelope(LIMITS)
     sp = env.apply(0.0, 57.0, 0.0, 50000, "perch", 0.01)
     assert sp.pitch_deg == 7.2 and "rate_limited" in sp.flags  # 720 deg/s × 10 ms
+
+
+def _reference_apply(last, roll, pitch, yaw, thrust, phase, dt_s, rate_mode, lim=LIMITS):
+    """The envelope as first written (builtin min/max, a set of flags): the written-out
+    clamps of :meth:`SafetyEnvelope.apply` must give the very same setpoint."""
+    finite = all(isinstance(x, (int, float)) and math.isfinite(x)
+                 for x in (roll, pitch, yaw, thrust))
+    if not finite:
+        if last.rate_mode:
+            return (0.0, 0.0, 0.0, last.thrust, frozenset({"nan_guard"}), True)
+        return (last.roll_deg, last.pitch_deg, 0.0, last.thrust, frozenset({"nan_guard"}), False)
+    flags = set()
+    y = min(max(yaw, -lim.max_yaw_rate_dps), lim.max_yaw_rate_dps)
+    t = round(min(max(thrust, 0.0), float(lim.thrust_max)))
+    if rate_mode:
+        b = lim.max_body_rate_dps
+        r, p = min(max(roll, -b), b), min(max(pitch, -b), b)
+        if (r, p) != (roll, pitch):
+            flags.add("rate_clamped")
+        return (float(r), float(p), float(y), t, frozenset(flags), True)
+    tilt = lim.max_tilt_perch_deg if phase == "perch" else lim.max_tilt_free_deg
+    r, p = min(max(roll, -tilt), tilt), min(max(pitch, -tilt), tilt)
+    if (r, p) != (roll, pitch):
+        flags.add("tilt_clamped")
+    step = lim.max_angle_rate_dps * max(dt_s, 0.0)
+    if step > 0.0 and not last.rate_mode:
+        r2 = min(max(r, last.roll_deg - step), last.roll_deg + step)
+        p2 = min(max(p, last.pitch_deg - step), last.pitch_deg + step)
+        if (r2, p2) != (r, p):
+            flags.add("rate_limited")
+        r, p = r2, p2
+    if y != yaw:
+        flags.add("yaw_rate_clamped")
+    if abs(t - thrust) >= 1.0:
+        flags.add("thrust_clamped")
+    return (float(r), float(p), float(y), t, frozenset(flags), False)
+
+
+EDGES = st.one_of(ANY, st.sampled_from([
+    0.0, -0.0, 1.0, -1.0, 0.5, 7.2, -7.2, 30.0, -30.0, 58.0, -58.0, 200.0, -200.0, 300.0,
+    -300.0, 60000, 60001, 60001.0, 60000.5, 59999.5, -1, -0.5, 1e300, -1e300, math.nan]))
+"""Values on and about every limit, so each flag's boundary is met."""
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(EDGES, EDGES, EDGES, EDGES, st.sampled_from(["free", "perch"]),
+                          st.booleans(), st.sampled_from([0.01, 0.0, -0.01, 0.1])),
+                min_size=1, max_size=10))
+def test_the_written_out_clamps_equal_min_and_max(commands):
+    env = SafetyEnvelope(LIMITS)
+    for roll, pitch, yaw, thrust, phase, rate_mode, dt_s in commands:
+        want = _reference_apply(env.last, roll, pitch, yaw, thrust, phase, dt_s, rate_mode)
+        got = env.apply(roll, pitch, yaw, thrust, phase, dt_s, rate_mode)
+        assert tuple(got) == want
+        assert [type(v) for v in got] == [type(v) for v in want]
+        assert all(math.copysign(1.0, a) == math.copysign(1.0, b)
+                   for a, b in zip(got[:3], want[:3], strict=True))
