@@ -169,8 +169,8 @@ class TickPipeline:
         shadow = p.shadow
         if shadow is not None:  # after the send: it must not delay the real command
             shadow_cmd = self.control(shadow, m, out, t_s, dt_s, contact)
-            recording.shadow(Setpoint(*shadow_cmd.as_setpoint(), shadow_cmd.flags,
-                                      shadow_cmd.rate_mode), shadow.internals())
+            recording.shadow(_new(Setpoint, (*shadow_cmd.as_setpoint(), shadow_cmd.flags,
+                                             shadow_cmd.rate_mode)), shadow.internals())
         truth = p.truth()  # once a tick: the recording and the trace share it
         recording.tick(t_s, m, out, sp, sent, p.controller, truth, p.link_stats)
         p.trace.add(t_s, m, out, sp, ex.detector, truth)
