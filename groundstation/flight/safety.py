@@ -74,12 +74,8 @@ class EnvelopeLimits:
 
 
 _REAL = (int, float)
+"""What the envelope takes for a number (subclasses too: bool, numpy's float64)."""
 _isfinite = math.isfinite
-
-
-def _finite(*xs: float) -> bool:
-    """Every value a finite Python number (ints and floats, their subclasses included)."""
-    return all(isinstance(x, _REAL) and _isfinite(x) for x in xs)
 
 
 _NO_FLAGS: frozenset[str] = frozenset()
@@ -256,8 +252,12 @@ class FailsafeMonitor:
         safety = mission.safety
         self._min_battery_v = safety.min_battery_v
         fence = safety.geofence
-        self._fence = (tuple(fence.x_m), tuple(fence.y_m), tuple(fence.z_m))
+        (x0, x1), (y0, y1), z = fence.x_m, fence.y_m, fence.z_m
+        self._fence = ((x0, x1), (y0, y1), tuple(z))
         """The geofence's (min, max) per axis, m."""
+        self._corner_inside = x0 <= x0 <= x1 and y0 <= y0 <= y1
+        """Whether the fence's corner (x min, y min) is inside it horizontally: on the wall
+        only the height is fenced, as the height at that corner."""
         self._upright_cos = {self.config.tumble_tilt_deg: upright_cos(self.config.tumble_tilt_deg)}
         """Tumble limit (deg) → :func:`upright_cos` of it (the config may be replaced)."""
 
@@ -274,8 +274,8 @@ class FailsafeMonitor:
 
     def check(self, t_s: float, phase: str, measured: Measured, state_age_s: float,
               ui_age_s: float | None, armed: bool) -> list[Failsafe]:
-        """New failsafes this tick (each cause at most once until it clears), in the order
-        of :data:`CAUSES`."""
+        """New failsafes this tick (each cause at most once until it clears), in a fixed
+        order: link loss, NaN, low battery, geofence, tumble, overruns, UI loss."""
         cfg = self.config
         cond = self._cond
         found: list[tuple[str, str]] = []
@@ -301,7 +301,7 @@ class FailsafeMonitor:
             if phase == MissionPhase.PERCH:
                 # on the wall the flow is blind (tilt > 45°) and x, y drift in the estimate
                 # while the wall holds them: only the height is checked
-                inside = x0 <= x0 <= x1 and y0 <= y0 <= y1 and z0 <= lz <= z1
+                inside = self._corner_inside and z0 <= lz <= z1
             else:
                 inside = x0 <= x <= x1 and y0 <= y <= y1 and z0 <= lz <= z1
             if not inside:
