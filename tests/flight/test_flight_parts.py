@@ -151,3 +151,24 @@ def test_one_set_of_exit_codes():
     assert (errors.EXIT_OK, errors.EXIT_FAILED, errors.EXIT_BAD_INPUT) == (0, 1, 2)
     assert cli.EXIT_BAD_INPUT is session.EXIT_BAD_INPUT is errors.EXIT_BAD_INPUT
     assert errors.FlightError("x").exit_code == errors.EXIT_FAILED
+
+
+def test_drain_looks_once_at_an_empty_queue_and_applies_what_comes_next_in_order():
+    from types import SimpleNamespace
+
+    from groundstation.flight.commands import FlightCommands
+    from groundstation.flight.safety import SafetyEnvelope
+
+    records: list[tuple[str, dict]] = []
+    recording = SimpleNamespace(record=lambda topic, payload: records.append((topic, payload)))
+    commands = FlightCommands(now_ns=lambda: 0, cf=lambda: None, envelope=SafetyEnvelope(),
+                              reporter=SimpleNamespace(recording=recording),
+                              estop=lambda reason, source: None, watch_heartbeat=False)
+    commands.drain()
+    assert records == []
+    commands.put("key", "a\tpress")
+    commands.put("key", "b\trelease")
+    commands.drain()
+    assert [(p["key"], p["action"]) for _, p in records] == [("a", "press"), ("b", "release")]
+    commands.drain()
+    assert len(records) == 2
