@@ -390,10 +390,8 @@ class FlightSession:
                                    phase_locked=not isinstance(clock, VirtualClock),
                                    naive=self.options.pacing == "naive")
         max_s = self.options.max_duration_s
-        on_tick = self.options.on_tick
-        emergency = self.emergency  # its flag read straight: the e-stop never waits on this
+        on_tick, emergency, done = self.options.on_tick, self.emergency, self._done
         failsafes, timings, recording = self.failsafes, self.timings, self.recording
-        done = self._done
         while True:
             beat = pacer.wait()
             if beat.overrun:
@@ -418,8 +416,8 @@ class FlightSession:
             outcome = tick.run(t_s, dt_s, beat.k)
             end = clock.now_ns()
             sent_ns = outcome.sent_ns
-            start = beat.start_ns
-            timing = TickTiming(beat.k, beat.due_ns, start, (sent_ns or end) - start,
+            timing = TickTiming(beat.k, beat.due_ns, beat.start_ns,
+                                (sent_ns or end) - beat.start_ns,
                                 (end - sent_ns) if sent_ns else 0, outcome.telemetry_age_ms,
                                 beat.overrun)
             timings.append(timing)
