@@ -7,11 +7,13 @@ import shlex
 import sys
 import time
 from pathlib import Path
-from typing import Any, TypedDict
+from typing import TYPE_CHECKING, Any, TypedDict
 
-from groundstation.evaluate import report, results, runner
-from groundstation.evaluate.progress import EvaluateProgress
+from groundstation.evaluate import runner
 from groundstation.evaluate.scenarios import RANGES, sample
+
+if TYPE_CHECKING:  # imported where used, after the pool's fork server started (main)
+    from groundstation.evaluate import results
 
 CONTROLLERS = ("chnn", "fl", "pid")
 
@@ -32,6 +34,7 @@ def evaluate(mission: str | Path, controllers: list[str], runs: int, seed: int =
     """The API behind the command: sample ``runs`` scenarios from ``seed``, fly each with
     every controller, reduce, and write the report to ``out`` if given. ``progress`` and
     ``started``: see :func:`runner.run_tasks`."""
+    from groundstation.evaluate import report, results
     from groundstation.mission import loader
 
     loader.load(mission)  # bad input fails here, once, not in every worker
@@ -71,8 +74,17 @@ def main(args: Any) -> int:
     if args.runs < 1 or (args.jobs is not None and args.jobs < 1):
         print("groundstation evaluate: --runs and --jobs must be >= 1", file=sys.stderr)
         return 2
+    if args.cluster is None and min(args.jobs or os.cpu_count() or 1,
+                                    args.runs * len(controllers)) > 1:
+        # the workers' imports in the fork server overlap this process's own (the mission
+        # model, the report's figure) and the mission's check
+        runner.start_pool_server()
+    from groundstation.evaluate import report
+    from groundstation.evaluate.progress import EvaluateProgress
     from groundstation.mission.loader import MissionError
 
+    if args.out:
+        _load_figure_backend()
     parts = [str(args.mission), "--controllers", ",".join(controllers), "--runs",
              str(args.runs), "--seed", str(args.seed)]
     if args.jobs:
@@ -99,3 +111,12 @@ def main(args: Any) -> int:
     for kind, path in res["files"].items():
         print(f"{kind}: {path}")
     return 0
+
+
+def _load_figure_backend() -> None:
+    """Import matplotlib's Agg backend for the report's figure now, while the pool's fork
+    server imports the flight stack and a core is free, rather than after the last run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot

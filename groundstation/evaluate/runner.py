@@ -13,6 +13,7 @@ e-stop's critical line, cflib's errors) are swallowed, the run's summary says wh
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import shutil
@@ -22,11 +23,12 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any, TypedDict
+from typing import TYPE_CHECKING, Any, TypedDict
 
-from groundstation.evaluate.failure_modes import FailureMode
 from groundstation.evaluate.scenarios import Scenario
-from groundstation.mission.model import StepKind
+
+if TYPE_CHECKING:  # imported where used: this module loads before the pool's fork server starts
+    from groundstation.evaluate.failure_modes import FailureMode
 
 RECORD_MODES = ("none", "failures", "all")
 
@@ -162,11 +164,33 @@ def _mission(path: str, text: str | None) -> Any:
     return _missions[key]
 
 
+UNFREEZE_EVERY_RUNS = 8
+"""A flight freezes what it allocated before take-off (``gc.freeze`` in
+:meth:`FlightSession.fly <groundstation.flight.session.FlightSession.fly>`: the link, the
+TOCs, the simulator), so the collector skips it while it flies; once the run ends most of it
+is cyclic garbage that no collection reaches, about 7 MB a run. A worker unfreezes every this
+many runs, and the next flight's collection before take-off frees them all. It is not done
+every run because that collection then walks every object of the worker (about 50 ms of CPU
+at 130 000 objects), where a frozen heap costs it nothing: every eighth run pays it, and a
+worker holds at most eight runs' garbage (about 60 MB)."""
+_runs_frozen = 0
+
+
+def _release_frozen() -> None:
+    """Count a finished run; every :data:`UNFREEZE_EVERY_RUNS` runs unfreeze the heap."""
+    global _runs_frozen
+    _runs_frozen += 1
+    if _runs_frozen >= UNFREEZE_EVERY_RUNS:
+        _runs_frozen = 0
+        gc.unfreeze()
+
+
 def run_task(task: Task) -> RunSummary:
     """Fly one task in this process and return its JSON-able summary."""
     from groundstation.criteria.tracking import trace_figures
-    from groundstation.evaluate.failure_modes import classify
+    from groundstation.evaluate.failure_modes import FailureMode, classify
     from groundstation.flight.session import FlightOptions, FlightSession
+    from groundstation.mission.model import StepKind
 
     logging.getLogger("groundstation").setLevel(logging.ERROR)
     sc = Scenario.from_dict(task["scenario"])
@@ -210,6 +234,7 @@ def run_task(task: Task) -> RunSummary:
     if log_dir and record == "failures" and summary["failure"] == FailureMode.OK:
         shutil.rmtree(log_dir, ignore_errors=True)
         summary["log_path"] = None
+    _release_frozen()
     return summary
 
 
@@ -233,6 +258,18 @@ def _pool_context() -> Any:
     ctx = get_context("forkserver")
     ctx.set_forkserver_preload(list(WARM_MODULES))
     return ctx
+
+
+def start_pool_server() -> None:
+    """Start the local pool's fork server now, without waiting for it: it imports
+    :data:`WARM_MODULES` (about a second of one core) in its own process while this one
+    goes on (the evaluate command's own imports, checking the mission, sampling), and the pool
+    forks its workers from it later. Nothing to do where there is no fork server."""
+    ctx = _pool_context()
+    if ctx.get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
 
 
 def _failed(result: Any) -> bool:

@@ -230,9 +230,20 @@ class Link:
                 lc.delete()
         except Exception as exc:  # a dead link fails in the driver, with any exception
             log.debug("deleting log blocks: %r", exc)
-        try:
-            cf.close_link()
-        except Exception as exc:  # likewise
-            log.debug("closing the link: %r", exc)
+        if self.simulated:  # off the run's path: see _close_link
+            threading.Thread(target=_close_link, args=(cf,), name="link-close").start()
+        else:
+            _close_link(cf)
         self.cf = None
+
+
+def _close_link(cf: Crazyflie) -> None:
+    """cflib's close (never raises). It ends by joining cflib's ping thread, which sleeps
+    0.1 s between pings: on ``sim://`` :meth:`Link.close` runs it on a thread of its own, so
+    that a run does not wait out that sleep (an evaluation's worker flies the next run
+    meanwhile); the thread is not a daemon, so the process still waits for it to exit."""
+    try:
+        cf.close_link()
+    except Exception as exc:  # a dead link fails in the driver, with any exception
+        log.debug("closing the link: %r", exc)
 
