@@ -12,7 +12,10 @@ the ``wall_s`` it reports for the flying), their ratio, and whether the verdicts
 identical: per run (controller, scenario index) the failure mode and ``ok``. Every run that
 differs is listed. Exit 0 when the verdicts are identical, 1 otherwise. Beside the walls, the
 CPU seconds of the evaluate process and every process it started (read from /proc): on a
-machine that others share, the walls stretch with their load, the CPU seconds much less.
+machine that others share, the walls stretch with their load, the CPU seconds much less. Each
+evaluation's line also says how many cores it kept busy (CPU over wall: near ``--jobs`` when
+nothing else runs) and how busy its workers were with runs (the runs' walls over ``--jobs`` ×
+its wall: what the start, the last run's tail and the report cost the pool).
 
 ``--out`` (the default) is evaluate's default use: the failed runs' recordings are kept
 (``--record failures``), so the recorder is on in every run; ``--no-out`` flies without
@@ -104,6 +107,17 @@ def evaluate_once(tree: Path, args: argparse.Namespace, out: Path | None,
     return wall, sum(seen.values()), data
 
 
+def occupancy(data: dict, jobs: int, wall: float) -> str:
+    """``, workers busy 93 %``: the runs' own walls (``wall_s``, from a run's start to its
+    summary) over ``jobs`` × the command's wall, i.e. how much of the workers' time went to
+    runs rather than to the start (imports, the pool), the tail (a worker idle while the other
+    flies the last run) and the report; empty without an evaluation.json."""
+    runs = data.get("runs", [])
+    if not runs or wall <= 0:
+        return ""
+    return f", workers busy {100 * sum(float(r['wall_s']) for r in runs) / (jobs * wall):.0f} %"
+
+
 def verdicts(data: dict) -> dict[tuple[str, int], tuple[str, bool]]:
     return {(r["controller"], int(r["index"])): (str(r["failure"]), bool(r["ok"]))
             for r in data.get("runs", [])}
@@ -155,6 +169,7 @@ def main() -> int:
                         flying[side].append(float(data[side]["meta"]["wall_s"]))
                     load = os.getloadavg()[0]  # this machine may be shared: say how busy
                     print(f"{side} {i + 1}/{args.repeats}: {wall:.1f} s wall, {cpu:.1f} s CPU"
+                          f" ({cpu / wall:.2f} cores){occupancy(data[side], args.jobs, wall)}"
                           f" (load average {load:.1f} at the end)", file=sys.stderr)
         finally:
             if made is not None:
