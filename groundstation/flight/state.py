@@ -47,9 +47,14 @@ def range_m(mm: float | None) -> float | None:
     return mm / 1000.0
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Measured:
-    """One tick's view of the vehicle, or why there is none."""
+    """One tick's view of the vehicle, or why there is none.
+
+    A record that nobody changes: a correction builds a new view (:meth:`shifted`,
+    :meth:`with_height`, :meth:`corrected`) and leaves this one, and its arrays, as they were.
+    Not frozen: a frozen dataclass pays an ``object.__setattr__`` per field, and one or two of
+    these are built every tick."""
 
     telemetry: Telemetry | None
     pos_m: np.ndarray
@@ -86,6 +91,28 @@ class Measured:
         vel[2] = vz_mps
         return self._with(pos, vel)
 
+    def corrected(self, dx_m: float, dy_m: float, dvx_mps: float, still_xy: bool,
+                  height: tuple[float, float] | None) -> Measured:
+        """One tick's corrections in one view, as :meth:`shifted` by ``(dx_m, dy_m, 0)`` (and
+        ``(dvx_mps, 0, 0)``; ``still_xy``: no horizontal velocity) and then, if ``height`` is
+        ``(z_m, vz_mps)``, :meth:`with_height`: the same floats, one copy instead of two.
+        ``self`` when nothing changes."""
+        dv = dvx_mps != 0.0  # (NaN too, as count_nonzero counts it)
+        shift = dx_m != 0.0 or dy_m != 0.0 or still_xy or dv
+        if not shift and height is None:
+            return self
+        x, y, z = self.pos_m.tolist()
+        vx, vy, vz = self.vel_mps.tolist()
+        if shift:  # the arithmetic of ``pos + (dx, dy, 0)``, element by element
+            x, y, z = x + dx_m, y + dy_m, z + 0.0
+            if dv:
+                vx, vy, vz = vx + dvx_mps, vy + 0.0, vz + 0.0
+            if still_xy:
+                vx = vy = 0.0
+        if height is not None:
+            z, vz = height
+        return self._with(np.array((x, y, z), dtype=float), np.array((vx, vy, vz), dtype=float))
+
     def _with(self, pos: np.ndarray, vel: np.ndarray) -> Measured:
         """This view with a new position and velocity, in its telemetry record too (the
         executor reads that)."""
@@ -97,12 +124,19 @@ class Measured:
                         self.complete, self.rate_loop)
 
     def vehicle_state(self, t_s: float, contact: bool) -> VehicleState:
-        front = self.telemetry.front_range_m if self.telemetry is not None else None
-        acc = self.telemetry.acc_g if self.telemetry is not None else None
+        """The controllers' view of this one at ``t_s`` (s) with the contact detector's
+        verdict."""
+        tel = self.telemetry
+        if tel is None:
+            front = acc_z = None
+        else:
+            front = tel.front_range_m
+            acc = tel.acc_g
+            acc_z = acc[2] if acc is not None else None
         return VehicleState(
             t_s=t_s, pos_m=self.pos_m, vel_mps=self.vel_mps, rpy_rad=self.rpy_rad,
             rates_radps=self.rates_radps, contact=contact, front_range_m=front,
-            rate_loop=self.rate_loop, acc_z_g=acc[2] if acc is not None else None,
+            rate_loop=self.rate_loop, acc_z_g=acc_z,
         )
 
 
@@ -113,42 +147,48 @@ _acc_of = itemgetter(*ACC)
 _rate_loop_of = itemgetter(*RATE_LOOP)
 
 
-def _logged(v: dict[str, float], of: itemgetter) -> tuple[float, ...] | None:
-    """The values ``of`` picks from ``v``, or None if any has not arrived."""
-    try:
-        return of(v)
-    except KeyError:
-        return None
-
-
 def _all_finite(xs: Iterable[float]) -> bool:
     return all(map(math.isfinite, xs))
 
 
 def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
+    """This tick's view of ``snap`` at mission time ``t_s`` (s): SI units, the project's
+    signs; arrays and records new for every call (nobody changes them)."""
     v = snap.values
-    state = _logged(v, _state_of)
-    if state is None:
+    try:
+        state = _state_of(v)
+    except KeyError:
         return Measured(None, _NAN3, _NAN3, _NAN3, np.zeros(3), False, False)
+    # radians() of a finite value is finite, of a non-finite one not: the logged values say
+    finite = _all_finite(state)
     pos = np.array(state[0:3], dtype=float)
     vel = np.array(state[3:6], dtype=float)
-    rpy = rpy_from_firmware_deg(*state[6:9])
-    finite = _all_finite(state[0:6]) and _all_finite(rpy)
-    gyro = _logged(v, _gyro_of)
-    rates = body_rates_from_firmware_dps(*gyro) if gyro is not None else None
-    acc = _logged(v, _acc_of)
+    rpy = np.array(rpy_from_firmware_deg(*state[6:9]), dtype=float)
+    try:
+        gyro = _gyro_of(v)
+    except KeyError:
+        rates = np.zeros(3)
+    else:
+        rates = (np.array(body_rates_from_firmware_dps(*gyro), dtype=float)
+                 if _all_finite(gyro) else np.zeros(3))
+    try:
+        loop = _rate_loop(*_rate_loop_of(v))
+    except KeyError:
+        loop = None
+    if not finite:
+        return Measured(None, pos, vel, rpy, rates, False, True, loop)
+    try:
+        acc = _acc_of(v)
+    except KeyError:
+        acc = None
+    else:
+        if not _all_finite(acc):
+            acc = None
     battery = v.get(VBAT)
-    tel = Telemetry(
-        t_s=t_s, pos_m=pos, vel_mps=vel, rpy_rad=np.array(rpy, dtype=float),
-        front_range_m=range_m(v.get(FRONT)),
-        acc_g=acc if acc is not None and _all_finite(acc) else None,
-        battery_v=battery if battery is not None and math.isfinite(battery) else None,
-    )
-    loop = _logged(v, _rate_loop_of)
-    return Measured(tel if finite else None, pos, vel, tel.rpy_rad,
-                    np.array(rates, dtype=float) if rates is not None and _all_finite(rates)
-                    else np.zeros(3),
-                    finite, True, _rate_loop(*loop) if loop is not None else None)
+    if battery is not None and not math.isfinite(battery):
+        battery = None
+    tel = Telemetry(t_s, pos, vel, rpy, range_m(v.get(FRONT)), acc, battery)
+    return Measured(tel, pos, vel, rpy, rates, True, True, loop)
 
 
 def _rate_loop(roll_out_i: float, pitch_out_i: float, yaw_deg: float) -> RateLoopState | None:

@@ -51,8 +51,11 @@ class CfTimeMap:
         return cf_ms * 1_000_000 + self.offset_ns
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class BlockStamp:
+    """A block's latest sample (a record nobody changes: not frozen, one is built for every
+    packet)."""
+
     cf_ms: int
     """Crazyflie time of the sample (unwrapped ms since boot)."""
     host_rx_ns: int
@@ -61,8 +64,11 @@ class BlockStamp:
     """Samples of this block received so far."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class TelemetrySnapshot:
+    """The store at one instant (a record nobody changes: not frozen, one is taken every
+    tick)."""
+
     values: dict[str, float]
     """Latest value of every variable, by its firmware name, in the unit the plan decodes to."""
     stamps: dict[str, BlockStamp]

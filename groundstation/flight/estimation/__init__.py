@@ -37,8 +37,25 @@ class StateCorrector:
         self.fence = FenceView()
 
     def correct(self, measured: Measured, ctx: CorrectionContext) -> Measured:
-        """The state the executor and the controllers get."""
-        return self.height.correct(self.reanchoring.correct(measured, ctx), ctx)
+        """The state the executor and the controllers get: ``Reanchoring.correct`` then
+        ``HeightHolding.correct``, applied in one new view (``Measured.corrected``)."""
+        m = measured
+        r = self.reanchoring
+        r.update(m, ctx)
+        dx, dy, dvx, still = r.dx_m, r.dy_m, r.dvx_mps, r.on_wall
+        fed = None
+        tel = m.telemetry
+        if tel is not None and m.finite and m.complete:
+            # the height the re-anchored view has: ``z + 0`` once shifted, as in its arrays
+            shift = dx != 0.0 or dy != 0.0 or still or dvx != 0.0
+            z, vz = float(m.pos_m[2]), float(m.vel_mps[2])
+            if shift:
+                z += 0.0
+                if dvx != 0.0:
+                    vz += 0.0
+            fed = self.height.update(tel.t_s, z, vz, float(m.rpy_rad[1]), tel.front_range_m,
+                                     ctx)
+        return m.corrected(dx, dy, dvx, still, fed)
 
     def fence_view(self, measured: Measured, ctx: CorrectionContext) -> Measured:
         """The state the failsafes get (of :meth:`correct`'s result)."""

@@ -23,10 +23,11 @@ EventNote = Callable[[dict[str, Any]], None]
 """Where a correction's mission events go (the flight records them on ``/mission/event``)."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class CorrectionContext:
     """The mission as the corrections see it at the start of a tick (before the executor
-    runs this tick): the last reference, and the touch the executor recorded."""
+    runs this tick): the last reference, and the touch the executor recorded. A record
+    nobody changes (not frozen: one is built every tick)."""
 
     has_reference: bool
     """False before the executor's first output."""
@@ -50,17 +51,20 @@ class CorrectionContext:
         """From the executor (its ``phase`` and ``touch_*_m``) and its last output (None
         before the first tick)."""
         ref = last_out.reference if last_out is not None else None
-        return cls(
-            has_reference=last_out is not None,
-            stage=ref.stage if ref is not None else Stage.NONE,
-            phase=ref.phase if ref is not None else "",
-            free_flight=executor is not None and executor.phase == MissionPhase.FREE,
-            touch_x_m=executor.touch_x_m if executor is not None else None,
-            touch_y_m=executor.touch_y_m if executor is not None else None,
-            touch_z_m=executor.touch_z_m if executor is not None else None,
-            reference_z_m=float(ref.pos_m[2]) if ref is not None else None,
-            reference_vz_mps=float(ref.vel_mps[2]) if ref is not None else None,
-        )
+        if ref is None:
+            stage, phase, ref_z, ref_vz = _NO_STAGE, "", None, None
+        else:
+            stage, phase = ref.stage, ref.phase
+            ref_z, ref_vz = float(ref.pos_m[2]), float(ref.vel_mps[2])
+        if executor is None:
+            return cls(last_out is not None, stage, phase, False, None, None, None, ref_z,
+                       ref_vz)
+        return cls(last_out is not None, stage, phase, executor.phase == _FREE,
+                   executor.touch_x_m, executor.touch_y_m, executor.touch_z_m, ref_z, ref_vz)
+
+
+_NO_STAGE = Stage.NONE
+_FREE = MissionPhase.FREE
 
 
 class StateCorrection(Protocol):

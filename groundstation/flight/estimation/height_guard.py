@@ -47,8 +47,10 @@ class HeightGuardConfig:
     estimate takes ≈ 0.3-0.5 s to take the floor back)."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class HeldHeight:
+    """One tick's height (a record nobody changes; not frozen, being built every tick)."""
+
     z_m: float
     """The height to use."""
     vz_mps: float

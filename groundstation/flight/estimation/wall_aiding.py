@@ -50,8 +50,10 @@ class WallAidingConfig:
     """Δt in the gains is capped at this (a reading after a gap is not trusted more)."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Aid:
+    """One tick's correction (a record nobody changes; not frozen, being built every tick)."""
+
     dx_m: float
     """Add to the estimate's x."""
     dvx_mps: float
@@ -129,5 +131,6 @@ class WallAiding:
         self._x = None
         self._t = None
         self._b = 0.0
-        self._out = Aid(self._out.dx_m, 0.0, False)
+        if self._out.active:  # an inactive one already is (dx, 0, False)
+            self._out = Aid(self._out.dx_m, 0.0, False)
         return self._out
