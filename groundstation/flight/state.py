@@ -113,6 +113,25 @@ class Measured:
             z, vz = height
         return self._with(np.array((x, y, z), dtype=float), np.array((vx, vy, vz), dtype=float))
 
+    def correct_in_place(self, dx_m: float, dy_m: float, dvx_mps: float, still_xy: bool,
+                         height: tuple[float, float] | None) -> None:
+        """:meth:`corrected`'s floats written into this view's own arrays (and so into its
+        telemetry record's): for the one who just built it, before anyone else sees it
+        (``StateCorrector.measure``)."""
+        dv = dvx_mps != 0.0
+        shift = dx_m != 0.0 or dy_m != 0.0 or still_xy or dv
+        if shift:
+            pos, vel = self.pos_m, self.vel_mps
+            x, y, z = pos.tolist()
+            pos[:] = (x + dx_m, y + dy_m, z + 0.0)
+            if dv:
+                vx, vy, vz = vel.tolist()
+                vel[:] = (vx + dvx_mps, vy + 0.0, vz + 0.0)
+            if still_xy:
+                vel[0:2] = 0.0
+        if height is not None:
+            self.pos_m[2], self.vel_mps[2] = height
+
     def _with(self, pos: np.ndarray, vel: np.ndarray) -> Measured:
         """This view with a new position and velocity, in its telemetry record too (the
         executor reads that)."""
@@ -158,7 +177,8 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
     try:
         state = _state_of(v)
     except KeyError:
-        return Measured(None, _NAN3, _NAN3, _NAN3, np.zeros(3), False, False)
+        return Measured(None, np.full(3, math.nan), np.full(3, math.nan), _NAN3.copy(),
+                        np.zeros(3), False, False)
     # radians() of a finite value is finite, of a non-finite one not: the logged values say
     finite = _all_finite(state)
     pos = np.array(state[0:3], dtype=float)

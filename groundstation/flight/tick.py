@@ -38,7 +38,7 @@ from groundstation.flight.commands import FlightCommands
 from groundstation.flight.estimation import CorrectionContext, StateCorrector
 from groundstation.flight.safety import FailsafeMonitor, SafetyEnvelope, Setpoint
 from groundstation.flight.stabilisation import StabilisationMode
-from groundstation.flight.state import Measured, measure
+from groundstation.flight.state import Measured
 from groundstation.flight.summary import FlightTrace
 from groundstation.flight.telemetry_out import FlightReporter, TickTiming
 from groundstation.flight.telemetry_store import TelemetryStore
@@ -115,7 +115,7 @@ class TickPipeline:
         snap = p.store.snapshot()
         age_ms = snap.age_of_ms("stateEstimate.x")
         ctx = CorrectionContext.of(ex, self.last_out)
-        m = p.corrector.correct(measure(snap, t_s), ctx)
+        m = p.corrector.measure(snap, t_s, ctx)
         phase = ex.phase
         commands = p.commands
         ui_age = commands.ui_age_s()

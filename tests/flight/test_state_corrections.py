@@ -111,3 +111,33 @@ def test_measure_flags_a_non_finite_state_and_builds_fresh_arrays():
     assert a.pos_m is not b.pos_m and a.rates_radps is not b.rates_radps
     incomplete = measure(TelemetrySnapshot({}, {}, 0, 0), 0.0)
     assert not incomplete.complete and not incomplete.finite
+
+
+def test_measuring_with_the_corrections_in_place_equals_correcting_a_copy():
+    """``StateCorrector.measure`` writes the corrections into the view it has just built;
+    the floats and events are those of ``correct(measure(...))``."""
+    in_place_notes: list[dict] = []
+    copy_notes: list[dict] = []
+    in_place, copying = StateCorrector(in_place_notes.append), StateCorrector(copy_notes.append)
+    for m, ctx in _flight():
+        tel = m.telemetry
+        assert tel is not None and tel.front_range_m is not None
+        values = dict(zip(POS + VEL, m.pos_m.tolist() + m.vel_mps.tolist(), strict=True))
+        values.update(zip(ATT, (0.0, -math.degrees(m.rpy_rad[1]), 0.0), strict=True))
+        values["range.front"] = tel.front_range_m * 1000.0
+        snap = TelemetrySnapshot(values, {}, 1, 0)
+        a = in_place.measure(snap, tel.t_s, ctx)
+        b = copying.correct(measure(snap, tel.t_s), ctx)
+        assert _bits(a) == _bits(b)
+    assert in_place_notes == copy_notes and len(in_place_notes) >= 3
+
+
+@pytest.mark.parametrize("dx, dvx, still, height", [(0.0, 0.0, True, None),
+                                                    (-0.0, 0.0, False, (0.7, 0.2)),
+                                                    (0.25, -0.1, False, None),
+                                                    (math.nan, 0.0, False, (0.7, -0.0))])
+def test_correct_in_place_writes_what_corrected_builds(dx, dvx, still, height):
+    m = _measured(1.0, (-0.0, 0.5, -0.0), -0.0, 0.1, 0.3)
+    ref = m.corrected(dx, 0.0, dvx, still, height)
+    m.correct_in_place(dx, 0.0, dvx, still, height)
+    assert _bits(m) == _bits(ref)

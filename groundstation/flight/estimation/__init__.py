@@ -24,7 +24,8 @@ from groundstation.flight.estimation.height import HeightHolding
 from groundstation.flight.estimation.height_guard import HeightGuard, HeightGuardConfig
 from groundstation.flight.estimation.reanchor import Reanchoring
 from groundstation.flight.estimation.wall_aiding import WallAiding, WallAidingConfig
-from groundstation.flight.state import Measured
+from groundstation.flight.state import Measured, measure
+from groundstation.flight.telemetry_store import TelemetrySnapshot
 
 
 class StateCorrector:
@@ -36,10 +37,24 @@ class StateCorrector:
         self.height = HeightHolding(note)
         self.fence = FenceView()
 
+    def measure(self, snap: TelemetrySnapshot, t_s: float, ctx: CorrectionContext) -> Measured:
+        """This tick's corrected view of ``snap`` at ``t_s`` (s): :func:`measure` and
+        :meth:`correct` in one, the corrections written into the view ``measure`` has just
+        built (nobody else holds it yet): one view a tick instead of two."""
+        m = measure(snap, t_s)
+        m.correct_in_place(*self._corrections(m, ctx))
+        return m
+
     def correct(self, measured: Measured, ctx: CorrectionContext) -> Measured:
         """The state the executor and the controllers get: ``Reanchoring.correct`` then
-        ``HeightHolding.correct``, applied in one new view (``Measured.corrected``)."""
-        m = measured
+        ``HeightHolding.correct``, applied in one new view (``Measured.corrected``);
+        ``measured`` is left as it was."""
+        return measured.corrected(*self._corrections(measured, ctx))
+
+    def _corrections(self, m: Measured, ctx: CorrectionContext,
+                     ) -> tuple[float, float, float, bool, tuple[float, float] | None]:
+        """This tick's ``(dx_m, dy_m, dvx_mps, still_xy, height)`` for ``m`` (updates the
+        corrections' state: once a tick)."""
         r = self.reanchoring
         r.update(m, ctx)
         dx, dy, dvx, still = r.dx_m, r.dy_m, r.dvx_mps, r.on_wall
@@ -55,7 +70,7 @@ class StateCorrector:
                     vz += 0.0
             fed = self.height.update(tel.t_s, z, vz, float(m.rpy_rad[1]), tel.front_range_m,
                                      ctx)
-        return m.corrected(dx, dy, dvx, still, fed)
+        return dx, dy, dvx, still, fed
 
     def fence_view(self, measured: Measured, ctx: CorrectionContext) -> Measured:
         """The state the failsafes get (of :meth:`correct`'s result)."""
