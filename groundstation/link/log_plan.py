@@ -142,19 +142,23 @@ class Block:
                 for p in self.items]
 
     @cached_property
-    def _decoding(self) -> tuple[tuple[str, str, float], ...]:
-        """``(toc_name, need_name, scale)`` per item, in packet order (:meth:`decode` runs
-        on cflib's receive thread for every packet)."""
-        return tuple((p.toc_name, p.need, p.scale) for p in self.items)
+    def _decoding(self) -> tuple[tuple[str, str, float | None], ...]:
+        """``(toc_name, need_name, scale)`` per item, in packet order, the scale None where
+        it is 1 (the raw value as it is) (:meth:`decode` runs on cflib's receive thread for
+        every packet)."""
+        return tuple((p.toc_name, p.need, None if p.scale == 1.0 else p.scale)
+                     for p in self.items)
 
     def decode(self, data: Mapping[str, Any]) -> dict[str, Any]:
         """This block's cflib sample ``{toc_name: raw}`` → ``{need_name: value}``
-        (:meth:`Packed.decode` of each item)."""
+        (:meth:`Packed.decode` of each item; of those the sample has)."""
         out: dict[str, Any] = {}
-        for toc_name, need, scale in self._decoding:
-            if toc_name in data:
-                raw = data[toc_name]
-                out[need] = raw if scale == 1.0 else raw * scale
+        try:
+            for toc_name, need, scale in self._decoding:
+                out[need] = data[toc_name] if scale is None else data[toc_name] * scale
+        except KeyError:  # a sample without some of the block's variables
+            return {need: data[toc_name] if scale is None else data[toc_name] * scale
+                    for toc_name, need, scale in self._decoding if toc_name in data}
         return out
 
 

@@ -150,6 +150,23 @@ def test_the_decoder_returns_the_needs_names_in_their_units():
     assert "unknown.var" not in out
 
 
+def test_a_block_decodes_its_sample_as_the_plan_does_in_packet_order():
+    """``Block.decode`` (cflib's receive thread, every packet) against ``LogPlan.decode``
+    (each item's ``Packed.decode``): the same values and types, in packet order; a sample
+    missing a variable gives the others."""
+    plan = plan_logs(FLIGHT_NEEDS, FAKE_TOC)
+    for b in plan.blocks:
+        sample = {p.toc_name: (7 if p.fetch_as.startswith(("int", "uint")) else 0.25) * (i + 1)
+                  for i, p in enumerate(b.items)}
+        out = b.decode(sample)
+        ref = plan.decode(sample)
+        assert list(out) == [p.need for p in b.items]
+        assert [(v, type(v)) for v in out.values()] == [(ref[n], type(ref[n])) for n in out]
+        first = b.items[0].toc_name
+        partial = b.decode({k: v for k, v in sample.items() if k != first})
+        assert list(partial) == [p.need for p in b.items[1:]]
+
+
 def test_log_configs_and_recorder_blocks_follow_the_plan():
     plan = plan_logs(FLIGHT_NEEDS, FAKE_TOC)
     configs = plan.to_log_configs()
