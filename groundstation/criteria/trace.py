@@ -13,7 +13,7 @@ nose down; the thrust is the command sent (0-65535).
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -139,12 +139,11 @@ class FlightTrace:
         phase, the reference), the setpoint sent ``sp``, the perched ``detector``, and the
         simulator's ``truth`` (None on hardware). The phase is ``ground`` while the executor
         says so, else the reference's."""
-        phase = MissionPhase.GROUND if out.phase == MissionPhase.GROUND else out.reference.phase
-        p, r = m.pos_m, out.reference.pos_m
+        ref = out.reference
+        phase = MissionPhase.GROUND if out.phase == MissionPhase.GROUND else ref.phase
         row = (t_s, int(out.step_index), _PHASE_CODE.get(phase, _UNKNOWN_PHASE),
-               (float(p[0]), float(p[1]), float(p[2])), (float(r[0]), float(r[1]), float(r[2])),
-               float(m.rpy_rad[1]), float(out.reference.theta_d_rad), bool(detector.perched),
-               int(sp.thrust))
+               _xyz(m.pos_m), _xyz(ref.pos_m), float(m.rpy_rad[1]), float(ref.theta_d_rad),
+               bool(detector.perched), int(sp.thrust))
         true_row = None
         if truth is not None:
             self._truth_rows += 1
@@ -271,6 +270,12 @@ class FlightTrace:
     @property
     def thrust(self) -> np.ndarray:
         return self.ticks["thrust"]
+
+
+def _xyz(v: Any) -> list[float]:
+    """A 3-vector's values as Python floats: one call for a numpy array (the flight's), else
+    each converted."""
+    return v.tolist() if type(v) is np.ndarray else [float(v[0]), float(v[1]), float(v[2])]
 
 
 def _reserve(dtype: np.dtype, n: int) -> np.ndarray:

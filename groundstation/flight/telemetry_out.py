@@ -40,16 +40,20 @@ LINK_STATS_PERIOD_S = 1.0
 SCENE_PERIOD_S = 1.0
 """Mission time between repeats of ``/scene`` (Foxglove shows the last scene before the
 playback position, so a seek or a clip keeps the wall); it is rebuilt when the step changes."""
-LATENESS_STATS_EVERY = 25
-"""Ticks between refreshes of the published lateness percentiles (a quarter second at 100 Hz:
-sorting the window every tick would cost more than the UI can show)."""
+STATUS_EVERY = 10
+"""Ticks between refreshes of the published status (10 Hz at 100 Hz): a person reads numbers
+no faster, and the console reads the status at 15 Hz. A change of the flight's state, step,
+message or failsafe is published on the tick it happens. Nothing else reads the status: the
+e-stop and the commands travel their own ways (``groundstation.flight.process_event``,
+the command queue)."""
+LATENESS_STATS_EVERY = 20
+"""Ticks between refreshes of the published lateness percentiles (a fifth of a second at
+100 Hz; a multiple of :data:`STATUS_EVERY`: sorting the window at every refresh would cost
+more than the UI can show)."""
 LATENESS_WINDOW = 100
 """Ticks the published lateness percentiles are taken over (the last second at 100 Hz)."""
 LATENESS_QUANTILE = 0.99
 """The published lateness percentile."""
-CONSOLE_EVERY = 5
-"""Ticks between refreshes of the operator console's extra status fields (20 Hz at 100 Hz:
-a UI draws numbers at most that fast, and the controller's internals cost a few µs)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,37 +174,39 @@ class FlightRecording:
              controller: Controller, truth: Any,
              link_stats: dict[str, float]) -> None:
         """One tick's records, all stamped with the same instant and queued as one batch;
-        ``truth`` is this tick's ground truth from the simulator (None on hardware). The pose
-        and the transform share their position, orientation and time objects (never changed once
-        built, so sharing them is safe and saves building them twice)."""
+        ``truth`` is this tick's ground truth from the simulator (None on hardware). The
+        payloads are built straight from the tick's values (each read once) and encoded by the
+        recorder before this returns, so records may share objects (the pose and the
+        transform share their position, orientation and time)."""
         rec = self.recorder
         if rec is None:
             return
         now = rec.timebase.now_ns()
         ref = out.reference
-        batch: list[tuple[str, dict[str, Any]]] = []
-        if sent:
-            batch.append(("/cf/setpoint", setpoint_payload(sp, self.controller_kind)))
         rs = out.sample
         rx, ry, rz = ref.pos_m.tolist()
         vx, vy, vz = ref.vel_mps.tolist()
         ax, ay, az = ref.acc_mps2.tolist()
-        batch.append(("/reference", {
-            "phase": ref.phase, "theta_d_rad": float(ref.theta_d_rad),
-            "r": {"x": rx, "y": ry, "z": rz, "yaw": float(ref.yaw_rad)},
-            "r_dot": {"x": vx, "y": vy, "z": vz}, "r_ddot": {"x": ax, "y": ay, "z": az},
-            "step": out.step_name, "activity": out.activity,
-            "theta_dot_rad": float(getattr(rs, "theta_dot_radps", 0.0) or 0.0),
-        }))
-        batch.append(("/controller/state", controller.internals()))
+        theta_d = float(ref.theta_d_rad)
+        yaw_d = float(ref.yaw_rad)
         sec, nsec = divmod(now, 1_000_000_000)
         stamp = {"sec": sec, "nsec": nsec}
-        qx, qy, qz, qw = quaternion_xyzw_from_euler(0.0, float(ref.theta_d_rad),
-                                                    float(ref.yaw_rad))
-        batch.append(("/cf/setpoint_pose", {
-            "timestamp": stamp, "frame_id": WORLD,
-            "pose": {"position": {"x": rx, "y": ry, "z": rz},
-                     "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}}))
+        qx, qy, qz, qw = quaternion_xyzw_from_euler(0.0, theta_d, yaw_d)
+        batch: list[tuple[str, dict[str, Any]]] = [
+            ("/reference", {
+                "phase": ref.phase, "theta_d_rad": theta_d,
+                "r": {"x": rx, "y": ry, "z": rz, "yaw": yaw_d},
+                "r_dot": {"x": vx, "y": vy, "z": vz}, "r_ddot": {"x": ax, "y": ay, "z": az},
+                "step": out.step_name, "activity": out.activity,
+                "theta_dot_rad": float(getattr(rs, "theta_dot_radps", 0.0) or 0.0)}),
+            ("/controller/state", controller.internals()),
+            ("/cf/setpoint_pose", {
+                "timestamp": stamp, "frame_id": WORLD,
+                "pose": {"position": {"x": rx, "y": ry, "z": rz},
+                         "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}}),
+        ]
+        if sent:
+            batch.insert(0, ("/cf/setpoint", setpoint_payload(sp, self.controller_kind)))
         if m.finite and m.complete:
             roll, pitch, yaw = m.rpy_rad.tolist()
             qx, qy, qz, qw = quaternion_xyzw_from_euler(roll, pitch, yaw)
@@ -208,13 +214,20 @@ class FlightRecording:
             if self._scene_start is None and self._mission is not None:
                 self._scene_start = (x, y, z)
                 self._scene_step = -2  # rebuild: the take-off point is known now
-            _pose_and_transform(batch, stamp, {"x": x, "y": y, "z": z},
-                                {"x": qx, "y": qy, "z": qz, "w": qw})
+            position = {"x": x, "y": y, "z": z}
+            orientation = {"x": qx, "y": qy, "z": qz, "w": qw}
+            batch.append(("/cf/pose", {"timestamp": stamp, "frame_id": WORLD,
+                                       "pose": {"position": position,
+                                                "orientation": orientation}}))
+            batch.append(("/tf", {"timestamp": stamp, "parent_frame_id": WORLD,
+                                  "child_frame_id": BODY, "translation": position,
+                                  "rotation": orientation}))
         if truth is not None:
+            tx, ty, tz = truth.x_m, truth.y_m, truth.z_m
             batch.append(("/sim/truth", truth_payload(truth)))
             batch.append(("/sim/truth_pose", {
-                "timestamp": {"sec": sec, "nsec": nsec}, "frame_id": WORLD,
-                "pose": {"position": {"x": truth.x_m, "y": truth.y_m, "z": truth.z_m},
+                "timestamp": stamp, "frame_id": WORLD,
+                "pose": {"position": {"x": tx, "y": ty, "z": tz},
                          "orientation": {"x": truth.qx, "y": truth.qy, "z": truth.qz,
                                          "w": truth.qw}}}))
         if t_s - self._last_link_record_s >= LINK_STATS_PERIOD_S:
@@ -253,24 +266,18 @@ def firmware_metadata(info: Any) -> dict[str, str]:
             "tumble_switch": "yes" if info.tumble_switch else "no", "text": info.text()}
 
 
-def _pose_and_transform(batch: list[tuple[str, dict[str, Any]]], stamp: dict[str, int],
-                        position: dict[str, float], orientation: dict[str, float]) -> None:
-    """``/cf/pose`` (``foxglove.PoseInFrame``) and ``/tf`` (``foxglove.FrameTransform`` world →
-    cf) of one measured pose, as :mod:`~groundstation.recording.foxglove_messages` builds them."""
-    batch.append(("/cf/pose", {"timestamp": stamp, "frame_id": WORLD,
-                               "pose": {"position": position, "orientation": orientation}}))
-    batch.append(("/tf", {"timestamp": stamp, "parent_frame_id": WORLD, "child_frame_id": BODY,
-                          "translation": position, "rotation": orientation}))
-
-
 class StatusPublisher:
     """Fills :attr:`status` and pushes it to the sink (None: nobody reads it)."""
 
     def __init__(self, sink: Callable[[FlightStatus], None] | None) -> None:
         self.status = FlightStatus()
         self._sink = sink
+        self._pushed: tuple[str, str] = ("", "")
+        """The message and the failsafe last pushed."""
 
     def push(self) -> None:
+        st = self.status
+        self._pushed = (st.message, st.failsafe)
         if self._sink is not None:
             try:
                 self._sink(self.status)
@@ -300,8 +307,17 @@ class StatusPublisher:
              age_ms: float, *, executor: Any, held: bool, timings: Sequence[TickTiming],
              overruns: int, recorder: Recorder | None, link_stats: dict[str, float],
              ctl: Controller) -> None:
-        """One tick's status."""
+        """One tick's status: refreshed and pushed every :data:`STATUS_EVERY` ticks, or now
+        when the state (held, done), the step, the message or the failsafe changed."""
         st = self.status
+        n = len(timings)
+        state = (FlightState.HELD if held else
+                 (FlightState.FAILED if executor.failed else FlightState.DONE)
+                 if executor.done else st.state)
+        if (n % STATUS_EVERY and state == st.state and out.step_index == st.step_index
+                and self._pushed == (st.message, st.failsafe)):
+            return
+        st.state = state
         st.t_s = t_s
         st.phase = out.phase
         st.step_index = out.step_index
@@ -324,20 +340,15 @@ class StatusPublisher:
         st.overruns = overruns
         st.telemetry_age_ms = age_ms if math.isfinite(age_ms) else -1.0
         st.link_quality_pct = float(link_stats.get("link_quality_pct", 0.0))
-        if timings and len(timings) % LATENESS_STATS_EVERY == 0:
+        if n and n % LATENESS_STATS_EVERY == 0:
             recent = [(t.start_ns - t.scheduled_ns) / 1e6 for t in timings[-LATENESS_WINDOW:]]
             recent.sort()
             st.lateness_p99_ms = recent[int(LATENESS_QUANTILE * (len(recent) - 1))]
             st.lateness_max_ms = recent[-1]
         if recorder is not None:
             st.recorder_dropped = recorder.stats.dropped
-        st.ticks = len(timings)
-        if st.ticks % CONSOLE_EVERY == 0:
-            console_fields(st, snap, link_stats, ctl)
-        if held:
-            st.state = FlightState.HELD
-        elif executor.done:
-            st.state = FlightState.FAILED if executor.failed else "done"
+        st.ticks = n
+        console_fields(st, snap, link_stats, ctl)
         self.push()
 
 

@@ -80,7 +80,7 @@ def test_a_ui_starts_a_flight_process_and_follows_its_published_state(tmp_path):
         result = proc.wait(60)
         seq1, st = proc.status()
     assert result.ok, result.reason
-    assert seq1 > seq0 + 500 and st.state == "done"
+    assert seq1 > seq0 + 50 and st.state == "done"  # refreshed at 10 Hz of mission time
 
 
 def test_no_crazyflie_at_the_uri_fails_cleanly_without_a_useless_retry(tmp_path):
