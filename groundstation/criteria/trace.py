@@ -13,6 +13,7 @@ nose down; the thrust is the command sent (0-65535).
 
 from __future__ import annotations
 
+from operator import attrgetter
 from typing import Any, Protocol
 
 import numpy as np
@@ -147,11 +148,7 @@ class FlightTrace:
         true_row = None
         if truth is not None:
             self._truth_rows += 1
-            true_row = (
-                truth.x_m, truth.y_m, truth.z_m, truth.vx_mps, truth.vy_mps, truth.vz_mps,
-                truth.roll_rad, truth.pitch_rad, truth.yaw_rad, truth.wall_normal_n,
-                truth.wall_friction_n, bool(truth.wall_contact), bool(truth.wall_sliding),
-                bool(truth.on_floor))
+            true_row = _TRUE_ROW(truth)  # the flags as numpy's "?" takes them: bool()
         self._pending.append((row, true_row))
         if len(self._pending) >= BATCH_TICKS:
             self._flush()
@@ -270,6 +267,12 @@ class FlightTrace:
     @property
     def thrust(self) -> np.ndarray:
         return self.ticks["thrust"]
+
+
+_TRUE_ROW = attrgetter("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "roll_rad", "pitch_rad",
+                       "yaw_rad", "wall_normal_n", "wall_friction_n", "wall_contact",
+                       "wall_sliding", "on_floor")
+"""A truth's :data:`TRUTH_DTYPE` row, in one call."""
 
 
 def _xyz(v: Any) -> list[float]:

@@ -16,6 +16,7 @@ import logging
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -164,80 +165,97 @@ class FlightRecording:
         self.record("/shadow/state", internals)
 
     def timing(self, t: TickTiming, overruns: int) -> None:
-        self.record("/loop/timing", {
-            "tick": t.tick, "lateness_ms": (t.start_ns - t.scheduled_ns) / 1e6,
-            "compute_ms": t.compute_ns / 1e6, "send_ms": t.send_ns / 1e6,
-            "telemetry_age_ms": t.telemetry_age_ms if math.isfinite(t.telemetry_age_ms)
-            else -1.0, "overrun": t.overrun, "overruns": overruns})
+        """A ``/loop/timing``: the record (immutable) queued, its payload made when written."""
+        rec = self.recorder
+        if rec is not None:
+            rec.record_rows(rec.timebase.now_ns(), _timing_messages, (t, overruns))
 
     def tick(self, t_s: float, m: Measured, out: ExecutorOutput, sp: Setpoint, sent: bool,
              controller: Controller, truth: Any,
              link_stats: dict[str, float]) -> None:
-        """One tick's records, all stamped with the same instant and queued as one batch;
-        ``truth`` is this tick's ground truth from the simulator (None on hardware). The
-        payloads are built straight from the tick's values (each read once) and encoded by the
-        recorder before this returns, so records may share objects (the pose and the
-        transform share their position, orientation and time)."""
+        """One tick's records, stamped with one instant and queued as one tuple of the tick's
+        values (:func:`tick_messages` makes the payloads from it on the recorder's thread,
+        when they are written); ``truth`` is this tick's ground truth from the simulator
+        (None on hardware)."""
         rec = self.recorder
         if rec is None:
             return
         now = rec.timebase.now_ns()
         ref = out.reference
-        rs = out.sample
-        rx, ry, rz = ref.pos_m.tolist()
-        vx, vy, vz = ref.vel_mps.tolist()
-        ax, ay, az = ref.acc_mps2.tolist()
-        theta_d = float(ref.theta_d_rad)
-        yaw_d = float(ref.yaw_rad)
-        sec, nsec = divmod(now, 1_000_000_000)
-        stamp = {"sec": sec, "nsec": nsec}
-        qx, qy, qz, qw = quaternion_xyzw_from_euler(0.0, theta_d, yaw_d)
-        batch: list[tuple[str, dict[str, Any]]] = [
-            ("/reference", {
-                "phase": ref.phase, "theta_d_rad": theta_d,
-                "r": {"x": rx, "y": ry, "z": rz, "yaw": yaw_d},
-                "r_dot": {"x": vx, "y": vy, "z": vz}, "r_ddot": {"x": ax, "y": ay, "z": az},
-                "step": out.step_name, "activity": out.activity,
-                "theta_dot_rad": float(getattr(rs, "theta_dot_radps", 0.0) or 0.0)}),
-            ("/controller/state", controller.internals()),
-            ("/cf/setpoint_pose", {
-                "timestamp": stamp, "frame_id": WORLD,
-                "pose": {"position": {"x": rx, "y": ry, "z": rz},
-                         "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}}),
-        ]
-        if sent:
-            batch.insert(0, ("/cf/setpoint", setpoint_payload(sp, self.controller_kind)))
+        pose = None
         if m.finite and m.complete:
-            roll, pitch, yaw = m.rpy_rad.tolist()
-            qx, qy, qz, qw = quaternion_xyzw_from_euler(roll, pitch, yaw)
-            x, y, z = m.pos_m.tolist()
+            pose = (m.rpy_rad.tolist(), m.pos_m.tolist())
             if self._scene_start is None and self._mission is not None:
-                self._scene_start = (x, y, z)
+                self._scene_start = tuple(pose[1])  # type: ignore[assignment]
                 self._scene_step = -2  # rebuild: the take-off point is known now
-            position = {"x": x, "y": y, "z": z}
-            orientation = {"x": qx, "y": qy, "z": qz, "w": qw}
-            batch.append(("/cf/pose", {"timestamp": stamp, "frame_id": WORLD,
-                                       "pose": {"position": position,
-                                                "orientation": orientation}}))
-            batch.append(("/tf", {"timestamp": stamp, "parent_frame_id": WORLD,
-                                  "child_frame_id": BODY, "translation": position,
-                                  "rotation": orientation}))
-        if truth is not None:
-            tx, ty, tz = truth.x_m, truth.y_m, truth.z_m
-            batch.append(("/sim/truth", truth_payload(truth)))
-            batch.append(("/sim/truth_pose", {
-                "timestamp": stamp, "frame_id": WORLD,
-                "pose": {"position": {"x": tx, "y": ty, "z": tz},
-                         "orientation": {"x": truth.qx, "y": truth.qy, "z": truth.qz,
-                                         "w": truth.qw}}}))
+        link = None
         if t_s - self._last_link_record_s >= LINK_STATS_PERIOD_S:
             self._last_link_record_s = t_s
-            payload: dict[str, Any] = {k: float(v) for k, v in link_stats.items()}
-            payload["connected"] = bool(link_stats.get("connected", 1.0))
-            batch.append(("/link/quality", payload))
-        rec.record_batch(now, batch)
+            link = {k: float(v) for k, v in link_stats.items()}
+            link["connected"] = bool(link_stats.get("connected", 1.0))
+        rec.record_rows(now, tick_messages, (
+            now, self.controller_kind, _SETPOINT(sp) if sent else None,
+            ref.phase, float(ref.theta_d_rad), float(ref.yaw_rad), ref.pos_m.tolist(),
+            ref.vel_mps.tolist(), ref.acc_mps2.tolist(), out.step_name, out.activity,
+            float(getattr(out.sample, "theta_dot_radps", 0.0) or 0.0), controller.internals(),
+            pose, None if truth is None else _TRUTH(truth), link))
         if self._mission is not None:
             self._scene(t_s, out.step_index, now)
+
+
+def tick_messages(values: tuple) -> list[tuple[str, dict[str, Any]]]:
+    """A tick's ``(topic, payload)`` pairs from the values :meth:`FlightRecording.tick`
+    queued: ``/cf/setpoint`` (if one was sent), ``/reference``, ``/controller/state``,
+    ``/cf/setpoint_pose``, ``/cf/pose`` and ``/tf`` (with a measured pose), ``/sim/truth`` and
+    ``/sim/truth_pose`` (on ``sim://``), ``/link/quality`` (every
+    :data:`LINK_STATS_PERIOD_S`). Records of one tick share their time, and the pose and the
+    transform their position and orientation (encoded at once, never changed)."""
+    (now, source, sp, phase, theta_d, yaw_d, (rx, ry, rz), (vx, vy, vz), (ax, ay, az), step,
+     activity, theta_dot, internals, pose, truth, link) = values
+    sec, nsec = divmod(now, 1_000_000_000)
+    stamp = {"sec": sec, "nsec": nsec}
+    qx, qy, qz, qw = quaternion_xyzw_from_euler(0.0, theta_d, yaw_d)
+    out: list[tuple[str, dict[str, Any]]] = []
+    if sp is not None:
+        out.append(("/cf/setpoint", _setpoint_dict(sp, source, "rpyt")))
+    out.append(("/reference", {
+        "phase": phase, "theta_d_rad": theta_d, "r": {"x": rx, "y": ry, "z": rz, "yaw": yaw_d},
+        "r_dot": {"x": vx, "y": vy, "z": vz}, "r_ddot": {"x": ax, "y": ay, "z": az},
+        "step": step, "activity": activity, "theta_dot_rad": theta_dot}))
+    out.append(("/controller/state", internals))
+    out.append(("/cf/setpoint_pose", {
+        "timestamp": stamp, "frame_id": WORLD,
+        "pose": {"position": {"x": rx, "y": ry, "z": rz},
+                 "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}}))
+    if pose is not None:
+        (roll, pitch, yaw), (x, y, z) = pose
+        qx, qy, qz, qw = quaternion_xyzw_from_euler(roll, pitch, yaw)
+        position = {"x": x, "y": y, "z": z}
+        orientation = {"x": qx, "y": qy, "z": qz, "w": qw}
+        out.append(("/cf/pose", {"timestamp": stamp, "frame_id": WORLD,
+                                 "pose": {"position": position, "orientation": orientation}}))
+        out.append(("/tf", {"timestamp": stamp, "parent_frame_id": WORLD,
+                            "child_frame_id": BODY, "translation": position,
+                            "rotation": orientation}))
+    if truth is not None:
+        out.append(("/sim/truth", _truth_dict(truth)))
+        out.append(("/sim/truth_pose", {
+            "timestamp": stamp, "frame_id": WORLD,
+            "pose": {"position": {"x": truth[0], "y": truth[1], "z": truth[2]},
+                     "orientation": {"x": truth[15], "y": truth[16], "z": truth[17],
+                                     "w": truth[18]}}}))
+    if link is not None:
+        out.append(("/link/quality", link))
+    return out
+
+
+def _timing_messages(values: tuple) -> list[tuple[str, dict[str, Any]]]:
+    t, overruns = values
+    return [("/loop/timing", {
+        "tick": t.tick, "lateness_ms": (t.start_ns - t.scheduled_ns) / 1e6,
+        "compute_ms": t.compute_ns / 1e6, "send_ms": t.send_ns / 1e6,
+        "telemetry_age_ms": t.telemetry_age_ms if math.isfinite(t.telemetry_age_ms)
+        else -1.0, "overrun": t.overrun, "overruns": overruns})]
 
 
 def _wall_x_m(rec: Recorder, mission: Any) -> float | None:
@@ -386,22 +404,38 @@ def console_fields(st: FlightStatus, snap: Any, link: dict[str, float], ctl: Con
         log.debug("console fields: %r", exc)
 
 
+_SETPOINT = attrgetter("roll_deg", "pitch_deg", "yawrate_dps", "thrust", "flags", "rate_mode")
+"""A :class:`Setpoint`'s values, in :func:`_setpoint_dict`'s order."""
+_TRUTH = attrgetter("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "roll_rad", "pitch_rad",
+                    "yaw_rad", "wall_normal_n", "wall_friction_n", "wall_contact",
+                    "wall_sliding", "on_floor", "motor_thrust_n", "qx", "qy", "qz", "qw")
+"""The simulator's ground truth's values, in :func:`_truth_dict`'s order (then the
+orientation quaternion x, y, z, w)."""
+
+
 def setpoint_payload(sp: Setpoint, source: str, kind: str = "rpyt") -> dict[str, Any]:
     """A ``/cf/setpoint`` (or ``/shadow/setpoint``) payload."""
-    return {"kind": kind, "roll_deg": sp.roll_deg, "pitch_deg": sp.pitch_deg,
-            "yawrate_dps": sp.yawrate_dps, "thrust": int(sp.thrust), "source": source,
-            "flags": sorted(sp.flags), "rate_mode": bool(sp.rate_mode)}
+    return _setpoint_dict(_SETPOINT(sp), source, kind)
+
+
+def _setpoint_dict(v: tuple, source: str, kind: str) -> dict[str, Any]:
+    roll, pitch, yawrate, thrust, flags, rate_mode = v
+    return {"kind": kind, "roll_deg": roll, "pitch_deg": pitch, "yawrate_dps": yawrate,
+            "thrust": int(thrust), "source": source, "flags": sorted(flags),
+            "rate_mode": bool(rate_mode)}
 
 
 def truth_payload(tr: Any) -> dict[str, Any]:
     """A ``/sim/truth`` payload of the simulator's ground truth."""
-    return {"x_m": tr.x_m, "y_m": tr.y_m, "z_m": tr.z_m, "vx_mps": tr.vx_mps,
-            "vy_mps": tr.vy_mps, "vz_mps": tr.vz_mps, "roll_rad": tr.roll_rad,
-            "pitch_rad": tr.pitch_rad, "yaw_rad": tr.yaw_rad,
-            "wall_normal_n": tr.wall_normal_n, "wall_friction_n": tr.wall_friction_n,
-            "wall_contact": bool(tr.wall_contact), "wall_sliding": bool(tr.wall_sliding),
-            "on_floor": bool(tr.on_floor), "motor_thrust_n": [float(f) for f in
-                                                              tr.motor_thrust_n]}
+    return _truth_dict(_TRUTH(tr))
+
+
+def _truth_dict(v: tuple) -> dict[str, Any]:
+    return {"x_m": v[0], "y_m": v[1], "z_m": v[2], "vx_mps": v[3], "vy_mps": v[4],
+            "vz_mps": v[5], "roll_rad": v[6], "pitch_rad": v[7], "yaw_rad": v[8],
+            "wall_normal_n": v[9], "wall_friction_n": v[10], "wall_contact": bool(v[11]),
+            "wall_sliding": bool(v[12]), "on_floor": bool(v[13]),
+            "motor_thrust_n": [float(f) for f in v[14]]}
 
 
 NOTED_EVENTS = (EventKind.TIMEOUT, EventKind.ABORT, EventKind.PERCHED, EventKind.CONTACT,

@@ -1,9 +1,8 @@
 """The flight recorder: one thread owns the MCAP ``Writer``; producers never wait.
 
 Producers (the control loop, cflib's telemetry callback, the UI, logging) call ``record()``,
-which stamps the host time, encodes the payload as JSON and puts it on a bounded queue, or
-counts a drop when the queue is full (the producer encodes: :mod:`~groundstation.recording.
-encoder` says why). The writer thread writes, flushes every second and after every
+which stamps the host time and puts the item on a bounded queue, or counts a drop when the
+queue is full. The writer thread serialises, writes, flushes every second and after every
 critical event, fsyncs every two seconds, and at the end finishes the file and renames it from
 ``.mcap.part`` to ``.mcap`` (docs/recording.md, the writer). If the disk fails (full, removed), the
 recorder says so in ``stats.error``, counts every later message as dropped and keeps draining
@@ -19,7 +18,7 @@ import threading
 import time
 import uuid
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -29,13 +28,7 @@ from groundstation import __version__
 from groundstation.recording import naming
 from groundstation.recording import topics as content
 from groundstation.recording.durability import fsync_dir
-from groundstation.recording.encoder import (
-    BlockMessages,
-    ChannelEncoder,
-    Encoded,
-    JsonEncoder,
-    RecorderStats,
-)
+from groundstation.recording.encoder import ChannelEncoder, RecorderStats
 from groundstation.recording.fast_writer import FastWriter
 from groundstation.recording.flight_metadata import flight_metadata
 from groundstation.recording.log_handler import LOG_LEVELS
@@ -48,13 +41,18 @@ FSYNC_PERIOD_S = 2.0
 STATS_PERIOD_S = 1.0
 WRITER_WAKE_S = 0.01
 DEFER_LIMIT = 40_000
-"""Queue items a deferring recorder holds: a lockstep tick queues about four (its batch, the
-loop timing, the log blocks) of about ten messages, 3.3 kB of JSON and 1 kB of Python
-objects, so this is about 100 s of flight at 100 Hz and some 45 MB. An evaluation run (a
-perch flight is about 50 s) fits; a longer flight is written in bursts of this many."""
+"""Queue items a deferring recorder holds: a lockstep tick queues about four (its rows, the
+loop timing, the log blocks) of about fifteen messages, some 1.5 kB of Python objects, so
+this is about 100 s of flight at 100 Hz and some 15 MB. An evaluation run (a perch flight is
+about 50 s) fits; a longer flight is written in bursts of this many."""
 
+
+RowsMessages = Callable[[tuple], list[tuple[str, Any]]]
+"""Makes a tick's ``(topic, payload)`` pairs from its values (:meth:`Recorder.record_rows`)."""
 
 _STOP = object()
+_MESSAGE_KINDS = ("msg", "rows", "block", "encoded")
+"""Queue items that carry messages (rows, a block and an encoded item several)."""
 
 
 class Recorder:
@@ -101,10 +99,6 @@ class Recorder:
         # log block -> how its samples split, and how many variables they carry
         self._routes: dict[str, tuple[content.Route, int]] = {}
         self._lock = threading.Lock()
-        """Guards the declarations (topics, schemas, blocks, routes) and the log blocks'
-        merging (:attr:`_block_messages`)."""
-        self._json = JsonEncoder(self._count_unencodable)
-        self._block_messages = BlockMessages(self._routes, self._json)
         self._count_lock = threading.Lock()
         self._thread: threading.Thread | None = None
         self.part_path: Path | None = None
@@ -141,7 +135,7 @@ class Recorder:
         )
         self._writer.start(profile="", library=f"groundstation/{__version__} mcap-python")
         self._encoder = ChannelEncoder(self._writer, self._topics, self._schemas, self.stats,
-                                       self._count_drop)
+                                       self._count_drop, self._routes)
         self._writer.add_metadata("flight", flight_metadata(
             self.flight_id, self.mission_name, self.timebase, self._mission_text,
             self._flight_info))
@@ -204,43 +198,32 @@ class Recorder:
         return self._put(("encoded", [(topic, t, bytes(data))]))
 
     def record(self, topic: str, payload: dict[str, Any], log_time_ns: int | None = None) -> bool:
-        """Encode and queue one message; never blocks. False when it had to be dropped (the
-        queue full, or a payload orjson cannot encode)."""
+        """Queue one message; never blocks. False when it had to be dropped."""
         if topic not in self._topics:
             raise ValueError(f"recorder: unknown topic {topic!r}; declare it first")
         t = self.timebase.now_ns() if log_time_ns is None else log_time_ns
-        data = self._json.encode(payload)
-        return data is not None and self._put(("encoded", [(topic, t, data)]))
+        return self._put(("msg", topic, t, payload))
 
-    def record_batch(self, log_time_ns: int, messages: list[tuple[str, dict[str, Any]]]) -> bool:
-        """Encode several messages stamped with one instant and queue them as one item (a
-        control tick's records); never blocks. False (each message counted as dropped) when
-        the queue is full."""
-        topics = self._topics
-        for topic, _ in messages:
-            if topic not in topics:
-                raise ValueError(f"recorder: unknown topic {topic!r}; declare it first")
-        return self._put(("encoded", self._json.encode_all(log_time_ns, messages)),
-                         len(messages))
+    def record_rows(self, log_time_ns: int, messages: RowsMessages, values: tuple) -> bool:
+        """Queue a control tick's records as the tuple of their ``values`` (immutable ones:
+        floats, ints, text) and the function that makes their ``(topic, payload)`` pairs from
+        it; both stamped ``log_time_ns``. ``messages`` runs on the writer thread when the
+        records are written (a deferring recorder's: only once the recording is kept), so the
+        flight pays for a tuple, not for its payloads. Never blocks; False when the queue is
+        full (counted as one drop)."""
+        return self._put(("rows", log_time_ns, messages, values))
 
     def record_log_block(
         self, block: str, t_cf_ms: int, values: Mapping[str, float],
         log_time_ns: int | None = None,
     ) -> bool:
-        """A log-block sample as the plan decodes it (``{"stateEstimate.x": …}``): split into
-        its content topics, nested (``{"stateEstimate": {"x": …}}``), merged with the other
-        blocks' parts of a topic (:class:`~groundstation.recording.encoder.BlockMessages`),
-        encoded and queued as one item. False (one drop) when the queue is full; the sample is
-        then not taken into the merging at all."""
+        """A log-block sample as the plan decodes it (``{"stateEstimate.x": …}``); queued as it
+        is, split into its content topics and nested (``{"stateEstimate": {"x": …}}``) by the
+        writer, so ``values`` must not change afterwards (a decoded sample is a fresh dict)."""
         if block not in self._blocks:
             raise ValueError(f"recorder: unknown log block {block!r}; declare it first")
         t = self.timebase.now_ns() if log_time_ns is None else log_time_ns
-        with self._lock:  # the merging's state, and the queue in the samples' order
-            if self._closed or len(self._queue) >= self._queue_size:
-                self._count_drop()
-                return False
-            messages = self._block_messages.encoded(block, t, int(t_cf_ms), values)
-            return not messages or self._put(("encoded", messages))
+        return self._put(("block", block, t, int(t_cf_ms), values))
 
     def log(self, topic: str, level: str, message: str, name: str = "groundstation",
             log_time_ns: int | None = None) -> bool:
@@ -293,10 +276,6 @@ class Recorder:
         deleted, None is returned."""
         if self._closed or self._thread is None:
             return self.final_path
-        with self._lock:  # the merged log-block messages still waiting for a part
-            pending = self._block_messages.take_pending()
-        if pending and keep:
-            self._put(("encoded", pending))
         self._closed = True
         self._end_reason = reason
         self._keep = keep
@@ -311,11 +290,10 @@ class Recorder:
     def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
         self.close("completed" if exc_type is None else f"exception: {exc!r}")
 
-    def _put(self, item: Any, messages: int = 1) -> bool:
-        """Queue ``item``, or count its ``messages`` as dropped (no room, or closed)."""
+    def _put(self, item: Any) -> bool:
         q = self._queue
         if self._closed or len(q) >= self._queue_size:
-            self._count_drop(messages)
+            self._count_drop()
             return False
         q.append(item)
         return True
@@ -353,10 +331,12 @@ class Recorder:
                 self._fsync()
 
     def _hold(self, item: tuple) -> None:
-        """Deferred: keep ``item`` for later, its messages as the producers encoded them
-        (chunking, compression and the disk wait for the keep); a critical event writes
-        everything held (a recording that will be kept) and ends the deferral; reaching the
-        limit writes it too (memory stays bounded)."""
+        """Deferred: keep ``item`` for later as it was queued (encoding, chunking, compression
+        and the disk wait for the keep, and then run in one pass: a run not kept costs its
+        queue appends only); a critical event writes everything held (a recording that will
+        be kept) and ends the deferral; reaching the limit writes it too (memory stays
+        bounded). What is held is mostly tuples and dicts of floats and text, which the
+        garbage collector stops tracking at its first pass over them."""
         held = self._held
         held.append(item)
         if item[0] == "critical":
@@ -372,12 +352,24 @@ class Recorder:
     def _handle(self, item: tuple) -> None:
         kind = item[0]
         if self.stats.error:
-            if kind == "encoded":
-                self._count_drop(len(item[1]))
+            if kind in _MESSAGE_KINDS:
+                self._count_drop(len(item[1]) if kind == "encoded" else 1)  # a block, rows: one
             return
         try:
-            if kind == "encoded":
-                self._encoder.add_all(item[1])
+            encoder = self._encoder
+            if kind == "rows":
+                _, t, messages, values = item
+                for topic, payload in messages(values):
+                    encoder.write(topic, t, payload)
+            elif kind == "msg":
+                encoder.write(item[1], item[2], item[3])
+            elif kind == "block":
+                for topic, t, payload in encoder.block_messages(item[1], item[2], item[3],
+                                                                 item[4]):
+                    encoder.write(topic, t, payload)
+            elif kind == "encoded":
+                for topic, t, data in item[1]:
+                    encoder.add(topic, t, data)
             elif kind == "meta":
                 self._writer.add_metadata(item[1], item[2])
             elif kind == "attach":
@@ -393,11 +385,6 @@ class Recorder:
         with self._count_lock:  # producers on several threads: no lost counts
             self.stats.dropped += n
 
-    def _count_unencodable(self) -> None:
-        with self._count_lock:
-            self.stats.dropped += 1
-            self.stats.unencodable += 1
-
     def _fail(self, exc: BaseException) -> None:
         if not self.stats.error:
             self.stats.error = f"{type(exc).__name__}: {exc}"
@@ -407,13 +394,12 @@ class Recorder:
         if self.stats.error:
             return
         s = self.stats
-        data = self._json.encode(
+        (self._hold if self._defer else self._handle)((
+            "msg", "/gs/recorder", self.timebase.now_ns(),
             {"queue_depth": len(self._queue), "written": s.written, "dropped": s.dropped,
              "bytes": s.bytes_written, "last_flush_ms": s.last_flush_ms,
-             "last_fsync_ms": s.last_fsync_ms, "error": s.error})
-        if data is not None:
-            item: Encoded = ("/gs/recorder", self.timebase.now_ns(), data)
-            (self._hold if self._defer else self._handle)(("encoded", [item]))
+             "last_fsync_ms": s.last_fsync_ms, "error": s.error},
+        ))
 
     def _flush(self) -> None:
         if self.stats.error:
@@ -457,6 +443,12 @@ class Recorder:
             if item is not _STOP:
                 self._held.append(item)
         self._write_held()
+        if not self.stats.error:
+            try:
+                for topic, t, payload in self._encoder.take_pending():
+                    self._encoder.write(topic, t, payload)
+            except Exception as exc:  # as _handle: a disk error or a bug
+                self._fail(exc)
         if self.stats.error:
             with contextlib.suppress(OSError, ValueError):
                 self._file.close()
