@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from operator import attrgetter
@@ -292,6 +293,10 @@ class StatusPublisher:
         self._sink = sink
         self._pushed: tuple[str, str] = ("", "")
         """The message and the failsafe last pushed."""
+        self._lateness: deque[float] = deque(maxlen=LATENESS_WINDOW)
+        """The last ticks' lateness (ms), read from the timings as they grew."""
+        self._lateness_n = 0
+        """How many timings :attr:`_lateness` has read."""
 
     def push(self) -> None:
         st = self.status
@@ -307,6 +312,19 @@ class StatusPublisher:
         self.status.state = state
         self.status.message = message
         self.push()
+
+    def _recent_lateness(self, timings: Sequence[TickTiming]) -> deque[float]:
+        """The last :data:`LATENESS_WINDOW` ticks' lateness (ms), reading only the timings
+        added since the last call (a new flight's, shorter: from scratch)."""
+        n, window = len(timings), self._lateness
+        if n < self._lateness_n:
+            window.clear()
+            self._lateness_n = 0
+        new = min(n - self._lateness_n, LATENESS_WINDOW)
+        if new:
+            window.extend((t.start_ns - t.scheduled_ns) / 1e6 for t in timings[-new:])
+        self._lateness_n = n
+        return window
 
     def idle(self, snap: Any, link_stats: dict[str, float], ctl: Controller) -> None:
         """Before take-off: where the vehicle is, the battery, the console fields."""
@@ -359,8 +377,7 @@ class StatusPublisher:
         st.telemetry_age_ms = age_ms if math.isfinite(age_ms) else -1.0
         st.link_quality_pct = float(link_stats.get("link_quality_pct", 0.0))
         if n and n % LATENESS_STATS_EVERY == 0:
-            recent = [(t.start_ns - t.scheduled_ns) / 1e6 for t in timings[-LATENESS_WINDOW:]]
-            recent.sort()
+            recent = sorted(self._recent_lateness(timings))
             st.lateness_p99_ms = recent[int(LATENESS_QUANTILE * (len(recent) - 1))]
             st.lateness_max_ms = recent[-1]
         if recorder is not None:

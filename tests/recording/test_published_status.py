@@ -47,3 +47,29 @@ def test_the_status_is_refreshed_every_tenth_tick_and_on_a_change():
                       (32, FlightState.FLYING, 1, "contact"),
                       (33, FlightState.HELD, 1, "contact")]
     assert STATUS_EVERY == 10 and isinstance(pub.status, FlightStatus)
+
+
+def test_the_published_lateness_is_the_last_window_of_every_tick_read_incrementally():
+    import random
+
+    from groundstation.flight.telemetry_out import LATENESS_QUANTILE, LATENESS_WINDOW
+    from groundstation.flight.timings import TickTimings
+
+    rng = random.Random(3)
+    timings = TickTimings()
+    pub = StatusPublisher(None)
+    checked = 0
+    for k in range(1, 731):
+        timings.append(TickTiming(k, 0, rng.randrange(0, 5_000_000), 0, 0, 0.0, False))
+        if k % 20 == 0 or rng.random() < 0.05:  # refreshes, and calls in between
+            recent = sorted(pub._recent_lateness(timings))
+            want = sorted((t.start_ns - t.scheduled_ns) / 1e6
+                          for t in timings[-LATENESS_WINDOW:])
+            assert recent == want
+            assert recent[int(LATENESS_QUANTILE * (len(recent) - 1))] == \
+                want[int(LATENESS_QUANTILE * (len(want) - 1))]
+            checked += 1
+    assert checked > 36
+    fresh = TickTimings()  # a new flight's timings: from scratch
+    fresh.append(TickTiming(1, 0, 7_000_000, 0, 0, 0.0, False))
+    assert list(pub._recent_lateness(fresh)) == [7.0]
