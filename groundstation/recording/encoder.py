@@ -5,7 +5,7 @@ counters the writer keeps (docs/recording.md, the writer)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -87,6 +87,30 @@ class ChannelEncoder:
         data = self.encode(payload)
         if data is not None:
             self.add(topic, t, data)
+
+    def write_all(self, messages: Iterable[tuple[str, int, Any]]) -> None:
+        """:meth:`write` each ``(topic, log time, payload)`` in order, with the lookups made
+        once (the writer's loop over a tick's or a held run's messages)."""
+        channels = self._channels
+        add_message = self._writer.add_message
+        dumps = orjson.dumps
+        s = self._stats
+        per_topic = s.per_topic
+        for topic, t, payload in messages:
+            channel = channels.get(topic)
+            if channel is None:  # the topic's first message (or an undeclared one)
+                self.write(topic, t, payload)
+                continue
+            try:
+                data = dumps(payload)
+            except TypeError:
+                self.encode(payload)  # counts it lost
+                continue
+            seq = channel[1] = channel[1] + 1
+            add_message(channel[0], t, data, t, seq)
+            s.written += 1
+            s.bytes_written += len(data)
+            per_topic[topic] = seq  # the sequence counts the topic's messages written
 
     def add(self, topic: str, t: int, data: bytes) -> None:
         """Add one encoded message on ``topic``'s channel (registered now if it is not)."""

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import struct
 from importlib import metadata
+from itertools import chain
 
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
@@ -32,6 +33,17 @@ _FAST = metadata.version("mcap") == MCAP_VERSION
 _MESSAGE = struct.Struct("<BQHIQQ")
 """Opcode, record length; channel id, sequence, log time, publish time (then the data)."""
 _MESSAGE_FIELDS = 2 + 4 + 8 + 8
+
+
+class PackedMessageIndex(MessageIndex):
+    """A chunk's message index of one channel, written as one ``struct.pack`` (the stock
+    ``MessageIndex.write`` packs each entry's time and offset apart, and seeks back for the
+    record's length: most of a chunk's finalize); the same bytes."""
+
+    def write(self, stream: RecordBuilder) -> None:
+        n = len(self.records)
+        stream.write(struct.pack(f"<BQHI{2 * n}Q", Opcode.MESSAGE_INDEX, 6 + 16 * n,
+                                 self.channel_id, 16 * n, *chain.from_iterable(self.records)))
 
 
 class PackedChunkIndex:
@@ -85,8 +97,8 @@ class FastWriter(Writer):
             chunk.message_end_time = log_time
         index = chunk.message_indices.get(channel_id)
         if index is None:
-            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
-                                                                     records=[])
+            index = chunk.message_indices[channel_id] = PackedMessageIndex(
+                channel_id=channel_id, records=[])
         buf = chunk.record_writer._buffer
         index.records.append((log_time, buf.tell()))
         chunk.num_messages += 1

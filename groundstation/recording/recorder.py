@@ -359,14 +359,11 @@ class Recorder:
             encoder = self._encoder
             if kind == "rows":
                 _, t, messages, values = item
-                for topic, payload in messages(values):
-                    encoder.write(topic, t, payload)
+                encoder.write_all([(topic, t, payload) for topic, payload in messages(values)])
             elif kind == "msg":
                 encoder.write(item[1], item[2], item[3])
             elif kind == "block":
-                for topic, t, payload in encoder.block_messages(item[1], item[2], item[3],
-                                                                 item[4]):
-                    encoder.write(topic, t, payload)
+                encoder.write_all(encoder.block_messages(item[1], item[2], item[3], item[4]))
             elif kind == "encoded":
                 for topic, t, data in item[1]:
                     encoder.add(topic, t, data)
