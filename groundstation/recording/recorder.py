@@ -42,9 +42,10 @@ STATS_PERIOD_S = 1.0
 WRITER_WAKE_S = 0.01
 DEFER_LIMIT = 40_000
 """Queue items a deferring recorder holds: a lockstep tick queues about four (its rows, the
-loop timing, the log blocks) of about fifteen messages, some 1.5 kB of Python objects, so
-this is about 100 s of flight at 100 Hz and some 15 MB. An evaluation run (a perch flight is
-about 50 s) fits; a longer flight is written in bursts of this many."""
+loop timing, the log blocks) of about fifteen messages, held as queued (tuples and dicts of
+floats, the controller's internals), so this is about 100 s of flight at 100 Hz. An
+evaluation run (a perch flight is about 50 s) fits; a longer flight is written in bursts of
+this many."""
 
 
 RowsMessages = Callable[[tuple], list[tuple[str, Any]]]
