@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -40,16 +42,20 @@ LINK_STATS_PERIOD_S = 1.0
 SCENE_PERIOD_S = 1.0
 """Mission time between repeats of ``/scene`` (Foxglove shows the last scene before the
 playback position, so a seek or a clip keeps the wall); it is rebuilt when the step changes."""
-LATENESS_STATS_EVERY = 25
-"""Ticks between refreshes of the published lateness percentiles (a quarter second at 100 Hz:
-sorting the window every tick would cost more than the UI can show)."""
+STATUS_EVERY = 10
+"""Ticks between refreshes of the published status (10 Hz at 100 Hz): a person reads numbers
+no faster, and the console reads the status at 15 Hz. A change of the flight's state, step,
+message or failsafe is published on the tick it happens. Nothing else reads the status: the
+e-stop and the commands travel their own ways (``groundstation.flight.process_event``,
+the command queue)."""
+LATENESS_STATS_EVERY = 20
+"""Ticks between refreshes of the published lateness percentiles (a fifth of a second at
+100 Hz; a multiple of :data:`STATUS_EVERY`: sorting the window at every refresh would cost
+more than the UI can show)."""
 LATENESS_WINDOW = 100
 """Ticks the published lateness percentiles are taken over (the last second at 100 Hz)."""
 LATENESS_QUANTILE = 0.99
 """The published lateness percentile."""
-CONSOLE_EVERY = 5
-"""Ticks between refreshes of the operator console's extra status fields (20 Hz at 100 Hz:
-a UI draws numbers at most that fast, and the controller's internals cost a few µs)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -160,71 +166,97 @@ class FlightRecording:
         self.record("/shadow/state", internals)
 
     def timing(self, t: TickTiming, overruns: int) -> None:
-        self.record("/loop/timing", {
-            "tick": t.tick, "lateness_ms": (t.start_ns - t.scheduled_ns) / 1e6,
-            "compute_ms": t.compute_ns / 1e6, "send_ms": t.send_ns / 1e6,
-            "telemetry_age_ms": t.telemetry_age_ms if math.isfinite(t.telemetry_age_ms)
-            else -1.0, "overrun": t.overrun, "overruns": overruns})
+        """A ``/loop/timing``: the record (immutable) queued, its payload made when written."""
+        rec = self.recorder
+        if rec is not None:
+            rec.record_rows(rec.timebase.now_ns(), _timing_messages, (t, overruns))
 
     def tick(self, t_s: float, m: Measured, out: ExecutorOutput, sp: Setpoint, sent: bool,
              controller: Controller, truth: Any,
              link_stats: dict[str, float]) -> None:
-        """One tick's records, all stamped with the same instant and queued as one batch;
-        ``truth`` is this tick's ground truth from the simulator (None on hardware). The pose
-        and the transform share their position, orientation and time objects (never changed once
-        built, so sharing them is safe and saves building them twice)."""
+        """One tick's records, stamped with one instant and queued as one tuple of the tick's
+        values (:func:`tick_messages` makes the payloads from it on the recorder's thread,
+        when they are written); ``truth`` is this tick's ground truth from the simulator
+        (None on hardware)."""
         rec = self.recorder
         if rec is None:
             return
         now = rec.timebase.now_ns()
         ref = out.reference
-        batch: list[tuple[str, dict[str, Any]]] = []
-        if sent:
-            batch.append(("/cf/setpoint", setpoint_payload(sp, self.controller_kind)))
-        rs = out.sample
-        rx, ry, rz = ref.pos_m.tolist()
-        vx, vy, vz = ref.vel_mps.tolist()
-        ax, ay, az = ref.acc_mps2.tolist()
-        batch.append(("/reference", {
-            "phase": ref.phase, "theta_d_rad": float(ref.theta_d_rad),
-            "r": {"x": rx, "y": ry, "z": rz, "yaw": float(ref.yaw_rad)},
-            "r_dot": {"x": vx, "y": vy, "z": vz}, "r_ddot": {"x": ax, "y": ay, "z": az},
-            "step": out.step_name, "activity": out.activity,
-            "theta_dot_rad": float(getattr(rs, "theta_dot_radps", 0.0) or 0.0),
-        }))
-        batch.append(("/controller/state", controller.internals()))
-        sec, nsec = divmod(now, 1_000_000_000)
-        stamp = {"sec": sec, "nsec": nsec}
-        qx, qy, qz, qw = quaternion_xyzw_from_euler(0.0, float(ref.theta_d_rad),
-                                                    float(ref.yaw_rad))
-        batch.append(("/cf/setpoint_pose", {
-            "timestamp": stamp, "frame_id": WORLD,
-            "pose": {"position": {"x": rx, "y": ry, "z": rz},
-                     "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}}))
+        pose = None
         if m.finite and m.complete:
-            roll, pitch, yaw = m.rpy_rad.tolist()
-            qx, qy, qz, qw = quaternion_xyzw_from_euler(roll, pitch, yaw)
-            x, y, z = m.pos_m.tolist()
+            pose = (m.rpy_rad.tolist(), m.pos_m.tolist())
             if self._scene_start is None and self._mission is not None:
-                self._scene_start = (x, y, z)
+                self._scene_start = tuple(pose[1])  # type: ignore[assignment]
                 self._scene_step = -2  # rebuild: the take-off point is known now
-            _pose_and_transform(batch, stamp, {"x": x, "y": y, "z": z},
-                                {"x": qx, "y": qy, "z": qz, "w": qw})
-        if truth is not None:
-            batch.append(("/sim/truth", truth_payload(truth)))
-            batch.append(("/sim/truth_pose", {
-                "timestamp": {"sec": sec, "nsec": nsec}, "frame_id": WORLD,
-                "pose": {"position": {"x": truth.x_m, "y": truth.y_m, "z": truth.z_m},
-                         "orientation": {"x": truth.qx, "y": truth.qy, "z": truth.qz,
-                                         "w": truth.qw}}}))
+        link = None
         if t_s - self._last_link_record_s >= LINK_STATS_PERIOD_S:
             self._last_link_record_s = t_s
-            payload: dict[str, Any] = {k: float(v) for k, v in link_stats.items()}
-            payload["connected"] = bool(link_stats.get("connected", 1.0))
-            batch.append(("/link/quality", payload))
-        rec.record_batch(now, batch)
+            link = {k: float(v) for k, v in link_stats.items()}
+            link["connected"] = bool(link_stats.get("connected", 1.0))
+        rec.record_rows(now, tick_messages, (
+            now, self.controller_kind, _SETPOINT(sp) if sent else None,
+            ref.phase, float(ref.theta_d_rad), float(ref.yaw_rad), ref.pos_m.tolist(),
+            ref.vel_mps.tolist(), ref.acc_mps2.tolist(), out.step_name, out.activity,
+            float(getattr(out.sample, "theta_dot_radps", 0.0) or 0.0), controller.internals(),
+            pose, None if truth is None else _TRUTH(truth), link))
         if self._mission is not None:
             self._scene(t_s, out.step_index, now)
+
+
+def tick_messages(values: tuple) -> list[tuple[str, dict[str, Any]]]:
+    """A tick's ``(topic, payload)`` pairs from the values :meth:`FlightRecording.tick`
+    queued: ``/cf/setpoint`` (if one was sent), ``/reference``, ``/controller/state``,
+    ``/cf/setpoint_pose``, ``/cf/pose`` and ``/tf`` (with a measured pose), ``/sim/truth`` and
+    ``/sim/truth_pose`` (on ``sim://``), ``/link/quality`` (every
+    :data:`LINK_STATS_PERIOD_S`). Records of one tick share their time, and the pose and the
+    transform their position and orientation (encoded at once, never changed)."""
+    (now, source, sp, phase, theta_d, yaw_d, (rx, ry, rz), (vx, vy, vz), (ax, ay, az), step,
+     activity, theta_dot, internals, pose, truth, link) = values
+    sec, nsec = divmod(now, 1_000_000_000)
+    stamp = {"sec": sec, "nsec": nsec}
+    qx, qy, qz, qw = quaternion_xyzw_from_euler(0.0, theta_d, yaw_d)
+    out: list[tuple[str, dict[str, Any]]] = []
+    if sp is not None:
+        out.append(("/cf/setpoint", _setpoint_dict(sp, source, "rpyt")))
+    out.append(("/reference", {
+        "phase": phase, "theta_d_rad": theta_d, "r": {"x": rx, "y": ry, "z": rz, "yaw": yaw_d},
+        "r_dot": {"x": vx, "y": vy, "z": vz}, "r_ddot": {"x": ax, "y": ay, "z": az},
+        "step": step, "activity": activity, "theta_dot_rad": theta_dot}))
+    out.append(("/controller/state", internals))
+    out.append(("/cf/setpoint_pose", {
+        "timestamp": stamp, "frame_id": WORLD,
+        "pose": {"position": {"x": rx, "y": ry, "z": rz},
+                 "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}}))
+    if pose is not None:
+        (roll, pitch, yaw), (x, y, z) = pose
+        qx, qy, qz, qw = quaternion_xyzw_from_euler(roll, pitch, yaw)
+        position = {"x": x, "y": y, "z": z}
+        orientation = {"x": qx, "y": qy, "z": qz, "w": qw}
+        out.append(("/cf/pose", {"timestamp": stamp, "frame_id": WORLD,
+                                 "pose": {"position": position, "orientation": orientation}}))
+        out.append(("/tf", {"timestamp": stamp, "parent_frame_id": WORLD,
+                            "child_frame_id": BODY, "translation": position,
+                            "rotation": orientation}))
+    if truth is not None:
+        out.append(("/sim/truth", _truth_dict(truth)))
+        out.append(("/sim/truth_pose", {
+            "timestamp": stamp, "frame_id": WORLD,
+            "pose": {"position": {"x": truth[0], "y": truth[1], "z": truth[2]},
+                     "orientation": {"x": truth[15], "y": truth[16], "z": truth[17],
+                                     "w": truth[18]}}}))
+    if link is not None:
+        out.append(("/link/quality", link))
+    return out
+
+
+def _timing_messages(values: tuple) -> list[tuple[str, dict[str, Any]]]:
+    t, overruns = values
+    return [("/loop/timing", {
+        "tick": t.tick, "lateness_ms": (t.start_ns - t.scheduled_ns) / 1e6,
+        "compute_ms": t.compute_ns / 1e6, "send_ms": t.send_ns / 1e6,
+        "telemetry_age_ms": t.telemetry_age_ms if math.isfinite(t.telemetry_age_ms)
+        else -1.0, "overrun": t.overrun, "overruns": overruns})]
 
 
 def _wall_x_m(rec: Recorder, mission: Any) -> float | None:
@@ -253,24 +285,22 @@ def firmware_metadata(info: Any) -> dict[str, str]:
             "tumble_switch": "yes" if info.tumble_switch else "no", "text": info.text()}
 
 
-def _pose_and_transform(batch: list[tuple[str, dict[str, Any]]], stamp: dict[str, int],
-                        position: dict[str, float], orientation: dict[str, float]) -> None:
-    """``/cf/pose`` (``foxglove.PoseInFrame``) and ``/tf`` (``foxglove.FrameTransform`` world →
-    cf) of one measured pose, as :mod:`~groundstation.recording.foxglove_messages` builds them."""
-    batch.append(("/cf/pose", {"timestamp": stamp, "frame_id": WORLD,
-                               "pose": {"position": position, "orientation": orientation}}))
-    batch.append(("/tf", {"timestamp": stamp, "parent_frame_id": WORLD, "child_frame_id": BODY,
-                          "translation": position, "rotation": orientation}))
-
-
 class StatusPublisher:
     """Fills :attr:`status` and pushes it to the sink (None: nobody reads it)."""
 
     def __init__(self, sink: Callable[[FlightStatus], None] | None) -> None:
         self.status = FlightStatus()
         self._sink = sink
+        self._pushed: tuple[str, str] = ("", "")
+        """The message and the failsafe last pushed."""
+        self._lateness: deque[float] = deque(maxlen=LATENESS_WINDOW)
+        """The last ticks' lateness (ms), read from the timings as they grew."""
+        self._lateness_n = 0
+        """How many timings :attr:`_lateness` has read."""
 
     def push(self) -> None:
+        st = self.status
+        self._pushed = (st.message, st.failsafe)
         if self._sink is not None:
             try:
                 self._sink(self.status)
@@ -282,6 +312,19 @@ class StatusPublisher:
         self.status.state = state
         self.status.message = message
         self.push()
+
+    def _recent_lateness(self, timings: Sequence[TickTiming]) -> deque[float]:
+        """The last :data:`LATENESS_WINDOW` ticks' lateness (ms), reading only the timings
+        added since the last call (a new flight's, shorter: from scratch)."""
+        n, window = len(timings), self._lateness
+        if n < self._lateness_n:
+            window.clear()
+            self._lateness_n = 0
+        new = min(n - self._lateness_n, LATENESS_WINDOW)
+        if new:
+            window.extend((t.start_ns - t.scheduled_ns) / 1e6 for t in timings[-new:])
+        self._lateness_n = n
+        return window
 
     def idle(self, snap: Any, link_stats: dict[str, float], ctl: Controller) -> None:
         """Before take-off: where the vehicle is, the battery, the console fields."""
@@ -300,8 +343,17 @@ class StatusPublisher:
              age_ms: float, *, executor: Any, held: bool, timings: Sequence[TickTiming],
              overruns: int, recorder: Recorder | None, link_stats: dict[str, float],
              ctl: Controller) -> None:
-        """One tick's status."""
+        """One tick's status: refreshed and pushed every :data:`STATUS_EVERY` ticks, or now
+        when the state (held, done), the step, the message or the failsafe changed."""
         st = self.status
+        n = len(timings)
+        state = (FlightState.HELD if held else
+                 (FlightState.FAILED if executor.failed else FlightState.DONE)
+                 if executor.done else st.state)
+        if (n % STATUS_EVERY and state == st.state and out.step_index == st.step_index
+                and self._pushed == (st.message, st.failsafe)):
+            return
+        st.state = state
         st.t_s = t_s
         st.phase = out.phase
         st.step_index = out.step_index
@@ -324,20 +376,14 @@ class StatusPublisher:
         st.overruns = overruns
         st.telemetry_age_ms = age_ms if math.isfinite(age_ms) else -1.0
         st.link_quality_pct = float(link_stats.get("link_quality_pct", 0.0))
-        if timings and len(timings) % LATENESS_STATS_EVERY == 0:
-            recent = [(t.start_ns - t.scheduled_ns) / 1e6 for t in timings[-LATENESS_WINDOW:]]
-            recent.sort()
+        if n and n % LATENESS_STATS_EVERY == 0:
+            recent = sorted(self._recent_lateness(timings))
             st.lateness_p99_ms = recent[int(LATENESS_QUANTILE * (len(recent) - 1))]
             st.lateness_max_ms = recent[-1]
         if recorder is not None:
             st.recorder_dropped = recorder.stats.dropped
-        st.ticks = len(timings)
-        if st.ticks % CONSOLE_EVERY == 0:
-            console_fields(st, snap, link_stats, ctl)
-        if held:
-            st.state = FlightState.HELD
-        elif executor.done:
-            st.state = FlightState.FAILED if executor.failed else "done"
+        st.ticks = n
+        console_fields(st, snap, link_stats, ctl)
         self.push()
 
 
@@ -375,22 +421,38 @@ def console_fields(st: FlightStatus, snap: Any, link: dict[str, float], ctl: Con
         log.debug("console fields: %r", exc)
 
 
+_SETPOINT = attrgetter("roll_deg", "pitch_deg", "yawrate_dps", "thrust", "flags", "rate_mode")
+"""A :class:`Setpoint`'s values, in :func:`_setpoint_dict`'s order."""
+_TRUTH = attrgetter("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "roll_rad", "pitch_rad",
+                    "yaw_rad", "wall_normal_n", "wall_friction_n", "wall_contact",
+                    "wall_sliding", "on_floor", "motor_thrust_n", "qx", "qy", "qz", "qw")
+"""The simulator's ground truth's values, in :func:`_truth_dict`'s order (then the
+orientation quaternion x, y, z, w)."""
+
+
 def setpoint_payload(sp: Setpoint, source: str, kind: str = "rpyt") -> dict[str, Any]:
     """A ``/cf/setpoint`` (or ``/shadow/setpoint``) payload."""
-    return {"kind": kind, "roll_deg": sp.roll_deg, "pitch_deg": sp.pitch_deg,
-            "yawrate_dps": sp.yawrate_dps, "thrust": int(sp.thrust), "source": source,
-            "flags": sorted(sp.flags), "rate_mode": bool(sp.rate_mode)}
+    return _setpoint_dict(_SETPOINT(sp), source, kind)
+
+
+def _setpoint_dict(v: tuple, source: str, kind: str) -> dict[str, Any]:
+    roll, pitch, yawrate, thrust, flags, rate_mode = v
+    return {"kind": kind, "roll_deg": roll, "pitch_deg": pitch, "yawrate_dps": yawrate,
+            "thrust": int(thrust), "source": source, "flags": sorted(flags),
+            "rate_mode": bool(rate_mode)}
 
 
 def truth_payload(tr: Any) -> dict[str, Any]:
     """A ``/sim/truth`` payload of the simulator's ground truth."""
-    return {"x_m": tr.x_m, "y_m": tr.y_m, "z_m": tr.z_m, "vx_mps": tr.vx_mps,
-            "vy_mps": tr.vy_mps, "vz_mps": tr.vz_mps, "roll_rad": tr.roll_rad,
-            "pitch_rad": tr.pitch_rad, "yaw_rad": tr.yaw_rad,
-            "wall_normal_n": tr.wall_normal_n, "wall_friction_n": tr.wall_friction_n,
-            "wall_contact": bool(tr.wall_contact), "wall_sliding": bool(tr.wall_sliding),
-            "on_floor": bool(tr.on_floor), "motor_thrust_n": [float(f) for f in
-                                                              tr.motor_thrust_n]}
+    return _truth_dict(_TRUTH(tr))
+
+
+def _truth_dict(v: tuple) -> dict[str, Any]:
+    return {"x_m": v[0], "y_m": v[1], "z_m": v[2], "vx_mps": v[3], "vy_mps": v[4],
+            "vz_mps": v[5], "roll_rad": v[6], "pitch_rad": v[7], "yaw_rad": v[8],
+            "wall_normal_n": v[9], "wall_friction_n": v[10], "wall_contact": bool(v[11]),
+            "wall_sliding": bool(v[12]), "on_floor": bool(v[13]),
+            "motor_thrust_n": [float(f) for f in v[14]]}
 
 
 NOTED_EVENTS = (EventKind.TIMEOUT, EventKind.ABORT, EventKind.PERCHED, EventKind.CONTACT,

@@ -5,7 +5,7 @@ counters the writer keeps (docs/recording.md, the writer)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -82,33 +82,35 @@ class ChannelEncoder:
             self._stats.unencodable += 1
             return None
 
-    def encode_item(self, item: tuple) -> list[tuple[str, int, bytes]]:
-        """A queue item's messages (``msg``, ``batch``, ``block``, ``encoded``) as (topic, log
-        time, bytes), JSON-encoded unless they are already:
-        what a deferring recorder holds (bytes: compact, and no work for the garbage
-        collector, which would walk held payload dicts again at every full collection)."""
-        kind = item[0]
-        if kind == "encoded":
-            return item[1]
-        if kind == "batch":
-            t = item[1]
-            pairs = [(topic, t, payload) for topic, payload in item[2]]
-        elif kind == "msg":
-            pairs = [(item[1], item[2], item[3])]
-        else:
-            pairs = self.block_messages(item[1], item[2], item[3], item[4])
-        out = []
-        for topic, t, payload in pairs:
-            data = self.encode(payload)
-            if data is not None:
-                out.append((topic, t, data))
-        return out
-
     def write(self, topic: str, t: int, payload: Any) -> None:
         """Encode and add one message; a payload orjson cannot encode is that message lost."""
         data = self.encode(payload)
         if data is not None:
             self.add(topic, t, data)
+
+    def write_all(self, messages: Iterable[tuple[str, int, Any]]) -> None:
+        """:meth:`write` each ``(topic, log time, payload)`` in order, with the lookups made
+        once (the writer's loop over a tick's or a held run's messages)."""
+        channels = self._channels
+        add_message = self._writer.add_message
+        dumps = orjson.dumps
+        s = self._stats
+        per_topic = s.per_topic
+        for topic, t, payload in messages:
+            channel = channels.get(topic)
+            if channel is None:  # the topic's first message (or an undeclared one)
+                self.write(topic, t, payload)
+                continue
+            try:
+                data = dumps(payload)
+            except TypeError:
+                self.encode(payload)  # counts it lost
+                continue
+            seq = channel[1] = channel[1] + 1
+            add_message(channel[0], t, data, t, seq)
+            s.written += 1
+            s.bytes_written += len(data)
+            per_topic[topic] = seq  # the sequence counts the topic's messages written
 
     def add(self, topic: str, t: int, data: bytes) -> None:
         """Add one encoded message on ``topic``'s channel (registered now if it is not)."""

@@ -18,7 +18,7 @@ import threading
 import time
 import uuid
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -41,16 +41,19 @@ FSYNC_PERIOD_S = 2.0
 STATS_PERIOD_S = 1.0
 WRITER_WAKE_S = 0.01
 DEFER_LIMIT = 40_000
-"""Queue items a deferring recorder holds: a lockstep tick queues about four (its batch, the
-loop timing, the log blocks) of about ten messages, 3.3 kB of JSON and 1 kB of Python
-objects, so this is about 100 s of flight at 100 Hz and some 45 MB. An evaluation run (a
-perch flight is about 50 s) fits; a longer flight is written in bursts of this many."""
+"""Queue items a deferring recorder holds: a lockstep tick queues about four (its rows, the
+loop timing, the log blocks) of about fifteen messages, held as queued (tuples and dicts of
+floats, the controller's internals), so this is about 100 s of flight at 100 Hz. An
+evaluation run (a perch flight is about 50 s) fits; a longer flight is written in bursts of
+this many."""
 
+
+RowsMessages = Callable[[tuple], list[tuple[str, Any]]]
+"""Makes a tick's ``(topic, payload)`` pairs from its values (:meth:`Recorder.record_rows`)."""
 
 _STOP = object()
-_MESSAGE_KINDS = ("msg", "batch", "block", "encoded")
-"""Queue items that carry messages (a batch and a deferring recorder's encoded item
-several)."""
+_MESSAGE_KINDS = ("msg", "rows", "block", "encoded")
+"""Queue items that carry messages (rows, a block and an encoded item several)."""
 
 
 class Recorder:
@@ -202,19 +205,14 @@ class Recorder:
         t = self.timebase.now_ns() if log_time_ns is None else log_time_ns
         return self._put(("msg", topic, t, payload))
 
-    def record_batch(self, log_time_ns: int, messages: list[tuple[str, dict[str, Any]]]) -> bool:
-        """Queue several messages stamped with one instant as one queue item (a control tick's
-        records); never blocks. False (each message counted as dropped) when the queue is
-        full. The payloads must not change afterwards: the writer encodes them later."""
-        topics = self._topics
-        for topic, _ in messages:
-            if topic not in topics:
-                raise ValueError(f"recorder: unknown topic {topic!r}; declare it first")
-        if self._put(("batch", log_time_ns, messages)):
-            return True
-        with self._count_lock:
-            self.stats.dropped += len(messages) - 1  # _put counted one
-        return False
+    def record_rows(self, log_time_ns: int, messages: RowsMessages, values: tuple) -> bool:
+        """Queue a control tick's records as the tuple of their ``values`` (immutable ones:
+        floats, ints, text) and the function that makes their ``(topic, payload)`` pairs from
+        it; both stamped ``log_time_ns``. ``messages`` runs on the writer thread when the
+        records are written (a deferring recorder's: only once the recording is kept), so the
+        flight pays for a tuple, not for its payloads. Never blocks; False when the queue is
+        full (counted as one drop)."""
+        return self._put(("rows", log_time_ns, messages, values))
 
     def record_log_block(
         self, block: str, t_cf_ms: int, values: Mapping[str, float],
@@ -334,17 +332,13 @@ class Recorder:
                 self._fsync()
 
     def _hold(self, item: tuple) -> None:
-        """Deferred: keep ``item`` for later, its messages as JSON (chunking, compression and
-        the disk wait for the keep); a critical event writes everything held (a recording
-        that will be kept) and ends the deferral; reaching the limit writes it too (memory
-        stays bounded)."""
+        """Deferred: keep ``item`` for later as it was queued (encoding, chunking, compression
+        and the disk wait for the keep, and then run in one pass: a run not kept costs its
+        queue appends only); a critical event writes everything held (a recording that will
+        be kept) and ends the deferral; reaching the limit writes it too (memory stays
+        bounded). What is held is mostly tuples and dicts of floats and text, which the
+        garbage collector stops tracking at its first pass over them."""
         held = self._held
-        if item[0] in _MESSAGE_KINDS and not self.stats.error:
-            try:
-                item = ("encoded", self._encoder.encode_item(item))
-            except Exception as exc:  # a bug: stop writing, keep draining (as _handle)
-                self._fail(exc)
-                return
         held.append(item)
         if item[0] == "critical":
             self._defer = False
@@ -360,21 +354,17 @@ class Recorder:
         kind = item[0]
         if self.stats.error:
             if kind in _MESSAGE_KINDS:
-                self._count_drop(len(item[2]) if kind == "batch" else
-                                 len(item[1]) if kind == "encoded" else 1)  # a block: one
+                self._count_drop(len(item[1]) if kind == "encoded" else 1)  # a block, rows: one
             return
         try:
             encoder = self._encoder
-            if kind == "batch":
-                _, t, messages = item
-                for topic, payload in messages:
-                    encoder.write(topic, t, payload)
+            if kind == "rows":
+                _, t, messages, values = item
+                encoder.write_all([(topic, t, payload) for topic, payload in messages(values)])
             elif kind == "msg":
                 encoder.write(item[1], item[2], item[3])
             elif kind == "block":
-                for topic, t, payload in encoder.block_messages(item[1], item[2], item[3],
-                                                                 item[4]):
-                    encoder.write(topic, t, payload)
+                encoder.write_all(encoder.block_messages(item[1], item[2], item[3], item[4]))
             elif kind == "encoded":
                 for topic, t, data in item[1]:
                     encoder.add(topic, t, data)
