@@ -22,8 +22,6 @@ log = logging.getLogger("groundstation.flight")
 ESTOP_POLL_S = 0.05
 """The e-stop thread wakes at least this often to notice the end of the flight (an e-stop
 itself wakes it at once)."""
-ESTOP_JOIN_S = 1.0
-"""How long the end of the flight waits for the e-stop thread."""
 
 
 class EventLike(Protocol):
@@ -56,6 +54,7 @@ class EmergencyStop:
         self.info: dict[str, Any] | None = None
         """reason, source, latency_ms (request to sent), t_s (mission time), once fired."""
         self._thread: threading.Thread | None = None
+        self._retired = False
 
     def request(self, reason: str, source: str) -> None:
         """Ask for the e-stop through the same path as every other: the event."""
@@ -68,9 +67,13 @@ class EmergencyStop:
                                         daemon=True)
         self._thread.start()
 
-    def join(self) -> None:
-        if self._thread is not None:
-            self._thread.join(ESTOP_JOIN_S)
+    def retire(self) -> None:
+        """The flight has ended: after this returns, this object sends nothing more (a stop
+        being sent is sent in full first: it holds the lock), so the link may close. The
+        thread notices ``done`` within :data:`ESTOP_POLL_S` and ends by itself; the end of a
+        flight does not wait for it (a daemon thread)."""
+        with self._lock:
+            self._retired = True
 
     def _main(self, done: threading.Event) -> None:
         ev = self.event
@@ -85,7 +88,7 @@ class EmergencyStop:
     def trigger(self, reason: str, source: str) -> None:
         """Send the emergency stop now (any thread); record it; idempotent."""
         with self._lock:
-            if self.fired:
+            if self.fired or self._retired:
                 return
             self.fired = True
             cf = self._cf()

@@ -355,7 +355,7 @@ class FlightSession:
             while loop.is_alive():
                 loop.join(LOOP_JOIN_POLL_S)
         self._done.set()
-        self.emergency.join()
+        self.emergency.retire()
 
     def trigger_estop(self, reason: str, source: str) -> None:
         """Send the emergency stop now (any thread); see :class:`EmergencyStop`."""
