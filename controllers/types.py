@@ -207,6 +207,38 @@ _REFERENCE_SETTERS = _slot_setters(Reference, (
 ))
 
 
+def trusted_reference(
+    pos_m: np.ndarray,
+    vel_mps: np.ndarray,
+    acc_mps2: np.ndarray,
+    yaw_rad: float,
+    yaw_rate_radps: float,
+    phase: Phase,
+    theta_d_rad: float,
+    stage: Stage,
+) -> Reference:
+    """A :class:`Reference` from values that already are what its ``__init__`` makes of its
+    arguments: float64 arrays of shape (3,) and :class:`Phase`/:class:`Stage` members.
+
+    Nothing is checked or converted (the caller guarantees the types): for the mission
+    executor, which builds one every tick from a reference sample's own arrays.
+    """
+    ref = _new_reference(Reference)
+    put_p, put_v, put_a, put_y, put_yr, put_ph, put_th, put_st = _REFERENCE_SETTERS
+    put_p(ref, pos_m)
+    put_v(ref, vel_mps)
+    put_a(ref, acc_mps2)
+    put_y(ref, yaw_rad)
+    put_yr(ref, yaw_rate_radps)
+    put_ph(ref, phase)
+    put_th(ref, theta_d_rad)
+    put_st(ref, stage)
+    return ref
+
+
+_new_reference = object.__new__
+
+
 @dataclass(frozen=True, slots=True, init=False)
 class Command:
     """One RPYT setpoint in cflib ``Commander.send_setpoint`` units.

@@ -35,7 +35,7 @@ from operator import mul, sub
 DETECTION_EVENTS = ("contact", "contact_lost", "perched")
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class Telemetry:
     """What the executor sees of the vehicle at one tick (SI units; None = not available).
 
@@ -50,6 +50,32 @@ class Telemetry:
     front_range_m: float | None = None
     acc_g: Sequence[float] | None = None
     battery_v: float | None = None
+
+    def __init__(
+        self,
+        t_s: float,
+        pos_m: Sequence[float],
+        vel_mps: Sequence[float],
+        rpy_rad: Sequence[float],
+        front_range_m: float | None = None,
+        acc_g: Sequence[float] | None = None,
+        battery_v: float | None = None,
+    ) -> None:
+        """The values as given. Built every tick: the slots are set through their own
+        descriptors (a frozen dataclass's ``__init__`` goes through ``object.__setattr__``,
+        about twice the cost); the class still refuses changes afterwards."""
+        put_t, put_p, put_v, put_rpy, put_r, put_a, put_b = _TELEMETRY_SETTERS
+        put_t(self, t_s)
+        put_p(self, pos_m)
+        put_v(self, vel_mps)
+        put_rpy(self, rpy_rad)
+        put_r(self, front_range_m)
+        put_a(self, acc_g)
+        put_b(self, battery_v)
+
+
+_TELEMETRY_SETTERS = tuple(Telemetry.__dict__[n].__set__ for n in (
+    "t_s", "pos_m", "vel_mps", "rpy_rad", "front_range_m", "acc_g", "battery_v"))
 
 
 @dataclass(frozen=True, slots=True)
@@ -204,14 +230,19 @@ class ContactDetector:
     def _still(self, tel: Telemetry, tilt: float) -> bool:
         """Still enough to be perched; ``tilt`` is :func:`tilt_rad` of ``tel``'s attitude."""
         cfg = self.config
+        wall_speed, pitch_rate = self.wall_speed_mps, self.pitch_rate_radps
         if self.contact and tilt > cfg.still_tilt_rad \
-                and self.wall_speed_mps is not None and self.pitch_rate_radps is not None \
-                and self.climb_rate_mps is not None:
+                and wall_speed is not None and pitch_rate is not None:
             # the height estimate (the down ranger's cone) stays usable, as a slope over the
-            # window; the horizontal one drifts with the flow deck looking at the wall
-            return (abs(self.wall_speed_mps) < cfg.perched_speed_mps
-                    and abs(self.pitch_rate_radps) < cfg.still_pitch_rate_radps
-                    and abs(self.climb_rate_mps) < cfg.perched_speed_mps)
+            # window; the horizontal one drifts with the flow deck looking at the wall. A
+            # wall speed means a filled window (≥ 2 samples ≥ 0.3 s apart), where the climb
+            # rate is a number: it is computed (the costly one) only when the others pass
+            if not (abs(wall_speed) < cfg.perched_speed_mps
+                    and abs(pitch_rate) < cfg.still_pitch_rate_radps):
+                return False
+            climb = self.climb_rate_mps
+            if climb is not None:
+                return abs(climb) < cfg.perched_speed_mps
         v = tel.vel_mps
         # ``** 2`` (libm pow), added in the order ``sum`` over the components adds them
         speed = math.sqrt(float(v[0]) ** 2 + float(v[1]) ** 2 + float(v[2]) ** 2)

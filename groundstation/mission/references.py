@@ -130,7 +130,12 @@ class Quintic:
             return self._start
         d = self.duration_s
         if dt <= d:
-            return self._poly(dt)
+            # _poly, inline (four axes sampled every tick)
+            c0, c1, c2, c3, c4, c5 = self.coeffs
+            k2, k3, k4, k6, k12 = self._dcoeffs
+            return (c0 + dt * (c1 + dt * (c2 + dt * (c3 + dt * (c4 + dt * c5)))),
+                    c1 + dt * (k2 + dt * (k3 + dt * (k4 + dt * 5.0 * c5))),
+                    k2 + dt * (k6 + dt * (k12 + dt * 20.0 * c5)))
         p, v, _ = self._end
         return p + v * (dt - d), v, 0.0
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from controllers.stages import Phase, Stage
-from controllers.types import Command, Reference, VehicleState
+from controllers.types import Command, Reference, VehicleState, trusted_reference
 
 
 def test_a_float64_3_vector_is_taken_as_it_is_and_anything_else_converted() -> None:
@@ -52,3 +52,15 @@ def test_the_records_stay_frozen_comparable_and_replaceable() -> None:
             setattr(rec, name, 0)
     assert dataclasses.replace(s, t_s=2.0).t_s == 2.0
     assert repr(c).startswith("Command(roll_deg=1.0, pitch_deg=2.0")
+
+
+def test_the_trusted_reference_is_the_reference_the_checked_init_makes() -> None:
+    pos, vel, acc = np.array([1.0, 2.0, 3.0]), np.array([0.1, 0.2, 0.3]), np.zeros(3)
+    args = (pos, vel, acc, 0.5, 0.0, Phase.PERCH, 1.0, Stage.CONTACT_HOLD)
+    fast, checked = trusted_reference(*args), Reference(*args)
+    assert type(fast) is Reference
+    for f in dataclasses.fields(Reference):
+        assert getattr(fast, f.name) is getattr(checked, f.name)
+    assert fast == checked and repr(fast) == repr(checked)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.yaw_rad = 0.0  # type: ignore[misc]

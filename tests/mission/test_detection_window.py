@@ -71,3 +71,17 @@ def test_the_perched_test_stops_where_the_listed_conditions_say():
             assert holds == (not d.perched_conditions(tel, theta_d))
             seen.add((holds, d.contact))
     assert seen == {(False, False), (False, True), (True, True)}  # every case was met
+
+
+def test_telemetry_keeps_its_fields_defaults_and_frozenness():
+    import dataclasses
+
+    import pytest
+
+    tel = Telemetry(1.0, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.1, 0.0), front_range_m=0.3)
+    assert (tel.acc_g, tel.battery_v, tel.front_range_m) == (None, None, 0.3)
+    assert tel == Telemetry(t_s=1.0, pos_m=(0.0, 0.0, 1.0), vel_mps=(0.0, 0.0, 0.0),
+                            rpy_rad=(0.0, 0.1, 0.0), front_range_m=0.3)
+    assert dataclasses.replace(tel, battery_v=3.9).battery_v == 3.9
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        tel.t_s = 2.0  # type: ignore[misc]

@@ -29,6 +29,10 @@ from groundstation.mission.executor.records import EventKind
 from groundstation.mission.executor.states import ALIGN_TRANSITIONS, AlignState, StateMachine
 from groundstation.mission.references import RefSample
 
+_APPROACHING, _HOLD, _CLOSING, _DONE = (
+    AlignState.APPROACHING, AlignState.HOLD, AlignState.CLOSING, AlignState.DONE)
+"""Members the tick compares with, taken once."""
+
 ALIGN_RANGE_M = 0.09
 """Horizontal front range at which the close-in pauses (m). Braking there
 (``ALIGN_BRAKE_MPS2``, ≈ 2.6° of nose-up) stays below the ≈ 3.4° at which the down ranger's
@@ -93,7 +97,7 @@ class AlignPause:
 
     @property
     def holding(self) -> bool:
-        return self._state.state is AlignState.HOLD
+        return self._state.state is _HOLD
 
     def gate(self, t: float, s: RefSample, why: str, y_touch: float | None) -> str | None:
         """A touch during or after a pause: ``why`` (pitch up) if the touch's y, ``y_touch``,
@@ -113,14 +117,14 @@ class AlignPause:
         """Once a tick without a touch: start, watch, or end the pause; in the closing after
         it, gate on ``y_touch`` (read only then: None will do in the other states)."""
         state = self._state.state
-        if state is AlignState.DONE or tel is None:
+        if state is _DONE or tel is None:
             return
-        if state is AlignState.APPROACHING:
+        if state is _APPROACHING:
             horizontal = horizontal_range_m(tel)
             if horizontal is not None and horizontal <= ALIGN_RANGE_M:
                 self._pause(t, f"pausing at range {horizontal:.3f} m")
             return
-        if state is AlignState.CLOSING:
+        if state is _CLOSING:
             self._gate_closing(t, s, horizontal_range_m(tel), y_touch)
             return
         y, vy = float(tel.pos_m[1]), float(tel.vel_mps[1])

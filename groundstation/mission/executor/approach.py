@@ -27,6 +27,9 @@ from groundstation.mission.executor.states import (
 from groundstation.mission.executor.track import ACCEL_MPS2, MIN_SEGMENT_S, PlannedStage
 from groundstation.mission.references import RefSample, Segment, blend_duration_s
 
+_TARGET, _CRUISE, _STOP = ApproachState.TARGET, ApproachState.CRUISE, ApproachState.STOP
+"""Members the tick compares with, taken once."""
+
 APPROACH_SPEED_MPS = 0.3
 """An approach's speed when the mission leaves it open (m/s)."""
 STANDOFF_M = 0.2
@@ -84,7 +87,7 @@ class ApproachStep(StepLogic):
         ctx.track.set_stages([PlannedStage("cruise", Phase.FREE, cruise)], t)
 
     def tick(self, t: float, tel: Telemetry | None) -> Verdict:
-        if self._state.state is ApproachState.TARGET:
+        if self._state.state is _TARGET:
             return self._tick_arrival(t, tel)
         return self._tick_standoff(t, tel)
 
@@ -108,7 +111,7 @@ class ApproachStep(StepLogic):
         track = self.ctx.track
         step = self.ctx.step
         s = track.current(t)
-        if self.state is ApproachState.CRUISE:
+        if self._state.state is _CRUISE:
             v = max(float(s.vel_mps[0]), 1e-3)
             stop_T = max(MIN_SEGMENT_S, blend_duration_s(v, ACCEL_MPS2))
             stop_dist = 0.5 * v * stop_T
@@ -130,7 +133,7 @@ class ApproachStep(StepLogic):
                 track.activity = "blocked"
             return RUNNING
         if track.segment is not None and track.segment.finished(t):
-            if self.state is ApproachState.STOP:
+            if self._state.state is _STOP:
                 return COMPLETE
             return failed("no front range at the stand-off before the geofence")
         return RUNNING

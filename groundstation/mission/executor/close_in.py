@@ -39,6 +39,9 @@ from groundstation.mission.executor.states import AlignState
 from groundstation.mission.executor.track import MIN_SEGMENT_S, PlannedStage
 from groundstation.mission.references import Quintic, RefSample, Segment, blend_duration_s
 
+_A_HOLD, _A_CLOSING = AlignState.HOLD, AlignState.CLOSING
+"""Members the tick compares with, taken once."""
+
 CLOSE_IN_SPEED_MPS = 0.06
 """Speed toward the wall, level, until the bumper touches (m/s): slow keeps the impact
 ≲ 1 N, with no bounce."""
@@ -158,13 +161,13 @@ class CloseIn:
         align = self.align
         if why is None:
             align.touch_rejected = False
-        elif align.state in (AlignState.HOLD, AlignState.CLOSING):
+        elif (align_state := align.state) is _A_HOLD or align_state is _A_CLOSING:
             # one verdict per contact: a rejected touch stays rejected until it has ended
             why = None if align.touch_rejected else align.gate(t, s, why, self.window_y())
         if why is None:
             # the pause reads the touch's y only while closing after it
             align.tick(t, tel, s,
-                       self.window_y() if align.state is AlignState.CLOSING else None)
+                       self.window_y() if align.state is _A_CLOSING else None)
             self._servo_speed(t, s)
         if why is not None:
             return Touched(why, self.window_y())

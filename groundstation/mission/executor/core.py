@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers import Reference
 from controllers.stages import Phase, Stage
+from controllers.types import trusted_reference
 from groundstation.mission.detection import ContactDetector, Telemetry
 from groundstation.mission.executor.base import StepContext, StepLogic
 from groundstation.mission.executor.config import ExecutorConfig
@@ -47,6 +47,14 @@ from groundstation.mission.references import RefSample, Segment
 
 _MISSION_PHASE = {p.value: p for p in MissionPhase}
 """A reference phase's mission phase, by value (read every tick: no enum call)."""
+_GROUND = MissionPhase.GROUND
+_PERCH = Phase.PERCH
+_CLOSE_IN = Stage.CLOSE_IN
+_NO_STAGE = Stage.NONE
+_STEPS, _FINISHED, _HELD, _LANDING = Mode.STEPS, Mode.FINISHED, Mode.HELD, Mode.LANDING
+_RUNNING, _REPLANNED, _COMPLETE = Status.RUNNING, Status.REPLANNED, Status.COMPLETE
+"""The members the tick compares with, taken once (a member read through its class costs
+about as much as the comparison's whole line on this interpreter)."""
 
 
 class MissionExecutor:
@@ -107,7 +115,8 @@ class MissionExecutor:
     @property
     def phase(self) -> MissionPhase:
         """``ground`` unless airborne, else the reference phase."""
-        return _MISSION_PHASE[self.track.phase] if self.track.airborne else MissionPhase.GROUND
+        track = self.track
+        return _MISSION_PHASE[track.phase] if track.airborne else _GROUND
 
     @property
     def mode(self) -> Mode:
@@ -156,15 +165,15 @@ class MissionExecutor:
                 self._emit(t, ev.event, ev.detail)
 
         mode = self._mode
-        if self._step_i < 0 and mode.state is Mode.STEPS:
+        if self._step_i < 0 and mode.state is _STEPS:
             self._start_step(0, t)
 
         for _ in range(self._passes):
             state = mode.state
-            if state is Mode.FINISHED or state is Mode.HELD:
+            if state is _FINISHED or state is _HELD:
                 break
             track.advance(t)
-            if state is Mode.LANDING:
+            if state is _LANDING:
                 if track.stages_done(t) or self._touchdown.check(t, telemetry):
                     track.airborne = False
                     self._finish(t, self._fail_after_landing)
@@ -188,10 +197,10 @@ class MissionExecutor:
         assert logic is not None
         verdict = logic.tick(t, tel)
         status = verdict.status
-        if status is not Status.RUNNING:
-            if status is Status.REPLANNED:
+        if status is not _RUNNING:
+            if status is _REPLANNED:
                 return None
-            if status is Status.COMPLETE:
+            if status is _COMPLETE:
                 return "ok"
             return verdict.why  # FAILED
         until = self._until
@@ -236,16 +245,16 @@ class MissionExecutor:
                 action: Action | None) -> ExecutorOutput:
         track = self.track
         phase = track.phase
-        if phase == Phase.PERCH:
+        if phase is _PERCH:
             stage = track.wall_stage
         else:
-            stage = Stage.CLOSE_IN if self._closing_in_now() else Stage.NONE
-        # by position (a keyword call costs a third more, every tick): pos, vel, acc, yaw,
-        # yaw rate, phase, θ_d, stage
-        ref = Reference(s.pos_m, s.vel_mps, s.acc_mps2, self.yaw_rad, 0.0, phase, s.theta_rad,
-                        stage)
+            stage = _CLOSE_IN if self._closing_in_now() else _NO_STAGE
+        # the sample's arrays are float64 3-vectors and phase and stage members, as a
+        # Reference holds them: built without its checks (every tick)
+        ref = trusted_reference(s.pos_m, s.vel_mps, s.acc_mps2, self.yaw_rad, 0.0, phase,
+                                s.theta_rad, stage)
         return ExecutorOutput(
-            ref, _MISSION_PHASE[phase] if track.airborne else MissionPhase.GROUND,
+            ref, _MISSION_PHASE[phase] if track.airborne else _GROUND,
             max(self._step_i, 0), self._step_name, events, action, self.done, self.failed,
             track.activity, s,
         )
@@ -253,8 +262,8 @@ class MissionExecutor:
     def _closing_in_now(self) -> bool:
         """The perch's close-in is what the reference does now (not a landing or a hold that
         followed it)."""
-        return (self.track.activity.startswith(Stage.CLOSE_IN)
-                and self._mode.state is Mode.STEPS and self._perch_closing_in())
+        return (self.track.activity.startswith(_CLOSE_IN)
+                and self._mode.state is _STEPS and self._perch_closing_in())
 
     def _perch_closing_in(self) -> bool:
         return self._logic is not None and self._logic.closing_in

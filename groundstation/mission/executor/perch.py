@@ -36,6 +36,11 @@ from groundstation.mission.executor.states import PERCH_TRANSITIONS, PerchState,
 from groundstation.mission.executor.track import PlannedStage
 from groundstation.mission.references import RefSample, Segment
 
+_P_CLOSE_IN, _P_RETRY = PerchState.CLOSE_IN, PerchState.RETRY
+_CONTACT_PITCH = Stage.CONTACT_PITCH
+"""Members the tick compares with, taken once (a member read through its class is not
+cheap on this interpreter)."""
+
 PERCH_THETA_RAD = 1.0
 """θ_d when the mission leaves it open (rad)."""
 PERCH_RAMP_S = 0.1
@@ -74,15 +79,15 @@ class PerchStep(StepLogic):
 
     @property
     def closing_in(self) -> bool:
-        return self._state.state is PerchState.CLOSE_IN
+        return self._state.state is _P_CLOSE_IN
 
     def start(self, t: float) -> None:
         self.ctx.track.contact.attempt = 0
         self._begin_close_in(t)
 
     def tick(self, t: float, tel: Telemetry | None) -> Verdict:
-        state = self.state
-        if state is PerchState.CLOSE_IN:
+        state = self._state.state
+        if state is _P_CLOSE_IN:
             assert self._close_in is not None
             out = self._close_in.tick(t, tel)
             if isinstance(out, Touched):
@@ -91,7 +96,7 @@ class PerchStep(StepLogic):
                 self._start_pitch(t, out.y_m)
                 return RUNNING
             return out
-        if state is PerchState.RETRY:
+        if state is _P_RETRY:
             self._tick_retry(t, tel)
             return RUNNING
         return self._tick_pitch(t, tel)
@@ -137,7 +142,7 @@ class PerchStep(StepLogic):
         track = ctx.track
         judge = self._judge
         assert judge is not None
-        if track.wall_stage is Stage.CONTACT_PITCH:
+        if track.wall_stage is _CONTACT_PITCH:
             late = t - judge.touch_t_s >= CONTACT_PITCH_MAX_S
             pitched = tel is not None and float(tel.rpy_rad[1]) > CONTACT_PITCH_SWITCH_RAD
             if pitched or late:
