@@ -107,23 +107,6 @@ class PidAxis:
         self.integ = self._saved
 
 
-def _record(e: float, e_dot: float, big_e: float, u: float, sat: bool, frozen: bool
-            ) -> dict[str, Any]:
-    if not _isfinite(e + e_dot + big_e + u):  # one sum tells (see inputs_finite)
-        e, e_dot, big_e, u = clean(e), clean(e_dot), clean(big_e), clean(u)
-    return {
-        "e": float(e),
-        "e_dot": float(e_dot),
-        "E": float(big_e),
-        "f_hat": 0.0,
-        "w_norm": 0.0,
-        "weights": [],
-        "u": float(u),
-        "saturated": bool(sat),
-        "frozen": bool(frozen),
-    }
-
-
 _NO_CHANNELS = {k: (0.0, 0.0, 0.0, 0.0, False, False) for k in ("x", "y", "z")}
 """The channels before the first tick: the free-flight ones, zeros."""
 
@@ -333,5 +316,20 @@ class PidController:
     def internals(self) -> dict[str, Any]:
         """Channel ``e``/``e_dot``: position and velocity errors; ``E``: the velocity loop's
         error; ``u``: the acceleration the command delivers; no weights."""
-        channels = {k: _record(*v) for k, v in (self._channels or _NO_CHANNELS).items()}
+        # one record per channel, JSON-safe (read every tick by the recording)
+        channels = {}
+        for k, (e, e_dot, big_e, u, sat, frozen) in (self._channels or _NO_CHANNELS).items():
+            if not _isfinite(e + e_dot + big_e + u):  # one sum tells (see inputs_finite)
+                e, e_dot, big_e, u = clean(e), clean(e_dot), clean(big_e), clean(u)
+            channels[k] = {
+                "e": float(e),
+                "e_dot": float(e_dot),
+                "E": float(big_e),
+                "f_hat": 0.0,
+                "w_norm": 0.0,
+                "weights": [],
+                "u": float(u),
+                "saturated": bool(sat),
+                "frozen": bool(frozen),
+            }
         return internals_record(self.name, channels, self.u1_n, self.phi_d_rad, self.theta_d_rad)

@@ -53,7 +53,7 @@ def _slot_setters(cls: type, names: tuple[str, ...]) -> tuple[Callable[[Any, Any
     return tuple(cls.__dict__[n].__set__ for n in names)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class RateLoopState:
     """What the firmware's own loops hold, as logged: the roll and pitch rate PIDs' integral
     outputs and the yaw setpoint its RPYT yaw rate integrates.
@@ -69,6 +69,17 @@ class RateLoopState:
     roll_i_out: float
     pitch_i_out: float
     yaw_setpoint_rad: float
+
+    def __init__(self, roll_i_out: float, pitch_i_out: float, yaw_setpoint_rad: float) -> None:
+        put_r, put_p, put_y = _RATE_LOOP_SETTERS
+        put_r(self, roll_i_out)
+        put_p(self, pitch_i_out)
+        put_y(self, yaw_setpoint_rad)
+
+
+_RATE_LOOP_SETTERS = _slot_setters(RateLoopState, (
+    "roll_i_out", "pitch_i_out", "yaw_setpoint_rad",
+))
 
 
 @dataclass(frozen=True, slots=True, init=False)
