@@ -141,7 +141,9 @@ def _slope(ts: Sequence[float], vs: Sequence[float]) -> float | None:
 def tilt_rad(roll_rad: float, pitch_rad: float) -> float:
     """Angle between body z and world z."""
     c = math.cos(roll_rad) * math.cos(pitch_rad)
-    return math.acos(max(-1.0, min(1.0, c)))
+    # max(−1, min(1, c)) spelled as its comparisons (NaN → 1, as min(1.0, NaN) gives)
+    c = c if c < 1.0 else 1.0
+    return math.acos(c if c > -1.0 else -1.0)
 
 
 class ContactDetector:

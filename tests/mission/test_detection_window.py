@@ -85,3 +85,11 @@ def test_telemetry_keeps_its_fields_defaults_and_frozenness():
     assert dataclasses.replace(tel, battery_v=3.9).battery_v == 3.9
     with pytest.raises(dataclasses.FrozenInstanceError):
         tel.t_s = 2.0  # type: ignore[misc]
+
+
+def test_tilt_clamps_as_min_and_max_did():
+    from groundstation.mission.detection import tilt_rad
+
+    for roll, pitch in ((0.0, 0.0), (0.3, -1.2), (math.pi, 0.0), (1e-9, 3.0), (math.nan, 0.1)):
+        c = math.cos(roll) * math.cos(pitch)
+        assert tilt_rad(roll, pitch) == math.acos(max(-1.0, min(1.0, c)))
