@@ -53,7 +53,7 @@ def _slot_setters(cls: type, names: tuple[str, ...]) -> tuple[Callable[[Any, Any
     return tuple(cls.__dict__[n].__set__ for n in names)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class RateLoopState:
     """What the firmware's own loops hold, as logged: the roll and pitch rate PIDs' integral
     outputs and the yaw setpoint its RPYT yaw rate integrates.
@@ -69,6 +69,17 @@ class RateLoopState:
     roll_i_out: float
     pitch_i_out: float
     yaw_setpoint_rad: float
+
+    def __init__(self, roll_i_out: float, pitch_i_out: float, yaw_setpoint_rad: float) -> None:
+        put_r, put_p, put_y = _RATE_LOOP_SETTERS
+        put_r(self, roll_i_out)
+        put_p(self, pitch_i_out)
+        put_y(self, yaw_setpoint_rad)
+
+
+_RATE_LOOP_SETTERS = _slot_setters(RateLoopState, (
+    "roll_i_out", "pitch_i_out", "yaw_setpoint_rad",
+))
 
 
 @dataclass(frozen=True, slots=True, init=False)
@@ -205,6 +216,38 @@ _REFERENCE_SETTERS = _slot_setters(Reference, (
     "pos_m", "vel_mps", "acc_mps2", "yaw_rad", "yaw_rate_radps", "phase", "theta_d_rad",
     "stage",
 ))
+
+
+def trusted_reference(
+    pos_m: np.ndarray,
+    vel_mps: np.ndarray,
+    acc_mps2: np.ndarray,
+    yaw_rad: float,
+    yaw_rate_radps: float,
+    phase: Phase,
+    theta_d_rad: float,
+    stage: Stage,
+) -> Reference:
+    """A :class:`Reference` from values that already are what its ``__init__`` makes of its
+    arguments: float64 arrays of shape (3,) and :class:`Phase`/:class:`Stage` members.
+
+    Nothing is checked or converted (the caller guarantees the types): for the mission
+    executor, which builds one every tick from a reference sample's own arrays.
+    """
+    ref = _new_reference(Reference)
+    put_p, put_v, put_a, put_y, put_yr, put_ph, put_th, put_st = _REFERENCE_SETTERS
+    put_p(ref, pos_m)
+    put_v(ref, vel_mps)
+    put_a(ref, acc_mps2)
+    put_y(ref, yaw_rad)
+    put_yr(ref, yaw_rate_radps)
+    put_ph(ref, phase)
+    put_th(ref, theta_d_rad)
+    put_st(ref, stage)
+    return ref
+
+
+_new_reference = object.__new__
 
 
 @dataclass(frozen=True, slots=True, init=False)
