@@ -248,7 +248,11 @@ class MissionExecutor:
         if phase is _PERCH:
             stage = track.wall_stage
         else:
-            stage = _CLOSE_IN if self._closing_in_now() else _NO_STAGE
+            # the perch's close-in is what the reference does now (not a landing or a hold
+            # that followed it)
+            closing_in = (track.activity.startswith(_CLOSE_IN) and self._mode.state is _STEPS
+                          and self._perch_closing_in())
+            stage = _CLOSE_IN if closing_in else _NO_STAGE
         # the sample's arrays are float64 3-vectors and phase and stage members, as a
         # Reference holds them: built without its checks (every tick)
         ref = trusted_reference(s.pos_m, s.vel_mps, s.acc_mps2, self.yaw_rad, 0.0, phase,
@@ -258,12 +262,6 @@ class MissionExecutor:
             max(self._step_i, 0), self._step_name, events, action, self.done, self.failed,
             track.activity, s,
         )
-
-    def _closing_in_now(self) -> bool:
-        """The perch's close-in is what the reference does now (not a landing or a hold that
-        followed it)."""
-        return (self.track.activity.startswith(_CLOSE_IN)
-                and self._mode.state is _STEPS and self._perch_closing_in())
 
     def _perch_closing_in(self) -> bool:
         return self._logic is not None and self._logic.closing_in
