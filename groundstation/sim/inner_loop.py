@@ -251,6 +251,20 @@ def run_ticks_fw(n, t_first, fw, contacts, anchors, gains, gx, gy, gz, noise, no
            fw[FW_MOT : FW_MOT + N_MOT])
 
 
+@njit(cache=True)
+def firmware_100hz(s, p, f, b, z, at, dropout, extra_sag_v, e, imu, att
+                   ):  # pragma: no cover - compiled
+    """The compiled part of the 100 Hz firmware loop in one call: the flow frame and the
+    battery (``sensors_kernel.sensors_100hz`` on the physics state ``s``, its parameters
+    ``p``, the flow deck's ``f``, the battery's ``b``, the sensors' draws ``z`` from ``at[0]``)
+    then the estimator's step (``estimator_kernel.step_100hz`` on ``e``, ``imu``, ``att``).
+    Returns (deltaX, deltaY, squal, motion, outlier): the flow frame, and 1 when the
+    estimator rejected it as an outlier."""
+    dx, dy, squal, motion = sk.sensors_100hz(s, p, f, b, z, at, dropout, extra_sag_v)
+    outlier = ek.step_100hz(e, imu, dx, dy, motion, att)
+    return dx, dy, squal, motion, outlier
+
+
 def new_gains() -> np.ndarray:
     return np.array(DEFAULT_GAINS, dtype=np.float64)
 
@@ -270,3 +284,7 @@ def warm_up() -> None:
                  np.zeros(8), np.zeros(1, np.int64))
     ek.warm_up()
     sk.warm_up()
+    z = np.zeros(8)
+    firmware_100hz(fw[FW_S : FW_P], fw[FW_P : FW_CTL], np.zeros(sk.N_F),
+                   np.array([1.0, 4.0, 900.0, 0.18, 0.01]), z, np.zeros(1, np.int64), False, 0.0,
+                   ek.new_state(0.5, 0.05, 0.3, 2.0, 0.25, 1.0), np.zeros(N_IMU), np.zeros(3))

@@ -100,3 +100,27 @@ def test_locked_motors_stay_off_whatever_the_controller_asks():
     v.controller.ctl[il.CTL_OUT_THRUST] = 50000.0
     v.advance(0.05, sync=False)
     assert v.motor_cmd == [0, 0, 0, 0] and v._force_req == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_firmware_100hz_is_the_flow_battery_and_estimator_steps_in_one_call():
+    """The merged 100 Hz kernel leaves every array and returns what the two kernels it
+    replaces do, bit for bit, for a vehicle that has flown a while (flow valid, noise drawn)."""
+    from groundstation.sim import estimator_kernel as ek
+    from groundstation.sim import sensors_kernel as sk
+
+    v = _vehicle()
+    v.place(0.0, 0.0, 0.4, motor_thrust_n=0.075)
+    v.advance(0.205, sync=False)  # IMU sums pending, not at a 100 Hz tick
+    ph, bat, st = v.physics, v.battery, v._rng_sensors
+    st.ensure(sk.DRAWS_100HZ)
+    arrays = (ph.s, ph.p, v.flow_sensor.f, bat.b, st.z, st.at, v.estimator.e, v._imu, v._att)
+    a = [x.copy() for x in arrays]
+    b = [x.copy() for x in arrays]
+    flow = sk.sensors_100hz(a[0], a[1], a[2], a[3], a[4], a[5], False, 0.0)
+    outlier = ek.step_100hz(a[6], a[7], flow[0], flow[1], flow[3], a[8])
+    merged = il.firmware_100hz(b[0], b[1], b[2], b[3], b[4], b[5], False, 0.0, b[6], b[7], b[8])
+    assert merged == (*flow, outlier)
+    assert flow[3] != 0  # a valid frame: the flow update ran
+    for x, y in zip(a, b, strict=True):
+        assert x.tobytes() == y.tobytes()
+    assert a[6].tobytes() != v.estimator.e.tobytes()  # the step did change the estimate

@@ -28,9 +28,10 @@ class BlockPacker:
     """One block's data packet: id, 24-bit timestamp, then each variable read and packed in
     the type the host asked for, with one ``struct`` call for the whole block.
 
-    The common case runs in C: every reader called by ``map``, each value converted for its
-    slot (``int`` or ``float``) by ``map``, and the block packed with the requested widths
-    signed or unsigned as the type says. Only a value that this cannot pack as it stands (a
+    The common case: every reader called by ``map`` (in C), the values of integer slots
+    truncated by ``int``, and the block packed with the requested widths signed or unsigned
+    as the type says, floats as read (a call per float slot would cost more than the
+    packing). Only a value that this cannot pack as it stands (a
     non-finite value in an integer slot, an integer out of its type's range) sends the packet
     through the firmware's wrapping rules (:meth:`_pack_wrapped`), which give the same bytes
     for every value the fast path accepts.
@@ -40,19 +41,23 @@ class BlockPacker:
                  ) -> None:
         self._block_id = block_id
         self._reads: tuple[Callable[[], float], ...] = tuple(variables[i].read for i, _ in ops)
-        self._convs: tuple[type, ...] = tuple(float if t >= FIRST_FLOAT_TYPE else int
-                                              for _, t in ops)
         self._ints = [(k, (1 << (8 * LOG_TYPES[t][1])) - 1)
                       for k, (_, t) in enumerate(ops) if t < FIRST_FLOAT_TYPE]
         self._struct = struct.Struct("<B3s" + "".join(_PACK_CODE[t] for _, t in ops))
         self._struct_typed = struct.Struct("<B3s" + "".join(LOG_TYPES[t][0][1] for _, t in ops))
+        self._int_slots = tuple(k for k, _ in self._ints)
+        """The integer slots, whose values are truncated by ``int`` before packing; a float
+        slot takes its value as read (``struct`` converts any real number as ``float``
+        would)."""
 
     def pack(self, ts: bytes) -> bytes:
         """The packet for the 3-byte little-endian timestamp ``ts``; a non-finite value in an
         integer slot is sent as 0, an integer beyond its width wraps (two's complement)."""
         values = list(map(call, self._reads))
         try:
-            return self._struct_typed.pack(self._block_id, ts, *map(call, self._convs, values))
+            for k in self._int_slots:
+                values[k] = int(values[k])
+            return self._struct_typed.pack(self._block_id, ts, *values)
         except (ValueError, OverflowError, struct.error):
             return self._pack_wrapped(ts, values)
 

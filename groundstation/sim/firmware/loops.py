@@ -4,12 +4,11 @@ At 100 Hz: the estimator's prediction and the flow update, the battery and the m
 thrust limit, gusts, the commander (high-level planner or the host's setpoint), the
 supervisor and the position controller. At 40 Hz the down ranger, at 10 Hz the Multi-ranger
 and the link statistics. The 500 Hz attitude loop and the 1 kHz physics are compiled
-(``inner_loop``), and so are, inside the 100 Hz loop, the flow deck and the battery
-(``sensors_kernel.sensors_100hz``), the estimator's predict and flow update
-(``estimator_kernel.step_100hz``) and the down ranger (``sensors_kernel.zrange_40hz``): one
-call each on the state arrays the Python objects view. The commander, the supervisor, the
-position controller and the Multi-ranger stay Python; the paper's onboard attitude laws, when
-selected, run here at 500 Hz.
+(``inner_loop``), and so are, inside the 100 Hz loop, the flow deck, the battery and the
+estimator's predict and flow update (``inner_loop.firmware_100hz``: one call) and the down
+ranger (``sensors_kernel.zrange_40hz``), on the state arrays the Python objects view. The
+commander, the supervisor, the position controller and the Multi-ranger stay Python; the
+paper's onboard attitude laws, when selected, run here at 500 Hz.
 """
 
 from __future__ import annotations
@@ -44,6 +43,9 @@ predict."""
 _N_OUT = ek.N_OUT
 _ACC_MEAN = ek.E_ACC_MEAN - ek.E_OUT
 _MOT_CMD = slice(il.MOT_CMD, il.MOT_CMD + 4)
+_MOT_ALLOWED, _MOT_F_AVAIL = il.MOT_ALLOWED, il.MOT_F_AVAIL
+WDT_SHUTDOWN_MS, WARNING_LEVEL_OUT, NO_MOTORS = (
+    sv.WDT_SHUTDOWN_MS, sv.WARNING_LEVEL_OUT, sv.NO_MOTORS)
 
 
 def onboard_attitude(v: SimVehicle) -> None:
@@ -84,11 +86,12 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
     bat = v.battery
     stream = v._rng_sensors
     stream.ensure(sk.DRAWS_100HZ)
-    flow = sk.sensors_100hz(ph.s, ph.p, v.flow_sensor.f, bat.b, stream.z, stream.at,
-                            f.flow_dropout or v.flow_disabled, f.battery_sag_v)
-    v.flow = flow
     e = v.estimator.e
-    if ek.step_100hz(e, v._imu, flow[0], flow[1], flow[3], v._att):
+    dx, dy, squal, motion, outlier = il.firmware_100hz(
+        ph.s, ph.p, v.flow_sensor.f, bat.b, stream.z, stream.at,
+        f.flow_dropout or v.flow_disabled, f.battery_sag_v, e, v._imu, v._att)
+    v.flow = (dx, dy, squal, motion)
+    if outlier:
         v.flow_outliers += 1
     out = e[_EST_OUT].tolist()
     v.est = EstimatorOutput(*out[:_N_OUT])
@@ -101,7 +104,7 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
         if vbat >= 2.0 else 0.0
     )
     f_avail *= v.profile.thrust_scale
-    v._mot[il.MOT_F_AVAIL] = f_avail
+    v._mot[_MOT_F_AVAIL] = f_avail
     v.pm_state = bat.pm_state(v._p_low.value, v._p_critical.value, t / 1000.0)
     scales = f.motor_scales()
     if scales != v._scales_set:
@@ -124,7 +127,7 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
         v.priority = PRIORITY_HIGHLEVEL
         if goal is not None or sp is not v._active_setpoint:
             v.active_setpoint = sp  # the goal's yaw moves: refresh the inner loop's copy
-    sp = v.active_setpoint
+    sp = v._active_setpoint
     age = t - sp.timestamp_ms
     sup = v.supervisor
     sup.update(
@@ -134,13 +137,14 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
         az,
         math.sqrt(ax * ax + ay * ay + az * az),
     )
-    if sup.state != v._sup_state_seen:
-        on_supervisor_change(v, v._sup_state_seen, sup.state)
-        v._sup_state_seen = sup.state
-    if v.priority == PRIORITY_CRTP and age > sv.WDT_SHUTDOWN_MS:
+    state = sup.state
+    if state != v._sup_state_seen:
+        on_supervisor_change(v, v._sup_state_seen, state)
+        v._sup_state_seen = state = sup.state
+    if v.priority == PRIORITY_CRTP and age > WDT_SHUTDOWN_MS:
         v.priority = PRIORITY_DISABLE
         v.rpyt.thrust_locked = True
-    if sup.level_out:
+    if state == WARNING_LEVEL_OUT:  # sup.level_out
         sp = replace(
             sp,
             mode_x=DISABLE,
@@ -153,8 +157,8 @@ def loop_100hz(v: SimVehicle, t: int) -> None:
             yaw_rate_dps=0.0,
         )
         v.active_setpoint = sp
-    allowed = sup.motors_allowed
-    v._mot[il.MOT_ALLOWED] = 1.0 if allowed else 0.0
+    allowed = state not in NO_MOTORS  # sup.motors_allowed
+    v._mot[_MOT_ALLOWED] = 1.0 if allowed else 0.0
     if allowed:
         e = v.est
         v.controller.position_update(sp, (e.x, e.y, e.z), (e.vx, e.vy, e.vz), e.yaw * DEG)

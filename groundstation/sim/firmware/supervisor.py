@@ -26,7 +26,8 @@ WARNING_LEVEL_OUT, LANDED = SupervisorState.WARNING_LEVEL_OUT, SupervisorState.L
 LOCKED, CRASHED = SupervisorState.LOCKED, SupervisorState.CRASHED
 """The states as module constants: the 100 Hz loop compares against them, and an enum
 member looked up on its class costs a descriptor call each time."""
-_NO_MOTORS = frozenset({LOCKED, CRASHED})
+NO_MOTORS = frozenset({LOCKED, CRASHED})
+"""The states in which the motors must stay off (``Supervisor.motors_allowed``)."""
 
 BIT_CAN_BE_ARMED = 0x0001
 BIT_ARMED = 0x0002
@@ -91,7 +92,7 @@ class Supervisor:
     # -- periodic update -----------------------------------------------------------------
     @property
     def motors_allowed(self) -> bool:
-        return self.state not in _NO_MOTORS
+        return self.state not in NO_MOTORS
 
     @property
     def level_out(self) -> bool:
