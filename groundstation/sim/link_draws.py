@@ -20,7 +20,8 @@ _KEY = struct.Struct("<qBqB")
 """A draw's key before the packet's bytes: seed, direction, sim time (ms), header."""
 _FIRST = bytes(4)
 """The count suffix of the first such packet in its millisecond (0, 4 bytes)."""
-_blake2b = hashlib.blake2b
+_BLAKE2B_8 = hashlib.blake2b(digest_size=8)
+"""An empty 8-byte BLAKE2b: each draw hashes into a copy (cheaper than building one)."""
 
 
 @dataclass
@@ -62,7 +63,10 @@ class LinkDraws:
             self._draw_ms = now_ms
             self._draw_seen.clear()
         key = _KEY.pack(self._seed, direction, now_ms, hdr & 0xFF) + data
-        n = self._draw_seen.get(key, 0)
-        self._draw_seen[key] = n + 1
-        digest = _blake2b(key + (n.to_bytes(4, "little") if n else _FIRST), digest_size=8).digest()
-        return int.from_bytes(digest, "little") / 18446744073709551616.0
+        seen = self._draw_seen
+        n = seen.get(key, 0)
+        seen[key] = n + 1
+        h = _BLAKE2B_8.copy()
+        h.update(key)
+        h.update(n.to_bytes(4, "little") if n else _FIRST)
+        return int.from_bytes(h.digest(), "little") / 18446744073709551616.0

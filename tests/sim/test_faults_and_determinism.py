@@ -254,3 +254,26 @@ def test_link_loss_decisions_do_not_depend_on_the_order_packets_arrive_in():
         if v.counters.up_lost > before:
             other.add(p)
     assert other != lost[0]
+
+
+def test_a_link_draw_is_the_blake2b_of_its_key_and_its_count_in_the_millisecond():
+    """The draw's definition (docs/fake-crazyflie.md, link faults), spelled out: a repeat of
+    the same packet in the same millisecond counts up, a new millisecond starts again."""
+    import hashlib
+    import struct
+
+    from groundstation.sim.faults import Faults
+    from groundstation.sim.link_draws import LinkDraws
+
+    def expected(direction: int, hdr: int, data: bytes, now_ms: int, n: int) -> float:
+        key = struct.pack("<qBqB", 5, direction, now_ms, hdr & 0xFF) + data
+        key += n.to_bytes(4, "little")
+        digest = hashlib.blake2b(key, digest_size=8).digest()
+        return int.from_bytes(digest, "little") / 2.0**64
+
+    draws = LinkDraws(5, Faults())
+    data = b"\x01\x02\x03"
+    assert draws.draw(2, 0x52, data, 7) == expected(2, 0x52, data, 7, 0)
+    assert draws.draw(2, 0x52, data, 7) == expected(2, 0x52, data, 7, 1)
+    assert draws.draw(0, 0x30, b"", 7) == expected(0, 0x30, b"", 7, 0)
+    assert draws.draw(2, 0x52, data, 8) == expected(2, 0x52, data, 8, 0)
