@@ -16,9 +16,8 @@ import logging
 import math
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from operator import attrgetter
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -58,9 +57,11 @@ LATENESS_QUANTILE = 0.99
 """The published lateness percentile."""
 
 
-@dataclass(frozen=True, slots=True)
-class TickTiming:
-    """One tick's timing (clock nanoseconds; ``telemetry_age_ms`` inf without a sample)."""
+class TickTiming(NamedTuple):
+    """One tick's timing (clock nanoseconds; ``telemetry_age_ms`` inf without a sample).
+
+    A named tuple, not a frozen dataclass: one is made every tick, and a tuple costs a
+    quarter as much to build; it is as immutable, and read by name the same way."""
 
     tick: int
     scheduled_ns: int
@@ -198,7 +199,8 @@ class FlightRecording:
             now, self.controller_kind, _SETPOINT(sp) if sent else None,
             ref.phase, float(ref.theta_d_rad), float(ref.yaw_rad), ref.pos_m.tolist(),
             ref.vel_mps.tolist(), ref.acc_mps2.tolist(), out.step_name, out.activity,
-            float(getattr(out.sample, "theta_dot_radps", 0.0) or 0.0), controller.internals(),
+            0.0 if out.sample is None else float(out.sample.theta_rate_radps),
+            controller.internals(),
             pose, None if truth is None else _TRUTH(truth), link))
         if self._mission is not None:
             self._scene(t_s, out.step_index, now)

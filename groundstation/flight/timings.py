@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Sequence
+from itertools import islice
 from typing import overload
 
 import numpy as np
@@ -65,11 +66,26 @@ class TickTimings(Sequence[TickTiming]):
     def __getitem__(self, i: int | slice) -> TickTiming | list[TickTiming]:
         first = self._n - len(self._recent)
         if isinstance(i, slice):
-            return [self[k] for k in range(self._n)[i]]
+            return self._slice(range(self._n)[i], first)
         k = i + self._n if i < 0 else i
         if not first <= k < self._n:
             raise IndexError(f"tick timing {i} is not kept (the last {RECENT_TIMINGS} are)")
         return self._recent[k - first]
+
+    def _slice(self, r: range, first: int) -> list[TickTiming]:
+        """The timings of the indexes ``r`` (all kept, else ``IndexError``), read from the
+        deque's nearer end in one pass (the console's window is its last few)."""
+        if not r:
+            return []
+        lo, hi = min(r[0], r[-1]), max(r[0], r[-1])
+        if lo < first or hi >= self._n:
+            bad = lo if lo < first else hi
+            raise IndexError(f"tick timing {bad} is not kept (the last {RECENT_TIMINGS} are)")
+        recent = self._recent
+        # the kept span [lo, hi] as positions from the deque's right end
+        tail = list(islice(reversed(recent), self._n - 1 - hi, self._n - lo))
+        tail.reverse()
+        return tail[::r.step]
 
     def lateness_ms(self) -> tuple[float, float, float]:
         """(p50, p99, max) of every tick's lateness, ms (zeros without ticks)."""

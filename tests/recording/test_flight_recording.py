@@ -5,6 +5,7 @@ One flight (real cflib on the fake, in lockstep) is shared by every test of the 
 from __future__ import annotations
 
 import importlib
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -167,3 +168,14 @@ def test_a_lost_part_sends_what_the_topic_has(tmp_path: Path):
         got = [s.data for s in log.messages(content.IMU)]
     assert got == [{"t_cf_ms": 10, "gyro": {"x": 1.0}, "acc": {"x": 2.0}},
                    {"t_cf_ms": 20, "gyro": {"x": 3.0}}, {"t_cf_ms": 30, "gyro": {"x": 4.0}}]
+
+
+def test_the_reference_carries_the_perch_rotations_theta_rate(raw):
+    """``/reference``'s ``theta_dot_rad`` is the reference's θ rate: not zero while the perch
+    tilts θd (a misread field once recorded 0 all flight long), and of θd's sign of change."""
+    _, messages = raw
+    refs = [m.data for m in messages if m.topic == "/reference"]  # decoded
+    moving = [(a, b) for a, b in pairwise(refs) if abs(b["theta_dot_rad"]) > 1e-3]
+    assert moving
+    assert all((b["theta_d_rad"] - a["theta_d_rad"]) * b["theta_dot_rad"] >= 0
+               for a, b in moving)
