@@ -10,8 +10,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import orjson
-from mcap.writer import Writer
 
+from groundstation.recording.fast_writer import FastWriter
 from groundstation.recording.schemas import BinarySchema, Schema
 from groundstation.recording.topics import Route, Splitter, split_routed
 
@@ -41,7 +41,7 @@ class ChannelEncoder:
     schema and channel with its first message; ``topics`` (topic → schema name) and ``schemas``
     are the recorder's, which may grow while it runs; ``count_drop`` counts a lost message."""
 
-    def __init__(self, writer: Writer, topics: dict[str, str],
+    def __init__(self, writer: FastWriter, topics: dict[str, str],
                  schemas: dict[str, Schema | BinarySchema],
                  stats: RecorderStats, count_drop: Callable[[], None],
                  routes: dict[str, tuple[Route, int]] | None = None) -> None:
@@ -92,13 +92,16 @@ class ChannelEncoder:
         """:meth:`write` each ``(topic, log time, payload)`` in order, with the lookups made
         once (the writer's loop over a tick's or a held run's messages)."""
         channels = self._channels
-        add_message = self._writer.add_message
         dumps = orjson.dumps
         s = self._stats
         per_topic = s.per_topic
+        batch: list[tuple[int, int, bytes, int]] = []
+        written = size = 0
         for topic, t, payload in messages:
             channel = channels.get(topic)
             if channel is None:  # the topic's first message (or an undeclared one)
+                self._add_batch(batch, written, size)
+                batch, written, size = [], 0, 0
                 self.write(topic, t, payload)
                 continue
             try:
@@ -107,10 +110,20 @@ class ChannelEncoder:
                 self.encode(payload)  # counts it lost
                 continue
             seq = channel[1] = channel[1] + 1
-            add_message(channel[0], t, data, t, seq)
-            s.written += 1
-            s.bytes_written += len(data)
+            batch.append((channel[0], t, data, seq))
+            written += 1
+            size += len(data)
             per_topic[topic] = seq  # the sequence counts the topic's messages written
+        self._add_batch(batch, written, size)
+
+    def _add_batch(self, batch: list[tuple[int, int, bytes, int]], written: int,
+                   size: int) -> None:
+        """Hand ``batch`` to the writer and count it (``written`` messages, ``size`` bytes)."""
+        if batch:
+            self._writer.add_messages(batch)
+            s = self._stats
+            s.written += written
+            s.bytes_written += size
 
     def add(self, topic: str, t: int, data: bytes) -> None:
         """Add one encoded message on ``topic``'s channel (registered now if it is not)."""

@@ -19,6 +19,7 @@ the summary will hold (about 300 B, :class:`PackedChunkIndex`); the summary is t
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from importlib import metadata
 from itertools import chain
 
@@ -108,3 +109,59 @@ class FastWriter(Writer):
         if buf.tell() > self._Writer__chunk_size:  # type: ignore[attr-defined]
             self._Writer__finalize_chunk()  # type: ignore[attr-defined]
             self._pack_indexes()
+
+    def add_messages(self, messages: Sequence[tuple[int, int, bytes, int]]) -> None:
+        """:meth:`add_message` each ``(channel id, log time, data, sequence)`` in order (the
+        publish time is the log time), with the writer's state kept in locals over the batch
+        (and stored back before a chunk is finished, and at the end): the same bytes,
+        statistics, indexes and chunk boundaries as one :meth:`add_message` each."""
+        chunk = self._Writer__chunk_builder if _FAST else None  # type: ignore[attr-defined]
+        if chunk is None:
+            for channel_id, t, data, seq in messages:
+                super().add_message(channel_id, t, data, t, seq)
+            return
+        if not messages:
+            return
+        stats = self._Writer__statistics  # type: ignore[attr-defined]
+        counts = stats.channel_message_counts
+        indices = chunk.message_indices
+        chunk_size = self._Writer__chunk_size  # type: ignore[attr-defined]
+        pack = _MESSAGE.pack
+        opcode = Opcode.MESSAGE
+        buf = chunk.record_writer._buffer
+        first = messages[0][1]
+        total = stats.message_count
+        lo = first if total == 0 else min(stats.message_start_time, first)
+        hi = stats.message_end_time
+        n = chunk.num_messages
+        c_lo = first if n == 0 else min(chunk.message_start_time, first)
+        c_hi = chunk.message_end_time
+        for channel_id, t, data, seq in messages:
+            if t < lo:
+                lo = t
+            if t > hi:
+                hi = t
+            if n == 0 or t < c_lo:
+                c_lo = t
+            if t > c_hi:
+                c_hi = t
+            counts[channel_id] += 1
+            total += 1
+            n += 1
+            index = indices.get(channel_id)
+            if index is None:
+                index = indices[channel_id] = PackedMessageIndex(channel_id=channel_id,
+                                                                 records=[])
+            index.records.append((t, buf.tell()))
+            buf.write(pack(opcode, _MESSAGE_FIELDS + len(data), channel_id, seq, t, t))
+            buf.write(data)
+            if buf.tell() > chunk_size:
+                chunk.message_start_time, chunk.message_end_time = c_lo, c_hi
+                chunk.num_messages = n
+                self._Writer__finalize_chunk()  # type: ignore[attr-defined]
+                self._pack_indexes()
+                buf = chunk.record_writer._buffer  # a new buffer for the next chunk
+                n, c_lo, c_hi = 0, 0, 0  # as the chunk builder's reset
+        stats.message_start_time, stats.message_end_time, stats.message_count = lo, hi, total
+        chunk.message_start_time, chunk.message_end_time = c_lo, c_hi
+        chunk.num_messages = n
