@@ -50,6 +50,25 @@ TRUTH_DTYPE = np.dtype([
 """One control tick of the simulator's ground truth (``sim://`` only)."""
 
 
+def _flattened(dtype: np.dtype) -> np.dtype:
+    """``dtype`` with each sub-array field as that many scalar fields (``pos`` → ``pos0``,
+    ``pos1``, ``pos2``): the same bytes, row for row."""
+    fields: list[tuple[str, np.dtype]] = []
+    for name in dtype.names or ():
+        sub = dtype[name]
+        if sub.shape:
+            fields += [(f"{name}{i}", sub.base) for i in range(int(np.prod(sub.shape)))]
+        else:
+            fields.append((name, sub))
+    flat = np.dtype(fields)
+    assert flat.itemsize == dtype.itemsize
+    return flat
+
+
+_FLAT_TICK = _flattened(TICK_DTYPE)
+"""A tick's row as :meth:`FlightTrace.add` makes it: :data:`TICK_DTYPE`, vectors flattened."""
+
+
 class _Measured(Protocol):
     pos_m: tuple[float, float, float]
     rpy_rad: tuple[float, float, float]
@@ -122,6 +141,9 @@ class FlightTrace:
             raise ValueError("need 0 < fold_ticks <= window_ticks")
         self._fold = fold_ticks
         self._ticks = _reserve(TICK_DTYPE, window_ticks)
+        self._flat_ticks = self._ticks.view(_FLAT_TICK)
+        """The same rows with every 3-vector as three scalar fields (what :meth:`add` makes:
+        numpy converts flat tuples twice as fast as tuples holding lists)."""
         self._truth = _reserve(TRUTH_DTYPE, window_ticks)
         self._has_truth = np.zeros(window_ticks, bool)
         self._n = 0
@@ -143,8 +165,8 @@ class FlightTrace:
         ref = out.reference
         phase = MissionPhase.GROUND if out.phase == MissionPhase.GROUND else ref.phase
         row = (t_s, int(out.step_index), _PHASE_CODE.get(phase, _UNKNOWN_PHASE),
-               _xyz(m.pos_m), _xyz(ref.pos_m), float(m.rpy_rad[1]), float(ref.theta_d_rad),
-               bool(detector.perched), int(sp.thrust))
+               *_xyz(m.pos_m), *_xyz(ref.pos_m), float(m.rpy_rad[1]), float(ref.theta_d_rad),
+               bool(detector.perched), int(sp.thrust))  # a _FLAT_TICK row
         true_row = None
         if truth is not None:
             self._truth_rows += 1
@@ -163,7 +185,7 @@ class FlightTrace:
             k = min(len(pending) - i, len(self._ticks) - self._n)
             part = pending[i:i + k]
             lo, hi = self._n, self._n + k
-            self._ticks[lo:hi] = np.array([r for r, _ in part], TICK_DTYPE)
+            self._flat_ticks[lo:hi] = np.array([r for r, _ in part], _FLAT_TICK)
             has = np.fromiter((tr is not None for _, tr in part), bool, k)
             self._has_truth[lo:hi] = has
             if has.all():

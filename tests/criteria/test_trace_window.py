@@ -73,3 +73,35 @@ def test_a_flight_within_the_window_folds_nothing():
     assert tr.complete and len(tr.ticks) == len(tr) == 2000
     with pytest.raises(ValueError):
         FlightTrace(window_ticks=10, fold_ticks=20)
+
+
+def test_each_tick_lands_in_its_named_columns():
+    """The rows (made with the 3-vectors flattened) read back field by field as added, with
+    numpy arrays and tuples alike, across a fold."""
+    import numpy as np
+
+    tr = FlightTrace(window_ticks=300, fold_ticks=100)
+    rng = random.Random(5)
+    added = []
+    for k in range(450):
+        pos = np.array([rng.uniform(-1, 1) for _ in range(3)])
+        ref = tuple(rng.uniform(-1, 1) for _ in range(3))
+        pitch, theta_d, thrust, perched = rng.gauss(0, 1), rng.gauss(0, 1), k * 7, k % 3 == 0
+        m = SimpleNamespace(pos_m=pos, rpy_rad=np.array([0.0, pitch, 0.0]))
+        out = SimpleNamespace(step_index=k // 100, phase="perch", reference=SimpleNamespace(
+            pos_m=ref, phase="perch", theta_d_rad=theta_d))
+        tr.add(0.01 * k, m, out, SimpleNamespace(thrust=thrust),
+               SimpleNamespace(perched=perched), None)
+        added.append((0.01 * k, k // 100, pos.tolist(), list(ref), pitch, theta_d, perched,
+                      thrust))
+    kept = added[-len(tr.ticks):]
+    assert len(tr) == 450 and not tr.complete
+    assert tr.t_s.tolist() == [a[0] for a in kept]
+    assert tr.step.tolist() == [a[1] for a in kept]
+    assert tr.pos.tolist() == [a[2] for a in kept]
+    assert tr.ref.tolist() == [a[3] for a in kept]
+    assert tr.pitch.tolist() == [a[4] for a in kept]
+    assert tr.theta_d.tolist() == [a[5] for a in kept]
+    assert tr.perched.tolist() == [a[6] for a in kept]
+    assert tr.thrust.tolist() == [a[7] for a in kept]
+    assert set(tr.phase.tolist()) == {"perch"}
