@@ -56,6 +56,7 @@ class ChannelEncoder:
         self._routes = {} if routes is None else routes
         self._feeders: dict[str, frozenset[str]] = {}  # topic -> the blocks that carry it
         self._feeders_of = -1  # len(routes) when _feeders was computed
+        self._solo: frozenset[str] = frozenset()  # the blocks whose topics no other carries
         self._pending: dict[str, tuple[int, dict[str, Any], set[str]]] = {}
 
     def register(self, topic: str, schema_name: str) -> None:
@@ -149,18 +150,23 @@ class ChannelEncoder:
         carry is merged: its message goes out when each of its blocks has brought its part
         (stamped with the last part's times), or, should a block come again first (the others
         lost or slower), with the parts it has."""
-        r = self._routes.get(block)
-        if r is not None and len(values) == r[1]:
-            parts = split_routed(r[0], cf_ms, values)
-        else:
-            parts = self._splitter.split(cf_ms, values)
         if self._feeders_of != len(self._routes):
             self._feeders_of = len(self._routes)
             feeders: dict[str, set[str]] = {}
-            for name, (route, _) in list(self._routes.items()):
+            routes = list(self._routes.items())
+            for name, (route, _) in routes:
                 for topic, _groups in route:
                     feeders.setdefault(topic, set()).add(name)
             self._feeders = {k: frozenset(v) for k, v in feeders.items()}
+            self._solo = frozenset(name for name, (route, _) in routes
+                                   if all(len(feeders[topic]) == 1 for topic, _ in route))
+        r = self._routes.get(block)
+        if r is not None and len(values) == r[1]:
+            parts = split_routed(r[0], cf_ms, values)
+            if block in self._solo:  # no topic of the block waits for another's part
+                return [(topic, t, payload) for topic, payload in parts]
+        else:
+            parts = self._splitter.split(cf_ms, values)
         out = []
         pending = self._pending
         for topic, payload in parts:
