@@ -15,6 +15,9 @@ from groundstation.recording.fast_writer import FastWriter
 from groundstation.recording.schemas import BinarySchema, Schema
 from groundstation.recording.topics import Route, Splitter, split_routed
 
+BATCH_MESSAGES = 4096
+"""Messages a held run's pass hands to the writer at a time (about 1 MB, a chunk)."""
+
 
 @dataclass
 class RecorderStats:
@@ -58,6 +61,8 @@ class ChannelEncoder:
         self._feeders_of = -1  # len(routes) when _feeders was computed
         self._solo: frozenset[str] = frozenset()  # the blocks whose topics no other carries
         self._pending: dict[str, tuple[int, dict[str, Any], set[str]]] = {}
+        self._batch: list[tuple[int, int, bytes, int]] = []
+        """Encoded, not yet handed to the writer: (channel id, log time, data, sequence)."""
 
     def register(self, topic: str, schema_name: str) -> None:
         if topic in self._channels:
@@ -89,20 +94,18 @@ class ChannelEncoder:
         if data is not None:
             self.add(topic, t, data)
 
-    def write_all(self, messages: Iterable[tuple[str, int, Any]]) -> None:
+    def write_all(self, messages: Iterable[tuple[str, int, Any]], hold: bool = False) -> None:
         """:meth:`write` each ``(topic, log time, payload)`` in order, with the lookups made
-        once (the writer's loop over a tick's or a held run's messages)."""
+        once; the encoded messages are handed to the writer as one batch, at the end, or
+        (``hold``) by the next :meth:`flush_batch`, :meth:`add` or :meth:`write` (a held
+        run's messages, written in one pass: a few large batches instead of one a tick)."""
         channels = self._channels
         dumps = orjson.dumps
-        s = self._stats
-        per_topic = s.per_topic
-        batch: list[tuple[int, int, bytes, int]] = []
-        written = size = 0
+        per_topic = self._stats.per_topic
+        batch = self._batch
         for topic, t, payload in messages:
             channel = channels.get(topic)
             if channel is None:  # the topic's first message (or an undeclared one)
-                self._add_batch(batch, written, size)
-                batch, written, size = [], 0, 0
                 self.write(topic, t, payload)
                 continue
             try:
@@ -112,22 +115,25 @@ class ChannelEncoder:
                 continue
             seq = channel[1] = channel[1] + 1
             batch.append((channel[0], t, data, seq))
-            written += 1
-            size += len(data)
             per_topic[topic] = seq  # the sequence counts the topic's messages written
-        self._add_batch(batch, written, size)
+        if not hold or len(batch) >= BATCH_MESSAGES:
+            self.flush_batch()
 
-    def _add_batch(self, batch: list[tuple[int, int, bytes, int]], written: int,
-                   size: int) -> None:
-        """Hand ``batch`` to the writer and count it (``written`` messages, ``size`` bytes)."""
+    def flush_batch(self) -> None:
+        """Hand the messages :meth:`write_all` encoded to the writer, and count them."""
+        batch = self._batch
         if batch:
+            self._batch = []
             self._writer.add_messages(batch)
             s = self._stats
-            s.written += written
-            s.bytes_written += size
+            s.written += len(batch)
+            s.bytes_written += sum(len(m[2]) for m in batch)
 
     def add(self, topic: str, t: int, data: bytes) -> None:
-        """Add one encoded message on ``topic``'s channel (registered now if it is not)."""
+        """Add one encoded message on ``topic``'s channel (registered now if it is not),
+        after the messages encoded before it."""
+        if self._batch:
+            self.flush_batch()
         channel = self._channels.get(topic)
         if channel is None:  # the topic's first message
             schema_name = self._topics.get(topic)

@@ -346,11 +346,20 @@ class Recorder:
             self._write_held()
 
     def _write_held(self) -> None:
+        """Write what was held in one pass, its messages handed to the writer in large
+        batches (any other item first writes the batch: the file's order is the queue's)."""
         held, self._held = self._held, []
         for item in held:
-            self._handle(item)
+            self._handle(item, hold=True)
+        if not self.stats.error:
+            try:
+                self._encoder.flush_batch()
+            except Exception as exc:  # as _handle: a disk error or a bug
+                self._fail(exc)
 
-    def _handle(self, item: tuple) -> None:
+    def _handle(self, item: tuple, hold: bool = False) -> None:
+        """Write one queued item (``hold``: its messages may wait in the encoder's batch for
+        the next item's, :meth:`_write_held`)."""
         kind = item[0]
         if self.stats.error:
             if kind in _MESSAGE_KINDS:
@@ -360,20 +369,25 @@ class Recorder:
             encoder = self._encoder
             if kind == "rows":
                 _, t, messages, values = item
-                encoder.write_all([(topic, t, payload) for topic, payload in messages(values)])
+                encoder.write_all([(topic, t, payload) for topic, payload in messages(values)],
+                                  hold)
             elif kind == "msg":
                 encoder.write(item[1], item[2], item[3])
             elif kind == "block":
-                encoder.write_all(encoder.block_messages(item[1], item[2], item[3], item[4]))
+                encoder.write_all(encoder.block_messages(item[1], item[2], item[3], item[4]),
+                                  hold)
             elif kind == "encoded":
                 for topic, t, data in item[1]:
                     encoder.add(topic, t, data)
             elif kind == "meta":
+                encoder.flush_batch()
                 self._writer.add_metadata(item[1], item[2])
             elif kind == "attach":
                 _, name, media_type, data, t = item
+                encoder.flush_batch()
                 self._writer.add_attachment(t, t, name, media_type, data)
             elif kind == "critical":
+                encoder.flush_batch()
                 self._flush()
                 self._fsync()
         except Exception as exc:  # disk full, removed, or a bug: stop writing, keep draining
