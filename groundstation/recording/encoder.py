@@ -10,10 +10,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import orjson
-from mcap.writer import Writer
 
+from groundstation.recording.fast_writer import FastWriter
 from groundstation.recording.schemas import BinarySchema, Schema
 from groundstation.recording.topics import Route, Splitter, split_routed
+
+BATCH_MESSAGES = 4096
+"""Messages a held run's pass hands to the writer at a time (about 1 MB, a chunk)."""
 
 
 @dataclass
@@ -41,7 +44,7 @@ class ChannelEncoder:
     schema and channel with its first message; ``topics`` (topic → schema name) and ``schemas``
     are the recorder's, which may grow while it runs; ``count_drop`` counts a lost message."""
 
-    def __init__(self, writer: Writer, topics: dict[str, str],
+    def __init__(self, writer: FastWriter, topics: dict[str, str],
                  schemas: dict[str, Schema | BinarySchema],
                  stats: RecorderStats, count_drop: Callable[[], None],
                  routes: dict[str, tuple[Route, int]] | None = None) -> None:
@@ -56,7 +59,10 @@ class ChannelEncoder:
         self._routes = {} if routes is None else routes
         self._feeders: dict[str, frozenset[str]] = {}  # topic -> the blocks that carry it
         self._feeders_of = -1  # len(routes) when _feeders was computed
+        self._solo: frozenset[str] = frozenset()  # the blocks whose topics no other carries
         self._pending: dict[str, tuple[int, dict[str, Any], set[str]]] = {}
+        self._batch: list[tuple[int, int, bytes, int]] = []
+        """Encoded, not yet handed to the writer: (channel id, log time, data, sequence)."""
 
     def register(self, topic: str, schema_name: str) -> None:
         if topic in self._channels:
@@ -88,14 +94,15 @@ class ChannelEncoder:
         if data is not None:
             self.add(topic, t, data)
 
-    def write_all(self, messages: Iterable[tuple[str, int, Any]]) -> None:
+    def write_all(self, messages: Iterable[tuple[str, int, Any]], hold: bool = False) -> None:
         """:meth:`write` each ``(topic, log time, payload)`` in order, with the lookups made
-        once (the writer's loop over a tick's or a held run's messages)."""
+        once; the encoded messages are handed to the writer as one batch, at the end, or
+        (``hold``) by the next :meth:`flush_batch`, :meth:`add` or :meth:`write` (a held
+        run's messages, written in one pass: a few large batches instead of one a tick)."""
         channels = self._channels
-        add_message = self._writer.add_message
         dumps = orjson.dumps
-        s = self._stats
-        per_topic = s.per_topic
+        per_topic = self._stats.per_topic
+        batch = self._batch
         for topic, t, payload in messages:
             channel = channels.get(topic)
             if channel is None:  # the topic's first message (or an undeclared one)
@@ -107,13 +114,26 @@ class ChannelEncoder:
                 self.encode(payload)  # counts it lost
                 continue
             seq = channel[1] = channel[1] + 1
-            add_message(channel[0], t, data, t, seq)
-            s.written += 1
-            s.bytes_written += len(data)
+            batch.append((channel[0], t, data, seq))
             per_topic[topic] = seq  # the sequence counts the topic's messages written
+        if not hold or len(batch) >= BATCH_MESSAGES:
+            self.flush_batch()
+
+    def flush_batch(self) -> None:
+        """Hand the messages :meth:`write_all` encoded to the writer, and count them."""
+        batch = self._batch
+        if batch:
+            self._batch = []
+            self._writer.add_messages(batch)
+            s = self._stats
+            s.written += len(batch)
+            s.bytes_written += sum(len(m[2]) for m in batch)
 
     def add(self, topic: str, t: int, data: bytes) -> None:
-        """Add one encoded message on ``topic``'s channel (registered now if it is not)."""
+        """Add one encoded message on ``topic``'s channel (registered now if it is not),
+        after the messages encoded before it."""
+        if self._batch:
+            self.flush_batch()
         channel = self._channels.get(topic)
         if channel is None:  # the topic's first message
             schema_name = self._topics.get(topic)
@@ -136,18 +156,23 @@ class ChannelEncoder:
         carry is merged: its message goes out when each of its blocks has brought its part
         (stamped with the last part's times), or, should a block come again first (the others
         lost or slower), with the parts it has."""
-        r = self._routes.get(block)
-        if r is not None and len(values) == r[1]:
-            parts = split_routed(r[0], cf_ms, values)
-        else:
-            parts = self._splitter.split(cf_ms, values)
         if self._feeders_of != len(self._routes):
             self._feeders_of = len(self._routes)
             feeders: dict[str, set[str]] = {}
-            for name, (route, _) in list(self._routes.items()):
+            routes = list(self._routes.items())
+            for name, (route, _) in routes:
                 for topic, _groups in route:
                     feeders.setdefault(topic, set()).add(name)
             self._feeders = {k: frozenset(v) for k, v in feeders.items()}
+            self._solo = frozenset(name for name, (route, _) in routes
+                                   if all(len(feeders[topic]) == 1 for topic, _ in route))
+        r = self._routes.get(block)
+        if r is not None and len(values) == r[1]:
+            parts = split_routed(r[0], cf_ms, values)
+            if block in self._solo:  # no topic of the block waits for another's part
+                return [(topic, t, payload) for topic, payload in parts]
+        else:
+            parts = self._splitter.split(cf_ms, values)
         out = []
         pending = self._pending
         for topic, payload in parts:
