@@ -15,7 +15,8 @@ On a virtual machine a thread's CPU clock runs on while the hypervisor holds its
 CPU" alone blames the process for the machine's stalls. A canary process per CPU
 (:class:`MachineStalls`: it sleeps 1 ms at a time, pinned to its CPU, and reports every
 wake-up ``CANARY_STALL_MS`` late) tells them apart: an overrun whose interval holds a stall
-of the CPU the loop ran on is the machine's, and is printed apart. A burst of the process's
+of the CPU the loop ran on is the machine's, and is printed apart (a collection that took
+``GC_BLAME_MS`` of wall time inside such a stall too). A burst of the process's
 own cannot hide behind a canary: the kernel runs a woken task within a scheduling slice
 (under 1 ms), far below the canary's threshold.
 
@@ -187,11 +188,9 @@ def main() -> int:
         if s.timings[-1].overrun:
             gc_near = (pauses.last_ms >= GC_BLAME_MS
                        and now_ns - pauses.last_end_ns < 2 * period_ns)
-            if gc_near:
-                own["overruns"] += 1
-            elif busy_ns > period_ns:
+            if gc_near or busy_ns > period_ns:  # a long collection or a busy loop thread
                 if machine.covers({cpu, prev_cpu}, prev_ns, now_ns):
-                    own["stalled"] += 1
+                    own["stalled"] += 1  # ... while the machine held its CPU
                 else:
                     own["overruns"] += 1
         if t_s >= (len(rows) + 1) * args.every_s:
