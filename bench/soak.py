@@ -214,8 +214,8 @@ def main() -> int:
           f"{result.loop.get('lateness_p50_ms', 0):.2f} / p99 "
           f"{result.loop.get('lateness_p99_ms', 0):.2f} / max "
           f"{result.loop.get('lateness_max_ms', 0):.2f} ms, {session.overruns} overruns "
-          f"({own['overruns']} the process's own; {own['stalled']} more used a period of "
-          f"CPU while a canary saw its CPU stall > {CANARY_STALL_MS:g} ms: the machine's; "
+          f"({own['overruns']} the process's own; {own['stalled']} more were busy or collecting "
+          f"while a canary saw their CPU stall > {CANARY_STALL_MS:g} ms: the machine's; "
           f"the canaries saw {machine.count} stalls)")
     if len(rows) < 2:
         print("too short for a growth figure (needs two samples)")
