@@ -9,7 +9,6 @@ here, through :mod:`groundstation.link.conventions`, once.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 from dataclasses import dataclass
 from operator import itemgetter
 
@@ -160,19 +159,23 @@ class Measured:
 
 
 _NAN3 = np.full(3, math.nan)
+_ZERO3 = (0.0, 0.0, 0.0)
 _state_of = itemgetter(*STATE_VARIABLES)
 _gyro_of = itemgetter(*GYRO)
 _acc_of = itemgetter(*ACC)
 _rate_loop_of = itemgetter(*RATE_LOOP)
 
 
-def _all_finite(xs: Iterable[float]) -> bool:
-    return all(map(math.isfinite, xs))
+def _all_finite(xs: tuple[float, ...]) -> bool:
+    """Whether every value is finite: their sum is (a NaN or an infinity carries into it)
+    unless finite values overflow it, which only the element-wise test then tells."""
+    return math.isfinite(sum(xs)) or all(map(math.isfinite, xs))
 
 
 def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
     """This tick's view of ``snap`` at mission time ``t_s`` (s): SI units, the project's
-    signs; arrays and records new for every call (nobody changes them)."""
+    signs; arrays and records new for every call (nobody changes them). The position,
+    velocity, attitude and rates are views of one new array (one allocation, not four)."""
     v = snap.values
     try:
         state = _state_of(v)
@@ -181,22 +184,21 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
                         np.zeros(3), False, False)
     # radians() of a finite value is finite, of a non-finite one not: the logged values say
     finite = _all_finite(state)
-    pos = np.array(state[0:3], dtype=float)
-    vel = np.array(state[3:6], dtype=float)
-    rpy = np.array(rpy_from_firmware_deg(*state[6:9]), dtype=float)
     try:
         gyro = _gyro_of(v)
     except KeyError:
-        rates = np.zeros(3)
+        rates: tuple[float, ...] = _ZERO3
     else:
-        rates = (np.array(body_rates_from_firmware_dps(*gyro), dtype=float)
-                 if _all_finite(gyro) else np.zeros(3))
+        rates = body_rates_from_firmware_dps(*gyro) if _all_finite(gyro) else _ZERO3
+    a = np.array((*state[0:6], *rpy_from_firmware_deg(*state[6:9]), *rates), dtype=float)
+    pos, vel, rpy = a[0:3], a[3:6], a[6:9]
+    rates_a = a[9:12]
     try:
         loop = _rate_loop(*_rate_loop_of(v))
     except KeyError:
         loop = None
     if not finite:
-        return Measured(None, pos, vel, rpy, rates, False, True, loop)
+        return Measured(None, pos, vel, rpy, rates_a, False, True, loop)
     try:
         acc = _acc_of(v)
     except KeyError:
@@ -208,7 +210,7 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
     if battery is not None and not math.isfinite(battery):
         battery = None
     tel = Telemetry(t_s, pos, vel, rpy, range_m(v.get(FRONT)), acc, battery)
-    return Measured(tel, pos, vel, rpy, rates, True, True, loop)
+    return Measured(tel, pos, vel, rpy, rates_a, True, True, loop)
 
 
 def _rate_loop(roll_out_i: float, pitch_out_i: float, yaw_deg: float) -> RateLoopState | None:

@@ -123,9 +123,9 @@ class TickPipeline:
         failsafes = p.failsafes
         snap = p.store.snapshot()
         age_ms = snap.age_of_ms("stateEstimate.x")
-        ctx = CorrectionContext.of(ex, self.last_out)
+        phase = ex.phase  # (measuring does not change it)
+        ctx = CorrectionContext.of(ex, self.last_out, phase)
         m = corrector.measure(snap, t_s, ctx)
-        phase = ex.phase
         commands = p.commands
         ui_age = commands.ui_age_s()
         new = failsafes.check(t_s, phase, corrector.fence_view(m, ctx), age_ms / 1e3, ui_age,

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 
-from groundstation.flight.state import ACC, ATT, POS, VEL, measure
+from groundstation.flight.state import ACC, ATT, GYRO, POS, VEL, _all_finite, measure
 from groundstation.flight.telemetry_store import TelemetrySnapshot
+from groundstation.link.conventions import body_rates_from_firmware_dps, rpy_from_firmware_deg
 
 
 def _snapshot(**extra: float) -> TelemetrySnapshot:
@@ -25,3 +26,34 @@ def test_the_accelerometer_z_reaches_the_controllers_in_g():
     assert measure(_snapshot(), 1.0).vehicle_state(1.0, contact=True).acc_z_g is None
     nan = measure(_snapshot(**dict(zip(ACC, (0.0, 0.0, math.nan), strict=True))), 1.0)
     assert nan.vehicle_state(1.0, contact=True).acc_z_g is None
+
+
+def test_the_views_arrays_hold_each_quantity_converted_and_apart():
+    """One array behind the four views: each holds its own quantity, as the conventions
+    convert it, and writing one (the corrections do) leaves the others as they were."""
+    gyro = (10.0, -20.0, 30.0)
+    snap = _snapshot(**{"stateEstimate.x": 1.5, "stateEstimate.vz": -0.25},
+                     **dict(zip(GYRO, gyro, strict=True)))
+    m = measure(snap, 1.0)
+    assert m.pos_m.tolist() == [1.5, 0.0, 0.0]
+    assert m.vel_mps.tolist() == [0.0, 0.0, -0.25]
+    assert m.rpy_rad.tolist() == list(rpy_from_firmware_deg(2.0, 57.3, 5.0))
+    assert m.rates_radps.tolist() == list(body_rates_from_firmware_dps(*gyro))
+    m.pos_m[:] = 9.0
+    m.vel_mps[0:2] = 7.0
+    assert m.rpy_rad.tolist() == list(rpy_from_firmware_deg(2.0, 57.3, 5.0))
+    assert m.vel_mps.tolist() == [7.0, 7.0, -0.25]
+    assert m.rates_radps.tolist() == list(body_rates_from_firmware_dps(*gyro))
+    bad_gyro = measure(_snapshot(**dict(zip(GYRO, (0.0, math.nan, 0.0), strict=True))), 1.0)
+    assert bad_gyro.finite and bad_gyro.rates_radps.tolist() == [0.0, 0.0, 0.0]
+
+
+def test_finiteness_survives_a_sum_that_overflows():
+    """The finiteness test goes through the values' sum; finite values whose sum overflows
+    are still finite, a NaN or an infinity among them is not."""
+    assert _all_finite((1e308, 1e308, 0.0))
+    assert not _all_finite((1e308, math.inf, 0.0))
+    assert not _all_finite((math.inf, -math.inf))
+    assert not _all_finite((0.0, math.nan))
+    big = measure(_snapshot(**{"stateEstimate.x": 1e308, "stateEstimate.y": 1e308}), 1.0)
+    assert big.finite and big.telemetry is not None

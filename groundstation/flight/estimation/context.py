@@ -46,10 +46,11 @@ class CorrectionContext:
     """The last reference's height (m) and vertical velocity (m/s, z up)."""
 
     @classmethod
-    def of(cls, executor: MissionExecutor | None,
-           last_out: ExecutorOutput | None) -> CorrectionContext:
+    def of(cls, executor: MissionExecutor | None, last_out: ExecutorOutput | None,
+           phase_now: MissionPhase | None = None) -> CorrectionContext:
         """From the executor (its ``phase`` and ``touch_*_m``) and its last output (None
-        before the first tick)."""
+        before the first tick); ``phase_now``: the executor's ``phase`` when the caller has
+        just read it (the tick reads it anyway: a property that is not free)."""
         ref = last_out.reference if last_out is not None else None
         if ref is None:
             stage, phase, ref_z, ref_vz = _NO_STAGE, "", None, None
@@ -59,7 +60,9 @@ class CorrectionContext:
         if executor is None:
             return cls(last_out is not None, stage, phase, False, None, None, None, ref_z,
                        ref_vz)
-        return cls(last_out is not None, stage, phase, executor.phase == _FREE,
+        if phase_now is None:
+            phase_now = executor.phase
+        return cls(last_out is not None, stage, phase, phase_now == _FREE,
                    executor.touch_x_m, executor.touch_y_m, executor.touch_z_m, ref_z, ref_vz)
 
 
