@@ -119,15 +119,19 @@ class Measured:
         (``StateCorrector.measure``)."""
         dv = dvx_mps != 0.0
         shift = dx_m != 0.0 or dy_m != 0.0 or still_xy or dv
-        if shift:
+        if shift:  # element by element: numpy's item writes are cheaper than a slice's
             pos, vel = self.pos_m, self.vel_mps
             x, y, z = pos.tolist()
-            pos[:] = (x + dx_m, y + dy_m, z + 0.0)
+            pos[0] = x + dx_m
+            pos[1] = y + dy_m
+            pos[2] = z + 0.0
             if dv:
                 vx, vy, vz = vel.tolist()
-                vel[:] = (vx + dvx_mps, vy + 0.0, vz + 0.0)
+                vel[0] = vx + dvx_mps
+                vel[1] = vy + 0.0
+                vel[2] = vz + 0.0
             if still_xy:
-                vel[0:2] = 0.0
+                vel[0] = vel[1] = 0.0
         if height is not None:
             self.pos_m[2], self.vel_mps[2] = height
 
