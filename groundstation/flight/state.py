@@ -164,6 +164,7 @@ class Measured:
 
 _NAN3 = np.full(3, math.nan)
 _ZERO3 = (0.0, 0.0, 0.0)
+_isfinite = math.isfinite
 _state_of = itemgetter(*STATE_VARIABLES)
 _gyro_of = itemgetter(*GYRO)
 _acc_of = itemgetter(*ACC)
@@ -172,8 +173,14 @@ _rate_loop_of = itemgetter(*RATE_LOOP)
 
 def _all_finite(xs: tuple[float, ...]) -> bool:
     """Whether every value is finite: their sum is (a NaN or an infinity carries into it)
-    unless finite values overflow it, which only the element-wise test then tells."""
-    return math.isfinite(sum(xs)) or all(map(math.isfinite, xs))
+    unless finite values overflow it, which only the element-wise test then tells.
+    (:func:`measure` writes ``_isfinite(sum(xs)) or _each_finite(xs)`` in line: a tick's
+    three calls cost as much as the tests.)"""
+    return _isfinite(sum(xs)) or _each_finite(xs)
+
+
+def _each_finite(xs: tuple[float, ...]) -> bool:
+    return all(map(_isfinite, xs))
 
 
 def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
@@ -187,13 +194,14 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
         return Measured(None, np.full(3, math.nan), np.full(3, math.nan), _NAN3.copy(),
                         np.zeros(3), False, False)
     # radians() of a finite value is finite, of a non-finite one not: the logged values say
-    finite = _all_finite(state)
+    finite = _isfinite(sum(state)) or _each_finite(state)  # _all_finite
     try:
         gyro = _gyro_of(v)
     except KeyError:
         rates: tuple[float, ...] = _ZERO3
     else:
-        rates = body_rates_from_firmware_dps(*gyro) if _all_finite(gyro) else _ZERO3
+        rates = (body_rates_from_firmware_dps(*gyro)
+                 if _isfinite(sum(gyro)) or _each_finite(gyro) else _ZERO3)
     a = np.array((*state[0:6], *rpy_from_firmware_deg(*state[6:9]), *rates), dtype=float)
     pos, vel, rpy = a[0:3], a[3:6], a[6:9]
     rates_a = a[9:12]
@@ -208,7 +216,7 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
     except KeyError:
         acc = None
     else:
-        if not _all_finite(acc):
+        if not (_isfinite(sum(acc)) or _each_finite(acc)):
             acc = None
     battery = v.get(VBAT)
     if battery is not None and not math.isfinite(battery):
@@ -220,6 +228,6 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
 def _rate_loop(roll_out_i: float, pitch_out_i: float, yaw_deg: float) -> RateLoopState | None:
     roll_i, pitch_i = rate_integrals_from_firmware(roll_out_i, pitch_out_i)
     yaw = math.radians(yaw_deg)
-    if not (math.isfinite(roll_i) and math.isfinite(pitch_i) and math.isfinite(yaw)):
+    if not (_isfinite(roll_i + pitch_i + yaw) or _each_finite((roll_i, pitch_i, yaw))):
         return None
     return RateLoopState(roll_i, pitch_i, yaw)

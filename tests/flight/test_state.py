@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import math
 
-from groundstation.flight.state import ACC, ATT, GYRO, POS, VEL, _all_finite, measure
+from groundstation.flight.state import (
+    ACC,
+    ATT,
+    GYRO,
+    POS,
+    RATE_LOOP,
+    VEL,
+    _all_finite,
+    measure,
+)
 from groundstation.flight.telemetry_store import TelemetrySnapshot
 from groundstation.link.conventions import body_rates_from_firmware_dps, rpy_from_firmware_deg
 
@@ -57,3 +66,18 @@ def test_finiteness_survives_a_sum_that_overflows():
     assert not _all_finite((0.0, math.nan))
     big = measure(_snapshot(**{"stateEstimate.x": 1e308, "stateEstimate.y": 1e308}), 1.0)
     assert big.finite and big.telemetry is not None
+
+
+def test_the_rate_loop_is_kept_only_when_finite_and_large_values_stay():
+    """The firmware's integrals reach the controllers right-handed, the yaw in radians; a
+    non-finite one drops the record; integrals far beyond the ilimit are still values."""
+    ok = measure(_snapshot(**dict(zip(RATE_LOOP, (100.0, 200.0, 90.0), strict=True))), 1.0)
+    assert ok.rate_loop is not None
+    assert (ok.rate_loop.roll_i_out, ok.rate_loop.pitch_i_out) == (100.0, -200.0)
+    assert ok.rate_loop.yaw_setpoint_rad == math.radians(90.0)
+    bad = measure(_snapshot(**dict(zip(RATE_LOOP, (1.0, math.inf, 0.0), strict=True))), 1.0)
+    assert bad.rate_loop is None
+    big = measure(_snapshot(**dict(zip(RATE_LOOP, (1e308, -1e308, 0.0), strict=True))), 1.0)
+    assert big.rate_loop is not None
+    big_acc = measure(_snapshot(**dict(zip(ACC, (1e308, 1e308, 0.5), strict=True))), 1.0)
+    assert big_acc.telemetry is not None and big_acc.telemetry.acc_g == (1e308, 1e308, 0.5)
