@@ -155,11 +155,10 @@ class Measured:
             front = tel.front_range_m
             acc = tel.acc_g
             acc_z = acc[2] if acc is not None else None
-        return VehicleState(
-            t_s=t_s, pos_m=self.pos_m, vel_mps=self.vel_mps, rpy_rad=self.rpy_rad,
-            rates_radps=self.rates_radps, contact=contact, front_range_m=front,
-            rate_loop=self.rate_loop, acc_z_g=acc_z,
-        )
+        # positional (t_s, pos_m, vel_mps, rpy_rad, rates_radps, contact, front_range_m,
+        # rate_loop, acc_z_g): keywords cost a tenth of the call, once a tick or two
+        return VehicleState(t_s, self.pos_m, self.vel_mps, self.rpy_rad, self.rates_radps,
+                            contact, front, self.rate_loop, acc_z)
 
 
 _NAN3 = np.full(3, math.nan)

@@ -53,6 +53,11 @@ def test_the_views_arrays_hold_each_quantity_converted_and_apart():
     assert m.rpy_rad.tolist() == list(rpy_from_firmware_deg(2.0, 57.3, 5.0))
     assert m.vel_mps.tolist() == [7.0, 7.0, -0.25]
     assert m.rates_radps.tolist() == list(body_rates_from_firmware_dps(*gyro))
+    vs = measure(_snapshot(**{"range.front": 250.0, "acc.x": 0.0, "acc.y": 0.0, "acc.z": 0.9,
+                              **dict(zip(RATE_LOOP, (1.0, 2.0, 0.0), strict=True))}),
+                 1.0).vehicle_state(3.0, contact=True)
+    assert (vs.t_s, vs.contact, vs.front_range_m, vs.acc_z_g) == (3.0, True, 0.25, 0.9)
+    assert vs.rate_loop is not None and vs.rate_loop.pitch_i_out == -2.0
     bad_gyro = measure(_snapshot(**dict(zip(GYRO, (0.0, math.nan, 0.0), strict=True))), 1.0)
     assert bad_gyro.finite and bad_gyro.rates_radps.tolist() == [0.0, 0.0, 0.0]
 
