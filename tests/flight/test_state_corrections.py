@@ -141,3 +141,23 @@ def test_correct_in_place_writes_what_corrected_builds(dx, dvx, still, height):
     ref = m.corrected(dx, 0.0, dvx, still, height)
     m.correct_in_place(dx, 0.0, dvx, still, height)
     assert _bits(m) == _bits(ref)
+
+
+def test_a_disabled_height_holding_leaves_a_released_guard_as_its_update_would():
+    """Out of free flight (or on the wall) a released guard is not consulted: its state is
+    what ``HeightGuard.update(enabled=False)`` leaves, and the loop gets no height; a
+    holding guard is released (and the event noted) as before."""
+    notes: list[dict] = []
+    holding, twin = HeightHolding(notes.append), HeightHolding(lambda _e: None)
+    free, perch = _ctx(Stage.NONE, True, None), _ctx(Stage.NONE, False, None)
+    holding.update(0.0, 1.0, 0.0, -0.3, 0.1, free)  # the ray on the wall: holds
+    assert holding.guard.holding
+    assert holding.update(0.01, 0.9, 0.0, -0.3, 0.1, perch) is None  # released
+    assert not holding.guard.holding and len(notes) == 2
+    twin.guard.update(0.0, 1.0, 0.0, 0.0, None, enabled=True)
+    before = dict(vars(twin.guard))
+    for t in (0.02, 0.03):
+        assert twin.update(t, 0.9, 0.0, -0.3, 0.1, perch) is None
+    assert vars(twin.guard) == before
+    twin.guard.update(0.04, 0.9, 0.0, -0.3, 0.1, enabled=False)
+    assert vars(twin.guard) == before

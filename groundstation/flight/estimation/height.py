@@ -37,6 +37,8 @@ class HeightHolding:
         enabled = ctx.free_flight and not ctx.stage.on_wall
         guard = self.guard
         was = guard.holding
+        if not enabled and not was:  # a released guard stays as it is, disabled: no height
+            return None
         h = guard.update(t_s, z_m, vz_mps, pitch_rad, front_range_m, enabled=enabled)
         if guard.holding != was:
             self._note({
