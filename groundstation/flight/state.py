@@ -9,7 +9,6 @@ here, through :mod:`groundstation.link.conventions`, once.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 from dataclasses import dataclass
 from operator import itemgetter
 
@@ -120,15 +119,19 @@ class Measured:
         (``StateCorrector.measure``)."""
         dv = dvx_mps != 0.0
         shift = dx_m != 0.0 or dy_m != 0.0 or still_xy or dv
-        if shift:
+        if shift:  # element by element: numpy's item writes are cheaper than a slice's
             pos, vel = self.pos_m, self.vel_mps
             x, y, z = pos.tolist()
-            pos[:] = (x + dx_m, y + dy_m, z + 0.0)
+            pos[0] = x + dx_m
+            pos[1] = y + dy_m
+            pos[2] = z + 0.0
             if dv:
                 vx, vy, vz = vel.tolist()
-                vel[:] = (vx + dvx_mps, vy + 0.0, vz + 0.0)
+                vel[0] = vx + dvx_mps
+                vel[1] = vy + 0.0
+                vel[2] = vz + 0.0
             if still_xy:
-                vel[0:2] = 0.0
+                vel[0] = vel[1] = 0.0
         if height is not None:
             self.pos_m[2], self.vel_mps[2] = height
 
@@ -152,27 +155,37 @@ class Measured:
             front = tel.front_range_m
             acc = tel.acc_g
             acc_z = acc[2] if acc is not None else None
-        return VehicleState(
-            t_s=t_s, pos_m=self.pos_m, vel_mps=self.vel_mps, rpy_rad=self.rpy_rad,
-            rates_radps=self.rates_radps, contact=contact, front_range_m=front,
-            rate_loop=self.rate_loop, acc_z_g=acc_z,
-        )
+        # positional (t_s, pos_m, vel_mps, rpy_rad, rates_radps, contact, front_range_m,
+        # rate_loop, acc_z_g): keywords cost a tenth of the call, once a tick or two
+        return VehicleState(t_s, self.pos_m, self.vel_mps, self.rpy_rad, self.rates_radps,
+                            contact, front, self.rate_loop, acc_z)
 
 
 _NAN3 = np.full(3, math.nan)
+_ZERO3 = (0.0, 0.0, 0.0)
+_isfinite = math.isfinite
 _state_of = itemgetter(*STATE_VARIABLES)
 _gyro_of = itemgetter(*GYRO)
 _acc_of = itemgetter(*ACC)
 _rate_loop_of = itemgetter(*RATE_LOOP)
 
 
-def _all_finite(xs: Iterable[float]) -> bool:
-    return all(map(math.isfinite, xs))
+def _all_finite(xs: tuple[float, ...]) -> bool:
+    """Whether every value is finite: their sum is (a NaN or an infinity carries into it)
+    unless finite values overflow it, which only the element-wise test then tells.
+    (:func:`measure` writes ``_isfinite(sum(xs)) or _each_finite(xs)`` in line: a tick's
+    three calls cost as much as the tests.)"""
+    return _isfinite(sum(xs)) or _each_finite(xs)
+
+
+def _each_finite(xs: tuple[float, ...]) -> bool:
+    return all(map(_isfinite, xs))
 
 
 def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
     """This tick's view of ``snap`` at mission time ``t_s`` (s): SI units, the project's
-    signs; arrays and records new for every call (nobody changes them)."""
+    signs; arrays and records new for every call (nobody changes them). The position,
+    velocity, attitude and rates are views of one new array (one allocation, not four)."""
     v = snap.values
     try:
         state = _state_of(v)
@@ -180,40 +193,40 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
         return Measured(None, np.full(3, math.nan), np.full(3, math.nan), _NAN3.copy(),
                         np.zeros(3), False, False)
     # radians() of a finite value is finite, of a non-finite one not: the logged values say
-    finite = _all_finite(state)
-    pos = np.array(state[0:3], dtype=float)
-    vel = np.array(state[3:6], dtype=float)
-    rpy = np.array(rpy_from_firmware_deg(*state[6:9]), dtype=float)
+    finite = _isfinite(sum(state)) or _each_finite(state)  # _all_finite
     try:
         gyro = _gyro_of(v)
     except KeyError:
-        rates = np.zeros(3)
+        rates: tuple[float, ...] = _ZERO3
     else:
-        rates = (np.array(body_rates_from_firmware_dps(*gyro), dtype=float)
-                 if _all_finite(gyro) else np.zeros(3))
+        rates = (body_rates_from_firmware_dps(*gyro)
+                 if _isfinite(sum(gyro)) or _each_finite(gyro) else _ZERO3)
+    a = np.array((*state[0:6], *rpy_from_firmware_deg(*state[6:9]), *rates), dtype=float)
+    pos, vel, rpy = a[0:3], a[3:6], a[6:9]
+    rates_a = a[9:12]
     try:
         loop = _rate_loop(*_rate_loop_of(v))
     except KeyError:
         loop = None
     if not finite:
-        return Measured(None, pos, vel, rpy, rates, False, True, loop)
+        return Measured(None, pos, vel, rpy, rates_a, False, True, loop)
     try:
         acc = _acc_of(v)
     except KeyError:
         acc = None
     else:
-        if not _all_finite(acc):
+        if not (_isfinite(sum(acc)) or _each_finite(acc)):
             acc = None
     battery = v.get(VBAT)
     if battery is not None and not math.isfinite(battery):
         battery = None
     tel = Telemetry(t_s, pos, vel, rpy, range_m(v.get(FRONT)), acc, battery)
-    return Measured(tel, pos, vel, rpy, rates, True, True, loop)
+    return Measured(tel, pos, vel, rpy, rates_a, True, True, loop)
 
 
 def _rate_loop(roll_out_i: float, pitch_out_i: float, yaw_deg: float) -> RateLoopState | None:
     roll_i, pitch_i = rate_integrals_from_firmware(roll_out_i, pitch_out_i)
     yaw = math.radians(yaw_deg)
-    if not (math.isfinite(roll_i) and math.isfinite(pitch_i) and math.isfinite(yaw)):
+    if not (_isfinite(roll_i + pitch_i + yaw) or _each_finite((roll_i, pitch_i, yaw))):
         return None
     return RateLoopState(roll_i, pitch_i, yaw)
