@@ -193,6 +193,12 @@ def main() -> int:
                     own["stalled"] += 1  # ... while the machine held its CPU
                 else:
                     own["overruns"] += 1
+                    tt = s.timings[-1]
+                    print(f"  own overrun at {t_s:.2f} s: the loop thread's CPU "
+                          f"{busy_ns / 1e6:.1f} ms since the tick before, this tick's compute "
+                          f"{tt.compute_ns / 1e6:.1f} ms, late "
+                          f"{(tt.start_ns - tt.scheduled_ns) / 1e6:.1f} ms, last collection "
+                          f"{pauses.last_ms:.1f} ms", flush=True)
         if t_s >= (len(rows) + 1) * args.every_s:
             rows.append((t_s, rss_mb()))
             print(f"{t_s / 60:6.1f} min  RSS {rows[-1][1]:7.1f} MB  gc {pauses.count:5d} "
