@@ -118,19 +118,10 @@ class VehicleState:
         acc_z_g: float | None = None,
     ) -> None:
         """The vectors as float 3-vectors (:func:`_vec3`); ``rates_radps`` None: zeros."""
-        # _vec3's pass-through of a float64 3-vector tested here, the call only otherwise
-        nd, f64, s3 = _NDARRAY, _FLOAT64, _SHAPE3
-        if not (type(pos_m) is nd and pos_m.dtype is f64 and pos_m.shape == s3):
-            pos_m = _vec3("pos_m", pos_m)
-        if not (type(vel_mps) is nd and vel_mps.dtype is f64 and vel_mps.shape == s3):
-            vel_mps = _vec3("vel_mps", vel_mps)
-        if not (type(rpy_rad) is nd and rpy_rad.dtype is f64 and rpy_rad.shape == s3):
-            rpy_rad = _vec3("rpy_rad", rpy_rad)
-        if rates_radps is None:
-            rates_radps = np.zeros(3)
-        elif not (type(rates_radps) is nd and rates_radps.dtype is f64
-                  and rates_radps.shape == s3):
-            rates_radps = _vec3("rates_radps", rates_radps)
+        pos_m = _vec3("pos_m", pos_m)
+        vel_mps = _vec3("vel_mps", vel_mps)
+        rpy_rad = _vec3("rpy_rad", rpy_rad)
+        rates_radps = np.zeros(3) if rates_radps is None else _vec3("rates_radps", rates_radps)
         put_t, put_p, put_v, put_rpy, put_w, put_c, put_f, put_l, put_a = _STATE_SETTERS
         put_t(self, t_s)
         put_p(self, pos_m)
@@ -181,18 +172,9 @@ class Reference:
     ) -> None:
         """The vectors as float 3-vectors (None: zeros); ``phase`` and ``stage`` as members
         (text is converted; ``ValueError`` names a bad one)."""
-        # _vec3's pass-through of a float64 3-vector tested here, the call only otherwise
-        nd, f64, s3 = _NDARRAY, _FLOAT64, _SHAPE3
-        if not (type(pos_m) is nd and pos_m.dtype is f64 and pos_m.shape == s3):
-            pos_m = _vec3("pos_m", pos_m)
-        if vel_mps is None:
-            vel_mps = np.zeros(3)
-        elif not (type(vel_mps) is nd and vel_mps.dtype is f64 and vel_mps.shape == s3):
-            vel_mps = _vec3("vel_mps", vel_mps)
-        if acc_mps2 is None:
-            acc_mps2 = np.zeros(3)
-        elif not (type(acc_mps2) is nd and acc_mps2.dtype is f64 and acc_mps2.shape == s3):
-            acc_mps2 = _vec3("acc_mps2", acc_mps2)
+        pos_m = _vec3("pos_m", pos_m)
+        vel_mps = np.zeros(3) if vel_mps is None else _vec3("vel_mps", vel_mps)
+        acc_mps2 = np.zeros(3) if acc_mps2 is None else _vec3("acc_mps2", acc_mps2)
         # the executor passes members (every tick): convert only what arrives as text
         try:
             if type(phase) is not Phase:
@@ -201,21 +183,29 @@ class Reference:
                 stage = Stage(stage)
         except ValueError as exc:
             raise ValueError(f"Reference: {exc}") from None
-        put_p, put_v, put_a, put_y, put_yr, put_ph, put_th, put_st = _REFERENCE_SETTERS
-        put_p(self, pos_m)
-        put_v(self, vel_mps)
-        put_a(self, acc_mps2)
-        put_y(self, yaw_rad)
-        put_yr(self, yaw_rate_radps)
-        put_ph(self, phase)
-        put_th(self, theta_d_rad)
-        put_st(self, stage)
+        _fill_reference(self, pos_m, vel_mps, acc_mps2, yaw_rad, yaw_rate_radps, phase,
+                        theta_d_rad, stage)
 
 
 _REFERENCE_SETTERS = _slot_setters(Reference, (
     "pos_m", "vel_mps", "acc_mps2", "yaw_rad", "yaw_rate_radps", "phase", "theta_d_rad",
     "stage",
 ))
+
+
+def _fill_reference(ref: Reference, pos_m: np.ndarray, vel_mps: np.ndarray,
+                    acc_mps2: np.ndarray, yaw_rad: float, yaw_rate_radps: float, phase: Phase,
+                    theta_d_rad: float, stage: Stage) -> None:
+    """Set ``ref``'s slots to values already checked and converted."""
+    put_p, put_v, put_a, put_y, put_yr, put_ph, put_th, put_st = _REFERENCE_SETTERS
+    put_p(ref, pos_m)
+    put_v(ref, vel_mps)
+    put_a(ref, acc_mps2)
+    put_y(ref, yaw_rad)
+    put_yr(ref, yaw_rate_radps)
+    put_ph(ref, phase)
+    put_th(ref, theta_d_rad)
+    put_st(ref, stage)
 
 
 def trusted_reference(
@@ -235,15 +225,8 @@ def trusted_reference(
     executor, which builds one every tick from a reference sample's own arrays.
     """
     ref = _new_reference(Reference)
-    put_p, put_v, put_a, put_y, put_yr, put_ph, put_th, put_st = _REFERENCE_SETTERS
-    put_p(ref, pos_m)
-    put_v(ref, vel_mps)
-    put_a(ref, acc_mps2)
-    put_y(ref, yaw_rad)
-    put_yr(ref, yaw_rate_radps)
-    put_ph(ref, phase)
-    put_th(ref, theta_d_rad)
-    put_st(ref, stage)
+    _fill_reference(ref, pos_m, vel_mps, acc_mps2, yaw_rad, yaw_rate_radps, phase,
+                    theta_d_rad, stage)
     return ref
 
 

@@ -15,6 +15,7 @@ every tick, and everything is recorded by the caller with its cause.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -227,6 +228,7 @@ UPRIGHT_COS_MARGIN = 1e-6
 ``degrees(acos(·))`` (1e-6 in the cosine is ≥ 5.7e-5°; the rounding is ~1e-13°)."""
 
 
+@functools.cache
 def upright_cos(limit_deg: float) -> float:
     """A cosine above which a tilt is certainly below ``limit_deg`` (2.0, i.e. never, for a
     limit too near 0° or 180° for the margin to hold): the tumble check needs ``acos``
@@ -255,11 +257,9 @@ class FailsafeMonitor:
         (x0, x1), (y0, y1), z = fence.x_m, fence.y_m, fence.z_m
         self._fence = ((x0, x1), (y0, y1), tuple(z))
         """The geofence's (min, max) per axis, m."""
-        self._corner_inside = x0 <= x0 <= x1 and y0 <= y0 <= y1
+        self._corner_inside = x0 <= x1 and y0 <= y1
         """Whether the fence's corner (x min, y min) is inside it horizontally: on the wall
         only the height is fenced, as the height at that corner."""
-        self._upright_cos = {self.config.tumble_tilt_deg: upright_cos(self.config.tumble_tilt_deg)}
-        """Tumble limit (deg) → :func:`upright_cos` of it (the config may be replaced)."""
 
     def _cond(self, name: str, holds: bool, t_s: float, hold_s: float) -> bool:
         """True once ``holds`` has been true for ``hold_s``."""
@@ -311,7 +311,7 @@ class FailsafeMonitor:
             roll, pitch = float(rpy[0]), float(rpy[1])
             c = math.cos(roll) * math.cos(pitch)  # the cosine of the tilt
             limit = cfg.tumble_tilt_deg
-            if c > self._upright_cos.get(limit, 2.0):  # clearly within the limit
+            if c > upright_cos(limit):  # clearly within the limit
                 tumbling, tilt = False, 0.0
             else:
                 c = c if c < 1.0 else 1.0  # max(-1.0, min(1.0, c)) written out

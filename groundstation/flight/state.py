@@ -96,27 +96,17 @@ class Measured:
         ``(dvx_mps, 0, 0)``; ``still_xy``: no horizontal velocity) and then, if ``height`` is
         ``(z_m, vz_mps)``, :meth:`with_height`: the same floats, one copy instead of two.
         ``self`` when nothing changes."""
-        dv = dvx_mps != 0.0  # (NaN too, as count_nonzero counts it)
-        shift = dx_m != 0.0 or dy_m != 0.0 or still_xy or dv
-        if not shift and height is None:
-            return self
-        x, y, z = self.pos_m.tolist()
-        vx, vy, vz = self.vel_mps.tolist()
-        if shift:  # the arithmetic of ``pos + (dx, dy, 0)``, element by element
-            x, y, z = x + dx_m, y + dy_m, z + 0.0
-            if dv:
-                vx, vy, vz = vx + dvx_mps, vy + 0.0, vz + 0.0
-            if still_xy:
-                vx = vy = 0.0
-        if height is not None:
-            z, vz = height
-        return self._with(np.array((x, y, z), dtype=float), np.array((vx, vy, vz), dtype=float))
+        if not (dx_m != 0.0 or dy_m != 0.0 or still_xy or dvx_mps != 0.0) and height is None:
+            return self  # (a NaN shift is a change, as count_nonzero counts it)
+        view = self._with(self.pos_m.copy(), self.vel_mps.copy())
+        view.correct_in_place(dx_m, dy_m, dvx_mps, still_xy, height)
+        return view
 
     def correct_in_place(self, dx_m: float, dy_m: float, dvx_mps: float, still_xy: bool,
                          height: tuple[float, float] | None) -> None:
-        """:meth:`corrected`'s floats written into this view's own arrays (and so into its
-        telemetry record's): for the one who just built it, before anyone else sees it
-        (``StateCorrector.measure``)."""
+        """:meth:`corrected`'s corrections written into this view's own arrays (and so into
+        its telemetry record's): for the one who just built it, before anyone else sees it
+        (``StateCorrector.measure``), and for :meth:`corrected` on its copy."""
         dv = dvx_mps != 0.0
         shift = dx_m != 0.0 or dy_m != 0.0 or still_xy or dv
         if shift:  # element by element: numpy's item writes are cheaper than a slice's
@@ -172,14 +162,8 @@ _rate_loop_of = itemgetter(*RATE_LOOP)
 
 def _all_finite(xs: tuple[float, ...]) -> bool:
     """Whether every value is finite: their sum is (a NaN or an infinity carries into it)
-    unless finite values overflow it, which only the element-wise test then tells.
-    (:func:`measure` writes ``_isfinite(sum(xs)) or _each_finite(xs)`` in line: a tick's
-    three calls cost as much as the tests.)"""
-    return _isfinite(sum(xs)) or _each_finite(xs)
-
-
-def _each_finite(xs: tuple[float, ...]) -> bool:
-    return all(map(_isfinite, xs))
+    unless finite values overflow it, which only the element-wise test then tells."""
+    return _isfinite(sum(xs)) or all(map(_isfinite, xs))
 
 
 def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
@@ -190,17 +174,17 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
     try:
         state = _state_of(v)
     except KeyError:
-        return Measured(None, np.full(3, math.nan), np.full(3, math.nan), _NAN3.copy(),
+        return Measured(None, _NAN3.copy(), _NAN3.copy(), _NAN3.copy(),
                         np.zeros(3), False, False)
     # radians() of a finite value is finite, of a non-finite one not: the logged values say
-    finite = _isfinite(sum(state)) or _each_finite(state)  # _all_finite
+    finite = _all_finite(state)
     try:
         gyro = _gyro_of(v)
     except KeyError:
         rates: tuple[float, ...] = _ZERO3
     else:
         rates = (body_rates_from_firmware_dps(*gyro)
-                 if _isfinite(sum(gyro)) or _each_finite(gyro) else _ZERO3)
+                 if _all_finite(gyro) else _ZERO3)
     a = np.array((*state[0:6], *rpy_from_firmware_deg(*state[6:9]), *rates), dtype=float)
     pos, vel, rpy = a[0:3], a[3:6], a[6:9]
     rates_a = a[9:12]
@@ -215,7 +199,7 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
     except KeyError:
         acc = None
     else:
-        if not (_isfinite(sum(acc)) or _each_finite(acc)):
+        if not _all_finite(acc):
             acc = None
     battery = v.get(VBAT)
     if battery is not None and not math.isfinite(battery):
@@ -227,6 +211,6 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
 def _rate_loop(roll_out_i: float, pitch_out_i: float, yaw_deg: float) -> RateLoopState | None:
     roll_i, pitch_i = rate_integrals_from_firmware(roll_out_i, pitch_out_i)
     yaw = math.radians(yaw_deg)
-    if not (_isfinite(roll_i + pitch_i + yaw) or _each_finite((roll_i, pitch_i, yaw))):
+    if not _all_finite((roll_i, pitch_i, yaw)):
         return None
     return RateLoopState(roll_i, pitch_i, yaw)
