@@ -185,6 +185,36 @@ class PerchConfig(_Section):
     mu: float = Field(
         0.5, ge=0.0, description="assumed wall friction μ_s for the thrust window"
     )
+    pitch_rate_max_radps: float = Field(
+        2.5, gt=0.0, le=8.0, json_schema_extra={"tune": [1.0, 5.0]},
+        description="fastest pitch rate of the pitch-up about the bumper, rad/s",
+    )
+    pitch_accel_radps2: float = Field(
+        20.0, gt=0.0, le=200.0, json_schema_extra={"tune": [5.0, 80.0], "log": True},
+        description="how fast the pitch-up's rate reference may grow, rad/s²",
+    )
+    brake_fraction: float = Field(
+        0.5, gt=0.0, le=1.0, json_schema_extra={"tune": [0.15, 0.9]},
+        description="share of the vehicle's braking authority at θ_d that the pitch-up "
+        "plans to use",
+    )
+    hold_gain_per_s: float = Field(
+        6.0, gt=0.0, le=50.0, json_schema_extra={"tune": [2.0, 20.0], "log": True},
+        description="pitch error to pitch-rate reference near θ_d, (rad/s)/rad",
+    )
+    rate_gain_per_s: float = Field(
+        10.0, ge=0.0, le=100.0, json_schema_extra={"tune": [0.0, 30.0]},
+        description="pitch-rate error to the thrust's angular acceleration, (rad/s²)/(rad/s), "
+        "beside the firmware's rate loop",
+    )
+    hold_integral_per_s2: float = Field(
+        0.0, ge=0.0, le=500.0, json_schema_extra={"tune": [0.0, 60.0]},
+        description="the hold's integral of the pitch error, (rad/s²)/(rad·s)",
+    )
+    stick_margin: float = Field(
+        0.05, ge=0.0, le=0.5, json_schema_extra={"tune": [0.0, 0.3]},
+        description="fraction above the friction window's floor that the perch's thrust keeps",
+    )
     channels: dict[str, ChannelConfig] = Field(
         default_factory=lambda: _default_channels(_PERCH_CHANNELS)
     )

@@ -53,8 +53,8 @@ class Stage(StrEnum):
     WALL_CLIMB = "wall-climb"
 
 
-_RATE_MODE = frozenset({Stage.CONTACT_PITCH, Stage.CONTACT_HOLD})
-_ANGLE_ON_WALL = frozenset({Stage.WALL_LEAVE, Stage.WALL_SETTLE, Stage.WALL_CLIMB})
+_RATE_MODE = frozenset({Stage.CONTACT_PITCH, Stage.CONTACT_HOLD, Stage.WALL_LEAVE})
+_ANGLE_ON_WALL = frozenset({Stage.WALL_SETTLE, Stage.WALL_CLIMB})
 _ON_WALL = _RATE_MODE | _ANGLE_ON_WALL
 
 for _stage in Stage:

@@ -4,10 +4,8 @@
 firmware's RATE mode: in angle mode the wall's moment eats the int16-saturated attitude loop
 and the pitch stalls at ≈ 0.18 rad (docs/perch-physics.md, why not in angle mode). Each tick:
 
-- pitch: :class:`~controllers.perch.pivot.PivotLaw` gives the thrust and the couple u the
-  firmware's pitch-rate PID must output; the host's copy of that PID
-  (:class:`~controllers.perch.rate_loop.HostRateLoop`) turns u into the commanded rate
-  q_cmd = gyro_y + e;
+- pitch: :class:`~controllers.perch.pivot.PivotLaw` gives the thrust and the pitch-rate
+  reference that the firmware's rate PID tracks;
 - roll: the rate that unwinds what free flight left in the firmware's roll-rate integral, plus
   the roll hold toward the roll at entry (:mod:`controllers.perch.wall_attitude`);
 - yaw: the rate that moves the firmware's yaw setpoint onto the measured yaw.
@@ -20,6 +18,7 @@ from __future__ import annotations
 import math
 
 from controllers.base import FLAG_CONTACT_FREEZE, FLAG_NONFINITE, FLAG_RATE_MODE, OutputStage
+from controllers.config import PerchConfig
 from controllers.perch.pivot import PivotLaw
 from controllers.perch.rate_loop import HostRateLoop
 from controllers.perch.wall_attitude import WallYaw, roll_hold
@@ -37,48 +36,44 @@ _RATE_FLAGS_NONFINITE = _RATE_FLAGS | {FLAG_NONFINITE}
 class ContactLaw:
     """The rate-mode command on the wall; keeps the host's copies of the firmware's loops."""
 
-    __slots__ = ("active", "model", "pivot", "rate_loop", "rate_torque", "roll_entry_rad",
-                 "stage", "wall_yaw")
+    __slots__ = ("active", "model", "pivot", "rate_loop", "roll_entry_rad", "stage", "wall_yaw")
 
-    def __init__(self, model: VehicleModel, stage: OutputStage, wall_yaw: WallYaw) -> None:
+    def __init__(self, model: VehicleModel, stage: OutputStage, wall_yaw: WallYaw,
+                 config: PerchConfig) -> None:
         self.model = model
         self.stage = stage
         self.wall_yaw = wall_yaw
         self.rate_loop = HostRateLoop()
-        self.pivot = PivotLaw(model)
+        self.pivot = PivotLaw(model, config)
         self.reset()
 
     def reset(self) -> None:
         self.active = False
         """The last tick was a rate-mode one: the loop copies are current."""
         self.rate_loop.reset()
-        self.pivot.reset()
-        self.rate_torque = 0.0
-        """The pitch-rate PID output targeted (firmware torque units); 0 in angle mode."""
         self.roll_entry_rad = 0.0
         """The roll at the rate-mode stages' entry: what the roll hold keeps, rad."""
 
     def leave(self) -> None:
         """An angle-mode tick: the firmware's attitude loop makes the torque again."""
         self.active = False
-        self.rate_torque = 0.0
 
     @property
-    def pivot_couple_nm(self) -> float:
-        """The pitch couple asked of the firmware's rate loop, N m."""
-        return float(self.rate_torque * self.pivot.couple_per_unit)
+    def pitch_rate_ref_radps(self) -> float:
+        """The pitch-rate reference sent last, rad/s."""
+        return self.pivot.q_ref
 
-    def _enter(self, state: VehicleState, roll: float, yaw: float) -> None:
+    def _enter(self, state: VehicleState, roll: float, yaw: float, theta_d: float,
+               q_radps: float, weight_n: float) -> None:
         """Start the copies where the firmware's loops are (the yaw setpoint's copy is already
-        current if an angle-mode stage on the wall came first); the hold's integral and tilt
-        correction start from zero."""
+        current if an angle-mode stage on the wall came first) and plan the pitch for this
+        weight from the rate the vehicle has."""
         self.active = True
         if not self.wall_yaw.following:
             self.wall_yaw.sync(state.rate_loop, yaw)
         self.rate_loop.sync(state.rate_loop)
-        self.pivot.theta_int = 0.0
         self.roll_entry_rad = roll if _isfinite(roll) else 0.0
-        self.pivot.tilt_offset_rad = 0.0
+        self.pivot.plan(weight_n, theta_d, q_radps, state.rate_loop)
 
     def command(self, state: VehicleState, reference: Reference, dt_s: float,
                 weight_n: float) -> tuple[Command, float]:
@@ -90,15 +85,16 @@ class ContactLaw:
         """
         stage = self.stage
         roll, pitch, yaw = state.rpy_rad.tolist()
-        q_dps = math.degrees(state.rates_radps.tolist()[1])
+        q_radps = state.rates_radps.tolist()[1]
+        if not _isfinite(q_radps):
+            q_radps = 0.0
+        theta_d = reference.theta_d_rad if _isfinite(reference.theta_d_rad) else pitch
         if not self.active:
-            self._enter(state, roll, yaw)
+            self._enter(state, roll, yaw, theta_d, q_radps, weight_n)
         yaw_rate = self.wall_yaw.follow(yaw, dt_s)
         roll_rate_dps = self.rate_loop.roll_unwind(dt_s) + roll_hold(roll, self.roll_entry_rad)
-        ok = _isfinite(pitch) and _isfinite(roll) and _isfinite(dt_s) and dt_s >= 0.0
-        if not _isfinite(q_dps):
-            q_dps = 0.0
-        theta_d = reference.theta_d_rad if _isfinite(reference.theta_d_rad) else pitch
+        ok = (_isfinite(pitch) and _isfinite(roll) and _isfinite(theta_d) and _isfinite(dt_s)
+              and dt_s >= 0.0)
         if not ok:
             flags = _RATE_FLAGS_NONFINITE
             q_cmd = 0.0
@@ -106,13 +102,10 @@ class ContactLaw:
         else:
             flags = _RATE_FLAGS
             hold = reference.stage is _CONTACT_HOLD
-            q_radps = math.radians(q_dps)
             if hold:
                 self.pivot.track_tilt(state.acc_z_g, roll, pitch, q_radps, dt_s)
-            thrust, u = self.pivot.command(pitch + self.pivot.tilt_offset_rad, q_radps,
-                                           theta_d, weight_n, dt_s if hold else 0.0)
-            q_cmd = q_dps + self.rate_loop.torque_error(u, dt_s)
-            self.rate_torque = u
+            thrust, q_cmd = self.pivot.command(pitch + self.pivot.tilt_offset_rad, q_radps,
+                                               theta_d, dt_s, hold)
         stage.last_phi = roll if _isfinite(roll) else 0.0
         stage.last_theta = pitch if _isfinite(pitch) else 0.0
         stage.last_thrust = thrust

@@ -52,6 +52,10 @@ SETTLE_THRUST_K = 1.08
 """``wall-settle`` (level beside the wall after pitching back): thrust = k·W/cos θ, open loop;
 above 1 it arrests the ≈ 0.3 m/s sink that pivoting back about the tip leaves."""
 
+WEIGHT_MIN_FRACTION = 0.5
+"""The carried weight is taken as at least this fraction of the model's m·g: a lower one is a
+thrust that did not carry the vehicle (it was falling), not its weight."""
+
 _WALL_CLIMB = Stage.WALL_CLIMB
 _OPEN_LOOP_THRUST = {Stage.WALL_LEAVE: LEAVE_THRUST_K, Stage.WALL_SETTLE: SETTLE_THRUST_K}
 """The angle-mode stages on the wall that carry the weight open loop in z."""
@@ -81,7 +85,7 @@ class PerchController:
         self.x = ChannelLaw("x", pc.channels["x"], adaptive)
         self.ramp = PitchRamp()
         self.wall_yaw = WallYaw(self.stage)
-        self.contact = ContactLaw(self.model, self.stage, self.wall_yaw)
+        self.contact = ContactLaw(self.model, self.stage, self.wall_yaw, pc)
         m = self.model.mass_kg
         jx, jy, jz = self.model.inertia_kgm2
         self._m = m
@@ -119,8 +123,7 @@ class PerchController:
         self.contact.active = False
         w = self._carried_weight_n()
         if carried_weight_n is not None and _isfinite(carried_weight_n):
-            st = self.stage
-            w = min(max(carried_weight_n, self._m * self._g), 0.98 * st.u1_max)
+            w = self._bounded_weight_n(carried_weight_n)
         self._w_n = w
 
     @property
@@ -128,19 +131,22 @@ class PerchController:
         """The weight this phase carries (N): what :meth:`enter` took."""
         return self._w_n
 
+    def _bounded_weight_n(self, w: float) -> float:
+        """``w`` within [:data:`WEIGHT_MIN_FRACTION`·m·g, 0.98·cap]: what a vehicle that
+        flew can weigh in the thrust map's units."""
+        lo = WEIGHT_MIN_FRACTION * self._m * self._g
+        return min(max(w, lo), 0.98 * self.stage.u1_max)
+
     def _carried_weight_n(self) -> float:
-        """The weight the vehicle really has, as the free-flight thrust just before the
-        perch carried it: U1·cos φ·cos θ of the last command (the free law had adapted, or
-        its PD had settled, to the true mass, which may differ from the model's). Bounded to
-        [m·g, 0.98·cap]; m·g if nothing was commanded yet. The perch's own z channel starts
-        with no weights, so without this it would begin light by the model's mass error and
-        slide down the wall during the pitch-up."""
+        """The weight the vehicle really has, in the thrust map's units, as the free-flight
+        thrust just before the perch carried it: U1·cos φ·cos θ of the last command (the free
+        law had adapted, or its PD had settled, to the true mass and thrust map, which may
+        differ from the model's); m·g if nothing was commanded yet. The cap over it is the
+        vehicle's thrust-to-weight, which the perch's laws are planned for."""
         st = self.stage
-        w_nom = self._m * self._g
         if st.last_phi is None or st.last_theta is None or not _isfinite(st.last_u1):
-            return w_nom
-        w = st.last_u1 * _cos(st.last_phi) * _cos(st.last_theta)
-        return min(max(w, w_nom), 0.98 * st.u1_max)
+            return self._m * self._g
+        return self._bounded_weight_n(st.last_u1 * _cos(st.last_phi) * _cos(st.last_theta))
 
     def update(self, state: VehicleState, reference: Reference, dt_s: float) -> Command:
         if reference.stage.rate_mode:
@@ -284,7 +290,7 @@ class PerchController:
             self.phi_d_rad,
             self.theta_d_rad,
         )
-        # in the rate-mode stages the pitch torque is this couple, asked of the firmware's
-        # rate loop (the θ channel's v_θ is evaluated but not what is applied)
-        rec["pivot_couple_nm"] = self.contact.pivot_couple_nm
+        # in the rate-mode stages the firmware's rate loop makes the pitch torque from this
+        # reference (the θ channel's v_θ is evaluated but not what is applied)
+        rec["pitch_rate_ref_radps"] = self.contact.pitch_rate_ref_radps
         return rec

@@ -1,139 +1,154 @@
-"""The pivot law: thrust and rate-loop couple for the pitch about the bumper tip on the wall.
+"""The pivot law: the pitch-up about the bumper and the hold on the wall, in rate mode.
 
-One law serves both rate-mode stages, the pitch-up (``contact-pitch``) and the hold
-(``contact-hold``); see docs/perch-physics.md, the moment about the bumper. With the tip stuck
-at body (a, 0, h), the moment about it is
+One law serves the rate-mode stages: the pitch-up (``contact-pitch``), the hold
+(``contact-hold``) and the pitch back down to leave the wall (``wall-leave``);
+docs/perch-physics.md, the pitch about the bumper, derives it. It is planned for the vehicle it
+flies: :class:`PivotModel` of the weight the free flight carried (so the thrust-to-weight), the
+inertia about the tip and the mixer's couple.
 
-    M = a·T − W·(a cos θ + h sin θ) + k_τ·u
+- **The pitch rate is the firmware's to make.** The host sends a pitch-*rate* reference and the
+  firmware's 500 Hz rate PID turns it into a couple, with the gyro it reads directly: a closed
+  loop that does not care whether the tip is stuck, sliding or off the wall, nor about the link's
+  latency. The reference is a phase-plane law toward θ_d,
 
-(the thrust acts along body z through the CoM, a lever a; the weight's lever is the CoM's
-horizontal offset; k_τ·u is the mixer's pitch couple for a rate-loop output u). The weight's
-lever peaks at θ = atan(h/a) ≈ 0.56 rad, where even the thrust cap with the mixer's headroom
-only just balances it at 40 g: the pitch-up must carry momentum through there, and past it the
-same cap would overshoot. So one PD on θ, with the weight's moment as feed-forward, asks for a
-moment; the thrust makes what it can between a floor and the cap, and the rate loop's couple
-the rest, within the mixer's headroom.
+      q_ref(θ) = sqrt_controller(θ_d − θ; k_θ, α_b), bounded by ±q_max,
+
+  linear (gain k_θ) near θ_d and √(2·α_b·|e|) beyond, i.e. a rate that can always be braked to
+  zero at θ_d with the deceleration α_b. α_b is a fraction of what this vehicle can brake with
+  at θ_d (:meth:`PivotModel.max_brake_radps2`, the thrust no lower than the tip's stick floor),
+  so a light or strong vehicle pitches as fast as it can stop, and never past the tumble
+  margin. The reference grows at most by α_up per second (the swing starts smoothly); it falls
+  at once (braking is the plan).
+- **The thrust and the couple make the moment about the tip** that the reference's
+  acceleration needs: α_d = dq_ref/dt + k_q·(q_ref − q), M_d = W·lever(θ) + I_tip·α_d. The
+  thrust takes M_d/a within the friction window's floor (the tip must not slide down:
+  W/(cos θ + μ sin θ) with the assumed μ, plus a margin) and the cap; the couple the rest,
+  (M_d − a·T)/k_τ within the mixer's headroom, added to the firmware's rate PID output as a
+  feed-forward, the whole output kept within that headroom
+  (:class:`~controllers.perch.rate_loop.PitchRateLoop`). Where the couple cannot make up
+  what the floor's thrust adds, the thrust gives way: a slip costs height, going over the top
+  costs the perch. Past the weight's
+  peak lever (0.56 rad) the pivot is unstable on its own (the weight's moment falls as θ rises),
+  and W·lever(θ) in M_d is what cancels that; a thrust held at a floor that rises with θ would
+  undo it, which is why the couple, not a clipped thrust, takes what the window forbids. The
+  rate PID's feedback corrects the rest, and its integrator the steady residual of a wrong W,
+  a or h.
+- **In the hold** the pitch comes in corrected by the accelerometer (:meth:`track_tilt`): still
+  on the wall acc.z = cos φ·cos θ, and the onboard estimate reads low after the swing up.
 """
 
 from __future__ import annotations
 
 import math
 
-from controllers.perch.rate_loop import couple_limit
-from controllers.types import VehicleModel
+from controllers.config import PerchConfig
+from controllers.perch.model import (
+    TIP_X_M,
+    PivotModel,
+    couple_limit,
+    friction_window,
+    pivot_model,
+    tip_lever_m,
+)
+from controllers.perch.rate_loop import PitchRateLoop
+from controllers.types import RateLoopState, VehicleModel
 
 _cos = math.cos
 _sin = math.sin
+_sqrt = math.sqrt
 _isfinite = math.isfinite
 
-TIP_X_M = 0.0559
-"""Body x of the wall-touching bumper tips (ahead of the CoM), m."""
-TIP_Z_M = 0.035
-"""Body z of the bumper tips (above the CoM), m."""
-CONTACT_WN = 6.0
-"""Natural frequency of the pivot's PD on θ, rad/s."""
-CONTACT_ZETA = 0.9
-"""Damping ratio of the pivot's PD."""
-CONTACT_KI = 100.0
-"""Integral gain on the hold's pitch error, rad/s² per rad·s: the PD alone leaves a steady
-error from the model's W, a and h."""
-CONTACT_KI_MAX = 15.0
-"""Bound of the integral's angular acceleration, rad/s²."""
-CONTACT_KI_BAND_RAD = 0.15
-"""The integral runs only this close to θ_d, rad (not in the swing up)."""
-CONTACT_MU = 0.6
-"""Assumed sliding friction for the thrust floor W/(cos θ + μ sin θ) that keeps the tip from
-sliding down while the thrust brakes an overshoot."""
-FLOOR_FROM_RAD = 0.5
-"""The thrust floor applies above this pitch, rad: below it the pitch-up wants the cap anyway,
-and a slip there costs height, not the perch."""
-
-BRAKE_RADPS2 = 8.0
-"""Deceleration of the braking curve √(2·a·(θ_d − θ)) that bounds the pitch rate toward θ_d,
-rad/s². The PD alone brakes too late: the motors' spin-down lag eats part of it, and past
-≈ 1.15 rad the tip's stick floor leaves no thrust to brake with (over the top)."""
-BRAKE_DEAD_RADPS = 0.1
-"""The braking curve acts on rates this far above it, rad/s, and reaches its full deceleration
-over as much again: the hold's small swings about θ_d are the PD's alone."""
-BRAKE_LEAD_S = 0.06
-"""The braking curve is taken this far ahead of the measured pitch (θ + q·lead), s: the
-estimate and the motors lag a fast swing."""
-BRAKE_FROM_RAD = 0.6
-"""The braking curve applies above this pitch, rad: past the weight's peak lever at 0.56 rad,
-where the swing needs all its energy."""
-
-PUMP_BELOW_RAD = 0.75
-"""Below this pitch, while the pitch falls back (rate < −:data:`PUMP_RATE_RADPS`), the thrust
-drops to :data:`PUMP_THRUST_K` × the weight (at least the tip's stick floor): the next swing
-up at the cap then has a·ΔT·Δθ more energy (a swing pumped) to carry it over the weight's peak
-lever, which the cap alone only just balances."""
-PUMP_RATE_RADPS = 0.1
-"""Fall-back pitch rate that starts pumping, rad/s."""
-PUMP_THRUST_K = 1.0
-"""Pumping thrust as a fraction of the weight: less loses height on every pumped swing."""
-
+HOLD_INT_MAX_RADPS2 = 10.0
+"""Bound of the hold's integral, rad/s²: a fifth of what a 40 g vehicle's couple can make."""
 TILT_TAU_S = 0.3
 """Time constant of the pitch correction taken from the accelerometer while still in the hold,
-s. The onboard estimate's pitch reads low after the swing up, and a hold at 1 rad by it sits
-past the firmware's 60° tumble rule, which cuts the motors on the wall."""
+s: the onboard estimate's pitch reads low after the swing up."""
 TILT_STILL_RADPS = 0.15
 """The accelerometer's tilt is taken only below this pitch rate, rad/s: a pivoting airframe's
 accelerometer sees more than gravity."""
 
 
-def braking_radps2(theta: float, err: float, q_radps: float) -> float:
-    """The deceleration (rad/s², ≥ 0) the braking curve adds to the PD's demand.
-
-    Above :data:`BRAKE_FROM_RAD`, a pitch rate ``q_radps`` above √(2·a·(θ_d − θ)) taken
-    :data:`BRAKE_LEAD_S` ahead (``err`` = θ − θ_d), less a dead band, gets up to
-    :data:`BRAKE_RADPS2` plus the PD's damping on the excess, continuously in q and θ.
-    """
-    if not theta > BRAKE_FROM_RAD:
-        return 0.0
-    a_b = BRAKE_RADPS2
-    err_ahead = err + q_radps * BRAKE_LEAD_S
-    q_max = math.sqrt(2.0 * a_b * -err_ahead) if err_ahead < 0.0 else 0.0
-    excess = q_radps - q_max - BRAKE_DEAD_RADPS
-    if not excess > 0.0:
-        return 0.0
-    ramp = excess / BRAKE_DEAD_RADPS
-    ramp = ramp if ramp < 1.0 else 1.0  # min(1, ramp)
-    return a_b * ramp + 2.0 * CONTACT_ZETA * CONTACT_WN * excess
+def sqrt_controller(error: float, gain: float, accel: float) -> float:
+    """The rate toward zero error that a deceleration ``accel`` can always stop: ``gain·e``
+    within ``accel/gain²`` of zero, ``√(2·accel·(|e| − accel/(2·gain²)))`` beyond (continuous
+    in value and slope)."""
+    if accel <= 0.0:
+        return gain * error
+    linear = accel / (gain * gain)
+    mag = abs(error)
+    if mag <= linear:
+        return gain * error
+    rate = _sqrt(2.0 * accel * (mag - 0.5 * linear))
+    return rate if error > 0.0 else -rate
 
 
 class PivotLaw:
-    """The moment law with its hold integral and the accelerometer's pitch correction."""
+    """The rate reference and the thrust of the rate-mode perch stages."""
 
-    __slots__ = ("cap_n", "couple_per_unit", "model", "theta_int", "tilt_offset_rad",
-                 "u_max_at_cap")
+    __slots__ = ("_alpha_down", "_alpha_up", "_cfg", "couple", "model", "pitch_loop", "pivot",
+                 "q_ref", "theta_d", "theta_int", "tilt_offset_rad")
 
-    def __init__(self, model: VehicleModel) -> None:
-        self.model = model
-        self.couple_per_unit = (
-            2.0 * model.thrust_max_per_motor_n * model.arm_m / math.sqrt(2.0) / 65535.0
-        )
-        """Pitch couple (N m) per unit of the firmware's pitch output: its legacy mixer adds
-        ±u/2 to each motor's 16-bit command, 4 motors at the per-axis lever arm/√2."""
-        self.cap_n = model.u1_from_cmd(model.thrust_cap_cmd)
-        """The collective thrust of the RPYT cap, N."""
-        self.u_max_at_cap = couple_limit(model.thrust_cap_cmd)
-        """The largest rate-loop output the mixer's headroom allows at the cap."""
+    def __init__(self, vehicle: VehicleModel, config: PerchConfig) -> None:
+        self.model = vehicle
+        self._cfg = config
+        """The perch's tuned parameters (the rate bound, the growth, the braking share, the
+        gains, the stick margin, the assumed μ)."""
+        self.pivot: PivotModel = pivot_model(vehicle, vehicle.hover_thrust_n)
+        """The pivot model of the weight being carried (:meth:`plan`)."""
+        self.theta_d = math.nan
+        """The θ_d the braking was planned for, rad."""
+        self._alpha_up = self._alpha_down = 0.0
+        self.q_ref = 0.0
+        """The pitch-rate reference of the last command, rad/s."""
         self.theta_int = 0.0
-        """The integral of the pitch error in the hold, rad/s²."""
+        """The hold's integral of the pitch error, as an angular acceleration, rad/s²."""
         self.tilt_offset_rad = 0.0
         """The true pitch less the estimate's, from the accelerometer in the hold, rad."""
+        self.pitch_loop = PitchRateLoop()
+        self.couple = 0.0
+        """The couple asked of the firmware's rate loop last, firmware units (> 0 nose toward
+        the wall)."""
 
-    def reset(self) -> None:
-        self.theta_int = 0.0
+    @property
+    def brake_radps2(self) -> tuple[float, float]:
+        """The planned braking decelerations α_b toward :attr:`theta_d`, rad/s²: of a swing up
+        (from below θ_d) and of a swing down (from above)."""
+        return self._alpha_up, self._alpha_down
+
+    def plan(self, weight_n: float, theta_d: float, q_radps: float,
+             loop: RateLoopState | None) -> None:
+        """A new pitch-up or hold carrying ``weight_n`` toward ``theta_d``, starting at the
+        pitch rate ``q_radps`` and the firmware's logged rate ``loop``: the pivot model of this
+        weight, no tilt correction yet."""
+        self.pivot = pivot_model(self.model, weight_n)
+        self.q_ref = q_radps if _isfinite(q_radps) else 0.0
         self.tilt_offset_rad = 0.0
+        self.theta_int = 0.0
+        self.pitch_loop.sync(loop)
+        self.couple = 0.0
+        self._aim(theta_d)
+
+    def _aim(self, theta_d: float) -> None:
+        """Plan the braking for ``theta_d``: a share of the strongest deceleration there. A
+        swing up is braked by the thrust down to the tip's stick floor and the couple (at θ_d,
+        the worst place: past it the floor only rises); a swing down (leaving the wall) by the
+        cap and the couple."""
+        self.theta_d = theta_d
+        pivot = self.pivot
+        self._alpha_up = self._cfg.brake_fraction * pivot.max_brake_radps2(theta_d, self._floor_n(theta_d))
+        self._alpha_down = self._cfg.brake_fraction * max(0.0, pivot.max_accel_radps2(theta_d))
+
+    def _floor_n(self, theta: float) -> float:
+        """The least thrust that keeps the tip from sliding down at θ (assumed μ, margin)."""
+        cfg = self._cfg
+        t_min, _ = friction_window(self.pivot.weight_n, theta if theta > 0.0 else 0.0, cfg.mu)
+        return t_min * (1.0 + cfg.stick_margin)
 
     def track_tilt(self, acc_z_g: float | None, roll: float, pitch: float, q_radps: float,
                    dt_s: float) -> None:
         """Follow the true pitch less the estimate's (:attr:`tilt_offset_rad`) from the
         accelerometer while still in the hold: at rest on the wall the non-gravity forces sum
-        to m·g up, so acc.z = cos φ·cos θ, and the firmware's tumble rule cuts the motors
-        when acc.z stays below 0.5 g for 1 s. The onboard estimate's pitch is what the hold
-        targets, and it reads low after the swing up (:data:`TILT_TAU_S`)."""
+        to m·g up, so acc.z = cos φ·cos θ (:data:`TILT_TAU_S`)."""
         if (acc_z_g is None or not _isfinite(acc_z_g) or not _isfinite(dt_s)
                 or dt_s <= 0.0 or abs(q_radps) > TILT_STILL_RADPS):
             return
@@ -143,69 +158,60 @@ class PivotLaw:
         cz = acc_z_g / c_roll
         cz = cz if cz > 0.0 else 0.0
         cz = cz if cz < 1.0 else 1.0  # min(1, max(0, cz))
-        theta_acc = math.acos(cz)
         a = dt_s / TILT_TAU_S
         a = a if a < 1.0 else 1.0  # min(1, a)
-        self.tilt_offset_rad += a * ((theta_acc - pitch) - self.tilt_offset_rad)
+        self.tilt_offset_rad += a * ((math.acos(cz) - pitch) - self.tilt_offset_rad)
 
-    def command(self, theta: float, q_radps: float, theta_d: float, weight_n: float,
-                hold_dt_s: float = 0.0) -> tuple[int, float]:
-        """(thrust command, rate-loop torque target in firmware units) for pitch ``theta``
-        and rate ``q_radps`` toward ``theta_d``, carrying ``weight_n``.
-
-        Above :data:`FLOOR_FROM_RAD` the thrust stays above W/(cos θ + μ sin θ), the least
-        that keeps the tip from sliding down; the couple never lowers the collective. Far below
-        θ_d the demand saturates into the cap plus the largest couple (the fastest pitch-up);
-        near θ_d the thrust falls to brake, which is where the hold's strength lies.
-
-        In the hold (``hold_dt_s`` > 0) an integral of the pitch error, within
-        :data:`CONTACT_KI_MAX` and only within :data:`CONTACT_KI_BAND_RAD` of θ_d, removes the
-        steady error that a wrong W, a or h leaves (a hold that settles above 1 rad sits past
-        the tumble rule). Past :data:`BRAKE_FROM_RAD` the braking curve bounds the rate toward
-        θ_d (:func:`braking_radps2`); in the hold ``theta`` comes in corrected by the
-        accelerometer's tilt (:meth:`track_tilt`).
-        """
-        model = self.model
-        w = weight_n
-        a, h = TIP_X_M, TIP_Z_M
-        c, s = _cos(theta), _sin(theta)
-        m_eff = w / model.g_mps2
-        inertia = model.inertia_kgm2[1] + m_eff * (a * a + h * h)
-        wn, zeta = CONTACT_WN, CONTACT_ZETA
-        err = theta - theta_d
-        if hold_dt_s > 0.0 and abs(err) < CONTACT_KI_BAND_RAD:
-            lim = CONTACT_KI_MAX
-            i = self.theta_int - CONTACT_KI * err * hold_dt_s
-            i = i if i > -lim else -lim
-            self.theta_int = i if i < lim else lim  # min(lim, max(−lim, i))
-        acc_d = -wn * wn * err - 2.0 * zeta * wn * q_radps + self.theta_int
-        acc_d -= braking_radps2(theta, err, q_radps)
-        m_d = w * (a * c + h * s) + inertia * acc_d
-        cap_n = self.cap_n
-        # the least thrust that keeps the tip from sliding down: W/(cos θ + μ sin θ)
-        den = c + CONTACT_MU * s
-        if den > 0.0:
-            stick_n = w / den
-            stick_n = stick_n if stick_n < cap_n else cap_n  # min(cap, W/den)
-        else:
-            stick_n = cap_n
-        t_floor = stick_n if theta > FLOOR_FROM_RAD else 0.0
-        k_tau = self.couple_per_unit
-        # the couple first takes the PD's share (it turns the vehicle whether or not the tip
-        # is on the wall: after a bounce only the couple does), the thrust the rest
-        u_max = self.u_max_at_cap
-        u = inertia * acc_d / k_tau
-        u = u_max if u > u_max else (-u_max if u < -u_max else u)
-        t_n = (m_d - k_tau * u) / a
-        t_n = t_n if t_n > t_floor else t_floor
-        t_n = t_n if t_n < cap_n else cap_n  # min(cap, max(floor, t))
-        if theta < PUMP_BELOW_RAD and q_radps < -PUMP_RATE_RADPS:
-            pump = PUMP_THRUST_K * w
-            pump = stick_n if stick_n > pump else pump
-            t_n = pump if pump < t_n else t_n  # min(t, max(k·W, stick))
-        thrust = model.thrust_cmd(t_n)
-        t_n = model.u1_from_cmd(thrust)
+    def command(self, theta: float, q_radps: float, theta_d: float, dt_s: float,
+                hold: bool = False) -> tuple[int, float]:
+        """(thrust command, pitch-rate command in deg/s) at pitch ``theta`` (rad, the hold's
+        corrected one) and rate ``q_radps`` toward ``theta_d``: the reference
+        (:attr:`q_ref`) tracked by the thrust and the couple; in the ``hold`` the pitch error's
+        integral removes what a wrong W, a or h leave."""
+        if theta_d != self.theta_d:
+            self._aim(theta_d)  # a pose change
+        pivot = self.pivot
+        cfg = self._cfg
+        err = theta_d - theta
+        want = sqrt_controller(err, cfg.hold_gain_per_s,
+                               self._alpha_up if err > 0.0 else self._alpha_down)
+        q_max = cfg.pitch_rate_max_radps
+        want = q_max if want > q_max else (-q_max if want < -q_max else want)
+        prev = self.q_ref
+        step = cfg.pitch_accel_radps2 * dt_s
+        if want > prev + step and prev >= 0.0:
+            want = prev + step  # the swing toward θ_d starts smoothly; braking is at once
+        elif want < prev - step and prev <= 0.0:
+            want = prev - step
+        self.q_ref = want
+        ff = (want - prev) / dt_s if dt_s > 0.0 else 0.0
+        if hold and dt_s > 0.0:
+            lim = HOLD_INT_MAX_RADPS2
+            i = self.theta_int + cfg.hold_integral_per_s2 * err * dt_s
+            self.theta_int = lim if i > lim else (-lim if i < -lim else i)
+        accel = ff + cfg.rate_gain_per_s * (want - q_radps) + self.theta_int
+        moment = pivot.weight_n * tip_lever_m(theta) + pivot.inertia_tip_kgm2 * accel
+        t_n = moment / TIP_X_M
+        floor = self._floor_n(theta)
+        cap = pivot.cap_n
+        floor = floor if floor < cap else cap
+        t_n = t_n if t_n > floor else floor
+        t_n = t_n if t_n < cap else cap  # min(cap, max(floor, t))
+        thrust = self.model.thrust_cmd(t_n)
+        t_n = self.model.u1_from_cmd(thrust)
+        k_tau = pivot.couple_per_unit
+        u = (moment - TIP_X_M * t_n) / k_tau
         u_max = couple_limit(thrust)
-        u = (m_d - a * t_n) / k_tau
+        if u < -u_max:
+            # the floor's thrust turns the nose on toward the wall more than the couple can
+            # stop: the moment wins over the floor (a slip costs height, going over the top
+            # costs the perch), the thrust falls to what the couple leaves
+            t_n = (moment + u_max * k_tau) / TIP_X_M
+            thrust = self.model.thrust_cmd(t_n)
+            u_max = couple_limit(thrust)
+            u = (moment - TIP_X_M * self.model.u1_from_cmd(thrust)) / k_tau
         u = u_max if u > u_max else (-u_max if u < -u_max else u)
-        return thrust, u
+        self.couple = u
+        q_dps = math.degrees(q_radps)
+        return thrust, q_dps + self.pitch_loop.error_dps(math.degrees(want), q_dps, u, u_max,
+                                                         dt_s)

@@ -19,10 +19,8 @@ class RetryConfig:
 
     attempts: int = 3
     """Touches a perch step may make (1: no retry). An attempt fails when the pitch-up has
-    not perched within ``attempt_s`` of the touch, or when it perched more than
-    ``REPERCH_Z_TOL_M`` off the perch height (the tip slips 0-8 cm while the pitch starts,
-    and once pitched the vehicle can neither climb nor slide down the wall under control).
-    The retry stays on the wall (see ``retry.py``)."""
+    not perched within ``attempt_s`` of the touch. The retry stays on the wall (see
+    ``retry.py``)."""
     attempt_s: float = 5.0
     """Longest time from a touch to perched before the attempt counts as failed (s)."""
 

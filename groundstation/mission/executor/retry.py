@@ -1,9 +1,9 @@
 """Judging a perch attempt, and the retry that stays on the wall.
 
 An attempt fails when the pitch-up has not perched within the config's ``attempt_s`` of the
-touch, or when it perched more than ``REPERCH_Z_TOL_M`` off the perch height (the mean over
-``REPERCH_WINDOW_S``): once pitched the vehicle can neither climb nor slide down the wall under
-control, so a perch at the wrong height is undone and tried again.
+touch. A perch is never undone for its height: the pitch-up about a stuck tip lifts the CoM by
+what the pivot model says (``controllers.perch.model.com_rise_m``), so the touch is planned that
+much below the perch height, and a retry costs more than a few centimetres.
 
 **The retry stays on the wall**: ``wall-leave`` pitches back to a light press
 (``WALL_PRESS_RAD``, angle mode, the bumper still on the wall), ``wall-settle`` lets the
@@ -17,7 +17,6 @@ and drift off the wall unseen; on the wall, x is the wall's.
 from __future__ import annotations
 
 import math
-from collections import deque
 
 from controllers.stages import Phase, Stage
 from groundstation.mission.detection import ContactDetector, Telemetry
@@ -27,10 +26,6 @@ from groundstation.mission.executor.landing import leave_wall_stages
 from groundstation.mission.executor.track import PlannedStage, Track
 from groundstation.mission.references import RefSample, Segment
 
-REPERCH_Z_TOL_M = 0.02
-"""Perched this far off the perch height: try again (the mission's criterion is 3 cm)."""
-REPERCH_WINDOW_S = 0.3
-"""The perched height is averaged over this long before it is judged (s)."""
 WALL_PRESS_RAD = 0.06
 """Pitch toward the wall the retry holds while it settles and climbs: the thrust's horizontal
 part (≈ 0.024 N at 40 g) keeps the bumper on the wall."""
@@ -61,37 +56,18 @@ class AttemptJudge:
         self._target = target_z_m
         """The perch height (None: unknown, the height is not judged)."""
         self._touch_z = touch_z_m
-        self._z: deque[tuple[float, float]] = deque()
-        """(t, estimated z) since perched, over ``REPERCH_WINDOW_S``."""
-        self._judged = False
         self.next_goal_z: float | None = None
         """The height the next attempt should touch at (set with a failure)."""
 
     def failed(self, t: float, tel: Telemetry | None, perched_at_s: float | None) -> str | None:
-        """Why the attempt failed (None: not failed, or judged already); call once a tick."""
+        """Why the attempt failed (None: not failed); call once a tick."""
+        if self._detector.perched or perched_at_s is not None:
+            return None
+        if t - self.touch_t_s < self._attempt_s:
+            return None
         target = self._target
-        if not self._detector.perched:
-            self._z.clear()
-            if t - self.touch_t_s >= self._attempt_s and perched_at_s is None:
-                self.next_goal_z = target - PIVOT_RISE_M if target is not None \
-                    else self._touch_z
-                return f"not perched {self._attempt_s:g} s after the touch"
-            return None
-        if self._judged or tel is None or target is None:
-            return None
-        self._z.append((t, float(tel.pos_m[2])))
-        if self._z[-1][0] - self._z[0][0] < REPERCH_WINDOW_S - 1e-9:
-            return None
-        self._judged = True
-        z = sum(zk for _, zk in self._z) / len(self._z)
-        err = z - target
-        if abs(err) <= REPERCH_Z_TOL_M:
-            return None
-        # the same touch height again: the slip while the pitch starts varies from touch to
-        # touch (0-8 cm), so correcting by the last error overshoots as often as it helps;
-        # the nominal height is the best guess
-        self.next_goal_z = target - PIVOT_RISE_M
-        return f"perched at z {z:.3f} m, {err * 100:+.1f} cm off {target:.2f} m"
+        self.next_goal_z = target - PIVOT_RISE_M if target is not None else self._touch_z
+        return f"not perched {self._attempt_s:g} s after the touch"
 
 
 class WallRetry:
