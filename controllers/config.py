@@ -211,9 +211,15 @@ class PerchConfig(_Section):
         0.0, ge=0.0, le=500.0, json_schema_extra={"tune": [0.0, 60.0]},
         description="the hold's integral of the pitch error, (rad/s²)/(rad·s)",
     )
+    press_share: float = Field(
+        0.5, ge=0.0, le=0.9, json_schema_extra={"tune": [0.0, 0.8]},
+        description="share of the couple's headroom spent pressing the tip on the wall "
+        "(the thrust's extra moment that couple holds back)",
+    )
     stick_margin: float = Field(
         0.05, ge=0.0, le=0.5, json_schema_extra={"tune": [0.0, 0.3]},
-        description="fraction above the friction window's floor that the perch's thrust keeps",
+        description="fraction above the friction window's floor (assumed μ) that the braking "
+        "of the pitch-up is planned with",
     )
     channels: dict[str, ChannelConfig] = Field(
         default_factory=lambda: _default_channels(_PERCH_CHANNELS)

@@ -135,8 +135,9 @@ class PivotLaw:
         cap and the couple."""
         self.theta_d = theta_d
         pivot = self.pivot
-        self._alpha_up = self._cfg.brake_fraction * pivot.max_brake_radps2(theta_d, self._floor_n(theta_d))
-        self._alpha_down = self._cfg.brake_fraction * max(0.0, pivot.max_accel_radps2(theta_d))
+        share = self._cfg.brake_fraction
+        self._alpha_up = share * pivot.max_brake_radps2(theta_d, self._floor_n(theta_d))
+        self._alpha_down = share * max(0.0, pivot.max_accel_radps2(theta_d))
 
     def _floor_n(self, theta: float) -> float:
         """The least thrust that keeps the tip from sliding down at θ (assumed μ, margin)."""
@@ -191,25 +192,19 @@ class PivotLaw:
             self.theta_int = lim if i > lim else (-lim if i < -lim else i)
         accel = ff + cfg.rate_gain_per_s * (want - q_radps) + self.theta_int
         moment = pivot.weight_n * tip_lever_m(theta) + pivot.inertia_tip_kgm2 * accel
-        t_n = moment / TIP_X_M
-        floor = self._floor_n(theta)
-        cap = pivot.cap_n
-        floor = floor if floor < cap else cap
-        t_n = t_n if t_n > floor else floor
-        t_n = t_n if t_n < cap else cap  # min(cap, max(floor, t))
-        thrust = self.model.thrust_cmd(t_n)
-        t_n = self.model.u1_from_cmd(thrust)
         k_tau = pivot.couple_per_unit
-        u = (moment - TIP_X_M * t_n) / k_tau
+        model = self.model
+        # press the tip on the wall with a share of the couple's headroom: the thrust's extra
+        # moment about the tip is what that couple holds back, and its extra normal force is
+        # friction margin against a wall more slippery than assumed
+        press = (cfg.press_share * k_tau * couple_limit(model.thrust_cmd(moment / TIP_X_M))
+                 if hold else 0.0)
+        t_n = (moment + press) / TIP_X_M
+        cap = pivot.cap_n
+        t_n = t_n if t_n < cap else cap
+        thrust = model.thrust_cmd(t_n)
+        u = (moment - TIP_X_M * model.u1_from_cmd(thrust)) / k_tau
         u_max = couple_limit(thrust)
-        if u < -u_max:
-            # the floor's thrust turns the nose on toward the wall more than the couple can
-            # stop: the moment wins over the floor (a slip costs height, going over the top
-            # costs the perch), the thrust falls to what the couple leaves
-            t_n = (moment + u_max * k_tau) / TIP_X_M
-            thrust = self.model.thrust_cmd(t_n)
-            u_max = couple_limit(thrust)
-            u = (moment - TIP_X_M * self.model.u1_from_cmd(thrust)) / k_tau
         u = u_max if u > u_max else (-u_max if u < -u_max else u)
         self.couple = u
         q_dps = math.degrees(q_radps)
