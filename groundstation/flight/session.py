@@ -66,6 +66,7 @@ from groundstation.flight.telemetry_store import TelemetryStore
 from groundstation.flight.tick import TickParts, TickPipeline
 from groundstation.flight.timings import TickTimings
 from groundstation.flight.transmission import Transmitter
+from groundstation.flight.tumble_check import TumbleCheck
 from groundstation.link import log_plan as plans
 from groundstation.link import preflight as preflight_checks
 from groundstation.mission.commands import CommandedExecutor
@@ -76,17 +77,8 @@ from groundstation.recording import Recorder
 
 log = logging.getLogger("groundstation.flight")
 
-__all__ = [
-    "EXIT_BAD_INPUT",
-    "EXIT_FAILED",
-    "EXIT_OK",
-    "FlightError",
-    "FlightOptions",
-    "FlightResult",
-    "FlightSession",
-    "FlightStatus",
-    "TickTiming",
-]
+__all__ = ["EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_OK", "FlightError", "FlightOptions",
+           "FlightResult", "FlightSession", "FlightStatus", "TickTiming"]
 
 STATE_TELEMETRY_TIMEOUT_S = 3.0
 """Longest wait in the preflight for every state variable's first sample (the log blocks run
@@ -170,6 +162,9 @@ class FlightSession:
             self.link, self.envelope, self.recording, self.reporter.log,
             lambda: self.executor.phase if self.executor else "",
             lambda: self.clock.lockstep)
+        self.tumble_check = TumbleCheck(  # masked for the wall phase (tumble_check.py)
+            self.link, self.recording, self.reporter.log, self.stabilisation,
+            self.commands.mission_t_s, lambda: self.store)
         self.pacer: Pacer | None = None
         self.tick: TickPipeline | None = None
         self.trace = FlightTrace()
@@ -324,6 +319,7 @@ class FlightSession:
             battery_v=snap.get("pm.vbat"), position_m=tuple(float(a) for a in m.pos_m),
             supervisor_info=snap.get("supervisor.info"))
         self.recording.firmware(report.firmware)
+        self.tumble_check.preflight(report.firmware)  # 1 again if a lost link left it 0
         self.preflight_lines = report.lines()
         for line in self.preflight_lines:
             rep.log("info" if line.startswith("ok") else "error", f"preflight: {line}")
@@ -382,7 +378,8 @@ class FlightSession:
         self.tick = tick = TickPipeline(TickParts(
             cf=cf, clock=clock, store=store, executor=ex, failsafes=self.failsafes,
             corrector=self.corrector, blind=self.blind, controller=self.controller,
-            shadow=self.shadow, stabilisation=self.stabilisation, envelope=self.envelope,
+            shadow=self.shadow, stabilisation=self.stabilisation, tumble=self.tumble_check,
+            envelope=self.envelope,
             transmitter=self.transmitter, commands=commands, reporter=self.reporter,
             trace=self.trace, truth=self.vehicle.truth if self.vehicle is not None else _none,
             link_stats=self.link.stats), self)
@@ -445,6 +442,8 @@ class FlightSession:
         if self.cf is not None:
             self.commands.stop_tail(self.clock, self.period_ns, self.stabilisation,
                                     self.estopped)
+            self.tumble_check.restore_now("the flight's end" if not self.estopped
+                                          else "after the emergency stop")
 
     # -- the end ---------------------------------------------------------------------------
     def close(self) -> FlightResult | None:
@@ -452,6 +451,7 @@ class FlightSession:
         self._done.set()
         if self._result is None:
             self._result = self._compute_result()
+        self.tumble_check.restore_now("the session's close", final=True)
         self.link.close()
         rec = self.recording.recorder
         if rec is not None:

@@ -32,6 +32,12 @@ RATE_VALUE, ANGLE_VALUE = "0", "1"
 """The params' values for rate and angle mode."""
 
 
+def echo_timeout_s(lockstep: bool) -> float:
+    """How long a switch waits for the Crazyflie's echo (s, real time): the same wait for
+    every param switch of the flight (this one and the tumble check's)."""
+    return LOCKSTEP_ECHO_TIMEOUT_S if lockstep else MODE_SWITCH_TIMEOUT_S
+
+
 class StabilisationMode:
     """What the firmware's stabilisation is in (:attr:`rate`), and the switch."""
 
@@ -47,13 +53,21 @@ class StabilisationMode:
         self.rate = False
         """False: angle mode; True: rate mode (as last confirmed)."""
 
+    def phase_of(self) -> str:
+        """The flight's phase now (what a switch's event records)."""
+        return self._phase()
+
+    def lockstep_of(self) -> bool:
+        """Whether the flight is in lockstep (a switch's echo wait is then a barrier)."""
+        return self._lockstep()
+
     def switch(self, on: bool, m: Measured | None = None) -> bool:
         """Switch to rate (``on``) or angle mode; True once the Crazyflie has echoed both
         params, False (and logged) if it did not within ``MODE_SWITCH_TIMEOUT_S`` (in
         lockstep ``LOCKSTEP_ECHO_TIMEOUT_S``)."""
         value = RATE_VALUE if on else ANGLE_VALUE
-        timeout_s = LOCKSTEP_ECHO_TIMEOUT_S if self._lockstep() else MODE_SWITCH_TIMEOUT_S
-        ok = self._link.set_params_sync({n: value for n in STAB_MODE_PARAMS}, timeout_s)
+        ok = self._link.set_params_sync({n: value for n in STAB_MODE_PARAMS},
+                                        echo_timeout_s(self._lockstep()))
         if not ok:
             self._log_line("error",
                            f"the Crazyflie did not confirm {'rate' if on else 'angle'} mode")

@@ -12,7 +12,9 @@ recording, the trace and the published status (docs/architecture.md, the tick pi
   hold, land or cut) before anything else;
 - *executor*: the mission's reference and events; without a state (link loss, NaN) it gets
   none, and the blind policy (:mod:`groundstation.flight.blind`) replaces the controller;
-- *controller*: the command; a stabilisation-mode switch first if it changes mode;
+- *controller*: the command; a stabilisation-mode switch first if it changes mode, and on
+  the wall phase's edges the firmware's tumble check switch
+  (:mod:`~groundstation.flight.tumble_check`);
 - *envelope*: the command made finite, in range and rate-limited
   (:class:`~groundstation.flight.safety.SafetyEnvelope`);
 - *send*: when the transmission mode says so (always while blind or held), and the
@@ -43,6 +45,7 @@ from groundstation.flight.summary import FlightTrace
 from groundstation.flight.telemetry_out import FlightReporter, TickTiming
 from groundstation.flight.telemetry_store import TelemetryStore
 from groundstation.flight.transmission import Transmitter
+from groundstation.flight.tumble_check import FRESH_STATE_MS, TumbleCheck
 from groundstation.mission.commands import CommandedExecutor
 from groundstation.mission.executor import Action, ExecutorOutput
 
@@ -97,6 +100,7 @@ class TickParts:
     controller: Controller
     shadow: Controller | None
     stabilisation: StabilisationMode
+    tumble: TumbleCheck
     envelope: SafetyEnvelope
     transmitter: Transmitter
     commands: FlightCommands
@@ -155,6 +159,10 @@ class TickPipeline:
         else:
             blind_policy.clear()
             cmd = self.control(p.controller, m, out, t_s, dt_s, contact)
+        tumble = p.tumble  # the wall phase's edges, and the ticks while a restore is owed
+        on_wall = out.reference.stage.on_wall
+        if on_wall != tumble.wall or tumble.owed:
+            tumble.update(on_wall, m, not blind and age_ms <= FRESH_STATE_MS, t_s)
         if cmd.rate_mode != stab.rate and not stab.switch(cmd.rate_mode, m):
             last = envelope.last  # not confirmed: keep what the firmware understands
             cmd = Command(last.roll_deg, last.pitch_deg, 0.0, last.thrust,

@@ -10,7 +10,10 @@ What the flight needs of the firmware (docs/architecture.md, the flight's loop):
 - **rate mode** (``flightmode.stabModeRoll/Pitch``): the perch pivots in rate mode
   (docs/perch-physics.md, rate mode): a mission with a perch is refused without it;
 - the supervisor's **tumble check switch** (``supervisor.tmblChckEn``, firmware 2024.10 and
-  later): without it the tumble check cannot be told apart from the perch's tilt: a warning.
+  later): the flight masks the check for the wall phase, where the wall, not the thrust, holds
+  the airframe at the perch's tilt (:mod:`groundstation.flight.tumble_check`); without it the
+  perch relies on staying under the check's 60°: a warning. The param is RAM only unless
+  someone stores it persistently (the flight never does): a power cycle brings back 1.
 
 The release and the platform come from the platform port's version requests (the firmware's
 tag, e.g. ``2025.02``, and its device type, e.g. ``Crazyflie 2.1``), which cflib does not
@@ -35,6 +38,8 @@ REPLY_TIMEOUT_S = 0.3
 """One version request's wait (a radio round trip is a few ms; one retry after it)."""
 RATE_MODE_PARAM = "flightmode.stabModeRoll"
 TUMBLE_SWITCH_PARAM = "supervisor.tmblChckEn"
+TUMBLE_CHECK_ON, TUMBLE_CHECK_OFF = "1", "0"
+"""The switch's values: 1 the firmware's tumble check governs (its default), 0 it is masked."""
 
 
 @dataclass(frozen=True)
@@ -91,3 +96,15 @@ def check_firmware(info: FirmwareInfo, needs_rate_mode: bool) -> tuple[bool, str
     if not info.tumble_switch:
         warnings.append(f"warning: no {TUMBLE_SWITCH_PARAM} (firmware 2024.10 and later)")
     return True, info.text() + ("; " + "; ".join(warnings) if warnings else "")
+
+
+def read_tumble_check(cf: Any) -> int | None:
+    """The switch's value as cflib read it at connect (cflib fetches every param before
+    ``fully_connected``): 1 on, 0 off, None if the firmware has no such param or cflib has no
+    value for it."""
+    if cf.param.toc.get_element_by_complete_name(TUMBLE_SWITCH_PARAM) is None:
+        return None
+    try:
+        return int(float(cf.param.get_value(TUMBLE_SWITCH_PARAM)))
+    except Exception:  # cflib raises a bare Exception for a value it has not read
+        return None

@@ -156,3 +156,93 @@ def test_flying_bitfield_and_landed_after_motors_stop(lockstep):
     assert v.supervisor.state == sv.SupervisorState.LANDED
     v.advance(3.5)
     assert v.supervisor.state == sv.SupervisorState.READY_TO_FLY
+
+
+def _perch_at(pitch_rad: float, check_on: bool, seconds: float):
+    """The paper drone placed 5 mm off a rubber wall at ``pitch_rad`` and pressed on it with
+    full RPYT thrust for ``seconds`` (the perch of tests/sim/test_wall.py), with the tumble
+    switch ``supervisor.tmblChckEn`` written first; returns the connection and the vehicle,
+    still pressed on the wall."""
+    import math
+
+    from groundstation.sim import registry
+    from tests.conftest import connected, unique_uri
+
+    wall_x = 1.05
+    uri = unique_uri(f"speed=lockstep&seed=3&profile=paper&wall_x={wall_x}&friction=rubber")
+    scf_cm = connected(uri)
+    scf = scf_cm.__enter__()
+    v = registry.vehicle_for_uri(uri)
+    set_param_sync(scf, "supervisor.tmblChckEn", 1 if check_on else 0)
+    scf.cf.commander.send_setpoint(0, 0, 0, 0)
+    c, s = math.cos(pitch_rad), math.sin(pitch_rad)
+    reach = max(c * p.x_m + s * p.z_m for p in v.profile.contact_points)
+    v.place(wall_x - reach - 0.005, 0.5, 1.5, pitch_rad=pitch_rad, motor_thrust_n=0.1)
+
+    def press(duration_s: float) -> None:
+        for _ in range(int(duration_s * 100)):
+            scf.cf.commander.send_setpoint(0, math.degrees(pitch_rad), 0, 60000)
+            v.advance(0.01)
+
+    press(seconds)
+
+    def close() -> None:
+        scf_cm.__exit__(None, None, None)
+        registry.remove(uri)
+
+    return scf, v, press, close
+
+
+def test_a_perch_beyond_60_degrees_trips_with_the_check_on_and_not_with_it_off():
+    """acc.z = cos(1.15 rad) = 0.41 g < 0.5 g on the wall: the check on, the supervisor calls
+    it tumbled after 1 s and stops the motors; the switch at 0 masks it (the rule's verdict is
+    there, the supervisor neither acts on it nor reports it) and the vehicle stays perched."""
+    _scf, v, _press, close = _perch_at(1.15, check_on=True, seconds=2.5)
+    assert v.supervisor.state == sv.SupervisorState.CRASHED and v.motor_cmd == [0, 0, 0, 0]
+    close()
+    _scf, v, _press, close = _perch_at(1.15, check_on=False, seconds=2.5)
+    try:
+        assert v.acc_g[2] < 0.5 and v.supervisor.tumble_condition
+        assert v.supervisor.state == sv.SupervisorState.FLYING and any(v.motor_cmd)
+        assert not v.supervisor.tumbled
+        assert not v.supervisor_bits() & (sv.BIT_TUMBLED | sv.BIT_CRASHED)
+        assert v.truth().wall_contact
+    finally:
+        close()
+
+
+def test_the_tilt_timer_runs_while_masked_so_a_restore_on_the_wall_cuts_at_once():
+    """Why the flight restores the check only once the accelerometer reads over 0.5 g: the
+    firmware's timer counts while the check is masked, and the first supervisor sample after
+    the switch goes back to 1 finds it long past 1 s."""
+    scf, v, press, close = _perch_at(1.15, check_on=False, seconds=2.0)
+    try:
+        assert v.supervisor.state == sv.SupervisorState.FLYING
+        set_param_sync(scf, "supervisor.tmblChckEn", 1)
+        press(0.05)  # a supervisor period or so, far less than the rule's 1 s
+        assert v.supervisor.state == sv.SupervisorState.CRASHED
+    finally:
+        close()
+
+
+def test_the_switch_masks_upside_down_too_and_crash_recovery_then_succeeds():
+    sup = sv.Supervisor()
+    sup.tumble_check_enabled = False
+    sup.update(0, 0, 40000, 1.0, 1.0)
+    for t in range(10, 500, 10):
+        sup.update(t, 0, 40000, -0.9, 1.0)
+    assert sup.state == sv.SupervisorState.FLYING and sup.tumble_condition and not sup.tumbled
+    sup.state = sv.SupervisorState.CRASHED  # crashed before the switch went to 0
+    assert sup.crash_recovery()  # "with tmblChckEn = 0 it is never tumbled"
+
+
+def test_upside_down_shares_the_tilt_timer():
+    """The firmware has one timer from the first sample under 0.5 g: 60 ms tilted, then
+    60 ms upside down is 120 ms > 100 ms, a tumble."""
+    sup = sv.Supervisor()
+    sup.update(0, 0, 40000, 1.0, 1.0)
+    for t in range(10, 70, 10):
+        sup.update(t, 0, 40000, 0.3, 1.0)
+    for t in range(70, 140, 10):
+        sup.update(t, 0, 40000, -0.5, 1.0)
+    assert sup.state == sv.SupervisorState.CRASHED

@@ -63,11 +63,18 @@ class Supervisor:
         self.last_flying_ms = -(10**9)
         self.landed_since_ms = 0
         self.tilted_since_ms: int | None = None
-        self.upside_since_ms: int | None = None
+        """Start of the current run of samples under 0.5 g: the firmware's one tumble timer,
+        shared by its tilt and upside-down rules, which runs whether the check is on or not."""
+        self.tumble_condition = False
+        """The tumble rules' verdict before the switch (the firmware's ``isTumbledCheck``)."""
         self.tumbled = False
+        """The verdict the supervisor acts on and reports (``supervisor.info`` bit 5,
+        ``sys.isTumbled``, crash recovery): :attr:`tumble_condition` masked by the switch."""
         self.estop_requested = False
         self.estop_watchdog_deadline_ms: int | None = None
         self.tumble_check_enabled = True
+        """``supervisor.tmblChckEn``: False masks the tumble rules (supervisor.c: the condition
+        bit is not set; e-stop and watchdogs unaffected)."""
         self.lock_reason = ""
 
     # -- requests from the link ----------------------------------------------------------
@@ -117,7 +124,7 @@ class Supervisor:
             return
         if self.state == CRASHED:
             return
-        if self.tumbled and self.tumble_check_enabled:
+        if self.tumbled:
             self.state = CRASHED
             return
         if self.state in (READY_TO_FLY, LANDED):
@@ -140,20 +147,20 @@ class Supervisor:
             self.state = FLYING
 
     def _update_tumble(self, now_ms: int, acc_z_g: float, acc_norm_g: float) -> None:
-        free_fall = acc_norm_g < 0.1
-        if acc_z_g < 0.5 and not free_fall:
+        """The firmware's ``isTumbledCheck``: one timer from the first sample under 0.5 g
+        (restarted by free fall and by any sample at or over 0.5 g); tumbled once it has run
+        over ``TUMBLE_MS``, or over ``UPSIDE_DOWN_MS`` with this sample under −0.2 g."""
+        if acc_norm_g < 0.1:  # free fall is a valid flight mode: the timer restarts
+            self.tilted_since_ms = None
+        if acc_z_g < 0.5:
             if self.tilted_since_ms is None:
                 self.tilted_since_ms = now_ms
+            held = now_ms - self.tilted_since_ms
+            self.tumble_condition = held > TUMBLE_MS or (acc_z_g < -0.2 and held > UPSIDE_DOWN_MS)
         else:
             self.tilted_since_ms = None
-        if acc_z_g < -0.2 and not free_fall:
-            if self.upside_since_ms is None:
-                self.upside_since_ms = now_ms
-        else:
-            self.upside_since_ms = None
-        self.tumbled = (
-            self.tilted_since_ms is not None and now_ms - self.tilted_since_ms > TUMBLE_MS
-        ) or (self.upside_since_ms is not None and now_ms - self.upside_since_ms > UPSIDE_DOWN_MS)
+            self.tumble_condition = False
+        self.tumbled = self.tumble_condition and self.tumble_check_enabled
 
     def bitfield(self, hl_active: bool, hl_finished: bool, hl_disabled: bool) -> int:
         bits = BIT_AUTO_ARM
