@@ -62,6 +62,25 @@ def test_a_tumble_cuts_after_300_ms():
     assert (fs.cause, fs.policy) == ("tumble", "cut")
 
 
+def test_upside_down_is_a_tumble_for_the_host_rule_in_every_phase():
+    """What the firmware's masked rules covered during the wall phase, the host's covers: its
+    upside-down rule (acc.z < −0.2 g still) is a tilt beyond 101.5°, so beyond 70°, whichever
+    Euler angles the estimate reports it in (cos φ · cos θ is the body z's vertical
+    component); the tilt rule (acc.z < 0.5 g still: 60°) is the host's at 70°. The host cuts
+    0.3 s after the tilt passes 70°, where the firmware's upside-down rule waits 0.1 s from
+    the moment acc.z fell under 0.5 g, i.e. from 60°."""
+    upside_down = math.degrees(math.acos(-0.2))
+    assert upside_down > FailsafeConfig().tumble_tilt_deg
+    for rpy in ((math.pi, 0.0, 0.0), (0.0, math.radians(105.0), 0.0), (math.pi, 0.3, 1.0),
+                (math.radians(120.0), math.radians(20.0), 0.0)):
+        for phase in ("free", "perch"):
+            mon = FailsafeMonitor(MISSION)
+            m = _measured((1.0, 0.5, 1.5), rpy=rpy)
+            assert mon.check(1.0, phase, m, 0.0, None, True) == []
+            [fs] = mon.check(1.3, phase, m, 0.0, None, True)
+            assert (fs.cause, fs.policy) == ("tumble", "cut"), (rpy, phase)
+
+
 def test_repeated_overruns_land():
     mon = FailsafeMonitor(MISSION)
     for k in range(10):
