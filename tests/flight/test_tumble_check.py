@@ -246,3 +246,19 @@ def test_a_preflight_that_cannot_restore_the_check_refuses_the_flight(switch, mo
     monkeypatch.undo()
     check.preflight(info)
     assert _value(vehicle) == 1 and "restored at preflight" in lines[-1][1]
+
+
+def test_an_abort_on_the_wall_restores_the_check_on_the_way_down(tmp_path):
+    """The operator's abort lands from the wall through wall-leave and wall-settle: the
+    restore goes out on the descent's first tick, in flight, not at the end."""
+    def act(session, _t_s, hold_ticks):
+        if hold_ticks == 30 and not session.commands.abort_requested:
+            session.abort()
+
+    watch = _Watch(act)
+    result, session = fly_lockstep(tmp_path, "perch_fixed.yaml", on_tick=watch)
+    assert session.commands.abort_requested and not result.estop
+    after = watch.after_the_wall()
+    assert after and {r[2] for r in after} == {1}
+    assert _events(result) == ["off for the wall phase (the host's tumble rule governs)",
+                               "restored (left the wall)"]
