@@ -39,3 +39,13 @@ def test_a_missing_tumble_switch_is_a_warning():
     info = FirmwareInfo(12, "2024.2", "Crazyflie 2.1", True, False)
     ok, message = check_firmware(info, needs_rate_mode=True)
     assert ok and "warning: no supervisor.tmblChckEn" in message
+
+
+def test_the_tumble_switch_is_read_from_cflibs_param_values(lockstep):
+    from groundstation.link.firmware import TUMBLE_SWITCH_PARAM, read_tumble_check
+    from tests.conftest import set_param_sync
+
+    scf, v = lockstep
+    assert read_tumble_check(scf.cf) == 1 and v.supervisor.tumble_check_enabled
+    set_param_sync(scf, TUMBLE_SWITCH_PARAM, 0)
+    assert read_tumble_check(scf.cf) == 0 and not v.supervisor.tumble_check_enabled
