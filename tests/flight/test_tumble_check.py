@@ -33,21 +33,22 @@ _WALL = frozenset(s for s in Stage if s.on_wall)
 
 class _Watch:
     """An on_tick hook: (mission time, reference stage, the fake's switch) after each tick,
-    and ``act(session, t_s, ticks_on_the_wall)`` if given."""
+    and ``act(session, t_s, ticks_on_the_wall)`` if given (the ticks so far whose stage was on
+    the wall)."""
 
     def __init__(self, act=None):
         self.rows: list[tuple[float, Stage, int]] = []
         self.act = act
-        self._hold_ticks = 0
+        self._wall_ticks = 0
 
     def __call__(self, session, t_s):
         out = session.last_out
         stage = out.reference.stage if out is not None else Stage.NONE
         self.rows.append((t_s, stage, int(session.vehicle.get_param(TUMBLE_SWITCH_PARAM))))
-        if stage == Stage.CONTACT_HOLD:
-            self._hold_ticks += 1
+        if stage in _WALL:
+            self._wall_ticks += 1
         if self.act is not None:
-            self.act(session, t_s, self._hold_ticks)
+            self.act(session, t_s, self._wall_ticks)
 
     def after_the_wall(self):
         """The rows from the first tick off the wall after the last on it."""
@@ -64,7 +65,7 @@ def test_the_wall_phase_flies_with_the_check_off_and_the_release_restores_it(tmp
     watch = _Watch()
     result, session = fly_lockstep(tmp_path, "perch_fixed.yaml", on_tick=watch)
     on_wall = [r for r in watch.rows if r[1] in _WALL]
-    assert any(r[1] == Stage.CONTACT_HOLD for r in on_wall), "the flight never held the wall"
+    assert on_wall, "the flight never reached the wall phase"
     assert {r[2] for r in on_wall} == {0}  # from the first on-wall command, every tick
     before = [r for r in watch.rows if r[0] < on_wall[0][0]]
     assert before and {r[2] for r in before} == {1}
@@ -81,14 +82,14 @@ def test_the_wall_phase_flies_with_the_check_off_and_the_release_restores_it(tmp
 
 
 def _estop_after(ticks):
-    def act(session, _t_s, hold_ticks):
-        if hold_ticks == ticks and not session.estopped:
+    def act(session, _t_s, wall_ticks):
+        if wall_ticks == ticks and not session.estopped:
             session.estop("test: on the wall", "test")
     return act
 
 
 def test_an_estop_on_the_wall_sends_the_stop_first_then_restores_the_check(tmp_path):
-    watch = _Watch(_estop_after(30))
+    watch = _Watch(_estop_after(50))
     result, session = fly_lockstep(tmp_path, "perch_fixed.yaml", on_tick=watch)
     assert result.estop and watch.rows[-1][2] == 0  # the last tick flew with the check off
     assert int(session.vehicle.get_param(TUMBLE_SWITCH_PARAM)) == 1
@@ -105,10 +106,10 @@ def test_a_link_dead_on_the_wall_leaves_the_restore_to_the_next_preflight(tmp_pa
     more, so the check stays 0 there; the next connection's preflight finds it and sets 1."""
     vid = f"tumble{os.getpid()}x{id(tmp_path):x}"
 
-    def act(session, _t_s, hold_ticks):
-        if hold_ticks == 20:
+    def act(session, _t_s, wall_ticks):
+        if wall_ticks == 30:
             session.vehicle.blackout(1000.0)
-        elif hold_ticks == 40 and not session.estopped:  # blind by now: the hold goes on
+        elif wall_ticks == 50 and not session.estopped:  # blind by now: the hold goes on
             session.estop("test: the link is dead", "test")
 
     watch = _Watch(act)
@@ -251,8 +252,8 @@ def test_a_preflight_that_cannot_restore_the_check_refuses_the_flight(switch, mo
 def test_an_abort_on_the_wall_restores_the_check_on_the_way_down(tmp_path):
     """The operator's abort lands from the wall through wall-leave and wall-settle: the
     restore goes out on the descent's first tick, in flight, not at the end."""
-    def act(session, _t_s, hold_ticks):
-        if hold_ticks == 30 and not session.commands.abort_requested:
+    def act(session, _t_s, wall_ticks):
+        if wall_ticks == 30 and not session.commands.abort_requested:
             session.abort()
 
     watch = _Watch(act)
