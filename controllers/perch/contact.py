@@ -27,6 +27,7 @@ from controllers.types import Command, Reference, VehicleModel, VehicleState
 
 _isfinite = math.isfinite
 _CONTACT_HOLD = Stage.CONTACT_HOLD
+_CONTACT_PITCH = Stage.CONTACT_PITCH
 _RATE_FLAGS = frozenset((FLAG_RATE_MODE, FLAG_CONTACT_FREEZE))
 """The flags of every rate-mode command."""
 _RATE_FLAGS_NONFINITE = _RATE_FLAGS | {FLAG_NONFINITE}
@@ -92,7 +93,7 @@ class ContactLaw:
         if not self.active:
             self._enter(state, roll, yaw, theta_d, q_radps, weight_n)
         yaw_rate = self.wall_yaw.follow(yaw, dt_s)
-        roll_rate_dps = self.rate_loop.roll_unwind(dt_s) + roll_hold(roll, self.roll_entry_rad)
+        roll_rate_dps = self.rate_loop.roll_unwind(dt_s) + roll_hold(roll, 0.0)
         ok = (_isfinite(pitch) and _isfinite(roll) and _isfinite(theta_d) and _isfinite(dt_s)
               and dt_s >= 0.0)
         if not ok:
@@ -105,7 +106,8 @@ class ContactLaw:
             if hold:
                 self.pivot.track_tilt(state.acc_z_g, roll, pitch, q_radps, dt_s)
             thrust, q_cmd = self.pivot.command(pitch + self.pivot.tilt_offset_rad, q_radps,
-                                               theta_d, dt_s, hold)
+                                               theta_d, dt_s, hold,
+                                               reference.stage is not _CONTACT_PITCH)
         stage.last_phi = roll if _isfinite(roll) else 0.0
         stage.last_theta = pitch if _isfinite(pitch) else 0.0
         stage.last_thrust = thrust

@@ -49,10 +49,12 @@ still on the wall acc.z = cos φ·cos θ, so at 60° of tilt."""
 
 
 def couple_limit(thrust_cmd: float) -> float:
-    """The largest pitch couple (firmware units) that the legacy mixer's headroom above this
-    collective command allows without lowering it (it adds ±u/2 to each motor), within
-    :data:`COUPLE_MAX`."""
-    u = 2.0 * (MIXER_FULL_SCALE - thrust_cmd) - COUPLE_MARGIN
+    """The largest pitch couple (firmware units) that the legacy mixer allows at this
+    collective command (it adds ±u/2 to each motor): no motor above full scale, which would
+    lower all four, nor below zero, which would lose the couple; within :data:`COUPLE_MAX`."""
+    head = MIXER_FULL_SCALE - thrust_cmd
+    head = head if head < thrust_cmd else thrust_cmd
+    u = 2.0 * head - COUPLE_MARGIN
     u = u if u > 0.0 else 0.0
     return u if u < COUPLE_MAX else COUPLE_MAX
 

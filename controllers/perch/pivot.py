@@ -164,11 +164,12 @@ class PivotLaw:
         self.tilt_offset_rad += a * ((math.acos(cz) - pitch) - self.tilt_offset_rad)
 
     def command(self, theta: float, q_radps: float, theta_d: float, dt_s: float,
-                hold: bool = False) -> tuple[int, float]:
+                hold: bool = False, press: bool = False) -> tuple[int, float]:
         """(thrust command, pitch-rate command in deg/s) at pitch ``theta`` (rad, the hold's
         corrected one) and rate ``q_radps`` toward ``theta_d``: the reference
         (:attr:`q_ref`) tracked by the thrust and the couple; in the ``hold`` the pitch error's
-        integral removes what a wrong W, a or h leave."""
+        integral removes what a wrong W, a or h leave; with ``press`` (on the wall: the hold and
+        the pitch back down) a share of the couple's headroom presses the tip on the wall."""
         if theta_d != self.theta_d:
             self._aim(theta_d)  # a pose change
         pivot = self.pivot
@@ -197,14 +198,25 @@ class PivotLaw:
         # press the tip on the wall with a share of the couple's headroom: the thrust's extra
         # moment about the tip is what that couple holds back, and its extra normal force is
         # friction margin against a wall more slippery than assumed
-        press = (cfg.press_share * k_tau * couple_limit(model.thrust_cmd(moment / TIP_X_M))
-                 if hold else 0.0)
-        t_n = (moment + press) / TIP_X_M
+        press_nm = (cfg.press_share * k_tau * couple_limit(model.thrust_cmd(moment / TIP_X_M))
+                    if press else 0.0)
         cap = pivot.cap_n
-        t_n = t_n if t_n < cap else cap
+        floor = self._floor_n(theta)
+        floor = floor if floor < cap else cap
+        t_n = (moment + press_nm) / TIP_X_M
+        t_n = t_n if t_n > floor else floor
+        t_n = t_n if t_n < cap else cap  # min(cap, max(floor, t))
         thrust = model.thrust_cmd(t_n)
         u = (moment - TIP_X_M * model.u1_from_cmd(thrust)) / k_tau
         u_max = couple_limit(thrust)
+        if u < -u_max:
+            # the floor's thrust turns the nose on toward the wall more than the couple can
+            # hold back (past the weight's peak lever the floor rises with θ, the weight's
+            # moment falls): the moment wins over the floor, since a slip costs height and
+            # going over the top costs the perch
+            thrust = model.thrust_cmd((moment + u_max * k_tau) / TIP_X_M)
+            u_max = couple_limit(thrust)
+            u = (moment - TIP_X_M * model.u1_from_cmd(thrust)) / k_tau
         u = u_max if u > u_max else (-u_max if u < -u_max else u)
         self.couple = u
         q_dps = math.degrees(q_radps)
