@@ -243,7 +243,7 @@ def assess(model: PivotModel, mu: float, theta_d_rad: float, tilt_limit_rad: flo
     if theta_d_rad >= tilt_limit_rad:
         reasons.append((Infeasible.TUMBLE,
                         f"θ_d {math.degrees(theta_d_rad):.1f}° is at or beyond the "
-                        f"{math.degrees(tilt_limit_rad):.1f}° tumble limit"))
+                        f"{math.degrees(tilt_limit_rad):.1f}° tilt limit"))
     return Feasibility(tuple(reasons), tw, hold)
 
 

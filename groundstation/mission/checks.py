@@ -4,8 +4,8 @@
 - a take-off height, an approach target and a pose height inside the geofence, a target in
   front of the wall, an approach speed within ``safety.max_speed_mps``;
 - exactly one of ``target_m`` / ``standoff_m``, a pose with a pitch and/or a height;
-- a perched pitch below the firmware's tumble limit that the capped thrust can hold on the
-  wall's friction (``T_min = m g / (cos θ + μ sin θ)``, docs/perch-physics.md);
+- a perched pitch below the firmware's tumble limit that the vehicle can perch at on the
+  wall's friction (the pivot model's feasibility, :mod:`groundstation.mission.feasibility`);
 - a ``timeout_s`` no shorter than the step's own plan (unless a guard may end it first);
 - the order of phases: take off from the ground, perch from free flight, change pose and
   release while perched, end on the ground.
@@ -21,15 +21,14 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from groundstation.mission.feasibility import judge, vehicle_model
 from groundstation.mission.messages import At, Issue
 from groundstation.mission.model import (
     STEP_TYPES,
-    THRUST_CAP_N,
     TUMBLE_LIMIT_RAD,
     StepKind,
     VehicleSection,
     World,
-    perch_thrust_min_n,
 )
 from groundstation.mission.model import Safety as SafetySection
 from groundstation.mission.yaml_source import BAD, Loc
@@ -208,18 +207,22 @@ def _planned_s(kind: str, val: Any, duration: float | None) -> float | None:
 
 
 def _pitch_ok(loc: Loc, path: str, theta: float, ctx: Context, issues: list[Issue]) -> bool:
-    """A perched pitch: below the tumble limit, and holdable by the capped thrust."""
+    """A perched pitch: below the firmware's tumble limit, and one the vehicle can perch at
+    on the world's wall (:func:`groundstation.mission.feasibility.judge`: the pivot model's
+    hover, hold, pitch-up and tilt rules on the controller's model)."""
     if theta >= TUMBLE_LIMIT_RAD:
         issues.append(Issue(loc, "value", f"{path} {theta:g} rad reaches the firmware tumble "
                             f"limit (must stay < 60° = {TUMBLE_LIMIT_RAD:.3f} rad)"))
         return False
     if ctx.mu is None:
         return True
-    t_min = perch_thrust_min_n(ctx.vehicle.mass_kg, theta, ctx.mu)
-    if t_min > THRUST_CAP_N:
+    try:
+        verdict = judge(vehicle_model(ctx.vehicle), theta, ctx.mu)
+    except ValueError:  # a vehicle the controller cannot model: the preflight's hover check
+        return True
+    if not verdict.ok:
         surface = ctx.world.friction if isinstance(ctx.world.friction, str) else "the wall"
-        issues.append(Issue(loc, "value", f"{path} {theta:g} rad cannot be held on {surface} "
-                            f"(μ {ctx.mu:g}) at {ctx.vehicle.mass_kg:g} kg: needs T_min "
-                            f"{t_min:.3f} N > the {THRUST_CAP_N:g} N thrust cap"))
+        issues.append(Issue(loc, "value", f"{path} {theta:g} rad: a {ctx.vehicle.mass_kg:g} kg "
+                            f"vehicle cannot perch on {surface}: {verdict.describe()}"))
         return False
     return True

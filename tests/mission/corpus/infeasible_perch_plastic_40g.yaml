@@ -1,5 +1,5 @@
-# Broken mission: plastic (μ 0.35) at 40 g cannot hold θ 1 rad under the 0.44 N cap.
-# expect: 12:20: steps[2].perch.theta_d_rad 1 rad cannot be held on plastic (μ 0.35) at 0.04 kg: needs T_min 0.470 N > the 0.44 N thrust cap
+# Broken mission: plastic (μ 0.35) at 40 g: holding θ 1 rad needs more thrust to stick than the 0.44 N cap.
+# expect: 12:20: steps[2].perch.theta_d_rad 1 rad: a 0.04 kg vehicle cannot perch on plastic: cannot hold 1.00 rad at μ 0.35: it needs ≥ 0.470 N to stick and ≈ 0.419 N to balance, cap 0.439 N
 world:
   wall_x_m: 1.06
   friction: plastic
