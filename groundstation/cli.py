@@ -423,6 +423,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="write evaluation.md, evaluation.json, evaluation.png (and runs/)")
     ev.add_argument("--record", choices=("none", "failures", "all"), default="failures",
                     help="with --out: keep the recordings of failed runs (default), all, none")
+    ev.add_argument("--skip-infeasible", action="store_true",
+                    help="do not fly the scenarios the pivot model judges infeasible on their "
+                    "truth (they are listed apart either way, never in the rates)")
     ev.add_argument("--cluster", default=None, metavar="ADDRESS",
                     help="a Dask distributed scheduler (tcp://HOST:8786) instead of the local "
                     "pool; needs the 'evaluate' extra")

@@ -14,6 +14,7 @@ from groundstation.evaluate.scenarios import RANGES, sample
 
 if TYPE_CHECKING:  # imported where used, after the pool's fork server started (main)
     from groundstation.evaluate import results
+    from groundstation.evaluate.feasibility import ScenarioFeasibility
 
 CONTROLLERS = ("chnn", "fl", "pid")
 
@@ -24,23 +25,30 @@ class Evaluation(TypedDict):
     meta: results.Meta
     controllers: dict[str, results.ControllerStats]
     runs: list[runner.RunSummary]
+    feasibility: list[ScenarioFeasibility]
+    """Every scenario's verdict, in index order."""
     files: dict[str, str]
 
 
 def evaluate(mission: str | Path, controllers: list[str], runs: int, seed: int = 0,
              jobs: int | None = None, out: str | Path | None = None, cluster: Any = None,
              record: str = "failures", progress: runner.Progress | None = None,
-             command: str = "", started: runner.Started | None = None) -> Evaluation:
-    """The API behind the command: sample ``runs`` scenarios from ``seed``, fly each with
-    every controller, reduce, and write the report to ``out`` if given. ``progress`` and
-    ``started``: see :func:`runner.run_tasks`."""
-    from groundstation.evaluate import report, results
+             command: str = "", started: runner.Started | None = None,
+             skip_infeasible: bool = False) -> Evaluation:
+    """The API behind the command: sample ``runs`` scenarios from ``seed``, judge each one's
+    feasibility on its truth (:mod:`groundstation.evaluate.feasibility`), fly each with every
+    controller (the infeasible ones too, unless ``skip_infeasible``), reduce over the feasible
+    ones, and write the report to ``out`` if given. ``progress`` and ``started``: see
+    :func:`runner.run_tasks`."""
+    from groundstation.evaluate import feasibility, report, results
     from groundstation.mission import loader
 
-    loader.load(mission)  # bad input fails here, once, not in every worker
+    checked = loader.load(mission)  # bad input fails here, once, not in every worker
     scenarios = sample(runs, seed)
+    verdicts = feasibility.judge_scenarios(checked, scenarios)
+    flown = [sc for sc in scenarios if verdicts[sc.index]["feasible"] or not skip_infeasible]
     out_dir = Path(out) if out is not None else None
-    tasks = runner.make_tasks(mission, controllers, scenarios,
+    tasks = runner.make_tasks(mission, controllers, flown,
                               runs_dir=out_dir / "runs" if out_dir else None,
                               record=record if out_dir else "none")
     workers = 1 if cluster is not None else min(jobs or os.cpu_count() or 1, max(1, len(tasks)))
@@ -48,19 +56,24 @@ def evaluate(mission: str | Path, controllers: list[str], runs: int, seed: int =
     run_list = runner.run_tasks(tasks, jobs=workers, cluster=cluster, progress=progress,
                                 started=started)
     wall = time.perf_counter() - t0
-    stats = results.aggregate(run_list)
+    feasible_runs = [r for r in run_list if verdicts[r["index"]]["feasible"]]
+    stats = results.aggregate(feasible_runs, controllers)
     paired: dict[str, results.PairedRatio] = {}
     for a, b in (("chnn", "fl"), ("chnn", "pid")):
         if a in stats and b in stats:
             for metric in ("rmse_z_m", "rmse_approach_m"):
-                paired[f"{metric} {a}/{b}"] = results.paired_ratio(run_list, metric, a, b)
+                paired[f"{metric} {a}/{b}"] = results.paired_ratio(feasible_runs, metric, a, b)
     meta: results.Meta = {
             "mission": str(mission), "controllers": controllers, "runs": runs, "seed": seed,
             "jobs": "dask" if cluster is not None else workers, "wall_s": round(wall, 1),
             "tasks": len(tasks), "command": command, "paired": paired,
-            "ranges": {k: list(v) for k, v in RANGES.items()}}
-    files = report.write(out_dir, stats, run_list, meta) if out_dir else {}
-    return {"meta": meta, "controllers": stats, "runs": run_list,
+            "ranges": {k: list(v) for k, v in RANGES.items()},
+            "feasibility": results.feasibility_stats(
+                {sc.index: sc.label() for sc in scenarios}, verdicts, run_list, controllers,
+                skip_infeasible)}
+    judged = [verdicts[sc.index] for sc in scenarios]
+    files = report.write(out_dir, stats, run_list, meta, judged) if out_dir else {}
+    return {"meta": meta, "controllers": stats, "runs": run_list, "feasibility": judged,
             "files": {k: str(v) for k, v in files.items()}}
 
 
@@ -91,12 +104,15 @@ def main(args: Any) -> int:
         parts += ["--jobs", str(args.jobs)]
     if args.out:
         parts += ["--out", str(args.out)]
+    if getattr(args, "skip_infeasible", False):
+        parts += ["--skip-infeasible"]
     command = "groundstation evaluate " + " ".join(shlex.quote(a) for a in parts)
     display = EvaluateProgress(sys.stderr, quiet=args.quiet)
     try:
         res = evaluate(args.mission, controllers, args.runs, seed=args.seed, jobs=args.jobs,
                        out=args.out, cluster=args.cluster, record=args.record,
-                       progress=display.finished, started=display.started, command=command)
+                       progress=display.finished, started=display.started, command=command,
+                       skip_infeasible=getattr(args, "skip_infeasible", False))
     except MissionError as exc:
         display.close()
         print(str(exc), file=sys.stderr)

@@ -23,12 +23,35 @@ def _cm(d: Dist, key: str = "median") -> str:
     return f"{100 * d[key]:.1f}" if d.get("n") else "–"  # type: ignore[literal-required]
 
 
+def _feasibility_line(f: Mapping[str, Any]) -> str:
+    what = ("skipped" if f["skipped"] else "flown, outside the rates")
+    return (f"Feasibility (the pivot model on each scenario's truth): {f['feasible']} feasible, "
+            f"{f['infeasible']} infeasible ({what}); the rates are over the feasible ones.")
+
+
+def _infeasible_list(f: Mapping[str, Any]) -> list[str]:
+    if not f["infeasible_scenarios"]:
+        return []
+    lines = ["", f"Infeasible scenarios ({f['infeasible']}):", ""]
+    for s in f["infeasible_scenarios"]:
+        outcomes = ", ".join(f"{c} {o}" for c, o in s["outcomes"].items())
+        lines.append(f"- s{s['index']} ({s['label']}): {s['reason']} — {outcomes}")
+    return lines
+
+
 def markdown(stats: Mapping[str, ControllerStats], meta: Mapping[str, Any]) -> str:
     lines = [f"`{meta.get('command', '')}`", "",
              f"{meta.get('runs')} scenarios × {len(stats)} controllers, seed {meta.get('seed')}, "
              f"{meta.get('wall_s', 0):.0f} s wall on {meta.get('jobs')} workers", ""]
+    feas = meta.get("feasibility")
+    judged = bool(feas and feas.get("judged"))
+    if judged:
+        lines += [_feasibility_line(feas), ""]
     perch = any(s.get("has_perch") for s in stats.values())
-    head = ["controller", "mission ok (95 % CI)"]
+    head = ["controller"]
+    if judged:
+        head += ["scenarios feasible / infeasible"]
+    head += ["mission ok (95 % CI)"]
     if perch:
         head += ["truth perched", "truth on wall (but y)"]
     head += ["free RMSE cm median / p90", "z RMSE cm median / p90"]
@@ -38,7 +61,10 @@ def markdown(stats: Mapping[str, ControllerStats], meta: Mapping[str, Any]) -> s
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c, s in stats.items():
         m = s["metrics"]
-        row = [c, _pct(s["mission_ok"])]
+        row = [c]
+        if judged:
+            row += [f"{feas['feasible']} / {feas['infeasible']}"]
+        row += [_pct(s["mission_ok"])]
         if perch:
             row += [_pct(s["truth_perched"]), _pct(s["truth_perched_but_y"])]
         row += [f"{_cm(m['rmse_free_m'])} / {_cm(m['rmse_free_m'], 'p90')}",
@@ -57,6 +83,8 @@ def markdown(stats: Mapping[str, ControllerStats], meta: Mapping[str, Any]) -> s
             if r.get("n"):
                 lines.append(f"- {key}: median ratio {r['median_ratio']:.2f} over {r['n']} "
                              f"paired scenarios, lower in {r['a_lower']}")
+    if judged:
+        lines += _infeasible_list(feas)
     lines += ["", "RMSE: estimate − reference over the free-flight phase (cm); truth perched: "
               "the perched state of docs/perch-physics.md on the simulator's truth for ≥ 2 s; "
               "CI: Wilson 95 %.", ""]
@@ -135,14 +163,18 @@ def figure(stats: Mapping[str, ControllerStats], runs: Sequence[RunSummary], pat
 
 
 def write(out: Path, stats: Mapping[str, ControllerStats], runs: Sequence[RunSummary],
-          meta: Meta) -> dict[str, Path]:
-    """evaluation.md, evaluation.json (meta, controllers, runs) and evaluation.png in
-    ``out``; their paths by kind."""
+          meta: Meta, feasibility: Sequence[Mapping[str, Any]] = ()) -> dict[str, Path]:
+    """evaluation.md, evaluation.json (meta, controllers, feasibility: every scenario's
+    verdict, runs: every run flown, the infeasible ones' too) and evaluation.png (of the
+    feasible runs) in ``out``; their paths by kind."""
     out.mkdir(parents=True, exist_ok=True)
     md = out / "evaluation.md"
     md.write_text(markdown(stats, meta))
     js = out / "evaluation.json"
-    js.write_text(json.dumps({"meta": meta, "controllers": stats, "runs": runs}, indent=1,
+    js.write_text(json.dumps({"meta": meta, "controllers": stats,
+                              "feasibility": list(feasibility), "runs": runs}, indent=1,
                              default=str))
-    png = figure(stats, runs, out / "evaluation.png")
+    feas = meta.get("feasibility") or {}
+    apart = {s["index"] for s in feas.get("infeasible_scenarios", ())}
+    png = figure(stats, [r for r in runs if r["index"] not in apart], out / "evaluation.png")
     return {"markdown": md, "json": js, "figure": png}

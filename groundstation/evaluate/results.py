@@ -61,9 +61,36 @@ class PairedRatio(TypedDict, total=False):
     """Scenarios in which the first controller's metric was the lower."""
 
 
+class InfeasibleScenario(TypedDict):
+    """An infeasible scenario, listed apart: its index and label, the reason line
+    (:meth:`~groundstation.mission.feasibility.Verdict.describe`) and each controller's
+    outcome (a failure mode, or ``not flown`` under ``--skip-infeasible``)."""
+
+    index: int
+    label: str
+    reason: str
+    outcomes: dict[str, str]
+
+
+class FeasibilityStats(TypedDict):
+    """How many scenarios the pivot model judged feasible on their truth (the rates are over
+    these), how many not, whether those were flown, and the infeasible ones in index order;
+    ``judged`` False for a mission without a perch (every scenario counts as feasible)."""
+
+    judged: bool
+    feasible: int
+    infeasible: int
+    skipped: bool
+    infeasible_scenarios: list[InfeasibleScenario]
+
+
+NOT_FLOWN = "not flown"
+"""The outcome of an infeasible scenario skipped by ``--skip-infeasible``."""
+
+
 class Meta(TypedDict):
-    """How the evaluation was run: its inputs, its cost, the paired ratios and the ranges
-    sampled."""
+    """How the evaluation was run: its inputs, its cost, the paired ratios, the ranges
+    sampled and the scenarios' feasibility."""
 
     mission: str
     controllers: list[str]
@@ -76,6 +103,7 @@ class Meta(TypedDict):
     command: str
     paired: dict[str, PairedRatio]
     ranges: dict[str, list[float]]
+    feasibility: FeasibilityStats
 
 
 def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -112,10 +140,12 @@ METRICS = ("rmse_free_m", "rmse_z_m", "rmse_approach_m", "rmse_approach_z_m",
 distributions."""
 
 
-def aggregate(runs: Sequence[Mapping[str, Any]]) -> dict[str, ControllerStats]:
+def aggregate(runs: Sequence[Mapping[str, Any]], controllers: Sequence[str] = ()
+              ) -> dict[str, ControllerStats]:
     """Per controller: rates (mission ok; truth perched; truth perched but y), metric
-    distributions, hold distributions and failure-mode counts."""
-    by: dict[str, list[Mapping[str, Any]]] = {}
+    distributions, hold distributions and failure-mode counts. Each of ``controllers`` has
+    an entry (of no runs if it has none here), in that order, before any other."""
+    by: dict[str, list[Mapping[str, Any]]] = {c: [] for c in controllers}
     for r in runs:
         by.setdefault(r["controller"], []).append(r)
     out: dict[str, ControllerStats] = {}
@@ -136,6 +166,23 @@ def aggregate(runs: Sequence[Mapping[str, Any]]) -> dict[str, ControllerStats]:
             "has_perch": any(r.get("has_perch") for r in rs),
         }
     return out
+
+
+def feasibility_stats(labels: Mapping[int, str], verdicts: Mapping[int, Mapping[str, Any]],
+                      runs: Sequence[Mapping[str, Any]], controllers: Sequence[str],
+                      skipped: bool) -> FeasibilityStats:
+    """The feasibility counts over the scenarios ``labels`` names (index → label) and their
+    ``verdicts`` (index → :class:`~groundstation.evaluate.feasibility.ScenarioFeasibility`),
+    with each infeasible one's outcome per controller from ``runs``."""
+    outcome = {(r["index"], r["controller"]): str(r.get("failure", "other")) for r in runs}
+    bad = sorted(i for i in labels if not verdicts[i]["feasible"])
+    listed: list[InfeasibleScenario] = [
+        {"index": i, "label": labels[i], "reason": str(verdicts[i]["reason"]),
+         "outcomes": {c: outcome.get((i, c), NOT_FLOWN) for c in controllers}}
+        for i in bad]
+    return {"judged": any(v["judged"] for v in verdicts.values()),
+            "feasible": len(labels) - len(bad), "infeasible": len(bad), "skipped": skipped,
+            "infeasible_scenarios": listed}
 
 
 def paired_ratio(runs: Sequence[Mapping[str, Any]], metric: str, a: str, b: str

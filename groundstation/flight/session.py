@@ -322,7 +322,8 @@ class FlightSession:
         report = preflight_checks.preflight(
             cf, self.mission, self.plan, require_decks=self.options.require_decks,
             battery_v=snap.get("pm.vbat"), position_m=tuple(float(a) for a in m.pos_m),
-            supervisor_info=snap.get("supervisor.info"))
+            supervisor_info=snap.get("supervisor.info"),
+            wall_mu=preflight_checks.sim_wall_mu(self.vehicle))
         self.recording.firmware(report.firmware)
         self.preflight_lines = report.lines()
         for line in self.preflight_lines:

@@ -22,6 +22,7 @@ from typing import Any
 
 from cflib.crazyflie.log import LogConfig
 
+from controllers.config import load_config
 from controllers.types import VehicleModel
 from groundstation.link.firmware import FirmwareInfo, check_firmware, read_firmware
 from groundstation.link.log_plan import (
@@ -35,6 +36,8 @@ from groundstation.link.log_plan import (
     plan_logs,
     toc_lookup,
 )
+from groundstation.mission.feasibility import judge_mission
+from groundstation.mission.feasibility import sim_wall_mu as sim_wall_mu  # for the flight
 from groundstation.mission.model import TUMBLE_LIMIT_RAD, Mission, StepKind
 
 REQUIRED_DECKS: dict[str, str] = {
@@ -174,9 +177,31 @@ def check_plan(
     return out
 
 
-def check_mission(mission: Mission, position: Sequence[float] | None = None) -> list[Check]:
+def check_perch_feasible(mission: Mission, wall_mu: float | None = None) -> Check:
+    """Can the vehicle perch at every pitch the mission holds on the wall (the pivot model on
+    the controller's ``vehicle:`` model: hover, hold in the friction window, pitch-up about
+    the bumper, the perch's tilt limit; :mod:`groundstation.mission.feasibility`)? On a wall of
+    friction ``wall_mu`` where it is known (sim://), else of the friction the controller
+    assumes (``controller.perch.mu``)."""
+    try:
+        if wall_mu is None:
+            mu, basis = float(load_config(mission.controller).perch.mu), "controller.perch.mu"
+        else:
+            mu, basis = wall_mu, "the simulated wall"
+        verdict = judge_mission(mission, mu)
+    except ValueError as exc:  # a model the hover check refuses too
+        return Check("perch feasibility", False, str(exc))
+    return Check("perch feasibility", verdict.ok,
+                 f"{verdict.describe()} (vehicle.mass_kg {mission.vehicle.mass_kg:g}, "
+                 f"μ {mu:g} of {basis})")
+
+
+def check_mission(mission: Mission, position: Sequence[float] | None = None,
+                  wall_mu: float | None = None) -> list[Check]:
     """The mission against this vehicle: hover thrust under the cap, perch tilt under the
-    tumble limit, setpoints inside the watchdog, takeoff point inside the geofence."""
+    tumble limit, a perch the vehicle can fly (:func:`check_perch_feasible`), setpoints inside
+    the watchdog, takeoff point inside the geofence. ``wall_mu``: the wall's friction where it
+    is known (sim://)."""
     out = []
     veh = mission.vehicle
     try:
@@ -206,6 +231,8 @@ def check_mission(mission: Mission, position: Sequence[float] | None = None) -> 
         out.append(Check("perch tilt", ok,
                          f"{where} θ_d {deg:.1f}° {'<' if ok else 'reaches'} the "
                          f"{TUMBLE_LIMIT_DEG:.0f}° tumble limit"))
+        if ok:  # past the tumble limit the tilt check has said it: no second failure
+            out.append(check_perch_feasible(mission, wall_mu))
 
     tx = mission.transmission
     if tx.mode == "event":
@@ -325,6 +352,7 @@ def preflight(
     budget_packets_per_s: float = DEFAULT_BUDGET_PACKETS_PER_S,
     timeout_s: float = 1.0,
     pump: Pump | None = None,
+    wall_mu: float | None = None,
 ) -> PreflightReport:
     """Check that ``cf`` (a connected cflib ``Crazyflie``) can fly ``mission``.
 
@@ -332,7 +360,8 @@ def preflight(
     FLIGHT_NEEDS by default, and returned in the report). ``position_m`` (x, y, z),
     ``battery_v``, ``supervisor_info``: supplied values (e.g. from the flight's telemetry) skip
     the reading. Every wait is bounded by ``timeout_s``; ``pump`` is called while waiting (a
-    lockstep simulator's clock).
+    lockstep simulator's clock). ``wall_mu``: the wall's static friction where it is known
+    (sim://; default: the friction the controller assumes) for the perch's feasibility.
     """
     report = PreflightReport()
     checks = report.checks
@@ -416,7 +445,7 @@ def preflight(
 
     if position is None and all(reading(f"stateEstimate.{a}") is not None for a in "xyz"):
         position = tuple(float(reading(f"stateEstimate.{a}")) for a in "xyz")
-    mission_checks = check_mission(mission, position)
+    mission_checks = check_mission(mission, position, wall_mu)
     if position is None:
         mission_checks = [c if c.name != "geofence" else
                           Check("geofence", False, f"no position reading: {read_error}")

@@ -11,9 +11,11 @@ Who knows what:
 
 - ``check`` knows the mission only: the controller's model (``vehicle:``, thrust map ×1) and
   the world's friction (the wall the mission describes).
-- The preflight of a real flight knows the model and the friction the controller assumes
-  (``controller.perch.mu``); on sim:// it knows the simulator's truth (:class:`Truth`: the
-  true mass, thrust-map scale and wall friction).
+- The preflight judges the controller's model too, with the friction the controller assumes
+  (``controller.perch.mu``) on a real link and the simulated wall's on sim://. Not the
+  simulator's true mass or thrust map: a model error is what the adaptive controller is
+  there to absorb, and what ``evaluate`` measures; a flight is refused for what the ground
+  station believes, as a real one would be.
 - ``evaluate`` knows each scenario's truth before it flies it.
 """
 
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from controllers.perch import MAX_TILT_DEG
 from controllers.perch.model import Feasibility, assess, pivot_model
@@ -64,6 +67,14 @@ class Verdict:
         if self.feasibility is None:
             return "no perch in this mission"
         return f"{self.where} {self.theta_d_rad:g} rad: {self.feasibility.describe()}"
+
+
+def sim_wall_mu(sim_vehicle: Any) -> float | None:
+    """The static friction of a simulated vehicle's wall (sim:// only; None for no simulated
+    vehicle). Read off the object, so that the flight imports no simulator."""
+    if sim_vehicle is None:
+        return None
+    return float(sim_vehicle.scene.friction.mu_static)
 
 
 def vehicle_model(section: VehicleSection) -> VehicleModel:
