@@ -226,7 +226,7 @@ def assess(model: PivotModel, mu: float, theta_d_rad: float, tilt_limit_rad: flo
     tw = model.thrust_to_weight
     if tw < HOVER_MARGIN:
         reasons.append((Infeasible.HOVER,
-                        f"thrust-to-weight {tw:.2f} < {HOVER_MARGIN:.2f}: cannot fly"))
+                        f"thrust-to-weight {tw:.3f} < {HOVER_MARGIN:.2f}: cannot fly"))
     hold = model.hold_thrust_n(theta_d_rad, mu, margin)
     if hold is None:
         t_min, _ = friction_window(model.weight_n, theta_d_rad, mu)
