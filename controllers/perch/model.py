@@ -228,7 +228,7 @@ def assess(model: PivotModel, mu: float, theta_d_rad: float, tilt_limit_rad: flo
     tw = model.thrust_to_weight
     if tw < HOVER_MARGIN:
         reasons.append((Infeasible.HOVER,
-                        f"thrust-to-weight {tw:.2f} < {HOVER_MARGIN:.2f}: cannot fly"))
+                        f"thrust-to-weight {tw:.3f} < {HOVER_MARGIN:.2f}: cannot fly"))
     hold = model.hold_thrust_n(theta_d_rad, mu, margin)
     if hold is None:
         t_min, _ = friction_window(model.weight_n, theta_d_rad, mu)
@@ -245,7 +245,7 @@ def assess(model: PivotModel, mu: float, theta_d_rad: float, tilt_limit_rad: flo
     if theta_d_rad >= tilt_limit_rad:
         reasons.append((Infeasible.TUMBLE,
                         f"θ_d {math.degrees(theta_d_rad):.1f}° is at or beyond the "
-                        f"{math.degrees(tilt_limit_rad):.1f}° tumble limit"))
+                        f"{math.degrees(tilt_limit_rad):.1f}° tilt limit"))
     return Feasibility(tuple(reasons), tw, hold)
 
 
