@@ -37,12 +37,13 @@ text ``groundstation check`` prints.
 
 from __future__ import annotations
 
-import typing
-from collections.abc import Iterable, Mapping
-from enum import Enum, StrEnum
-from typing import Any, TypeVar
+from collections.abc import Mapping
+from enum import StrEnum
+from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field
+
+from controllers.config_base import ConfigError, Section, describe, keys, unknown, updated
 
 
 class ControllerKind(StrEnum):
@@ -67,17 +68,7 @@ class Modification(StrEnum):
     NONE = "none"
 
 
-class ConfigError(ValueError):
-    """A bad ``controller:`` section; the message starts with the offending key path."""
-
-
-class _Section(BaseModel):
-    """One group of keys: frozen, no unknown keys, strict types, finite numbers."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid", strict=True, allow_inf_nan=False)
-
-
-class NetworkConfig(_Section):
+class NetworkConfig(Section):
     """Structure and robust modifications of one ChNN (docs/perch-physics.md, ChNN)."""
 
     order: int = Field(3, ge=1, le=8, description="highest Chebyshev order per input: T0..T_order")
@@ -99,7 +90,7 @@ class NetworkConfig(_Section):
     adapt: bool = Field(True, description="run the weight law at all (False: fixed weights)")
 
 
-class ChannelConfig(_Section):
+class ChannelConfig(Section):
     """Gains of one feedback-linearised channel: poles −ρ and −P (K_p = ρP, K_d = ρ + P).
 
     ``d`` is the learning rate D of eq. (23); ``e_scale`` and ``e_dot_scale`` are the tanh
@@ -119,7 +110,7 @@ class ChannelConfig(_Section):
     network: NetworkConfig = Field(default_factory=NetworkConfig)
 
 
-class LimitsConfig(_Section):
+class LimitsConfig(Section):
     """The output envelope shared by every controller, so comparisons are like for like."""
 
     max_tilt_deg: float = Field(
@@ -136,7 +127,7 @@ class LimitsConfig(_Section):
     )
 
 
-class YawConfig(_Section):
+class YawConfig(Section):
     """Host-side yaw: RPYT yaw is a rate, so yaw is held by ψ̇_d = ψ̇_ref + kp·wrap(ψ_ref − ψ)."""
 
     kp: float = Field(2.0, ge=0.0, description="yaw angle gain, 1/s")
@@ -179,7 +170,7 @@ def _default_channels(defaults: Mapping[str, Mapping[str, Any]]) -> dict[str, Ch
     return _channels({}, "channels", defaults, NetworkConfig())
 
 
-class PerchConfig(_Section):
+class PerchConfig(Section):
     """Perch phase (eqs 30–32; docs/perch-physics.md, the friction window and the pivot)."""
 
     mu: float = Field(
@@ -226,7 +217,7 @@ class PerchConfig(_Section):
     )
 
 
-class PidConfig(_Section):
+class PidConfig(Section):
     """Firmware position_controller_pid.c gains (docs/perch-physics.md), run on the host."""
 
     pos_xy_kp: float = Field(2.0, ge=0.0, description="position x/y kp, (m/s)/m")
@@ -267,7 +258,7 @@ class PidConfig(_Section):
     anti_windup: bool = Field(True, description="hold the integrators while the output saturates")
 
 
-class AttitudeConfig(_Section):
+class AttitudeConfig(Section):
     """Attitude laws (27)–(29) as torques, for an onboard-style alternative controller."""
 
     max_torque_rp_nm: float | None = Field(
@@ -286,7 +277,7 @@ class AttitudeConfig(_Section):
     )
 
 
-class ControllerConfig(_Section):
+class ControllerConfig(Section):
     """The whole ``controller:`` section after validation."""
 
     type: ControllerKind | None = Field(
@@ -303,94 +294,6 @@ class ControllerConfig(_Section):
     attitude: AttitudeConfig = Field(default_factory=AttitudeConfig)
 
 
-# --------------------------------------------------------------------------------- messages
-
-_GROUPS = ("network", "channels")
-"""Fields that hold models, not values: not keys of the flat section they sit in."""
-
-
-def _keys(cls: type[_Section]) -> tuple[str, ...]:
-    """The value keys of a section, in their documented order."""
-    return tuple(name for name in cls.model_fields if name not in _GROUPS)
-
-
-def _describe(value: Any) -> str:
-    return repr(value) if not isinstance(value, str) else f"'{value}'"
-
-
-def _unknown(path: str, key: str, allowed: Iterable[str]) -> ConfigError:
-    return ConfigError(f"{path}.{key} is not a known key (expected one of: {', '.join(allowed)})")
-
-
-def _annotation(cls: type[_Section], key: str) -> Any:
-    """The field's type without its ``| None``."""
-    hint = cls.model_fields[key].annotation
-    args = [a for a in typing.get_args(hint) if a is not type(None)]
-    return args[0] if args else hint
-
-
-_TYPE_TEXT = {
-    "bool_type": "must be true or false",
-    "int_type": "must be an integer",
-    "float_type": "must be a number",
-    "string_type": "must be a string",
-}
-_BOUND_TEXT = {
-    "greater_than": ("gt", ">"),
-    "greater_than_equal": ("ge", ">="),
-    "less_than": ("lt", "<"),
-    "less_than_equal": ("le", "<="),
-}
-
-
-def _message(cls: type[_Section], error: Mapping[str, Any], path: str) -> ConfigError:
-    """One pydantic complaint about key ``error["loc"][0]`` of ``cls``, worded as ours."""
-    key = str(error["loc"][0])
-    where = f"{path}.{key}"
-    kind = error["type"]
-    value = error["input"]
-    if kind == "extra_forbidden":
-        return _unknown(path, key, _keys(cls))
-    if kind in _TYPE_TEXT:
-        return ConfigError(f"{where} {_TYPE_TEXT[kind]}, got {_describe(value)}")
-    if kind == "finite_number":
-        return ConfigError(f"{where} must be finite, got {value!r}")
-    if kind == "enum":
-        if not isinstance(value, str):
-            return ConfigError(f"{where} must be a string, got {_describe(value)}")
-        choices: type[Enum] = _annotation(cls, key)
-        names = ", ".join(str(c.value) for c in choices)
-        return ConfigError(f"{where} must be one of {names}, got {_describe(value)}")
-    if kind in _BOUND_TEXT:
-        rule, text = _BOUND_TEXT[kind]
-        if _annotation(cls, key) is float:
-            value = float(value)
-        return ConfigError(f"{where} must be {text} {error['ctx'][rule]:g}, got {value!r}")
-    return ConfigError(f"{where}: {error['msg']}")  # not reached by the models above
-
-
-_S = TypeVar("_S", bound=_Section)
-
-
-def _validated(cls: type[_S], values: Mapping[str, Any], path: str,
-               given: Iterable[str] = ()) -> _S:
-    """``cls`` from ``values``; a failure names the first bad key in the order ``given`` (the
-    user's keys, as written), so that the message is the one a reader meets first."""
-    try:
-        return cls.model_validate(values)
-    except ValidationError as exc:
-        order = {k: i for i, k in enumerate(given)}
-        errors = sorted(exc.errors(), key=lambda e: order.get(e["loc"][0], len(order)))
-        raise _message(cls, errors[0], path) from None
-
-
-def _updated(base: _S, data: Mapping[str, Any], path: str) -> _S:
-    """``base`` with the value keys named in ``data`` replaced after validation."""
-    if not data:
-        return base
-    return _validated(type(base), {**dict(base), **data}, path, data)
-
-
 # --------------------------------------------------------------------------------- loading
 
 
@@ -398,26 +301,26 @@ def _mapping(path: str, data: Any) -> Mapping[str, Any]:
     if data is None:
         return {}
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{path} must be a mapping, got {_describe(data)}")
+        raise ConfigError(f"{path} must be a mapping, got {describe(data)}")
     for key in data:
         if not isinstance(key, str):
             raise ConfigError(f"{path} has a non-string key {key!r}")
     return data
 
 
-_NETWORK_KEYS = _keys(NetworkConfig)
-_GAIN_KEYS = _keys(ChannelConfig)
+_NETWORK_KEYS = keys(NetworkConfig)
+_GAIN_KEYS = keys(ChannelConfig)
 
 
 def _channel(data: Mapping[str, Any], path: str, base: ChannelConfig) -> ChannelConfig:
     """One channel: gain keys go to the channel, network keys to its network."""
     for key in data:
         if key not in _GAIN_KEYS and key not in _NETWORK_KEYS:
-            raise _unknown(path, key, (*_GAIN_KEYS, *_NETWORK_KEYS))
+            raise unknown(path, key, (*_GAIN_KEYS, *_NETWORK_KEYS))
     gains = {k: v for k, v in data.items() if k in _GAIN_KEYS}
     net = {k: v for k, v in data.items() if k in _NETWORK_KEYS}
-    channel = _updated(base, gains, path)
-    return channel.model_copy(update={"network": _updated(channel.network, net, path)})
+    channel = updated(base, gains, path)
+    return channel.model_copy(update={"network": updated(channel.network, net, path)})
 
 
 def _channels(
@@ -455,9 +358,9 @@ def load_config(
     top = _mapping(path, data)
     for key in top:
         if key not in _SECTIONS:
-            raise _unknown(path, key, _SECTIONS)
-    kind = _updated(ControllerConfig(), {"type": top["type"]} if "type" in top else {}, path)
-    network = _updated(NetworkConfig(), _mapping(f"{path}.network", top.get("network")),
+            raise unknown(path, key, _SECTIONS)
+    kind = updated(ControllerConfig(), {"type": top["type"]} if "type" in top else {}, path)
+    network = updated(NetworkConfig(), _mapping(f"{path}.network", top.get("network")),
                        f"{path}.network")
     channels = _channels(top.get("channels"), f"{path}.channels", _TRANSLATIONAL_CHANNELS,
                          network)
@@ -465,17 +368,17 @@ def load_config(
     perch_data = dict(_mapping(f"{path}.perch", top.get("perch")))
     perch_channels = _channels(perch_data.pop("channels", None), f"{path}.perch.channels",
                                _PERCH_CHANNELS, network)
-    perch = _updated(PerchConfig(channels=perch_channels), perch_data, f"{path}.perch")
+    perch = updated(PerchConfig(channels=perch_channels), perch_data, f"{path}.perch")
 
     att_data = dict(_mapping(f"{path}.attitude", top.get("attitude")))
     att_channels = _channels(att_data.pop("channels", None), f"{path}.attitude.channels",
                              _ATTITUDE_CHANNELS, network)
-    attitude = _updated(AttitudeConfig(channels=att_channels), att_data, f"{path}.attitude")
+    attitude = updated(AttitudeConfig(channels=att_channels), att_data, f"{path}.attitude")
 
-    limits = _updated(LimitsConfig(), _mapping(f"{path}.limits", top.get("limits")),
+    limits = updated(LimitsConfig(), _mapping(f"{path}.limits", top.get("limits")),
                       f"{path}.limits")
-    yaw = _updated(YawConfig(), _mapping(f"{path}.yaw", top.get("yaw")), f"{path}.yaw")
-    pid = _updated(PidConfig(), _mapping(f"{path}.pid", top.get("pid")), f"{path}.pid")
+    yaw = updated(YawConfig(), _mapping(f"{path}.yaw", top.get("yaw")), f"{path}.yaw")
+    pid = updated(PidConfig(), _mapping(f"{path}.pid", top.get("pid")), f"{path}.pid")
     return ControllerConfig(
         type=kind.type,
         network=network,

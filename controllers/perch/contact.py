@@ -7,7 +7,7 @@ and the pitch stalls at ≈ 0.18 rad (docs/perch-physics.md, why not in angle mo
 - pitch: :class:`~controllers.perch.pivot.PivotLaw` gives the thrust and the pitch-rate
   reference that the firmware's rate PID tracks;
 - roll: the rate that unwinds what free flight left in the firmware's roll-rate integral, plus
-  the roll hold toward the roll at entry (:mod:`controllers.perch.wall_attitude`);
+  the roll hold toward level (:mod:`controllers.perch.wall_attitude`);
 - yaw: the rate that moves the firmware's yaw setpoint onto the measured yaw.
 
 The height estimate is never used here: the down ranger looks at the wall.
@@ -37,7 +37,7 @@ _RATE_FLAGS_NONFINITE = _RATE_FLAGS | {FLAG_NONFINITE}
 class ContactLaw:
     """The rate-mode command on the wall; keeps the host's copies of the firmware's loops."""
 
-    __slots__ = ("active", "model", "pivot", "rate_loop", "roll_entry_rad", "stage", "wall_yaw")
+    __slots__ = ("active", "model", "pivot", "rate_loop", "stage", "wall_yaw")
 
     def __init__(self, model: VehicleModel, stage: OutputStage, wall_yaw: WallYaw,
                  config: PerchConfig) -> None:
@@ -52,8 +52,6 @@ class ContactLaw:
         self.active = False
         """The last tick was a rate-mode one: the loop copies are current."""
         self.rate_loop.reset()
-        self.roll_entry_rad = 0.0
-        """The roll at the rate-mode stages' entry: what the roll hold keeps, rad."""
 
     def leave(self) -> None:
         """An angle-mode tick: the firmware's attitude loop makes the torque again."""
@@ -64,7 +62,7 @@ class ContactLaw:
         """The pitch-rate reference sent last, rad/s."""
         return self.pivot.q_ref
 
-    def _enter(self, state: VehicleState, roll: float, yaw: float, theta_d: float,
+    def _enter(self, state: VehicleState, yaw: float, theta_d: float,
                q_radps: float, weight_n: float) -> None:
         """Start the copies where the firmware's loops are (the yaw setpoint's copy is already
         current if an angle-mode stage on the wall came first) and plan the pitch for this
@@ -73,7 +71,6 @@ class ContactLaw:
         if not self.wall_yaw.following:
             self.wall_yaw.sync(state.rate_loop, yaw)
         self.rate_loop.sync(state.rate_loop)
-        self.roll_entry_rad = roll if _isfinite(roll) else 0.0
         self.pivot.plan(weight_n, theta_d, q_radps, state.rate_loop)
 
     def command(self, state: VehicleState, reference: Reference, dt_s: float,
@@ -91,9 +88,9 @@ class ContactLaw:
             q_radps = 0.0
         theta_d = reference.theta_d_rad if _isfinite(reference.theta_d_rad) else pitch
         if not self.active:
-            self._enter(state, roll, yaw, theta_d, q_radps, weight_n)
+            self._enter(state, yaw, theta_d, q_radps, weight_n)
         yaw_rate = self.wall_yaw.follow(yaw, dt_s)
-        roll_rate_dps = self.rate_loop.roll_unwind(dt_s) + roll_hold(roll, 0.0)
+        roll_rate_dps = self.rate_loop.roll_unwind(dt_s) + roll_hold(roll)
         ok = (_isfinite(pitch) and _isfinite(roll) and _isfinite(theta_d) and _isfinite(dt_s)
               and dt_s >= 0.0)
         if not ok:

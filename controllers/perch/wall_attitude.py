@@ -76,22 +76,21 @@ class WallYaw:
         return rate
 
 
-def roll_hold(roll: float, entry_roll: float) -> float:
-    """The roll-rate command (deg/s) that turns the roll back toward ``entry_roll`` (the roll
-    at the rate-mode stages' entry), beyond :data:`ROLL_BAND_RAD`.
+def roll_hold(roll: float) -> float:
+    """The roll-rate command (deg/s) that turns the roll back toward level beyond
+    :data:`ROLL_BAND_RAD`.
 
     Perched at 1 rad, a rotation about the wall normal is mostly one about body z. A front tip
-    that keeps sliding after the swing up lets the airframe turn about the other tip, which
-    reads as roll and yaw growing together; the yaw follow does not resist it, and nothing
-    else would stop the roll before the firmware's 60° tilt rule.
+    that slides lets the airframe turn about the other tip, which reads as roll and yaw
+    growing together; the yaw follow does not resist it. Level is where both tips press the
+    wall alike (and the perched state's roll): a touch's transient roll is not a reference.
     """
     if not _isfinite(roll):
         return 0.0
-    off = roll - entry_roll
     band = ROLL_BAND_RAD
-    if -band <= off <= band:
+    if -band <= roll <= band:
         return 0.0
-    excess = off - band if off > 0.0 else off + band
+    excess = roll - band if roll > 0.0 else roll + band
     lim = ROLL_RATE_MAX_DPS
     rate = -ROLL_HOLD_PER_S * math.degrees(excess)
     rate = rate if rate > -lim else -lim
