@@ -3,7 +3,9 @@ per-run figures an evaluation reduces.
 
 Errors are estimate (or truth) − reference, world frame, metres; an RMSE of 3-D errors is
 √(mean ‖e‖²). *free*: the ticks of the ``free`` phase; *approach*: the free ticks of the
-approach steps; *perch*: the ticks of the ``perch`` phase. The thrust is at the cap when
+approach steps; *perch*: the ticks of the ``perch`` phase; *after the release*: the free ticks
+from the first one after the last ``perch`` tick to the touchdown (the end of that free run),
+in x and y only (:class:`ReleaseTracking`). The thrust is at the cap when
 the command is within 0.5 % of the mission's ``vehicle.thrust_cap_cmd``.
 """
 
@@ -15,11 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from groundstation.criteria.columns import CONTACT_N, tilt_deg, truth_position
+from groundstation.criteria.columns import CONTACT_N, PHASES, tilt_deg, truth_position
 from groundstation.criteria.folded import Folded, StepSums
 from groundstation.criteria.trace import FlightTrace
 from groundstation.mission.model import Mission, StepKind
 from groundstation.mission.phases import MissionPhase
+
+_PERCH_CODE = PHASES.index(MissionPhase.PERCH)
+_FREE_CODE = PHASES.index(MissionPhase.FREE)
 
 DEFAULT_THRUST_CAP = 60000
 AT_CAP = 0.995
@@ -66,6 +71,62 @@ def free_rmse_m(trace: FlightTrace) -> float | None:
 
 
 @dataclass(frozen=True, slots=True)
+class ReleaseTracking:
+    """x/y tracking of the free flight after the perch, from the first free tick after the
+    wall phase to the touchdown (m): whether leaving the wall and re-anchoring the estimate
+    kicked the vehicle. Errors are 2-D, (x, y) − the reference's (x, y)."""
+
+    rmse_xy_m: float
+    """The estimate (what the controller saw) against the reference."""
+    rmse_x_m: float
+    rmse_y_m: float
+    truth_rmse_xy_m: float | None = None
+    """sim:// only: the truth against the reference (in the estimate's frame, so it carries
+    the estimate's error at the release, e.g. the y it drifted by on the wall)."""
+    truth_swing_xy_m: float | None = None
+    """sim:// only: the truth against the reference, less the truth − estimate offset at the
+    first free tick: how far the vehicle really swung about its path, whatever the frame's
+    error when it left the wall."""
+    duration_s: float = 0.0
+
+
+def release_ticks(trace: FlightTrace) -> np.ndarray | None:
+    """Row indices (of the trace's window) of the free flight after the release: the free
+    run that starts at the first tick after the last ``perch`` tick (None when the flight
+    never left the perch phase for free flight in the window)."""
+    phase = trace.ticks["phase"]
+    perch = np.flatnonzero(phase == _PERCH_CODE)
+    if perch.size == 0:
+        return None
+    start = int(perch[-1]) + 1
+    if start >= len(phase) or phase[start] != _FREE_CODE:
+        return None
+    rest = np.flatnonzero(phase[start:] != _FREE_CODE)
+    end = start + int(rest[0]) if rest.size else len(phase)
+    return np.arange(start, end)
+
+
+def release_tracking(trace: FlightTrace) -> ReleaseTracking | None:
+    """:class:`ReleaseTracking` of ``trace`` (None without a release in its window)."""
+    rows = release_ticks(trace)
+    if rows is None:
+        return None
+    e = trace.pos[rows, :2] - trace.ref[rows, :2]
+    truth_rmse = swing = None
+    tr = trace.truth
+    if trace.has_truth and len(tr) == len(trace.pos):
+        tpos = truth_position(tr)[rows, :2]
+        te = tpos - trace.ref[rows, :2]
+        truth_rmse = rmse(te)
+        swing = rmse(te - (tpos[0] - trace.pos[rows[0], :2]))
+    t = trace.t_s
+    return ReleaseTracking(
+        rmse_xy_m=rmse(e) or 0.0, rmse_x_m=rmse(e[:, 0]) or 0.0, rmse_y_m=rmse(e[:, 1]) or 0.0,
+        truth_rmse_xy_m=truth_rmse, truth_swing_xy_m=swing,
+        duration_s=float(t[rows[-1]] - t[rows[0]]))
+
+
+@dataclass(frozen=True, slots=True)
 class TruthTracking:
     """The truth's tracking (present when the truth has a row for every tick)."""
 
@@ -102,6 +163,8 @@ class TraceFigures:
     perch_truth: PerchTruthFigures | None = None
     perch_thrust_cap_fraction: float | None = None
     """None when the flight never reached the perch phase."""
+    release: ReleaseTracking | None = None
+    """None when the flight did not leave the wall for free flight."""
 
     def as_dict(self) -> dict[str, float | None]:
         """Flat, in the evaluation's keys (absent where not measured)."""
@@ -120,6 +183,13 @@ class TraceFigures:
                         "perch_contact_fraction": p.contact_fraction,
                         "perch_sliding_fraction": p.sliding_fraction,
                         "perch_z_drop_m": p.z_drop_m})
+        if self.release is not None:
+            r = self.release
+            out.update({"release_rmse_xy_m": r.rmse_xy_m, "release_rmse_x_m": r.rmse_x_m,
+                        "release_rmse_y_m": r.rmse_y_m})
+            if r.truth_rmse_xy_m is not None:
+                out.update({"truth_release_rmse_xy_m": r.truth_rmse_xy_m,
+                            "truth_release_swing_xy_m": r.truth_swing_xy_m})
         out["thrust_cap_fraction"] = self.thrust_cap_fraction
         if self.perch_thrust_cap_fraction is not None:
             out["perch_thrust_cap_fraction"] = self.perch_thrust_cap_fraction
@@ -172,6 +242,7 @@ def trace_figures(mission: Mission, trace: FlightTrace) -> TraceFigures | None:
         rmse_approach_z_m=_rmse_with(pos[approach, 2] - ref[approach, 2], fp.sq_z, fp.n),
         thrust_cap_fraction=cap_fraction,
         truth=truth_tracking, perch_truth=perch_truth, perch_thrust_cap_fraction=perch_cap,
+        release=release_tracking(trace),
     )
 
 

@@ -124,6 +124,10 @@ class FlightResult:
     perch_theta_error_rad: float | None = None
     perch_position_error_m: float | None = None
     """Estimated perch position (y, z) against the mission's target, m."""
+    metrics: dict[str, float | None] = field(default_factory=dict)
+    """The flight's figures (:meth:`groundstation.criteria.tracking.TraceFigures.as_dict`:
+    tracking RMSE by part of the flight, the release's x/y tracking, the thrust at the cap;
+    on sim:// the truth's beside them)."""
     truth: dict[str, Any] = field(default_factory=dict)
     """sim:// only: the perch check of docs/perch-physics.md on the simulator's ground truth."""
     failsafes: list[dict[str, Any]] = field(default_factory=list)

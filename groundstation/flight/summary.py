@@ -22,7 +22,7 @@ from groundstation.criteria.steps import (
     step_spans,
 )
 from groundstation.criteria.trace import FlightTrace
-from groundstation.criteria.tracking import free_rmse_m
+from groundstation.criteria.tracking import free_rmse_m, trace_figures
 from groundstation.criteria.truth import truth_perch_check
 from groundstation.flight.status import FlightResult, StepReport
 from groundstation.mission.executor import MissionExecutor
@@ -83,6 +83,9 @@ def summarise(mission: Mission, trace: FlightTrace, events: list[Mapping[str, An
         tracking_rmse_m=free_rmse_m(trace) if n else None,
         perch_theta_error_rad=theta_err, perch_position_error_m=pos_err,
     )
+    figures = trace_figures(mission, trace) if n else None
+    if figures is not None:
+        result.metrics = figures.as_dict()
     if vehicle is not None:
         check = truth_perch_check(mission, trace, vehicle)
         result.truth = check.as_dict() if check is not None else {}

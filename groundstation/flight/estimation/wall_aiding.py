@@ -16,6 +16,9 @@ turns those readings into a correction of the estimate's x (and x velocity) in t
   ranger has removed, and a dropped reading just extends the extrapolation;
 - the aided x starts equal to the estimate's (the first reading fixes the wall there, so the
   innovation starts at zero) and ``b`` at zero: no step in x or in its velocity;
+- off the wall (:meth:`resume`) it restarts from the pinned x with the same wall (fixed in
+  the estimate's frame before the touch), so the back-off and the landing beside it are
+  range-aided too;
 - without a reading for ``hold_s`` (or disabled) the correction freezes: the offset to the
   estimate's x is kept, the velocity bias dropped; readings in range again restart the
   observer from there (``x`` = the estimate + the frozen offset) with the same wall.
@@ -99,8 +102,9 @@ class WallAiding:
         if new and r_h is not None:
             limit = cfg.release_m if self._x is not None else cfg.engage_m
             if r_h <= limit:
-                if self.x_wall_m is None:
-                    self.x_wall_m = x_est_m + r_h
+                if self.x_wall_m is None:  # where the aided x is (the estimate's, at first)
+                    self.x_wall_m = (self._x if self._x is not None
+                                     else x_est_m + self._out.dx_m) + r_h
                 if self._x is None:  # (re)start from the estimate and the frozen offset
                     self._x = x_est_m + self._out.dx_m
                     self._b = 0.0
@@ -117,6 +121,20 @@ class WallAiding:
         if self._last_reading_t is None or t_s - self._last_reading_t > cfg.hold_s:
             return self._freeze()
         self._out = Aid(self._x - x_est_m, self._b, True)
+        return self._out
+
+    def resume(self, t_s: float, x_m: float, x_est_m: float, vx_est_mps: float) -> Aid:
+        """Restart the observer off the wall, at the pinned ``x_m`` (the corrected x) with
+        the corrected x velocity at zero (the pinned view had none; the estimate's own has
+        drifted on the wall): ``x`` = ``x_m``, ``b`` = −``vx_est_mps`` (bounded), the wall
+        where it was. Neither x nor its velocity steps at the switch; the ranger's
+        readings then pull both to where the vehicle is (the observer's ω)."""
+        cfg = self.config
+        self._x = x_m
+        self._b = min(max(-vx_est_mps, -cfg.max_bias_mps), cfg.max_bias_mps)
+        self._t = t_s
+        self._last_reading_t = t_s
+        self._out = Aid(x_m - x_est_m, self._b, True)
         return self._out
 
     def _is_new(self, t_s: float, raw: float) -> bool:

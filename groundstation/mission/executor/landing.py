@@ -84,6 +84,26 @@ def leave_wall_stages(track: Track, theta_end_rad: float = 0.0) -> list[PlannedS
             PlannedStage("level-settle", Phase.PERCH, settle)]
 
 
+def from_measured_xy(track: Track, s: RefSample) -> RefSample:
+    """``s`` with its x, y position and velocity replaced by the measured ones (the
+    re-anchored estimate's): a free flight that starts off the wall starts with no x, y
+    error. Leaving the wall the vehicle moves (pitching back about the bumper, then level
+    with the firmware's rate loop still carrying the wall's couple) while the reference
+    stays where it touched; planned from the reference, free flight would begin with that
+    drift as an error and fly it back, at the wall. z and θ stay the reference's (the
+    height estimate is still healing). ``s`` itself when no telemetry has come."""
+    tel = track.last_tel
+    if tel is None:
+        return s
+    pos, vel = s.pos_m.copy(), s.vel_mps.copy()
+    acc = s.acc_mps2.copy()
+    for i in (0, 1):
+        p, v = float(tel.pos_m[i]), float(tel.vel_mps[i])
+        if math.isfinite(p) and math.isfinite(v):
+            pos[i], vel[i], acc[i] = p, v, 0.0
+    return RefSample(pos, vel, acc, s.theta_rad, s.theta_rate_radps, s.theta_acc_radps2)
+
+
 def backoff_s(distance_m: float, speed_mps: float, at_least_s: float) -> float:
     """Duration of a rest-to-rest back-off: its peak speed and its peak acceleration
     (``RELEASE_ACCEL_MPS2``) both bounded, and no shorter than ``at_least_s``."""
@@ -100,8 +120,11 @@ def landing_stages(track: Track, duration_s: float | None,
     near_wall = track.phase == Phase.PERCH or closing_in
     backoff = RELEASE_BACKOFF_M if near_wall else 0.0
     stages = leave_wall_stages(track)
+    off_wall = bool(stages)
 
     def build(s: RefSample, t: float) -> Segment:
+        if off_wall:  # from where the vehicle is
+            s = from_measured_xy(track, s)
         goal = np.array([s.pos_m[0] - backoff, s.pos_m[1], LAND_Z_M])
         if duration_s is not None:  # the mission's own landing time is obeyed
             T = max(duration_s, MIN_SEGMENT_S)
@@ -151,11 +174,14 @@ class ReleaseStep(StepLogic):
         ctx = self.ctx
         total = ctx.step.duration_s or RELEASE_S
         stages = leave_wall_stages(ctx.track)
+        off_wall = bool(stages)
         back_T = backoff_s(
             RELEASE_BACKOFF_M, ctx.mission.safety.max_speed_mps,
             max(total - (LEAVE_WALL_PITCH_S if stages else 0.0), MIN_SEGMENT_S))
 
         def build(s: RefSample, t0: float) -> Segment:
+            if off_wall:  # from where the vehicle is
+                s = from_measured_xy(ctx.track, s)
             goal = (s.pos_m[0] - RELEASE_BACKOFF_M, s.pos_m[1], s.pos_m[2])
             return Segment.to_pose(s, t0, goal, 0.0, back_T)
 
