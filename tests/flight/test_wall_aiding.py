@@ -95,3 +95,23 @@ def test_disabled_freezes_and_noise_stays_small():
     before = aid.last.dx_m
     a = aid.update(2.0, 0.6, 0.0, 0.3, 0.0, enabled=False)
     assert not a.active and a.dx_m == before and a.dvx_mps == 0.0
+
+
+def test_resumed_off_the_wall_it_starts_at_the_pin_and_follows_the_ranger():
+    aid = WallAiding()
+    fly(aid, 0.0, 1.0, lambda t: 0.6, lambda t: 0.6, lambda t: 0.0)  # fixes the wall
+    assert aid.x_wall_m == pytest.approx(0.6 + 0.46, abs=2e-3)
+    aid.update(1.0, 0.6, 0.0, None, 0.0, enabled=False)  # on the wall: frozen
+    # off the wall the estimate has drifted to x 3.0 with 0.25 m/s; the pin said 0.95; the
+    # vehicle really backs away from 0.95 at 0.2 m/s
+    out = aid.resume(2.0, 0.95, 3.0, 0.25)
+    assert out.active and 3.0 + out.dx_m == pytest.approx(0.95)
+    assert 0.25 + out.dvx_mps == pytest.approx(0.0)  # the pin's velocity: no step
+    rows = fly(aid, 2.0, 4.0, lambda t: 0.95 - 0.2 * (t - 2.0), lambda t: 3.0 + 0.25 * (t - 2.0),
+               lambda t: 0.25)
+    xs = [r[1] for r in rows]
+    # no jump: the readings pull it over in steps of 2ω·Δt of the error (the first 2 cm)
+    assert max(abs(b - a) for a, b in itertools.pairwise(xs)) < 0.02
+    _t, x, vx, x_true, _ = rows[-1]
+    assert x == pytest.approx(x_true, abs=0.01)
+    assert vx == pytest.approx(-0.2, abs=0.05)
