@@ -26,12 +26,6 @@ from groundstation.flight.state import Measured
 
 _SETTLE = Stage.WALL_SETTLE
 
-Y_SETTLE_S = 0.5
-"""After the wall stages y stays pinned this long: back in sight of the floor, the onboard
-filter's x, y jump by decimetres for a few tenths of a second while the flow corrects a
-velocity that drifted on the wall (its position and velocity are correlated by then), and
-nothing measures y to see through it."""
-
 class Reanchoring:
     """The x, y correction of the module docstring; one :meth:`update` (or :meth:`correct`)
     per tick."""
@@ -49,8 +43,9 @@ class Reanchoring:
         """Pinned to the touch: no horizontal velocity either."""
         self.wall_visited = False
         """Once on the wall the range aiding is over."""
-        self._y_free_s: float | None = None
-        """Telemetry time from which y is no longer pinned (None: not yet off the wall)."""
+        self._y_m: float | None = None
+        self._y_t_s = 0.0
+        """Off the wall: y dead-reckoned from the estimate's y velocity, and its time."""
 
     @property
     def correction_m(self) -> np.ndarray:
@@ -72,7 +67,7 @@ class Reanchoring:
             if not self.on_wall:
                 self.on_wall = True
                 self.wall_visited = True
-            self._y_free_s = None
+            self._y_m = None
             return
         if self.on_wall and not pinned:
             self.on_wall = False
@@ -82,16 +77,11 @@ class Reanchoring:
             self._note({
                 "event": "reanchor", "phase": ctx.phase,
                 "detail": (f"off the wall: estimate corrected by ({self.dx_m:+.3f}, "
-                           f"{self.dy_m:+.3f}) m, x range-aided from there")})
+                           f"{self.dy_m:+.3f}) m; x range-aided, y dead-reckoned from there")})
         if not (m.finite and m.complete and tel is not None) or pinned:
             return
         if self.wall_visited:
-            if stage.on_wall:
-                self._y_free_s = None
-            elif self._y_free_s is None:
-                self._y_free_s = tel.t_s + Y_SETTLE_S
-            if self._y_free_s is None or tel.t_s < self._y_free_s:
-                self.dy_m = float(ctx.touch_y_m or 0.0) - float(m.pos_m[1])
+            self._dead_reckon_y(m, tel.t_s, ctx, stage.on_wall)
         # before the wall in free flight; after it (level beside it, then free) always
         enabled = (ctx.free_flight and not stage.on_wall) or self.wall_visited
         aiding = self.aiding
@@ -107,6 +97,27 @@ class Reanchoring:
         if not self.wall_visited:
             self.dy_m = 0.0
         self.dvx_mps = float(aid.dvx_mps)
+
+    def _dead_reckon_y(self, m: Measured, t_s: float, ctx: CorrectionContext,
+                       on_wall: bool) -> None:
+        """y off the wall: pinned at the touch while the stage is still on the wall (level
+        beside it the height estimate is still healing, and the flow's velocity, scaled by
+        that height, is wrong by as much as the vehicle moves); from the first free tick,
+        the touch's y plus the integral of the estimate's y velocity. Not the onboard y: its
+        position is unobserved on the wall and correlated with its drifted velocity, so the
+        flow's first corrections move it by decimetres that the vehicle never moved."""
+        y, vy = float(m.pos_m[1]), float(m.vel_mps[1])
+        if on_wall or self._y_m is None:
+            if on_wall or ctx.touch_y_m is None:
+                self._y_m = None
+                if ctx.touch_y_m is not None:
+                    self.dy_m = float(ctx.touch_y_m) - y
+                return
+            self._y_m = float(ctx.touch_y_m)
+        else:
+            self._y_m += vy * max(t_s - self._y_t_s, 0.0)
+        self._y_t_s = t_s
+        self.dy_m = self._y_m - y
 
     def correct(self, m: Measured, ctx: CorrectionContext) -> Measured:
         self.update(m, ctx)
