@@ -8,8 +8,12 @@ Leaving the wall is two stages in the perch phase: ``wall-leave`` pitches back t
 to a light press) in angle mode with z open loop, then ``wall-settle`` stays level beside
 the wall while the height estimate heals; only then do the free-flight laws take over. While
 pitched, x is the wall's (the perch law does not track it), so the reference's x moves to the
-measured x meanwhile: free flight then starts with no x error, which would otherwise ask for a
-nose-up jerk next to the wall. See docs/perch-physics.md, leaving the wall.
+measured x meanwhile. The vehicle moves while it leaves (the firmware's rate loop still
+carries the wall's couple for a few tenths of a second in angle mode), and the re-anchored
+estimate sees it (x range-aided, y dead-reckoned: groundstation.flight.estimation.reanchor);
+so the free flight after it (the back-off, a landing) is planned from the measured x, y and
+their velocities (:func:`from_measured_xy`): it starts with no error, which would otherwise
+be flown back as a jerk toward the wall. See docs/perch-physics.md, leaving the wall.
 """
 
 from __future__ import annotations
