@@ -124,9 +124,9 @@ def format_summary(r: FlightResult) -> str:
                          f"{CM(r.tracking_rmse_m)}")
         rel = r.metrics.get("release_rmse_xy_m")
         if rel is not None:
-            lines.append(f"  after the release (free flight to the touchdown, estimate vs "
-                         f"reference): x/y RMSE {CM(rel)} (x {CM(r.metrics['release_rmse_x_m'])}"
-                         f", y {CM(r.metrics['release_rmse_y_m'])})")
+            lines.append(f"  after the release, to the touchdown: x/y RMSE {CM(rel)} (x "
+                         f"{CM(r.metrics['release_rmse_x_m'])}, y "
+                         f"{CM(r.metrics['release_rmse_y_m'])}), estimate vs reference")
         if any(s.kind == StepKind.PERCH for s in r.steps):
             lines.append(_perch_measured(r))
     t = r.truth
@@ -134,12 +134,12 @@ def format_summary(r: FlightResult) -> str:
         lines.append("simulator's truth (sim:// only: the true state, unseen on board; not "
                      "in the exit code):")
         lines.extend(_truth_lines(t))
+        lines.extend(_why(r, t))
         truth_rel = r.metrics.get("truth_release_rmse_xy_m")
         if truth_rel is not None:
-            lines.append(f"  after the release: truth vs reference x/y RMSE {CM(truth_rel)}; "
-                         f"its swing (less the estimate's offset when it left the wall) "
-                         f"{CM(r.metrics['truth_release_swing_xy_m'])}")
-        lines.extend(_why(r, t))
+            lines.append(f"  after the release: x/y RMSE {CM(truth_rel)} vs the reference; its "
+                         f"swing {CM(r.metrics['truth_release_swing_xy_m'])} (less the "
+                         f"estimate's offset)")
     if r.failsafes or r.estop or r.loop or r.preflight:
         lines.append("the flight:")
     for f in r.failsafes:

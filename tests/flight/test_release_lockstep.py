@@ -25,7 +25,7 @@ def test_the_release_is_measured_on_the_flights_own_trace(perch_flight):
                         m["release_rmse_x_m"] ** 2 + m["release_rmse_y_m"] ** 2)
     assert m["truth_release_rmse_xy_m"] is not None  # sim://: the truth beside it
     text = format_summary(result)
-    assert "after the release" in text and "truth vs reference" in text
+    assert "after the release, to the touchdown" in text and "its swing" in text
 
 
 def test_leaving_the_wall_does_not_swing_the_vehicle_in_x(perch_flight):
