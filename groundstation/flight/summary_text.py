@@ -122,6 +122,11 @@ def format_summary(r: FlightResult) -> str:
         if r.tracking_rmse_m is not None:
             lines.append(f"  tracking RMSE (free flight, estimate vs reference): "
                          f"{CM(r.tracking_rmse_m)}")
+        rel = r.metrics.get("release_rmse_xy_m")
+        if rel is not None:
+            lines.append(f"  after the release, to the touchdown: x/y RMSE {CM(rel)} (x "
+                         f"{CM(r.metrics['release_rmse_x_m'])}, y "
+                         f"{CM(r.metrics['release_rmse_y_m'])}), estimate vs reference")
         if any(s.kind == StepKind.PERCH for s in r.steps):
             lines.append(_perch_measured(r))
     t = r.truth
@@ -130,6 +135,11 @@ def format_summary(r: FlightResult) -> str:
                      "in the exit code):")
         lines.extend(_truth_lines(t))
         lines.extend(_why(r, t))
+        truth_rel = r.metrics.get("truth_release_rmse_xy_m")
+        if truth_rel is not None:
+            lines.append(f"  after the release: x/y RMSE {CM(truth_rel)} vs the reference; its "
+                         f"swing {CM(r.metrics['truth_release_swing_xy_m'])} (less the "
+                         f"estimate's offset)")
     if r.failsafes or r.estop or r.loop or r.preflight:
         lines.append("the flight:")
     for f in r.failsafes:
