@@ -190,13 +190,18 @@ class PerchConfig(Section):
         "plans to use",
     )
     hold_gain_per_s: float = Field(
-        6.0, gt=0.0, le=50.0, json_schema_extra={"tune": [2.0, 20.0], "log": True},
+        4.0, gt=0.0, le=50.0, json_schema_extra={"tune": [1.5, 12.0], "log": True},
         description="pitch error to pitch-rate reference near θ_d, (rad/s)/rad",
     )
     rate_gain_per_s: float = Field(
-        10.0, ge=0.0, le=100.0, json_schema_extra={"tune": [0.0, 30.0]},
+        3.0, ge=0.0, le=100.0, json_schema_extra={"tune": [0.0, 15.0]},
         description="pitch-rate error to the thrust's angular acceleration, (rad/s²)/(rad/s), "
         "beside the firmware's rate loop",
+    )
+    rate_loop_share: float = Field(
+        1.0, ge=0.0, le=1.0, json_schema_extra={"tune": [0.1, 1.0]},
+        description="share of the firmware's pitch-rate PID gains that track the pitch-rate "
+        "reference (the rest of the tracking is the thrust's)",
     )
     hold_integral_per_s2: float = Field(
         0.0, ge=0.0, le=500.0, json_schema_extra={"tune": [0.0, 60.0]},

@@ -221,4 +221,4 @@ class PivotLaw:
         self.couple = u
         q_dps = math.degrees(q_radps)
         return thrust, q_dps + self.pitch_loop.error_dps(math.degrees(want), q_dps, u, u_max,
-                                                         dt_s)
+                                                         dt_s, cfg.rate_loop_share)

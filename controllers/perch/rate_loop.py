@@ -69,12 +69,13 @@ class PitchRateLoop:
         self.j_int = 0.0
 
     def error_dps(self, q_ref_dps: float, q_dps: float, couple: float, couple_max: float,
-                  dt_s: float) -> float:
+                  dt_s: float, share: float = 1.0) -> float:
         """The rate error e (deg/s) to send (q_cmd = q + e) for the reference ``q_ref_dps``
         at the measured ``q_dps``, adding ``couple`` (firmware units) and keeping the output
-        within ±``couple_max``."""
+        within ±``couple_max``; ``share`` scales the PID's own tracking (1: the firmware's
+        gains)."""
         kp, ki, lim = FW_PITCH_RATE_KP, FW_PITCH_RATE_KI, FW_PITCH_RATE_ILIMIT
-        track = q_ref_dps - q_dps
+        track = share * (q_ref_dps - q_dps)
         u = couple + kp * track + ki * self.j_int
         saturated = u > couple_max or u < -couple_max
         u = couple_max if u > couple_max else (-couple_max if u < -couple_max else u)
