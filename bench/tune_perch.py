@@ -218,6 +218,8 @@ def held_out(texts: Mapping[str, str], best: Mapping[str, Any] | None,
                 tasks.append(t)
                 labels.append((variant, path))
     results: list[dict[str, Any]] = [{}] * len(tasks)
+    display.line(f"held-out: {len(tasks)} runs ({', '.join(variants)} on {len(scenarios)} "
+                 f"scenarios × {len(texts)} missions × {len(controllers)} controllers)")
     display.phase("held-out", len(tasks))
     t0 = time.perf_counter()
     for i, summary in flyer.fly(tasks):
@@ -227,6 +229,8 @@ def held_out(texts: Mapping[str, str], best: Mapping[str, Any] | None,
                       "truth": {"perched_but_y": bool((summary.get("truth") or {})
                                                       .get("perched_but_y"))}}
         display.run_done()
+    wall = time.perf_counter() - t0
+    display.line(f"held-out: {len(tasks)} runs in {wall:.0f} s")
     rows = []
     for variant in variants:
         for path in [*texts, "all"]:
@@ -244,7 +248,7 @@ def held_out(texts: Mapping[str, str], best: Mapping[str, Any] | None,
         paired = {"best_only": sum(by[("best", *k)] and not by[("defaults", *k)] for k in keys),
                   "defaults_only": sum(by[("defaults", *k)] and not by[("best", *k)]
                                        for k in keys)}
-    return {"scenarios": len(scenarios), "wall_s": round(time.perf_counter() - t0, 1),
+    return {"scenarios": len(scenarios), "wall_s": round(wall, 1),
             "best_is_baseline": best is None, "rows": rows, "paired": paired,
             "runs": results}
 
