@@ -225,6 +225,7 @@ class Tally:
     on_wall: int = 0
     tumble: int = 0
     modes: dict[str, int] = field(default_factory=dict)
+    """Runs per failure mode (``ok`` included), in :class:`FailureMode` order."""
 
     def value(self, wall_weight: float = WALL_WEIGHT, tumble_weight: float = TUMBLE_WEIGHT
               ) -> float:
@@ -235,10 +236,14 @@ class Tally:
 
 
 def tally(runs: Sequence[Mapping[str, Any]]) -> Tally:
+    """The counts of ``runs`` (run summaries, or the held-out's records of them)."""
     modes = Counter(str(r.get("failure", FailureMode.OTHER)) for r in runs)
+    order = [str(m) for m in FailureMode]
     return Tally(runs=len(runs), ok=sum(bool(r.get("ok")) for r in runs),
                  on_wall=sum(bool((r.get("truth") or {}).get("perched_but_y")) for r in runs),
-                 tumble=modes.get(str(FailureMode.TUMBLE_CUT), 0), modes=dict(modes))
+                 tumble=modes.get(str(FailureMode.TUMBLE_CUT), 0),
+                 modes=dict(sorted(modes.items(), key=lambda kv: (
+                     order.index(kv[0]) if kv[0] in order else len(order), kv[0]))))
 
 
 # ------------------------------------------------------------------------------ the flights
@@ -380,9 +385,12 @@ def markdown(report: Mapping[str, Any]) -> str:
     meta, trials = report["meta"], report["trials"]
     done = [t for t in trials if t["state"] == "COMPLETE"]
     states = Counter(t["state"].lower() for t in trials)
+    resumed = (f" ({meta['stored_trials']} stored before, {meta['new_trials']} new)"
+               if meta["stored_trials"] else "")
     lines = [f"`{meta['command']}`", "",
-             f"{len(trials)} trials ({', '.join(f'{n} {s}' for s, n in states.items())}) in "
-             f"{meta['study_wall_s']:.0f} s on {meta['workers']}; "
+             f"{len(trials)} trials{resumed}: "
+             f"{', '.join(f'{n} {s}' for s, n in states.items())}; this run's in "
+             f"{meta['study_wall_s']:.0f} s on {meta['workers']}, "
              f"{meta['s_per_complete_trial']:.0f} s per complete trial. Training: "
              f"{meta['train_runs']} scenarios of seed {meta['train_seed']} × "
              f"{len(meta['missions'])} missions × {len(meta['controllers'])} controllers "

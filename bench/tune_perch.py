@@ -28,7 +28,8 @@ tie-breaker counts a perch that held in truth although the mission failed, the p
 makes a cut cost more than any other failure). The running value after each ``--batch``
 scenarios is reported to Optuna, so ``--prune`` (Optuna's MedianPruner) can stop a trial
 whose first batches are worse than the median of the trials before it. Trial 0 is the
-current defaults (the missions' values, else the field defaults): the baseline.
+current defaults (the missions' values, else the field defaults): the baseline. The best
+trial is the highest value, the earliest among equals (the baseline wins a tie).
 
 After the study it prints, in Markdown: the best parameters (and the same as a YAML snippet
 to paste under ``controller.perch``), the top five trials, and the held-out comparison on
@@ -386,6 +387,7 @@ def _run(args: argparse.Namespace, command: str, space: Mapping[str, Param],
                           args.train_seed), args.batch, flyer, display,
                           Weights(args.wall_weight, args.tumble_weight))
     started = datetime.now(UTC).isoformat(timespec="seconds")
+    stored = sum(t.state != optuna.trial.TrialState.WAITING for t in study.trials)
     t0 = time.perf_counter()
     interrupted = False
     try:
@@ -414,7 +416,8 @@ def _run(args: argparse.Namespace, command: str, space: Mapping[str, Param],
                  "wall_weight": args.wall_weight, "tumble_weight": args.tumble_weight,
                  "workers": flyer.workers, "storage": args.storage,
                  "study_name": args.study_name, "optuna": optuna.__version__,
-                 "trials_this_run": args.trials, "study_wall_s": round(study_wall, 1),
+                 "stored_trials": stored, "new_trials": len(study.trials) - stored,
+                 "study_wall_s": round(study_wall, 1),
                  "s_per_complete_trial": sum(walls) / len(walls) if walls else 0.0,
                  "runs_per_trial": args.train_runs * len(texts) * len(args.controllers)},
         "space": {n: asdict(p) for n, p in space.items()},

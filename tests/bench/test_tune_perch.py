@@ -170,6 +170,7 @@ def test_the_value_counts_ok_then_the_wall_then_tumbles() -> None:
             _run(False, FailureMode.TUMBLE_CUT, False), _run(False, FailureMode.GEOFENCE, False)]
     t = parts.tally(runs)
     assert (t.runs, t.ok, t.on_wall, t.tumble) == (4, 1, 2, 1)
+    assert list(t.modes) == ["ok", "tumble cut", "geofence", "slide-down"]  # FailureMode order
     assert t.value() == pytest.approx((1 + parts.WALL_WEIGHT * 2 - parts.TUMBLE_WEIGHT) / 4)
     assert t.value(0.0, 0.0) == 0.25
 
@@ -255,3 +256,19 @@ def test_a_tiny_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert all(r["runs"] == 1 and len(r["ok_ci95"]) == 2 for r in rows)
     assert yaml.safe_load(out.with_suffix(".yaml").read_text()) == best["params"]
     assert yaml.safe_load(report["best_yaml"]) == best["params"]
+
+
+def test_a_stored_study_resumes_only_with_the_same_settings(tmp_path: Path) -> None:
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    args = tune.parse_args(["--param", "mu=0.4:0.9", "--storage", storage])
+    space = parts.param_space(args.param)
+    study = tune.make_study(args, space, {"mu": 0.5})
+    assert [t.state for t in study.trials] == [optuna.trial.TrialState.WAITING]
+    study.optimize(lambda trial: trial.suggest_float("mu", 0.4, 0.9), n_trials=2)
+    baseline = study.trials[0]
+    assert baseline.params == {"mu": 0.5} and baseline.user_attrs["baseline"]
+    again = tune.make_study(args, space, {"mu": 0.5})
+    assert len(again.trials) == 2  # resumed, no second baseline
+    other = tune.parse_args(["--param", "mu=0.4:0.9", "--storage", storage, "--train-runs", "9"])
+    with pytest.raises(ValueError, match=r"other settings \(train_runs\)"):
+        tune.make_study(other, space, {"mu": 0.5})
