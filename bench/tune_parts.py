@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 import yaml
+from pydantic import BaseModel
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -102,7 +103,7 @@ def _numeric_kind(name: str, annotation: Any) -> bool:
                      f"cannot be tuned")
 
 
-def marked_params(model: type[PerchConfig] = PerchConfig) -> dict[str, Param]:
+def marked_params(model: type[BaseModel] = PerchConfig) -> dict[str, Param]:
     """The fields of ``model`` marked ``json_schema_extra={"tune": [lo, hi]}`` (optional
     ``"log": True``), as :class:`Param`, in field order."""
     out: dict[str, Param] = {}
@@ -121,7 +122,7 @@ def marked_params(model: type[PerchConfig] = PerchConfig) -> dict[str, Param]:
     return out
 
 
-def parse_param(text: str, model: type[PerchConfig] = PerchConfig) -> Param:
+def parse_param(text: str, model: type[BaseModel] = PerchConfig) -> Param:
     """``NAME=LO:HI`` or ``NAME=LO:HI:log`` for a field of ``model``."""
     name, eq, spec = text.partition("=")
     name = name.strip()
@@ -142,7 +143,7 @@ def parse_param(text: str, model: type[PerchConfig] = PerchConfig) -> Param:
 
 
 def param_space(overrides: Sequence[str] = (),
-                model: type[PerchConfig] = PerchConfig) -> dict[str, Param]:
+                model: type[BaseModel] = PerchConfig) -> dict[str, Param]:
     """The marked fields, with ``--param`` ranges added or overriding."""
     space = marked_params(model)
     for text in overrides:

@@ -14,7 +14,7 @@ from typing import Any
 import optuna
 import pytest
 import yaml
-from pydantic import Field
+from pydantic import BaseModel, Field
 
 from controllers.config import PerchConfig, load_config
 from groundstation.evaluate.failure_modes import FailureMode
@@ -38,12 +38,15 @@ tune = _load_script()
 parts = sys.modules["tune_parts"]  # imported by the script, from beside it
 
 
-class Marked(PerchConfig):
-    """PerchConfig with two fields marked as the lead marks the real ones."""
+class Marked(BaseModel):
+    """A config shaped as PerchConfig (a float ``mu``, a mapping ``channels``) with two fields
+    marked as PerchConfig marks its tunables."""
 
+    mu: float = 0.5
+    channels: dict[str, float] = Field(default_factory=dict)
     brake_gain: float = Field(1.0, json_schema_extra={"tune": [0.25, 4.0], "log": True})
     touches: int = Field(3, json_schema_extra={"tune": [1, 5]})
-    unmarked: float = Field(2.0)
+    unmarked: float | None = Field(2.0)
 
 
 def _text() -> str:
@@ -58,15 +61,16 @@ def test_the_marked_fields_are_the_tunables_with_their_kind() -> None:
     assert list(space) == ["brake_gain", "touches"]
     assert space["brake_gain"] == parts.Param("brake_gain", 0.25, 4.0, log=True, integer=False)
     assert space["touches"] == parts.Param("touches", 1.0, 5.0, log=False, integer=True)
-    for name in parts.marked_params():  # whatever PerchConfig marks today is one of its fields
+    for name, p in parts.marked_params().items():  # whatever PerchConfig marks, in range
         assert name in PerchConfig.model_fields
+        assert p.lo <= getattr(PerchConfig(), name) <= p.hi, name
 
 
 def test_a_bad_mark_is_an_error_naming_the_field() -> None:
-    class Short(PerchConfig):
+    class Short(BaseModel):
         k: float = Field(1.0, json_schema_extra={"tune": [1.0]})
 
-    class Text(PerchConfig):
+    class Text(BaseModel):
         label: str = Field("a", json_schema_extra={"tune": [0, 1]})
 
     with pytest.raises(parts.ParamError, match=r"controller\.perch\.k: .*\[lo, hi\]"):
@@ -100,8 +104,8 @@ def test_a_bad_range_is_a_clear_error(text: str, why: str) -> None:
 
 
 def test_nothing_to_tune_is_an_error() -> None:
-    class Bare(PerchConfig):
-        pass
+    class Bare(BaseModel):
+        mu: float = 0.5
 
     with pytest.raises(parts.ParamError, match="nothing to tune"):
         parts.param_space([], Bare)
@@ -243,10 +247,13 @@ def test_a_tiny_study_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[s
     report = json.loads(out.read_text())
     trials = report["trials"]
     assert [t["state"] for t in trials] == ["COMPLETE", "COMPLETE"]
-    default_mu = load_config(loader.load(ROOT / FIXED).controller).perch.mu
-    assert trials[0]["baseline"] and trials[0]["params"] == {"mu": default_mu}
-    mu = trials[1]["params"]["mu"]
-    assert 0.4 <= mu <= 0.9 and mu == float(f"{mu:.4g}")
+    space = parts.param_space(["mu=0.4:0.9"])  # mu, and whatever PerchConfig marks
+    perch = load_config(loader.load(ROOT / FIXED).controller).perch
+    assert trials[0]["baseline"]
+    assert trials[0]["params"] == {name: getattr(perch, name) for name in space}
+    for name, p in space.items():
+        value = trials[1]["params"][name]
+        assert p.lo <= value <= p.hi and value == float(f"{value:.4g}"), name
     assert all(t["tally"]["runs"] == 1 for t in trials)
     best = report["best"]
     assert best["value"] == max(t["value"] for t in trials)
