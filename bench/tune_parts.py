@@ -388,7 +388,8 @@ def markdown(report: Mapping[str, Any]) -> str:
     states = Counter(t["state"].lower() for t in trials)
     resumed = (f" ({meta['stored_trials']} stored before, {meta['new_trials']} new)"
                if meta["stored_trials"] else "")
-    lines = [f"`{meta['command']}`", "",
+    lines = [f"`{meta['command']}`" + (f" at {meta['commit']}" if meta.get("commit") else ""),
+             "",
              f"{len(trials)} trials{resumed}: "
              f"{', '.join(f'{n} {s}' for s, n in states.items())}; this run's in "
              f"{meta['study_wall_s']:.0f} s on {meta['workers']}, "

@@ -53,9 +53,11 @@ pool, the report) are ``bench/tune_parts.py``.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import shlex
+import subprocess
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -100,6 +102,8 @@ DEFAULT_MISSIONS = ("missions/perch_fixed.yaml", "missions/perch_pose_change.yam
 
 @dataclass
 class Weights:
+    """The objective's weights (:meth:`Tally.value`)."""
+
     wall: float = WALL_WEIGHT
     tumble: float = TUMBLE_WEIGHT
 
@@ -164,16 +168,21 @@ class Objective:
         return value
 
 
-def study_identity(args: argparse.Namespace, space: Mapping[str, Param]) -> dict[str, Any]:
-    """What makes two studies' values comparable: a stored study resumes only with these."""
-    return {"missions": list(args.missions), "controllers": list(args.controllers),
+def study_identity(args: argparse.Namespace, space: Mapping[str, Param],
+                   texts: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """What makes two studies' values comparable: a stored study resumes only with these
+    (the missions' texts by their SHA-256; the code flown is the tree's, see the report's
+    ``commit``)."""
+    digest = {m: hashlib.sha256(t.encode()).hexdigest() for m, t in (texts or {}).items()}
+    return {"missions": list(args.missions), "mission_sha256": digest,
+            "controllers": list(args.controllers),
             "train_seed": args.train_seed, "train_runs": args.train_runs,
             "wall_weight": args.wall_weight, "tumble_weight": args.tumble_weight,
             "space": {n: asdict(p) for n, p in space.items()}}
 
 
 def make_study(args: argparse.Namespace, space: Mapping[str, Param],
-               base: Mapping[str, Any]) -> Any:
+               base: Mapping[str, Any], texts: Mapping[str, str] | None = None) -> Any:
     """The Optuna study (new, or resumed from ``--storage``), its TPE sampler seeded, the
     baseline enqueued as its first trial."""
     import optuna
@@ -183,7 +192,7 @@ def make_study(args: argparse.Namespace, space: Mapping[str, Param],
               if args.prune else optuna.pruners.NopPruner())
     study = optuna.create_study(study_name=args.study_name, storage=args.storage,
                                 direction="maximize", pruner=pruner, load_if_exists=True)
-    identity = study_identity(args, space)
+    identity = study_identity(args, space, texts)
     stored = study.user_attrs.get("identity")
     if stored is not None and stored != identity:
         differ = ", ".join(k for k in identity if stored.get(k) != identity[k])
@@ -321,6 +330,18 @@ def _refusal(args: argparse.Namespace) -> str | None:
     return None
 
 
+def _commit() -> str | None:
+    """The tree's commit (``+dirty`` if it has changes), or None outside a git checkout."""
+    try:
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + ("+dirty" if dirty else "")
+
+
 def _read(path: str) -> str:
     """A mission's text: the path as given, else the repository's (the defaults are)."""
     p = Path(path)
@@ -382,7 +403,7 @@ def _run(args: argparse.Namespace, command: str, space: Mapping[str, Param],
          base: Mapping[str, Any], flyer: Flyer, display: Display) -> int:
     import optuna
 
-    study = make_study(args, space, base)
+    study = make_study(args, space, base, texts)
     objective = Objective(texts, args.controllers, space, sample(args.train_runs,
                           args.train_seed), args.batch, flyer, display,
                           Weights(args.wall_weight, args.tumble_weight))
@@ -408,7 +429,8 @@ def _run(args: argparse.Namespace, command: str, space: Mapping[str, Param],
     display.close()
     walls = [t.user_attrs["wall_s"] for t in complete if "wall_s" in t.user_attrs]
     report: dict[str, Any] = {
-        "meta": {"command": command, "started_utc": started, "missions": args.missions,
+        "meta": {"command": command, "started_utc": started, "commit": _commit(),
+                 "missions": args.missions,
                  "controllers": args.controllers, "train_seed": args.train_seed,
                  "train_runs": args.train_runs, "test_seed": args.test_seed,
                  "test_runs": args.test_runs, "sampler": "TPE", "sampler_seed":
