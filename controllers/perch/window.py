@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 from controllers.base import FLAG_COS_FLOOR, FLAG_PERCH_INFEASIBLE, FLAG_PERCH_WINDOW
+from controllers.perch.model import friction_window as _window
 
 _cos = math.cos
 _sin = math.sin
@@ -30,21 +31,9 @@ SHARE_FULL_RAD = 0.9
 def friction_window(
     mass_kg: float, g_mps2: float, theta_rad: float, mu: float
 ) -> tuple[float, float]:
-    """Thrust range [T_min, T_max] (N) that keeps a thrust-pressed perch stuck.
-
-    With the wall normal along x and the thrust tilted θ toward it, N = T sin θ and the needed
-    friction is mg − T cos θ; stick requires |mg − T cos θ| ≤ μ·T sin θ, so
-    T_min = mg/(cos θ + μ sin θ) and T_max = mg/(cos θ − μ sin θ). T_max is inf when
-    μ sin θ ≥ cos θ (pressing harder can never make it slide up).
-    """
-    c = _cos(theta_rad)
-    s = _sin(abs(theta_rad))
-    w = mass_kg * g_mps2
-    lo_den = c + mu * s
-    t_min = w / lo_den if lo_den > 0.0 else math.inf
-    hi_den = c - mu * s
-    t_max = w / hi_den if hi_den > 0.0 else math.inf
-    return t_min, t_max
+    """Thrust range [T_min, T_max] (N) that keeps a thrust-pressed perch of this mass stuck:
+    :func:`controllers.perch.model.friction_window` of its weight."""
+    return _window(mass_kg * g_mps2, theta_rad, mu)
 
 
 def contact_thrust(

@@ -10,26 +10,8 @@ import pytest
 
 from controllers import RateLoopState, Reference, VehicleModel, VehicleState, make_controller
 from controllers.perch import PerchController, PitchRamp, friction_window
-from controllers.perch.pivot import (
-    BRAKE_DEAD_RADPS,
-    BRAKE_FROM_RAD,
-    BRAKE_LEAD_S,
-    BRAKE_RADPS2,
-    CONTACT_KI,
-    CONTACT_KI_MAX,
-    CONTACT_MU,
-    TILT_TAU_S,
-    TIP_X_M,
-    TIP_Z_M,
-    braking_radps2,
-)
-from controllers.perch.rate_loop import (
-    FW_PITCH_RATE_KP,
-    FW_ROLL_RATE_KI,
-    FW_ROLL_RATE_KP,
-    RATE_TORQUE_MARGIN,
-    RATE_TORQUE_MAX,
-)
+from controllers.perch.pivot import TILT_TAU_S
+from controllers.perch.rate_loop import FW_PITCH_RATE_KP, FW_ROLL_RATE_KI, FW_ROLL_RATE_KP
 from controllers.perch.wall_attitude import (
     ROLL_BAND_RAD,
     ROLL_HOLD_PER_S,
@@ -175,15 +157,17 @@ def test_switching_to_perch_continues_from_the_commanded_pitch_without_a_jump() 
     assert set(ctrl.internals()["channels"]) == {"theta", "z", "x"}
 
 
-def test_leaving_the_wall_is_back_in_angle_mode_toward_the_new_target():
-    """The angle-mode stage after the hold ramps the pitch from where the vehicle is."""
+def test_leaving_the_wall_pitches_back_in_rate_mode_then_settles_level_in_angle_mode():
+    """wall-leave is the pivot law toward the leave's θ_d, in rate mode (a pitch back in angle
+    mode at the cap turned the nose over the top); the level settle after it is angle mode."""
     ctl = make_controller("fl")
     ctl.update(_wall_state(1.0), _wall_ref(Stage.CONTACT_HOLD), 0.01)
-    cmds = [ctl.update(_wall_state(1.0, t_s=0.01 * k), _wall_ref(Stage.WALL_LEAVE, 0.9), 0.01)
-            for k in range(1, 51)]
-    assert not any(c.rate_mode for c in cmds)
-    assert cmds[0].pitch_deg == pytest.approx(math.degrees(1.0))
-    assert cmds[-1].pitch_deg == pytest.approx(math.degrees(0.9))
+    leave = [ctl.update(_wall_state(1.0, t_s=0.01 * k), _wall_ref(Stage.WALL_LEAVE, 0.06), 0.01)
+             for k in range(1, 11)]
+    assert all(c.rate_mode for c in leave)
+    assert ctl.perch.contact.pitch_rate_ref_radps < 0.0  # back down, toward the wall's press
+    settle = ctl.update(_wall_state(0.06), _wall_ref(Stage.WALL_SETTLE, 0.0), 0.01)
+    assert not settle.rate_mode
 
 
 def _wall_state(pitch, q_radps=0.0, roll=0.0, acc_z_g=None, t_s=0.0):
@@ -196,87 +180,6 @@ def _wall_state(pitch, q_radps=0.0, roll=0.0, acc_z_g=None, t_s=0.0):
 def _wall_ref(stage, theta_d=1.0):
     return Reference(pos_m=np.array([1.0, 0.5, 1.5]), phase=Phase.PERCH, theta_d_rad=theta_d,
                      stage=stage)
-
-
-def _moment(ctl, cmd):
-    """The moment about the tip the command makes: a·T plus the rate loop's couple."""
-    return TIP_X_M * ctl.perch.model.u1_from_cmd(cmd.thrust) + ctl.internals()["pivot_couple_nm"]
-
-
-def test_the_pivot_moment_law_balances_the_weight_about_the_tip_at_rest():
-    """At θ_d and at rest the thrust alone holds the pitch: a·T = W·(a cos θ + h sin θ), the
-    statics of a vehicle pivoting on its bumper tip (a = 0.0559 m ahead, h = 0.035 m above the
-    CoM); the rate loop's couple is left at zero."""
-    ctl = make_controller("fl")
-    w = ctl.perch.model.hover_thrust_n
-    cmd = ctl.update(_wall_state(1.0), _wall_ref(Stage.CONTACT_HOLD), 0.01)
-    t_star = w * (math.cos(1.0) + TIP_Z_M / TIP_X_M * math.sin(1.0))
-    assert cmd.rate_mode
-    assert cmd.thrust == ctl.perch.model.thrust_cmd(t_star)
-    assert abs(ctl.perch.contact.rate_torque) < 30.0  # firmware units: ≈ 4e-6 N m
-    assert cmd.pitch_deg == pytest.approx(0.0, abs=0.2)  # gyro + e with e ≈ 0
-
-
-def test_the_pivot_moment_law_pitches_up_with_all_it_has_and_brakes_an_overshoot():
-    """Far below θ_d: the thrust cap plus the mixer's whole headroom as couple (the largest
-    moment about the tip). Past θ_d and still turning: the thrust falls to the stick floor
-    W/(cos θ + μ sin θ) and the couple turns nose-back; neither ever leaves its range."""
-    ctl = make_controller("fl", None, VehicleModel(mass_kg=0.040))  # the paper's 40 g
-    contact = ctl.perch.contact
-    w = ctl.perch.model.hover_thrust_n
-    up = ctl.update(_wall_state(0.3, 0.5), _wall_ref(Stage.CONTACT_PITCH), 0.01)
-    assert up.thrust == 60000
-    assert contact.rate_torque == pytest.approx(
-        min(RATE_TORQUE_MAX, 2.0 * (65535 - 60000) - RATE_TORQUE_MARGIN))
-    assert up.pitch_deg > math.degrees(0.5)  # the rate asked leads the gyro
-    # recorded: the couple asked of the rate loop, 4 motors × ±u/2 × 0.12 N/65535 × arm/√2
-    couple = ctl.internals()["pivot_couple_nm"]
-    assert couple == pytest.approx(contact.rate_torque * 2 * 0.12 * 0.046 / math.sqrt(2) / 65535)
-    ctl.perch.reset()
-    over = ctl.update(_wall_state(1.15, 1.0), _wall_ref(Stage.CONTACT_HOLD), 0.01)
-    floor = w / (math.cos(1.15) + CONTACT_MU * math.sin(1.15))
-    assert over.thrust == ctl.perch.model.thrust_cmd(floor)
-    assert contact.rate_torque < 0.0
-    assert abs(contact.rate_torque) <= RATE_TORQUE_MAX
-    assert over.pitch_deg < math.degrees(1.0)  # less than the gyro: braking
-
-
-def test_the_pivot_moment_law_pumps_a_stalled_pitch_up():
-    """Falling back below the weight's peak lever, the thrust drops to the weight (the stick
-    floor at least), so that the next swing up at the cap carries more energy over the peak."""
-    ctl = make_controller("fl", None, VehicleModel(mass_kg=0.040))
-    rising = ctl.update(_wall_state(0.4, 0.3), _wall_ref(Stage.CONTACT_PITCH), 0.01)
-    ctl.perch.reset()
-    falling = ctl.update(_wall_state(0.4, -0.5), _wall_ref(Stage.CONTACT_PITCH), 0.01)
-    assert rising.thrust == 60000
-    assert falling.thrust < 0.95 * rising.thrust
-
-
-def test_the_pivot_moment_law_integrates_a_steady_pitch_error_in_the_hold_only():
-    """Held 0.05 rad above θ_d (a model error the PD alone would leave, past the 60° tumble
-    rule), the hold's integral asks for ever more nose-back moment, up to its bound; the
-    swing up (contact-pitch) never winds it up, and a new entry into rate mode starts it from
-    zero."""
-    ctl = make_controller("fl", None, VehicleModel(mass_kg=0.040))
-    pivot = ctl.perch.contact.pivot
-    for _ in range(50):
-        ctl.update(_wall_state(1.05), _wall_ref(Stage.CONTACT_PITCH), 0.01)
-    assert pivot.theta_int == 0.0
-    moments = []  # about the tip: a·T + the rate loop's couple
-    assert CONTACT_KI * 0.05 * 6.0 > CONTACT_KI_MAX  # 6 s of it reach the bound
-    for _ in range(600):
-        cmd = ctl.update(_wall_state(1.05), _wall_ref(Stage.CONTACT_HOLD), 0.01)
-        moments.append(_moment(ctl, cmd))
-    assert pivot.theta_int == pytest.approx(-CONTACT_KI_MAX)  # bounded
-    assert moments[-1] < moments[0] - 1e-4  # more nose-back moment than at first
-    assert all(b <= a + 2e-6 for a, b in itertools.pairwise(moments))  # (one thrust step)
-    ctl.update(_wall_state(0.0), _wall_ref(Stage.WALL_LEAVE, 0.0), 0.01)
-    ctl.update(_wall_state(1.05), _wall_ref(Stage.CONTACT_HOLD), 0.01)
-    assert abs(pivot.theta_int) <= CONTACT_KI * 0.05 * 0.01 + 1e-12
-    # outside the band (the swing itself) the hold does not integrate either
-    ctl.perch.reset()
-    ctl.update(_wall_state(0.5), _wall_ref(Stage.CONTACT_HOLD), 0.01)
-    assert pivot.theta_int == 0.0
 
 
 def test_on_the_wall_the_firmware_yaw_setpoint_follows_the_measured_yaw():
@@ -303,9 +206,10 @@ def test_on_the_wall_the_firmware_yaw_setpoint_follows_the_measured_yaw():
 
 
 def test_the_rate_mode_stages_start_from_the_firmware_loop_state_and_unwind_its_roll_integral():
-    """The rate-mode commands make the firmware's rate loop output a chosen couple, so the
-    host's copies of its integrators start where the logged ones are (a pitch integral wound
-    in free flight, assumed 0, is a couple nobody asked for), the roll-rate command cancels
+    """The rate-mode commands make the firmware's rate loop output a chosen couple and track
+    a chosen rate, so the host's copies of its integrators start where the logged ones are
+    (a pitch integral wound in free flight, assumed 0, is a couple nobody asked for), the
+    roll-rate command cancels
     what free flight left in the roll integral (it decays with kp/ki = 0.5 s; the loop's
     own integral action stays), and the yaw follow starts from the firmware's yaw setpoint."""
 
@@ -319,7 +223,7 @@ def test_the_rate_mode_stages_start_from_the_firmware_loop_state_and_unwind_its_
     synced, blind = make_controller("fl"), make_controller("fl")
     a = synced.update(state(loop), _wall_ref(Stage.CONTACT_HOLD), 0.01)
     b = blind.update(state(None), _wall_ref(Stage.CONTACT_HOLD), 0.01)
-    # the same torque target; the firmware already holds ki·I = 2000 of it
+    # the same output asked; the firmware already holds ki·I = 2000 of it
     assert a.pitch_deg - b.pitch_deg == pytest.approx(-2000.0 / FW_PITCH_RATE_KP)
     # roll: p_cmd = −(ki/kp)·I, which makes kp·p_cmd + ki·I = 0
     assert a.roll_deg == pytest.approx(-FW_ROLL_RATE_KI / FW_ROLL_RATE_KP * 2.0)
@@ -340,16 +244,15 @@ def test_the_rate_mode_stages_start_from_the_firmware_loop_state_and_unwind_its_
 
 def test_on_the_wall_the_roll_hold_turns_a_drift_back_and_leaves_a_held_roll_alone():
     """At 1 rad a slipping tip lets the airframe turn about the other one (roll and yaw
-    together): beyond a band about the roll it entered the rate-mode stages with, the roll
-    rate asked turns it back (deg/s per deg, bounded); inside the band nothing is asked, so
-    the firmware's roll-rate integral is not wound up against a roll the wall holds still."""
+    together): beyond a band about level, the roll rate asked turns it back (deg/s per deg,
+    bounded); inside the band nothing is asked, so the firmware's roll-rate integral is not
+    wound up against a roll the wall holds still."""
     ctl = make_controller("fl")
     hold = _wall_ref(Stage.CONTACT_HOLD)
     ctl.update(_wall_state(1.0, roll=0.02), hold, 0.01)  # entry
-    assert ctl.perch.contact.roll_entry_rad == pytest.approx(0.02)
-    inside = ctl.update(_wall_state(1.0, roll=0.02 + 0.9 * ROLL_BAND_RAD), hold, 0.01)
+    inside = ctl.update(_wall_state(1.0, roll=0.9 * ROLL_BAND_RAD), hold, 0.01)
     assert inside.roll_deg == 0.0
-    drift = ctl.update(_wall_state(1.0, roll=0.02 + ROLL_BAND_RAD + 0.05), hold, 0.01)
+    drift = ctl.update(_wall_state(1.0, roll=ROLL_BAND_RAD + 0.05), hold, 0.01)
     assert drift.roll_deg == pytest.approx(-ROLL_HOLD_PER_S * math.degrees(0.05))
     # right side down (> 0) is turned back left (< 0), and the other way; never past the bound
     far = ctl.update(_wall_state(1.0, roll=-0.6), hold, 0.01)
@@ -374,57 +277,16 @@ def test_the_hold_takes_its_pitch_from_the_accelerometer_while_still():
         ctl.update(_wall_state(1.0, roll=roll, acc_z_g=acc_z), _wall_ref(Stage.CONTACT_HOLD),
                    0.01)
     assert pivot.tilt_offset_rad == pytest.approx(0.05, abs=0.05 * math.exp(-6) + 1e-6)
-    # the law now sees 1.05: held there, it asks for more nose-back moment than at 1.0
+    # the law now sees 1.05: held there, it asks to pitch back, where at 1.0 it asks nothing
     fresh = make_controller("fl", None, VehicleModel(mass_kg=0.040))
-    at_1 = fresh.update(_wall_state(1.0, roll=roll), _wall_ref(Stage.CONTACT_HOLD), 0.01)
-    corrected = ctl.update(_wall_state(1.0, roll=roll, acc_z_g=acc_z),
-                           _wall_ref(Stage.CONTACT_HOLD), 0.01)
-    assert _moment(ctl, corrected) < _moment(fresh, at_1) - 1e-4
+    fresh.update(_wall_state(1.0, roll=roll), _wall_ref(Stage.CONTACT_HOLD), 0.01)
+    ctl.update(_wall_state(1.0, roll=roll, acc_z_g=acc_z), _wall_ref(Stage.CONTACT_HOLD), 0.01)
+    assert ctl.perch.contact.pitch_rate_ref_radps < -0.1
+    assert abs(fresh.perch.contact.pitch_rate_ref_radps) < 1e-9
     before = pivot.tilt_offset_rad
     ctl.update(_wall_state(1.0, roll=roll, q_radps=0.5, acc_z_g=0.2),
                _wall_ref(Stage.CONTACT_HOLD), 0.01)
     assert pivot.tilt_offset_rad == before  # pivoting: the accelerometer sees more
-    ctl.update(_wall_state(0.0, roll=0.0), _wall_ref(Stage.WALL_LEAVE, 0.0), 0.01)
+    ctl.update(_wall_state(0.0, roll=0.0), _wall_ref(Stage.WALL_SETTLE, 0.0), 0.01)
     ctl.update(_wall_state(1.0, roll=roll), _wall_ref(Stage.CONTACT_HOLD), 0.01)
     assert pivot.tilt_offset_rad == 0.0  # a new entry, no accelerometer: none
-
-
-def test_the_braking_curve_starts_at_its_dead_band_and_grows_continuously():
-    """Past the weight's peak lever the pitch rate is kept under √(2·a·(θ_d − θ)) (taken
-    ``BRAKE_LEAD_S`` ahead): inside the dead band above the curve nothing is added, and the
-    extra deceleration grows from zero, so the hold's small swings about θ_d see no step."""
-    theta = 0.85
-    err = theta - 1.0
-
-    def excess(q):  # the rate above the curve, taken lead_s ahead, less the dead band
-        ahead = err + q * BRAKE_LEAD_S
-        return q - math.sqrt(max(0.0, -2.0 * BRAKE_RADPS2 * ahead)) - BRAKE_DEAD_RADPS
-
-    lo, hi = 0.0, 3.0  # the rate where the braking starts, by bisection
-    for _ in range(60):
-        q_start = 0.5 * (lo + hi)
-        lo, hi = (q_start, hi) if excess(q_start) < 0.0 else (lo, q_start)
-    assert braking_radps2(theta, err, q_start - 0.05) == 0.0
-    assert 0.0 < braking_radps2(theta, err, q_start + 1e-4) < 0.05  # of 8 rad/s²
-    assert braking_radps2(theta, err, q_start + 0.5) > BRAKE_RADPS2
-    # below the curve's start (the swing over the peak lever) it never acts
-    assert braking_radps2(BRAKE_FROM_RAD, 0.5 - 1.0, 2.5) == 0.0
-
-
-def test_the_pivot_law_brakes_a_fast_swing_harder_than_its_pd_alone(monkeypatch):
-    """The braking curve's deceleration comes on top of the PD's demand: a swing above the
-    curve asks for less moment about the tip than the PD alone would, one inside it the same."""
-    from controllers.perch import pivot
-
-    model = VehicleModel(mass_kg=0.040)
-
-    def moment(theta, q, brake=True):
-        with monkeypatch.context() as m:
-            if not brake:
-                m.setattr(pivot, "braking_radps2", lambda *_: 0.0)
-            c = make_controller("fl", None, model)
-            cmd = c.update(_wall_state(theta, q), _wall_ref(Stage.CONTACT_HOLD), 0.01)
-            return _moment(c, cmd)
-
-    assert moment(0.85, 0.2) == pytest.approx(moment(0.85, 0.2, brake=False), abs=1e-12)
-    assert moment(0.85, 2.5) < moment(0.85, 2.5, brake=False) - 1e-4
