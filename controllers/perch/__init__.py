@@ -20,16 +20,14 @@ What the RPYT link can actuate decides how each is used (docs/perch-physics.md, 
 **Touch, then pitch, in rate mode** (``Reference.stage``; the executor decides the stages,
 :class:`controllers.stages.Stage`):
 
-- ``contact-pitch`` and ``contact-hold``: the bumper tip is on the wall; the vehicle pivots
-  about it. The firmware flies its RATE mode and the host makes its pitch-rate PID output a
-  chosen couple; one pivot law (:mod:`.pivot`) gives thrust and couple for the swing up and
-  the hold, and the roll and yaw are steered so as not to fight the wall
-  (:mod:`.contact`, :mod:`.wall_attitude`).
-- ``wall-leave``: angle mode again, pitching back to level on the wall with thrust
-  k·W/cos θ (open loop in z: the height estimate is off by decimetres while the down ranger
-  looks at the wall).
-- ``wall-settle``: level beside the wall, still open loop in z, while the height estimate
-  recovers from the wall (≈ 0.5 s).
+- ``contact-pitch``, ``contact-hold`` and ``wall-leave``: the bumper tip is on the wall; the
+  vehicle pivots about it. The firmware flies its RATE mode; one pivot law (:mod:`.pivot`,
+  planned on the pivot model of :mod:`.model` for this vehicle's thrust-to-weight) gives the
+  pitch-rate reference the firmware's rate PID tracks, the thrust and the couple for the swing
+  up, the hold and the pitch back down, and the roll and yaw are steered so as not to fight the
+  wall (:mod:`.contact`, :mod:`.wall_attitude`).
+- ``wall-settle``: level beside the wall in angle mode, open loop in z, while the height
+  estimate recovers from the wall (≈ 0.5 s).
 - ``wall-climb``: a retry's climb along the wall in angle mode, z tracked, no window.
 
 W is the weight the free flight carried (:meth:`PerchController.enter`). Roll is commanded
@@ -37,10 +35,11 @@ level and yaw held by the shared yaw law (followed on the wall). All angle-mode 
 through the same output stage as free flight (rate limit, thrust cap), with the perch tilt
 limit (58°, below the firmware's 60° tumble rule).
 
-Modules: :mod:`.ramp` (the pitch ramp), :mod:`.window` (the friction window), :mod:`.controller`
-(the phase's controller and its angle-mode law), :mod:`.contact` (the rate-mode stages),
-:mod:`.pivot` (the moment law about the bumper), :mod:`.rate_loop` (the host's copy of the
-firmware's rate PIDs), :mod:`.wall_attitude` (roll hold and yaw follow on the wall).
+Modules: :mod:`.model` (the pivot model and the feasibility verdict), :mod:`.pivot` (the law
+about the bumper), :mod:`.rate_loop` (the host's view of the firmware's rate PIDs),
+:mod:`.contact` (the rate-mode stages), :mod:`.wall_attitude` (roll hold and yaw follow on the
+wall), :mod:`.controller` (the phase's controller and its angle-mode law), :mod:`.ramp` (the
+pitch ramp), :mod:`.window` (the friction window).
 """
 
 from controllers.perch.controller import PerchController

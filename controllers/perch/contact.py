@@ -62,6 +62,14 @@ class ContactLaw:
         """The pitch-rate reference sent last, rad/s."""
         return self.pivot.q_ref
 
+    @property
+    def pivot_couple_nm(self) -> float:
+        """The pitch couple asked of the firmware's rate PID last (its tracking and the
+        couple fed forward), N m; 0 in angle mode."""
+        if not self.active:
+            return 0.0
+        return self.pivot.pitch_loop.output * self.pivot.pivot.couple_per_unit
+
     def _enter(self, state: VehicleState, yaw: float, theta_d: float,
                q_radps: float, weight_n: float) -> None:
         """Start the copies where the firmware's loops are (the yaw setpoint's copy is already

@@ -1,11 +1,11 @@
 """The perch-phase controller: the angle-mode law, and the rate-mode stages handed to
 :class:`~controllers.perch.contact.ContactLaw`.
 
-Angle mode (close-in, a free-air pitch-up, and back on the wall: ``wall-leave``,
-``wall-settle``, ``wall-climb``) runs the channels θ_p, z_p, x_p of eqs (30)–(32), each the FL
-law with its optional ChNN; what the RPYT link can actuate decides how each is used (the
-package docstring has the list). The rate-mode stages (``contact-pitch``, ``contact-hold``) are
-the contact law's; here the channels are only frozen.
+Angle mode (back on the wall after the pitch down: ``wall-settle``, a retry's ``wall-climb``)
+runs the channels θ_p, z_p, x_p of eqs (30)–(32), each the FL law with its optional ChNN; what
+the RPYT link can actuate decides how each is used (the package docstring has the list). The
+rate-mode stages (``contact-pitch``, ``contact-hold``, ``wall-leave``) are the contact law's;
+here the channels are only frozen.
 """
 
 from __future__ import annotations
@@ -36,17 +36,9 @@ _cos = math.cos
 _sin = math.sin
 _isfinite = math.isfinite
 
-PITCH_UP_LEAD_RAD = 0.15
-"""Lag of the pitch behind the perch target that counts as a free-air pitch-up toward the
-wall, rad: out of contact the thrust cap is then commanded instead of the z law."""
-
 CONTACT_STANDOFF_M = 0.06
 """CoM-to-wall distance in contact at θ = 1 rad, m: the front rotor-disc tips' reach
 0.0559·cos θ + 0.035·sin θ. The x_p target sits there."""
-
-LEAVE_THRUST_K = 1.0
-"""``wall-leave`` (angle mode, pitching back on the wall): thrust = k·W/cos θ, open loop in z
-(the height estimate is off by decimetres in wall contact)."""
 
 SETTLE_THRUST_K = 1.08
 """``wall-settle`` (level beside the wall after pitching back): thrust = k·W/cos θ, open loop;
@@ -57,8 +49,7 @@ WEIGHT_MIN_FRACTION = 0.5
 thrust that did not carry the vehicle (it was falling), not its weight."""
 
 _WALL_CLIMB = Stage.WALL_CLIMB
-_OPEN_LOOP_THRUST = {Stage.WALL_LEAVE: LEAVE_THRUST_K, Stage.WALL_SETTLE: SETTLE_THRUST_K}
-"""The angle-mode stages on the wall that carry the weight open loop in z."""
+_WALL_SETTLE = Stage.WALL_SETTLE
 
 
 class PerchController:
@@ -205,22 +196,13 @@ class PerchController:
         else:
             u1 = m_eff * (uz + self._g) / cc
             self.window_n = (0.0, math.inf)
-            if self.ramp.theta1 - pitch > PITCH_UP_LEAD_RAD \
-                    and self.ramp.theta1 > 2.0 * PITCH_UP_LEAD_RAD:
-                # free-air pitch-up toward the wall: past θ ≈ 0.47 rad the cap cannot hold z
-                # any more, and the wall's friction turns a falling touch into a nose-up kick
-                # (the bumper is ahead of the CoM); the cap climbs while θ is small and meets
-                # the wall with the bumper barely moving along it. The z estimate is also
-                # unreliable while pitching fast, so the z law is not trusted here.
-                u1 = hi
 
-        k_open = _OPEN_LOOP_THRUST.get(reference.stage)
-        if k_open is not None:
-            # pitching back on the wall, then level beside it: the height estimate is off
-            # (the down ranger sees the wall, then its filter takes ≈ 0.5 s to come back), so
-            # the thrust carries the weight open loop, within the envelope; settling, a
-            # little more, to arrest the sink that pivoting back about the tip left
-            u1 = k_open * m_eff * self._g / (MIN_COS_TILT if cc < MIN_COS_TILT else cc)
+        if reference.stage is _WALL_SETTLE:
+            # level beside the wall after the pitch down: the height estimate is off (its
+            # filter takes ≈ 0.5 s to come back from the wall), so the thrust carries the
+            # weight open loop, within the envelope, a little more than it, to arrest the sink
+            # that pivoting back about the tip left
+            u1 = SETTLE_THRUST_K * m_eff * self._g / (MIN_COS_TILT if cc < MIN_COS_TILT else cc)
             lo, hi = stage.u1_min, stage.u1_max
 
         # x_p: recorded; the wall governs x
@@ -293,4 +275,5 @@ class PerchController:
         # in the rate-mode stages the firmware's rate loop makes the pitch torque from this
         # reference (the θ channel's v_θ is evaluated but not what is applied)
         rec["pitch_rate_ref_radps"] = self.contact.pitch_rate_ref_radps
+        rec["pivot_couple_nm"] = self.contact.pivot_couple_nm
         return rec

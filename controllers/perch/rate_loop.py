@@ -47,16 +47,18 @@ class PitchRateLoop:
     the host's sample: the tracking is the firmware's, whether the tip is stuck, sliding or
     off the wall."""
 
-    __slots__ = ("i_hat", "j_int")
+    __slots__ = ("i_hat", "j_int", "output")
 
     def __init__(self) -> None:
         self.i_hat = 0.0
         """Host copy of the firmware's pitch-rate integral, deg."""
         self.j_int = 0.0
         """The integral of the tracking error q_ref − q, deg."""
+        self.output = 0.0
+        """The PID output u* asked last, firmware units (> 0 nose toward the wall)."""
 
     def reset(self) -> None:
-        self.i_hat = self.j_int = 0.0
+        self.i_hat = self.j_int = self.output = 0.0
 
     def sync(self, loop: RateLoopState | None) -> None:
         """Start where the firmware's integral is (the logged ``pitch_i_out``), else at 0,
@@ -79,6 +81,7 @@ class PitchRateLoop:
         u = couple + kp * track + ki * self.j_int
         saturated = u > couple_max or u < -couple_max
         u = couple_max if u > couple_max else (-couple_max if u < -couple_max else u)
+        self.output = u
         e = (u - ki * self.i_hat) / kp
         e_max = RATE_ERROR_MAX_DPS
         e = e_max if e > e_max else (-e_max if e < -e_max else e)

@@ -115,8 +115,9 @@ class FigureAcc:
             elif topic == "/controller/state":
                 theta = d.get("channels", {}).get("theta")
                 tau = self._jy * _num(theta.get("u")) if isinstance(theta, dict) else math.nan
-                if d.get("pitch_rate_ref_radps"):  # rate mode: the firmware makes the torque
-                    tau = math.nan
+                couple = _num(d.get("pivot_couple_nm", 0.0))
+                if couple == couple and couple != 0.0:  # rate mode: the couple asked
+                    tau = couple
                 ctl.add(t, u1=_num(d.get("u1_n")), tau=tau)
             elif topic == "/sim/truth":
                 f = d.get("motor_thrust_n") or [math.nan] * 4
