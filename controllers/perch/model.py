@@ -41,8 +41,9 @@ MIXER_FULL_SCALE = 65535.0
 COUPLE_MARGIN = 1000.0
 """Margin kept below the mixer's headroom 2·(65535 − thrust), firmware units, so that a couple
 never makes the mixer lower the collective."""
-COUPLE_MAX = 20000.0
-"""Largest pitch couple the perch asks of the firmware's rate loop, firmware units."""
+COUPLE_MAX = 30000.0
+"""Largest pitch couple the perch asks of the firmware's rate loop, firmware units: under the
+int16 bound (32767) at which the firmware clips its PID's output."""
 FIRMWARE_TUMBLE_RAD = math.acos(0.5)
 """The firmware's tumble rule trips when the accelerometer's body z stays under 0.5 g for 1 s:
 still on the wall acc.z = cos φ·cos θ, so at 60° of tilt."""

@@ -55,7 +55,7 @@ def test_the_couple_is_bounded_by_the_mixers_headroom_on_both_sides():
     end, less the margin, and never more than the perch asks at most."""
     assert couple_limit(60000) == pytest.approx(2 * (MIXER_FULL_SCALE - 60000) - COUPLE_MARGIN)
     assert couple_limit(5000) == pytest.approx(2 * 5000 - COUPLE_MARGIN)
-    assert couple_limit(32768) == 20000.0
+    assert couple_limit(32768) == 30000.0
     assert couple_limit(MIXER_FULL_SCALE) == 0.0 == couple_limit(0)
 
 
