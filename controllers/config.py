@@ -221,6 +221,13 @@ class PerchConfig(_Section):
         description="fraction above the friction window's floor (assumed μ) that the braking "
         "of the pitch-up is planned with",
     )
+    # the perch step's executor (groundstation/mission/executor/close_in.py, perch.py)
+    touch_slide_m: float = Field(
+        0.012, ge=0.0, le=0.05, json_schema_extra={"tune": [0.0, 0.03]},
+        description="how far the bumper tip slides up the wall as the pitch-up starts, m: the "
+        "close-in touches this much plus the pivot's CoM rise (com_rise_m) below the perch "
+        "height",
+    )
     channels: dict[str, ChannelConfig] = Field(
         default_factory=lambda: _default_channels(_PERCH_CHANNELS)
     )

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable
 
@@ -11,6 +10,8 @@ import numpy as np
 import pytest
 
 from controllers import Reference
+from controllers.config import PerchConfig
+from controllers.perch.model import com_rise_m
 from controllers.stages import Stage
 from groundstation.mission.detection import Telemetry
 from groundstation.mission.executor import (
@@ -20,23 +21,18 @@ from groundstation.mission.executor import (
     MissionExecutor,
     RetryConfig,
 )
-from groundstation.mission.executor.align import (
-    ALIGN_BUDGET_S,
-    ALIGN_MAX_S,
-    ALIGN_RANGE_M,
-    ALIGN_RESERVE_S,
-)
+from groundstation.mission.executor.align import ALIGN_MAX_S, ALIGN_RANGE_M
 from groundstation.mission.executor.approach import ARRIVE_MAX_S
 from groundstation.mission.executor.close_in import (
     CLOSE_IN_SPEED_MPS,
-    PIVOT_RISE_M,
+    TOUCH_ACC_MARGIN_M,
     TOUCH_PRESS_S,
     TOUCH_REACH_M,
     TOUCH_TOLERANCE_M,
-    TOUCH_Y_WINDOW_S,
+    touch_drop_m,
 )
 from groundstation.mission.executor.landing import LEAVE_SETTLE_S
-from groundstation.mission.executor.retry import WALL_PIVOT_RISE_M, WALL_PRESS_RAD
+from groundstation.mission.executor.retry import WALL_PRESS_RAD
 from groundstation.mission.executor.states import (
     ALIGN_TRANSITIONS,
     APPROACH_TRANSITIONS,
@@ -508,19 +504,25 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
                if o.reference.phase == "free")
     close_in = [k for k, o in enumerate(outs) if o.reference.stage == "close-in"]
     assert close_in and max(close_in) < first["contact-pitch"]  # free flight before the touch
-    assert ex.touch_z_m == pytest.approx(1.5 - PIVOT_RISE_M, abs=0.01)
+    # planned from the pivot model: the CoM's rise to 1 rad plus the tip's slide
+    drop = touch_drop_m(1.0, PerchConfig().touch_slide_m)
+    assert drop == pytest.approx(com_rise_m(0.0, 1.0) + PerchConfig().touch_slide_m)
+    assert 0.06 < drop < 0.1
+    assert ex.touch_z_m == pytest.approx(1.5 - drop, abs=0.01)
     assert outs[-1].done and not outs[-1].failed
 
 
 def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig | None = None,
                     t_end_s: float = 40.0, until_touch: bool = True, plan: Mission = FULL_LONG,
                     acc_at_wall_g: float = -0.05, sticks: bool = False,
+                    acc_off_wall_g: float = 0.0,
                     ) -> tuple[MissionExecutor, list[ExecutorOutput]]:
     """The rate entry against a kinematic vehicle that stops at the wall, reads acc.x =
     ``acc_at_wall_g`` there and never pitches; the estimate's y is the reference's plus
     ``y_offset(t)``. It stops at the first touch (``until_touch``), else when the mission is
     done. ``sticks``: once at the wall it stays pressed there, wherever the reference goes
-    (an x loop wound up against the wall holds it there)."""
+    (an x loop wound up against the wall holds it there). ``acc_off_wall_g``: acc.x away
+    from the wall (a gust, noise)."""
     ex = MissionExecutor(plan, (0.0, 0.5, 0.0), 0.0, config)
     stop_x = WALL_X_M - 0.056
     ref = None
@@ -538,7 +540,8 @@ def _fly_rate_entry(y_offset: Callable[[float], float], config: ExecutorConfig |
             tel = Telemetry(t_s=t, pos_m=pos, vel_mps=(0.0, 0.0, 0.0) if at_wall else
                             tuple(ref.vel_mps), rpy_rad=(0.0, 0.0, 0.0),
                             front_range_m=ray_cast(t, np.array(pos), 0.0),
-                            acc_g=(acc_at_wall_g if at_wall else 0.0, 0.0, 1.0), battery_v=4.0)
+                            acc_g=(acc_at_wall_g if at_wall else acc_off_wall_g, 0.0, 1.0),
+                            battery_v=4.0)
         out = ex.update(t, tel)
         outs.append(out)
         ref = out.reference
@@ -564,8 +567,9 @@ def test_resting_against_the_wall_is_a_touch_even_without_an_impact():
 def test_a_failed_perch_attempt_stays_on_the_wall_climbs_and_pitches_up_again():
     """``retry.attempts`` > 1 (the default, 3): a pitch-up that has not perched ``attempt_s``
     after the touch pitches back to a light press on the wall, settles, climbs along it to
-    ``WALL_PIVOT_RISE_M`` below the perch height and pitches up again from there, without
-    free flight (the x estimate after the wall is dead reckoning; the wall is not)."""
+    the pivot's CoM rise from the press to θ_d below the perch height and pitches up again
+    from there, without free flight (the x estimate after the wall is dead reckoning; the
+    wall is not)."""
     cfg = ExecutorConfig(retry=RetryConfig(attempt_s=1.0))
     assert cfg.retry.attempts == 3
     ex, outs = _fly_rate_entry(lambda t: 0.0, cfg, t_end_s=60.0, until_touch=False)
@@ -588,8 +592,8 @@ def test_a_failed_perch_attempt_stays_on_the_wall_climbs_and_pitches_up_again():
     assert all(o.reference.theta_d_rad == pytest.approx(WALL_PRESS_RAD, abs=1e-3)
                for o in climb[-10:])
     # the climb ends at the quiet-press touch height below the perch's 1.5 m
-    assert float(climb[-1].reference.pos_m[2]) == pytest.approx(1.5 - WALL_PIVOT_RISE_M,
-                                                                abs=0.005)
+    assert float(climb[-1].reference.pos_m[2]) == pytest.approx(
+        1.5 - com_rise_m(WALL_PRESS_RAD, 1.0), abs=0.005)
     assert ex.perch_attempt == 3
     assert outs[-1].failed  # the vehicle never pitches: the step's timeout
 
@@ -634,94 +638,41 @@ def test_the_close_in_pause_gives_up_after_the_longest_pause():
     assert any(e.event == "touch" for o in outs for e in o.events)
 
 
-def _pause_time_s(events_: list[tuple[float, str]]) -> float:
-    """Total time between each pause's start and the next "closing in"."""
-    total, start = 0.0, None
-    for t, detail in events_:
-        if detail.startswith(("pausing", "touched")):
-            if start is not None:
-                total += t - start
-            start = t
-        elif detail.startswith("closing in") and start is not None:
-            total += t - start
-            start = None
-    return total
+def test_an_acc_dip_off_the_wall_is_no_touch():
+    """A gust or accelerometer noise reads like the wall pushing back; a pitch-up started on
+    it, centimetres off the wall, falls. The acc evidence counts only with the horizontal front
+    range within ``TOUCH_ACC_MARGIN_M`` of the level reach: with acc.x at −0.05 g all the way
+    in, the touch still comes at the wall."""
+    _, outs = _fly_rate_entry(lambda t: 0.0, acc_off_wall_g=-0.05)
+    touch = next(e for o in outs for e in o.events if e.event == "touch")
+    r = float(touch.detail.split("range ")[1].split(" m")[0])
+    assert r <= TOUCH_REACH_M + TOUCH_ACC_MARGIN_M + 1e-9
+    assert r > TOUCH_REACH_M - 0.01  # not a touch judged at the wall only by the press rule
 
 
-def _first(outs: list[ExecutorOutput], kind: str, prefix: str = "") -> float:
-    return next(e.t_s for o in outs for e in o.events
-                if e.event == kind and e.detail.startswith(prefix))
-
-
-def test_a_touch_off_in_y_is_turned_down_once_and_the_vehicle_touches_again():
-    """The estimate's y settles in the pause, then swings 8 cm off once the closing is too
-    near the wall to go back: the touch itself is turned down (one verdict for the whole
-    contact), the vehicle goes back to the pause, and since y stays off, it touches for good
-    once the pause time is used up."""
+def test_a_touch_off_in_y_is_never_turned_down():
+    """The estimate's y settles in the pause, then swings 8 cm off while closing: the touch
+    is not turned down (a gate on a noisy y estimate only loops until the step's time or the
+    geofence runs out); it pitches up at once, with the touch's y the estimate's mean, and the
+    pause never starts again."""
     _, outs = _fly_rate_entry(lambda t: 0.0)
-    t_close = _first(outs, "align", "closing in")
-    t_touch = _first(outs, "touch")
-    assert t_touch - t_close > 0.3
+    t_close = next(t for t, d in _align_events(outs) if d.startswith("closing in"))
 
     def offset(t: float) -> float:
-        return 0.08 if t >= t_close + 0.25 else 0.0
+        return 0.08 if t >= t_close + 0.1 else 0.0
 
     ex, outs = _fly_rate_entry(offset)
     events_ = _align_events(outs)
-    turned = [(t, d) for t, d in events_ if d.startswith("touched")]
-    assert turned and turned[0][0] == pytest.approx(t_touch, abs=0.05)
-    assert "back to the pause" in turned[0][1] and "+" in turned[0][1]
-    assert not any(e.event == "touch" and e.t_s < t_touch + 0.1 for o in outs for e in o.events)
-    # one verdict per contact: the next align event after a turned-down touch is not another
-    for (t0, d0), (t1, d1) in itertools.pairwise(events_):
-        if d0.startswith("touched"):
-            assert not d1.startswith("touched") or t1 - t0 > 0.5, (d0, d1)
+    assert [d.split(" ")[0] for _, d in events_] == ["pausing", "closing"]
     touch = [e for o in outs for e in o.events if e.event == "touch"]
-    assert len(touch) == 1 and touch[0].t_s > turned[-1][0]
-    assert ex.touch_y_m is not None and ex.touch_y_m > 0.5 + 0.02  # off, but out of time
-    assert _pause_time_s(events_) == pytest.approx(ALIGN_BUDGET_S, abs=0.05)
-
-
-def test_a_contact_that_outlasts_the_pause_is_judged_again_when_it_ends():
-    """A touch turned down for its y, by a vehicle that then stays pressed on the wall (the
-    pause's range hold does not pull it off): once the pause is over, that same contact is
-    judged again on the y it has now, and pitches up. Kept turned down, it would never pitch:
-    the reference would cruise on to the geofence while the vehicle slid down the wall."""
-    _, outs = _fly_rate_entry(lambda t: 0.0)
-    t_close, t_touch = _first(outs, "align", "closing in"), _first(outs, "touch")
-
-    def offset(t: float) -> float:  # off from too near the wall to go back, then on target
-        return 0.08 if t_close + 0.25 <= t < t_touch + 0.6 else 0.0
-
-    ex, outs = _fly_rate_entry(offset, sticks=True)
-    events_ = _align_events(outs)
-    turned = [t for t, d in events_ if d.startswith("touched")]
-    assert turned and turned[0] == pytest.approx(t_touch, abs=0.05)
-    t_close = next(t for t, d in events_ if t > turned[0] and d.startswith("closing in"))
-    touch = [e for o in outs for e in o.events if e.event == "touch"]
-    # (at most the y window later: its mean must leave the 8 cm samples behind)
-    assert len(touch) == 1 and t_close <= touch[0].t_s <= t_close + TOUCH_Y_WINDOW_S
-    assert "at the reach" in touch[0].detail  # the contact that was turned down
-    assert ex.touch_y_m == pytest.approx(0.5, abs=0.02)
+    assert len(touch) == 1 and touch[0].t_s > t_close
+    assert ex.touch_y_m == pytest.approx(0.58, abs=0.01)
 
 
 def test_a_touch_on_target_in_y_pitches_at_once():
     _, outs = _fly_rate_entry(lambda t: 0.01)
-    assert not [d for _, d in _align_events(outs) if d.startswith(("touched", "pausing again"))]
+    assert [d.split(" ")[0] for _, d in _align_events(outs)] == ["pausing", "closing"]
     assert any(e.event == "touch" for o in outs for e in o.events)
-
-
-def test_the_pauses_leave_the_perch_steps_timeout_room_for_the_perch():
-    """perch timeout 8 s, hold 1 s: the pauses end 1 + ALIGN_RESERVE_S before the timeout,
-    whatever y does, and the touch comes in time."""
-    _, outs = _fly_rate_entry(lambda t: 0.05, plan=FULL)
-    start = next(e.t_s for o in outs for e in o.events
-                 if e.event == "start" and e.step_name == "perch")
-    deadline = start + 8.0 - 1.0 - ALIGN_RESERVE_S
-    events_ = _align_events(outs)
-    assert events_ and all(t <= deadline + DT_S for t, d in events_ if d.startswith("pausing"))
-    touch = next(e.t_s for o in outs for e in o.events if e.event == "touch")
-    assert touch < start + 8.0 - 1.0
 
 
 def _fly_landing(z_bias_m: float) -> list[ExecutorOutput]:

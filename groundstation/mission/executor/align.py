@@ -1,20 +1,15 @@
-"""The close-in's y pause and y gate: the wall pins y at whatever it is at the touch.
+"""The close-in's y pause: the wall pins y at whatever it is at the touch.
 
 The estimate's y swings ±5-8 cm around the reference in the close-in (the onboard EKF's
 velocity corrections are an acceleration disturbance the lateral loop tracks only below its
-bandwidth). So at ``ALIGN_RANGE_M`` off the wall the close-in **pauses**, level, holding the
-range, until the estimate's y has settled on the reference's y (mean over ``ALIGN_WINDOW_S``
-within ``ALIGN_TOL_M``, mean ẏ below ``ALIGN_SPEED_MPS``) or ``ALIGN_MAX_S`` has passed.
-
-A settled y at the pause's end is no settled y at the touch: the estimate's y swings by ±5 cm
-in ≈ 1.3 s, about the time the closing takes. So while closing, and at the touch itself, the
-**y gate** checks the mean y over the close-in's last ``TOUCH_Y_WINDOW_S`` (what the touch's y
-would be) against the reference's: ``ALIGN_ABORT_M`` off, the vehicle goes back to the pause
-(the range hold takes it off the wall, level) and touches again. A level touch is undone in a
-second; a perch at the wrong y is not. One verdict per contact: a rejected touch stays
-rejected until its evidence ends, or until a pause ends. All the pauses of one close-in
-together last at most ``ALIGN_BUDGET_S``, and they end when the step's timeout is nearer than
-its ``hold_s`` plus ``ALIGN_RESERVE_S``; then it touches wherever y is.
+bandwidth). So at ``ALIGN_RANGE_M`` off the wall the close-in **pauses** once, level, holding
+the range, until the estimate's y has settled on the reference's y (mean over
+``ALIGN_WINDOW_S`` within ``ALIGN_TOL_M``, mean ẏ below ``ALIGN_SPEED_MPS``) or ``ALIGN_MAX_S``
+has passed; then it closes in and touches wherever y is. No touch is turned down for its y:
+a gate on a noisy y estimate only sends the vehicle back and forth until the step's time or
+the geofence runs out, while the touch's y (the estimate's mean over the close-in's last
+``TOUCH_Y_WINDOW_S``) is as good as the estimate gets. The pause is bounded: one, at most
+``ALIGN_MAX_S``.
 """
 
 from __future__ import annotations
@@ -29,8 +24,7 @@ from groundstation.mission.executor.records import EventKind
 from groundstation.mission.executor.states import ALIGN_TRANSITIONS, AlignState, StateMachine
 from groundstation.mission.references import RefSample
 
-_APPROACHING, _HOLD, _CLOSING, _DONE = (
-    AlignState.APPROACHING, AlignState.HOLD, AlignState.CLOSING, AlignState.DONE)
+_APPROACHING, _HOLD, _CLOSING = AlignState.APPROACHING, AlignState.HOLD, AlignState.CLOSING
 """Members the tick compares with, taken once."""
 
 ALIGN_RANGE_M = 0.09
@@ -45,18 +39,6 @@ ALIGN_SPEED_MPS = 0.04
 ALIGN_WINDOW_S = 0.3
 ALIGN_MAX_S = 2.5
 """The longest single pause: then it closes in anyway."""
-ALIGN_ABORT_M = 0.02
-"""The y gate: the touch's y this far off the reference's sends the vehicle back to the
-pause."""
-ALIGN_ABORT_RANGE_M = 0.07
-"""While closing, no going back nearer than this horizontal front range (m): the nose-up a
-vehicle may use this near the wall stops it within ≈ 1 cm at the close-in speed (the touch
-reach is 0.056 m); nearer, the touch itself is gated."""
-ALIGN_BUDGET_S = 8.0
-"""All the pauses of one close-in together (s)."""
-ALIGN_RESERVE_S = 4.0
-"""The pauses end, at the latest, when the perch step's timeout is nearer than its ``hold_s``
-plus this (s): the touch, the pitch-up and the perched detection take 3-4 s."""
 ALIGN_BRAKE_MPS2 = 0.45
 """Peak acceleration of the speed changes while paused: the stop must come within a
 centimetre or two, and 0.45 m/s² is ≈ 2.6° of nose-up."""
@@ -75,17 +57,13 @@ def horizontal_range_m(tel: Telemetry | None) -> float | None:
 
 
 class AlignPause:
-    """The pause and the gate of one close-in (see the module docstring)."""
+    """The one pause of one close-in (see the module docstring)."""
 
     def __init__(self, ctx: StepContext) -> None:
         self.ctx = ctx
         self._state = StateMachine("align", AlignState.APPROACHING, ALIGN_TRANSITIONS)
         self._t_s: float | None = None
-        """When the current pause started."""
-        self._paused_s = 0.0
-        """Time spent in this close-in's earlier pauses."""
-        self.touch_rejected = False
-        """The y gate turned the current contact down (cleared once its evidence ends)."""
+        """When the pause started."""
         self._y_t: deque[float] = deque()
         self._y: deque[float] = deque()
         self._vy: deque[float] = deque()
@@ -99,33 +77,18 @@ class AlignPause:
     def holding(self) -> bool:
         return self._state.state is _HOLD
 
-    def gate(self, t: float, s: RefSample, why: str, y_touch: float | None) -> str | None:
-        """A touch during or after a pause: ``why`` (pitch up) if the touch's y, ``y_touch``,
-        is within ``ALIGN_ABORT_M`` of the reference's, else (pause time left) back to the
-        pause, level, to touch again (None)."""
-        if y_touch is None or self.left_s(t) <= 0.0:
-            return why
-        off = y_touch - float(s.pos_m[1])
-        if abs(off) <= ALIGN_ABORT_M:
-            return why
-        self.touch_rejected = True
-        self._pause(t, f"touched {off * 100:+.1f} cm off in y ({why}): back to the pause")
-        return None
-
-    def tick(self, t: float, tel: Telemetry | None, s: RefSample,
-             y_touch: float | None) -> None:
-        """Once a tick without a touch: start, watch, or end the pause; in the closing after
-        it, gate on ``y_touch`` (read only then: None will do in the other states)."""
+    def tick(self, t: float, tel: Telemetry | None, s: RefSample) -> None:
+        """Once a tick before the touch: start, watch, or end the pause."""
         state = self._state.state
-        if state is _DONE or tel is None:
+        if state is _CLOSING or tel is None:
             return
         if state is _APPROACHING:
             horizontal = horizontal_range_m(tel)
             if horizontal is not None and horizontal <= ALIGN_RANGE_M:
-                self._pause(t, f"pausing at range {horizontal:.3f} m")
-            return
-        if state is _CLOSING:
-            self._gate_closing(t, s, horizontal_range_m(tel), y_touch)
+                self._state.to(AlignState.HOLD)
+                self._t_s = t
+                self.ctx.track.activity = "close-in align"
+                self.ctx.track.emit(t, EventKind.ALIGN, f"pausing at range {horizontal:.3f} m")
             return
         y, vy = float(tel.pos_m[1]), float(tel.vel_mps[1])
         ts, ys, vys = self._y_t, self._y, self._vy
@@ -144,59 +107,11 @@ class AlignPause:
             settled = (abs(y_mean - float(s.pos_m[1])) <= ALIGN_TOL_M
                        and abs(vy_mean) <= ALIGN_SPEED_MPS)
         waited = t - (self._t_s if self._t_s is not None else t)
-        if settled or waited >= ALIGN_MAX_S or self.left_s(t) <= 0.0:
-            self._paused_s += waited
+        if settled or waited >= ALIGN_MAX_S - 1e-9:
             self._state.to(AlignState.CLOSING)
-            # a contact that outlasted the pause is judged again on the y it has now: the
-            # range hold need not pull a vehicle pressed into the wall off it, and kept
-            # rejected, that contact would never pitch up
-            self.touch_rejected = False
             self.ctx.track.activity = Stage.CLOSE_IN
-            why = "y settled" if settled else f"not settled in {waited:.2f} s"
+            why = "y settled" if settled else "not settled"
             self.ctx.track.emit(t, EventKind.ALIGN, f"closing in ({why}, after {waited:.2f} s)")
-
-    def _gate_closing(self, t: float, s: RefSample, horizontal: float | None,
-                      y_touch: float | None) -> None:
-        """Closing after a pause: back to it if the touch's y would be off (not too near
-        the wall to go back), or, out of pause time, no more pauses."""
-        if horizontal is None or y_touch is None or horizontal <= ALIGN_ABORT_RANGE_M:
-            return
-        off = y_touch - float(s.pos_m[1])
-        if abs(off) <= ALIGN_ABORT_M:
-            return
-        if self.left_s(t) <= 0.0:
-            self._state.to(AlignState.DONE)
-            self.ctx.track.emit(t, EventKind.ALIGN, f"touching {off * 100:+.1f} cm off in y "
-                                f"(no pause time left after {self._paused_s:.2f} s)")
-        else:
-            self._pause(t, f"pausing again at range {horizontal:.3f} m: y "
-                        f"{off * 100:+.1f} cm off")
-
-    def left_s(self, t: float) -> float:
-        """Pause time left: ``ALIGN_BUDGET_S`` less the pauses so far (this one too), and no
-        later than the step's timeout allows (``ALIGN_RESERVE_S``)."""
-        used = self._paused_s
-        if self.holding and self._t_s is not None:
-            used += t - self._t_s
-        left = ALIGN_BUDGET_S - used
-        step = self.ctx.step
-        if step.timeout_s is not None:
-            deadline = self.ctx.t0_s + step.timeout_s - (step.hold_s or 0.0) \
-                - ALIGN_RESERVE_S
-            left = min(left, deadline - t)
-        return left
-
-    def _pause(self, t: float, why: str) -> None:
-        """Enter the pause (range-hold at ``ALIGN_RANGE_M``), or restart it."""
-        if self.holding and self._t_s is not None:
-            self._paused_s += t - self._t_s
-        self._state.to(AlignState.HOLD)
-        self._t_s = t
-        self._y_t.clear()
-        self._y.clear()
-        self._vy.clear()
-        self.ctx.track.activity = "close-in align"
-        self.ctx.track.emit(t, EventKind.ALIGN, why)
 
     def target_speed_mps(self, v_c: float, horizontal_m: float | None) -> float:
         """The true closing speed to aim at: ``v_c``, or while paused a range hold

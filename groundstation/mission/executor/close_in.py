@@ -9,14 +9,19 @@ vehicle; the accelerometer sees it.
 - **Closing speed.** The flow estimate's velocity is biased near the wall, so the true closing
   speed comes from the front ranger (the slope of the horizontal range over
   ``CLOSE_IN_WINDOW_S``) and the reference's cruise speed is offset by the difference.
+- **The touch height** (:func:`touch_drop_m`): pivoting about the stuck bumper tip from level
+  to θ_d lifts the centre of mass by the pivot model's ``com_rise_m(0, θ_d)``, and the tip
+  slides up the wall by about the config's ``perch.touch_slide_m`` as the pitch-up starts; the
+  close-in comes down by both below the perch height, so the perch ends at it.
 - **The touch** (:meth:`CloseIn.touch_evidence`): body acc.x below −``TOUCH_ACC_G`` on
-  ``TOUCH_ACC_TICKS`` consecutive ticks with the front range below ``TOUCH_ACC_RANGE_M`` (the
-  thrust has no body-x component, so body-x specific force is drag plus the wall), or the
-  front range at the level bumper reach for ``TOUCH_PRESS_S`` (a vehicle that drifted onto the
-  wall closes in from contact, with no impact to see). Without an accelerometer, the range at
-  the reach.
-- **The y pause and gate** (``align.py``) may hold the close-in off the wall, and turn a
-  touch down, until the estimated y is on the perch's.
+  ``TOUCH_ACC_TICKS`` consecutive ticks with the last horizontal front range within
+  ``TOUCH_ACC_MARGIN_M`` of the level bumper reach (the thrust has no body-x component, so
+  body-x specific force is drag plus the wall; farther off, the same dip is a gust or noise,
+  and a pitch-up started in free air falls), or the front range at the reach for
+  ``TOUCH_PRESS_S`` (a vehicle that drifted onto the wall closes in from contact, with no
+  impact to see). Without an accelerometer, the range at the reach.
+- **The y pause** (``align.py``) holds the close-in off the wall once, for a bounded time,
+  until the estimated y is on the perch's; no touch is ever turned down for its y.
 
 See docs/perch-physics.md, the perch.
 """
@@ -29,18 +34,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.perch.model import com_rise_m
 from controllers.stages import Phase, Stage
 from groundstation.mission.detection import Telemetry
 from groundstation.mission.executor.align import ALIGN_BRAKE_MPS2, AlignPause
 from groundstation.mission.executor.approach import GEOFENCE_MARGIN_M
 from groundstation.mission.executor.base import StepContext
 from groundstation.mission.executor.records import RUNNING, Verdict, failed
-from groundstation.mission.executor.states import AlignState
 from groundstation.mission.executor.track import MIN_SEGMENT_S, PlannedStage
 from groundstation.mission.references import Quintic, RefSample, Segment, blend_duration_s
-
-_A_HOLD, _A_CLOSING = AlignState.HOLD, AlignState.CLOSING
-"""Members the tick compares with, taken once."""
 
 CLOSE_IN_SPEED_MPS = 0.06
 """Speed toward the wall, level, until the bumper touches (m/s): slow keeps the impact
@@ -53,12 +55,8 @@ CLOSE_IN_BIAS_MAX_MPS = 0.25
 """Largest flow-velocity bias the closing-speed servo corrects (m/s): the estimate's x
 velocity can be off by more than 0.1 m/s near the wall, so the reference speed may go well
 below zero."""
-PIVOT_RISE_M = 0.05
-"""The close-in flies this much below the perch height (m): pivoting on the stuck bumper tip
-from level to 1 rad lifts the centre of mass 6.3 cm, less the 0-2 cm the tip slips while the
-pitch starts, so the vehicle ends about this much above where it touched."""
 PIVOT_LOWER_S = 1.5
-"""How long the close-in takes to come down by ``PIVOT_RISE_M`` (s)."""
+"""How long the close-in takes at least to come down to the touch height (s)."""
 TOUCH_REACH_M = 0.056
 """The bumper's world-x reach level (θ ≈ 0): the CoM's horizontal distance at the touch."""
 TOUCH_TOLERANCE_M = 0.008
@@ -67,8 +65,10 @@ TOUCH_ACC_G = 0.025
 """Body acc.x below −this (g) is the wall pushing back."""
 TOUCH_ACC_TICKS = 2
 """Consecutive ticks of acc evidence that make the touch."""
-TOUCH_ACC_RANGE_M = 0.10
-"""The acc evidence counts only with the front range below this (m)."""
+TOUCH_ACC_MARGIN_M = 0.02
+"""The acc evidence counts only with the last horizontal front range at most this beyond the
+level reach (m): the ranger's 10 Hz reading may be 0.1 s old (6 mm at the close-in speed) and
+its noise is ±2.5 mm at the nominal scale, up to twice that on a noisier one."""
 TOUCH_PRESS_S = 0.3
 """The front range at the level reach for this long is a touch too (s): a vehicle already
 on the wall gives the accelerometer no impact, and the reference would otherwise run on to
@@ -77,6 +77,13 @@ TOUCH_Y_WINDOW_S = 0.5
 """The touch's y is the estimate's mean over this long before it (s): one sample of it is
 ±3 cm of flow noise at 1.5 m, and the vehicle can stand against the wall for half a second
 before the touch is sensed."""
+
+
+def touch_drop_m(theta_d_rad: float, slide_m: float) -> float:
+    """How far below the perch height the close-in touches (m): the CoM's rise pivoting about
+    the stuck tip from level to ``theta_d_rad`` (the pivot model's), plus ``slide_m``, the tip's
+    slide up the wall as the pitch-up starts."""
+    return com_rise_m(0.0, theta_d_rad) + slide_m
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,9 +121,9 @@ class CloseIn:
         """First of the front readings in a row at the level reach (``TOUCH_PRESS_S``)."""
         self._acc_ticks = 0
 
-    def start(self, t: float, goal_z: float | None) -> None:
-        """Blend into the close-in speed along +x; z goes to ``goal_z``, or (None)
-        ``PIVOT_RISE_M`` below where it is, over at least ``PIVOT_LOWER_S``."""
+    def start(self, t: float, goal_z: float | None, drop_m: float) -> None:
+        """Blend into the close-in speed along +x; z goes to ``goal_z``, or (None) ``drop_m``
+        below where the reference is, over at least ``PIVOT_LOWER_S``."""
         v_c = CLOSE_IN_SPEED_MPS
 
         def build(s: RefSample, t0: float) -> Segment:
@@ -124,7 +131,7 @@ class CloseIn:
             T = max(MIN_SEGMENT_S, blend_duration_s(dv, CLOSE_IN_ACCEL_MPS2))
             seg = Segment.velocity_blend(s, t0, (v_c, 0.0, 0.0), T)
             z0 = s.axis(2)
-            z1 = goal_z if goal_z is not None else z0[0] - PIVOT_RISE_M
+            z1 = goal_z if goal_z is not None else z0[0] - drop_m
             if abs(z1 - z0[0]) > 1e-9 or abs(z0[1]) > 1e-9:
                 # touch low: the pivot lifts it back (or at the height a retry corrected)
                 axes = list(seg.axes)
@@ -157,20 +164,11 @@ class CloseIn:
             if math.isfinite(r) and r > 0.0:
                 self._note_range(t, tel)
         why = self.touch_evidence(tel, t)
-        s = track.current(t)
-        align = self.align
-        if why is None:
-            align.touch_rejected = False
-        elif (align_state := align.state) is _A_HOLD or align_state is _A_CLOSING:
-            # one verdict per contact: a rejected touch stays rejected until it has ended
-            why = None if align.touch_rejected else align.gate(t, s, why, self.window_y())
-        if why is None:
-            # the pause reads the touch's y only while closing after it
-            align.tick(t, tel, s,
-                       self.window_y() if align.state is _A_CLOSING else None)
-            self._servo_speed(t, s)
         if why is not None:
             return Touched(why, self.window_y())
+        s = track.current(t)
+        self.align.tick(t, tel, s)
+        self._servo_speed(t, s)
         if float(s.pos_m[0]) >= self._limit_x_m:
             return failed("no wall touch before the geofence")
         return RUNNING
@@ -180,13 +178,15 @@ class CloseIn:
         if tel is None:
             return None
         r = tel.front_range_m
-        near = r is not None and math.isfinite(r) and 0.0 < r < TOUCH_ACC_RANGE_M
+        horizontal = r * math.cos(float(tel.rpy_rad[1])) \
+            if r is not None and math.isfinite(r) and r > 0.0 else None
         acc = tel.acc_g
         if acc is None or not math.isfinite(float(acc[0])):
             self._acc_ticks = 0
-            if near and r * math.cos(float(tel.rpy_rad[1])) <= TOUCH_REACH_M:  # type: ignore[operator]
+            if horizontal is not None and horizontal <= TOUCH_REACH_M:
                 return f"range {r:.3f} m (no accelerometer)"
             return None
+        near = horizontal is not None and horizontal <= TOUCH_REACH_M + TOUCH_ACC_MARGIN_M
         ax = float(acc[0])
         self._acc_ticks = self._acc_ticks + 1 if near and ax < -TOUCH_ACC_G else 0
         if self._acc_ticks >= max(1, TOUCH_ACC_TICKS):

@@ -20,10 +20,12 @@ perch.
 
 from __future__ import annotations
 
+from controllers import load_config
+from controllers.perch.model import com_rise_m
 from controllers.stages import Phase, Stage
 from groundstation.mission.detection import Telemetry
 from groundstation.mission.executor.base import StepContext, StepLogic
-from groundstation.mission.executor.close_in import CloseIn, Touched
+from groundstation.mission.executor.close_in import CloseIn, Touched, touch_drop_m
 from groundstation.mission.executor.records import (
     COMPLETE,
     REPLANNED,
@@ -31,7 +33,7 @@ from groundstation.mission.executor.records import (
     EventKind,
     Verdict,
 )
-from groundstation.mission.executor.retry import WALL_PIVOT_RISE_M, AttemptJudge, WallRetry
+from groundstation.mission.executor.retry import WALL_PRESS_RAD, AttemptJudge, WallRetry
 from groundstation.mission.executor.states import PERCH_TRANSITIONS, PerchState, StateMachine
 from groundstation.mission.executor.track import PlannedStage
 from groundstation.mission.references import RefSample, Segment
@@ -70,8 +72,10 @@ class PerchStep(StepLogic):
         self._perched_at_s: float | None = None
         """Since when the detector says perched (None: it does not)."""
         self._touch_goal_z: float | None = None
-        """The height the next close-in touches at (None: ``PIVOT_RISE_M`` below where it
-        starts)."""
+        """The height the next close-in touches at, set by a retry (None: the plan's)."""
+        self._drop_m = touch_drop_m(self._theta_d(),
+                                    load_config(ctx.mission.controller).perch.touch_slide_m)
+        """How far below the perch height the close-in touches (m)."""
 
     @property
     def state(self) -> PerchState:
@@ -109,7 +113,15 @@ class PerchStep(StepLogic):
         track.set_wall_stage(Stage.NONE)
         self._judge = None
         self._close_in = CloseIn(self.ctx)
-        self._close_in.start(t, self._touch_goal_z)
+        goal = self._touch_goal_z
+        if goal is None and (target := self._perch_height()) is not None:
+            goal = target - self._drop_m
+        self._close_in.start(t, goal, self._drop_m)
+
+    def _theta_d(self) -> float:
+        """The step's perch pitch (rad)."""
+        step = self.ctx.step
+        return step.theta_d_rad if step.theta_d_rad is not None else PERCH_THETA_RAD
 
     def _start_pitch(self, t: float, y_window_m: float | None) -> None:
         """On the wall, level: the reference stops where it is and θ_d ramps to the goal;
@@ -117,7 +129,7 @@ class PerchStep(StepLogic):
         ctx = self.ctx
         step = ctx.step
         track = ctx.track
-        theta_d = step.theta_d_rad if step.theta_d_rad is not None else PERCH_THETA_RAD
+        theta_d = self._theta_d()
         ramp = max(step.ramp_s or PERCH_RAMP_S, 1e-3)
         tel = track.last_tel
         track.set_wall_stage(Stage.CONTACT_PITCH)
@@ -175,7 +187,7 @@ class PerchStep(StepLogic):
         goal_z = self._touch_goal_z
         target = self._perch_height()
         if target is not None:
-            goal_z = target - WALL_PIVOT_RISE_M
+            goal_z = target - com_rise_m(WALL_PRESS_RAD, self._theta_d())
         self._retry = WallRetry(track, goal_z)
         track.set_stages(self._retry.stages(), t)
 

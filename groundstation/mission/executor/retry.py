@@ -8,7 +8,8 @@ much below the perch height, and a retry costs more than a few centimetres.
 **The retry stays on the wall**: ``wall-leave`` pitches back to a light press
 (``WALL_PRESS_RAD``, angle mode, the bumper still on the wall), ``wall-settle`` lets the
 height estimate heal, ``wall-climb`` climbs or sinks along the wall (pressing, z tracked) to
-``WALL_PIVOT_RISE_M`` below the perch height, and ``contact-pitch`` starts again from there,
+the pivot's CoM rise from the press to θ_d (``com_rise_m``; from a quiet press the tip does
+not slide) below the perch height, and ``contact-pitch`` starts again from there,
 all in the perch phase. After seconds at 1 rad the x estimate is dead reckoning (the flow
 deck is blind beyond 45°): a retry that backed off and closed in again would fly free on it,
 and drift off the wall unseen; on the wall, x is the wall's.
@@ -21,7 +22,7 @@ import math
 from controllers.stages import Phase, Stage
 from groundstation.mission.detection import ContactDetector, Telemetry
 from groundstation.mission.executor.align import horizontal_range_m
-from groundstation.mission.executor.close_in import PIVOT_RISE_M, TOUCH_REACH_M
+from groundstation.mission.executor.close_in import TOUCH_REACH_M
 from groundstation.mission.executor.landing import leave_wall_stages
 from groundstation.mission.executor.track import PlannedStage, Track
 from groundstation.mission.references import RefSample, Segment
@@ -31,10 +32,6 @@ WALL_PRESS_RAD = 0.06
 part (≈ 0.024 N at 40 g) keeps the bumper on the wall."""
 WALL_CLIMB_SPEED_MPS = 0.2
 """Speed of the retry's climb to the touch height."""
-WALL_PIVOT_RISE_M = 0.065
-"""The retry climbs to this much below the perch height: from a quiet press the tip does not
-slip, and the pivot to 1 rad lifts the centre of mass its whole 6.3 cm (``PIVOT_RISE_M`` is
-for a moving touch, whose tip slips)."""
 WALL_CLIMB_TOL_M = 0.015
 """The retry pitches up once its height estimate is this close to the climb's goal ..."""
 WALL_CLIMB_WAIT_S = 1.5
@@ -66,7 +63,7 @@ class AttemptJudge:
         if t - self.touch_t_s < self._attempt_s:
             return None
         target = self._target
-        self.next_goal_z = target - PIVOT_RISE_M if target is not None else self._touch_z
+        self.next_goal_z = None if target is not None else self._touch_z
         return f"not perched {self._attempt_s:g} s after the touch"
 
 

@@ -116,16 +116,13 @@ class AlignState(StrEnum):
     HOLD = "hold"
     """Paused: holding the range, level, until the estimated y settles."""
     CLOSING = "closing"
-    """Closing in after a pause; the y gate may send it back to the pause."""
-    DONE = "done"
-    """No more pauses: the touch comes wherever y is."""
+    """Closing in after the pause: the touch comes wherever y is."""
 
 
 ALIGN_TRANSITIONS: Mapping[AlignState, frozenset[AlignState]] = {
     AlignState.APPROACHING: frozenset({AlignState.HOLD}),
-    AlignState.HOLD: frozenset({AlignState.HOLD, AlignState.CLOSING}),
-    AlignState.CLOSING: frozenset({AlignState.HOLD, AlignState.DONE}),
-    AlignState.DONE: frozenset(),
+    AlignState.HOLD: frozenset({AlignState.CLOSING}),
+    AlignState.CLOSING: frozenset(),
 }
 
 
