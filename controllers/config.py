@@ -223,7 +223,7 @@ class PerchConfig(_Section):
     )
     # the perch step's executor (groundstation/mission/executor/close_in.py, perch.py)
     touch_slide_m: float = Field(
-        0.012, ge=0.0, le=0.05, json_schema_extra={"tune": [0.0, 0.03]},
+        0.005, ge=0.0, le=0.05, json_schema_extra={"tune": [0.0, 0.03]},
         description="how far the bumper tip slides up the wall as the pitch-up starts, m: the "
         "close-in touches this much plus the pivot's CoM rise (com_rise_m) below the perch "
         "height",

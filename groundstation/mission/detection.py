@@ -14,9 +14,10 @@ The ranger updates at 10 Hz and drops readings, so contact is only declared lost
 ``contact_lost_after_s`` (50 ms) without any evidence.
 
 "Perched" (what can be measured of it): contact held, |θ − θ_d| < 0.1 rad, |φ| < 0.1 rad,
-|v| < 0.05 m/s and tilt < 60° (the firmware's tumble rule, docs/perch-physics.md), all held
-together for ``perched_after_s`` (2 s). The speed is the estimate's only while nearly level:
-pitched on the wall the flow deck looks at the wall and the estimate's velocity drifts by
+|v| < 0.05 m/s and no tumble by the firmware's rule (tilt beyond 60°, acc.z < 0.5 g, held for
+``tumble_after_s``, 1 s, docs/perch-physics.md: a hold that swings past 60° for a moment is no
+tumble), all held together for ``perched_after_s`` (2 s). The speed is the estimate's only
+while nearly level: pitched on the wall the flow deck looks at the wall and the estimate's velocity drifts by
 ≈ 0.1 m/s, so in contact beyond ``still_tilt_rad`` "still" means the horizontal front range
 and the pitch both steady over ``still_window_s`` (|d(range·cos θ)/dt| < 0.05 m/s,
 |dθ/dt| < ``still_pitch_rate_radps``) and the vertical estimated speed < 0.05 m/s (until the
@@ -92,6 +93,9 @@ class DetectionConfig:
     perched_roll_tol_rad: float = 0.1
     perched_speed_mps: float = 0.05
     max_tilt_rad: float = math.radians(60.0)
+    """The firmware's tumble rule: acc.z < 0.5 g, i.e. a tilt beyond this on the wall ..."""
+    tumble_after_s: float = 1.0
+    """... held this long (s, the firmware's own time)."""
     perched_after_s: float = 2.0
     """All perched conditions must hold together this long."""
     still_tilt_rad: float = 0.35
@@ -169,6 +173,11 @@ class ContactDetector:
         self.conditions_since_s: float | None = None
         """When all perched conditions started to hold together (None = not holding)."""
         self.perched_since_s: float | None = None
+        self.tilted_since_s: float | None = None
+        """Since when the tilt is beyond ``max_tilt_rad`` (None: it is not)."""
+        self._tumbled = False
+        """The tilt has been beyond ``max_tilt_rad`` for ``tumble_after_s`` (the firmware's
+        tumble rule), as of the last :meth:`update`."""
         self._hist_t: deque[float] = deque()
         """The sample times over the last ``still_window_s`` (oldest first) ..."""
         self._hist_pitch: deque[float] = deque()
@@ -276,7 +285,7 @@ class ContactDetector:
             failing.append("|φ|")
         if not self._still(tel, tilt):
             failing.append("|v|")
-        if not tilt < cfg.max_tilt_rad:
+        if self._tumbled:
             failing.append("tilt")
         return failing
 
@@ -284,15 +293,14 @@ class ContactDetector:
         """All perched conditions hold now (:meth:`perched_conditions` would be empty): the
         same tests, cheapest first, up to the first that fails (none has a side effect);
         ``pitch`` is ``tel``'s."""
-        if not self.contact:
+        if not self.contact or self._tumbled:
             return False
         cfg = self.config
         roll = float(tel.rpy_rad[0])
         if not (abs(pitch - theta_d_rad) < cfg.perched_theta_tol_rad
                 and abs(roll) < cfg.perched_roll_tol_rad):
             return False
-        tilt = tilt_rad(roll, pitch)
-        return tilt < cfg.max_tilt_rad and self._still(tel, tilt)
+        return self._still(tel, tilt_rad(roll, pitch))
 
     def update(self, tel: Telemetry, theta_d_rad: float) -> list[DetectionEvent]:
         """Feed one sample; ``theta_d_rad`` is the pitch the vehicle should settle at (the goal
@@ -305,6 +313,12 @@ class ContactDetector:
         horizontal = r * math.cos(pitch) if r is not None and math.isfinite(r) and r > 0.0 \
             else None
         self._note_wall(t, pitch, float(tel.pos_m[2]), horizontal)
+        if not tilt_rad(float(tel.rpy_rad[0]), pitch) > cfg.max_tilt_rad:
+            self.tilted_since_s = None
+        elif self.tilted_since_s is None:
+            self.tilted_since_s = t
+        since = self.tilted_since_s
+        self._tumbled = since is not None and t - since >= cfg.tumble_after_s - 1e-9
         self.evidence = self._evidence(tel, pitch, horizontal)
         if self.evidence is not None:
             self.last_evidence_s = t

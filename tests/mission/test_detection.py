@@ -113,6 +113,20 @@ def test_not_perched_when_a_condition_fails(kw, theta_d):
     assert d.contact and not d.perched
 
 
+def test_a_swing_past_the_tumble_tilt_shorter_than_the_firmware_s_rule_keeps_the_perch():
+    """The firmware's tumble rule is acc.z < 0.5 g (60° of tilt) held for 1 s: a hold that
+    swings to 61° for half a second is still perched; held at 61° for 1 s, it is not."""
+    d = ContactDetector()
+    _hold(d, 0.0, 2.5)
+    assert d.perched
+    _hold(d, 2.51, 3.0, theta=math.radians(61.0))
+    assert d.perched
+    _hold(d, 3.01, 3.5)
+    _hold(d, 3.51, 4.55, theta=math.radians(61.0))
+    assert not d.perched and "tilt" in d.perched_conditions(
+        tel(4.55, rng=PERCH_RANGE_M, theta=math.radians(61.0)), 1.0)
+
+
 def test_a_noisy_vertical_speed_estimate_alone_does_not_end_the_perch():
     """On the wall the estimator's vz wanders by ±0.05 m/s while the height holds."""
     d = ContactDetector()

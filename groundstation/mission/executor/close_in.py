@@ -1,7 +1,7 @@
 """The perch's first stage: close in to the wall, level, in free flight, until the touch.
 
-The reference cruises toward the wall at ``CLOSE_IN_SPEED_MPS`` while coming down by
-``PIVOT_RISE_M`` (the pivot on the bumper lifts it back), and never brakes toward the wall
+The reference cruises toward the wall at ``CLOSE_IN_SPEED_MPS`` while coming down to the
+touch height (the pivot on the bumper lifts it back), and never brakes toward the wall
 before the touch: braking is nose-up, and nose-up within a few centimetres of the wall turns
 the down ranger's ray onto the wall, which corrupts the height estimate. The wall stops the
 vehicle; the accelerometer sees it.
@@ -73,10 +73,13 @@ TOUCH_PRESS_S = 0.3
 """The front range at the level reach for this long is a touch too (s): a vehicle already
 on the wall gives the accelerometer no impact, and the reference would otherwise run on to
 the geofence while the vehicle, pressed into the wall, slid down it."""
-TOUCH_Y_WINDOW_S = 0.5
+TOUCH_Y_WINDOW_S = 1.5
 """The touch's y is the estimate's mean over this long before it (s): one sample of it is
-±3 cm of flow noise at 1.5 m, and the vehicle can stand against the wall for half a second
-before the touch is sensed."""
+±3 cm of flow noise at 1.5 m, and the estimate swings ±5-8 cm about the held y with a period
+of ≈ 1.3 s (the EKF's corrections, which the lateral loop tracks only below its bandwidth),
+while the vehicle itself, holding y and moving along x alone, moves far less; a window longer
+than one swing averages it out. It also covers the time the vehicle may stand against the
+wall before the touch is sensed."""
 
 
 def touch_drop_m(theta_d_rad: float, slide_m: float) -> float:
