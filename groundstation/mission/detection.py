@@ -18,10 +18,10 @@ The ranger updates at 10 Hz and drops readings, so contact is only declared lost
 ``tumble_after_s``, 1 s, docs/perch-physics.md: a hold that swings past 60° for a moment is no
 tumble), all held together for ``perched_after_s`` (2 s). The speed is the estimate's only
 while nearly level: pitched on the wall the flow deck looks at the wall and the estimate's
-velocity drifts by ≈ 0.1 m/s, so in contact beyond ``still_tilt_rad`` "still" means the horizontal front range
-and the pitch both steady over ``still_window_s`` (|d(range·cos θ)/dt| < 0.05 m/s,
-|dθ/dt| < ``still_pitch_rate_radps``) and the vertical estimated speed < 0.05 m/s (until the
-window has filled, the whole estimated speed).
+velocity drifts by ≈ 0.1 m/s, so in contact beyond ``still_tilt_rad`` "still" means the
+horizontal front range and the pitch both steady over ``still_window_s`` (|d(range·cos θ)/dt|
+< 0.05 m/s, |dθ/dt| < ``still_pitch_rate_radps``) and the vertical estimated speed < 0.05 m/s
+(until the window has filled, the whole estimated speed).
 """
 
 from __future__ import annotations
