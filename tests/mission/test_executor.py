@@ -29,6 +29,7 @@ from groundstation.mission.executor.close_in import (
     TOUCH_PRESS_S,
     TOUCH_REACH_M,
     TOUCH_TOLERANCE_M,
+    TOUCH_Y_WINDOW_S,
     touch_drop_m,
 )
 from groundstation.mission.executor.landing import LEAVE_SETTLE_S
@@ -666,7 +667,9 @@ def test_a_touch_off_in_y_is_never_turned_down():
     assert [d.split(" ")[0] for _, d in events_] == ["pausing", "closing"]
     touch = [e for o in outs for e in o.events if e.event == "touch"]
     assert len(touch) == 1 and touch[0].t_s > t_close
-    assert ex.touch_y_m == pytest.approx(0.58, abs=0.01)
+    # the estimate's mean over the window: 8 cm off over its part after the swing
+    off_share = min(1.0, (touch[0].t_s - (t_close + 0.1)) / TOUCH_Y_WINDOW_S)
+    assert ex.touch_y_m == pytest.approx(0.5 + 0.08 * off_share, abs=0.01)
 
 
 def test_a_touch_on_target_in_y_pitches_at_once():
