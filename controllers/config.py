@@ -222,11 +222,12 @@ class PerchConfig(_Section):
         "of the pitch-up is planned with",
     )
     # the perch step's executor (groundstation/mission/executor/close_in.py, perch.py)
-    touch_slide_m: float = Field(
-        0.005, ge=0.0, le=0.05, json_schema_extra={"tune": [0.0, 0.03]},
-        description="how far the bumper tip slides up the wall as the pitch-up starts, m: the "
-        "close-in touches this much plus the pivot's CoM rise (com_rise_m) below the perch "
-        "height",
+    touch_offset_m: float = Field(
+        -0.008, ge=-0.05, le=0.05, json_schema_extra={"tune": [-0.03, 0.03]},
+        description="added to the pivot model's CoM rise (com_rise_m, level to θ_d) in how "
+        "far below the perch height the close-in touches, m: the tip's slide up the wall as "
+        "the pitch-up starts (+) less what the height estimate, which the criteria judge, "
+        "misreads on the wall (it reads the perch low)",
     )
     channels: dict[str, ChannelConfig] = Field(
         default_factory=lambda: _default_channels(_PERCH_CHANNELS)

@@ -506,9 +506,9 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
     close_in = [k for k, o in enumerate(outs) if o.reference.stage == "close-in"]
     assert close_in and max(close_in) < first["contact-pitch"]  # free flight before the touch
     # planned from the pivot model: the CoM's rise to 1 rad plus the tip's slide
-    drop = touch_drop_m(1.0, PerchConfig().touch_slide_m)
-    assert drop == pytest.approx(com_rise_m(0.0, 1.0) + PerchConfig().touch_slide_m)
-    assert 0.06 < drop < 0.1
+    drop = touch_drop_m(1.0, PerchConfig().touch_offset_m)
+    assert drop == pytest.approx(com_rise_m(0.0, 1.0) + PerchConfig().touch_offset_m)
+    assert 0.03 < drop < 0.1
     assert ex.touch_z_m == pytest.approx(1.5 - drop, abs=0.01)
     assert outs[-1].done and not outs[-1].failed
 

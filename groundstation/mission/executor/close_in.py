@@ -10,9 +10,10 @@ vehicle; the accelerometer sees it.
   speed comes from the front ranger (the slope of the horizontal range over
   ``CLOSE_IN_WINDOW_S``) and the reference's cruise speed is offset by the difference.
 - **The touch height** (:func:`touch_drop_m`): pivoting about the stuck bumper tip from level
-  to θ_d lifts the centre of mass by the pivot model's ``com_rise_m(0, θ_d)``, and the tip
-  slides up the wall by about the config's ``perch.touch_slide_m`` as the pitch-up starts; the
-  close-in comes down by both below the perch height, so the perch ends at it.
+  to θ_d lifts the centre of mass by the pivot model's ``com_rise_m(0, θ_d)``; the close-in
+  comes down by that, plus the config's ``perch.touch_offset_m`` (the tip's slide up the wall
+  as the pitch-up starts, less what the height estimate misreads on the wall), below the
+  perch height, so the perch ends at it.
 - **The touch** (:meth:`CloseIn.touch_evidence`): body acc.x below −``TOUCH_ACC_G`` on
   ``TOUCH_ACC_TICKS`` consecutive ticks with the last horizontal front range within
   ``TOUCH_ACC_MARGIN_M`` of the level bumper reach (the thrust has no body-x component, so
@@ -82,11 +83,11 @@ than one swing averages it out. It also covers the time the vehicle may stand ag
 wall before the touch is sensed."""
 
 
-def touch_drop_m(theta_d_rad: float, slide_m: float) -> float:
+def touch_drop_m(theta_d_rad: float, offset_m: float) -> float:
     """How far below the perch height the close-in touches (m): the CoM's rise pivoting about
-    the stuck tip from level to ``theta_d_rad`` (the pivot model's), plus ``slide_m``, the tip's
-    slide up the wall as the pitch-up starts."""
-    return com_rise_m(0.0, theta_d_rad) + slide_m
+    the stuck tip from level to ``theta_d_rad`` (the pivot model's), plus ``offset_m`` (the
+    config's ``perch.touch_offset_m``)."""
+    return com_rise_m(0.0, theta_d_rad) + offset_m
 
 
 @dataclass(frozen=True, slots=True)

@@ -74,7 +74,7 @@ class PerchStep(StepLogic):
         self._touch_goal_z: float | None = None
         """The height the next close-in touches at, set by a retry (None: the plan's)."""
         self._drop_m = touch_drop_m(self._theta_d(),
-                                    load_config(ctx.mission.controller).perch.touch_slide_m)
+                                    load_config(ctx.mission.controller).perch.touch_offset_m)
         """How far below the perch height the close-in touches (m)."""
 
     @property

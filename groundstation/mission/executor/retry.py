@@ -55,10 +55,15 @@ class AttemptJudge:
         self._touch_z = touch_z_m
         self.next_goal_z: float | None = None
         """The height the next attempt should touch at (set with a failure)."""
+        self._perched_once = False
+        """The detector has said perched since the touch."""
 
     def failed(self, t: float, tel: Telemetry | None, perched_at_s: float | None) -> str | None:
-        """Why the attempt failed (None: not failed); call once a tick."""
-        if self._detector.perched or perched_at_s is not None:
+        """Why the attempt failed (None: not failed); call once a tick. An attempt that has
+        perched once is never failed: a perch that flickers is on the wall at θ_d already, and
+        pitching it back to start again only risks it."""
+        if self._perched_once or self._detector.perched or perched_at_s is not None:
+            self._perched_once = True
             return None
         if t - self.touch_t_s < self._attempt_s:
             return None
