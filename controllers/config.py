@@ -223,7 +223,7 @@ class PerchConfig(_Section):
     )
     # the perch step's executor (groundstation/mission/executor/close_in.py, perch.py)
     touch_offset_m: float = Field(
-        -0.008, ge=-0.05, le=0.05, json_schema_extra={"tune": [-0.03, 0.03]},
+        0.0, ge=-0.05, le=0.05, json_schema_extra={"tune": [-0.03, 0.03]},
         description="added to the pivot model's CoM rise (com_rise_m, level to θ_d) in how "
         "far below the perch height the close-in touches, m: the tip's slide up the wall as "
         "the pitch-up starts (+) less what the height estimate, which the criteria judge, "

@@ -21,7 +21,7 @@ from groundstation.mission.executor import (
     MissionExecutor,
     RetryConfig,
 )
-from groundstation.mission.executor.align import ALIGN_MAX_S, ALIGN_RANGE_M
+from groundstation.mission.executor.align import ALIGN_MAX_S, ALIGN_RANGE_M, ALIGN_REPAUSES
 from groundstation.mission.executor.approach import ARRIVE_MAX_S
 from groundstation.mission.executor.close_in import (
     CLOSE_IN_SPEED_MPS,
@@ -670,6 +670,19 @@ def test_a_touch_off_in_y_is_never_turned_down():
     # the estimate's mean over the window: 8 cm off over its part after the swing
     off_share = min(1.0, (touch[0].t_s - (t_close + 0.1)) / TOUCH_Y_WINDOW_S)
     assert ex.touch_y_m == pytest.approx(0.5 + 0.08 * off_share, abs=0.01)
+
+
+def test_a_y_off_while_closing_goes_back_to_the_pause_once_at_most():
+    """Closing after the pause, the touch's y (the window's mean) off by more than
+    ``ALIGN_ABORT_M`` farther than ``ALIGN_ABORT_RANGE_M`` from the wall sends the vehicle back
+    to the pause once (``ALIGN_REPAUSES``); then it touches wherever y is."""
+    _, outs = _fly_rate_entry(lambda t: 0.0)
+    t_close = next(t for t, d in _align_events(outs) if d.startswith("closing in"))
+    _, outs = _fly_rate_entry(lambda t: 0.15 if t >= t_close else 0.0)
+    kinds = [d.split(" ")[0] + (" again" if "again" in d else "") for _, d in _align_events(outs)]
+    assert kinds == ["pausing", "closing"] + ["pausing again", "closing"] * ALIGN_REPAUSES
+    touch = [e for o in outs for e in o.events if e.event == "touch"]
+    assert len(touch) == 1
 
 
 def test_a_touch_on_target_in_y_pitches_at_once():

@@ -2,15 +2,15 @@
 
 The estimate's y swings ±5-8 cm around the reference in the close-in (the onboard EKF's
 velocity corrections are an acceleration disturbance the lateral loop tracks only below its
-bandwidth). So at ``ALIGN_RANGE_M`` off the wall the close-in **pauses** once, level, holding
-the range, until the estimate's y has settled on the reference's y (mean over
-``ALIGN_WINDOW_S`` within ``ALIGN_TOL_M``, mean ẏ below ``ALIGN_SPEED_MPS``) or ``ALIGN_MAX_S``
-has passed; then it closes in and touches wherever y is. No touch is turned down for its y:
-a gate on a noisy y estimate only sends the vehicle back and forth until the step's time or
-the geofence runs out, while the touch's y (the estimate's mean over the close-in's last
-``TOUCH_Y_WINDOW_S``) is as good as the estimate gets. The pause is bounded: one, at most
-``ALIGN_MAX_S``.
-"""
+bandwidth). So at ``ALIGN_RANGE_M`` off the wall the close-in **pauses**, level, holding the
+range, until the estimate's y has settled on the reference's y (mean over ``ALIGN_WINDOW_S``
+within ``ALIGN_TOL_M``, mean ẏ below ``ALIGN_SPEED_MPS``) or ``ALIGN_MAX_S`` has passed. While
+it closes in after the pause, a touch's y (the estimate's mean over the close-in's last
+``TOUCH_Y_WINDOW_S``) more than ``ALIGN_ABORT_M`` off sends it back to the pause, at most
+``ALIGN_REPAUSES`` times and only farther than ``ALIGN_ABORT_RANGE_M`` from the wall. A touch
+itself is never turned down for its y: a gate on a noisy y estimate only sends the vehicle back
+and forth until the step's time or the geofence runs out. So the pauses are bounded: at most
+``ALIGN_REPAUSES`` + 1 of at most ``ALIGN_MAX_S`` each."""
 
 from __future__ import annotations
 
@@ -39,6 +39,13 @@ ALIGN_SPEED_MPS = 0.04
 ALIGN_WINDOW_S = 0.3
 ALIGN_MAX_S = 2.5
 """The longest single pause: then it closes in anyway."""
+ALIGN_REPAUSES = 1
+"""How many times the closing may go back to the pause for its y."""
+ALIGN_ABORT_M = 0.02
+"""The touch's y this far off the reference's, while closing, goes back to the pause (m)."""
+ALIGN_ABORT_RANGE_M = 0.07
+"""No going back nearer than this horizontal front range (m): the nose-up a vehicle may use
+this near the wall stops it within ≈ 1 cm at the close-in speed (the touch reach is 0.056 m)."""
 ALIGN_BRAKE_MPS2 = 0.45
 """Peak acceleration of the speed changes while paused: the stop must come within a
 centimetre or two, and 0.45 m/s² is ≈ 2.6° of nose-up."""
@@ -57,13 +64,15 @@ def horizontal_range_m(tel: Telemetry | None) -> float | None:
 
 
 class AlignPause:
-    """The one pause of one close-in (see the module docstring)."""
+    """The pauses of one close-in (see the module docstring)."""
 
     def __init__(self, ctx: StepContext) -> None:
         self.ctx = ctx
         self._state = StateMachine("align", AlignState.APPROACHING, ALIGN_TRANSITIONS)
         self._t_s: float | None = None
         """When the pause started."""
+        self._repauses = 0
+        """Times the closing went back to the pause."""
         self._y_t: deque[float] = deque()
         self._y: deque[float] = deque()
         self._vy: deque[float] = deque()
@@ -77,10 +86,30 @@ class AlignPause:
     def holding(self) -> bool:
         return self._state.state is _HOLD
 
-    def tick(self, t: float, tel: Telemetry | None, s: RefSample) -> None:
-        """Once a tick before the touch: start, watch, or end the pause."""
+    def tick(self, t: float, tel: Telemetry | None, s: RefSample,
+             y_touch: float | None = None) -> None:
+        """Once a tick before the touch: start, watch, or end a pause; while closing, go back
+        to it if ``y_touch`` (what the touch's y would be now) is off (see the module
+        docstring)."""
         state = self._state.state
-        if state is _CLOSING or tel is None:
+        if tel is None:
+            return
+        if state is _CLOSING:
+            horizontal = horizontal_range_m(tel)
+            if self._repauses >= ALIGN_REPAUSES or y_touch is None or horizontal is None \
+                    or horizontal <= ALIGN_ABORT_RANGE_M:
+                return
+            off = y_touch - float(s.pos_m[1])
+            if abs(off) > ALIGN_ABORT_M:
+                self._repauses += 1
+                self._state.to(AlignState.HOLD)
+                self._t_s = t
+                self._y_t.clear()
+                self._y.clear()
+                self._vy.clear()
+                self.ctx.track.activity = "close-in align"
+                self.ctx.track.emit(t, EventKind.ALIGN, f"pausing again at range "
+                                    f"{horizontal:.3f} m: y {off * 100:+.1f} cm off")
             return
         if state is _APPROACHING:
             horizontal = horizontal_range_m(tel)

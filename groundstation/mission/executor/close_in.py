@@ -171,7 +171,7 @@ class CloseIn:
         if why is not None:
             return Touched(why, self.window_y())
         s = track.current(t)
-        self.align.tick(t, tel, s)
+        self.align.tick(t, tel, s, self.window_y())
         self._servo_speed(t, s)
         if float(s.pos_m[0]) >= self._limit_x_m:
             return failed("no wall touch before the geofence")

@@ -122,7 +122,7 @@ class AlignState(StrEnum):
 ALIGN_TRANSITIONS: Mapping[AlignState, frozenset[AlignState]] = {
     AlignState.APPROACHING: frozenset({AlignState.HOLD}),
     AlignState.HOLD: frozenset({AlignState.CLOSING}),
-    AlignState.CLOSING: frozenset(),
+    AlignState.CLOSING: frozenset({AlignState.HOLD}),
 }
 
 
