@@ -29,7 +29,6 @@ from groundstation.mission.executor.close_in import (
     TOUCH_PRESS_S,
     TOUCH_REACH_M,
     TOUCH_TOLERANCE_M,
-    TOUCH_Y_WINDOW_S,
     touch_drop_m,
 )
 from groundstation.mission.executor.landing import LEAVE_SETTLE_S
@@ -651,25 +650,29 @@ def test_an_acc_dip_off_the_wall_is_no_touch():
     assert r > TOUCH_REACH_M - 0.01  # not a touch judged at the wall only by the press rule
 
 
-def test_a_touch_off_in_y_is_never_turned_down():
-    """The estimate's y settles in the pause, then swings 8 cm off while closing: the touch
-    is not turned down (a gate on a noisy y estimate only loops until the step's time or the
-    geofence runs out); it pitches up at once, with the touch's y the estimate's mean, and the
-    pause never starts again."""
+def test_a_touch_off_in_y_is_turned_down_a_bounded_number_of_times():
+    """The estimate's y settles in the pause, then swings 8 cm off once the closing is too
+    near the wall to go back: the touch is turned down (back to the pause) at most
+    ``ALIGN_REPAUSES`` times, one verdict per contact; then, y still off, it touches for good
+    and pitches up, with the touch's y the estimate's mean."""
     _, outs = _fly_rate_entry(lambda t: 0.0)
     t_close = next(t for t, d in _align_events(outs) if d.startswith("closing in"))
+    t_touch = next(e.t_s for o in outs for e in o.events if e.event == "touch")
+    t_near = t_touch - 0.2  # nearer than ALIGN_ABORT_RANGE_M: no going back while closing
+    assert t_near > t_close
 
     def offset(t: float) -> float:
-        return 0.08 if t >= t_close + 0.1 else 0.0
+        return 0.2 if t >= t_near else 0.0
 
     ex, outs = _fly_rate_entry(offset)
     events_ = _align_events(outs)
-    assert [d.split(" ")[0] for _, d in events_] == ["pausing", "closing"]
+    turned = [d for _, d in events_ if d.startswith("touched")]
+    again = [d for _, d in events_ if d.startswith("pausing again")]
+    assert turned and "back to the pause" in turned[0]
+    assert len(turned) + len(again) == ALIGN_REPAUSES
     touch = [e for o in outs for e in o.events if e.event == "touch"]
-    assert len(touch) == 1 and touch[0].t_s > t_close
-    # the estimate's mean over the window: 8 cm off over its part after the swing
-    off_share = min(1.0, (touch[0].t_s - (t_close + 0.1)) / TOUCH_Y_WINDOW_S)
-    assert ex.touch_y_m == pytest.approx(0.5 + 0.08 * off_share, abs=0.01)
+    assert len(touch) == 1
+    assert ex.touch_y_m is not None and ex.touch_y_m > 0.5 + 0.02  # off, but no returns left
 
 
 def test_a_y_off_while_closing_goes_back_to_the_pause_once_at_most():

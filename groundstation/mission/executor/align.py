@@ -1,16 +1,19 @@
-"""The close-in's y pause: the wall pins y at whatever it is at the touch.
+"""The close-in's y pause and its bounded y gate: the wall pins y at whatever it is at the touch.
 
 The estimate's y swings ±5-8 cm around the reference in the close-in (the onboard EKF's
 velocity corrections are an acceleration disturbance the lateral loop tracks only below its
 bandwidth). So at ``ALIGN_RANGE_M`` off the wall the close-in **pauses**, level, holding the
 range, until the estimate's y has settled on the reference's y (mean over ``ALIGN_WINDOW_S``
-within ``ALIGN_TOL_M``, mean ẏ below ``ALIGN_SPEED_MPS``) or ``ALIGN_MAX_S`` has passed. While
-it closes in after the pause, a touch's y (the estimate's mean over the close-in's last
-``TOUCH_Y_WINDOW_S``) more than ``ALIGN_ABORT_M`` off sends it back to the pause, at most
-``ALIGN_REPAUSES`` times and only farther than ``ALIGN_ABORT_RANGE_M`` from the wall. A touch
-itself is never turned down for its y: a gate on a noisy y estimate only sends the vehicle back
-and forth until the step's time or the geofence runs out. So the pauses are bounded: at most
-``ALIGN_REPAUSES`` + 1 of at most ``ALIGN_MAX_S`` each."""
+within ``ALIGN_TOL_M``, mean ẏ below ``ALIGN_SPEED_MPS``) or ``ALIGN_MAX_S`` has passed.
+
+After the pause, the touch's y (the estimate's mean over the close-in's last
+``TOUCH_Y_WINDOW_S``) more than ``ALIGN_ABORT_M`` off the reference's sends the vehicle back to
+the pause: while closing (only farther than ``ALIGN_ABORT_RANGE_M`` from the wall), or at the
+touch itself (one verdict per contact: a turned-down contact stays so until its evidence ends
+or the pause does). All these returns together are at most ``ALIGN_REPAUSES``; then the touch
+comes wherever y is. A gate on a noisy y estimate without that bound loops until the step's
+time or the geofence runs out; with it, the pauses last at most (``ALIGN_REPAUSES`` + 1) ×
+``ALIGN_MAX_S``."""
 
 from __future__ import annotations
 
@@ -40,7 +43,7 @@ ALIGN_WINDOW_S = 0.3
 ALIGN_MAX_S = 2.5
 """The longest single pause: then it closes in anyway."""
 ALIGN_REPAUSES = 1
-"""How many times the closing may go back to the pause for its y."""
+"""How many times, in all, the closing or a touch may go back to the pause for its y."""
 ALIGN_ABORT_M = 0.02
 """The touch's y this far off the reference's, while closing, goes back to the pause (m)."""
 ALIGN_ABORT_RANGE_M = 0.07
@@ -72,7 +75,9 @@ class AlignPause:
         self._t_s: float | None = None
         """When the pause started."""
         self._repauses = 0
-        """Times the closing went back to the pause."""
+        """Times the closing or a touch went back to the pause."""
+        self.touch_rejected = False
+        """A touch was turned down for its y and its contact has not ended (nor the pause)."""
         self._y_t: deque[float] = deque()
         self._y: deque[float] = deque()
         self._vy: deque[float] = deque()
@@ -85,6 +90,29 @@ class AlignPause:
     @property
     def holding(self) -> bool:
         return self._state.state is _HOLD
+
+    def gate(self, t: float, s: RefSample, why: str, y_touch: float | None) -> str | None:
+        """A touch after the pause started: ``why`` (pitch up), or, if its y (``y_touch``) is
+        more than ``ALIGN_ABORT_M`` off and a return to the pause is left, None (back to the
+        pause, level, to touch again; the contact stays turned down until it ends)."""
+        if self._repauses >= ALIGN_REPAUSES or y_touch is None:
+            return why
+        off = y_touch - float(s.pos_m[1])
+        if abs(off) <= ALIGN_ABORT_M:
+            return why
+        self.touch_rejected = True
+        self._pause_again(t, f"touched {off * 100:+.1f} cm off in y ({why}): back to the pause")
+        return None
+
+    def _pause_again(self, t: float, why: str) -> None:
+        self._repauses += 1
+        self._state.to(AlignState.HOLD)
+        self._t_s = t
+        self._y_t.clear()
+        self._y.clear()
+        self._vy.clear()
+        self.ctx.track.activity = "close-in align"
+        self.ctx.track.emit(t, EventKind.ALIGN, why)
 
     def tick(self, t: float, tel: Telemetry | None, s: RefSample,
              y_touch: float | None = None) -> None:
@@ -101,15 +129,8 @@ class AlignPause:
                 return
             off = y_touch - float(s.pos_m[1])
             if abs(off) > ALIGN_ABORT_M:
-                self._repauses += 1
-                self._state.to(AlignState.HOLD)
-                self._t_s = t
-                self._y_t.clear()
-                self._y.clear()
-                self._vy.clear()
-                self.ctx.track.activity = "close-in align"
-                self.ctx.track.emit(t, EventKind.ALIGN, f"pausing again at range "
-                                    f"{horizontal:.3f} m: y {off * 100:+.1f} cm off")
+                self._pause_again(t, f"pausing again at range {horizontal:.3f} m: y "
+                                  f"{off * 100:+.1f} cm off")
             return
         if state is _APPROACHING:
             horizontal = horizontal_range_m(tel)
@@ -138,6 +159,7 @@ class AlignPause:
         waited = t - (self._t_s if self._t_s is not None else t)
         if settled or waited >= ALIGN_MAX_S - 1e-9:
             self._state.to(AlignState.CLOSING)
+            self.touch_rejected = False  # a contact that outlasted the pause is judged again
             self.ctx.track.activity = Stage.CLOSE_IN
             why = "y settled" if settled else "not settled"
             self.ctx.track.emit(t, EventKind.ALIGN, f"closing in ({why}, after {waited:.2f} s)")

@@ -21,8 +21,8 @@ vehicle; the accelerometer sees it.
   and a pitch-up started in free air falls), or the front range at the reach for
   ``TOUCH_PRESS_S`` (a vehicle that drifted onto the wall closes in from contact, with no
   impact to see). Without an accelerometer, the range at the reach.
-- **The y pause** (``align.py``) holds the close-in off the wall once, for a bounded time,
-  until the estimated y is on the perch's; no touch is ever turned down for its y.
+- **The y pause and gate** (``align.py``) hold the close-in off the wall until the estimated
+  y is on the perch's, and may turn a touch down for its y, a bounded number of times.
 
 See docs/perch-physics.md, the perch.
 """
@@ -42,8 +42,12 @@ from groundstation.mission.executor.align import ALIGN_BRAKE_MPS2, AlignPause
 from groundstation.mission.executor.approach import GEOFENCE_MARGIN_M
 from groundstation.mission.executor.base import StepContext
 from groundstation.mission.executor.records import RUNNING, Verdict, failed
+from groundstation.mission.executor.states import AlignState
 from groundstation.mission.executor.track import MIN_SEGMENT_S, PlannedStage
 from groundstation.mission.references import Quintic, RefSample, Segment, blend_duration_s
+
+_A_APPROACHING = AlignState.APPROACHING
+"""The member the tick compares with, taken once."""
 
 CLOSE_IN_SPEED_MPS = 0.06
 """Speed toward the wall, level, until the bumper touches (m/s): slow keeps the impact
@@ -74,7 +78,7 @@ TOUCH_PRESS_S = 0.3
 """The front range at the level reach for this long is a touch too (s): a vehicle already
 on the wall gives the accelerometer no impact, and the reference would otherwise run on to
 the geofence while the vehicle, pressed into the wall, slid down it."""
-TOUCH_Y_WINDOW_S = 1.5
+TOUCH_Y_WINDOW_S = 1.0
 """The touch's y is the estimate's mean over this long before it (s): one sample of it is
 ±3 cm of flow noise at 1.5 m, and the estimate swings ±5-8 cm about the held y with a period
 of ≈ 1.3 s (the EKF's corrections, which the lateral loop tracks only below its bandwidth),
@@ -168,10 +172,17 @@ class CloseIn:
             if math.isfinite(r) and r > 0.0:
                 self._note_range(t, tel)
         why = self.touch_evidence(tel, t)
+        s = track.current(t)
+        align = self.align
+        if why is None:
+            align.touch_rejected = False
+        elif align.touch_rejected:
+            why = None  # one verdict per contact
+        elif align.state is not _A_APPROACHING:
+            why = align.gate(t, s, why, self.window_y())
         if why is not None:
             return Touched(why, self.window_y())
-        s = track.current(t)
-        self.align.tick(t, tel, s, self.window_y())
+        align.tick(t, tel, s, self.window_y())
         self._servo_speed(t, s)
         if float(s.pos_m[0]) >= self._limit_x_m:
             return failed("no wall touch before the geofence")

@@ -121,7 +121,7 @@ class AlignState(StrEnum):
 
 ALIGN_TRANSITIONS: Mapping[AlignState, frozenset[AlignState]] = {
     AlignState.APPROACHING: frozenset({AlignState.HOLD}),
-    AlignState.HOLD: frozenset({AlignState.CLOSING}),
+    AlignState.HOLD: frozenset({AlignState.HOLD, AlignState.CLOSING}),
     AlignState.CLOSING: frozenset({AlignState.HOLD}),
 }
 
