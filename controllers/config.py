@@ -221,13 +221,11 @@ class PerchConfig(_Section):
         description="fraction above the friction window's floor (assumed μ) that the braking "
         "of the pitch-up is planned with",
     )
-    # the perch step's executor (groundstation/mission/executor/close_in.py, perch.py)
-    touch_offset_m: float = Field(
+    touch_offset_m: float = Field(  # read by groundstation/mission/executor/perch.py
         0.0, ge=-0.05, le=0.05, json_schema_extra={"tune": [-0.03, 0.03]},
-        description="added to the pivot model's CoM rise (com_rise_m, level to θ_d) in how "
-        "far below the perch height the close-in touches, m: the tip's slide up the wall as "
-        "the pitch-up starts (+) less what the height estimate, which the criteria judge, "
-        "misreads on the wall (it reads the perch low)",
+        description="the close-in touches the pivot's CoM rise to θ_d (com_rise_m) plus this "
+        "below the perch height, m: the tip's slide up at the pitch-up's start (+) less the "
+        "height estimate's misreading on the wall",
     )
     channels: dict[str, ChannelConfig] = Field(
         default_factory=lambda: _default_channels(_PERCH_CHANNELS)

@@ -651,7 +651,7 @@ def test_an_acc_dip_off_the_wall_is_no_touch():
 
 
 def test_a_touch_off_in_y_is_turned_down_a_bounded_number_of_times():
-    """The estimate's y settles in the pause, then swings 8 cm off once the closing is too
+    """The estimate's y settles in the pause, then swings 20 cm off once the closing is too
     near the wall to go back: the touch is turned down (back to the pause) at most
     ``ALIGN_REPAUSES`` times, one verdict per contact; then, y still off, it touches for good
     and pitches up, with the touch's y the estimate's mean."""
@@ -675,10 +675,10 @@ def test_a_touch_off_in_y_is_turned_down_a_bounded_number_of_times():
     assert ex.touch_y_m is not None and ex.touch_y_m > 0.5 + 0.02  # off, but no returns left
 
 
-def test_a_y_off_while_closing_goes_back_to_the_pause_once_at_most():
+def test_a_y_off_while_closing_goes_back_to_the_pause_a_bounded_number_of_times():
     """Closing after the pause, the touch's y (the window's mean) off by more than
     ``ALIGN_ABORT_M`` farther than ``ALIGN_ABORT_RANGE_M`` from the wall sends the vehicle back
-    to the pause once (``ALIGN_REPAUSES``); then it touches wherever y is."""
+    to the pause, at most ``ALIGN_REPAUSES`` times; then it touches wherever y is."""
     _, outs = _fly_rate_entry(lambda t: 0.0)
     t_close = next(t for t, d in _align_events(outs) if d.startswith("closing in"))
     _, outs = _fly_rate_entry(lambda t: 0.15 if t >= t_close else 0.0)

@@ -42,7 +42,7 @@ ALIGN_SPEED_MPS = 0.04
 ALIGN_WINDOW_S = 0.3
 ALIGN_MAX_S = 2.5
 """The longest single pause: then it closes in anyway."""
-ALIGN_REPAUSES = 1
+ALIGN_REPAUSES = 3
 """How many times, in all, the closing or a touch may go back to the pause for its y."""
 ALIGN_ABORT_M = 0.02
 """The touch's y this far off the reference's, while closing, goes back to the pause (m)."""
