@@ -217,6 +217,12 @@ class PerchConfig(Section):
         description="fraction above the friction window's floor (assumed μ) that the braking "
         "of the pitch-up is planned with",
     )
+    touch_offset_m: float = Field(  # read by groundstation/mission/executor/perch.py
+        0.0, ge=-0.05, le=0.05, json_schema_extra={"tune": [-0.03, 0.03]},
+        description="the close-in touches the pivot's CoM rise to θ_d (com_rise_m) plus this "
+        "below the perch height, m: the tip's slide up at the pitch-up's start (+) less the "
+        "height estimate's misreading on the wall",
+    )
     channels: dict[str, ChannelConfig] = Field(
         default_factory=lambda: _default_channels(_PERCH_CHANNELS)
     )
