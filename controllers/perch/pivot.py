@@ -198,8 +198,16 @@ class PivotLaw:
         # press the tip on the wall with a share of the couple's headroom: the thrust's extra
         # moment about the tip is what that couple holds back, and its extra normal force is
         # friction margin against a wall more slippery than assumed
-        press_nm = (cfg.press_share * k_tau * couple_limit(model.thrust_cmd(moment / TIP_X_M))
-                    if press else 0.0)
+        press_nm = 0.0
+        if press:
+            # only while holding: within the reference's linear region about θ_d, fading out
+            # beyond it (a press while a swing is braked takes the braking's couple)
+            alpha = self._alpha_up if err > 0.0 else self._alpha_down
+            edge = alpha / (cfg.hold_gain_per_s * cfg.hold_gain_per_s)
+            near = 1.0 - abs(err) / edge if edge > 0.0 else 0.0
+            if near > 0.0:
+                press_nm = (near * cfg.press_share * k_tau
+                            * couple_limit(model.thrust_cmd(moment / TIP_X_M)))
         cap = pivot.cap_n
         floor = self._floor_n(theta)
         floor = floor if floor < cap else cap
