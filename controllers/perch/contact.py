@@ -27,7 +27,6 @@ from controllers.types import Command, Reference, VehicleModel, VehicleState
 
 _isfinite = math.isfinite
 _CONTACT_HOLD = Stage.CONTACT_HOLD
-_CONTACT_PITCH = Stage.CONTACT_PITCH
 _RATE_FLAGS = frozenset((FLAG_RATE_MODE, FLAG_CONTACT_FREEZE))
 """The flags of every rate-mode command."""
 _RATE_FLAGS_NONFINITE = _RATE_FLAGS | {FLAG_NONFINITE}
@@ -111,8 +110,7 @@ class ContactLaw:
             if hold:
                 self.pivot.track_tilt(state.acc_z_g, roll, pitch, q_radps, dt_s)
             thrust, q_cmd = self.pivot.command(pitch + self.pivot.tilt_offset_rad, q_radps,
-                                               theta_d, dt_s, hold,
-                                               reference.stage is not _CONTACT_PITCH)
+                                               theta_d, dt_s, hold)
         stage.last_phi = roll if _isfinite(roll) else 0.0
         stage.last_theta = pitch if _isfinite(pitch) else 0.0
         stage.last_thrust = thrust

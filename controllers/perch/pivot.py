@@ -164,12 +164,12 @@ class PivotLaw:
         self.tilt_offset_rad += a * ((math.acos(cz) - pitch) - self.tilt_offset_rad)
 
     def command(self, theta: float, q_radps: float, theta_d: float, dt_s: float,
-                hold: bool = False, press: bool = False) -> tuple[int, float]:
+                hold: bool = False) -> tuple[int, float]:
         """(thrust command, pitch-rate command in deg/s) at pitch ``theta`` (rad, the hold's
         corrected one) and rate ``q_radps`` toward ``theta_d``: the reference
         (:attr:`q_ref`) tracked by the thrust and the couple; in the ``hold`` the pitch error's
-        integral removes what a wrong W, a or h leave; with ``press`` (on the wall: the hold and
-        the pitch back down) a share of the couple's headroom presses the tip on the wall."""
+        integral removes what a wrong W, a or h leave, and near θ_d a share of the couple's
+        headroom presses the tip on the wall."""
         if theta_d != self.theta_d:
             self._aim(theta_d)  # a pose change
         pivot = self.pivot
@@ -199,7 +199,7 @@ class PivotLaw:
         # moment about the tip is what that couple holds back, and its extra normal force is
         # friction margin against a wall more slippery than assumed
         press_nm = 0.0
-        if press:
+        if hold:
             # only while holding: within the reference's linear region about θ_d, fading out
             # beyond it (a press while a swing is braked takes the braking's couple)
             alpha = self._alpha_up if err > 0.0 else self._alpha_down

@@ -124,8 +124,7 @@ def _fly_pivot(thrust_to_weight: float, theta_d: float = 1.0, theta0: float = 0.
     out = []
     for k in range(round(seconds / 0.01)):
         th_seen, q_seen = seen[-1 - LATENCY_TICKS]
-        thrust, q_cmd_dps = law.command(th_seen, q_seen, theta_d, 0.01, hold=k > 100,
-                                        press=k > 100)
+        thrust, q_cmd_dps = law.command(th_seen, q_seen, theta_d, 0.01, hold=k > 100)
         t_cmd = VEHICLE.u1_from_cmd(thrust)
         for _ in range(5):
             e = q_cmd_dps - math.degrees(q)
