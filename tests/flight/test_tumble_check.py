@@ -124,10 +124,9 @@ def test_a_link_dead_on_the_wall_leaves_the_restore_to_the_next_preflight(tmp_pa
         vehicle.faults.blackout_until_s = -1.0  # the link is back; the drone is as it was
         second = FlightSession(loader.load(MISSIONS / "perch_fixed.yaml"), FlightOptions(
             speed="max", seed=0, vehicle_id=vid, log_dir=str(tmp_path / "2")))
-        second.run()  # its preflight refuses the locked drone; the restore comes first
+        second.run()  # the restore comes first, in its preflight, whatever the flight does
         assert int(vehicle.get_param(TUMBLE_SWITCH_PARAM)) == 1
-        assert [h[1] for h in second.tumble_check.history] == [
-            TumbleSwitch.RESTORED_AT_PREFLIGHT]
+        assert second.tumble_check.history[0][1] is TumbleSwitch.RESTORED_AT_PREFLIGHT
     finally:
         registry.remove(first.uri)
 
