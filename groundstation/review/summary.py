@@ -21,7 +21,7 @@ from groundstation.review.scan import Batch, start_time_ns
 if TYPE_CHECKING:
     from groundstation.review.metrics import Metrics
 
-EVENT_KINDS_SHOWN = ("failsafe", "timeout", "abort", "retry")
+EVENT_KINDS_SHOWN = ("failsafe", "timeout", "abort", "retry", "tumble_check")
 """Mission events listed as events (step starts/ends are in the steps)."""
 
 
