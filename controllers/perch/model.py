@@ -121,8 +121,8 @@ class PivotModel:
         return couple_limit(thrust_n / self.newtons_per_cmd) * self.couple_per_unit
 
     def weight_moment_nm(self, theta_rad: float) -> float:
-        """The weight's moment about the tip at pitch θ (nose-down positive... i.e. against the
-        pitch-up), N m."""
+        """The weight's moment about the tip at pitch θ, N m: against the pitch-up (toward
+        level)."""
         return self.weight_n * tip_lever_m(theta_rad)
 
     def balance_thrust_n(self, theta_rad: float) -> float:
