@@ -320,21 +320,9 @@ class Display:
         if not self.live:
             return
         if self._bar is None:
-            from rich.console import Console
-            from rich.progress import (
-                BarColumn,
-                MofNCompleteColumn,
-                Progress,
-                TextColumn,
-                TimeElapsedColumn,
-                TimeRemainingColumn,
-            )
+            from groundstation.evaluate.progress import runs_bar
 
-            self._bar = Progress(TextColumn("[bold]{task.description}[/]"), BarColumn(),
-                                 MofNCompleteColumn(), TextColumn("runs"), TimeElapsedColumn(),
-                                 TimeRemainingColumn(), console=Console(file=self.stream),
-                                 refresh_per_second=4)
-            self._bar.start()
+            self._bar = runs_bar(self.stream)
             self._task = self._bar.add_task(label, total=total)
         else:
             self._bar.reset(self._task, total=total, description=label)

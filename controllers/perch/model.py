@@ -44,6 +44,8 @@ never makes the mixer lower the collective."""
 COUPLE_MAX = 30000.0
 """Largest pitch couple the perch asks of the firmware's rate loop, firmware units: under the
 int16 bound (32767) at which the firmware clips its PID's output."""
+_PEAK_LEVER_M = math.hypot(TIP_X_M, TIP_Z_M)
+"""The weight's largest lever about the tip (at θ = atan(h/a) ≈ 0.56 rad), m."""
 FIRMWARE_TUMBLE_RAD = math.acos(0.5)
 """The firmware's tumble rule trips when the accelerometer's body z stays under 0.5 g for 1 s:
 still on the wall acc.z = cos φ·cos θ, so at 60° of tilt."""
@@ -166,13 +168,13 @@ class PivotModel:
         lo = math.inf
         e = 0.0
         d = (theta1_rad - theta0_rad) / steps
-        th = theta0_rad
-        for _ in range(steps):
-            m0 = self.max_accel_radps2(th) * self.inertia_tip_kgm2
-            m1 = self.max_accel_radps2(th + d) * self.inertia_tip_kgm2
-            e += 0.5 * (m0 + m1) * d
+        inertia = self.inertia_tip_kgm2
+        m0 = self.max_accel_radps2(theta0_rad) * inertia
+        for k in range(1, steps + 1):
+            m1 = self.max_accel_radps2(theta0_rad + k * d) * inertia
+            e += 0.5 * (m0 + m1) * d  # the trapezoid of the net moment's work
             lo = min(lo, e)
-            th += d
+            m0 = m1
         return lo
 
 
@@ -248,10 +250,6 @@ def assess(model: PivotModel, mu: float, theta_d_rad: float, tilt_limit_rad: flo
                         f"θ_d {math.degrees(theta_d_rad):.1f}° is at or beyond the "
                         f"{math.degrees(tilt_limit_rad):.1f}° tilt limit"))
     return Feasibility(tuple(reasons), tw, hold)
-
-
-_PEAK_LEVER_M = math.hypot(TIP_X_M, TIP_Z_M)
-"""The weight's largest lever about the tip (at θ = atan(h/a) ≈ 0.56 rad), m."""
 
 
 def pivot_model(vehicle: VehicleModel, weight_n: float, thrust_scale: float = 1.0) -> PivotModel:

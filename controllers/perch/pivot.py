@@ -85,7 +85,7 @@ def sqrt_controller(error: float, gain: float, accel: float) -> float:
 class PivotLaw:
     """The rate reference and the thrust of the rate-mode perch stages."""
 
-    __slots__ = ("_alpha_down", "_alpha_up", "_cfg", "couple", "model", "pitch_loop", "pivot",
+    __slots__ = ("_alpha_down", "_alpha_up", "_cfg", "model", "pitch_loop", "pivot",
                  "q_ref", "theta_d", "theta_int", "tilt_offset_rad")
 
     def __init__(self, vehicle: VehicleModel, config: PerchConfig) -> None:
@@ -105,9 +105,6 @@ class PivotLaw:
         self.tilt_offset_rad = 0.0
         """The true pitch less the estimate's, from the accelerometer in the hold, rad."""
         self.pitch_loop = PitchRateLoop()
-        self.couple = 0.0
-        """The couple asked of the firmware's rate loop last, firmware units (> 0 nose toward
-        the wall)."""
 
     @property
     def brake_radps2(self) -> tuple[float, float]:
@@ -125,7 +122,6 @@ class PivotLaw:
         self.tilt_offset_rad = 0.0
         self.theta_int = 0.0
         self.pitch_loop.sync(loop)
-        self.couple = 0.0
         self._aim(theta_d)
 
     def _aim(self, theta_d: float) -> None:
@@ -175,8 +171,8 @@ class PivotLaw:
         pivot = self.pivot
         cfg = self._cfg
         err = theta_d - theta
-        want = sqrt_controller(err, cfg.hold_gain_per_s,
-                               self._alpha_up if err > 0.0 else self._alpha_down)
+        alpha = self._alpha_up if err > 0.0 else self._alpha_down  # braking toward θ_d
+        want = sqrt_controller(err, cfg.hold_gain_per_s, alpha)
         q_max = cfg.pitch_rate_max_radps
         want = q_max if want > q_max else (-q_max if want < -q_max else want)
         prev = self.q_ref
@@ -202,7 +198,6 @@ class PivotLaw:
         if hold:
             # only while holding: within the reference's linear region about θ_d, fading out
             # beyond it (a press while a swing is braked takes the braking's couple)
-            alpha = self._alpha_up if err > 0.0 else self._alpha_down
             edge = alpha / (cfg.hold_gain_per_s * cfg.hold_gain_per_s)
             near = 1.0 - abs(err) / edge if edge > 0.0 else 0.0
             if near > 0.0:
@@ -226,7 +221,6 @@ class PivotLaw:
             u_max = couple_limit(thrust)
             u = (moment - TIP_X_M * model.u1_from_cmd(thrust)) / k_tau
         u = u_max if u > u_max else (-u_max if u < -u_max else u)
-        self.couple = u
         q_dps = math.degrees(q_radps)
         return thrust, q_dps + self.pitch_loop.error_dps(math.degrees(want), q_dps, u, u_max,
                                                          dt_s, cfg.rate_loop_share)

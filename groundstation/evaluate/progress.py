@@ -19,6 +19,28 @@ REFRESH_PER_S = 4
 with the workers."""
 
 
+def runs_bar(stream: TextIO, tail: str = "") -> Any:
+    """A started rich bar of flights on ``stream``: its task's description, the bar, done of
+    total, elapsed and ETA, then ``tail``; add the task with ``add_task(label, total=n)``."""
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    bar = Progress(
+        TextColumn("[bold]{task.description}[/]"), BarColumn(), MofNCompleteColumn(),
+        TextColumn("runs"), TimeElapsedColumn(), TextColumn("elapsed, ETA"),
+        TimeRemainingColumn(), TextColumn(tail),
+        console=Console(file=stream), refresh_per_second=REFRESH_PER_S, transient=False)
+    bar.start()
+    return bar
+
+
 def run_line(done: int, total: int, run: RunSummary) -> str:
     """``  7/60  chnn  s3   tumble cut   11.2 s flown  1.4 s wall``: which run, its failure
     mode (``ok`` for a run that met everything), its simulated and its wall duration."""
@@ -53,24 +75,8 @@ class EvaluateProgress:
         if not self.live:
             self._plain(f"{total} runs on {workers}")
             return
-        from rich.console import Console
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
-
-        console = Console(file=self.stream)
-        self._bar = Progress(
-            TextColumn("[bold]evaluate[/]"), BarColumn(), MofNCompleteColumn(),
-            TextColumn("runs"), TimeElapsedColumn(), TextColumn("elapsed, ETA"),
-            TimeRemainingColumn(), TextColumn(f"· {workers}"),
-            console=console, refresh_per_second=REFRESH_PER_S, transient=False)
-        self._bar.start()
-        self._task = self._bar.add_task("runs", total=total)
+        self._bar = runs_bar(self.stream, f"· {workers}")
+        self._task = self._bar.add_task("evaluate", total=total)
 
     def finished(self, run: RunSummary) -> None:
         self.done += 1
