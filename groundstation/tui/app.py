@@ -284,7 +284,13 @@ class GroundStationApp(App[int]):
 
     # -- the frame -----------------------------------------------------------------------
     def frame(self) -> None:
-        """Read the flight once, heartbeat it, and refresh what is on screen."""
+        """Read the flight once, heartbeat it, and refresh what is on screen; nothing once the
+        App has stopped running (it is shutting down: a frame timer may still fire while the
+        screens are pruned, and a write to the event log then starts a thread worker on a Log
+        already unmounted, which no unmount cancels and which fails with NoActiveAppError
+        once the Log is detached)."""
+        if not self.is_running:
+            return
         self._frame += 1
         flight = self.flight
         if flight is not None and self.result is None:
