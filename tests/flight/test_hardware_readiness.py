@@ -24,7 +24,7 @@ from groundstation.mission import loader
 from groundstation.sim.config import from_mapping
 from groundstation.sim.firmware.supervisor import SupervisorState
 from groundstation.sim.udp_server import UdpSimServer
-from tests.conftest import free_udp_port, unique_uri, with_link_margin
+from tests.conftest import free_udp_port, with_link_margin
 from tests.flight.conftest import MISSIONS
 
 RADIO = "radio://0/80/2M/E7E7E7E7E7"
@@ -166,23 +166,8 @@ def test_the_plan_fits_the_state():
     assert plan(None, force=False) == "none"
 
 
-@pytest.fixture
-def sim_link():
-    uri = unique_uri("speed=lockstep&seed=3")
-    link = Link(uri, simulated=True, connect_timeout_s=10.0, connect_attempts=1,
-                toc_cache_dir="")
-    Link.init_drivers(True)
-    from groundstation.sim import registry
-
-    vehicle = registry.vehicle_for_uri(uri)
-    link.open()
-    yield link, vehicle
-    link.close()
-    registry.remove(uri)
-
-
-def test_a_locked_fake_is_rebooted_over_its_link(sim_link):
-    link, v = sim_link
+def test_a_locked_fake_is_rebooted_over_its_link(lockstep_link):
+    link, v = lockstep_link
     v._emergency_stop("test")
     assert read_supervisor(link.cf) & BIT_LOCKED
     done = recover(link)
@@ -191,21 +176,21 @@ def test_a_locked_fake_is_rebooted_over_its_link(sim_link):
     assert "locked" in done.line() and "ready" in done.line()
 
 
-def test_a_crashed_fake_gets_the_crash_recovery_request(sim_link):
-    link, v = sim_link
+def test_a_crashed_fake_gets_the_crash_recovery_request(lockstep_link):
+    link, v = lockstep_link
     v.supervisor.state = SupervisorState.CRASHED
     done = recover(link)
     assert done.action == "crash recovery"
     assert v.supervisor.state == SupervisorState.READY_TO_FLY
 
 
-def test_a_ready_vehicle_is_left_alone(sim_link):
-    link, _v = sim_link
+def test_a_ready_vehicle_is_left_alone(lockstep_link):
+    link, _v = lockstep_link
     assert recover(link).action == "none"
 
 
-def test_no_reboot_over_a_link_without_a_power_switch(sim_link, monkeypatch):
-    link, v = sim_link
+def test_no_reboot_over_a_link_without_a_power_switch(lockstep_link, monkeypatch):
+    link, v = lockstep_link
     monkeypatch.setattr(recovery, "FAKE_REBOOT_PARAM", "no.such")
     monkeypatch.setattr(link, "uri", "udp://10.0.0.9:2390")
     v._emergency_stop("test")

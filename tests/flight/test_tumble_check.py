@@ -12,7 +12,6 @@ import pytest
 
 from controllers.stages import Stage
 from groundstation.errors import FlightError
-from groundstation.flight.link import Link
 from groundstation.flight.safety import SafetyEnvelope
 from groundstation.flight.session import FlightOptions, FlightSession
 from groundstation.flight.stabilisation import StabilisationMode
@@ -25,7 +24,6 @@ from groundstation.mission import loader
 from groundstation.mission.detection import Telemetry
 from groundstation.recording.reader import FlightLog
 from groundstation.sim import registry
-from tests.conftest import unique_uri
 from tests.flight.conftest import MISSIONS, fly_lockstep
 
 _WALL = frozenset(s for s in Stage if s.on_wall)
@@ -153,15 +151,10 @@ def test_a_firmware_without_the_switch_switches_nothing(tmp_path, monkeypatch):
 
 
 @pytest.fixture
-def switch():
+def switch(lockstep_link):
     """A TumbleCheck on a real cflib link to a lockstep fake, its preflight done; the log
     lines it said; the fake."""
-    uri = unique_uri("speed=lockstep&seed=3")
-    link = Link(uri, simulated=True, connect_timeout_s=10.0, connect_attempts=1,
-                toc_cache_dir="")
-    Link.init_drivers(True)
-    vehicle = registry.vehicle_for_uri(uri)
-    link.open()
+    link, vehicle = lockstep_link
     lines: list[tuple[str, str]] = []
     recording = FlightRecording("chnn")
     stab = StabilisationMode(link, SafetyEnvelope(), recording, lambda *a: None,
@@ -169,9 +162,7 @@ def switch():
     check = TumbleCheck(link, recording, lambda level, text: lines.append((level, text)), stab,
                         lambda: 0.0, lambda: None)
     check.preflight(read_firmware(link.cf))
-    yield check, lines, vehicle
-    link.close()
-    registry.remove(uri)
+    return check, lines, vehicle
 
 
 def _at(acc_z_g, pitch_rad=0.0):
