@@ -146,9 +146,50 @@ def _stop_udp_sim() -> None:
         proc.wait(timeout=10)
 
 
+REAL_TIME_FILES = frozenset({
+    "tests/flight/test_cli_fly.py",
+    "tests/flight/test_hardware_readiness.py",
+    "tests/flight/test_realtime_stops.py",
+    "tests/sim/test_flight.py",
+    "tests/sim/test_logging.py",
+    "tests/tui/test_estop.py",
+    "tests/tui/test_fly_hover_by_keys.py",
+    "tests/tui/test_recovery.py",
+})
+"""The files whose tests fly, or stream telemetry, in real time against a wall-clock figure
+(a rate, a latency, a link timeout): one xdist group, so that under ``-n 2`` two of them never
+share the CPU with each other (a lockstep test beside one is what a loaded machine does)."""
+UDP_SIM_FILES = frozenset({
+    "tests/sim/test_connect.py",
+    "tests/sim/test_logging.py",
+    "tests/sim/test_udp_server.py",
+})
+"""The files that take :func:`udp_sim`: with the real-time files, one xdist group, so that one
+worker starts the session's UDP fake and stops it after its last test."""
+
+
+def xdist_group_of(path: str) -> str:
+    """The xdist group (``--dist loadgroup``, pyproject's addopts) of a test file, given
+    relative to the repository: its own path (a file's tests, and its module-scoped
+    fixtures and shared flights, stay on one worker, as ``--dist loadfile``), or
+    ``"real-time"`` for :data:`REAL_TIME_FILES` and :data:`UDP_SIM_FILES`."""
+    return "real-time" if path in REAL_TIME_FILES | UDP_SIM_FILES else path
+
+
 @pytest.hookimpl(trylast=True)
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Note the last test that takes ``udp_sim`` (after -k/-m have deselected theirs)."""
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Put each test without an ``xdist_group`` mark into its file's group
+    (:func:`xdist_group_of`), the real-time group's tests first (the longest unit of work:
+    begun last, the other worker would wait for it), each file's tests in their order; then
+    note the last test that takes ``udp_sim`` (after -k/-m have deselected theirs)."""
+    real_time: set[str] = set()
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            group = xdist_group_of(item.path.relative_to(config.rootpath).as_posix())
+            item.add_marker(pytest.mark.xdist_group(group))
+            if group == "real-time":
+                real_time.add(item.nodeid)
+    items.sort(key=lambda item: item.nodeid not in real_time)
     users = [item.nodeid for item in items if "udp_sim" in getattr(item, "fixturenames", ())]
     _LAST_UDP_SIM_TEST[:] = users[-1:]
 
