@@ -218,10 +218,11 @@ class PerchConfig(Section):
         "of the pitch-up is planned with",
     )
     touch_offset_m: float = Field(  # read by groundstation/mission/executor/perch.py
-        0.0, ge=-0.05, le=0.05, json_schema_extra={"tune": [-0.03, 0.03]},
+        -0.013, ge=-0.05, le=0.05, json_schema_extra={"tune": [-0.03, 0.03]},
         description="the close-in touches the pivot's CoM rise to θ_d (com_rise_m) plus this "
-        "below the perch height, m: the tip's slide up at the pitch-up's start (+) less the "
-        "height estimate's misreading on the wall",
+        "below the perch height, m: negative for the tip's slide down the wall as the "
+        "pitch-up starts (the impact's kick, a first swing that strikes the wall again), "
+        "which the rigid pivot does not have",
     )
     channels: dict[str, ChannelConfig] = Field(
         default_factory=lambda: _default_channels(_PERCH_CHANNELS)

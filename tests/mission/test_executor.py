@@ -21,7 +21,7 @@ from groundstation.mission.executor import (
     MissionExecutor,
     RetryConfig,
 )
-from groundstation.mission.executor.align import ALIGN_MAX_S, ALIGN_RANGE_M, ALIGN_REPAUSES
+from groundstation.mission.executor.align import ALIGN_BUDGET_S, ALIGN_MAX_S, ALIGN_RANGE_M
 from groundstation.mission.executor.approach import ARRIVE_MAX_S
 from groundstation.mission.executor.close_in import (
     CLOSE_IN_SPEED_MPS,
@@ -650,11 +650,17 @@ def test_an_acc_dip_off_the_wall_is_no_touch():
     assert r > TOUCH_REACH_M - 0.01  # not a touch judged at the wall only by the press rule
 
 
-def test_a_touch_off_in_y_is_turned_down_a_bounded_number_of_times():
+def _paused_s(events_: list[tuple[float, str]]) -> float:
+    """The pauses' lengths added up, from the ``closing in (…, after X s)`` events."""
+    return sum(float(d.split("after ")[1].split(" s")[0]) for _, d in events_
+               if d.startswith("closing in"))
+
+
+def test_a_touch_off_in_y_is_turned_down_within_the_pause_budget():
     """The estimate's y settles in the pause, then swings 20 cm off once the closing is too
-    near the wall to go back: the touch is turned down (back to the pause) at most
-    ``ALIGN_REPAUSES`` times, one verdict per contact; then, y still off, it touches for good
-    and pitches up, with the touch's y the estimate's mean."""
+    near the wall to go back: the touch is turned down (back to the pause), one verdict per
+    contact, while the pauses together are within ``ALIGN_BUDGET_S``; then, y still off, it
+    touches for good and pitches up, with the touch's y the estimate's mean."""
     _, outs = _fly_rate_entry(lambda t: 0.0)
     t_close = next(t for t, d in _align_events(outs) if d.startswith("closing in"))
     t_touch = next(e.t_s for o in outs for e in o.events if e.event == "touch")
@@ -669,21 +675,28 @@ def test_a_touch_off_in_y_is_turned_down_a_bounded_number_of_times():
     turned = [d for _, d in events_ if d.startswith("touched")]
     again = [d for _, d in events_ if d.startswith("pausing again")]
     assert turned and "back to the pause" in turned[0]
-    assert len(turned) + len(again) == ALIGN_REPAUSES
+    assert len(turned) + len(again) >= 2
+    assert _paused_s(events_) <= ALIGN_BUDGET_S + 0.02
     touch = [e for o in outs for e in o.events if e.event == "touch"]
     assert len(touch) == 1
-    assert ex.touch_y_m is not None and ex.touch_y_m > 0.5 + 0.02  # off, but no returns left
+    assert ex.touch_y_m is not None and ex.touch_y_m > 0.5 + 0.02  # off, but no pause left
 
 
-def test_a_y_off_while_closing_goes_back_to_the_pause_a_bounded_number_of_times():
+def test_a_y_off_while_closing_goes_back_to_the_pause_within_the_budget():
     """Closing after the pause, the touch's y (the window's mean) off by more than
     ``ALIGN_ABORT_M`` farther than ``ALIGN_ABORT_RANGE_M`` from the wall sends the vehicle back
-    to the pause, at most ``ALIGN_REPAUSES`` times; then it touches wherever y is."""
+    to the pause while the pauses together are within ``ALIGN_BUDGET_S``; then it touches
+    wherever y is."""
     _, outs = _fly_rate_entry(lambda t: 0.0)
     t_close = next(t for t, d in _align_events(outs) if d.startswith("closing in"))
     _, outs = _fly_rate_entry(lambda t: 0.15 if t >= t_close else 0.0)
-    kinds = [d.split(" ")[0] + (" again" if "again" in d else "") for _, d in _align_events(outs)]
-    assert kinds == ["pausing", "closing"] + ["pausing again", "closing"] * ALIGN_REPAUSES
+    events_ = _align_events(outs)
+    kinds = [d.split(" ")[0] + (" again" if "again" in d else "") for _, d in events_]
+    returns = (len(kinds) - 2) // 2
+    assert returns >= 2
+    assert kinds == ["pausing", "closing"] + ["pausing again", "closing"] * returns
+    assert _paused_s(events_) <= ALIGN_BUDGET_S + 0.02
+    assert _paused_s(events_) > ALIGN_BUDGET_S - ALIGN_MAX_S  # it was the budget that ended them
     touch = [e for o in outs for e in o.events if e.event == "touch"]
     assert len(touch) == 1
 

@@ -10,10 +10,12 @@ After the pause, the touch's y (the estimate's mean over the close-in's last
 ``TOUCH_Y_WINDOW_S``) more than ``ALIGN_ABORT_M`` off the reference's sends the vehicle back to
 the pause: while closing (only farther than ``ALIGN_ABORT_RANGE_M`` from the wall), or at the
 touch itself (one verdict per contact: a turned-down contact stays so until its evidence ends
-or the pause does). All these returns together are at most ``ALIGN_REPAUSES``; then the touch
-comes wherever y is. A gate on a noisy y estimate without that bound loops until the step's
-time or the geofence runs out; with it, the pauses last at most (``ALIGN_REPAUSES`` + 1) ×
-``ALIGN_MAX_S``."""
+or the pause does). A level touch is undone in a second; a perch at the wrong y is not. The
+pauses of one close-in together last at most ``ALIGN_BUDGET_S``, and none runs later than the
+step's timeout less its ``hold_s`` and ``ALIGN_RESERVE_S``; then the touch comes wherever y
+is. A gate on a noisy y estimate without that bound loops until the step's time or the
+geofence runs out. A time budget rather than a count of returns: a return that comes at once
+costs little, and what the perch cannot spare is the step's time."""
 
 from __future__ import annotations
 
@@ -42,8 +44,12 @@ ALIGN_SPEED_MPS = 0.04
 ALIGN_WINDOW_S = 0.3
 ALIGN_MAX_S = 2.5
 """The longest single pause: then it closes in anyway."""
-ALIGN_REPAUSES = 3
-"""How many times, in all, the closing or a touch may go back to the pause for its y."""
+ALIGN_BUDGET_S = 8.0
+"""All the pauses of one close-in together last at most this long (s): then it touches
+wherever y is."""
+ALIGN_RESERVE_S = 4.0
+"""No pause runs later than the perch step's timeout less its ``hold_s`` and this (s): the
+touch, the pitch-up and the perched detection take 3-4 s."""
 ALIGN_ABORT_M = 0.02
 """The touch's y this far off the reference's, while closing, goes back to the pause (m)."""
 ALIGN_ABORT_RANGE_M = 0.07
@@ -74,8 +80,8 @@ class AlignPause:
         self._state = StateMachine("align", AlignState.APPROACHING, ALIGN_TRANSITIONS)
         self._t_s: float | None = None
         """When the pause started."""
-        self._repauses = 0
-        """Times the closing or a touch went back to the pause."""
+        self._paused_s = 0.0
+        """Time spent in this close-in's earlier pauses (s)."""
         self.touch_rejected = False
         """A touch was turned down for its y and its contact has not ended (nor the pause)."""
         self._y_t: deque[float] = deque()
@@ -95,7 +101,7 @@ class AlignPause:
         """A touch after the pause started: ``why`` (pitch up), or, if its y (``y_touch``) is
         more than ``ALIGN_ABORT_M`` off and a return to the pause is left, None (back to the
         pause, level, to touch again; the contact stays turned down until it ends)."""
-        if self._repauses >= ALIGN_REPAUSES or y_touch is None:
+        if y_touch is None or self.left_s(t) <= 0.0:
             return why
         off = y_touch - float(s.pos_m[1])
         if abs(off) <= ALIGN_ABORT_M:
@@ -104,8 +110,20 @@ class AlignPause:
         self._pause_again(t, f"touched {off * 100:+.1f} cm off in y ({why}): back to the pause")
         return None
 
+    def left_s(self, t: float) -> float:
+        """Pause time left: ``ALIGN_BUDGET_S`` less the pauses so far (the current one too),
+        and none later than the step's timeout allows (``ALIGN_RESERVE_S``)."""
+        used = self._paused_s
+        if self._state.state is _HOLD and self._t_s is not None:
+            used += t - self._t_s
+        left = ALIGN_BUDGET_S - used
+        step = self.ctx.step
+        if step.timeout_s is not None:
+            deadline = self.ctx.t0_s + step.timeout_s - (step.hold_s or 0.0) - ALIGN_RESERVE_S
+            left = min(left, deadline - t)
+        return left
+
     def _pause_again(self, t: float, why: str) -> None:
-        self._repauses += 1
         self._state.to(AlignState.HOLD)
         self._t_s = t
         self._y_t.clear()
@@ -124,8 +142,8 @@ class AlignPause:
             return
         if state is _CLOSING:
             horizontal = horizontal_range_m(tel)
-            if self._repauses >= ALIGN_REPAUSES or y_touch is None or horizontal is None \
-                    or horizontal <= ALIGN_ABORT_RANGE_M:
+            if y_touch is None or horizontal is None or horizontal <= ALIGN_ABORT_RANGE_M \
+                    or self.left_s(t) <= 0.0:
                 return
             off = y_touch - float(s.pos_m[1])
             if abs(off) > ALIGN_ABORT_M:
@@ -157,7 +175,8 @@ class AlignPause:
             settled = (abs(y_mean - float(s.pos_m[1])) <= ALIGN_TOL_M
                        and abs(vy_mean) <= ALIGN_SPEED_MPS)
         waited = t - (self._t_s if self._t_s is not None else t)
-        if settled or waited >= ALIGN_MAX_S - 1e-9:
+        if settled or waited >= ALIGN_MAX_S - 1e-9 or self.left_s(t) <= 0.0:
+            self._paused_s += waited
             self._state.to(AlignState.CLOSING)
             self.touch_rejected = False  # a contact that outlasted the pause is judged again
             self.ctx.track.activity = Stage.CLOSE_IN
