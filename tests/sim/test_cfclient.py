@@ -124,7 +124,10 @@ def drive(uri: str) -> dict[str, Any]:
     tuning = ui.loaded_tab_toolboxes["Tuning"]
     tuning.store_button.click()
     tuning.clear_stored_button.click()
-    wait(lambda: "battery test" in console.console.toPlainText(), 2.0)
+    # every answer, not only the battery test's: the storage stats come after it, and a
+    # loaded machine delays them past the battery test's line
+    wait(lambda: all(a in console.console.toPlainText()
+                     for a in ("battery test", "persistent params stored")), 5.0)
     report["console"] = console.console.toPlainText()
 
     flight = ui.loaded_tab_toolboxes["Flight Control"]
