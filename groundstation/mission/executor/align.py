@@ -124,6 +124,10 @@ class AlignPause:
         return left
 
     def _pause_again(self, t: float, why: str) -> None:
+        """Back to the pause (or the pause restarted, a touch during it turned down: the time
+        it had run counts against the budget)."""
+        if self._state.state is _HOLD and self._t_s is not None:
+            self._paused_s += t - self._t_s
         self._state.to(AlignState.HOLD)
         self._t_s = t
         self._y_t.clear()
