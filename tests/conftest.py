@@ -171,12 +171,16 @@ UDP_SIM_FILES = frozenset({
 worker starts the session's UDP fake and stops it after its last test."""
 
 
+_REAL_TIME_GROUP = REAL_TIME_FILES | UDP_SIM_FILES
+"""The files of the ``"real-time"`` group."""
+
+
 def xdist_group_of(path: str) -> str:
     """The xdist group (``--dist loadgroup``, pyproject's addopts) of a test file, given
     relative to the repository: its own path (a file's tests, and its module-scoped
     fixtures and shared flights, stay on one worker, as ``--dist loadfile``), or
     ``"real-time"`` for :data:`REAL_TIME_FILES` and :data:`UDP_SIM_FILES`."""
-    return "real-time" if path in REAL_TIME_FILES | UDP_SIM_FILES else path
+    return "real-time" if path in _REAL_TIME_GROUP else path
 
 
 @pytest.hookimpl(trylast=True)

@@ -82,6 +82,11 @@ class AlignPause:
         """When the pause started."""
         self._paused_s = 0.0
         """Time spent in this close-in's earlier pauses (s)."""
+        step = ctx.step
+        self._deadline_s = (math.inf if step.timeout_s is None else
+                            ctx.t0_s + step.timeout_s - (step.hold_s or 0.0) - ALIGN_RESERVE_S)
+        """No pause runs past this loop time (s): the step's timeout less its hold and
+        ``ALIGN_RESERVE_S``."""
         self.touch_rejected = False
         """A touch was turned down for its y and its contact has not ended (nor the pause)."""
         self._y_t: deque[float] = deque()
@@ -116,12 +121,7 @@ class AlignPause:
         used = self._paused_s
         if self._state.state is _HOLD and self._t_s is not None:
             used += t - self._t_s
-        left = ALIGN_BUDGET_S - used
-        step = self.ctx.step
-        if step.timeout_s is not None:
-            deadline = self.ctx.t0_s + step.timeout_s - (step.hold_s or 0.0) - ALIGN_RESERVE_S
-            left = min(left, deadline - t)
-        return left
+        return min(ALIGN_BUDGET_S - used, self._deadline_s - t)
 
     def _pause_again(self, t: float, why: str) -> None:
         """Back to the pause (or the pause restarted, a touch during it turned down: the time
