@@ -31,6 +31,8 @@ class Stage(StrEnum):
       estimate is not trusted.
     - ``wall-settle``: level (or pressing) beside the wall while that estimate recovers.
     - ``wall-climb``: a retry's climb along the wall in angle mode, pressing it, z tracked.
+    - ``back-off``: the release's free flight away from the wall (angle mode, phase free):
+      it may pitch nose up as it needs to, where the close-in may not.
 
     Each member carries three constant facts as plain attributes, set once below the class
     (the controllers, the executor and the estimation read them every tick).
@@ -51,6 +53,7 @@ class Stage(StrEnum):
     WALL_LEAVE = "wall-leave"
     WALL_SETTLE = "wall-settle"
     WALL_CLIMB = "wall-climb"
+    BACK_OFF = "back-off"
 
 
 _RATE_MODE = frozenset({Stage.CONTACT_PITCH, Stage.CONTACT_HOLD, Stage.WALL_LEAVE})

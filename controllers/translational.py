@@ -51,6 +51,7 @@ _sin = math.sin
 _isfinite = math.isfinite
 _HALF_PI = 0.5 * math.pi
 _CLOSE_IN = Stage.CLOSE_IN
+_BACK_OFF = Stage.BACK_OFF
 NOSE_UP_RAY_MARGIN = 0.6
 """Fraction of atan(wall distance / height) a nose-up pitch may use near a wall."""
 
@@ -132,17 +133,20 @@ class TranslationalController:
         q = q if q < 1.0 else 1.0  # max(−1, min(1, q)), NaN included
         phi = _asin(q if q > -1.0 else -1.0)
         theta = _atan2(ux * cy + uy * sy, az)
-        # Near a wall a nose-up pitch turns the down ranger's ray (−z_b) onto the wall, which
-        # then reads as the floor and wrecks the height estimate: keep the ray on the floor,
-        # |θ| < atan(wall distance / height) with a margin (closing in too: with a range-aided
-        # x the close-in must be able to brake; without a range, never nose-up there).
+        # Near the wall a nose-up pitch turns the down ranger's ray (−z_b) onto the wall,
+        # which the onboard filter takes for the floor: its estimate jumps (the flight
+        # bridges the jump on the host, but the approach's braking, the touch's height and y
+        # and a retry's climb are better off without it). So the ray stays on the floor,
+        # |θ| < atan(wall distance / height) with a margin (in the close-in, no nose-up at all
+        # without a range); only the release's back-off, leaving the wall for good, pitches
+        # nose up as it needs to.
         theta_min = -_HALF_PI
-        r = state.front_range_m
-        if r is not None and _isfinite(r) and r > 0.0 and p[2] > 0.05:
-            ahead = r * _cos(pitch)
-            theta_min = -NOSE_UP_RAY_MARGIN * _atan2(ahead, p[2])
-        elif reference.stage is _CLOSE_IN:  # no wall distance: no nose-up at all
-            theta_min = 0.0
+        if reference.stage is not _BACK_OFF:
+            r = state.front_range_m
+            if r is not None and _isfinite(r) and r > 0.0 and p[2] > 0.05:
+                theta_min = -NOSE_UP_RAY_MARGIN * _atan2(r * _cos(pitch), p[2])
+            elif reference.stage is _CLOSE_IN:
+                theta_min = 0.0
         no_nose_up = theta < theta_min
         if no_nose_up:
             theta = theta_min

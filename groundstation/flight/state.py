@@ -31,6 +31,8 @@ ACC = ("acc.x", "acc.y", "acc.z")
 RATE_LOOP = ("pid_rate.roll_outI", "pid_rate.pitch_outI", "controller.yaw")
 """The firmware's loop state (optional: a TOC without it leaves ``rate_loop`` None)."""
 FRONT = "range.front"
+ZRANGE = "range.zrange"
+FLOW = ("motion.deltaX", "motion.deltaY")
 VBAT = "pm.vbat"
 SUPERVISOR = "supervisor.info"
 STATE_VARIABLES = POS + VEL + ATT
@@ -44,6 +46,20 @@ def range_m(mm: float | None) -> float | None:
     if mm is None or not math.isfinite(mm) or mm <= 0 or mm >= RANGER_INVALID_MM:
         return None
     return mm / 1000.0
+
+
+@dataclass(frozen=True, slots=True)
+class DownSensors:
+    """The Flow deck as logged at one tick: what the host needs to estimate on its own when
+    the onboard filter cannot be trusted (:mod:`groundstation.flight.estimation.bridge`)."""
+
+    zrange_m: float | None
+    """The down ranger (m; None: no valid reading)."""
+    flow_counts: tuple[float, float] | None
+    """The latest flow frame's ``(motion.deltaX, motion.deltaY)`` (counts; None: not
+    logged)."""
+    flow_seq: int
+    """Samples of the flow's log block so far: a new value is a new frame."""
 
 
 @dataclass(slots=True)
@@ -66,6 +82,8 @@ class Measured:
     """False until every state variable has arrived at least once."""
     rate_loop: RateLoopState | None = None
     """The firmware's rate integrals and yaw setpoint, when logged."""
+    down: DownSensors | None = None
+    """The Flow deck's ranger and flow, when logged."""
 
     def shifted(self, correction_m: np.ndarray, still_xy: bool = False,
                 vel_correction_mps: np.ndarray | None = None) -> Measured:
@@ -125,6 +143,20 @@ class Measured:
         if height is not None:
             self.pos_m[2], self.vel_mps[2] = height
 
+    def copied(self) -> Measured:
+        """The same view with its own position and velocity arrays."""
+        return self._with(self.pos_m.copy(), self.vel_mps.copy())
+
+    def shift_in_place(self, dpos_m: tuple[float, float, float],
+                       dvel_mps: tuple[float, float, float]) -> None:
+        """Add an offset to this view's own position and velocity arrays (the bridge's,
+        :mod:`groundstation.flight.estimation.bridge`): for the one who just built the view,
+        before anyone else sees it."""
+        pos, vel = self.pos_m, self.vel_mps
+        for i in range(3):
+            pos[i] += dpos_m[i]
+            vel[i] += dvel_mps[i]
+
     def _with(self, pos: np.ndarray, vel: np.ndarray) -> Measured:
         """This view with a new position and velocity, in its telemetry record too (the
         executor reads that)."""
@@ -133,7 +165,7 @@ class Measured:
             tel = Telemetry(tel.t_s, pos, vel, tel.rpy_rad, tel.front_range_m, tel.acc_g,
                             tel.battery_v)
         return Measured(tel, pos, vel, self.rpy_rad, self.rates_radps, self.finite,
-                        self.complete, self.rate_loop)
+                        self.complete, self.rate_loop, self.down)
 
     def vehicle_state(self, t_s: float, contact: bool) -> VehicleState:
         """The controllers' view of this one at ``t_s`` (s) with the contact detector's
@@ -205,7 +237,25 @@ def measure(snap: TelemetrySnapshot, t_s: float) -> Measured:
     if battery is not None and not math.isfinite(battery):
         battery = None
     tel = Telemetry(t_s, pos, vel, rpy, range_m(v.get(FRONT)), acc, battery)
-    return Measured(tel, pos, vel, rpy, rates_a, True, True, loop)
+    return Measured(tel, pos, vel, rpy, rates_a, True, True, loop, _down(snap))
+
+
+def _down(snap: TelemetrySnapshot) -> DownSensors | None:
+    """The Flow deck's part of ``snap`` (None when neither the ranger nor the flow is
+    logged)."""
+    v = snap.values
+    zr = v.get(ZRANGE)
+    dx, dy = v.get(FLOW[0]), v.get(FLOW[1])
+    if zr is None and dx is None:
+        return None
+    flow = None
+    seq = 0
+    if dx is not None and dy is not None and math.isfinite(dx) and math.isfinite(dy):
+        flow = (dx, dy)
+        block = snap.blocks_of.get(FLOW[0])
+        stamp = snap.stamps.get(block) if block is not None else None
+        seq = stamp.count if stamp is not None else 0
+    return DownSensors(range_m(zr), flow, seq)
 
 
 def _rate_loop(roll_out_i: float, pitch_out_i: float, yaw_deg: float) -> RateLoopState | None:

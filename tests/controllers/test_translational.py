@@ -163,3 +163,25 @@ def test_chnn_tracks_a_target_under_a_constant_wind_bias() -> None:
     for _ in range(3000):
         plant.step(ctrl.update(plant.state(), ref, 0.01), 0.01)
     assert np.linalg.norm(ref.pos_m - plant.pos_m) < 1e-3
+
+
+@pytest.mark.parametrize("stage, limited", [("close-in", True), ("", True),
+                                            ("back-off", False)])
+def test_only_the_back_off_may_turn_the_down_ray_onto_the_wall(stage: str,
+                                                                limited: bool) -> None:
+    """6 cm from the wall at 1.4 m, a hard brake (−x): closing in or in free flight the
+    nose-up stops at 0.6·atan(0.06/1.4) (the ranger's ray stays on the floor); backing off
+    after the release the brake is the law's."""
+    from controllers.stages import Stage
+    ref = Reference(np.array([0.0, 0.0, 1.4]), acc_mps2=np.array([-3.0, 0.0, 0.0]),
+                    stage=Stage(stage))
+    s = VehicleState(0.0, np.array([0.0, 0.0, 1.4]), np.zeros(3), np.zeros(3),
+                     front_range_m=0.06)
+    cmd = _fl().update(s, ref, 0.01)
+    bound = math.degrees(0.6 * math.atan2(0.06, 1.4))
+    if limited:
+        assert cmd.pitch_deg == pytest.approx(-bound, abs=1e-9)
+        assert "no_nose_up" in cmd.flags
+    else:
+        assert cmd.pitch_deg == pytest.approx(-math.degrees(math.atan2(3.0, 9.81)), abs=1e-9)
+        assert "no_nose_up" not in cmd.flags

@@ -8,6 +8,7 @@ import time
 import pytest
 
 from groundstation.recording.reader import FlightLog
+from tests.conftest import CASE2_SEED
 from tests.flight.conftest import fly_lockstep
 
 
@@ -68,10 +69,10 @@ def test_the_mission_never_sent_a_nan_or_out_of_range_setpoint(perch_flight):
         assert abs(d["pitch_deg"]) <= bound and abs(d["roll_deg"]) <= bound
 
 
-@pytest.mark.parametrize("mission", ["hover.yaml",
-                                     "perch_pose_change.yaml"])
-def test_the_other_shipped_missions_succeed(shared_flight, mission):
-    result, _ = shared_flight(mission, seed=0)
+@pytest.mark.parametrize("mission, seed", [("hover.yaml", 0),
+                                           ("perch_pose_change.yaml", CASE2_SEED)])
+def test_the_other_shipped_missions_succeed(shared_flight, mission, seed):
+    result, _ = shared_flight(mission, seed=seed)
     assert result.ok, (result.reason, [(s.name, s.outcome, s.criteria) for s in result.steps])
 
 

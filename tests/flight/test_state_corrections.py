@@ -1,6 +1,6 @@
-"""A tick's corrections in one view: ``StateCorrector.correct`` (one pass, one copy) gives
-the floats, bit for bit, and the events of the successive copies (re-anchoring's view, then
-the height's on it), over an approach, a touch and a leave that engage all of them."""
+"""A tick's corrections in one view: ``StateCorrector.correct`` gives the floats, bit for
+bit, and the events of the successive copies (the bridge's view, then re-anchoring's on it),
+over an approach, a glitch, a touch and a leave that engage all of them."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import pytest
 
 from controllers.stages import Stage
 from groundstation.flight.estimation import (
+    Bridging,
     CorrectionContext,
-    HeightHolding,
     Reanchoring,
     StateCorrector,
 )
@@ -69,20 +69,20 @@ def test_one_pass_equals_the_successive_copies_bit_for_bit():
     one_notes: list[dict] = []
     two_notes: list[dict] = []
     one = StateCorrector(one_notes.append)
-    reanchoring, height = Reanchoring(two_notes.append), HeightHolding(two_notes.append)
-    changed = held = 0
+    bridging, reanchoring = Bridging(two_notes.append), Reanchoring(two_notes.append)
+    changed = bridged = 0
     for m, ctx in _flight():
         before = _bits(m)
         a = one.correct(m, ctx)
-        b = height.correct(reanchoring.correct(m, ctx), ctx)
+        b = reanchoring.correct(bridging.correct(m, ctx), ctx)
         assert _bits(a) == _bits(b)
         assert _bits(m) == before  # the measured view is left as it was
         changed += a is not m
-        held += height.guard.holding
+        bridged += bridging.bridge.bridging
     assert one_notes == two_notes
     events = {n["event"] for n in one_notes}
-    assert events == {"wall_aiding", "height_guard", "reanchor"}, one_notes
-    assert changed > 100 and held > 5
+    assert events == {"estimate_bridge", "wall_aiding", "reanchor"}, one_notes
+    assert changed > 100 and bridged > 5
 
 
 @pytest.mark.parametrize("dx, dvx, still", [(0.0, 0.0, True), (-0.0, 0.0, False),
@@ -143,21 +143,9 @@ def test_correct_in_place_writes_what_corrected_builds(dx, dvx, still, height):
     assert _bits(m) == _bits(ref)
 
 
-def test_a_disabled_height_holding_leaves_a_released_guard_as_its_update_would():
-    """Out of free flight (or on the wall) a released guard is not consulted: its state is
-    what ``HeightGuard.update(enabled=False)`` leaves, and the loop gets no height; a
-    holding guard is released (and the event noted) as before."""
-    notes: list[dict] = []
-    holding, twin = HeightHolding(notes.append), HeightHolding(lambda _e: None)
-    free, perch = _ctx(Stage.NONE, True, None), _ctx(Stage.NONE, False, None)
-    holding.update(0.0, 1.0, 0.0, -0.3, 0.1, free)  # the ray on the wall: holds
-    assert holding.guard.holding
-    assert holding.update(0.01, 0.9, 0.0, -0.3, 0.1, perch) is None  # released
-    assert not holding.guard.holding and len(notes) == 2
-    twin.guard.update(0.0, 1.0, 0.0, 0.0, None, enabled=True)
-    before = dict(vars(twin.guard))
-    for t in (0.02, 0.03):
-        assert twin.update(t, 0.9, 0.0, -0.3, 0.1, perch) is None
-    assert vars(twin.guard) == before
-    twin.guard.update(0.04, 0.9, 0.0, -0.3, 0.1, enabled=False)
-    assert vars(twin.guard) == before
+def test_measured_with_height_replaces_z_and_vz_only():
+    m = Measured(None, np.array([1.0, 2.0, 3.0]), np.array([0.1, 0.2, 0.3]), np.zeros(3),
+                 np.zeros(3), True, True)
+    h = m.with_height(1.5, 0.0)
+    assert h.pos_m.tolist() == [1.0, 2.0, 1.5] and h.vel_mps.tolist() == [0.1, 0.2, 0.0]
+    assert m.pos_m.tolist() == [1.0, 2.0, 3.0]  # the original is untouched

@@ -68,7 +68,7 @@ def test_the_wall_phase_flies_with_the_check_off_and_the_release_restores_it(tmp
     before = [r for r in watch.rows if r[0] < on_wall[0][0]]
     assert before and {r[2] for r in before} == {1}
     after = watch.after_the_wall()
-    assert after and after[0][1] == Stage.NONE and {r[2] for r in after} == {1}
+    assert after and not after[0][1].on_wall and {r[2] for r in after} == {1}
     assert [h[1] for h in session.tumble_check.history] == [TumbleSwitch.OFF,
                                                            TumbleSwitch.RESTORED]
     assert _events(result) == ["off for the wall phase (the host's tumble rule governs)",

@@ -500,8 +500,10 @@ def test_the_rate_entry_touches_on_the_accelerometer_and_names_the_wall_stages()
     assert {o.reference.phase for o in settle} == {"perch"}
     assert max(abs(o.reference.theta_d_rad) for o in settle) < 1e-6
     assert ex.touch_y_m == pytest.approx(0.5, abs=0.002)  # the mean, not the last sample
-    assert all(o.reference.stage in ("", "close-in") for o in outs
+    assert all(o.reference.stage in ("", "close-in", "back-off") for o in outs
                if o.reference.phase == "free")
+    backing = [k for k, o in enumerate(outs) if o.reference.stage == "back-off"]
+    assert backing and min(backing) > first["wall-settle"]  # the release's, after the wall
     close_in = [k for k, o in enumerate(outs) if o.reference.stage == "close-in"]
     assert close_in and max(close_in) < first["contact-pitch"]  # free flight before the touch
     # planned from the pivot model: the CoM's rise to 1 rad plus the tip's slide

@@ -9,10 +9,11 @@ from pathlib import Path
 import pytest
 
 from groundstation.flight.status import FlightResult
+from tests.conftest import CASE2_SEED
 
 
-def _fly_result(shared_flight: Callable, mission: str) -> FlightResult:
-    result, _session = shared_flight(mission, seed=0)
+def _fly_result(shared_flight: Callable, mission: str, seed: int = 0) -> FlightResult:
+    result, _session = shared_flight(mission, seed=seed)
     assert result.log_path and result.log_path.endswith(".mcap")
     return result
 
@@ -31,7 +32,7 @@ def case1_log(case1_result: FlightResult) -> Path:
 
 @pytest.fixture(scope="session")
 def case2_log(shared_flight: Callable) -> Path:
-    return Path(_fly_result(shared_flight, "perch_pose_change.yaml").log_path)
+    return Path(_fly_result(shared_flight, "perch_pose_change.yaml", CASE2_SEED).log_path)
 
 
 @pytest.fixture(scope="session")

@@ -51,6 +51,7 @@ _GROUND = MissionPhase.GROUND
 _PERCH = Phase.PERCH
 _CLOSE_IN = Stage.CLOSE_IN
 _NO_STAGE = Stage.NONE
+_BACK_OFF = Stage.BACK_OFF
 _STEPS, _FINISHED, _HELD, _LANDING = Mode.STEPS, Mode.FINISHED, Mode.HELD, Mode.LANDING
 _RUNNING, _REPLANNED, _COMPLETE = Status.RUNNING, Status.REPLANNED, Status.COMPLETE
 """The members the tick compares with, taken once (a member read through its class costs
@@ -252,7 +253,10 @@ class MissionExecutor:
             # that followed it)
             closing_in = (track.activity.startswith(_CLOSE_IN) and self._mode.state is _STEPS
                           and self._perch_closing_in())
-            stage = _CLOSE_IN if closing_in else _NO_STAGE
+            if closing_in:
+                stage = _CLOSE_IN
+            else:  # the release's back-off, or free flight
+                stage = _BACK_OFF if track.activity == _BACK_OFF else _NO_STAGE
         # the sample's arrays are float64 3-vectors and phase and stage members, as a
         # Reference holds them: built without its checks (every tick)
         ref = trusted_reference(s.pos_m, s.vel_mps, s.acc_mps2, self.yaw_rad, 0.0, phase,

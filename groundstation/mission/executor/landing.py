@@ -189,7 +189,7 @@ class ReleaseStep(StepLogic):
             goal = (s.pos_m[0] - RELEASE_BACKOFF_M, s.pos_m[1], s.pos_m[2])
             return Segment.to_pose(s, t0, goal, 0.0, back_T)
 
-        stages.append(PlannedStage("back-off", Phase.FREE, build))
+        stages.append(PlannedStage(Stage.BACK_OFF, Phase.FREE, build))
         ctx.track.set_stages(stages, t)
 
 

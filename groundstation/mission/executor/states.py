@@ -136,8 +136,10 @@ WALL_STAGE_TRANSITIONS: Mapping[Stage, frozenset[Stage]] = {
     Stage.WALL_SETTLE: frozenset({Stage.WALL_LEAVE, Stage.WALL_CLIMB, Stage.NONE}),
     # a retry's climb ends in a new pitch-up (still on the wall) or a new close-in
     Stage.WALL_CLIMB: frozenset({Stage.CONTACT_PITCH, Stage.WALL_LEAVE, Stage.NONE}),
-    # never the held stage: the reference says close-in from the perch step's own state
+    # never the held stage: the reference says close-in from the perch step's own state,
+    # back-off from the release's activity (both in free flight)
     Stage.CLOSE_IN: frozenset(),
+    Stage.BACK_OFF: frozenset(),
 }
 """The perch sub-stage (``Reference.stage`` in the perch phase): touch, pitch-up, hold,
 leave, settle, and a retry's climb back to a pitch-up."""
