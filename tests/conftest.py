@@ -106,7 +106,7 @@ _SHARED_FLIGHTS: dict[tuple[Any, ...], tuple[FlightResult, FlightSession]] = {}
 
 CASE2_SEED = 1
 """The seed of the tests' ``perch_pose_change`` flight (the paper's case 2). Seed 0 is one of
-the 10 of 160 nominal seeds on which that mission fails (its first perch settles at
+the 9 of 160 nominal seeds on which that mission fails (its first perch settles at
 θ ≈ 1.1 rad with the front motors at their limit and times out; bench/RESULTS.md, "The
 ranger on the wall"): the rate is ``bench/perch_seeds.py``'s to measure, and a test of what
 a completed case 2 records needs a flight that completes."""
