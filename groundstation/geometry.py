@@ -1,4 +1,5 @@
-"""Rotations between the project's Euler angles and quaternions (docs/frames.md).
+"""Rotations between the project's Euler angles, rotation matrices and quaternions
+(docs/frames.md).
 
 Euler angles are right-handed Z-Y-X (yaw about z, then pitch about y, then roll about x),
 in radians; quaternions are Hamilton, scalar first, ``(w, x, y, z)``, unless a name says
@@ -20,6 +21,17 @@ def euler_from_quaternion(qw: float, qx: float, qy: float, qz: float) -> tuple[f
     pitch = math.asin(sinp)
     yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
     return roll, pitch, yaw
+
+
+def rotation_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
+    """R = Rz(yaw)·Ry(pitch)·Rx(roll), body → world, row by row (9 floats): ``R[0:3]`` is
+    the world x row, ``R[6:9]`` the world z row (``R[8]`` = cos roll · cos pitch)."""
+    cf, sf = math.cos(roll), math.sin(roll)
+    ct, st = math.cos(pitch), math.sin(pitch)
+    cp, sp = math.cos(yaw), math.sin(yaw)
+    return (cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf,
+            sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf,
+            -st, ct * sf, ct * cf)
 
 
 def quaternion_from_euler(

@@ -143,10 +143,6 @@ class Measured:
         if height is not None:
             self.pos_m[2], self.vel_mps[2] = height
 
-    def copied(self) -> Measured:
-        """The same view with its own position and velocity arrays."""
-        return self._with(self.pos_m.copy(), self.vel_mps.copy())
-
     def shift_in_place(self, dpos_m: tuple[float, float, float],
                        dvel_mps: tuple[float, float, float]) -> None:
         """Add an offset to this view's own position and velocity arrays (the bridge's,

@@ -33,6 +33,8 @@ from dataclasses import dataclass
 from itertools import repeat
 from operator import mul, sub
 
+from groundstation.geometry import rotation_from_euler
+
 DETECTION_EVENTS = ("contact", "contact_lost", "perched")
 
 
@@ -119,12 +121,9 @@ def world_x_accel_g(rpy_rad: Sequence[float], acc_g: Sequence[float]) -> float:
 
     R = Rz(ψ)·Ry(θ)·Rx(φ) with the project's signs (θ > 0 nose down, φ > 0 right side down).
     """
-    phi, theta, psi = (float(a) for a in rpy_rad)
+    r00, r01, r02, *_ = rotation_from_euler(*(float(a) for a in rpy_rad))
     fx, fy, fz = (float(a) for a in acc_g)
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    return (cp * ct) * fx + (cp * st * sf - sp * cf) * fy + (cp * st * cf + sp * sf) * fz
+    return r00 * fx + r01 * fy + r02 * fz
 
 
 def _slope(ts: Sequence[float], vs: Sequence[float]) -> float | None:

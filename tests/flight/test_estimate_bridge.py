@@ -21,6 +21,7 @@ from groundstation.flight.estimation.bridge import (
     EstimateBridge,
     flow_velocity,
 )
+from groundstation.geometry import rotation_from_euler
 from groundstation.sim import sensors_kernel as sk
 from groundstation.sim.estimator.onboard import OnboardEstimator
 from groundstation.sim.sensors.flow import FlowSensor
@@ -33,12 +34,7 @@ def test_the_flow_constants_are_the_simulators():
 
 def _body(v: tuple[float, float, float], rpy: tuple[float, float, float]):
     """World velocity → body (Rᵀ·v) for the attitude, R row-major as the simulator's."""
-    phi, theta, psi = rpy
-    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
-                              math.cos(psi), math.sin(psi))
-    r = (cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf,
-         sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf,
-         -st, ct * sf, ct * cf)
+    r = rotation_from_euler(*rpy)
     vb = tuple(r[j] * v[0] + r[3 + j] * v[1] + r[6 + j] * v[2] for j in range(3))
     return vb, r
 

@@ -22,6 +22,7 @@ from groundstation.geometry import (
     euler_from_quaternion,
     quaternion_from_euler,
     quaternion_xyzw_from_euler,
+    rotation_from_euler,
 )
 
 PERIOD_NS = 10_000_000
@@ -142,6 +143,16 @@ def test_euler_and_quaternion_round_trip(rpy):
     assert euler_from_quaternion(*q) == pytest.approx(rpy)
     w, x, y, z = q
     assert quaternion_xyzw_from_euler(*rpy) == (x, y, z, w)
+
+
+@pytest.mark.parametrize("rpy", [(0.0, 0.0, 0.0), (0.3, -0.7, 2.0), (-1.2, 0.4, -3.0)])
+def test_the_rotation_matrix_is_the_quaternions(rpy):
+    """R of the Euler angles equals the rotation matrix of their quaternion, row by row."""
+    w, x, y, z = quaternion_from_euler(*rpy)
+    from_q = (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+              2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+              2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
+    assert rotation_from_euler(*rpy) == pytest.approx(from_q, abs=1e-12)
 
 
 def test_one_set_of_exit_codes():

@@ -52,10 +52,7 @@ class StateCorrector:
         """The state the executor and the controllers get: ``Bridging`` then
         ``Reanchoring``, applied in new views (``Measured.corrected``); ``measured`` is left
         as it was."""
-        b = self.bridging.update(measured, ctx)
-        if b is not None:
-            measured = measured.copied()
-            measured.shift_in_place(b.dpos_m, b.dvel_mps)
+        measured = self.bridging.correct(measured, ctx)
         return measured.corrected(*self._corrections(measured, ctx), None)
 
     def _corrections(self, m: Measured, ctx: CorrectionContext,

@@ -45,10 +45,14 @@ while the flight says so: on the wall the touch pins x and y
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from groundstation.flight.estimation.context import CorrectionContext, EventNote
 from groundstation.flight.state import Measured
+from groundstation.geometry import rotation_from_euler
 
 GRAVITY_MPS2 = 9.81
 FLOW_NPIX = 35.0
@@ -72,10 +76,12 @@ TOF_CONE_HALF_RAD = math.radians(7.5)
 (the firmware's ``mm_tof.c`` model: ``z = d·cos(max(0, tilt − 7.5°))``)."""
 
 Vec3 = tuple[float, float, float]
+Seq3 = Sequence[float]
+"""Three floats (a tuple or the list ``ndarray.tolist()`` gives)."""
 
 
-def flow_velocity(counts: tuple[float, float], height_m: float, rates_radps: Vec3,
-                  rpy_rad: Vec3, vz_mps: float) -> tuple[float, float] | None:
+def flow_velocity(counts: tuple[float, float], height_m: float, rates_radps: Seq3,
+                  rpy_rad: Seq3, vz_mps: float) -> tuple[float, float] | None:
     """The world horizontal velocity (m/s) one flow frame says, the firmware's model
     (``mm_flow.c``): the body-frame velocity along x_b is ``(−ΔY·c + q)·h/R22`` and along
     y_b ``(−ΔX·c − p)·h/R22`` (``c`` the counts' angle rate, ``h`` the height, p and q the
@@ -84,7 +90,7 @@ def flow_velocity(counts: tuple[float, float], height_m: float, rates_radps: Vec
     dx, dy = counts
     if abs(dx) >= FLOW_OUTLIER_COUNTS or abs(dy) >= FLOW_OUTLIER_COUNTS:
         return None
-    r = _rotation(rpy_rad)
+    r = rotation_from_euler(*rpy_rad)
     r22 = r[8]
     if r22 < FLOW_MIN_R22:
         return None
@@ -149,6 +155,10 @@ class BridgeOffset:
     def dvel_mps(self) -> tuple[float, float, float]:
         return self.dvx_mps, self.dvy_mps, self.dvz_mps
 
+    def applied_to(self, m: Measured) -> Measured:
+        """A new view of ``m`` with this offset added (``Measured.shifted``)."""
+        return m.shifted(np.array(self.dpos_m), False, np.array(self.dvel_mps))
+
 
 _Tick = tuple[float, float, float, float, float, float, float]
 """(t, x, y, z, vx, vy, vz) of a trusted tick, x and y with the kept offset."""
@@ -172,7 +182,10 @@ class EstimateBridge:
         self._t = self._x = self._y = self._z = self._vx = self._vy = self._vz = 0.0
         """The host's estimate while bridging (world, m and m/s)."""
         self._a: Vec3 = (0.0, 0.0, 0.0)
-        """The world acceleration of the last tick (m/s², gravity out)."""
+        """The world acceleration of the bridge's last tick (m/s², gravity out)."""
+        self._prev_imu: tuple[Seq3, Seq3 | None] = ((0.0, 0.0, 0.0), None)
+        """The last trusted tick's attitude and accelerometer: a bridge starts from its
+        acceleration (computed then, not on every tick)."""
         self._flow_seq = -1
         self._flow_t = 0.0
 
@@ -180,8 +193,8 @@ class EstimateBridge:
     def bridging(self) -> bool:
         return self._since_s is not None
 
-    def update(self, t_s: float, pos_m: Vec3, vel_mps: Vec3, rpy_rad: Vec3,
-               rates_radps: Vec3, acc_g: Vec3 | None, zrange_m: float | None,
+    def update(self, t_s: float, pos_m: Seq3, vel_mps: Seq3, rpy_rad: Seq3,
+               rates_radps: Seq3, acc_g: Seq3 | None, zrange_m: float | None,
                flow_counts: tuple[float, float] | None, flow_seq: int,
                enabled: bool = True) -> BridgeOffset:
         """This tick's offset, from the (finite) onboard estimate at ``t_s`` (s), its attitude
@@ -192,19 +205,19 @@ class EstimateBridge:
         ends, its offset kept)."""
         x, y, z = pos_m
         vx, vy, vz = vel_mps
-        a = _world_acc(rpy_rad, acc_g)
         if self._since_s is not None and not enabled:
             self._end(t_s, x, y, z, vx, vy, vz)
         if self._since_s is None:
             prev = self._prev
-            r22 = math.cos(rpy_rad[0]) * math.cos(rpy_rad[1])
-            if enabled and prev is not None and self._glitch(t_s, z, vz, r22, zrange_m, prev):
+            if enabled and prev is not None and self._glitch(t_s, z, vz, rpy_rad, zrange_m,
+                                                             prev):
                 self._start(prev, flow_seq)
             else:
                 kx, ky = self.kept_x_m, self.kept_y_m
                 self._prev = (t_s, x + kx, y + ky, z, vx, vy, vz)
-                self._a = a
+                self._prev_imu = (rpy_rad, acc_g)
                 return BridgeOffset(kx, ky)
+        a = _world_acc(rpy_rad, acc_g)
         dt = max(t_s - self._t, 0.0)
         self._propagate(t_s, a)
         self._aid(t_s, dt, rpy_rad, rates_radps, zrange_m, flow_counts, flow_seq)
@@ -219,23 +232,27 @@ class EstimateBridge:
         if ((self._healed_since_s is not None and t_s - self._healed_since_s >= cfg.settle_s)
                 or t_s - self._since_s >= cfg.max_s):
             self._end(t_s, x, y, z, vx, vy, vz)
+            self._prev_imu = (rpy_rad, acc_g)
             return BridgeOffset(self.kept_x_m, self.kept_y_m)
         return BridgeOffset(self._x - x, self._y - y, self._vx - vx, self._vy - vy,
                             self._z - z, self._vz - vz)
 
-    def _glitch(self, t_s: float, z: float, vz: float, r22: float, zrange_m: float | None,
-                prev: _Tick) -> bool:
+    def _glitch(self, t_s: float, z: float, vz: float, rpy_rad: Seq3,
+                zrange_m: float | None, prev: _Tick) -> bool:
         cfg = self.config
         pt, pz = prev[0], prev[3]
         dt = t_s - pt
         if abs(vz) > cfg.max_vz_mps or (dt > 0.0 and abs(z - pz) > cfg.max_vz_mps * dt):
             return True
-        return (zrange_m is not None and pz > cfg.min_height_m and r22 > 0.1
-                and zrange_m * r22 < cfg.wall_ratio * pz)
+        if zrange_m is None or pz <= cfg.min_height_m:
+            return False
+        r22 = math.cos(rpy_rad[0]) * math.cos(rpy_rad[1])
+        return r22 > 0.1 and zrange_m * r22 < cfg.wall_ratio * pz
 
     def _start(self, prev: _Tick, flow_seq: int) -> None:
-        """From the last trusted tick (its acceleration is the one kept with it)."""
+        """From the last trusted tick, with its acceleration."""
         self._t, self._x, self._y, self._z, self._vx, self._vy, self._vz = prev
+        self._a = _world_acc(*self._prev_imu)
         self._since_s = prev[0]
         self._healed_since_s = None
         self._flow_seq = flow_seq  # the frame on this tick may already be the wall's
@@ -263,7 +280,7 @@ class EstimateBridge:
         self._t = t_s
         self._a = a
 
-    def _aid(self, t_s: float, dt: float, rpy_rad: Vec3, rates_radps: Vec3,
+    def _aid(self, t_s: float, dt: float, rpy_rad: Seq3, rates_radps: Seq3,
              zrange_m: float | None, flow_counts: tuple[float, float] | None,
              flow_seq: int) -> None:
         """The ranger's height (when it reads the floor) and a new flow frame's velocity."""
@@ -294,23 +311,12 @@ class EstimateBridge:
         self._vy += k * (v[1] - self._vy)
 
 
-def _rotation(rpy_rad: Vec3) -> tuple[float, ...]:
-    """R = Rz(ψ)·Ry(θ)·Rx(φ) (body → world, docs/frames.md), row by row."""
-    phi, theta, psi = rpy_rad
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    return (cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf,
-            sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf,
-            -st, ct * sf, ct * cf)
-
-
-def _world_acc(rpy_rad: Vec3, acc_g: Vec3 | None) -> Vec3:
+def _world_acc(rpy_rad: Seq3, acc_g: Seq3 | None) -> Vec3:
     """The world acceleration (m/s²) from the body specific force (g): R·``acc_g``·g less
     gravity (zero when the accelerometer is not logged)."""
     if acc_g is None:
         return 0.0, 0.0, 0.0
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation(rpy_rad)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_from_euler(*rpy_rad)
     fx, fy, fz = acc_g
     g = GRAVITY_MPS2
     return ((r00 * fx + r01 * fy + r02 * fz) * g, (r10 * fx + r11 * fy + r12 * fz) * g,
@@ -338,9 +344,8 @@ class Bridging:
         b = self.bridge
         was = b.bridging
         acc = tel.acc_g
-        off = b.update(tel.t_s, tuple(m.pos_m.tolist()), tuple(m.vel_mps.tolist()),
-                       tuple(m.rpy_rad.tolist()), tuple(m.rates_radps.tolist()),
-                       None if acc is None else tuple(acc), zr, flow, seq,
+        off = b.update(tel.t_s, m.pos_m.tolist(), m.vel_mps.tolist(), m.rpy_rad.tolist(),
+                       m.rates_radps.tolist(), acc, zr, flow, seq,
                        enabled=not ctx.stage.on_wall)
         if b.bridging != was:
             self._note({
@@ -357,8 +362,4 @@ class Bridging:
     def correct(self, m: Measured, ctx: CorrectionContext) -> Measured:
         """:meth:`update`, applied to a new view (``m`` is left as it was)."""
         off = self.update(m, ctx)
-        if off is None:
-            return m
-        view = m.copied()
-        view.shift_in_place(off.dpos_m, off.dvel_mps)
-        return view
+        return m if off is None else off.applied_to(m)
